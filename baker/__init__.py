@@ -1,0 +1,16 @@
+"""brick-baker: bake the lit brick shader of OpenGL Shading Language ch. 6
+into UV-atlas textures with OpenCL.
+
+    >>> import baker
+    >>> result = baker.bake("meshes/torus.obj", "out/brick.exr", resolution=512)
+    >>> result.color.shape          # (H, W, 4) float32, display RGB + coverage
+"""
+
+__version__ = "0.1.0"
+
+from .bake import BakeResult, bake  # noqa: E402
+from .errors import BakeInputError, BakeInternalError  # noqa: E402
+from .params import BakeParams, make_params  # noqa: E402
+
+__all__ = ["bake", "BakeResult", "BakeParams", "make_params", "BakeInputError",
+           "BakeInternalError", "__version__"]

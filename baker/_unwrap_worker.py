@@ -1,0 +1,65 @@
+"""Runs one xatlas unwrap in its own process (see baker/unwrap.py).
+
+xatlas is native code that can abort or crash on some inputs; running it
+here means a crash costs this process only.  Usage (internal):
+``python -m baker._unwrap_worker IN.npz OUT.npz``.
+"""
+
+import sys
+
+import numpy as np
+
+
+def main(argv: list[str]) -> int:
+    import xatlas
+
+    src, dst = argv
+    data = np.load(src)
+    opts = {k[4:]: data[k].item() for k in data.files if k.startswith("opt_")}
+    atlas = xatlas.Atlas()
+    atlas.add_mesh(data["positions"], data["faces"], data["normals"])
+    chart = xatlas.ChartOptions()
+    for k in ("max_iterations", "max_cost", "normal_deviation_weight"):
+        if k in opts:
+            setattr(chart, k, opts[k])
+    width, height = int(opts["width"]), int(opts["height"])
+
+    def generate(resolution: int, texels_per_unit: float) -> None:
+        pack = xatlas.PackOptions()
+        pack.padding = int(opts["padding"])
+        pack.resolution = resolution
+        pack.bilinear = True
+        pack.bruteForce = bool(opts.get("brute_force", False))
+        pack.blockAlign = bool(opts.get("block_align", False))
+        if texels_per_unit > 0:
+            pack.texels_per_unit = texels_per_unit
+        atlas.generate(chart, pack)
+
+    generate(max(width, height), 0.0)
+    # xatlas' own density estimate often packs into more than `resolution`:
+    # lower the texel density until the atlas fits W x H at one texel per
+    # atlas pixel, so the padding stays >= margin output texels.
+    for _ in range(10):
+        if atlas.width <= width and atlas.height <= height and atlas.atlas_count == 1:
+            break
+        shrink = min(width / atlas.width, height / atlas.height, 1.0) * 0.98
+        if atlas.atlas_count > 1:
+            shrink = min(shrink, 0.9)
+        generate(0, atlas.texels_per_unit * shrink)
+    vmapping, indices, uvs = atlas[0]
+    np.savez(
+        dst,
+        vmapping=np.asarray(vmapping, np.int64),
+        faces=np.asarray(indices, np.int64),
+        uvs=np.asarray(uvs, np.float64),
+        width=atlas.width,
+        height=atlas.height,
+        atlas_count=atlas.atlas_count,
+        chart_count=atlas.chart_count,
+        texels_per_unit=atlas.texels_per_unit,
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

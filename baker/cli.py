@@ -1,0 +1,127 @@
+"""Command line: a thin layer over baker.bake(); main(argv) -> exit code."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .errors import BakeInputError
+
+EXAMPLES = """\
+examples:
+  bake meshes/torus.obj --out out/brick.exr
+  bake meshes/sphere.obj --out out/sphere.png --resolution 2048 --lighting texel
+  bake mesh.glb --out out/wall.exr --brick-size 0.2,0.1 --outputs mask,light,normal
+  bake mesh.obj --out out/albedo.png --lighting none --mesh-out out/albedo.glb
+  bake batch jobs.toml --jobs 2
+  bake bench --quick --out bench-out
+
+exit status: 0 success, 2 bad input or arguments (one line on stderr), 1 internal error
+"""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2 (argparse prints usage + error)
+        raise BakeInputError(f"{message} (see bake --help)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="bake",
+        description="Bake the lit brick shader (OpenGL Shading Language, ch. 6) into a "
+        "texture over a mesh's UV atlas, with OpenCL.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("mesh", help="mesh file: .obj .ply .stl .off .glb .gltf")
+    p.add_argument("--out", required=True, help="texture: .exr .png .tif .tx")
+    p.add_argument("--resolution", default="1024", help="N or WxH texels (default 1024)")
+    p.add_argument("--margin", default="8", help="gutter width in texels (default 8)")
+    p.add_argument("--lighting", default="vertex", help="vertex (the book) | texel | none")
+    p.add_argument("--aa", default="none",
+                   help="none | smooth | analytic | ssaa:N | adaptive:N (default none)")
+    p.add_argument("--brick-color", help="R,G,B display values (default 1,0.3,0.2)")
+    p.add_argument("--mortar-color", help="R,G,B (default 0.85,0.86,0.84)")
+    p.add_argument("--brick-size", help="X,Y modeling units incl. mortar (default 0.3,0.15)")
+    p.add_argument("--brick-pct", help="X,Y brick fraction in [0,1] (default 0.9,0.85)")
+    p.add_argument("--light-position", help="X,Y,Z eye coordinates (default 0,0,4)")
+    p.add_argument("--modelview", help="16 numbers, row-major (default translate(0,0,-5))")
+    p.add_argument("--specular", help="SpecularContribution in [0,1] (default 0.3)")
+    p.add_argument("--shininess", help="specular exponent (default 16)")
+    p.add_argument("--uv", default="auto",
+                   help="auto (keep usable file UVs, else unwrap) | keep | unwrap")
+    p.add_argument("--mesh-out", help="UV mesh .obj or .glb (default <out stem>.obj)")
+    p.add_argument("--no-mesh-out", action="store_true", help="write no UV mesh")
+    p.add_argument("--outputs", default="color",
+                   help="comma list of color,mask,light,position,normal")
+    p.add_argument("--precision", default="fp32", help="fp32 | fp64")
+    p.add_argument("--device", help="OpenCL device: P:D indices or a name substring")
+    p.add_argument("--float", action="store_true", help="EXR: 32-bit float (default half)")
+    p.add_argument("--16bit", dest="png16", action="store_true", help="PNG/TIFF: 16 bits")
+    p.add_argument("--alpha", action="store_true",
+                   help="PNG/TIFF: store coverage as alpha (Blender multiplies by it)")
+    p.add_argument("--raw", action="store_true",
+                   help="EXR: store display values instead of scene-linear")
+    p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
+    p.add_argument("--quiet", action="store_true", help="no progress or warnings")
+    return p
+
+
+def run_bake(argv: list[str]) -> int:
+    args = build_parser().parse_args(argv)
+    from .bake import bake
+
+    params = {
+        k: getattr(args, k)
+        for k in ("resolution", "margin", "lighting", "aa", "brick_color", "mortar_color",
+                  "brick_size", "brick_pct", "light_position", "modelview", "specular",
+                  "shininess", "uv", "outputs", "precision", "device", "float", "png16",
+                  "alpha", "raw")
+    }
+    mesh_out = "" if args.no_mesh_out else args.mesh_out
+    result = bake(args.mesh, args.out, mesh_out=mesh_out, **params)
+    if not args.quiet:
+        for w in result.warnings:
+            print(f"bake: warning: {w}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(result.summary()))
+    elif not args.quiet:
+        t = result.timings
+        print(f"wrote {', '.join(result.outputs)} in {t['total']:.2f} s", file=sys.stderr)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        if argv and argv[0] == "batch":
+            from .batch import main as batch_main
+
+            return batch_main(argv[1:])
+        if argv and argv[0] == "bench":
+            from .bench import main as bench_main
+
+            return bench_main(argv[1:])
+        return run_bake(argv)
+    except BakeInputError as exc:
+        print(f"bake: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("bake: interrupted", file=sys.stderr)
+        return 130
+    except SystemExit as exc:  # --help
+        return int(exc.code or 0)
+    except Exception as exc:  # noqa: BLE001 - the contract is one line, exit 1
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        print(f"bake: internal error: {type(exc).__name__}: {msg[:300]}"
+              " (please report it; set BAKER_DEBUG=1 for a traceback)", file=sys.stderr)
+        import os
+
+        if os.environ.get("BAKER_DEBUG"):
+            raise
+        return 1
+
+
+def main_entry() -> None:
+    sys.exit(main())

@@ -1,0 +1,146 @@
+"""The OpenCL context, queue and built kernels: built once, held, reused.
+
+Programs are specialized with -D options (lighting mode, specular, outputs,
+precision, ...) and cached per process in :class:`Device`; compiled
+binaries persist across processes in pyopencl's on-disk cache.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from importlib import resources
+
+from .errors import BakeInputError
+
+_NO_OPENCL_HELP = (
+    "no OpenCL platform found: install one with `pip install 'pyopencl[pocl]'` "
+    "(a CPU driver), or your GPU vendor's OpenCL driver"
+)
+
+
+def kernel_dir() -> str:
+    """Folder holding the .cl sources and baker.h: package data when installed,
+    else the checkout's kernels/ (running from a source tree)."""
+    try:
+        return str(resources.files("baker.kernels"))
+    except ModuleNotFoundError:
+        here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        return os.path.join(here, "kernels")
+
+
+def kernel_source(name: str) -> str:
+    with open(os.path.join(kernel_dir(), name), encoding="utf-8") as fh:
+        return fh.read()
+
+
+def list_devices() -> list[tuple[str, str, object]]:
+    """[(spec "P:D", description, cl.Device)] for every OpenCL device."""
+    import pyopencl as cl
+
+    try:
+        platforms = cl.get_platforms()
+    except cl.Error:
+        return []
+    out = []
+    for pi, platform in enumerate(platforms):
+        try:
+            devices = platform.get_devices()
+        except cl.Error:
+            continue
+        for di, dev in enumerate(devices):
+            out.append((f"{pi}:{di}", f"{platform.name.strip()} / {dev.name.strip()}", dev))
+    return out
+
+
+def pick_device(spec: str | None):
+    """Choose an OpenCL device: SPEC is "P:D" (platform:device indices) or a
+    case-insensitive substring of "platform / device"; default: the first
+    GPU, else the first device.  Env BAKER_DEVICE gives a default SPEC."""
+    import pyopencl as cl
+
+    devices = list_devices()
+    if not devices:
+        raise BakeInputError(_NO_OPENCL_HELP)
+    spec = spec or os.environ.get("BAKER_DEVICE") or None
+    if spec:
+        for key, desc, dev in devices:
+            if spec == key or spec.lower() in desc.lower():
+                return dev
+        known = "; ".join(f"{k} = {d}" for k, d, _ in devices)
+        raise BakeInputError(f"no OpenCL device matches --device {spec!r}; available: {known}")
+    for _, _, dev in devices:
+        if dev.type & cl.device_type.GPU:
+            return dev
+    return devices[0][2]
+
+
+class Device:
+    """One OpenCL context + in-order queue, and the programs built on it.
+
+    ``kernel(file, name, defines)`` returns a built ``cl.Kernel``; each
+    (file, defines) variant is built once per process.
+    """
+
+    def __init__(self, spec: str | None = None):
+        import pyopencl as cl
+
+        self.cl = cl
+        self.device = pick_device(spec)
+        self.context = cl.Context([self.device])
+        self.queue = cl.CommandQueue(self.context)
+        self.name = f"{self.device.platform.name.strip()} / {self.device.name.strip()}"
+        self.has_fp64 = bool(self.device.double_fp_config)
+        self._programs: dict[tuple, object] = {}
+        self._kernels: dict[tuple, object] = {}
+        self._lock = threading.Lock()
+        self.build_seconds = 0.0
+        self.builds = 0
+
+    def program(self, filename: str, defines: dict[str, object] | None = None):
+        defines = dict(sorted((defines or {}).items()))
+        key = (filename, tuple(defines.items()))
+        with self._lock:
+            prog = self._programs.get(key)
+            if prog is None:
+                options = [f"-I{kernel_dir()}"]
+                for k, v in defines.items():
+                    options.append(f"-D{k}" if v is True else f"-D{k}={v}")
+                t0 = time.perf_counter()
+                try:
+                    prog = self.cl.Program(self.context, kernel_source(filename)).build(
+                        options=options
+                    )
+                except self.cl.RuntimeError as exc:
+                    raise RuntimeError(f"building {filename} {options} failed: {exc}") from exc
+                self.build_seconds += time.perf_counter() - t0
+                self.builds += 1
+                self._programs[key] = prog
+            return prog
+
+    def kernel(self, filename: str, name: str, defines: dict[str, object] | None = None):
+        defines = dict(sorted((defines or {}).items()))
+        key = (filename, name, tuple(defines.items()))
+        k = self._kernels.get(key)
+        if k is None:
+            k = getattr(self.program(filename, defines), name)
+            self._kernels[key] = k
+        return k
+
+
+_default: dict[str | None, Device] = {}
+
+
+def get_device(spec: str | None = None) -> Device:
+    """The process-wide Device for SPEC (created on first use)."""
+    dev = _default.get(spec)
+    if dev is None:
+        try:
+            dev = Device(spec)
+        except BakeInputError:
+            raise
+        except Exception as exc:  # pyopencl raises its own types when no ICD loads
+            raise BakeInputError(f"{_NO_OPENCL_HELP} ({exc})") from None
+        _default[spec] = dev
+    return dev

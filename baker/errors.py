@@ -1,0 +1,12 @@
+"""Exceptions that the command line maps to exit codes."""
+
+
+class BakeInputError(ValueError):
+    """Bad input or bad arguments: exit status 2, one line on stderr.
+
+    The message says what is wrong and, where it can, how to fix it.
+    """
+
+
+class BakeInternalError(RuntimeError):
+    """Something failed that the user could not have prevented: exit status 1."""

@@ -1,0 +1,258 @@
+"""Mesh intake with trimesh: flatten scenes, triangulate, repair, normals.
+
+The lighting must use the normals the file provides (they carry the artist's
+hard and soft edges), so meshes are loaded with ``process=False``: trimesh
+then keeps the file's vertex order, its UV/normal seams and the normals it
+read, instead of merging vertices and recomputing normals.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import BakeInputError
+
+SUPPORTED = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+
+
+@dataclass
+class MeshData:
+    """A triangle mesh in modeling coordinates.
+
+    positions: (V, 3) float64 modeling coordinates
+    faces:     (F, 3) int64 vertex indices, counter-clockwise
+    normals:   (V, 3) float64 unit vertex normals (the file's, or computed)
+    uvs:       (V, 2) float64 texture coordinates (OBJ convention, v up), or None
+    """
+
+    positions: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray
+    uvs: np.ndarray | None = None
+    normals_from_file: bool = False
+    warnings: list[str] = field(default_factory=list)
+    dropped_degenerate: int = 0
+    source: str = ""
+
+    @property
+    def n_faces(self) -> int:
+        return int(self.faces.shape[0])
+
+
+def _scene_parts(loaded):
+    """Yield (Trimesh, (4, 4) transform) for every mesh instance of a scene."""
+    import trimesh
+
+    if isinstance(loaded, trimesh.Scene):
+        for node in loaded.graph.nodes_geometry:
+            transform, geom_name = loaded.graph[node]
+            geom = loaded.geometry.get(geom_name)
+            if isinstance(geom, trimesh.Trimesh):
+                yield geom, np.asarray(transform, dtype=np.float64)
+    elif isinstance(loaded, trimesh.Trimesh):
+        yield loaded, np.eye(4)
+
+
+def _part_arrays(geom, transform):
+    """Arrays of one instance: positions, faces, normals (or None), uvs (or None)."""
+    positions = np.asarray(geom.vertices, dtype=np.float64)
+    faces = np.asarray(geom.faces, dtype=np.int64).reshape(-1, 3)
+    normals = None
+    # trimesh keeps the file's normals in its cache when process=False; asking
+    # for geom.vertex_normals otherwise would silently compute smooth ones.
+    if "vertex_normals" in geom._cache:
+        n = np.asarray(geom._cache["vertex_normals"], dtype=np.float64)
+        if n.shape == positions.shape:
+            normals = n
+    uvs = None
+    visual = getattr(geom, "visual", None)
+    uv = getattr(visual, "uv", None) if visual is not None else None
+    if uv is not None:
+        uv = np.asarray(uv, dtype=np.float64)
+        if uv.shape == (positions.shape[0], 2):
+            uvs = uv
+    if not np.allclose(transform, np.eye(4)):
+        positions = positions @ transform[:3, :3].T + transform[:3, 3]
+        if normals is not None:
+            normals = normals @ np.linalg.inv(transform[:3, :3])  # inverse transpose
+        if np.linalg.det(transform[:3, :3]) < 0:
+            faces = faces[:, ::-1]
+    return positions, faces, normals, uvs
+
+
+def load_mesh(path: str | os.PathLike) -> MeshData:
+    """Load a mesh file into a :class:`MeshData`; raises BakeInputError."""
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise BakeInputError(f"mesh file not found: {path}")
+    if os.path.isdir(path):
+        raise BakeInputError(f"mesh path is a directory, not a file: {path}")
+    ext = os.path.splitext(path)[1].lower()
+    if ext not in SUPPORTED:
+        raise BakeInputError(
+            f"unsupported mesh format {ext or '(no extension)'!r} for {path}: "
+            f"use one of {', '.join(SUPPORTED)}"
+        )
+    if not os.access(path, os.R_OK):
+        raise BakeInputError(f"mesh file is not readable: {path}")
+    if os.path.getsize(path) == 0:
+        raise BakeInputError(f"mesh file is empty: {path}")
+    import trimesh
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            loaded = trimesh.load(path, process=False, maintain_order=True)
+    except BakeInputError:
+        raise
+    except Exception as exc:  # trimesh raises many kinds on garbage input
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise BakeInputError(f"cannot read mesh {path}: {msg[:200]}") from None
+    return mesh_from_trimesh(loaded, source=path)
+
+
+def mesh_from_trimesh(loaded, source: str = "<mesh>") -> MeshData:
+    """Flatten a trimesh Trimesh or Scene into a validated :class:`MeshData`."""
+    parts = list(_scene_parts(loaded))
+    if not parts:
+        raise BakeInputError(
+            f"{source} holds no triangles (only points or lines?): a bake needs faces"
+        )
+    arrays = [_part_arrays(g, t) for g, t in parts]
+    arrays = [a for a in arrays if a[1].shape[0] > 0]
+    if not arrays:
+        raise BakeInputError(f"{source} has no faces: a bake needs triangles")
+    positions, faces, normals, uvs = [], [], [], []
+    offset = 0
+    all_normals = all(a[2] is not None for a in arrays)
+    all_uvs = all(a[3] is not None for a in arrays)
+    for p, f, n, uv in arrays:
+        positions.append(p)
+        faces.append(f + offset)
+        offset += p.shape[0]
+        normals.append(n if all_normals else None)
+        uvs.append(uv if all_uvs else None)
+    return build_mesh(
+        np.concatenate(positions),
+        np.concatenate(faces),
+        np.concatenate(normals) if all_normals else None,
+        np.concatenate(uvs) if all_uvs else None,
+        source=source,
+    )
+
+
+def build_mesh(
+    positions: np.ndarray,
+    faces: np.ndarray,
+    normals: np.ndarray | None = None,
+    uvs: np.ndarray | None = None,
+    source: str = "<mesh>",
+) -> MeshData:
+    """Validate and repair raw arrays into a :class:`MeshData`.
+
+    positions (V, 3), faces (F, 3) int, normals (V, 3) or None, uvs (V, 2) or None.
+    Non-finite positions and out-of-range indices are errors; zero-area faces
+    are dropped (counted in ``dropped_degenerate``); missing or unusable normals
+    are computed (area-weighted, smooth across vertices that share a position).
+    """
+    notes: list[str] = []
+    positions = np.asarray(positions, dtype=np.float64)
+    faces = np.asarray(faces)
+    if positions.ndim != 2 or positions.shape[1] != 3 or positions.shape[0] == 0:
+        raise BakeInputError(f"{source} has no vertices")
+    if faces.ndim != 2 or faces.shape[1] != 3 or faces.shape[0] == 0:
+        raise BakeInputError(f"{source} has no triangles: a bake needs faces")
+    if not np.issubdtype(faces.dtype, np.integer):
+        raise BakeInputError(f"{source}: face indices are not integers")
+    faces = faces.astype(np.int64)
+    if faces.min() < 0 or faces.max() >= positions.shape[0]:
+        raise BakeInputError(
+            f"{source}: face indices out of range (0..{positions.shape[0] - 1}): the file is corrupt"
+        )
+    used = np.unique(faces)
+    if not np.all(np.isfinite(positions[used])):
+        bad = int((~np.isfinite(positions[used]).all(axis=1)).sum())
+        raise BakeInputError(
+            f"{source}: {bad} vertices have NaN or infinite coordinates; fix or remove them"
+        )
+    tri = positions[faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area2 = np.linalg.norm(cross, axis=1)
+    scale = max(float(np.abs(positions[used]).max()), 1e-300)
+    # zero area up to rounding of the coordinates (relative to the mesh's extent)
+    degenerate = ~(area2 > (scale * 1e-15) ** 2 * 4) | (faces[:, 0] == faces[:, 1])
+    degenerate |= (faces[:, 1] == faces[:, 2]) | (faces[:, 0] == faces[:, 2])
+    dropped = int(degenerate.sum())
+    if dropped == faces.shape[0]:
+        raise BakeInputError(f"{source}: every face is degenerate (zero area): nothing to bake")
+    if dropped:
+        notes.append(f"dropped {dropped} degenerate (zero-area) triangles")
+        faces = faces[~degenerate]
+        cross = cross[~degenerate]
+
+    from_file = normals is not None
+    if normals is not None:
+        normals = np.asarray(normals, dtype=np.float64)
+        length = np.linalg.norm(normals, axis=1)
+        bad = ~np.isfinite(length) | (length < 1e-12)
+        bad_used = np.zeros(positions.shape[0], bool)
+        bad_used[np.unique(faces)] = True
+        bad &= bad_used
+        if bad.all():
+            notes.append("the file's normals are all zero or invalid; computed smooth normals")
+            normals = None
+            from_file = False
+        else:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                normals = normals / length[:, None]
+            if bad.any():
+                smooth = smooth_normals(positions, faces, cross)
+                normals[bad] = smooth[bad]
+                notes.append(
+                    f"{int(bad.sum())} zero or non-finite normals replaced by smooth normals"
+                )
+            normals[~np.isfinite(normals).all(axis=1)] = (0.0, 0.0, 1.0)
+    if normals is None:
+        normals = smooth_normals(positions, faces, cross)
+    if uvs is not None:
+        uvs = np.asarray(uvs, dtype=np.float64)
+        if uvs.shape != (positions.shape[0], 2) or not np.all(np.isfinite(uvs[np.unique(faces)])):
+            notes.append("the file's UVs are unusable (non-finite); ignoring them")
+            uvs = None
+    return MeshData(
+        positions=positions,
+        faces=faces,
+        normals=normals,
+        uvs=uvs,
+        normals_from_file=from_file,
+        warnings=notes,
+        dropped_degenerate=dropped,
+        source=source,
+    )
+
+
+def smooth_normals(
+    positions: np.ndarray, faces: np.ndarray, face_cross: np.ndarray | None = None
+) -> np.ndarray:
+    """(V, 3) float64 area-weighted vertex normals, smooth across vertices that
+    share a position (so UV seams do not become lighting seams)."""
+    if face_cross is None:
+        tri = positions[faces]
+        face_cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    # weld by exact position so split vertices (UV seams) share one normal
+    _, weld = np.unique(positions, axis=0, return_inverse=True)
+    weld = weld.reshape(-1)
+    acc = np.zeros((int(weld.max()) + 1, 3))
+    for k in range(3):
+        np.add.at(acc, weld[faces[:, k]], face_cross)
+    n = acc[weld]
+    length = np.linalg.norm(n, axis=1)
+    out = np.zeros_like(n)
+    ok = length > 0
+    out[ok] = n[ok] / length[ok, None]
+    out[~ok] = (0.0, 0.0, 1.0)  # isolated vertex: any unit vector, never NaN
+    return out

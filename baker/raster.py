@@ -1,0 +1,70 @@
+"""UV-space rasterization on the OpenCL device (kernels/raster.cl)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .texel import fixed_triangles, triangle_texel_bounds
+
+
+def tile_triangles(bounds: np.ndarray, height: int, x0: int, r0: int, tw: int, th: int):
+    """(n,) int32 indices of triangles whose texel bounds touch the tile.
+
+    bounds: (F, 4) int64 from texel.triangle_texel_bounds; the tile is image
+    columns [x0, x0+tw) and rows [r0, r0+th) (row 0 = top)."""
+    j_hi = height - 1 - r0
+    j_lo = j_hi - th + 1
+    hit = (
+        (bounds[:, 1] >= x0)
+        & (bounds[:, 0] <= x0 + tw - 1)
+        & (bounds[:, 3] >= j_lo)
+        & (bounds[:, 2] <= j_hi)
+        & (bounds[:, 1] >= bounds[:, 0])
+        & (bounds[:, 3] >= bounds[:, 2])
+    )
+    return np.nonzero(hit)[0].astype(np.int32)
+
+
+class Rasterizer:
+    """Holds one atlas' fixed-point triangles on the device; rasterizes tiles.
+
+    uvs (V, 2) float64, faces (F, 3) int64, for a width x height image.
+    """
+
+    def __init__(self, device, uvs: np.ndarray, faces: np.ndarray, width: int, height: int):
+        cl = device.cl
+        self.device = device
+        self.width, self.height = width, height
+        self.fx = fixed_triangles(uvs, faces, width, height)
+        self.bounds = triangle_texel_bounds(self.fx)
+        self.n_tris = int(faces.shape[0])
+        mf = cl.mem_flags
+        self.fx_buf = cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=self.fx)
+        self.kernel = device.kernel("raster.cl", "raster_triangles", {"SUBPIXEL": 256})
+
+    def tile(self, x0: int = 0, r0: int = 0, tw: int | None = None, th: int | None = None):
+        """(th, tw) int32 triangle id + 1 per texel, 0 = empty, row 0 = image row r0."""
+        cl = self.device.cl
+        tw = self.width - x0 if tw is None else tw
+        th = self.height - r0 if th is None else th
+        out = np.zeros((th, tw), np.int32)
+        tris = tile_triangles(self.bounds, self.height, x0, r0, tw, th)
+        if tris.size == 0:
+            return out
+        mf = cl.mem_flags
+        q = self.device.queue
+        list_buf = cl.Buffer(self.device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=tris)
+        id_buf = cl.Buffer(self.device.context, mf.READ_WRITE | mf.COPY_HOST_PTR, hostbuf=out)
+        self.kernel(
+            q, (int(tris.size),), None,
+            self.fx_buf, list_buf, np.int32(tris.size), np.int32(self.n_tris),
+            np.int32(self.height), np.int32(x0), np.int32(r0), np.int32(tw), np.int32(th),
+            id_buf,
+        )
+        cl.enqueue_copy(q, out, id_buf)
+        return out
+
+
+def rasterize(device, uvs: np.ndarray, faces: np.ndarray, width: int, height: int) -> np.ndarray:
+    """(H, W) int32 triangle id + 1 per texel, 0 = empty texel, row 0 = top."""
+    return Rasterizer(device, uvs, faces, width, height).tile()

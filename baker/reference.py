@@ -1,0 +1,209 @@
+"""Float64 NumPy reference of the whole bake: raster, shade, lighting.
+
+This is the kernels' independent check and the ground truth's building
+block.  It never imports OpenCL and shares nothing with the kernels' host
+code except the texel conventions in ``baker.texel``.  It computes from
+first principles: barycentrics of each texel centre in its UV triangle,
+the interpolated modeling position, Listing 6.2 and Listing 6.1.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .texel import SUBPIXEL, fixed_triangles, texel_coords, triangle_texel_bounds
+
+FRACT_MAX64 = np.nextafter(1.0, 0.0)
+
+
+# ---------------------------------------------------------------- GLSL ---
+def fract(x: np.ndarray) -> np.ndarray:
+    """OpenCL fract(): x - floor(x) clamped below 1 (NumPy's alone can round to 1.0)."""
+    x = np.asarray(x, dtype=np.float64)
+    return np.minimum(x - np.floor(x), FRACT_MAX64)
+
+
+def step(edge, x):
+    """GLSL step(edge, x) = x < edge ? 0 : 1."""
+    return np.where(np.asarray(x) < np.asarray(edge), 0.0, 1.0)
+
+
+def safe_normalize(v: np.ndarray) -> np.ndarray:
+    """(N, 3) -> unit vectors; zero or non-finite length -> zero vector."""
+    v = np.asarray(v, dtype=np.float64)
+    len2 = np.einsum("ij,ij->i", v, v)
+    ok = (len2 > 0) & np.isfinite(len2)
+    out = np.zeros_like(v)
+    out[ok] = v[ok] / np.sqrt(len2[ok])[:, None]
+    return out
+
+
+def brick_mask(mc_xy: np.ndarray, brick_size, brick_pct) -> np.ndarray:
+    """Listing 6.2's useBrick.x * useBrick.y: (N, 2) float64 -> (N,) float64 in {0, 1}."""
+    mc_xy = np.asarray(mc_xy, dtype=np.float64)
+    px = mc_xy[:, 0] / brick_size[0]
+    py = mc_xy[:, 1] / brick_size[1]
+    px = np.where(fract(py * 0.5) > 0.5, px + 0.5, px)
+    return step(fract(px), brick_pct[0]) * step(fract(py), brick_pct[1])
+
+
+def light_intensity(ec_position: np.ndarray, ec_normal: np.ndarray, params) -> np.ndarray:
+    """Listing 6.1: (N, 3) eye position, (N, 3) unnormalized eye normal -> (N,)."""
+    tnorm = safe_normalize(ec_normal)
+    light = np.asarray(params.light_position, dtype=np.float64)
+    light_vec = safe_normalize(light - ec_position)
+    diffuse = np.maximum(np.einsum("ij,ij->i", light_vec, tnorm), 0.0)
+    if params.specular == 0:
+        return diffuse
+    reflect = -light_vec - 2.0 * np.einsum("ij,ij->i", tnorm, -light_vec)[:, None] * tnorm
+    view = safe_normalize(-ec_position)
+    spec = np.maximum(np.einsum("ij,ij->i", reflect, view), 0.0)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        spec = np.where(diffuse > 0, np.power(spec, params.shininess), 0.0)
+    return (1.0 - params.specular) * diffuse + params.specular * spec
+
+
+def eye_space(positions: np.ndarray, normals: np.ndarray, params):
+    """Modeling -> eye: (N, 3) positions and normals (normals by NormalMatrix)."""
+    m = params.modelview_matrix
+    ec = positions @ m[:3, :3].T + m[:3, 3]
+    en = normals @ params.normal_matrix.T
+    return ec, en
+
+
+def vertex_light_reference(positions, normals, params) -> np.ndarray:
+    """(V,) float64 LightIntensity at each vertex (the book's vertex shader)."""
+    ec, en = eye_space(np.asarray(positions, np.float64), np.asarray(normals, np.float64), params)
+    return light_intensity(ec, en, params)
+
+
+# -------------------------------------------------------------- raster ---
+def _candidates(fx: np.ndarray, width: int, height: int, chunk: int = 1 << 22):
+    """Yield (tri, i, j, inside) over every texel centre in each triangle's
+    bounding box, in chunks; `inside` applies the kernel's exact tie rule."""
+    bounds = triangle_texel_bounds(fx)
+    bounds[:, 0] = np.maximum(bounds[:, 0], 0)
+    bounds[:, 1] = np.minimum(bounds[:, 1], width - 1)
+    bounds[:, 2] = np.maximum(bounds[:, 2], 0)
+    bounds[:, 3] = np.minimum(bounds[:, 3], height - 1)
+    ni = np.maximum(bounds[:, 1] - bounds[:, 0] + 1, 0)
+    nj = np.maximum(bounds[:, 3] - bounds[:, 2] + 1, 0)
+    count = ni * nj
+    x, y = fx[:, 0::2], fx[:, 1::2]
+    area = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (y[:, 1] - y[:, 0]) * (x[:, 2] - x[:, 0])
+    count[area <= 0] = 0
+    tris = np.nonzero(count)[0]
+    start = 0
+    while start < tris.size:
+        csum = np.cumsum(count[tris[start:]])
+        stop = start + max(1, int(np.searchsorted(csum, chunk)))
+        sel = tris[start:stop]
+        start = stop
+        c = count[sel]
+        t = np.repeat(sel, c)
+        local = np.arange(t.size) - np.repeat(np.cumsum(c) - c, c)
+        i = bounds[t, 0] + local % ni[t]
+        j = bounds[t, 2] + local // ni[t]
+        px = i * SUBPIXEL + SUBPIXEL // 2
+        py = j * SUBPIXEL + SUBPIXEL // 2
+        inside = np.ones(t.size, bool)
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            ax, ay, bx, by = x[t, a], y[t, a], x[t, b], y[t, b]
+            dx, dy = bx - ax, by - ay
+            e = dx * (py - ay) - dy * (px - ax)
+            inside &= (e > 0) | ((e == 0) & ((dx > 0) | ((dx == 0) & (dy < 0))))
+        yield t[inside], i[inside], j[inside]
+
+
+def raster_reference(uvs: np.ndarray, faces: np.ndarray, width: int, height: int) -> np.ndarray:
+    """(H, W) int32 triangle id + 1 per texel, 0 = empty, row 0 = top (largest v).
+
+    Exact twin of kernels/raster.cl: same snapping, tie rule and
+    highest-index-wins rule for overlaps."""
+    fx = fixed_triangles(uvs, faces, width, height)
+    ids = np.zeros((height, width), np.int32)
+    for t, i, j in _candidates(fx, width, height):
+        np.maximum.at(ids, (height - 1 - j, i), (t + 1).astype(np.int32))
+    return ids
+
+
+def raster_coverage_count(uvs: np.ndarray, faces: np.ndarray, width: int, height: int):
+    """(H, W) int32 how many UV triangles contain each texel centre (overlap check)."""
+    fx = fixed_triangles(uvs, faces, width, height)
+    count = np.zeros((height, width), np.int32)
+    for _t, i, j in _candidates(fx, width, height):
+        np.add.at(count, (height - 1 - j, i), 1)
+    return count
+
+
+# --------------------------------------------------------------- shade ---
+def barycentrics(uvs, faces, tri: np.ndarray, x: np.ndarray, y: np.ndarray, width, height):
+    """(N, 3) float64 barycentrics of texel-space points (x, y) in UV triangles `tri`
+    (unclamped: gutter texels lie outside their triangle)."""
+    xy = texel_coords(uvs, width, height)[faces[tri]]  # (N, 3, 2)
+    e1 = xy[:, 1] - xy[:, 0]
+    e2 = xy[:, 2] - xy[:, 0]
+    d = np.stack([x, y], axis=1) - xy[:, 0]
+    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        b1 = (d[:, 0] * e2[:, 1] - d[:, 1] * e2[:, 0]) / det
+        b2 = (e1[:, 0] * d[:, 1] - e1[:, 1] * d[:, 0]) / det
+    b = np.stack([1.0 - b1 - b2, b1, b2], axis=1)
+    b[~np.isfinite(b).all(axis=1)] = 1.0 / 3.0  # zero-area UV triangle: its centroid
+    return b
+
+
+def clamp_barycentrics(b: np.ndarray) -> np.ndarray:
+    """Nearest-ish point of the triangle: negative weights to 0, renormalized."""
+    c = np.maximum(b, 0.0)
+    return c / c.sum(axis=1, keepdims=True)
+
+
+def shade_reference(uvmesh, ext_ids: np.ndarray, params, outputs=("color",)) -> dict:
+    """Float64 twin of kernels/brick.cl (AA none).
+
+    uvmesh: positions (V,3), normals (V,3), uvs (V,2), faces (F,3).
+    ext_ids: (H, W) int32, > 0 covered (triangle + 1), < 0 gutter, 0 nothing.
+    Returns {"color": (H, W, 4) float64, "light": (H, W), "position": (H, W, 3),
+    "normal": (H, W, 3)} (those asked for), zero where ext_ids == 0.
+    """
+    height, width = ext_ids.shape
+    rows, cols = np.nonzero(ext_ids)
+    ids = ext_ids[rows, cols]
+    tri = np.abs(ids) - 1
+    x = cols + 0.5
+    y = (height - 1 - rows) + 0.5
+    b = barycentrics(uvmesh.uvs, uvmesh.faces, tri, x, y, width, height)
+    f = uvmesh.faces[tri]
+    pos = np.einsum("nk,nki->ni", b, uvmesh.positions[f])
+    bc = clamp_barycentrics(b)
+    mask = brick_mask(pos[:, :2], params.brick_size, params.brick_pct)
+    brick = np.asarray(params.brick_color, np.float64)
+    mortar = np.asarray(params.mortar_color, np.float64)
+    albedo = mortar + (brick - mortar) * mask[:, None]
+    if params.lighting == "vertex":
+        vi = vertex_light_reference(uvmesh.positions, uvmesh.normals, params)
+        light = np.einsum("nk,nk->n", bc, vi[f])
+    elif params.lighting == "texel":
+        n = np.einsum("nk,nki->ni", bc, uvmesh.normals[f])
+        ec, en = eye_space(pos, n, params)
+        light = light_intensity(ec, en, params)
+    else:
+        light = np.ones(tri.size)
+    out = {}
+    color = np.zeros((height, width, 4))
+    color[rows, cols, :3] = albedo * light[:, None]
+    color[rows, cols, 3] = (ids > 0).astype(np.float64)
+    out["color"] = color
+    if "light" in outputs:
+        out["light"] = np.zeros((height, width))
+        out["light"][rows, cols] = light
+    if "position" in outputs:
+        out["position"] = np.zeros((height, width, 3))
+        out["position"][rows, cols] = pos
+    if "normal" in outputs:
+        out["normal"] = np.zeros((height, width, 3))
+        out["normal"][rows, cols] = safe_normalize(
+            np.einsum("nk,nki->ni", bc, uvmesh.normals[f])
+        )
+    return out

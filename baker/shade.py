@@ -1,0 +1,194 @@
+"""Brick + lighting on the OpenCL device (kernels/brick.cl, -D variants).
+
+The host prepares one record per triangle in float64 (``triangle_setup``):
+affine maps from a texel's integer offset to its barycentrics, modeling
+position and eye position.  Positions are taken relative to a per-triangle
+pattern-cell origin that is a whole number of pattern periods (BrickSize.x
+in x, 2*BrickSize.y in y, so the row parity is kept), which leaves the
+kernel small numbers to work on wherever the object sits.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .texel import texel_coords
+
+TRI_STRIDE = 48
+T_Q0, T_QI, T_QJ, T_E0, T_EI, T_EJ = 0, 3, 6, 9, 12, 15
+T_B1, T_B2, T_EN, T_VI, T_ORIGIN, T_MN = 18, 21, 24, 33, 36, 39
+P_COUNT = 16
+
+LIGHTING_CODE = {"none": 0, "vertex": 1, "texel": 2}
+
+
+def param_vector(params, dtype) -> np.ndarray:
+    """(P_COUNT,) shading constants in the layout of kernels/baker.h."""
+    p = np.zeros(P_COUNT, dtype=np.float64)
+    p[0:3] = params.brick_color
+    p[3:6] = params.mortar_color
+    p[6:8] = params.brick_size
+    p[8:10] = params.brick_pct
+    p[10:13] = params.light_position
+    p[13] = params.specular
+    p[14] = params.shininess
+    return p.astype(dtype)
+
+
+def cell_origins(points: np.ndarray, brick_size) -> np.ndarray:
+    """(N, 3) float64 whole-period pattern origins near (N, 3) points."""
+    bx, by = float(brick_size[0]), float(brick_size[1])
+    o = np.zeros_like(points)
+    o[:, 0] = np.round(points[:, 0] / bx) * bx
+    o[:, 1] = np.round(points[:, 1] / (2 * by)) * (2 * by)
+    return o
+
+
+def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=None):
+    """Per-triangle records for the shade kernel, computed in float64.
+
+    Returns tri (F, TRI_STRIDE) float64 (layout in kernels/baker.h) and
+    anchor (F, 2) int32: the texel (i, j) each triangle's maps start from.
+    vertex_intensity: (V,) LightIntensity per vertex, for vertex lighting.
+    """
+    faces = uvmesh.faces
+    n = faces.shape[0]
+    xy = texel_coords(uvmesh.uvs, width, height)[faces]  # (F, 3, 2)
+    p = uvmesh.positions[faces]  # (F, 3, 3)
+    anchor = np.floor(xy[:, 0]).astype(np.int64)
+    centre = anchor + 0.5
+    e1 = xy[:, 1] - xy[:, 0]
+    e2 = xy[:, 2] - xy[:, 0]
+    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    ok = np.abs(det) > 0
+    inv = np.zeros((n, 2, 2))
+    safe = np.where(ok, det, 1.0)
+    inv[:, 0, 0] = e2[:, 1] / safe
+    inv[:, 0, 1] = -e2[:, 0] / safe
+    inv[:, 1, 0] = -e1[:, 1] / safe
+    inv[:, 1, 1] = e1[:, 0] / safe
+    inv[~ok] = 0.0
+    c0 = np.einsum("fab,fb->fa", inv, centre - xy[:, 0])  # (F, 2) b1, b2 at the anchor
+    c0[~ok] = 1.0 / 3.0
+    d = np.stack([p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]], axis=2)  # (F, 3, 2)
+    at_anchor = p[:, 0] + np.einsum("fia,fa->fi", d, c0)
+    qi = np.einsum("fia,fa->fi", d, inv[:, :, 0])
+    qj = np.einsum("fia,fa->fi", d, inv[:, :, 1])
+    origin = cell_origins(p[:, 0], params.brick_size)
+    m = params.modelview_matrix
+    nm = params.normal_matrix
+    tri = np.zeros((n, TRI_STRIDE))
+    tri[:, T_Q0:T_Q0 + 3] = (p[:, 0] - origin) + np.einsum("fia,fa->fi", d, c0)
+    tri[:, T_QI:T_QI + 3] = qi
+    tri[:, T_QJ:T_QJ + 3] = qj
+    tri[:, T_E0:T_E0 + 3] = at_anchor @ m[:3, :3].T + m[:3, 3]
+    tri[:, T_EI:T_EI + 3] = qi @ m[:3, :3].T
+    tri[:, T_EJ:T_EJ + 3] = qj @ m[:3, :3].T
+    tri[:, T_B1] = c0[:, 0]
+    tri[:, T_B1 + 1] = inv[:, 0, 0]
+    tri[:, T_B1 + 2] = inv[:, 0, 1]
+    tri[:, T_B2] = c0[:, 1]
+    tri[:, T_B2 + 1] = inv[:, 1, 0]
+    tri[:, T_B2 + 2] = inv[:, 1, 1]
+    normals = uvmesh.normals[faces]  # (F, 3, 3)
+    tri[:, T_EN:T_EN + 9] = (normals @ nm.T).reshape(n, 9)
+    if vertex_intensity is not None:
+        tri[:, T_VI:T_VI + 3] = np.asarray(vertex_intensity, np.float64)[faces]
+    tri[:, T_ORIGIN:T_ORIGIN + 3] = origin
+    tri[:, T_MN:T_MN + 9] = normals.reshape(n, 9)
+    return tri, anchor.astype(np.int32)
+
+
+def shade_defines(params, outputs) -> dict:
+    d: dict[str, object] = {"LIGHTING": LIGHTING_CODE[params.lighting]}
+    if params.specular == 0:
+        d["NO_SPECULAR"] = True
+    if params.precision == "fp64":
+        d["BAKER_FP64"] = True
+    for name in ("light", "position", "normal"):
+        if name in outputs:
+            d[f"OUT_{name.upper()}"] = True
+    return d
+
+
+class Shader:
+    """Per-atlas shading state on the device; shades tiles of an ext-id buffer."""
+
+    def __init__(self, device, uvmesh, width: int, height: int, params, outputs=("color",)):
+        cl = device.cl
+        self.device = device
+        self.params = params
+        self.width, self.height = width, height
+        self.outputs = tuple(outputs)
+        self.real = np.float64 if params.precision == "fp64" else np.float32
+        if params.precision == "fp64" and not device.has_fp64:
+            from .errors import BakeInputError
+
+            raise BakeInputError(f"--precision fp64: device {device.name} has no double support")
+        self.defines = shade_defines(params, self.outputs)
+        self.pvec = param_vector(params, self.real)
+        mf = cl.mem_flags
+        ctx = device.context
+        self.p_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=self.pvec)
+        vi = None
+        if params.lighting == "vertex":
+            vi = self.vertex_light(uvmesh.positions, uvmesh.normals)
+        tri, anchor = triangle_setup(uvmesh, width, height, params, vi)
+        self.n_tris = tri.shape[0]
+        # (an empty mesh still needs non-empty buffers: OpenCL has no 0-byte buffer)
+        tri = np.ascontiguousarray(tri if self.n_tris else np.zeros((1, TRI_STRIDE)), self.real)
+        anchor = anchor if self.n_tris else np.zeros((1, 2), np.int32)
+        self.tri_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=tri)
+        self.anchor_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=anchor)
+        self.kernel = device.kernel("brick.cl", "shade", self.defines)
+
+    def vertex_light(self, positions: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """(V,) LightIntensity at each vertex, by the vertex_light kernel.
+        Eye-space inputs are computed here in float64 (large coordinates)."""
+        cl = self.device.cl
+        m = self.params.modelview_matrix
+        ec = np.ascontiguousarray(positions @ m[:3, :3].T + m[:3, 3], self.real)
+        en = np.ascontiguousarray(normals @ self.params.normal_matrix.T, self.real)
+        nv = ec.shape[0]
+        out = np.zeros(nv, self.real)
+        mf = cl.mem_flags
+        ctx = self.device.context
+        k = self.device.kernel("brick.cl", "vertex_light", self.defines)
+        ec_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=ec)
+        en_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=en)
+        out_buf = cl.Buffer(ctx, mf.WRITE_ONLY, out.nbytes)
+        k(self.device.queue, (nv,), None, ec_buf, en_buf, np.int32(nv), self.p_buf, out_buf)
+        cl.enqueue_copy(self.device.queue, out, out_buf)
+        return out
+
+    def tile(self, ext_ids: np.ndarray, x0: int = 0, r0: int = 0) -> dict:
+        """Shade a tile. ext_ids (th, tw) int32 (see kernels/brick.cl).
+
+        Returns {"color": (th, tw, 4) float32 display RGB + coverage, and
+        "light" (th, tw), "position"/"normal" (th, tw, 3) float32 if asked},
+        zero where ext_ids == 0."""
+        cl = self.device.cl
+        th, tw = ext_ids.shape
+        ctx, q = self.device.context, self.device.queue
+        mf = cl.mem_flags
+        ids = np.ascontiguousarray(ext_ids, np.int32)
+        id_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=ids)
+        shapes = {"color": (th, tw, 4), "light": (th, tw), "position": (th, tw, 3),
+                  "normal": (th, tw, 3)}
+        host = {k: np.zeros(s, np.float32) for k, s in shapes.items()
+                if k == "color" or k in self.outputs}
+        bufs = {}
+        for k in shapes:
+            if k in host:
+                bufs[k] = cl.Buffer(ctx, mf.READ_WRITE | mf.COPY_HOST_PTR, hostbuf=host[k])
+            else:
+                bufs[k] = cl.Buffer(ctx, mf.READ_WRITE, 16)  # unused by this variant
+        self.kernel(
+            q, (tw, th), None,
+            id_buf, np.int32(self.height), np.int32(x0), np.int32(r0), np.int32(tw),
+            np.int32(th), self.tri_buf, self.anchor_buf, np.int32(self.n_tris), self.p_buf,
+            bufs["color"], bufs["light"], bufs["position"], bufs["normal"],
+        )
+        for k, arr in host.items():
+            cl.enqueue_copy(q, arr, bufs[k])
+        return host

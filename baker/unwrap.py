@@ -1,0 +1,176 @@
+"""UV atlas: keep the file's UVs or unwrap with xatlas (in a subprocess).
+
+xatlas-python normalizes u by the atlas width and v by its height, so a
+non-square atlas is rescaled here onto the output's W x H with one uniform
+texel density (square texels), never stretched.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import BakeInputError
+from .mesh import MeshData
+
+
+@dataclass
+class UVMesh:
+    """The mesh as baked: vertices split along UV seams.
+
+    positions: (V, 3) float64 modeling coordinates
+    normals:   (V, 3) float64 unit normals (the ones the lighting uses)
+    uvs:       (V, 2) float64 in [0, 1], OBJ convention (v = 0 at the image bottom)
+    faces:     (F, 3) int64
+    vmapping:  (V,) int64 index of each vertex in the loaded mesh
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    uvs: np.ndarray
+    faces: np.ndarray
+    vmapping: np.ndarray
+    source: str  # "file" or "xatlas"
+    charts: int = 0
+
+
+def uv_problem(uvs: np.ndarray, faces: np.ndarray, width: int, height: int) -> str | None:
+    """Why these UVs cannot be baked as they are, or None if they can.
+
+    uvs (V, 2) float64, faces (F, 3) int64.  Checked: inside [0, 1], some UV
+    area, and no two triangles covering one texel centre (at up to 1024^2).
+    """
+    from .reference import raster_coverage_count
+
+    used = uvs[np.unique(faces)]
+    eps = 1e-6
+    if used.min() < -eps or used.max() > 1 + eps:
+        return "UVs lie outside [0, 1] (tiled or unnormalized)"
+    t = uvs[faces]
+    area = np.abs(
+        (t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
+        - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0])
+    )
+    if not (area > 0).any():
+        return "every UV triangle has zero area"
+    scale = min(1.0, 1024 / max(width, height))
+    w, h = max(1, int(width * scale)), max(1, int(height * scale))
+    count = raster_coverage_count(uvs, faces, w, h)
+    overlapped = int((count > 1).sum())
+    if overlapped > 0:
+        return f"UV triangles overlap ({overlapped} texels at {w}x{h} covered twice)"
+    return None
+
+
+def keep_uvs(mesh: MeshData) -> UVMesh:
+    return UVMesh(
+        positions=mesh.positions,
+        normals=mesh.normals,
+        uvs=np.clip(mesh.uvs, 0.0, 1.0),
+        faces=mesh.faces,
+        vmapping=np.arange(mesh.positions.shape[0], dtype=np.int64),
+        source="file",
+    )
+
+
+def choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int, timeout: float,
+               notes: list[str]) -> UVMesh:
+    """Apply --uv auto|keep|unwrap."""
+    if mode == "keep":
+        if mesh.uvs is None:
+            raise BakeInputError(
+                f"{mesh.source} has no UVs to keep: use --uv auto or --uv unwrap"
+            )
+        problem = uv_problem(mesh.uvs, mesh.faces, width, height)
+        if problem and "overlap" not in problem:
+            raise BakeInputError(f"--uv keep: {problem}; use --uv unwrap")
+        if problem:
+            notes.append(f"--uv keep: {problem}; overlapping texels go to the last triangle")
+        return keep_uvs(mesh)
+    if mode == "auto" and mesh.uvs is not None:
+        problem = uv_problem(mesh.uvs, mesh.faces, width, height)
+        if problem is None:
+            return keep_uvs(mesh)
+        notes.append(f"the file's UVs are not usable ({problem}); unwrapping with xatlas")
+    return unwrap(mesh, width, height, margin, timeout, notes)
+
+
+# Fallbacks tried in order when an unwrap crashes or times out.
+ATTEMPTS = (
+    {},
+    {"block_align": True},
+    {"max_iterations": 4, "block_align": True},
+)
+
+
+def _run_worker(arrays: dict, options: dict, timeout: float) -> dict:
+    with tempfile.TemporaryDirectory(prefix="baker-unwrap-") as tmp:
+        src, dst = os.path.join(tmp, "in.npz"), os.path.join(tmp, "out.npz")
+        np.savez(src, **arrays, **{f"opt_{k}": v for k, v in options.items()})
+        env = dict(os.environ)
+        pkg_root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        env["PYTHONPATH"] = pkg_root + os.pathsep + env.get("PYTHONPATH", "")
+        proc = subprocess.run(
+            [sys.executable, "-m", "baker._unwrap_worker", src, dst],
+            capture_output=True,
+            timeout=timeout,
+            env=env,
+        )
+        if proc.returncode != 0:
+            tail = proc.stderr.decode(errors="replace").strip().splitlines()[-1:] or [""]
+            raise RuntimeError(f"xatlas exited with status {proc.returncode} {tail[0][:200]}")
+        with np.load(dst) as data:
+            return {k: data[k] for k in data.files}
+
+
+def unwrap(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
+           notes: list[str]) -> UVMesh:
+    """xatlas unwrap packed for a W x H texture with >= margin texels between charts."""
+    arrays = {
+        "positions": mesh.positions.astype(np.float32),
+        "faces": mesh.faces.astype(np.uint32),
+        "normals": mesh.normals.astype(np.float32),
+    }
+    failures = []
+    result = None
+    for attempt in ATTEMPTS:
+        options = {"padding": max(1, margin), "width": width, "height": height, **attempt}
+        try:
+            result = _run_worker(arrays, options, timeout)
+            break
+        except subprocess.TimeoutExpired:
+            failures.append(f"timed out after {timeout:g} s")
+        except RuntimeError as exc:
+            failures.append(str(exc))
+        result = None
+    if result is None:
+        raise BakeInputError(
+            f"xatlas could not unwrap {mesh.source} ({'; '.join(failures)}); "
+            "supply UVs and use --uv keep, or simplify the mesh"
+        )
+    if failures:
+        notes.append(f"xatlas needed a fallback after: {'; '.join(failures)}")
+    aw, ah = int(result["width"]), int(result["height"])
+    # uniform scale (square texels); 1.0 unless the atlas never fit above
+    scale = min(width / aw, height / ah, 1.0)
+    if scale < 1.0:
+        notes.append(f"the atlas did not fit {width}x{height}; gutter padding shrank by {scale:.2f}")
+    uv = result["uvs"].astype(np.float64)
+    uvs = np.empty_like(uv)
+    uvs[:, 0] = uv[:, 0] * aw * scale / width
+    uvs[:, 1] = uv[:, 1] * ah * scale / height
+    vmap = result["vmapping"].astype(np.int64)
+    return UVMesh(
+        positions=mesh.positions[vmap],
+        normals=mesh.normals[vmap],
+        uvs=np.clip(uvs, 0.0, 1.0),
+        faces=result["faces"].astype(np.int64).reshape(-1, 3),
+        vmapping=vmap,
+        source="xatlas",
+        charts=int(result["chart_count"]),
+    )

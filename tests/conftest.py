@@ -1,0 +1,82 @@
+"""Shared fixtures: the OpenCL device, generated meshes, image comparison.
+
+Image comparison rule (one rule for every image test): a texel passes when
+its display value is within 1/255 of the reference in every channel; a test
+passes when at least 99.9 % of the compared texels pass.  Texels within a
+small distance of a brick/mortar edge are excluded from comparisons where
+a sample point's side of the edge is decided by rounding (stated per test).
+On failure the result, reference and difference images are written under
+tests/_failures/.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+MESHES = os.path.join(ROOT, "meshes")
+SHARED_MESHES = os.path.join(os.path.dirname(ROOT), "shared", "meshes")
+FAILURES = os.path.join(ROOT, "tests", "_failures")
+TOL = 1.0 / 255.0
+PASS_FRACTION = 0.999
+
+
+@pytest.fixture(scope="session")
+def device():
+    from baker.device import get_device
+
+    return get_device(None)
+
+
+def plane_mesh(n: int = 4, size: float = 2.0, uv_transform=None, z: float = 0.0):
+    """A flat n x n grid in z = `z` facing +z, with UVs = affine image of xy.
+
+    uv_transform: (2, 3) affine map from (x, y, 1) to (u, v); default maps
+    [-size/2, size/2]^2 onto [0.05, 0.95]^2."""
+    from scripts_meshes import plane
+
+    pos, nrm, faces = plane(n, size)
+    pos[:, 2] = z
+    if uv_transform is None:
+        s = 0.9 / size
+        uv_transform = np.array([[s, 0, 0.5], [0, s, 0.5]])
+    uv = np.c_[pos[:, :2], np.ones(len(pos))] @ np.asarray(uv_transform).T
+    return pos, nrm, faces, uv
+
+
+def save_failure(name: str, result: np.ndarray, reference: np.ndarray) -> str:
+    """Write result / reference / |difference| PNGs for a failed image test."""
+    import OpenImageIO as oiio
+
+    os.makedirs(FAILURES, exist_ok=True)
+    diff = np.abs(result.astype(np.float64) - reference.astype(np.float64))
+    diff = diff / max(diff.max(), 1e-12)
+    for tag, img in (("result", result), ("reference", reference), ("diff", diff)):
+        img = np.clip(np.asarray(img, np.float64), 0, 1)
+        img = img[..., None] if img.ndim == 2 else img
+        out = oiio.ImageBuf(np.ascontiguousarray((img * 255 + 0.5).astype(np.uint8)))
+        out.write(os.path.join(FAILURES, f"{name}_{tag}.png"))
+    return FAILURES
+
+
+def assert_images_close(name, result, reference, valid=None, tol=TOL, fraction=PASS_FRACTION):
+    """The one image rule (see module docstring). result/reference (H, W, C)."""
+    result = np.asarray(result, np.float64)
+    reference = np.asarray(reference, np.float64)
+    err = np.abs(result - reference)
+    err = err.max(axis=-1) if err.ndim == 3 else err
+    if valid is None:
+        valid = np.ones(err.shape, bool)
+    ok = err[valid] <= tol + 1e-9
+    frac = ok.mean() if ok.size else 1.0
+    if frac < fraction:
+        where = save_failure(name, result, reference)
+        raise AssertionError(
+            f"{name}: only {100 * frac:.3f}% of {ok.size} texels within {tol * 255:.2f}/255 "
+            f"(need {100 * fraction:.1f}%), max error {err[valid].max() * 255:.2f}/255; "
+            f"images in {where}"
+        )
+    return frac

@@ -1,0 +1,157 @@
+"""kernels/brick.cl (shade, vertex_light) against the float64 NumPy reference.
+
+Tolerance: the kernel runs in float32.  Away from pattern edges its colour
+differs from float64 by rounding only: positions carry ~1e-7 relative error,
+and pow(x, 16) magnifies the relative error of the specular term 16-fold,
+so 2e-5 absolute in colour is a safe bound (it is ~200x tighter than one
+8-bit code value) and anything wrong in the formulas fails it by far.  The
+brick/mortar decision may flip only where the float64 position lies within
+1e-5 (in pattern-cell units) of a brick edge, where float32 cannot decide.
+"""
+
+import numpy as np
+import pytest
+from scripts_meshes import grid_faces
+
+from baker.gutter import gutter_ids
+from baker.params import make_params
+from baker.raster import rasterize
+from baker.reference import (
+    barycentrics,
+    fract,
+    shade_reference,
+    vertex_light_reference,
+)
+from baker.shade import Shader
+from baker.unwrap import UVMesh
+
+COLOR_TOL = 2e-5
+EDGE_EPS = 1e-5
+
+
+def wavy_grid(rng, n=10, offset=(0.0, 0.0)):
+    """A displaced n x n grid with jittered normals and an affine UV layout."""
+    t = np.linspace(-1, 1, n + 1)
+    x, y = np.meshgrid(t, t)
+    pos = np.stack([x.ravel() + offset[0], y.ravel() + offset[1],
+                    0.2 * rng.standard_normal(x.size)], 1)
+    nrm = np.c_[0.3 * rng.standard_normal((x.size, 2)), np.ones(x.size)]
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    uv = (np.stack([x.ravel(), y.ravel()], 1) + 1) * 0.45 + 0.05
+    faces = grid_faces(n, n, False, False)
+    return UVMesh(pos, nrm, uv, faces, np.arange(len(pos)), "test")
+
+
+def edge_distance(pos_xy, params):
+    """Distance (in cell units) of each position to the nearest brick edge."""
+    px = pos_xy[:, 0] / params.brick_size[0]
+    py = pos_xy[:, 1] / params.brick_size[1]
+    px = np.where(fract(py * 0.5) > 0.5, px + 0.5, px)
+    fx, fy = fract(px), fract(py)
+    dx = np.minimum.reduce([fx, np.abs(fx - params.brick_pct[0]), 1 - fx])
+    dy = np.minimum.reduce([fy, np.abs(fy - params.brick_pct[1]), 1 - fy])
+    # the row parity flips at fract(py / 2) = 0.5 too
+    dr = np.abs(fract(py * 0.5) - 0.5) * 2
+    return np.minimum.reduce([dx, dy, dr])
+
+
+def compare(device, uvmesh, params, res=(96, 80), outputs=("light", "position", "normal")):
+    w, h = res
+    ids = rasterize(device, uvmesh.uvs, uvmesh.faces, w, h)
+    ext = gutter_ids(ids, params.margin)
+    got = Shader(device, uvmesh, w, h, params, outputs).tile(ext)
+    ref = shade_reference(uvmesh, ext, params, outputs)
+    m = ext != 0
+    rows, cols = np.nonzero(m)
+    tri = np.abs(ext[m]) - 1
+    b = barycentrics(uvmesh.uvs, uvmesh.faces, tri, cols + 0.5, h - rows - 0.5, w, h)
+    pos = np.einsum("nk,nki->ni", b, uvmesh.positions[uvmesh.faces[tri]])
+    near_edge = edge_distance(pos[:, :2], params) < EDGE_EPS
+    err = np.abs(got["color"][m] - ref["color"][m]).max(axis=1)
+    bad = (err > COLOR_TOL) & ~near_edge
+    assert not bad.any(), f"{bad.sum()} texels off by up to {err[bad].max():.3g}"
+    assert near_edge.mean() < 0.01
+    if "light" in outputs:
+        np.testing.assert_allclose(got["light"][m], ref["light"][m], atol=COLOR_TOL)
+    if "position" in outputs:
+        np.testing.assert_allclose(got["position"][m], ref["position"][m], atol=1e-5)
+    if "normal" in outputs:
+        np.testing.assert_allclose(got["normal"][m], ref["normal"][m], atol=1e-5)
+    return got, ref, ext
+
+
+@pytest.mark.parametrize("lighting", ["vertex", "texel", "none"])
+def test_shade_matches_reference_random_inputs(device, lighting):
+    rng = np.random.default_rng({"vertex": 1, "texel": 2, "none": 3}[lighting])
+    for trial in range(3):
+        params = make_params(
+            lighting=lighting,
+            brick_size=rng.uniform(0.05, 0.5, 2),
+            brick_pct=rng.uniform(0.5, 0.95, 2),
+            brick_color=rng.uniform(0, 1, 3),
+            mortar_color=rng.uniform(0, 1, 3),
+            light_position=rng.uniform(-3, 3, 3) + [0, 0, 4],
+            specular=rng.uniform(0, 1),
+            shininess=rng.uniform(1, 64),
+            margin=4,
+        )
+        # negative coordinates and an offset grid exercise fract() below zero
+        compare(device, wavy_grid(rng, offset=rng.uniform(-3, 3, 2)), params)
+
+
+@pytest.mark.parametrize("lighting", ["vertex", "texel"])
+def test_shade_without_specular_variant(device, lighting):
+    rng = np.random.default_rng(7)
+    params = make_params(lighting=lighting, specular=0.0)
+    got, ref, ext = compare(device, wavy_grid(rng), params)
+
+
+def test_texels_exactly_on_edges_and_row_boundaries(device):
+    """Texel centres land exactly (in binary) on brick edges, mortar edges and
+    row boundaries, at negative and positive coordinates: float32 and float64
+    compute the same exact values there, so the kernel must equal the
+    reference on every texel with no edge exclusion."""
+    params = make_params(lighting="none", brick_size=(0.25, 0.125), brick_pct=(0.75, 0.5),
+                         margin=0)
+    # plane x, y in [-2, 2]; 128 texels across -> texel centres at multiples of 1/32
+    # (+1/64), uv chosen so centres hit x = k/32 exactly: shift by half a texel
+    n = 4
+    t = np.linspace(-2, 2, n + 1)
+    x, y = np.meshgrid(t, t)
+    pos = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], 1)
+    res = 128
+    # centre of texel i is at x = -2 + (i + 0.5) * 4/res - 2/res = -2 + i/32
+    uv = (np.stack([x.ravel(), y.ravel()], 1) + 2 + 2 / res) / 4
+    mesh = UVMesh(pos, np.tile([0, 0, 1.0], (len(pos), 1)), uv, grid_faces(n, n, False, False),
+                  np.arange(len(pos)), "test")
+    from baker.device import get_device
+
+    ids = rasterize(device, mesh.uvs, mesh.faces, res, res)
+    got = Shader(get_device(), mesh, res, res, params, ()).tile(ids)
+    ref = shade_reference(mesh, ids, params)
+    m = ids > 0
+    assert m.sum() > 120 * 120
+    # every brick/mortar decision identical: colours agree to float32 rounding of
+    # mix() (a flipped decision would differ by >= 0.01 with these colours)
+    np.testing.assert_allclose(got["color"][m], ref["color"][m], atol=1e-6, rtol=0)
+    mask = np.isclose(ref["color"][m][:, 1], params.brick_color[1])
+    assert 0.2 < mask.mean() < 0.8  # both bricks and mortar were exercised
+
+
+def test_vertex_light_kernel_matches_reference(device):
+    rng = np.random.default_rng(5)
+    params = make_params(lighting="vertex")
+    pos = rng.uniform(-2, 2, (500, 3))
+    nrm = rng.standard_normal((500, 3))
+    # awkward vertices: at the light (eye (0,0,4) = model (0,0,9)), a zero normal,
+    # the eye itself (model (0,0,5))
+    pos[0] = (0, 0, 9)
+    nrm[1] = 0
+    pos[2] = (0, 0, 5)
+    uvm = UVMesh(pos, nrm, np.zeros((500, 2)), np.zeros((0, 3), np.int64), np.arange(500), "t")
+    shader = Shader(device, uvm, 4, 4, params)
+    got = shader.vertex_light(pos, nrm)
+    ref = vertex_light_reference(pos, nrm, params)
+    assert np.all(np.isfinite(got))
+    np.testing.assert_allclose(got, ref, atol=COLOR_TOL)
+    assert got[0] == 0 and got[1] == 0  # no direction to the light / no normal: no light
