@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import __version__
+from .cache import GeometryLookup, open_cache
 from .errors import BakeInputError
 from .gutter import gutter_ids, push_pull
 from .mesh import MeshData, load_mesh, mesh_from_trimesh
@@ -50,6 +51,7 @@ class BakeResult:
     stages: dict = field(default_factory=dict)
     device: str = ""
     build_seconds: float = 0.0
+    cache: dict = field(default_factory=dict)
 
     def summary(self) -> dict:
         """JSON-able report (the CLI's --json)."""
@@ -60,6 +62,7 @@ class BakeResult:
             "timings": {k: round(v, 6) for k, v in self.timings.items()},
             "stages": self.stages,
             "kernel_build_seconds": round(self.build_seconds, 6),
+            "cache": self.cache,
             "device": self.device,
             "triangles": int(self.uvmesh.faces.shape[0]),
             "uv_source": self.uvmesh.source,
@@ -74,7 +77,8 @@ def default_mesh_out(out: str) -> str:
 
 
 def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
-         params: BakeParams | None = None, progress=None, **kwargs) -> BakeResult:
+         params: BakeParams | None = None, progress=None, cache: bool | None = None,
+         cache_dir: str | os.PathLike | None = None, **kwargs) -> BakeResult:
     """Bake the brick shader into a texture.
 
     mesh: a path, a trimesh.Trimesh/Scene, or a MeshData.
@@ -82,6 +86,9 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     mesh_out: UV mesh path (.obj or .glb); default ``<out stem>.obj`` when out
     is given; pass "" for none.  Other keywords: BakeParams fields (validated),
     or pass ``params``.
+    cache, cache_dir: the geometry cache (baker/cache.py).  By default the
+    Python API caches only when given a ``cache_dir``; ``cache=True`` uses
+    the default folder, ``cache=False`` never caches (the CLI caches by default).
     """
     if params is None:
         params = make_params(**kwargs)
@@ -102,34 +109,45 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     device = get_device(params.device)
     build0 = device.build_seconds
 
-    t0 = time.perf_counter()
-    if isinstance(mesh, MeshData):
-        md = mesh
-    elif isinstance(mesh, str | os.PathLike):
-        md = load_mesh(mesh)
-    else:
-        md = mesh_from_trimesh(mesh)
-    notes += md.warnings
-    timings["load"] = time.perf_counter() - t0
-    stages["load"] = "ran"
-
-    t0 = time.perf_counter()
     w, h = params.width, params.height
-    uvmesh = choose_uvs(md, params.uv, w, h, params.margin, params.unwrap_timeout, notes)
-    timings["unwrap"] = time.perf_counter() - t0
-    stages["unwrap"] = "ran" if uvmesh.source == "xatlas" else "kept file UVs"
+    geo_cache = GeometryLookup(open_cache(cache, cache_dir), params)
+    cached = geo_cache.lookup(mesh, timings)
+    if cached is not None:
+        uvmesh, ext, ids = cached.uvmesh, cached.ext, cached.ids
+        notes += cached.notes
+        stages.update(load="cached", unwrap="cached", raster="cached")
+        t_gutter = 0.0
+    else:
+        n_notes = len(notes)
+        t0 = time.perf_counter()
+        if isinstance(mesh, MeshData):
+            md = mesh
+        elif isinstance(mesh, str | os.PathLike):
+            md = load_mesh(mesh)
+        else:
+            md = mesh_from_trimesh(mesh)
+        notes += md.warnings
+        timings["load"] = time.perf_counter() - t0
+        stages["load"] = "ran"
 
-    from .raster import rasterize
+        t0 = time.perf_counter()
+        uvmesh = choose_uvs(md, params.uv, w, h, params.margin, params.unwrap_timeout, notes)
+        timings["unwrap"] = time.perf_counter() - t0
+        stages["unwrap"] = "ran" if uvmesh.source == "xatlas" else "kept file UVs"
+
+        from .raster import rasterize
+
+        t0 = time.perf_counter()
+        ids = rasterize(device, uvmesh.uvs, uvmesh.faces, w, h)
+        timings["raster"] = time.perf_counter() - t0
+        stages["raster"] = "ran"
+
+        t0 = time.perf_counter()
+        ext = gutter_ids(ids, params.margin)
+        t_gutter = time.perf_counter() - t0
+        geo_cache.store(uvmesh, ext, notes[n_notes:], timings)
+
     from .shade import Shader
-
-    t0 = time.perf_counter()
-    ids = rasterize(device, uvmesh.uvs, uvmesh.faces, w, h)
-    timings["raster"] = time.perf_counter() - t0
-    stages["raster"] = "ran"
-
-    t0 = time.perf_counter()
-    ext = gutter_ids(ids, params.margin)
-    t_gutter = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     extra = tuple(o for o in params.outputs if o in ("light", "position", "normal"))
@@ -149,13 +167,17 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     for name in extra:
         aovs[name] = shaded[name]
     timings["gutter"] = t_gutter + time.perf_counter() - t0
-    stages["gutter"] = "ran"
+    stages["gutter"] = "ran (fill only; gutter ids cached)" if cached is not None else "ran"
+    stages["cache"] = geo_cache.status
 
     result = BakeResult(
         color=color, mask=color[..., 3].copy(), aovs=aovs, ids=ids, uvmesh=uvmesh,
         params=params, timings=timings, warnings=notes, stages=stages, device=device.name,
     )
     result.build_seconds = device.build_seconds - build0
+    result.cache = geo_cache.report()
+    if geo_cache.error:
+        notes.append(geo_cache.error)
 
     t0 = time.perf_counter()
     if out is not None:
@@ -176,5 +198,5 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     else:
         stages["write"] = "skipped (no output path)"
     timings["write"] = time.perf_counter() - t0
-    timings["total"] = sum(timings[k] for k in STAGES)
+    timings["total"] = sum(timings[k] for k in STAGES) + timings.get("cache", 0.0)
     return result

@@ -63,9 +63,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="PNG/TIFF: store coverage as alpha (Blender multiplies by it)")
     p.add_argument("--raw", action="store_true",
                    help="EXR: store display values instead of scene-linear")
+    add_cache_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress or warnings")
     return p
+
+
+def add_cache_arguments(p: argparse.ArgumentParser) -> None:
+    """--cache-dir / --no-cache (shared with `bake batch`)."""
+    p.add_argument("--cache-dir",
+                   help="geometry cache folder (default $BAKER_CACHE_DIR, else "
+                   "$XDG_CACHE_HOME/brick-baker or ~/.cache/brick-baker)")
+    p.add_argument("--no-cache", action="store_true",
+                   help="neither read nor write the geometry cache")
 
 
 def run_bake(argv: list[str]) -> int:
@@ -80,7 +90,8 @@ def run_bake(argv: list[str]) -> int:
                   "alpha", "raw")
     }
     mesh_out = "" if args.no_mesh_out else args.mesh_out
-    result = bake(args.mesh, args.out, mesh_out=mesh_out, **params)
+    result = bake(args.mesh, args.out, mesh_out=mesh_out, cache=not args.no_cache,
+                  cache_dir=args.cache_dir, **params)
     if not args.quiet:
         for w in result.warnings:
             print(f"bake: warning: {w}", file=sys.stderr)

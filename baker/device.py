@@ -2,11 +2,22 @@
 
 Programs are specialized with -D options (lighting mode, specular, outputs,
 precision, ...) and cached per process in :class:`Device`; compiled
-binaries persist across processes in pyopencl's on-disk cache.
+binaries persist across processes in the ICD's own cache (PoCL's kcache,
+``$POCL_CACHE_DIR``, for which pyopencl skips its cache) or else in
+pyopencl's on-disk cache, kept under ``<cache dir>/pyopencl``.
+
+Several processes sharing one cache folder (``bake batch --jobs N``, a Dask
+cluster) race when they build the same program at once (PoCL issues #430,
+#1480), and pyopencl's cache lock is a plain file that a killed process
+leaves behind (the next build then waits a minute and fails).  So every
+build here runs under an ``fcntl.flock`` on ``<cache dir>/kernel-build.lock``:
+the kernel drops that lock when its holder dies, even by SIGKILL, and a
+pyopencl lock file found while holding it can only be stale, so it is removed.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import threading
 import time
@@ -76,6 +87,33 @@ def pick_device(spec: str | None):
     return devices[0][2]
 
 
+@contextlib.contextmanager
+def build_lock():
+    """Hold the inter-process program-build lock; yields the folder for
+    pyopencl's binary cache (None: pyopencl's default, when the cache folder
+    cannot be written or the platform has no fcntl)."""
+    from .cache import default_cache_dir
+
+    root = default_cache_dir()
+    try:
+        import fcntl
+
+        os.makedirs(root, exist_ok=True)
+        fd = os.open(os.path.join(root, "kernel-build.lock"), os.O_RDWR | os.O_CREAT, 0o644)
+    except (ImportError, OSError):
+        yield None
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        binary_dir = os.path.join(root, "pyopencl")
+        with contextlib.suppress(OSError):
+            os.makedirs(binary_dir, exist_ok=True)
+            os.unlink(os.path.join(binary_dir, "lock"))  # stale: see module docstring
+        yield binary_dir
+    finally:
+        os.close(fd)  # releases the flock
+
+
 class Device:
     """One OpenCL context + in-order queue, and the programs built on it.
 
@@ -108,12 +146,15 @@ class Device:
                 for k, v in defines.items():
                     options.append(f"-D{k}" if v is True else f"-D{k}={v}")
                 t0 = time.perf_counter()
-                try:
-                    prog = self.cl.Program(self.context, kernel_source(filename)).build(
-                        options=options
-                    )
-                except self.cl.RuntimeError as exc:
-                    raise RuntimeError(f"building {filename} {options} failed: {exc}") from exc
+                with build_lock() as binary_dir:
+                    try:
+                        prog = self.cl.Program(self.context, kernel_source(filename)).build(
+                            options=options, cache_dir=binary_dir
+                        )
+                    except self.cl.RuntimeError as exc:
+                        raise RuntimeError(
+                            f"building {filename} {options} failed: {exc}"
+                        ) from exc
                 self.build_seconds += time.perf_counter() - t0
                 self.builds += 1
                 self._programs[key] = prog

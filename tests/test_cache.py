@@ -1,0 +1,241 @@
+"""The geometry cache (baker/cache.py) and the stages report.
+
+Meshes are small grids with their own UVs (--uv keep, so no xatlas run) or
+one tiny unwrap; textures are 64-96 texels a side.
+"""
+
+import json
+import os
+import threading
+
+import numpy as np
+import pytest
+from scripts_meshes import grid_faces
+
+import baker
+from baker.cache import (
+    Geometry,
+    GeometryCache,
+    default_cache_dir,
+    file_digest,
+    geometry_key,
+    open_cache,
+)
+from baker.cli import main as cli_main
+from baker.params import make_params
+
+RES = 64
+
+
+def write_grid_obj(path, n=4, scale=1.0, dz=0.0):
+    """An n x n bumpy grid in [-1, 1]^2 * scale with UVs in [0.05, 0.95]^2."""
+    t = np.linspace(-1, 1, n + 1)
+    x, y = np.meshgrid(t, t)
+    z = 0.1 * np.sin(3 * x) * np.cos(2 * y) + dz
+    pos = np.stack([x.ravel() * scale, y.ravel() * scale, z.ravel()], 1)
+    uv = (np.stack([x.ravel(), y.ravel()], 1) + 1) * 0.45 + 0.05
+    faces = grid_faces(n, n, False, False) + 1
+    with open(path, "w") as fh:
+        fh.write("".join(f"v {a:.9f} {b:.9f} {c:.9f}\n" for a, b, c in pos))
+        fh.write("".join(f"vt {a:.9f} {b:.9f}\n" for a, b in uv))
+        fh.write("".join("vn 0 0 1\n" for _ in pos))
+        fh.write("".join(f"f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}\n" for a, b, c in faces))
+    return str(path)
+
+
+@pytest.fixture
+def grid(tmp_path):
+    return write_grid_obj(tmp_path / "grid.obj")
+
+
+def entries(cache_dir):
+    folder = os.path.join(cache_dir, "geometry")
+    return sorted(os.listdir(folder)) if os.path.isdir(folder) else []
+
+
+def test_warm_bake_skips_geometry_and_matches_cold(grid, tmp_path):
+    cdir = str(tmp_path / "cache")
+    cold = baker.bake(grid, resolution=RES, uv="keep", cache_dir=cdir)
+    assert cold.stages["load"] == "ran" and cold.stages["raster"] == "ran"
+    assert cold.cache["hit"] is False and cold.cache["stored"] is True
+    assert len(entries(cdir)) == 1
+    # new brick, colour and light parameters: geometry comes from the cache
+    kw = dict(resolution=RES, uv="keep", brick_color="0.2,0.5,0.9", light_position="1,2,3",
+              brick_size="0.2,0.1")
+    warm = baker.bake(grid, cache_dir=cdir, **kw)
+    for stage in ("load", "unwrap", "raster"):
+        assert warm.stages[stage] == "cached"
+    assert warm.cache["hit"] is True and warm.cache["stored"] is False
+    assert warm.timings["load"] == warm.timings["unwrap"] == warm.timings["raster"] == 0.0
+    # the cached bake is the bake: identical to one that computes everything
+    fresh = baker.bake(grid, cache=False, **kw)
+    assert fresh.cache == {"enabled": False} and fresh.stages["cache"] == "disabled"
+    np.testing.assert_array_equal(warm.ids, fresh.ids)
+    np.testing.assert_array_equal(warm.color, fresh.color)
+    np.testing.assert_array_equal(warm.uvmesh.uvs, fresh.uvmesh.uvs)
+    assert not np.array_equal(warm.color, cold.color)  # the new parameters did apply
+
+
+def test_key_follows_content_resolution_and_margin(grid, tmp_path):
+    p = make_params(resolution=RES, uv="keep")
+    digest = "file:" + file_digest(grid)
+    base = geometry_key(digest, p)
+    assert geometry_key(digest, make_params(resolution=RES, uv="keep", brick_color="0,0,1",
+                                            lighting="texel", specular=0)) == base
+    for changed in (make_params(resolution=RES * 2, uv="keep"),
+                    make_params(resolution=f"{RES}x{RES // 2}", uv="keep"),
+                    make_params(resolution=RES, uv="keep", margin=3),
+                    make_params(resolution=RES, uv="unwrap")):
+        assert geometry_key(digest, changed) != base
+    # same bytes elsewhere: same key; one changed byte: another key
+    copy = tmp_path / "copy.obj"
+    copy.write_bytes(open(grid, "rb").read())
+    assert file_digest(copy) == file_digest(grid)
+    other = write_grid_obj(tmp_path / "other.obj", dz=0.25)
+    assert file_digest(other) != file_digest(grid)
+
+
+def test_corrupt_entry_is_ignored_and_rebuilt(grid, tmp_path):
+    cdir = str(tmp_path / "cache")
+    ref = baker.bake(grid, resolution=RES, uv="keep", cache_dir=cdir)
+    (name,) = entries(cdir)
+    path = os.path.join(cdir, "geometry", name)
+    size = os.path.getsize(path)
+    for damage in ("truncate", "flip", "garbage"):
+        data = bytearray(open(path, "rb").read())
+        if damage == "truncate":
+            data = data[: len(data) // 2]
+        elif damage == "flip":  # inside the ext ids: only the zip CRC can tell
+            data[len(data) - 2000] ^= 0xFF
+        else:
+            data = b"not an npz at all"
+        open(path, "wb").write(bytes(data))
+        res = baker.bake(grid, resolution=RES, uv="keep", cache_dir=cdir)
+        assert res.cache["corrupt_entry_ignored"] is True, damage
+        assert res.cache["hit"] is False and res.stages["raster"] == "ran"
+        assert res.cache["stored"] is True
+        assert any("corrupt cache entry" in w for w in res.warnings)
+        np.testing.assert_array_equal(res.color, ref.color)
+        assert os.path.getsize(path) == size  # rebuilt whole
+    again = baker.bake(grid, resolution=RES, uv="keep", cache_dir=cdir)
+    assert again.cache["hit"] is True
+
+
+def test_entry_for_another_key_is_not_served(grid, tmp_path):
+    cdir = str(tmp_path / "cache")
+    baker.bake(grid, resolution=RES, uv="keep", cache_dir=cdir)
+    (name,) = entries(cdir)
+    # an entry copied under another key's name (e.g. by hand) does not match it
+    other_key = geometry_key("file:" + "0" * 64, make_params(resolution=RES, uv="keep"))
+    cache = GeometryCache(cdir)
+    os.replace(os.path.join(cdir, "geometry", name), cache.path(other_key))
+    assert cache.load(other_key, RES, RES) is None
+    assert "corrupt" in cache.last_error
+    assert not os.path.exists(cache.path(other_key))
+
+
+def test_concurrent_writers_leave_one_whole_entry(grid, tmp_path):
+    cdir = str(tmp_path / "cache")
+    res = baker.bake(grid, resolution=RES, uv="keep", cache=False)
+    ext = res.ids.copy()
+    key = "k" * 64
+    caches = [GeometryCache(cdir) for _ in range(6)]
+    errors = []
+
+    def write(c):
+        try:
+            for _ in range(5):
+                assert c.store(key, Geometry(res.uvmesh, ext, ["note"]))
+                got = c.load(key, RES, RES)  # a reader never sees a partial entry
+                assert got is not None
+        except Exception as exc:  # noqa: BLE001
+            errors.append(exc)
+
+    threads = [threading.Thread(target=write, args=(c,)) for c in caches]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors
+    assert entries(cdir) == [f"{key}.npz"]  # no temporary files left
+    got = GeometryCache(cdir).load(key, RES, RES)
+    np.testing.assert_array_equal(got.ext, ext)
+    assert got.notes == ["note"]
+
+
+def test_cli_cache_flags_and_stages_report(grid, tmp_path, capsys, monkeypatch):
+    cdir = str(tmp_path / "c")
+    out = str(tmp_path / "t.png")
+    args = [grid, "--out", out, "--resolution", str(RES), "--uv", "keep", "--json"]
+    assert cli_main(args + ["--no-cache", "--cache-dir", cdir]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["cache"] == {"enabled": False} and not os.path.exists(cdir)
+    assert cli_main(args + ["--cache-dir", cdir]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["stages"]["raster"] == "ran" and rep["cache"]["stored"] is True
+    assert cli_main(args + ["--cache-dir", cdir, "--brick-color", "0,0,1"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["stages"]["load"] == "cached" and rep["stages"]["shade"] == "ran"
+    assert rep["cache"]["hit"] is True and rep["cache"]["dir"] == cdir
+    assert "kernel_build_seconds" in rep
+    # the CLI's default folder comes from the environment
+    env_dir = str(tmp_path / "envcache")
+    monkeypatch.setenv("BAKER_CACHE_DIR", env_dir)
+    assert default_cache_dir() == env_dir
+    assert cli_main(args) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["cache"]["dir"] == env_dir and len(entries(env_dir)) == 1
+    monkeypatch.setenv("BAKER_NO_CACHE", "1")
+    assert open_cache(True, cdir) is None
+
+
+def test_default_cache_dir_follows_xdg(monkeypatch, tmp_path):
+    monkeypatch.delenv("BAKER_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert default_cache_dir() == os.path.join(str(tmp_path), "brick-baker")
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    assert default_cache_dir().endswith(os.path.join(".cache", "brick-baker"))
+    # the Python API caches only when asked
+    assert open_cache(None, None) is None
+    assert open_cache(None, str(tmp_path)).root == str(tmp_path)
+    assert open_cache(False, str(tmp_path)) is None
+
+
+def test_unwrapped_mesh_is_cached_with_its_atlas(tmp_path):
+    """A mesh without UVs: the xatlas unwrap itself is served from the cache."""
+    from scripts_meshes import torus
+
+    pos, nrm, faces = torus(24, 12)
+    path = tmp_path / "torus.obj"
+    with open(path, "w") as fh:
+        fh.write("".join(f"v {a:.9f} {b:.9f} {c:.9f}\n" for a, b, c in pos))
+        fh.write("".join(f"vn {a:.9f} {b:.9f} {c:.9f}\n" for a, b, c in nrm))
+        fh.write("".join(f"f {a}//{a} {b}//{b} {c}//{c}\n" for a, b, c in faces + 1))
+    cdir = str(tmp_path / "cache")
+    cold = baker.bake(str(path), resolution=96, cache_dir=cdir)
+    assert cold.stages["unwrap"] == "ran" and cold.uvmesh.source == "xatlas"
+    warm = baker.bake(str(path), resolution=96, cache_dir=cdir, lighting="texel")
+    assert warm.stages["unwrap"] == "cached" and warm.uvmesh.source == "xatlas"
+    assert warm.uvmesh.charts == cold.uvmesh.charts
+    np.testing.assert_array_equal(warm.uvmesh.faces, cold.uvmesh.faces)
+    np.testing.assert_array_equal(warm.uvmesh.vmapping, cold.uvmesh.vmapping)
+    np.testing.assert_array_equal(warm.ids, cold.ids)
+
+
+def test_only_covered_and_gutter_texels_are_shaded(grid, device):
+    """The shade kernel writes nothing where ext id == 0: empty atlas space is
+    left to the push-pull fill."""
+    from baker.gutter import gutter_ids
+    from baker.mesh import load_mesh
+    from baker.raster import rasterize
+    from baker.shade import Shader
+    from baker.unwrap import keep_uvs
+
+    params = make_params(resolution=RES, uv="keep", margin=2, lighting="none")
+    uvm = keep_uvs(load_mesh(grid))
+    ids = rasterize(device, uvm.uvs, uvm.faces, RES, RES)
+    ext = gutter_ids(ids, params.margin)
+    assert (ext == 0).any() and (ext < 0).any() and (ext > 0).any()
+    color = Shader(device, uvm, RES, RES, params).tile(ext)["color"]
+    assert np.all(color[ext == 0] == 0)
+    assert np.all(color[ext != 0][:, :3].max(axis=1) > 0)
