@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -70,6 +71,13 @@ class BakeResult:
             "warnings": self.warnings,
             "version": __version__,
         }
+
+
+def _write_mesh(txn: Transaction, mesh_out: str, uvmesh: UVMesh, out: str,
+                color: np.ndarray) -> list[str]:
+    if mesh_out.lower().endswith(".glb"):
+        return write_glb(txn, mesh_out, uvmesh, color)
+    return write_obj(txn, mesh_out, uvmesh, out)
 
 
 def default_mesh_out(out: str) -> str:
@@ -182,17 +190,23 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     t0 = time.perf_counter()
     if out is not None:
         header = {"version": __version__, "params": params.shading_key()}
-        txn = Transaction()
+        txn, mesh_txn = Transaction(), Transaction()
         try:
-            written = write_texture(txn, out, color, aovs, params, header)
-            if mesh_out:
-                if mesh_out.lower().endswith(".glb"):
-                    written += write_glb(txn, mesh_out, uvmesh, color)
-                else:
-                    written += write_obj(txn, mesh_out, uvmesh, out)
+            # the mesh is formatted (Python) while the texture encodes (OIIO
+            # releases the GIL); staged apart, committed texture first
+            with ThreadPoolExecutor(1) as pool:
+                mesh_job = None
+                if mesh_out:
+                    mesh_job = pool.submit(_write_mesh, mesh_txn, mesh_out, uvmesh, out, color)
+                written = write_texture(txn, out, color, aovs, params, header)
+                if mesh_job is not None:
+                    written += mesh_job.result()
+            txn.staged += mesh_txn.staged
+            mesh_txn.staged = []
             result.outputs = txn.commit()
         except BaseException:
             txn.abort()
+            mesh_txn.abort()
             raise
         stages["write"] = "ran"
     else:

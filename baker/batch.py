@@ -29,7 +29,6 @@ instead, under the same rules.
 from __future__ import annotations
 
 import argparse
-import functools
 import glob
 import hashlib
 import json
@@ -154,21 +153,11 @@ def load_manifest(path: str, cache_dir: str | None = None, cache: bool = True) -
 
 
 # ----------------------------------------------------------------- keys ---
-@functools.lru_cache(maxsize=1)
 def tool_fingerprint() -> str:
     """Tool version + a digest of the package's Python and OpenCL sources."""
-    from .device import kernel_dir
+    from .cache import sources_digest
 
-    h = hashlib.sha256(__version__.encode())
-    here = os.path.dirname(os.path.abspath(__file__))
-    files = sorted(glob.glob(os.path.join(here, "*.py")))
-    files += sorted(glob.glob(os.path.join(kernel_dir(), "*.cl")))
-    files += sorted(glob.glob(os.path.join(kernel_dir(), "*.h")))
-    for f in files:
-        h.update(os.path.basename(f).encode())
-        with open(f, "rb") as fh:
-            h.update(fh.read())
-    return f"{__version__}+{h.hexdigest()[:16]}"
+    return f"{__version__}+{sources_digest()[:16]}"
 
 
 def job_params(job: Job):

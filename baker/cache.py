@@ -9,8 +9,8 @@ the gutter assignment.
 
 Keys (:func:`geometry_key`) hash the mesh file's bytes (so a warm bake does
 not even parse the mesh), ``uv``, width, height, margin, the unwrap options,
-the raster's sub-pixel precision, the tool version, xatlas' version and this
-module's format number.
+the raster's sub-pixel precision, the tool version and a digest of the
+geometry stages' source files, xatlas' version and this module's format number.
 
 Entries are single ``.npz`` files written to a temporary name in the cache
 folder and renamed into place (``os.replace``), so concurrent writers of the
@@ -118,6 +118,39 @@ def mesh_digest(md) -> str:
     return arrays_digest(md.positions, md.faces, md.normals, md.uvs)
 
 
+# the modules whose code decides a cached geometry (besides the version)
+GEOMETRY_SOURCES = ("mesh.py", "unwrap.py", "_unwrap_worker.py", "raster.py", "texel.py",
+                    "gutter.py", "cache.py", "raster.cl", "baker.h")
+
+
+@functools.lru_cache(maxsize=4)
+def sources_digest(names: tuple[str, ...] | None = None) -> str:
+    """sha256 hex of the package's own source files (all .py, .cl and .h when
+    names is None): a stale cache entry or batch key never outlives a code change,
+    even one made without a version bump."""
+    import glob
+
+    from .device import kernel_dir
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    kdir = kernel_dir()
+    if names is None:
+        files = sorted(glob.glob(os.path.join(here, "*.py")))
+        for pattern in ("*.cl", "*.h"):
+            files += sorted(glob.glob(os.path.join(kdir, pattern)))
+    else:
+        files = [os.path.join(kdir if n.endswith((".cl", ".h")) else here, n) for n in names]
+    h = hashlib.sha256()
+    for f in files:
+        h.update(os.path.basename(f).encode() + b"\0")
+        try:
+            with open(f, "rb") as fh:
+                h.update(fh.read())
+        except OSError:
+            h.update(b"missing")
+    return h.hexdigest()
+
+
 @functools.lru_cache(maxsize=1)
 def _xatlas_version() -> str:
     from importlib import metadata
@@ -137,6 +170,7 @@ def geometry_key(mesh_id: str, params) -> str:
     doc = {
         "format": FORMAT,
         "version": __version__,
+        "sources": sources_digest(GEOMETRY_SOURCES),
         "xatlas": _xatlas_version(),
         "mesh": mesh_id,
         "uv": params.uv,

@@ -30,6 +30,19 @@ def gutter_ids(ids: np.ndarray, margin: int) -> np.ndarray:
     return ext
 
 
+def _sum2x2(a: np.ndarray) -> np.ndarray:
+    """Sums of 2 x 2 blocks over the first two axes (zero-padded to even sizes)."""
+    h, w = a.shape[:2]
+    if h % 2 or w % 2:
+        p = np.zeros((h + h % 2, w + w % 2) + a.shape[2:], a.dtype)
+        p[:h, :w] = a
+        a = p
+    out = a[0::2, 0::2] + a[1::2, 0::2]
+    out += a[0::2, 1::2]
+    out += a[1::2, 1::2]
+    return out
+
+
 def push_pull(color: np.ndarray, known: np.ndarray) -> np.ndarray:
     """Fill unknown texels from a pyramid of known ones (in place and returned).
 
@@ -41,21 +54,16 @@ def push_pull(color: np.ndarray, known: np.ndarray) -> np.ndarray:
     levels = [(color * known[..., None], known.astype(np.float32))]
     while max(levels[-1][1].shape) > 1:
         c, w = levels[-1]
-        h2, w2 = (c.shape[0] + 1) // 2, (c.shape[1] + 1) // 2
-        cp = np.zeros((h2 * 2, w2 * 2, c.shape[2]), np.float32)
-        wp = np.zeros((h2 * 2, w2 * 2), np.float32)
-        cp[: c.shape[0], : c.shape[1]] = c
-        wp[: w.shape[0], : w.shape[1]] = w
-        cs = cp.reshape(h2, 2, w2, 2, -1).sum(axis=(1, 3))
-        ws = wp.reshape(h2, 2, w2, 2).sum(axis=(1, 3))
-        levels.append((cs, ws))
+        levels.append((_sum2x2(c), _sum2x2(w)))
     # pull: from coarse to fine, fill zero-weight texels with the coarser average
     c, w = levels[-1]
     avg = c / np.maximum(w, 1e-30)[..., None]
-    for c, w in reversed(levels[:-1]):
+    for c, w in reversed(levels[1:-1]):
         up = np.repeat(np.repeat(avg, 2, axis=0), 2, axis=1)[: c.shape[0], : c.shape[1]]
         here = c / np.maximum(w, 1e-30)[..., None]
         avg = np.where((w > 0)[..., None], here, up)
-    out = np.where(known[..., None], color, avg.astype(np.float32))
-    color[...] = out
+    # full resolution: known texels keep their colour, so only the unknown
+    # ones are gathered from level 1 (no full-size division or select)
+    rows, cols = np.nonzero(~known)
+    color[rows, cols] = avg[rows // 2, cols // 2].astype(np.float32)
     return color

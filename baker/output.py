@@ -211,14 +211,22 @@ def obj_text(uvmesh, mtl_name: str | None, material: str = "brick") -> str:
     if mtl_name:
         buf.write(f"mtllib {mtl_name}\n")
     buf.write("o baked\n")
-    np.savetxt(buf, uvmesh.positions, fmt="v %.17g %.17g %.17g")
-    np.savetxt(buf, uvmesh.uvs, fmt="vt %.9f %.9f")
-    np.savetxt(buf, uvmesh.normals, fmt="vn %.9g %.9g %.9g")
+    _rows(buf, "v %.17g %.17g %.17g", uvmesh.positions)
+    _rows(buf, "vt %.9f %.9f", uvmesh.uvs)
+    _rows(buf, "vn %.9g %.9g %.9g", uvmesh.normals)
     if mtl_name:
         buf.write(f"usemtl {material}\n")
     f = uvmesh.faces + 1
-    np.savetxt(buf, np.repeat(f, 3, axis=1), fmt="f %d/%d/%d %d/%d/%d %d/%d/%d")
+    _rows(buf, "f %d/%d/%d %d/%d/%d %d/%d/%d", np.repeat(f, 3, axis=1))
     return buf.getvalue()
+
+
+def _rows(buf, fmt: str, arr: np.ndarray) -> None:
+    """np.savetxt(buf, arr, fmt) byte for byte, in one formatting call (savetxt
+    formats row by row in Python: seconds for a 100k-triangle mesh)."""
+    arr = np.asarray(arr)
+    if arr.shape[0]:
+        buf.write(((fmt + "\n") * arr.shape[0]) % tuple(arr.ravel().tolist()))
 
 
 def mtl_text(texture_name: str, material: str = "brick") -> str:

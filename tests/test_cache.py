@@ -239,3 +239,38 @@ def test_only_covered_and_gutter_texels_are_shaded(grid, device):
     color = Shader(device, uvm, RES, RES, params).tile(ext)["color"]
     assert np.all(color[ext == 0] == 0)
     assert np.all(color[ext != 0][:, :3].max(axis=1) > 0)
+
+
+def test_fast_warm_path_helpers_match_the_plain_ones():
+    """The warm path's faster OBJ formatting and push-pull give the results of
+    the straightforward code (np.savetxt; a full-resolution select)."""
+    import io
+
+    from baker.gutter import push_pull
+    from baker.output import _rows
+
+    rng = np.random.default_rng(5)
+    for fmt, arr in (("v %.17g %.17g %.17g", rng.normal(size=(50, 3)) * 1e5),
+                     ("vt %.9f %.9f", rng.random((7, 2))),
+                     ("f %d/%d/%d", rng.integers(1, 99, (9, 3))),
+                     ("v %.17g %.17g %.17g", np.zeros((0, 3)))):
+        a, b = io.StringIO(), io.StringIO()
+        np.savetxt(a, arr, fmt=fmt)
+        _rows(b, fmt, arr)
+        assert a.getvalue() == b.getvalue()
+    for h, w in ((64, 64), (33, 17), (1, 6)):
+        known = rng.random((h, w)) < 0.5
+        known[: h // 2] = False
+        known.flat[0] = True
+        color = rng.random((h, w, 3)).astype(np.float32)
+        filled = push_pull(color.copy(), known)
+        np.testing.assert_array_equal(filled[known], color[known])
+        assert np.isfinite(filled).all()
+        # an unknown texel gets a weighted mean of known colours: inside their range
+        lo, hi = color[known].min(axis=0), color[known].max(axis=0)
+        assert (filled[~known] >= lo - 1e-6).all() and (filled[~known] <= hi + 1e-6).all()
+    one = np.zeros((4, 4, 1), np.float32)
+    mask = np.zeros((4, 4), bool)
+    mask[0, 0] = True
+    one[0, 0] = 0.75
+    assert np.all(push_pull(one, mask) == 0.75)  # a single known texel fills all
