@@ -106,7 +106,7 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            loaded = trimesh.load(path, process=False, maintain_order=True)
+            loaded = trimesh.load(path, process=False)
     except BakeInputError:
         raise
     except Exception as exc:  # trimesh raises many kinds on garbage input

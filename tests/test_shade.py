@@ -83,7 +83,7 @@ def compare(device, uvmesh, params, res=(96, 80), outputs=("light", "position", 
 @pytest.mark.parametrize("lighting", ["vertex", "texel", "none"])
 def test_shade_matches_reference_random_inputs(device, lighting):
     rng = np.random.default_rng({"vertex": 1, "texel": 2, "none": 3}[lighting])
-    for trial in range(3):
+    for _trial in range(3):
         params = make_params(
             lighting=lighting,
             brick_size=rng.uniform(0.05, 0.5, 2),

@@ -1,0 +1,119 @@
+"""Mesh intake: formats, scenes, the file's normals, repairs."""
+
+import os
+
+import numpy as np
+import pytest
+import trimesh
+from conftest import SHARED_MESHES
+
+from baker.errors import BakeInputError
+from baker.mesh import build_mesh, load_mesh
+
+CUBE_OBJ = """\
+v -1 -1 -1
+v 1 -1 -1
+v 1 1 -1
+v -1 1 -1
+v -1 -1 1
+v 1 -1 1
+v 1 1 1
+v -1 1 1
+vn 0 0 -1
+vn 0 0 1
+vn 0 -1 0
+vn 0 1 0
+vn -1 0 0
+vn 1 0 0
+f 1//1 3//1 2//1
+f 1//1 4//1 3//1
+f 5//2 6//2 7//2
+f 5//2 7//2 8//2
+f 1//3 2//3 6//3
+f 1//3 6//3 5//3
+f 4//4 8//4 7//4
+f 4//4 7//4 3//4
+f 1//5 5//5 8//5
+f 1//5 8//5 4//5
+f 2//6 3//6 7//6
+f 2//6 7//6 6//6
+"""
+
+
+def test_obj_hard_edge_normals_are_kept(tmp_path):
+    p = tmp_path / "cube.obj"
+    p.write_text(CUBE_OBJ)
+    m = load_mesh(str(p))
+    assert m.normals_from_file
+    tri = m.positions[m.faces]
+    face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    face_n /= np.linalg.norm(face_n, axis=1, keepdims=True)
+    # every corner carries its face's normal (hard edges), not a smooth average
+    for k in range(3):
+        np.testing.assert_allclose(m.normals[m.faces[:, k]], face_n, atol=1e-12)
+
+
+def test_missing_normals_are_computed_smooth_across_uv_seams(tmp_path):
+    p = tmp_path / "quad.obj"
+    # two triangles that share an edge but not vertices (a UV seam)
+    p.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0.5\nv 1 1 0.5\nv 1 0 0\nv 2 1 0\n"
+                 "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0\nvt 1 0.5\n"
+                 "f 1/1 2/2 3/3\nf 5/5 6/6 4/4\n")
+    m = load_mesh(str(p))
+    assert not m.normals_from_file
+    # split copies of one position get one normal
+    np.testing.assert_allclose(m.normals[1], m.normals[4], atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(m.normals, axis=1), 1.0)
+
+
+def test_quads_are_triangulated_and_uvs_kept(tmp_path):
+    p = tmp_path / "quad.obj"
+    p.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+                 "f 1/1 2/2 3/3 4/4\n")
+    m = load_mesh(str(p))
+    assert m.faces.shape == (2, 3) and m.uvs is not None
+
+
+def test_scene_is_flattened_with_node_transforms(tmp_path):
+    box = trimesh.creation.box()
+    scene = trimesh.Scene()
+    t1 = trimesh.transformations.translation_matrix([10, 0, 0])
+    t2 = trimesh.transformations.rotation_matrix(np.pi / 2, [0, 0, 1])
+    scene.add_geometry(box, node_name="a", transform=t1)
+    scene.add_geometry(box, node_name="b", transform=t2)
+    p = tmp_path / "scene.glb"
+    scene.export(str(p))
+    m = load_mesh(str(p))
+    assert m.faces.shape[0] == 24
+    assert np.isclose(m.positions[:, 0].max(), 10.5)
+    # normals rotate with their instance and stay unit length
+    np.testing.assert_allclose(np.linalg.norm(m.normals, axis=1), 1.0, atol=1e-6)
+
+
+@pytest.mark.parametrize("ext", ["ply", "stl", "off", "glb"])
+def test_other_formats_load(tmp_path, ext):
+    p = tmp_path / f"ico.{ext}"
+    trimesh.creation.icosphere(1).export(str(p))
+    m = load_mesh(str(p))
+    assert m.faces.shape[0] == 80
+    assert np.isfinite(m.normals).all()
+
+
+def test_degenerate_triangles_dropped_and_counted():
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0.0]])
+    faces = np.array([[0, 1, 2], [0, 1, 3], [1, 1, 2]])  # collinear, repeated index
+    m = build_mesh(pos, faces)
+    assert m.faces.shape[0] == 1 and m.dropped_degenerate == 2
+    assert any("degenerate" in w for w in m.warnings)
+
+
+def test_nan_coordinates_rejected():
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, np.nan, 0]])
+    with pytest.raises(BakeInputError, match="NaN"):
+        build_mesh(pos, np.array([[0, 1, 2]]))
+
+
+@pytest.mark.skipif(not os.path.isdir(SHARED_MESHES), reason="../shared/meshes not present")
+def test_shared_fandisk_keeps_its_normals():
+    m = load_mesh(os.path.join(SHARED_MESHES, "fandisk.obj"))
+    assert m.normals_from_file
