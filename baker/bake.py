@@ -15,16 +15,23 @@ from .mesh import MeshData, load_mesh, mesh_from_trimesh
 from .output import (
     MESH_EXTS,
     TEXTURE_EXTS,
+    TextureSink,
     Transaction,
     check_writable,
+    encode_display,
     write_glb,
     write_obj,
-    write_texture,
 )
 from .params import BakeParams, make_params
 from .unwrap import UVMesh, choose_uvs
 
 STAGES = ("load", "unwrap", "raster", "shade", "gutter", "write")
+# Images are processed in bands of at most this many texels (~60 bytes each
+# of working memory), and only bakes up to KEEP_ARRAYS_TEXELS keep the whole
+# image in memory for the Python API by default.
+BAND_TEXELS = 1 << 23
+KEEP_ARRAYS_TEXELS = 4096 * 4096
+TX_MAX_TEXELS = 8192 * 8192
 
 
 @dataclass
@@ -36,12 +43,13 @@ class BakeResult:
     aovs:   name -> (H, W) or (H, W, 3) float32 extra outputs asked for
     ids:    (H, W) int32 triangle id + 1 per texel, 0 = empty (uvmesh.faces order)
     uvmesh: the mesh as baked, with its UVs
+    The arrays are None for a streamed bake (keep_arrays=False).
     """
 
-    color: np.ndarray
-    mask: np.ndarray
+    color: np.ndarray | None
+    mask: np.ndarray | None
     aovs: dict
-    ids: np.ndarray
+    ids: np.ndarray | None
     uvmesh: UVMesh
     params: BakeParams
     timings: dict = field(default_factory=dict)
@@ -50,10 +58,11 @@ class BakeResult:
     stages: dict = field(default_factory=dict)
     device: str = ""
     build_seconds: float = 0.0
+    resolution: tuple = (0, 0)
 
     def summary(self) -> dict:
         """JSON-able report (the CLI's --json)."""
-        h, w = self.mask.shape
+        w, h = self.resolution
         return {
             "outputs": self.outputs,
             "resolution": [w, h],
@@ -63,7 +72,7 @@ class BakeResult:
             "device": self.device,
             "triangles": int(self.uvmesh.faces.shape[0]),
             "uv_source": self.uvmesh.source,
-            "covered_texels": int(self.mask.sum()),
+            "covered_texels": None if self.mask is None else int(self.mask.sum()),
             "warnings": self.warnings,
             "version": __version__,
         }
@@ -74,7 +83,8 @@ def default_mesh_out(out: str) -> str:
 
 
 def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
-         params: BakeParams | None = None, progress=None, **kwargs) -> BakeResult:
+         params: BakeParams | None = None, progress=None, keep_arrays: bool | None = None,
+         band_texels: int = BAND_TEXELS, **kwargs) -> BakeResult:
     """Bake the brick shader into a texture.
 
     mesh: a path, a trimesh.Trimesh/Scene, or a MeshData.
@@ -82,6 +92,10 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     mesh_out: UV mesh path (.obj or .glb); default ``<out stem>.obj`` when out
     is given; pass "" for none.  Other keywords: BakeParams fields (validated),
     or pass ``params``.
+    keep_arrays: return the full-image arrays (default: when W*H <= 4096^2;
+    larger bakes stream bands to disk and return none, so memory stays bounded).
+    band_texels: texels shaded per band (memory per band ~ 60 bytes a texel).
+    progress: optional wrapper for the band iterator (e.g. tqdm).
     """
     if params is None:
         params = make_params(**kwargs)
@@ -92,6 +106,11 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     notes: list[str] = []
     if out is not None:
         check_writable(out, TEXTURE_EXTS, "texture")
+        if out.lower().endswith(".tx") and params.width * params.height > TX_MAX_TEXELS:
+            raise BakeInputError(
+                f".tx output is built in memory: at most {TX_MAX_TEXELS} texels; "
+                "bake an .exr and convert it with maketx"
+            )
         if mesh_out is None:
             mesh_out = default_mesh_out(out)
         if mesh_out:
@@ -119,62 +138,111 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     timings["unwrap"] = time.perf_counter() - t0
     stages["unwrap"] = "ran" if uvmesh.source == "xatlas" else "kept file UVs"
 
-    from .raster import rasterize
+    from .raster import Rasterizer
     from .shade import Shader
 
     t0 = time.perf_counter()
-    ids = rasterize(device, uvmesh.uvs, uvmesh.faces, w, h)
-    timings["raster"] = time.perf_counter() - t0
-    stages["raster"] = "ran"
-
-    t0 = time.perf_counter()
-    ext = gutter_ids(ids, params.margin)
-    t_gutter = time.perf_counter() - t0
-
+    rasterizer = Rasterizer(device, uvmesh.uvs, uvmesh.faces, w, h)
+    timings["raster"] += time.perf_counter() - t0
     t0 = time.perf_counter()
     extra = tuple(o for o in params.outputs if o in ("light", "position", "normal"))
+    aov_names = tuple(o for o in params.outputs if o != "color")
     shader = Shader(device, uvmesh, w, h, params, extra)
-    shaded = shader.tile(ext)
-    timings["shade"] = time.perf_counter() - t0
-    stages["shade"] = "ran"
+    timings["shade"] += time.perf_counter() - t0
 
-    t0 = time.perf_counter()
-    color = shaded["color"]
-    known = ext != 0
-    push_pull(color, known)
-    color[..., 3] = (ids > 0).astype(np.float32)  # coverage stays coverage
-    aovs = {}
-    if "mask" in params.outputs:
-        aovs["mask"] = color[..., 3].copy()
-    for name in extra:
-        aovs[name] = shaded[name]
-    timings["gutter"] = t_gutter + time.perf_counter() - t0
-    stages["gutter"] = "ran"
+    if keep_arrays is None:
+        keep_arrays = w * h <= KEEP_ARRAYS_TEXELS
+    full = None
+    if keep_arrays:
+        full = {"color": np.zeros((h, w, 4), np.float32), "ids": np.zeros((h, w), np.int32)}
+        full.update({k: np.zeros((h, w) if k in ("mask", "light") else (h, w, 3), np.float32)
+                     for k in aov_names})
+    glb_rgb = None
+    if out is not None and mesh_out and mesh_out.lower().endswith(".glb") and not keep_arrays:
+        glb_rgb = np.zeros((h, w, 3), np.uint8)  # the GLB embeds an 8-bit copy
 
-    result = BakeResult(
-        color=color, mask=color[..., 3].copy(), aovs=aovs, ids=ids, uvmesh=uvmesh,
-        params=params, timings=timings, warnings=notes, stages=stages, device=device.name,
-    )
-    result.build_seconds = device.build_seconds - build0
+    header = {"version": __version__, "params": params.shading_key()}
+    txn = Transaction()
+    sink = None
+    try:
+        if out is not None:
+            t0 = time.perf_counter()
+            sink = TextureSink(txn, out, w, h, params, aov_names, header)
+            timings["write"] += time.perf_counter() - t0
+        band = max(1, min(h, band_texels // max(w, 1)))
+        margin = params.margin
+        bands = range(0, h, band)
+        if progress:
+            bands = progress(bands)
+        for r0 in bands:
+            bh = min(band, h - r0)
+            # a halo of `margin` rows: the gutter of this band's texels may
+            # continue a triangle covering a texel of the neighbouring band
+            h0, h1 = max(0, r0 - margin), min(h, r0 + bh + margin)
+            t0 = time.perf_counter()
+            ids_halo = rasterizer.tile(0, h0, w, h1 - h0)
+            timings["raster"] += time.perf_counter() - t0
+            t0 = time.perf_counter()
+            ext_halo = gutter_ids(ids_halo, margin)
+            core = slice(r0 - h0, r0 - h0 + bh)
+            ids, ext = ids_halo[core], ext_halo[core]
+            timings["gutter"] += time.perf_counter() - t0
+            t0 = time.perf_counter()
+            shaded = shader.tile(np.ascontiguousarray(ext), 0, r0)
+            timings["shade"] += time.perf_counter() - t0
+            t0 = time.perf_counter()
+            color = shaded["color"]
+            push_pull(color, ext != 0)
+            color[..., 3] = (ids > 0).astype(np.float32)  # coverage stays coverage
+            aovs = {}
+            for name in aov_names:
+                aovs[name] = color[..., 3].copy() if name == "mask" else shaded[name]
+            timings["gutter"] += time.perf_counter() - t0
+            t0 = time.perf_counter()
+            if sink is not None:
+                sink.write_band(r0, color, aovs)
+            if full is not None:
+                full["color"][r0 : r0 + bh] = color
+                full["ids"][r0 : r0 + bh] = ids
+                for name in aov_names:
+                    full[name][r0 : r0 + bh] = aovs[name]
+            if glb_rgb is not None:
+                glb_rgb[r0 : r0 + bh] = encode_display(color[..., :3], 8)
+            timings["write"] += time.perf_counter() - t0
 
-    t0 = time.perf_counter()
-    if out is not None:
-        header = {"version": __version__, "params": params.shading_key()}
-        txn = Transaction()
-        try:
-            written = write_texture(txn, out, color, aovs, params, header)
+        t0 = time.perf_counter()
+        outputs = []
+        if sink is not None:
+            outputs += sink.close()
+            sink = None
             if mesh_out:
                 if mesh_out.lower().endswith(".glb"):
-                    written += write_glb(txn, mesh_out, uvmesh, color)
+                    rgb = glb_rgb if glb_rgb is not None else encode_display(
+                        full["color"][..., :3], 8)
+                    outputs += write_glb(txn, mesh_out, uvmesh, rgb)
                 else:
-                    written += write_obj(txn, mesh_out, uvmesh, out)
-            result.outputs = txn.commit()
-        except BaseException:
-            txn.abort()
-            raise
-        stages["write"] = "ran"
-    else:
-        stages["write"] = "skipped (no output path)"
-    timings["write"] = time.perf_counter() - t0
-    timings["total"] = sum(timings[k] for k in STAGES)
+                    outputs += write_obj(txn, mesh_out, uvmesh, out)
+            txn.commit()
+            stages["write"] = "ran"
+        else:
+            stages["write"] = "skipped (no output path)"
+        timings["write"] += time.perf_counter() - t0
+    except BaseException:
+        if sink is not None:
+            sink.discard()
+        txn.abort()
+        raise
+    for k in ("raster", "shade", "gutter"):
+        stages[k] = "ran"
+
+    result = BakeResult(
+        color=full["color"] if full else None,
+        mask=full["color"][..., 3].copy() if full else None,
+        aovs={k: full[k] for k in aov_names} if full else {},
+        ids=full["ids"] if full else None,
+        uvmesh=uvmesh, params=params, timings=timings, warnings=notes, stages=stages,
+        device=device.name, outputs=outputs, resolution=(w, h),
+    )
+    result.build_seconds = device.build_seconds - build0
+    result.timings["total"] = sum(timings[k] for k in STAGES)
     return result

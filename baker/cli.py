@@ -80,7 +80,14 @@ def run_bake(argv: list[str]) -> int:
                   "alpha", "raw")
     }
     mesh_out = "" if args.no_mesh_out else args.mesh_out
-    result = bake(args.mesh, args.out, mesh_out=mesh_out, **params)
+    progress = None
+    if sys.stderr.isatty() and not args.quiet:
+        from tqdm import tqdm
+
+        def progress(bands):
+            return tqdm(bands, desc="bake", unit="band", leave=False, file=sys.stderr)
+
+    result = bake(args.mesh, args.out, mesh_out=mesh_out, progress=progress, **params)
     if not args.quiet:
         for w in result.warnings:
             print(f"bake: warning: {w}", file=sys.stderr)
@@ -125,3 +132,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def main_entry() -> None:
     sys.exit(main())
+
+
+if __name__ == "__main__":
+    main_entry()

@@ -95,38 +95,61 @@ def _assert_finite(name: str, arr: np.ndarray) -> None:
         raise BakeInternalError(f"refusing to write non-finite values in {name}")
 
 
-def _write_oiio(path: str, pixels: np.ndarray, channels: list[str], fmt: str,
-                attrs: dict, tx: bool = False) -> None:
-    import OpenImageIO as oiio
+class _ImageFile:
+    """One OpenImageIO output written band by band (scanlines, top first),
+    or, for a tiled mip-mapped .tx, gathered and handed to make_texture."""
 
-    h, w, n = pixels.shape
-    typedesc = {"half": oiio.HALF, "float": oiio.FLOAT, "uint8": oiio.UINT8,
-                "uint16": oiio.UINT16}[fmt]
-    spec = oiio.ImageSpec(w, h, n, typedesc)
-    spec.channelnames = tuple(channels)
-    if "A" in channels:
-        spec.alpha_channel = channels.index("A")
-    for k, v in attrs.items():
-        spec.attribute(k, v)
-    src = pixels.astype(np.float32) if fmt in ("half", "float") else pixels
-    if tx:
-        buf = oiio.ImageBuf(spec)
-        buf.set_pixels(oiio.ROI(0, w, 0, h), src)
-        config = oiio.ImageSpec(spec)
-        config.attribute("maketx:filtername", "box")
-        if not oiio.ImageBufAlgo.make_texture(oiio.MakeTxTexture, buf, path, config):
-            raise BakeInternalError(f"writing {path} failed: {oiio.geterror()}")
-        return
-    out = oiio.ImageOutput.create(path)
-    if out is None:
-        raise BakeInputError(f"OpenImageIO cannot write {path}: {oiio.geterror()}")
-    try:
-        if not out.open(path, spec):
-            raise BakeInternalError(f"opening {path} failed: {out.geterror()}")
-        if not out.write_image(np.ascontiguousarray(src)):
-            raise BakeInternalError(f"writing {path} failed: {out.geterror()}")
-    finally:
-        out.close()
+    def __init__(self, path: str, width: int, height: int, channels: list[str], fmt: str,
+                 attrs: dict, tx: bool = False):
+        import OpenImageIO as oiio
+
+        self.oiio = oiio
+        self.path, self.tx, self.fmt = path, tx, fmt
+        typedesc = {"half": oiio.HALF, "float": oiio.FLOAT, "uint8": oiio.UINT8,
+                    "uint16": oiio.UINT16}[fmt]
+        spec = oiio.ImageSpec(width, height, len(channels), typedesc)
+        spec.channelnames = tuple(channels)
+        if "A" in channels:
+            spec.alpha_channel = channels.index("A")
+        for k, v in attrs.items():
+            spec.attribute(k, v)
+        self.spec = spec
+        self.rows_written = 0
+        if tx:
+            self.full = np.zeros((height, width, len(channels)), np.float32)
+            return
+        self.out = oiio.ImageOutput.create(path)
+        if self.out is None:
+            raise BakeInputError(f"OpenImageIO cannot write {path}: {oiio.geterror()}")
+        if not self.out.open(path, spec):
+            msg = self.out.geterror()
+            self.out = None
+            raise BakeInternalError(f"opening {path} failed: {msg}")
+
+    def write_rows(self, r0: int, pixels: np.ndarray) -> None:
+        """pixels: (rows, W, C) in the file's type (float32 for half/float)."""
+        if r0 != self.rows_written:
+            raise BakeInternalError("bands must be written top to bottom, in order")
+        n = pixels.shape[0]
+        if self.tx:
+            self.full[r0 : r0 + n] = pixels
+        elif not self.out.write_scanlines(r0, r0 + n, 0, np.ascontiguousarray(pixels)):
+            raise BakeInternalError(f"writing {self.path} failed: {self.out.geterror()}")
+        self.rows_written += n
+
+    def close(self) -> None:
+        if self.tx:
+            oiio = self.oiio
+            buf = oiio.ImageBuf(self.spec)
+            buf.set_pixels(oiio.ROI(0, self.spec.width, 0, self.spec.height), self.full)
+            config = oiio.ImageSpec(self.spec)
+            config.attribute("maketx:filtername", "box")
+            if not oiio.ImageBufAlgo.make_texture(oiio.MakeTxTexture, buf, self.path, config):
+                raise BakeInternalError(f"writing {self.path} failed: {oiio.geterror()}")
+            self.full = None
+        elif self.out is not None:
+            self.out.close()
+            self.out = None
 
 
 def encode_display(values: np.ndarray, bits: int) -> np.ndarray:
@@ -136,70 +159,111 @@ def encode_display(values: np.ndarray, bits: int) -> np.ndarray:
     return q.astype(np.uint8 if bits == 8 else np.uint16)
 
 
+class TextureSink:
+    """Writes the texture (and, for PNG/TIFF, one sibling file per extra output)
+    band by band into staged files of a Transaction, so memory does not grow
+    with the image.  Bands arrive top to bottom.
+
+    aov_names: extra outputs in order ("mask", "light", "position", "normal").
+    """
+
+    def __init__(self, txn: Transaction, path: str, width: int, height: int, params,
+                 aov_names: tuple[str, ...], header: dict):
+        self.path = path
+        self.params = params
+        self.aov_names = tuple(aov_names)
+        self.ext = os.path.splitext(path)[1].lower()
+        self.exr = self.ext in (".exr", ".tx")
+        meta = {
+            "Software": f"brick-baker {header.get('version', '')}",
+            "baker:params": json.dumps(header.get("params", {}), sort_keys=True),
+            "baker:version": str(header.get("version", "")),
+        }
+        self.files: list[tuple[str | None, _ImageFile]] = []
+        self.paths = [path]
+        if self.exr:
+            channels = ["R", "G", "B", "A"]
+            for name in self.aov_names:
+                channels += [f"{name}.Y"] if name in ("mask", "light") else [
+                    f"{name}.{c}" for c in "XYZ"]
+            attrs = dict(meta)
+            attrs["oiio:ColorSpace"] = "srgb_rec709_scene" if params.raw else "lin_rec709_scene"
+            if self.ext == ".exr":
+                attrs["compression"] = "zip" if params.half else "zips"
+            fmt = "half" if params.half else "float"
+            self.files.append((None, _ImageFile(txn.stage(path), width, height, channels, fmt,
+                                                attrs, tx=self.ext == ".tx")))
+            return
+        self.bits = 16 if params.png16 else 8
+        fmt = "uint16" if self.bits == 16 else "uint8"
+        attrs = dict(meta)
+        attrs["oiio:ColorSpace"] = "srgb_rec709_scene"
+        if self.ext in (".tif", ".tiff"):
+            attrs["compression"] = "zip"
+        channels = ["R", "G", "B", "A"] if params.alpha else ["R", "G", "B"]
+        self.files.append((None, _ImageFile(txn.stage(path), width, height, channels, fmt,
+                                            attrs)))
+        for name in self.aov_names:
+            if name == "position":  # unbounded floats do not belong in an integer image
+                dst = sibling(path, name, ".exr")
+                f = _ImageFile(txn.stage(dst), width, height, ["X", "Y", "Z"], "float",
+                               {**meta, "compression": "zip", "oiio:ColorSpace": "Raw"})
+            else:
+                dst = sibling(path, name)
+                chans = ["R", "G", "B"] if name == "normal" else ["Y"]
+                f = _ImageFile(txn.stage(dst), width, height, chans, fmt,
+                               {**meta, "oiio:ColorSpace": "Raw"})
+            self.files.append((name, f))
+            self.paths.append(dst)
+
+    def write_band(self, r0: int, color: np.ndarray, aovs: dict) -> None:
+        """color (rows, W, 4) float32 display RGB + coverage; aovs name ->
+        (rows, W) or (rows, W, 3) float32.  Never writes a non-finite value."""
+        _assert_finite("color", color)
+        for k in self.aov_names:
+            _assert_finite(k, aovs[k])
+        if self.exr:
+            rgb = color[..., :3] if self.params.raw else srgb_to_linear(color[..., :3])
+            planes = [rgb.astype(np.float32), color[..., 3:4]]
+            for name in self.aov_names:
+                a = aovs[name]
+                planes.append((a[..., None] if a.ndim == 2 else a).astype(np.float32))
+            self.files[0][1].write_rows(r0, np.concatenate(planes, axis=2))
+            return
+        pix = color if self.params.alpha else color[..., :3]
+        self.files[0][1].write_rows(r0, encode_display(pix, self.bits))
+        for name, f in self.files[1:]:
+            a = aovs[name]
+            if name == "position":
+                f.write_rows(r0, a.astype(np.float32))
+                continue
+            a = a * 0.5 + 0.5 if name == "normal" else a
+            f.write_rows(r0, encode_display(a[..., None] if a.ndim == 2 else a, self.bits))
+
+    def close(self) -> list[str]:
+        for _, f in self.files:
+            f.close()
+        return list(self.paths)
+
+    def discard(self) -> None:
+        for _, f in self.files:
+            try:
+                f.close()
+            except Exception:  # noqa: BLE001 - closing while unwinding another error
+                pass
+
+
 def write_texture(txn: Transaction, path: str, color: np.ndarray, aovs: dict, params,
                   header: dict) -> list[str]:
-    """Stage the texture (and for PNG/TIFF, one sibling file per extra output).
-
-    color: (H, W, 4) float32 display RGB + coverage; aovs: name -> (H, W) or
-    (H, W, 3) float32 ("mask" is the coverage).  Returns the final paths."""
-    ext = os.path.splitext(path)[1].lower()
-    _assert_finite("color", color)
-    for k, v in aovs.items():
-        _assert_finite(k, v)
-    meta = {
-        "Software": f"brick-baker {header.get('version', '')}",
-        "baker:params": json.dumps(header.get("params", {}), sort_keys=True),
-        "baker:version": str(header.get("version", "")),
-    }
-    written = []
-    if ext == ".exr" or ext == ".tx":
-        fmt = "half" if params.half else "float"
-        rgb = color[..., :3] if params.raw else srgb_to_linear(color[..., :3])
-        planes = [rgb.astype(np.float32), color[..., 3:4]]
-        channels = ["R", "G", "B", "A"]
-        for name, arr in aovs.items():
-            arr = arr[..., None] if arr.ndim == 2 else arr
-            planes.append(arr.astype(np.float32))
-            if arr.shape[2] == 1:
-                channels.append(f"{name}.Y")
-            else:
-                channels += [f"{name}.{c}" for c in "XYZ"]
-        pixels = np.concatenate(planes, axis=2)
-        attrs = dict(meta)
-        attrs["oiio:ColorSpace"] = "srgb_rec709_scene" if params.raw else "lin_rec709_scene"
-        if ext == ".exr":
-            attrs["compression"] = "zip" if params.half else "zips"
-        tmp = txn.stage(path)
-        _write_oiio(tmp, pixels, channels, fmt, attrs, tx=(ext == ".tx"))
-        written.append(path)
-        return written
-    # PNG / TIFF: display values, sRGB, opaque RGB unless --alpha
-    bits = 16 if params.png16 else 8
-    fmt = "uint16" if bits == 16 else "uint8"
-    attrs = dict(meta)
-    attrs["oiio:ColorSpace"] = "srgb_rec709_scene"
-    if ext in (".tif", ".tiff"):
-        attrs["compression"] = "zip"
-    if params.alpha:
-        pix, channels = encode_display(color, bits), ["R", "G", "B", "A"]
-    else:
-        pix, channels = encode_display(color[..., :3], bits), ["R", "G", "B"]
-    _write_oiio(txn.stage(path), pix, channels, fmt, attrs)
-    written.append(path)
-    for name, arr in aovs.items():
-        if name == "position":  # unbounded floats do not belong in an integer image
-            dst = sibling(path, name, ".exr")
-            _write_oiio(txn.stage(dst), arr.astype(np.float32), ["X", "Y", "Z"], "float",
-                        {**meta, "compression": "zip", "oiio:ColorSpace": "Raw"})
-        else:
-            dst = sibling(path, name)
-            data = arr * 0.5 + 0.5 if name == "normal" else arr
-            data = data[..., None] if data.ndim == 2 else data
-            chans = ["Y"] if data.shape[2] == 1 else ["R", "G", "B"]
-            _write_oiio(txn.stage(dst), encode_display(data, bits), chans, fmt,
-                        {**meta, "oiio:ColorSpace": "Raw"})
-        written.append(dst)
-    return written
+    """Stage a whole texture at once (see TextureSink). color (H, W, 4) float32."""
+    h, w = color.shape[:2]
+    sink = TextureSink(txn, path, w, h, params, tuple(aovs), header)
+    try:
+        sink.write_band(0, color, aovs)
+    except BaseException:
+        sink.discard()
+        raise
+    return sink.close()
 
 
 # ---------------------------------------------------------------- mesh ---
@@ -240,15 +304,15 @@ def write_obj(txn: Transaction, path: str, uvmesh, texture_path: str) -> list[st
     return [path, mtl_path]
 
 
-def write_glb(txn: Transaction, path: str, uvmesh, color: np.ndarray) -> list[str]:
+def write_glb(txn: Transaction, path: str, uvmesh, rgb: np.ndarray) -> list[str]:
     """GLB with the colour texture embedded as an opaque 8-bit sRGB PNG.
 
-    color: (H, W, 4) float32 display values.  trimesh stores UVs in OBJ
+    rgb: (H, W, 3) uint8 display code values.  trimesh stores UVs in OBJ
     convention and flips v for glTF on export."""
     import trimesh
     from PIL import Image
 
-    img = Image.fromarray(encode_display(color[..., :3], 8), mode="RGB")
+    img = Image.fromarray(np.ascontiguousarray(rgb), mode="RGB")
     material = trimesh.visual.material.PBRMaterial(
         name="brick", baseColorTexture=img, metallicFactor=0.0, roughnessFactor=1.0,
         baseColorFactor=[255, 255, 255, 255], alphaMode="OPAQUE",
