@@ -192,7 +192,7 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
             timings["shade"] += time.perf_counter() - t0
             t0 = time.perf_counter()
             color = shaded["color"]
-            push_pull(color, ext != 0)
+            push_pull(color[..., :3], ext != 0)  # (alpha is set just below)
             color[..., 3] = (ids > 0).astype(np.float32)  # coverage stays coverage
             aovs = {}
             for name in aov_names:
