@@ -12,11 +12,13 @@ not even parse the mesh), ``uv``, width, height, margin, the unwrap options,
 the raster's sub-pixel precision, the tool version and a digest of the
 geometry stages' source files, xatlas' version and this module's format number.
 
-Entries are single ``.npz`` files written to a temporary name in the cache
-folder and renamed into place (``os.replace``), so concurrent writers of the
-same key cannot interleave and a reader sees a whole entry or none.  An
-entry that fails to read (truncated, corrupt, wrong key, wrong shapes) is
-ignored, deleted and rebuilt.
+An entry is two files, written under temporary names in the cache folder and
+renamed into place (``os.replace``), the record last, so concurrent writers
+of one key cannot interleave and a reader sees a whole entry or none.  An
+entry that fails to read (truncated, corrupt, wrong key, wrong shapes, a
+checksum that does not match) is ignored, and the bake's rebuild replaces it.
+The ext ids are read through a memory map, band by band, like the rest of a
+bake, so a warm bake's memory stays bounded too.
 
 Folder: ``--cache-dir``, else ``$BAKER_CACHE_DIR``, else
 ``$XDG_CACHE_HOME/brick-baker``, else ``~/.cache/brick-baker``.  Geometry goes
@@ -31,6 +33,7 @@ import json
 import os
 import secrets
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -220,10 +223,11 @@ def remove_dead_temps(pattern: str) -> int:
 class Geometry:
     """A bake's cached geometry.
 
-    uvmesh: the UVMesh as baked; ext: (H, W) int32 ext ids (see
-    kernels/brick.cl: > 0 covered by triangle ext - 1, < 0 gutter texel
-    continuing triangle -ext - 1, 0 empty); notes: the warnings load and
-    unwrap gave when the entry was made (replayed on a hit)."""
+    uvmesh: the UVMesh as baked; ext: (H, W) int32 ext ids, a read-only
+    memory map (see kernels/brick.cl: > 0 covered by triangle ext - 1, < 0
+    gutter texel continuing triangle -ext - 1, 0 empty), read band by band so
+    a warm bake's memory stays bounded; notes: the warnings load and unwrap
+    gave when the entry was made (replayed on a hit)."""
 
     uvmesh: object
     ext: np.ndarray
@@ -235,15 +239,28 @@ class Geometry:
         return np.maximum(self.ext, 0)
 
 
-_ARRAYS = ("positions", "normals", "uvs", "faces", "vmapping", "ext")
+_ARRAYS = ("positions", "normals", "uvs", "faces", "vmapping")
+
+
+def _crc_of(arr: np.ndarray) -> int:
+    """crc32 of an array's bytes, a few MiB at a time (bounded memory)."""
+    flat = arr.reshape(-1)
+    step = 1 << 22
+    crc = 0
+    for i in range(0, flat.size, step):
+        crc = zlib.crc32(np.ascontiguousarray(flat[i : i + step]).data, crc)
+    return crc
 
 
 class GeometryCache:
-    """A folder of geometry entries, one ``<key>.npz`` each.
+    """A folder of geometry entries: ``<key>.ext.npy`` (the (H, W) int32 ext
+    ids, memory-mappable) and ``<key>.npz`` (the UV mesh, the notes, the ext
+    file's shape and crc32).  The .npz is renamed into place last, so it is
+    the entry's commit record.
 
-    ``load`` never raises for a bad entry: it deletes it and returns None.
-    ``store`` writes atomically and never raises for a full or read-only disk
-    (the bake goes on; the failure is reported in ``last_error``)."""
+    ``load`` never raises for a bad entry: it returns None (the bake rebuilds
+    it and the rebuild replaces it).  Writes never raise for a full or
+    read-only disk (the bake goes on; the reason is in ``last_error``)."""
 
     def __init__(self, root: str | os.PathLike | None = None):
         self.root = os.path.abspath(os.fspath(root)) if root else default_cache_dir()
@@ -253,30 +270,30 @@ class GeometryCache:
     def path(self, key: str) -> str:
         return os.path.join(self.folder, f"{key}.npz")
 
+    def ext_path(self, key: str) -> str:
+        return os.path.join(self.folder, f"{key}.ext.npy")
+
     def load(self, key: str, width: int, height: int) -> Geometry | None:
+        self.last_error = None
         path = self.path(key)
         if not os.path.exists(path):
             return None
         try:
-            geom = self._read(path, key, width, height)
+            return self._read(key, width, height)
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
-            self.last_error = f"ignored a corrupt cache entry {path}: {type(exc).__name__}"
-            try:
-                os.unlink(path)
-            except OSError:
-                pass
+            self.last_error = f"ignored a corrupt cache entry {path} ({type(exc).__name__}: " \
+                f"{str(exc)[:80]}); rebuilt it"
             return None
-        return geom
 
-    @staticmethod
-    def _read(path: str, key: str, width: int, height: int) -> Geometry:
+    def _read(self, key: str, width: int, height: int) -> Geometry:
         from .unwrap import UVMesh
 
-        with np.load(path, allow_pickle=False) as data:
+        with np.load(self.path(key), allow_pickle=False) as data:
             meta = json.loads(bytes(data["meta"]).decode("utf-8"))
             if meta.get("key") != key or meta.get("format") != FORMAT:
                 raise ValueError("entry does not match its key")
             arr = {k: data[k] for k in _ARRAYS}  # reading checks each member's CRC
+        ext = np.load(self.ext_path(key), mmap_mode="r", allow_pickle=False)
         v = arr["positions"].shape[0]
         faces = arr["faces"]
         ok = (
@@ -285,30 +302,77 @@ class GeometryCache:
             and arr["uvs"].shape == (v, 2)
             and arr["vmapping"].shape == (v,)
             and faces.ndim == 2 and faces.shape[1] == 3
-            and arr["ext"].shape == (height, width) and arr["ext"].dtype == np.int32
             and (faces.size == 0 or (faces.min() >= 0 and faces.max() < v))
+            and ext.shape == (height, width) and ext.dtype == np.int32
+            and list(meta.get("ext_shape", [])) == [height, width]
         )
         if not ok:
             raise ValueError("entry has inconsistent shapes")
+        if _crc_of(ext) != meta.get("ext_crc32"):
+            raise ValueError("the ext ids do not match their checksum")
         uvmesh = UVMesh(
             positions=arr["positions"], normals=arr["normals"], uvs=arr["uvs"],
             faces=faces, vmapping=arr["vmapping"], source=str(meta["source"]),
             charts=int(meta["charts"]),
         )
-        return Geometry(uvmesh=uvmesh, ext=arr["ext"], notes=list(meta.get("notes", [])))
+        return Geometry(uvmesh=uvmesh, ext=ext, notes=list(meta.get("notes", [])))
+
+    def writer(self, key: str, uvmesh, notes: list, width: int, height: int) -> GeometryWriter:
+        return GeometryWriter(self, key, uvmesh, notes, width, height)
 
     def store(self, key: str, geom: Geometry) -> bool:
-        """Write the entry atomically; True if it was written."""
-        u = geom.uvmesh
-        meta = {"key": key, "format": FORMAT, "version": __version__, "source": u.source,
-                "charts": int(u.charts), "notes": list(geom.notes)}
-        tmp = None
+        """Write a whole entry at once; True if it was written."""
+        h, w = geom.ext.shape
+        wr = self.writer(key, geom.uvmesh, geom.notes, w, h)
+        wr.write_band(0, geom.ext)
+        return wr.commit()
+
+
+class GeometryWriter:
+    """Builds one entry band by band (a memory-mapped temporary .npy), then
+    renames it into place; any failure to write disables it quietly."""
+
+    def __init__(self, cache: GeometryCache, key: str, uvmesh, notes: list, width: int,
+                 height: int):
+        self.cache, self.key, self.uvmesh = cache, key, uvmesh
+        self.notes = list(notes)
+        self.shape = (height, width)
+        self.ext = None
+        self.tmp_ext = self.tmp_npz = None
+        self.ok = True
         try:
-            os.makedirs(self.folder, exist_ok=True)
-            remove_dead_temps(os.path.join(self.folder, ".*.tmp-*"))
-            tmp = os.path.join(self.folder, f".{key}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
-            with open(tmp, "wb") as fh:
-                # uncompressed: a warm bake reads it at disk/page-cache speed
+            os.makedirs(cache.folder, exist_ok=True)
+            remove_dead_temps(os.path.join(cache.folder, ".*.tmp-*"))
+            tag = f"tmp-{os.getpid()}-{secrets.token_hex(4)}"
+            self.tmp_ext = os.path.join(cache.folder, f".{key}.{tag}.npy")
+            self.tmp_npz = os.path.join(cache.folder, f".{key}.{tag}.npz")
+            self.ext = np.lib.format.open_memmap(self.tmp_ext, mode="w+", dtype=np.int32,
+                                                 shape=self.shape)
+        except OSError as exc:
+            self._fail(exc)
+
+    def _fail(self, exc: OSError) -> None:
+        self.ok = False
+        self.cache.last_error = f"could not write the geometry cache in {self.cache.folder}: " \
+            f"{exc}"
+        self.abort()
+
+    def write_band(self, r0: int, ext: np.ndarray) -> None:
+        if self.ok:
+            self.ext[r0 : r0 + ext.shape[0]] = ext
+
+    def commit(self) -> bool:
+        if not self.ok:
+            return False
+        u = self.uvmesh
+        try:
+            self.ext.flush()
+            crc = _crc_of(self.ext)
+            self.ext = None  # unmap
+            meta = {"key": self.key, "format": FORMAT, "version": __version__,
+                    "source": u.source, "charts": int(u.charts), "notes": self.notes,
+                    "ext_shape": list(self.shape), "ext_crc32": crc}
+            with open(self.tmp_npz, "wb") as fh:
                 np.savez(
                     fh,
                     meta=np.frombuffer(json.dumps(meta).encode("utf-8"), np.uint8),
@@ -317,18 +381,24 @@ class GeometryCache:
                     uvs=np.asarray(u.uvs, np.float64),
                     faces=np.asarray(u.faces, np.int64),
                     vmapping=np.asarray(u.vmapping, np.int64),
-                    ext=np.ascontiguousarray(geom.ext, np.int32),
                 )
-            os.replace(tmp, self.path(key))
+            os.replace(self.tmp_ext, self.cache.ext_path(self.key))
+            os.replace(self.tmp_npz, self.cache.path(self.key))  # the commit record
+            self.tmp_ext = self.tmp_npz = None
             return True
         except OSError as exc:
-            self.last_error = f"could not write the geometry cache in {self.folder}: {exc}"
+            self._fail(exc)
+            return False
+
+    def abort(self) -> None:
+        self.ext = None
+        for tmp in (self.tmp_ext, self.tmp_npz):
             if tmp is not None:
                 try:
                     os.unlink(tmp)
                 except OSError:
                     pass
-            return False
+        self.tmp_ext = self.tmp_npz = None
 
 
 def open_cache(cache: bool | None, cache_dir: str | os.PathLike | None) -> GeometryCache | None:
@@ -392,17 +462,12 @@ class GeometryLookup:
         timings["cache"] += time.perf_counter() - t0
         return geom
 
-    def store(self, uvmesh, ext: np.ndarray, notes: list, timings: dict) -> None:
+    def writer(self, uvmesh, notes: list) -> _TimedWriter | None:
+        """A writer for this bake's entry (after a miss), or None."""
         if self.cache is None or self.key is None:
-            return
-        import time
-
-        t0 = time.perf_counter()
-        self.cache.last_error = None
-        self.stored = self.cache.store(self.key, Geometry(uvmesh, ext, list(notes)))
-        if not self.stored:
-            self.error = self.cache.last_error
-        timings["cache"] = timings.get("cache", 0.0) + time.perf_counter() - t0
+            return None
+        w = self.cache.writer(self.key, uvmesh, notes, self.params.width, self.params.height)
+        return _TimedWriter(self, w)
 
     @property
     def status(self) -> str:
@@ -420,3 +485,29 @@ class GeometryLookup:
             return {"enabled": False}
         return {"enabled": True, "dir": self.cache.root, "key": self.key, "hit": self.hit,
                 "stored": self.stored, "corrupt_entry_ignored": self.corrupt}
+
+
+class _TimedWriter:
+    """GeometryWriter calls that record their time and outcome for a bake."""
+
+    def __init__(self, lookup: GeometryLookup, writer: GeometryWriter):
+        self.lookup, self.w = lookup, writer
+
+    def write_band(self, r0: int, ext: np.ndarray, timings: dict) -> None:
+        import time
+
+        t0 = time.perf_counter()
+        self.w.write_band(r0, ext)
+        timings["cache"] = timings.get("cache", 0.0) + time.perf_counter() - t0
+
+    def commit(self, timings: dict) -> None:
+        import time
+
+        t0 = time.perf_counter()
+        self.lookup.stored = self.w.commit()
+        if not self.lookup.stored:
+            self.lookup.error = self.w.cache.last_error
+        timings["cache"] = timings.get("cache", 0.0) + time.perf_counter() - t0
+
+    def abort(self) -> None:
+        self.w.abort()

@@ -49,8 +49,11 @@ def grid(tmp_path):
 
 
 def entries(cache_dir):
+    """Names of the committed entries (their .npz records) in a cache folder."""
     folder = os.path.join(cache_dir, "geometry")
-    return sorted(os.listdir(folder)) if os.path.isdir(folder) else []
+    names = sorted(os.listdir(folder)) if os.path.isdir(folder) else []
+    assert not [n for n in names if ".tmp-" in n], names  # no temporary files left
+    return [n for n in names if n.endswith(".npz")]
 
 
 def test_warm_bake_skips_geometry_and_matches_cold(grid, tmp_path):
@@ -99,26 +102,33 @@ def test_corrupt_entry_is_ignored_and_rebuilt(grid, tmp_path):
     cdir = str(tmp_path / "cache")
     ref = baker.bake(grid, resolution=RES, uv="keep", cache_dir=cdir)
     (name,) = entries(cdir)
-    path = os.path.join(cdir, "geometry", name)
-    size = os.path.getsize(path)
-    for damage in ("truncate", "flip", "garbage"):
+    record = os.path.join(cdir, "geometry", name)
+    ext_file = record[: -len(".npz")] + ".ext.npy"
+    sizes = {p: os.path.getsize(p) for p in (record, ext_file)}
+    damages = [(record, "truncate"), (record, "garbage"), (record, "flip"),
+               (ext_file, "flip"), (ext_file, "truncate"), (ext_file, "delete")]
+    for path, damage in damages:
         data = bytearray(open(path, "rb").read())
         if damage == "truncate":
             data = data[: len(data) // 2]
-        elif damage == "flip":  # inside the ext ids: only the zip CRC can tell
-            data[len(data) - 2000] ^= 0xFF
+        elif damage == "flip":  # one bit of the payload: only a checksum can tell
+            data[len(data) - 200] ^= 0x10
         else:
             data = b"not an npz at all"
-        open(path, "wb").write(bytes(data))
+        if damage == "delete":
+            os.unlink(path)
+        else:
+            open(path, "wb").write(bytes(data))
         res = baker.bake(grid, resolution=RES, uv="keep", cache_dir=cdir)
-        assert res.cache["corrupt_entry_ignored"] is True, damage
+        assert res.cache["corrupt_entry_ignored"] is True, (path, damage)
         assert res.cache["hit"] is False and res.stages["raster"] == "ran"
         assert res.cache["stored"] is True
         assert any("corrupt cache entry" in w for w in res.warnings)
         np.testing.assert_array_equal(res.color, ref.color)
-        assert os.path.getsize(path) == size  # rebuilt whole
+        assert {p: os.path.getsize(p) for p in sizes} == sizes  # rebuilt whole
     again = baker.bake(grid, resolution=RES, uv="keep", cache_dir=cdir)
-    assert again.cache["hit"] is True
+    assert again.cache["hit"] is True and again.cache["corrupt_entry_ignored"] is False
+    np.testing.assert_array_equal(again.color, ref.color)
 
 
 def test_entry_for_another_key_is_not_served(grid, tmp_path):
@@ -131,7 +141,6 @@ def test_entry_for_another_key_is_not_served(grid, tmp_path):
     os.replace(os.path.join(cdir, "geometry", name), cache.path(other_key))
     assert cache.load(other_key, RES, RES) is None
     assert "corrupt" in cache.last_error
-    assert not os.path.exists(cache.path(other_key))
 
 
 def test_concurrent_writers_leave_one_whole_entry(grid, tmp_path):
@@ -157,7 +166,7 @@ def test_concurrent_writers_leave_one_whole_entry(grid, tmp_path):
     for t in threads:
         t.join()
     assert not errors
-    assert entries(cdir) == [f"{key}.npz"]  # no temporary files left
+    assert entries(cdir) == [f"{key}.npz"]
     got = GeometryCache(cdir).load(key, RES, RES)
     np.testing.assert_array_equal(got.ext, ext)
     assert got.notes == ["note"]
