@@ -264,3 +264,29 @@ def test_dask_local_cluster(scene):
         rep = run_batch(manifest, scheduler=address)
         assert [j["status"] for j in rep["jobs"]][:2] == ["baked", "skipped"]
     assert temp_files(str(root)) == []
+
+
+def test_parallel_workers_share_a_cold_kernel_cache(scene, monkeypatch, tmp_path):
+    """Two spawned workers build the same programs at once into one empty
+    PoCL cache and one baker cache folder (builds are serialized by a flock)."""
+    root, jobs = scene
+    monkeypatch.setenv("POCL_CACHE_DIR", str(tmp_path / "pocl"))
+    monkeypatch.setenv("BAKER_CACHE_DIR", str(tmp_path / "bakercache"))
+    manifest = make_manifest(root, jobs[:2], defaults={"lighting": "texel"})
+    os.makedirs(root / "out")
+    rep = run_batch(manifest, jobs=2)
+    assert [j["status"] for j in rep["jobs"]] == ["baked", "baked"], rep
+    assert all(j["kernel_build_seconds"] > 0 for j in rep["jobs"])  # each built its own
+    assert os.listdir(tmp_path / "pocl")
+    assert os.path.exists(tmp_path / "bakercache" / "kernel-build.lock")
+
+
+def test_build_lock_removes_a_stale_pyopencl_lock(tmp_path, monkeypatch):
+    from baker.device import build_lock
+
+    monkeypatch.setenv("BAKER_CACHE_DIR", str(tmp_path))
+    os.makedirs(tmp_path / "pyopencl")
+    (tmp_path / "pyopencl" / "lock").write_text("")  # left by a killed process
+    with build_lock() as binary_dir:
+        assert binary_dir == str(tmp_path / "pyopencl")
+        assert not os.path.exists(tmp_path / "pyopencl" / "lock")
