@@ -341,6 +341,7 @@ def run_local(todo: list[tuple[Job, str]], jobs: int, on_done, task=run_job) -> 
     ctx = mp.get_context("spawn")
     queue = list(reversed(todo))
     workers: dict[int, tuple[Any, Any, tuple[Job, str] | None]] = {}
+    started: dict[int, float] = {}  # pid -> when its current job was sent
 
     def start() -> None:
         parent, child = ctx.Pipe()
@@ -355,6 +356,7 @@ def run_local(todo: list[tuple[Job, str]], jobs: int, on_done, task=run_job) -> 
             item = queue.pop()
             conn.send(item)
             workers[pid] = (proc, conn, item)
+            started[pid] = time.perf_counter()
         else:
             conn.send(None)
             conn.close()
@@ -393,8 +395,9 @@ def run_local(todo: list[tuple[Job, str]], jobs: int, on_done, task=run_job) -> 
                 conn.close()
                 if item is not None:
                     job, _ = item
+                    seconds = time.perf_counter() - started.get(pid, time.perf_counter())
                     on_done({"index": job.index, "out": job.out, "mesh": job.mesh,
-                             "status": "failed", "seconds": None,
+                             "status": "failed", "seconds": round(seconds, 4),
                              "error": _death_message(proc.exitcode)})
                 if queue:
                     start()
@@ -505,7 +508,7 @@ def run_batch(manifest: str, *, jobs: int = 1, scheduler: str | None = None,
     counts = {s: sum(1 for r in ordered if r["status"] == s) for s in ("baked", "skipped",
                                                                       "failed")}
     return {"jobs": ordered, **counts, "seconds": round(time.perf_counter() - t0, 4),
-            "workers": None if scheduler else max(1, min(jobs, len(todo) or 1)),
+            "workers": None if scheduler else min(jobs, len(todo)),
             "scheduler": scheduler, "manifest": os.path.abspath(manifest),
             "version": __version__}
 

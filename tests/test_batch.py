@@ -109,7 +109,7 @@ def test_manifest_bakes_then_rerun_skips_then_one_change_rebakes_one(scene, caps
     assert cli_main(["batch", "../jobs.toml", "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert [j["status"] for j in rep["jobs"]] == ["skipped"] * 4
-    assert rep["workers"] == 1 and rep["baked"] == 0
+    assert rep["workers"] == 0 and rep["baked"] == 0  # no worker was even started
     assert {p: os.stat(p).st_mtime_ns for p in glob.glob(str(root / "out" / "*"))} == mtimes
 
     # one job's parameter changes: that job only
@@ -184,7 +184,7 @@ def test_worker_crash_fails_its_job_only(scene):
     by_out = {os.path.basename(r["out"]): r for r in done}
     assert sorted(by_out) == ["a.png", "b.exr", "c.png", "d.tif"]
     assert by_out["b.exr"]["status"] == "failed"
-    assert "SIGSEGV" in by_out["b.exr"]["error"]
+    assert "SIGSEGV" in by_out["b.exr"]["error"] and by_out["b.exr"]["seconds"] >= 0
     assert [by_out[k]["status"] for k in ("a.png", "c.png", "d.tif")] == ["baked"] * 3
 
 
@@ -290,3 +290,23 @@ def test_build_lock_removes_a_stale_pyopencl_lock(tmp_path, monkeypatch):
     with build_lock() as binary_dir:
         assert binary_dir == str(tmp_path / "pyopencl")
         assert not os.path.exists(tmp_path / "pyopencl" / "lock")
+
+
+def test_sweep_removes_only_dead_writers_temporaries(scene):
+    from baker.batch import sweep_stale_temps
+
+    root, jobs = scene
+    manifest = make_manifest(root, jobs[:1])
+    os.makedirs(root / "out")
+    (job,) = load_manifest(manifest)
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    names = {f".a.tmp-{dead.pid}-0a1b2c3d.png": False,          # killed texture writer
+             f".a.tmp-{os.getpid()}-0a1b2c3d.png": True,        # a live writer's
+             f".a.png.bake-key.json.tmp-{dead.pid}-00ff00ff": False,
+             f".a.tmp-{dead.pid}-0a1b2c3d.mtl": False,
+             f".other.tmp-{dead.pid}-0a1b2c3d.png": True}        # not this job's
+    for name in names:
+        (root / "out" / name).write_text("partial")
+    assert sweep_stale_temps(job) == 3
+    assert {n: (root / "out" / n).exists() for n in names} == names
