@@ -23,7 +23,29 @@ MESH_EXTS = (".obj", ".glb")
 
 
 def srgb_to_linear(x: np.ndarray) -> np.ndarray:
-    """IEC 61966-2-1 decode, float in -> float out (values clamped to >= 0)."""
+    """IEC 61966-2-1 decode, float in -> float out (values clamped to >= 0).
+
+    Large arrays are decoded in row bands on a few threads (NumPy releases
+    the GIL), each value exactly as the one-shot formula computes it."""
+    x = np.asarray(x)
+    parts = min(os.cpu_count() or 1, 8)
+    if x.ndim < 2 or x.size < (1 << 20) or parts < 2:
+        return _srgb_decode(x)
+    out = np.empty(x.shape, np.float64)
+    n = x.shape[0]
+
+    def band(k: int) -> None:
+        sl = slice(n * k // parts, n * (k + 1) // parts)
+        out[sl] = _srgb_decode(x[sl])
+
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(parts) as pool:
+        list(pool.map(band, range(parts)))
+    return out
+
+
+def _srgb_decode(x: np.ndarray) -> np.ndarray:
     x = np.maximum(np.asarray(x, dtype=np.float64), 0.0)
     return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
 

@@ -76,6 +76,9 @@ def main() -> None:
     ap.add_argument("--batch-jobs", type=int, default=8)
     ap.add_argument("--batch-resolution", default="256")
     ap.add_argument("--skip-big", action="store_true", help="only the batch figures")
+    ap.add_argument("--reuse-cache", action="store_true",
+                    help="keep <work>/geometry-cache and skip the cold bake if it holds the "
+                    "mesh (to re-measure warm bakes without minutes of unwrapping)")
     args = ap.parse_args()
     work = os.path.abspath(args.work)
     os.makedirs(work, exist_ok=True)
@@ -89,16 +92,24 @@ def main() -> None:
         mesh = os.path.join(work, "torus100k.obj")
         figures["triangles"] = big_mesh(mesh)
         cache = os.path.join(work, "geometry-cache")
-        shutil.rmtree(cache, ignore_errors=True)
         common = ["--resolution", args.resolution, "--cache-dir", cache, "--json"]
         out = os.path.join(work, f"brick.{args.out_ext}")
-        print(f"cold bake of {figures['triangles']} triangles at {args.resolution}^2 "
-              "(runs the xatlas unwrap; minutes) ...", flush=True)
-        wall, rep = run_cli([mesh, "--out", out] + common)
-        assert rep["cache"]["stored"], rep["cache"]
-        figures["cold"] = {"wall_s": wall, "bake_s": rep["timings"]["total"],
-                           "timings": rep["timings"],
-                           "kernel_build_s": rep["kernel_build_seconds"]}
+        cold_json = os.path.join(work, "cold.json")
+        if args.reuse_cache and os.path.exists(cold_json):
+            with open(cold_json) as fh:
+                figures["cold"] = json.load(fh)
+            print("cold bake: reusing the cache and the cold figures of an earlier run")
+        else:
+            shutil.rmtree(cache, ignore_errors=True)
+            print(f"cold bake of {figures['triangles']} triangles at {args.resolution}^2 "
+                  "(runs the xatlas unwrap; minutes) ...", flush=True)
+            wall, rep = run_cli([mesh, "--out", out] + common)
+            assert rep["cache"]["stored"], rep["cache"]
+            figures["cold"] = {"wall_s": wall, "bake_s": rep["timings"]["total"],
+                               "timings": rep["timings"],
+                               "kernel_build_s": rep["kernel_build_seconds"]}
+            with open(cold_json, "w") as fh:
+                json.dump(figures["cold"], fh)
         warm = []
         for i in range(args.repeat):
             wall, rep = run_cli([mesh, "--out", out, "--brick-color", f"0.{i + 2},0.4,0.8",
@@ -113,12 +124,12 @@ def main() -> None:
 
         api = []
         for i in range(args.repeat + 1):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             r = baker.bake(mesh, out, resolution=args.resolution, cache_dir=cache,
                            brick_size=f"0.{i + 2},0.1")
             assert r.cache["hit"]
             api.append({"wall_s": time.perf_counter() - t0, "timings": r.timings,
-                        "kernel_build_s": r.build_seconds})
+                        "cpu_s": time.process_time() - c0, "kernel_build_s": r.build_seconds})
         figures["warm_api"] = api[1:]  # the first call pays device start-up
 
     # --- batch re-run ratio
@@ -163,7 +174,8 @@ def main() -> None:
               f"{med(w['kernel_build_s'] for w in wa):8.2f}")
         speed = c["bake_s"] / med(w["timings"]["total"] for w in wa)
         speed_cli = c["wall_s"] / med(w["wall_s"] for w in wc)
-        print(f"cold / warm: {speed:.0f}x (bake time), {speed_cli:.0f}x (CLI wall time)")
+        print(f"cold / warm: {speed:.0f}x (bake time), {speed_cli:.0f}x (CLI wall time); "
+              f"warm CPU time (all threads) {med(w['cpu_s'] for w in wa):.2f} s")
         t = wa[len(wa) // 2]["timings"]
         print("warm stages (s): " + ", ".join(f"{k} {v:.3f}" for k, v in t.items()))
         figures["speedup_bake"] = speed
