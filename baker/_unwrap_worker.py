@@ -17,7 +17,7 @@ def main(argv: list[str]) -> int:
     data = np.load(src)
     opts = {k[4:]: data[k].item() for k in data.files if k.startswith("opt_")}
     atlas = xatlas.Atlas()
-    atlas.add_mesh(data["positions"], data["faces"], data["normals"])
+    atlas.add_mesh(data["positions"], data["faces"], normals=data["normals"])
     chart = xatlas.ChartOptions()
     for k in ("max_iterations", "max_cost", "normal_deviation_weight"):
         if k in opts:
@@ -35,16 +35,22 @@ def main(argv: list[str]) -> int:
             pack.texels_per_unit = texels_per_unit
         atlas.generate(chart, pack)
 
+    # Charting dominates xatlas' time and every generate() redoes it, so aim
+    # to pack once: xatlas' own density estimate overshoots `resolution` by
+    # up to ~1.5x, and the caller scales the atlas down uniformly to fit, so
+    # pad by 1.5x margin up front; the scaled padding then still covers the
+    # margin.  Only if it does not is the density lowered and the atlas redone.
+    margin = int(opts["padding"])
+    opts["padding"] = -(-3 * margin // 2)
     generate(max(width, height), 0.0)
-    # xatlas' own density estimate often packs into more than `resolution`:
-    # lower the texel density until the atlas fits W x H at one texel per
-    # atlas pixel, so the padding stays >= margin output texels.
-    for _ in range(10):
-        if atlas.width <= width and atlas.height <= height and atlas.atlas_count == 1:
+    for _ in range(6):
+        scale = min(width / atlas.width, height / atlas.height, 1.0)
+        if opts["padding"] * scale >= margin and atlas.atlas_count == 1:
             break
-        shrink = min(width / atlas.width, height / atlas.height, 1.0) * 0.98
+        shrink = min(scale, 1.0) * 0.92
         if atlas.atlas_count > 1:
             shrink = min(shrink, 0.9)
+        opts["padding"] = margin
         generate(0, atlas.texels_per_unit * shrink)
     vmapping, indices, uvs = atlas[0]
     np.savez(
@@ -57,6 +63,7 @@ def main(argv: list[str]) -> int:
         atlas_count=atlas.atlas_count,
         chart_count=atlas.chart_count,
         texels_per_unit=atlas.texels_per_unit,
+        padding=opts["padding"],
     )
     return 0
 

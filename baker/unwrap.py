@@ -156,10 +156,14 @@ def unwrap(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
     if failures:
         notes.append(f"xatlas needed a fallback after: {'; '.join(failures)}")
     aw, ah = int(result["width"]), int(result["height"])
-    # uniform scale (square texels); 1.0 unless the atlas never fit above
+    # uniform scale down to fit W x H (square texels stay square)
     scale = min(width / aw, height / ah, 1.0)
-    if scale < 1.0:
-        notes.append(f"the atlas did not fit {width}x{height}; gutter padding shrank by {scale:.2f}")
+    padding = float(result["padding"]) * scale
+    if padding < margin:
+        notes.append(
+            f"the atlas does not fit {width}x{height} with {margin} texels between charts: "
+            f"they are {padding:.1f} apart (raise --resolution or lower --margin)"
+        )
     uv = result["uvs"].astype(np.float64)
     uvs = np.empty_like(uv)
     uvs[:, 0] = uv[:, 0] * aw * scale / width
