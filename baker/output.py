@@ -23,9 +23,21 @@ MESH_EXTS = (".obj", ".glb")
 
 
 def srgb_to_linear(x: np.ndarray) -> np.ndarray:
-    """IEC 61966-2-1 decode, float in -> float out (values clamped to >= 0)."""
-    x = np.maximum(np.asarray(x, dtype=np.float64), 0.0)
-    return np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
+    """IEC 61966-2-1 decode (values clamped to >= 0); float32 unless given float64.
+
+    Evaluated in place, with the power only on the values that need it:
+    this runs on every texel of every EXR band."""
+    x = np.asarray(x)
+    dtype = np.float64 if x.dtype == np.float64 else np.float32
+    out = np.maximum(x, 0, dtype=dtype)
+    high = out > 0.04045
+    v = out[high]
+    v += 0.055
+    v /= 1.055
+    np.power(v, 2.4, out=v)
+    out /= 12.92
+    out[high] = v
+    return out
 
 
 def linear_to_srgb(x: np.ndarray) -> np.ndarray:
