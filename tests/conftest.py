@@ -24,6 +24,26 @@ TOL = 1.0 / 255.0
 PASS_FRACTION = 0.999
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _session_bake_cache(tmp_path_factory):
+    """The CLI and `bake batch` cache geometry by default: keep the tests off
+    the user's cache folder (session scope: before any module fixture bakes)."""
+    old = os.environ.get("BAKER_CACHE_DIR")
+    os.environ["BAKER_CACHE_DIR"] = str(tmp_path_factory.mktemp("baker-cache"))
+    yield
+    if old is None:
+        os.environ.pop("BAKER_CACHE_DIR", None)
+    else:
+        os.environ["BAKER_CACHE_DIR"] = old
+
+
+@pytest.fixture(autouse=True)
+def _private_bake_cache(_session_bake_cache, tmp_path_factory, monkeypatch):
+    """And each test its own folder, so no test reads an earlier test's
+    entries (a test of the cold path must run it)."""
+    monkeypatch.setenv("BAKER_CACHE_DIR", str(tmp_path_factory.mktemp("baker-cache")))
+
+
 @pytest.fixture(scope="session")
 def device():
     from baker.device import get_device
