@@ -16,8 +16,17 @@ def main(argv: list[str]) -> int:
     src, dst = argv
     data = np.load(src)
     opts = {k[4:]: data[k].item() for k in data.files if k.startswith("opt_")}
+    positions = np.asarray(data["positions"], np.float64)
+    jitter = float(opts.get("jitter", 0.0))
+    if jitter > 0:
+        # xatlas-python 0.0.11 segfaults in PackCharts on very regular meshes
+        # (icosphere(6)); a tiny deterministic perturbation of the copy xatlas
+        # sees avoids it.  The bake keeps the real positions (via vmapping).
+        extent = float(np.ptp(positions, axis=0).max()) or 1.0
+        rng = np.random.default_rng(0)
+        positions = positions + rng.uniform(-1.0, 1.0, positions.shape) * jitter * extent
     atlas = xatlas.Atlas()
-    atlas.add_mesh(data["positions"], data["faces"], data["normals"])
+    atlas.add_mesh(positions.astype(np.float32), data["faces"], data["normals"])
     chart = xatlas.ChartOptions()
     for k in ("max_iterations", "max_cost", "normal_deviation_weight"):
         if k in opts:

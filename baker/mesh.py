@@ -111,21 +111,33 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
         raise
     except Exception as exc:  # trimesh raises many kinds on garbage input
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise BakeInputError(f"cannot read mesh {path}: {msg[:200]}") from None
+        raise BakeInputError(
+            f"cannot read mesh {path}: the file is corrupt, truncated or not {ext[1:].upper()} "
+            f"({type(exc).__name__}: {msg[:160]}); re-export it"
+        ) from None
     return mesh_from_trimesh(loaded, source=path)
 
 
 def mesh_from_trimesh(loaded, source: str = "<mesh>") -> MeshData:
     """Flatten a trimesh Trimesh or Scene into a validated :class:`MeshData`."""
+    import trimesh
+
     parts = list(_scene_parts(loaded))
     if not parts:
+        if isinstance(loaded, trimesh.Scene) and not loaded.geometry:
+            raise BakeInputError(
+                f"{source} holds no mesh data (empty, garbage or an unsupported variant of "
+                "the format): export it again with triangles"
+            )
         raise BakeInputError(
-            f"{source} holds no triangles (only points or lines?): a bake needs faces"
+            f"{source} holds no triangles (only points or lines): a bake needs faces"
         )
     arrays = [_part_arrays(g, t) for g, t in parts]
     arrays = [a for a in arrays if a[1].shape[0] > 0]
     if not arrays:
-        raise BakeInputError(f"{source} has no faces: a bake needs triangles")
+        raise BakeInputError(
+            f"{source} holds no triangles (only points or lines): a bake needs faces"
+        )
     positions, faces, normals, uvs = [], [], [], []
     offset = 0
     all_normals = all(a[2] is not None for a in arrays)
@@ -171,7 +183,8 @@ def build_mesh(
     faces = faces.astype(np.int64)
     if faces.min() < 0 or faces.max() >= positions.shape[0]:
         raise BakeInputError(
-            f"{source}: face indices out of range (0..{positions.shape[0] - 1}): the file is corrupt"
+            f"{source}: face indices out of range (0..{positions.shape[0] - 1}): "
+            "the file is corrupt; re-export it"
         )
     used = np.unique(faces)
     if not np.all(np.isfinite(positions[used])):
@@ -179,10 +192,20 @@ def build_mesh(
         raise BakeInputError(
             f"{source}: {bad} vertices have NaN or infinite coordinates; fix or remove them"
         )
+    had_normals = normals is not None
+    if normals is not None and np.shape(normals) != positions.shape:
+        notes.append("the file's normals do not match its vertices; computed smooth normals")
+        normals = None
+    if uvs is not None and np.shape(uvs) != (positions.shape[0], 2):
+        notes.append("the file's UVs do not match its vertices; ignoring them")
+        uvs = None
+    positions, faces, normals, uvs, merged = merge_duplicates(positions, faces, normals, uvs)
+    if merged:
+        notes.append(f"merged {merged} duplicate vertices (same position, normal and UV)")
     tri = positions[faces]
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area2 = np.linalg.norm(cross, axis=1)
-    scale = max(float(np.abs(positions[used]).max()), 1e-300)
+    scale = max(float(np.abs(positions).max()), 1e-300)  # (only used vertices remain)
     # zero area up to rounding of the coordinates (relative to the mesh's extent)
     degenerate = ~(area2 > (scale * 1e-15) ** 2 * 4) | (faces[:, 0] == faces[:, 1])
     degenerate |= (faces[:, 1] == faces[:, 2]) | (faces[:, 0] == faces[:, 2])
@@ -217,6 +240,8 @@ def build_mesh(
                 )
             normals[~np.isfinite(normals).all(axis=1)] = (0.0, 0.0, 1.0)
     if normals is None:
+        if not had_normals:
+            notes.append("the mesh has no normals; computed smooth (area-weighted) normals")
         normals = smooth_normals(positions, faces, cross)
     if uvs is not None:
         uvs = np.asarray(uvs, dtype=np.float64)
@@ -233,6 +258,39 @@ def build_mesh(
         dropped_degenerate=dropped,
         source=source,
     )
+
+
+def merge_duplicates(positions, faces, normals=None, uvs=None):
+    """Merge vertices that are exact duplicates (same position, and the same
+    normal and UV where those exist) and drop vertices no face uses.
+
+    Returns (positions, faces, normals, uvs, merged) where merged counts the
+    duplicates removed.  Vertices that share a position but differ in normal
+    or UV are seams and stay split."""
+    used = np.unique(faces)
+    cols = [positions[used]]
+    if normals is not None:
+        cols.append(np.asarray(normals, np.float64)[used])
+    if uvs is not None:
+        cols.append(np.asarray(uvs, np.float64)[used])
+    key = np.concatenate(cols, axis=1)
+    # NaN never equals NaN: give non-finite attributes one canonical value
+    key = np.where(np.isfinite(key), key, np.inf)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    merged = int(used.size - first.size)
+    if merged == 0 and used.size == positions.shape[0]:
+        return positions, faces, normals, uvs, 0
+    keep = used[np.sort(first)]  # representatives in file order
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    remap = np.full(positions.shape[0], -1, np.int64)
+    remap[used] = rank[inverse.reshape(-1)]
+    faces = remap[faces]
+    positions = positions[keep]
+    normals = None if normals is None else np.asarray(normals, np.float64)[keep]
+    uvs = None if uvs is None else np.asarray(uvs, np.float64)[keep]
+    return positions, faces, normals, uvs, merged
 
 
 def smooth_normals(

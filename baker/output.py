@@ -12,6 +12,7 @@ import io
 import json
 import os
 import secrets
+import tempfile
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -77,11 +78,38 @@ def check_writable(path: str, kinds: tuple[str, ...], what: str) -> None:
         )
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
+        if os.path.exists(folder):
+            raise BakeInputError(f"output folder {folder} is a file, not a folder")
         raise BakeInputError(f"output folder does not exist: {folder} (create it first)")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise BakeInputError(f"output folder is not writable: {folder}")
     if os.path.isdir(path):
         raise BakeInputError(f"output path is a directory: {path}")
+    # os.access() answers "yes" for root even on a read-only mount: try it
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".baker-probe-", dir=folder)
+    except OSError as exc:
+        raise BakeInputError(
+            f"output folder is not writable: {folder} ({exc.strerror or exc}); "
+            "choose another --out folder"
+        ) from None
+    os.close(fd)
+    os.unlink(probe)
+    if os.path.exists(path) and not os.path.isfile(path):
+        raise BakeInputError(f"output path exists and is not a regular file: {path}")
+    if ext in (".exr", ".png", ".tif", ".tiff", ".tx") and not _oiio_can_write(ext):
+        raise BakeInputError(
+            f"this OpenImageIO build cannot write {ext} files ({path}); use .exr or .png"
+        )
+
+
+def _oiio_can_write(ext: str) -> bool:
+    """Whether OpenImageIO has a writer for this extension (.tx is written as TIFF)."""
+    import OpenImageIO as oiio
+
+    out = oiio.ImageOutput.create("probe" + (".tif" if ext == ".tx" else ext))
+    if out is None:
+        oiio.geterror()  # clear the pending error message
+        return False
+    return True
 
 
 def sibling(path: str, suffix: str, ext: str | None = None) -> str:

@@ -274,6 +274,11 @@ def validate(p: BakeParams) -> None:
     m = p.modelview_matrix
     if not np.all(np.isfinite(m)):
         raise BakeInputError("modelview must be 16 finite numbers")
+    if not np.array_equal(m[3], [0.0, 0.0, 0.0, 1.0]):
+        raise BakeInputError(
+            f"modelview's last row must be 0,0,0,1 (an affine model->eye matrix), "
+            f"got {tuple(float(x) for x in m[3])}"
+        )
     upper = m[:3, :3]
     scale = max(np.abs(upper).max(), 1e-300)
     det = np.linalg.det(upper / scale)

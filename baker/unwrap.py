@@ -8,6 +8,7 @@ texel density (square texels), never stretched.
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -101,11 +102,21 @@ def choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int, 
 
 
 # Fallbacks tried in order when an unwrap crashes or times out.
+# "jitter" perturbs the copy of the positions xatlas sees by that fraction of
+# the mesh's extent (the bake keeps the real positions): xatlas-python 0.0.11
+# segfaults in PackCharts on some very regular meshes, e.g.
+# trimesh.creation.icosphere(subdivisions=6), and a jittered copy packs fine.
 ATTEMPTS = (
     {},
-    {"block_align": True},
-    {"max_iterations": 4, "block_align": True},
+    {"jitter": 1e-4},
+    {"jitter": 1e-3, "block_align": True},
+    {"jitter": 1e-3, "max_iterations": 4, "block_align": True},
 )
+
+
+def options_text(options: dict) -> str:
+    shown = {k: v for k, v in options.items() if k not in ("width", "height", "padding")}
+    return ", ".join(f"{k}={v}" for k, v in shown.items()) or "defaults"
 
 
 def _run_worker(arrays: dict, options: dict, timeout: float) -> dict:
@@ -123,7 +134,15 @@ def _run_worker(arrays: dict, options: dict, timeout: float) -> dict:
         )
         if proc.returncode != 0:
             tail = proc.stderr.decode(errors="replace").strip().splitlines()[-1:] or [""]
-            raise RuntimeError(f"xatlas exited with status {proc.returncode} {tail[0][:200]}")
+            if proc.returncode < 0:
+                try:
+                    how = f"crashed ({signal.Signals(-proc.returncode).name})"
+                except ValueError:
+                    how = f"crashed (signal {-proc.returncode})"
+            else:
+                how = f"failed (exit status {proc.returncode}"
+                how += f": {tail[0][:160]})" if tail[0] else ")"
+            raise RuntimeError(f"xatlas {how} with options {options_text(options)}")
         with np.load(dst) as data:
             return {k: data[k] for k in data.files}
 
@@ -131,8 +150,11 @@ def _run_worker(arrays: dict, options: dict, timeout: float) -> dict:
 def unwrap(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
            notes: list[str]) -> UVMesh:
     """xatlas unwrap packed for a W x H texture with >= margin texels between charts."""
+    # xatlas works in float32: centre the mesh in float64 first so an object
+    # far from the origin keeps its precision (unwrapping is translation-free)
+    lo, hi = mesh.positions.min(axis=0), mesh.positions.max(axis=0)
     arrays = {
-        "positions": mesh.positions.astype(np.float32),
+        "positions": mesh.positions - (lo + hi) * 0.5,
         "faces": mesh.faces.astype(np.uint32),
         "normals": mesh.normals.astype(np.float32),
     }
@@ -144,7 +166,8 @@ def unwrap(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
             result = _run_worker(arrays, options, timeout)
             break
         except subprocess.TimeoutExpired:
-            failures.append(f"timed out after {timeout:g} s")
+            failures.append(f"xatlas timed out after {timeout:g} s with options "
+                            f"{options_text(attempt)}")
         except RuntimeError as exc:
             failures.append(str(exc))
         result = None
@@ -159,7 +182,9 @@ def unwrap(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
     # uniform scale (square texels); 1.0 unless the atlas never fit above
     scale = min(width / aw, height / ah, 1.0)
     if scale < 1.0:
-        notes.append(f"the atlas did not fit {width}x{height}; gutter padding shrank by {scale:.2f}")
+        notes.append(
+            f"the atlas did not fit {width}x{height}; gutter padding shrank by {scale:.2f}"
+        )
     uv = result["uvs"].astype(np.float64)
     uvs = np.empty_like(uv)
     uvs[:, 0] = uv[:, 0] * aw * scale / width

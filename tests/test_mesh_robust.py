@@ -1,0 +1,114 @@
+"""Mesh intake repairs, and an unwrap that cannot take the process down.
+
+The icosphere test is slow (one xatlas unwrap of 81,920 faces, about a minute
+on two cores); everything else here is quick.  Tests that read the real-world
+meshes in /work/shared/meshes skip when that folder is absent.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+import trimesh
+
+import baker.unwrap as unwrap_mod
+from baker import bake
+from baker.errors import BakeInputError
+from baker.mesh import build_mesh, load_mesh, merge_duplicates, mesh_from_trimesh
+
+SHARED = "/work/shared/meshes"
+
+
+def test_merge_duplicates_keeps_seams_and_file_order():
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 0, 0], [1, 0, 0], [5, 5, 5.0]])
+    uv = np.array([[0, 0], [1, 0], [0, 1], [1, 0], [0.5, 0.5], [0, 0]])
+    faces = np.array([[0, 1, 2], [0, 3, 2], [0, 4, 2]])
+    p, f, n, u, merged = merge_duplicates(pos, faces, None, uv)
+    # vertex 3 duplicates 1 (same uv); vertex 4 shares the position but not the
+    # UV (a seam) and stays; vertex 5 is unused and goes
+    assert merged == 1
+    assert n is None
+    np.testing.assert_array_equal(p, pos[[0, 1, 2, 4]])
+    np.testing.assert_array_equal(u, uv[[0, 1, 2, 4]])
+    np.testing.assert_array_equal(f, [[0, 1, 2], [0, 1, 2], [0, 3, 2]])
+
+
+def test_build_mesh_repairs_with_notes():
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0], [1, 1, 0.0]])
+    faces = np.array([[0, 1, 2], [0, 1, 3], [1, 4, 2], [1, 1, 2]])
+    nrm = np.array([[0, 0, 1], [0, 0, 0], [np.nan, 0, 1], [0, 0, 2], [0, 0, -1.0]])
+    m = build_mesh(pos, faces, nrm)
+    assert m.dropped_degenerate == 2  # collinear (0, 1, 3) and repeated index (1, 1, 2)
+    assert m.n_faces == 2
+    assert any("2 zero or non-finite normals replaced" in w for w in m.warnings)
+    assert np.all(np.isfinite(m.normals))
+    np.testing.assert_allclose(np.linalg.norm(m.normals, axis=1), 1.0)
+    # the replaced normals are the smooth ones of this flat, +z facing mesh
+    np.testing.assert_allclose(m.normals[[1, 2]], [[0, 0, 1], [0, 0, 1]], atol=1e-12)
+
+
+def test_build_mesh_all_normals_bad_and_missing():
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    faces = np.array([[0, 1, 2]])
+    m = build_mesh(pos, faces, np.zeros((3, 3)))
+    assert any("all zero or invalid" in w for w in m.warnings)
+    np.testing.assert_allclose(m.normals, np.tile([0, 0, 1.0], (3, 1)))
+    m = build_mesh(pos, faces, None)
+    assert any("no normals" in w for w in m.warnings)
+    with pytest.raises(BakeInputError, match="every face is degenerate"):
+        build_mesh(np.array([[0, 0, 0], [1, 1, 1], [2, 2, 2.0]]), faces)
+    with pytest.raises(BakeInputError, match="out of range"):
+        build_mesh(pos, np.array([[0, 1, 3]]))
+    with pytest.raises(BakeInputError, match="out of range"):
+        build_mesh(pos, np.array([[0, 1, -1]]))
+
+
+def test_sliver_triangles_are_kept():
+    """A very thin (but not zero-area) triangle is real geometry: kept."""
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0.5, 1e-9, 0], [0, 1, 0]])
+    m = build_mesh(pos, np.array([[0, 1, 2], [0, 1, 3]]))
+    assert m.n_faces == 2 and m.dropped_degenerate == 0
+
+
+@pytest.mark.skipif(not os.path.isdir(SHARED), reason="no /work/shared/meshes")
+@pytest.mark.parametrize("name,degenerate", [("wallhole.obj", 11), ("capsule.obj", 200)])
+def test_shared_meshes_with_degenerate_faces(name, degenerate):
+    m = load_mesh(os.path.join(SHARED, name))
+    assert m.dropped_degenerate == degenerate
+    assert f"dropped {degenerate} degenerate (zero-area) triangles" in m.warnings
+    assert np.all(np.isfinite(m.normals)) and np.all(np.isfinite(m.positions))
+
+
+@pytest.mark.skipif(not os.path.isdir(SHARED), reason="no /work/shared/meshes")
+def test_shared_stl_duplicates_are_merged():
+    m = load_mesh(os.path.join(SHARED, "teapot.stl"))
+    assert any(w.startswith("merged ") for w in m.warnings)
+    # an STL stores three vertices per triangle; after merging far fewer remain
+    assert m.positions.shape[0] < m.n_faces
+
+
+def test_unwrap_crash_becomes_exit_2(monkeypatch):
+    """With no fallbacks left, the xatlas segfault on icosphere(6) is a clear
+    BakeInputError naming the crash, never a crash of this process."""
+    monkeypatch.setattr(unwrap_mod, "ATTEMPTS", ({},))
+    mesh = mesh_from_trimesh(trimesh.creation.icosphere(subdivisions=6), "icosphere6")
+    notes: list[str] = []
+    with pytest.raises(BakeInputError, match=r"xatlas could not unwrap icosphere6 .*SIGSEGV"):
+        unwrap_mod.unwrap(mesh, 64, 64, 1, 120.0, notes)
+
+
+def test_icosphere6_bakes_through_a_fallback():
+    """xatlas-python 0.0.11 segfaults in PackCharts on icosphere(6) (81,920
+    faces); the jittered fallback unwraps it and the bake completes."""
+    ico = trimesh.creation.icosphere(subdivisions=6)
+    result = bake(ico, None, resolution=128, margin=1, lighting="none")
+    assert any("xatlas needed a fallback" in w and "SIGSEGV" in w for w in result.warnings)
+    uvm = result.uvmesh
+    assert uvm.faces.shape[0] == 81920
+    # the bake uses the real positions, not the jittered copy xatlas saw
+    np.testing.assert_array_equal(uvm.positions, np.asarray(ico.vertices)[uvm.vmapping])
+    assert 0.0 <= uvm.uvs.min() and uvm.uvs.max() <= 1.0
+    assert np.all(np.isfinite(result.color))
+    assert result.mask.mean() > 0.3
