@@ -26,6 +26,9 @@ AA_MODES = ("none",)  # grown by the antialiasing work; parsed in parse_aa
 # refused up front rather than failing half way.
 MAX_TEXELS = 65536 * 65536
 MAX_SIDE = 65536
+# BrickSize bounds: beyond them position / BrickSize over- or underflows
+# long before the pattern could mean anything (docs/numerical.md)
+MIN_BRICK, MAX_BRICK = 1e-9, 1e9
 
 
 def default_modelview() -> tuple[float, ...]:
@@ -263,6 +266,11 @@ def validate(p: BakeParams) -> None:
             raise BakeInputError(f"{name.replace('_', '-')} must not be negative, got {c}")
     if any(not (s > 0) for s in p.brick_size):
         raise BakeInputError(f"brick-size must be two numbers > 0, got {p.brick_size}")
+    if any(not (MIN_BRICK <= s <= MAX_BRICK) for s in p.brick_size):
+        raise BakeInputError(
+            f"brick-size must be between {MIN_BRICK:g} and {MAX_BRICK:g} modeling units, "
+            f"got {p.brick_size}"
+        )
     if any(not (0.0 <= s <= 1.0) for s in p.brick_pct):
         raise BakeInputError(f"brick-pct must be two fractions in [0, 1], got {p.brick_pct}")
     if not 0.0 <= p.specular <= 1.0:

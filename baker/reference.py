@@ -14,13 +14,18 @@ import numpy as np
 from .texel import SUBPIXEL, fixed_triangles, texel_coords, triangle_texel_bounds
 
 FRACT_MAX64 = np.nextafter(1.0, 0.0)
+# UV triangles thinner than this (height / longest edge) are slivers: see
+# docs/numerical.md (the kernels' host code applies the same rule)
+SLIVER_RATIO = 1e-4
 
 
 # ---------------------------------------------------------------- GLSL ---
 def fract(x: np.ndarray) -> np.ndarray:
     """OpenCL fract(): x - floor(x) clamped below 1 (NumPy's alone can round to 1.0)."""
     x = np.asarray(x, dtype=np.float64)
-    return np.minimum(x - np.floor(x), FRACT_MAX64)
+    with np.errstate(invalid="ignore"):
+        # fmin, like OpenCL's fmin: a NaN (from an infinite x) gives FRACT_MAX
+        return np.fmin(x - np.floor(x), FRACT_MAX64)
 
 
 def step(edge, x):
@@ -31,10 +36,14 @@ def step(edge, x):
 def safe_normalize(v: np.ndarray) -> np.ndarray:
     """(N, 3) -> unit vectors; zero or non-finite length -> zero vector."""
     v = np.asarray(v, dtype=np.float64)
-    len2 = np.einsum("ij,ij->i", v, v)
-    ok = (len2 > 0) & np.isfinite(len2)
+    # scaled by the largest component first (as the kernel does): no overflow
+    # or underflow of the squared length for huge or tiny vectors
+    with np.errstate(invalid="ignore"):
+        big = np.abs(v).max(axis=1)
+    ok = (big > 0) & np.isfinite(big)
     out = np.zeros_like(v)
-    out[ok] = v[ok] / np.sqrt(len2[ok])[:, None]
+    w = v[ok] / big[ok, None]
+    out[ok] = w / np.sqrt(np.einsum("ij,ij->i", w, w))[:, None]
     return out
 
 
@@ -143,13 +152,32 @@ def barycentrics(uvs, faces, tri: np.ndarray, x: np.ndarray, y: np.ndarray, widt
     xy = texel_coords(uvs, width, height)[faces[tri]]  # (N, 3, 2)
     e1 = xy[:, 1] - xy[:, 0]
     e2 = xy[:, 2] - xy[:, 0]
-    d = np.stack([x, y], axis=1) - xy[:, 0]
+    p = np.stack([x, y], axis=1)
+    d = p - xy[:, 0]
     det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
     with np.errstate(divide="ignore", invalid="ignore"):
         b1 = (d[:, 0] * e2[:, 1] - d[:, 1] * e2[:, 0]) / det
         b2 = (e1[:, 0] * d[:, 1] - e1[:, 1] * d[:, 0]) / det
     b = np.stack([1.0 - b1 - b2, b1, b2], axis=1)
-    b[~np.isfinite(b).all(axis=1)] = 1.0 / 3.0  # zero-area UV triangle: its centroid
+    # Slivers (height <= SLIVER_RATIO x longest edge, zero area included):
+    # the point projected onto the longest edge; all three vertices at one
+    # point: the centroid.  (The same documented rule as the kernel's host code.)
+    lengths = np.stack([((xy[:, 1] - xy[:, 0]) ** 2).sum(1), ((xy[:, 2] - xy[:, 1]) ** 2).sum(1),
+                        ((xy[:, 0] - xy[:, 2]) ** 2).sum(1)], axis=1)
+    sliver = ~(np.abs(det) > SLIVER_RATIO * lengths.max(axis=1))
+    if sliver.any():
+        rows = np.nonzero(sliver)[0]
+        which = np.argmax(lengths[rows], axis=1)
+        a, c = which, (which + 1) % 3
+        xa, xc = xy[rows, a], xy[rows, c]
+        length2 = lengths[rows, which]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.einsum("ni,ni->n", p[rows] - xa, xc - xa) / length2
+        w = np.zeros((rows.size, 3))
+        w[np.arange(rows.size), a] = 1.0 - s
+        w[np.arange(rows.size), c] = s
+        w[~(length2 > 0)] = 1.0 / 3.0
+        b[rows] = w
     return b
 
 

@@ -44,6 +44,51 @@ def cell_origins(points: np.ndarray, brick_size) -> np.ndarray:
     return o
 
 
+# A UV triangle whose height is below this fraction of its longest edge is
+# a sliver: inverting its 2x2 map amplifies rounding by about eps / ratio
+# (in float32, 1e-4 leaves barycentrics good to ~1e-3), so it is shaded by
+# projection onto its longest edge instead (docs/numerical.md).
+SLIVER_RATIO = 1e-4
+
+
+def sliver_uv_triangles(xy: np.ndarray) -> np.ndarray:
+    """(F,) bool: UV triangles (F, 3, 2) texel coords that are slivers or zero-area."""
+    e1 = xy[:, 1] - xy[:, 0]
+    e2 = xy[:, 2] - xy[:, 0]
+    det = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    longest2 = np.max(np.stack([(e1 * e1).sum(1), (e2 * e2).sum(1),
+                                ((e2 - e1) ** 2).sum(1)], 1), axis=1)
+    return ~(det > SLIVER_RATIO * longest2)
+
+
+def edge_projection(xy: np.ndarray):
+    """For sliver UV triangles (F, 3, 2): the affine map from a texel-space
+    offset (x - xy0) to (b1, b2) that projects the point onto the longest
+    edge, as (grad (F, 2, 2), const (F, 2)).  A triangle collapsed to a point
+    gets its centroid."""
+    n = xy.shape[0]
+    pairs = np.array([[0, 1], [1, 2], [2, 0]])
+    lengths = np.stack([((xy[:, b] - xy[:, a]) ** 2).sum(1) for a, b in pairs], 1)
+    which = np.argmax(lengths, axis=1)
+    a, b = pairs[which, 0], pairs[which, 1]
+    rows = np.arange(n)
+    xa, xb = xy[rows, a], xy[rows, b]
+    length2 = lengths[rows, which]
+    point = length2 > 0
+    g = np.zeros((n, 2))
+    g[point] = (xb - xa)[point] / length2[point, None]
+    s0 = np.einsum("fi,fi->f", xy[:, 0] - xa, g)  # edge parameter at vertex 0
+    grad = np.zeros((n, 2, 2))
+    const = np.zeros((n, 2))
+    for k, col in ((1, 0), (2, 1)):  # weights of vertices 1 and 2
+        sign = (b == k).astype(float) - (a == k).astype(float)
+        grad[:, col] = sign[:, None] * g
+        const[:, col] = (a == k) * (1.0 - s0) + (b == k) * s0
+    const[~point] = 1.0 / 3.0
+    grad[~point] = 0.0
+    return grad, const
+
+
 def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=None):
     """Per-triangle records for the shade kernel, computed in float64.
 
@@ -60,7 +105,7 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
     e1 = xy[:, 1] - xy[:, 0]
     e2 = xy[:, 2] - xy[:, 0]
     det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    ok = np.abs(det) > 0
+    ok = ~sliver_uv_triangles(xy)
     inv = np.zeros((n, 2, 2))
     safe = np.where(ok, det, 1.0)
     inv[:, 0, 0] = e2[:, 1] / safe
@@ -69,7 +114,12 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
     inv[:, 1, 1] = e1[:, 0] / safe
     inv[~ok] = 0.0
     c0 = np.einsum("fab,fb->fa", inv, centre - xy[:, 0])  # (F, 2) b1, b2 at the anchor
-    c0[~ok] = 1.0 / 3.0
+    if not ok.all():
+        # slivers: (b1, b2) by projection onto the longest edge, also affine in
+        # the texel offset, so the kernel needs no special case
+        grad, const = edge_projection(xy[~ok])
+        inv[~ok] = grad
+        c0[~ok] = const + np.einsum("fab,fb->fa", grad, centre[~ok] - xy[~ok, 0])
     d = np.stack([p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]], axis=2)  # (F, 3, 2)
     at_anchor = p[:, 0] + np.einsum("fia,fa->fi", d, c0)
     qi = np.einsum("fia,fa->fi", d, inv[:, :, 0])

@@ -62,11 +62,17 @@ inline real step1(real edge, real x)
 }
 
 /* normalize() that maps the zero vector (and anything non-finite) to zero,
- * so a zero normal or a light on the surface gives no light, not NaN. */
+ * so a zero normal or a light on the surface gives no light, not NaN.
+ * Scaled by the largest component first, so the squared length neither
+ * overflows (a light 1e20 away) nor underflows (a 1e-25 normal) in float. */
 inline real3 safe_normalize(real3 v)
 {
-    real len2 = dot(v, v);
-    if (!(len2 > (real)0) || !isfinite(len2))
+    real big = fmax(fmax(fabs(v.x), fabs(v.y)), fabs(v.z));
+    if (!(big > (real)0) || !isfinite(big))
+        return (real3)(0, 0, 0);
+    v = v / big;
+    real len2 = dot(v, v); /* in [1, 3], or NaN when a component was NaN */
+    if (!(len2 >= (real)1) || !isfinite(len2))
         return (real3)(0, 0, 0);
     return v * rsqrt(len2);
 }

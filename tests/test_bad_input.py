@@ -111,6 +111,7 @@ CASES = [
      "brick-size must be two numbers > 0"),
     ("brick-size negative", ["--brick-size", "0.3,-0.1"], "good.obj",
      "brick-size must be two numbers > 0"),
+    ("brick-size absurd", ["--brick-size", "1e-300,0.1"], "good.obj", "between 1e-09 and 1e+09"),
     ("brick-size inf", ["--brick-size", "inf,0.1"], "good.obj", "brick-size must be finite"),
     ("colour two numbers", ["--brick-color", "1,0"], "good.obj", "brick-color must be 3 numbers"),
     ("colour four numbers", ["--mortar-color", "1,0,0,1"], "good.obj",

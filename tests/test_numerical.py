@@ -19,9 +19,12 @@ from baker.output import obj_text
 from baker.params import make_params
 from baker.raster import rasterize
 from baker.reference import (
+    FRACT_MAX64,
     barycentrics,
+    brick_mask,
     fract,
     shade_reference,
+    vertex_light_reference,
 )
 from baker.shade import Shader
 from baker.unwrap import UVMesh
@@ -181,3 +184,217 @@ def test_fp64_refused_cleanly_without_device_support(device, monkeypatch):
     params = make_params(precision="fp64")
     with pytest.raises(BakeInputError, match="no double support"):
         Shader(device, _wavy(np.random.default_rng(0)), 8, 8, params)
+
+
+# ------------------------------------------------------------ degenerate ---
+def flat_mesh(pos_xy, faces, uv, z=0.0, nrm=(0.0, 0.0, 1.0)):
+    pos = np.c_[np.asarray(pos_xy, float), np.full(len(pos_xy), z)]
+    return UVMesh(pos, np.tile(np.asarray(nrm, float), (len(pos), 1)), np.asarray(uv, float),
+                  np.asarray(faces, np.int64), np.arange(len(pos)), "test")
+
+
+def grid_uvmesh(lo, hi, n=4, res=64, z=0.0, nrm=(0.0, 0.0, 1.0)):
+    """A flat n x n grid over [lo, hi]^2 whose UVs map it onto [0.1, 0.9]^2."""
+    t = np.linspace(lo, hi, n + 1)
+    x, y = np.meshgrid(t, t)
+    xy = np.stack([x.ravel(), y.ravel()], 1)
+    uv = 0.1 + 0.8 * (xy - lo) / (hi - lo)
+    return flat_mesh(xy, grid_faces(n, n, False, False), uv, z, nrm)
+
+
+def test_sliver_uv_triangle_is_shaded_along_its_longest_edge(device):
+    """A UV sliver (height 2/256 texel, 900 texels long: ratio 9e-6) that
+    covers a row of texels.  Inverting its map in float32 would scatter the
+    positions along it; shaded by projection onto its longest edge, kernel and
+    reference agree, every value is finite and every position lies on the
+    triangle's 3D edge."""
+    res = 1024
+    y = 10.5 / res
+    h = 1.0 / 256 / res
+    uv = [[0.5 / res, y - h], [900.5 / res, y], [0.5 / res, y + h], [0.5, 0.5], [0.6, 0.5],
+          [0.5, 0.6]]
+    pos = [[0, 0], [9.0, 0.4], [0.0, 3.0], [0, 0], [1, 0], [0, 1]]  # a big triangle in 3D
+    mesh = flat_mesh(pos, [[0, 1, 2], [3, 4, 5]], uv)
+    params = make_params(lighting="texel", margin=0, brick_size=(0.25, 0.125))
+    ids = rasterize(device, mesh.uvs, mesh.faces, res, res)
+    on_sliver = ids == 1
+    assert on_sliver.sum() > 800
+    got = Shader(device, mesh, res, res, params, ("position",)).tile(ids)
+    ref = shade_reference(mesh, ids, params, ("position",))
+    assert np.all(np.isfinite(got["color"])) and np.all(np.isfinite(got["position"]))
+    p = got["position"][on_sliver]
+    # on the longest edge, vertex 0 -> vertex 1: y = 0.4 x / 9
+    np.testing.assert_allclose(p[:, 1], p[:, 0] * 0.4 / 9.0, atol=1e-5)
+    np.testing.assert_allclose(p, ref["position"][on_sliver], atol=1e-5)
+    pos_ref = texel_positions(mesh, np.where(on_sliver, ids, 0))
+    near = edge_distance(pos_ref[:, :2], params) < EDGE_EPS
+    err = np.abs(got["color"][on_sliver] - ref["color"][on_sliver]).max(axis=1)
+    assert (err[~near] < COLOR_TOL).all()
+
+
+def test_zero_and_non_finite_normals_give_no_light(device):
+    """Normals that reach the kernel as zero or NaN (build_mesh repairs them
+    first; a UVMesh from the API may not) give LightIntensity 0, never NaN."""
+    for lighting in ("vertex", "texel"):
+        mesh = grid_uvmesh(-1.0, 1.0, n=2)
+        mesh.normals[:] = 0.0
+        mesh.normals[[0, 1]] = np.nan
+        mesh.normals[2] = (np.inf, 0, 1)
+        params = make_params(lighting=lighting, margin=2)
+        got, ref, ext = kernel_and_reference(device, mesh, params)
+        m = ext != 0
+        assert np.all(np.isfinite(got["color"])) and np.all(np.isfinite(got["light"]))
+        assert np.all(got["light"][m] == 0) and np.all(ref["light"][m] == 0)
+        assert np.all(got["color"][m][:, :3] == 0)
+
+
+def test_vertex_at_the_light_and_eye_on_the_surface():
+    """At the light, lightVec = normalize(0) = 0: no diffuse, no specular,
+    LightIntensity 0.  At the eye, viewVec = 0: no specular, the diffuse term
+    stays: (1 - SpecularContribution) * diffuse."""
+    params = make_params(lighting="vertex")  # light (0,0,4) eye = model (0,0,9)
+    pos = np.array([[0, 0, 9.0], [0, 0, 5.0], [0.3, 0.1, 5.0]])
+    nrm = np.array([[0, 0, 1.0], [0, 0, 1.0], [0, 0.6, 0.8]])
+    ref = vertex_light_reference(pos, nrm, params)
+    assert ref[0] == 0.0
+    assert ref[1] == pytest.approx(0.7)  # diffuse 1, specular 0
+    assert np.isfinite(ref).all()
+
+
+def test_kernel_at_light_and_eye(device):
+    """Kernel twin of the previous test, per vertex and per texel: a texel
+    centre exactly at the light is 0, its neighbours lit."""
+    params = make_params(lighting="vertex")
+    pos = np.array([[0, 0, 9.0], [0, 0, 5.0], [1, 0, 9.0]])
+    nrm = np.array([[0, 0, 1.0], [0, 0, 1.0], [0.5, 0, 1.0]])
+    uvm = UVMesh(pos, nrm, np.zeros((3, 2)), np.zeros((0, 3), np.int64), np.arange(3), "t")
+    got = Shader(device, uvm, 4, 4, params).vertex_light(pos, nrm)
+    np.testing.assert_allclose(got, vertex_light_reference(pos, nrm, params), atol=COLOR_TOL)
+    assert got[0] == 0.0 and got[1] == pytest.approx(0.7, abs=1e-6)
+    # texel lighting on a plane through the light, normals tilted so the
+    # plane is lit: vertex 0 sits at a texel centre and at the light
+    res = 64
+    c = 32.5 / res
+    uv = [[c, c], [c + 0.25, c], [c, c + 0.25], [c - 0.25, c], [c, c - 0.25]]
+    xy = [[0, 0], [1, 0], [0, 1], [-1, 0], [0, -1]]
+    mesh = flat_mesh(xy, [[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 1]], uv, z=9.0,
+                     nrm=(0.3, 0.2, 1.0))
+    params = make_params(lighting="texel", margin=0)
+    got, ref, ext = kernel_and_reference(device, mesh, params, res=(res, res))
+    row, col = res - 1 - 32, 32
+    assert ext[row, col] > 0
+    assert got["light"][row, col] == 0.0 and ref["light"][row, col] == 0.0
+    m = ext != 0
+    assert np.all(np.isfinite(got["light"]))
+    assert got["light"][m].max() > 0.1
+    np.testing.assert_allclose(got["light"][m], ref["light"][m], atol=1e-4)
+
+
+def exact_grid(res=128):
+    """Plane [-2, 2]^2 whose texel centres sit exactly on multiples of 1/32
+    (as in tests/test_shade.py): brick edges and cell lines hit exactly."""
+    n = 4
+    t = np.linspace(-2, 2, n + 1)
+    x, y = np.meshgrid(t, t)
+    xy = np.stack([x.ravel(), y.ravel()], 1)
+    uv = (xy + 2 + 2 / res) / 4
+    return flat_mesh(xy, grid_faces(n, n, False, False), uv)
+
+
+@pytest.mark.parametrize("pct", [(0.0, 0.0), (0.0, 0.5), (1.0, 1.0), (1.0, 0.0)])
+def test_brick_pct_zero_and_one(device, pct):
+    """BrickPct 1: all brick (fract < 1 always).  BrickPct 0: all mortar,
+    except sample points exactly on a cell line (fract == 0), which GLSL's
+    step() counts as brick."""
+    res = 128
+    mesh = exact_grid(res)
+    params = make_params(lighting="none", brick_size=(0.25, 0.125), brick_pct=pct, margin=0)
+    ids = rasterize(device, mesh.uvs, mesh.faces, res, res)
+    got = Shader(device, mesh, res, res, params, ()).tile(ids)
+    ref = shade_reference(mesh, ids, params)
+    m = ids > 0
+    np.testing.assert_allclose(got["color"][m], ref["color"][m], atol=1e-6, rtol=0)
+    brick = np.isclose(got["color"][m][:, 1], params.brick_color[1])
+    pos = texel_positions(mesh, ids)
+    px, py = pos[:, 0] / 0.25, pos[:, 1] / 0.125
+    px = np.where(fract(py * 0.5) > 0.5, px + 0.5, px)
+    # step(fract, pct) is brick exactly where fract <= pct: for pct 0, on a line
+    expect = (fract(px) <= pct[0]) & (fract(py) <= pct[1])
+    np.testing.assert_array_equal(brick, expect)
+    if pct == (1.0, 1.0):
+        assert brick.all()
+    else:
+        assert 0 < brick.sum() < 0.6 * brick.size
+        if pct[0] == 0:
+            assert (fract(px)[brick] == 0).all()
+
+
+def test_brick_size_tiny_against_a_texel(device):
+    """BrickSize 1e-5 against ~0.02-unit texels: point sampling (--aa none)
+    aliases: each texel is brick or mortar by where its centre falls, and
+    the brick fraction over many texels tends to the area fraction
+    BrickPct.x * BrickPct.y.  (Which texel gets which depends on rounding:
+    the fp32 kernel and the fp64 reference are not compared per texel.)"""
+    mesh = grid_uvmesh(-1.3, 1.1, n=6)
+    params = make_params(lighting="none", brick_size=(1.234567e-5, 1.7654321e-5),
+                         brick_pct=(0.7, 0.6),
+                         margin=0)
+    res = 128
+    ids = rasterize(device, mesh.uvs, mesh.faces, res, res)
+    got = Shader(device, mesh, res, res, params, ()).tile(ids)["color"][ids > 0]
+    brick = np.isclose(got[:, :3], params.brick_color, atol=1e-6).all(1)
+    mortar = np.isclose(got[:, :3], params.mortar_color, atol=1e-6).all(1)
+    assert (brick | mortar).all()
+    assert brick.mean() == pytest.approx(0.7 * 0.6, abs=0.03)
+
+
+def test_brick_size_huge_against_the_mesh(device):
+    """BrickSize 1e6: the mesh lies within one cell, at both signs of x and y.
+    Then x >= 0, y >= 0 is the corner of a brick; x < 0 is the previous
+    cell's mortar (fract just below 1); y < 0 is the mortar of the row below."""
+    mesh = grid_uvmesh(-1.0, 1.0, n=4)
+    mesh.positions[:, :2] += 1e-3  # keep texel centres off x = 0 and y = 0
+    params = make_params(lighting="none", brick_size=(1e6, 1e6), margin=0)
+    got, ref, ext = kernel_and_reference(device, mesh, params, outputs=())
+    m = ext > 0
+    np.testing.assert_allclose(got["color"][m], ref["color"][m], atol=1e-6)
+    pos = texel_positions(mesh, ext)
+    brick = np.isclose(got["color"][m][:, 1], params.brick_color[1])
+    np.testing.assert_array_equal(brick, (pos[:, 0] >= 0) & (pos[:, 1] >= 0))
+
+
+def test_negative_coordinates_fract_clamps_like_opencl(device):
+    """NumPy's x - floor(x) is exactly 1.0 for tiny negative x; OpenCL's
+    fract() clamps below 1.  The reference clamps too, so kernel and
+    reference agree on a mesh hugging the origin from all four sides."""
+    assert fract(np.array([-1e-20]))[0] == FRACT_MAX64 < 1.0
+    assert fract(np.array([np.inf]))[0] == FRACT_MAX64  # like OpenCL's fmin
+    mesh = grid_uvmesh(-3e-7, 3e-7, n=2)
+    mesh.positions[:, :2] += 1.7e-9
+    params = make_params(lighting="none", margin=0)
+    got, ref, ext = kernel_and_reference(device, mesh, params, outputs=())
+    m = ext > 0
+    np.testing.assert_allclose(got["color"][m], ref["color"][m], atol=1e-6)
+    colours = np.unique(np.round(got["color"][m][:, :3], 4), axis=0)
+    assert len(colours) == 2  # both brick and mortar appear around the origin
+    # x, y >= 0: brick; x < 0, y >= 0: the previous cell's mortar; y < 0: the
+    # last 15 % of the row below, its mortar
+    brick = np.isclose(got["color"][m][:, 1], params.brick_color[1])
+    expect = np.isclose(ref["color"][m][:, 1], params.brick_color[1])
+    np.testing.assert_array_equal(brick, expect)
+    pos = texel_positions(mesh, ext)
+    np.testing.assert_array_equal(brick, (pos[:, 0] >= 0) & (pos[:, 1] >= 0))
+    assert brick_mask(np.array([[-1e-9, 1e-9]]), (0.3, 0.15), (0.9, 0.85))[0] == 0.0
+
+
+def test_non_finite_values_are_never_written(tmp_path):
+    from baker.errors import BakeInternalError
+    from baker.output import Transaction, write_texture
+
+    color = np.zeros((4, 4, 4), np.float32)
+    color[1, 2, 0] = np.nan
+    txn = Transaction()
+    with pytest.raises(BakeInternalError, match="non-finite"):
+        write_texture(txn, str(tmp_path / "x.exr"), color, {}, make_params(), {})
+    txn.abort()
+    assert list(tmp_path.iterdir()) == []
