@@ -68,7 +68,8 @@ def light_intensity(ec_position: np.ndarray, ec_normal: np.ndarray, params) -> n
     view = safe_normalize(-ec_position)
     spec = np.maximum(np.einsum("ij,ij->i", reflect, view), 0.0)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        spec = np.where(diffuse > 0, np.power(spec, params.shininess), 0.0)
+        # pow(0, 0) is undefined in GLSL: no highlight where spec == 0 (kernel too)
+        spec = np.where((diffuse > 0) & (spec > 0), np.power(spec, params.shininess), 0.0)
     return (1.0 - params.specular) * diffuse + params.specular * spec
 
 

@@ -98,7 +98,9 @@ inline real light_intensity(real3 ec_position, real3 ec_normal, __constant real 
         real3 reflect_vec = reflect3(-light_vec, tnorm);
         real3 view_vec = safe_normalize(-ec_position);
         spec = fmax(dot(reflect_vec, view_vec), (real)0);
-        spec = pow(spec, P[P_SHINE]);
+        /* GLSL leaves pow(0, 0) undefined: no highlight where the reflection
+         * faces away (also for exponent 0, or one that rounds to 0 in float) */
+        spec = spec > (real)0 ? pow(spec, P[P_SHINE]) : (real)0;
     }
     return ((real)1 - P[P_SPEC]) * diffuse + P[P_SPEC] * spec;
 #endif

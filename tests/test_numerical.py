@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import assert_images_close
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from scripts_meshes import grid_faces
 
 from baker import bake
@@ -398,3 +400,87 @@ def test_non_finite_values_are_never_written(tmp_path):
         write_texture(txn, str(tmp_path / "x.exr"), color, {}, make_params(), {})
     txn.abort()
     assert list(tmp_path.iterdir()) == []
+
+
+# ------------------------------------------------------------ properties ---
+# The stated kernel-vs-reference tolerance for random inputs: 1e-4 in colour
+# and light (40x below one 8-bit code value; tests/test_shade.py shows 2e-5
+# on tamer inputs), away from brick edges (EDGE_EPS), with the light and the
+# eye kept at least ~1 unit from the surface (a light closer than that
+# magnifies float32 rounding of LightPosition - ecPosition).
+PROP_TOL = 1e-4
+
+unit = st.floats(0.0, 1.0, allow_nan=False)
+pcts = st.one_of(st.sampled_from([0.0, 1.0]), st.floats(0.0, 1.0))
+
+
+@st.composite
+def scenes(draw):
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    n = draw(st.integers(1, 7))
+    offset = (draw(st.floats(-50, 50)), draw(st.floats(-50, 50)))
+    mesh = _wavy(rng, n=n, offset=offset)
+    mesh.positions[:, 2] *= draw(st.floats(0.0, 3.0))
+    mv = translate([draw(st.floats(-1, 1)), draw(st.floats(-1, 1)), draw(st.floats(-8, -4))])
+    mv = mv @ rotation(draw(st.floats(-0.8, 0.8)), draw(st.floats(-0.8, 0.8)))
+    mv = mv @ translate([-(offset[0]), -(offset[1]), 0.0])  # bring the grid to the eye
+    params = make_params(
+        lighting=draw(st.sampled_from(["vertex", "texel", "none"])),
+        brick_size=(draw(st.floats(0.03, 2.0)), draw(st.floats(0.03, 2.0))),
+        brick_pct=(draw(pcts), draw(pcts)),
+        brick_color=[draw(unit) for _ in range(3)],
+        mortar_color=[draw(unit) for _ in range(3)],
+        light_position=(draw(st.floats(-5, 5)), draw(st.floats(-5, 5)), draw(st.floats(0, 6))),
+        specular=draw(unit),
+        shininess=draw(st.floats(0.0, 64.0)),
+        modelview=mv.reshape(-1),
+        margin=draw(st.integers(0, 4)),
+    )
+    return mesh, params
+
+
+@settings(max_examples=60, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(scene=scenes())
+def test_property_kernel_matches_reference(device, scene):
+    mesh, params = scene
+    got, ref, ext = kernel_and_reference(device, mesh, params, res=(48, 40))
+    m = ext != 0
+    assert m.any()
+    for k in ("color", "light"):
+        assert np.all(np.isfinite(got[k]))
+    colour = got["color"][m][:, :3]
+    top = max(max(params.brick_color), max(params.mortar_color))
+    assert colour.min() >= 0.0 and colour.max() <= top + 1e-6
+    assert got["light"][m].min() >= 0.0 and got["light"][m].max() <= 1.0 + 1e-6
+    near = edge_distance(texel_positions(mesh, ext)[:, :2], params) < EDGE_EPS
+    err = np.abs(got["color"][m] - ref["color"][m]).max(axis=1)
+    assert (err[~near] <= PROP_TOL).all(), f"max error {err[~near].max():.3g}"
+    assert near.mean() < 0.5  # (exact binary layouts put whole rows on edges)
+    np.testing.assert_allclose(got["light"][m], ref["light"][m], atol=PROP_TOL)
+
+
+@settings(max_examples=12, deadline=None, derandomize=True)
+@given(scene=scenes(), shift=st.tuples(st.integers(-10**6, 10**6), st.integers(-10**6, 10**6),
+                                       st.floats(-1e5, 1e5)))
+def test_property_bake_is_finite_and_translation_free(scene, shift):
+    """End to end through bake() (raster, shade, gutter): finite, in range,
+    and unchanged by a whole-period translation with a compensating modelview."""
+    mesh, params = scene
+    md = build_mesh(mesh.positions, mesh.faces, mesh.normals, mesh.uvs)
+    kw = dict(resolution="40x32", uv="keep", lighting=params.lighting, margin=params.margin,
+              brick_size=params.brick_size, brick_pct=params.brick_pct,
+              brick_color=params.brick_color, mortar_color=params.mortar_color,
+              light_position=params.light_position, specular=params.specular,
+              shininess=params.shininess)
+    a = bake(md, None, modelview=params.modelview, **kw)
+    t = np.array([shift[0] * params.brick_size[0], 2 * shift[1] * params.brick_size[1], shift[2]])
+    md2 = build_mesh(mesh.positions + t, mesh.faces, mesh.normals, mesh.uvs)
+    b = bake(md2, None, modelview=(params.modelview_matrix @ translate(-t)).reshape(-1), **kw)
+    for r in (a, b):
+        assert np.all(np.isfinite(r.color))
+        assert r.color.min() >= 0.0 and r.color[..., :3].max() <= 1.0 + 1e-6
+    covered = a.mask > 0
+    np.testing.assert_array_equal(a.mask, b.mask)
+    assert_images_close("property_translate", b.color[..., :3], a.color[..., :3], valid=covered)
