@@ -112,3 +112,50 @@ def test_icosphere6_bakes_through_a_fallback():
     assert 0.0 <= uvm.uvs.min() and uvm.uvs.max() <= 1.0
     assert np.all(np.isfinite(result.color))
     assert result.mask.mean() > 0.3
+
+
+def _sphere_and_translated(scale):
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    m = load_mesh(os.path.join(here, "meshes", "sphere.obj"))
+    k = round(scale / 0.3)
+    t = np.array([k * 0.3, -2 * k * 0.15, scale / 3])  # whole periods of the default BrickSize
+    return m, build_mesh(m.positions + t, m.faces, m.normals), t
+
+
+def test_unwrap_of_a_far_away_mesh_is_the_same_at_1e3():
+    """xatlas works in float32; the mesh is centred in float64 before it gets
+    there, so a translated copy unwraps to the very same atlas (without the
+    centring it does not, even at 1e3), and the bake is unchanged when the
+    modelview compensates."""
+    m, far, t = _sphere_and_translated(1e3)
+    a = unwrap_mod.unwrap(m, 128, 128, 2, 120.0, [])
+    b = unwrap_mod.unwrap(far, 128, 128, 2, 120.0, [])
+    np.testing.assert_array_equal(a.faces, b.faces)
+    np.testing.assert_array_equal(a.uvs, b.uvs)
+    mv = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, -5.0], [0, 0, 0, 1]])
+    mv_far = mv.copy()
+    mv_far[:3, 3] -= t
+    ra = bake(m, None, resolution=128, margin=2, uv="unwrap", lighting="texel",
+              modelview=mv.reshape(-1))
+    rb = bake(far, None, resolution=128, margin=2, uv="unwrap", lighting="texel",
+              modelview=mv_far.reshape(-1))
+    np.testing.assert_array_equal(ra.mask, rb.mask)
+    cov = ra.mask > 0
+    err = np.abs(ra.color[..., :3] - rb.color[..., :3]).max(-1)[cov]
+    assert (err <= 1 / 255).mean() >= 0.999
+
+
+def test_unwrap_of_a_mesh_at_1e7_is_still_a_good_atlas():
+    """At 1e7 the float64 positions themselves carry ~2e-9 of rounding, so
+    xatlas may break its ties differently, but the atlas stays as good (in
+    float32 without centring it collapses: ~7x the charts, a quarter of the
+    coverage)."""
+    from baker.reference import raster_reference
+
+    m, far, _ = _sphere_and_translated(1e7)
+    a = unwrap_mod.unwrap(m, 128, 128, 2, 120.0, [])
+    b = unwrap_mod.unwrap(far, 128, 128, 2, 120.0, [])
+    cover_a = (raster_reference(a.uvs, a.faces, 128, 128) > 0).mean()
+    cover_b = (raster_reference(b.uvs, b.faces, 128, 128) > 0).mean()
+    assert b.charts <= 2 * a.charts
+    assert cover_b >= 0.8 * cover_a
