@@ -16,6 +16,7 @@ from .output import (
     MESH_EXTS,
     TEXTURE_EXTS,
     Transaction,
+    check_not_input,
     check_writable,
     write_glb,
     write_obj,
@@ -96,6 +97,7 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
             mesh_out = default_mesh_out(out)
         if mesh_out:
             check_writable(mesh_out, MESH_EXTS, "mesh")
+            check_not_input(mesh_out, mesh)
     # the device is needed anyway: fail on a missing OpenCL before the slow stages
     from .device import get_device
 

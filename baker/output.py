@@ -101,6 +101,18 @@ def check_writable(path: str, kinds: tuple[str, ...], what: str) -> None:
         )
 
 
+def check_not_input(path: str, source) -> None:
+    """Refuse to write over the mesh being baked (e.g. ``bake wall.obj --out
+    wall.png`` would write its UV mesh to wall.obj)."""
+    if not isinstance(source, str | os.PathLike) or not os.path.exists(path):
+        return
+    if os.path.exists(source) and os.path.samefile(path, source):
+        raise BakeInputError(
+            f"the UV mesh would overwrite the input mesh {os.fspath(source)}: "
+            "pass --mesh-out OTHER.obj or --no-mesh-out"
+        )
+
+
 def _oiio_can_write(ext: str) -> bool:
     """Whether OpenImageIO has a writer for this extension (.tx is written as TIFF)."""
     import OpenImageIO as oiio

@@ -158,6 +158,10 @@ CASES = [
      "unknown extension '.fbx'"),
     ("mesh-out folder missing", ["--mesh-out", "{dir}/nowhere/out.obj"], "good.obj",
      "output folder does not exist"),
+    ("mesh-out over the input", ["--out", "{dir}/good.png"], "good.obj",
+     "would overwrite the input mesh"),
+    ("mesh-out over the input, explicit", ["--mesh-out", "{dir}/good.obj"], "good.obj",
+     "would overwrite the input mesh"),
     ("uv keep without uvs", ["--uv", "keep"], "points_free.obj", "has no UVs to keep"),
 ]
 
