@@ -147,6 +147,27 @@ def _run_worker(arrays: dict, options: dict, timeout: float) -> dict:
             return {k: data[k] for k in data.files}
 
 
+def _result_problem(result: dict, mesh: MeshData) -> str | None:
+    """Why a worker's answer cannot be used (native code can return garbage
+    without crashing), or None."""
+    try:
+        uvs = np.asarray(result["uvs"], np.float64)
+        vmap = np.asarray(result["vmapping"])
+        faces = np.asarray(result["faces"]).reshape(-1, 3)
+        w, h = int(result["width"]), int(result["height"])
+    except (KeyError, ValueError):
+        return "returned an incomplete result"
+    if w < 1 or h < 1 or uvs.ndim != 2 or uvs.shape != (vmap.shape[0], 2):
+        return "returned an empty or malformed atlas"
+    if not np.isfinite(uvs).all():
+        return "returned non-finite UVs"
+    if vmap.size == 0 or vmap.min() < 0 or vmap.max() >= mesh.positions.shape[0]:
+        return "returned a vertex mapping out of range"
+    if faces.shape[0] != mesh.faces.shape[0] or faces.min() < 0 or faces.max() >= vmap.shape[0]:
+        return "returned faces that do not match the mesh"
+    return None
+
+
 def unwrap(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
            notes: list[str]) -> UVMesh:
     """xatlas unwrap packed for a W x H texture with >= margin texels between charts."""
@@ -164,7 +185,10 @@ def unwrap(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
         options = {"padding": max(1, margin), "width": width, "height": height, **attempt}
         try:
             result = _run_worker(arrays, options, timeout)
-            break
+            problem = _result_problem(result, mesh)
+            if problem is None:
+                break
+            failures.append(f"xatlas {problem} with options {options_text(attempt)}")
         except subprocess.TimeoutExpired:
             failures.append(f"xatlas timed out after {timeout:g} s with options "
                             f"{options_text(attempt)}")

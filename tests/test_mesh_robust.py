@@ -159,3 +159,21 @@ def test_unwrap_of_a_mesh_at_1e7_is_still_a_good_atlas():
     cover_b = (raster_reference(b.uvs, b.faces, 128, 128) > 0).mean()
     assert b.charts <= 2 * a.charts
     assert cover_b >= 0.8 * cover_a
+
+
+def test_garbage_from_xatlas_is_rejected():
+    """Native code can answer garbage without crashing: each kind is caught
+    (and then the next fallback is tried)."""
+    mesh = build_mesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]]), np.array([[0, 1, 2]]))
+    good = {"uvs": np.array([[0, 0], [1, 0], [0, 1.0]]), "vmapping": np.arange(3),
+            "faces": np.array([0, 1, 2]), "width": 8, "height": 8}
+    assert unwrap_mod._result_problem(good, mesh) is None
+    cases = {
+        "non-finite": {"uvs": np.array([[0, 0], [np.nan, 0], [0, 1.0]])},
+        "out of range": {"vmapping": np.array([0, 1, 7])},
+        "do not match": {"faces": np.array([0, 1, 5])},
+        "malformed": {"width": 0},
+    }
+    for fragment, change in cases.items():
+        assert fragment in unwrap_mod._result_problem({**good, **change}, mesh)
+    assert "incomplete" in unwrap_mod._result_problem({"uvs": good["uvs"]}, mesh)
