@@ -181,7 +181,10 @@ def unwrap(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
     }
     failures = []
     result = None
+    timed_out = False
     for attempt in ATTEMPTS:
+        if timed_out and "max_iterations" not in attempt:
+            continue  # after a time-out only attempts that do less work can help
         options = {"padding": max(1, margin), "width": width, "height": height, **attempt}
         try:
             result = _run_worker(arrays, options, timeout)
@@ -190,6 +193,7 @@ def unwrap(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
                 break
             failures.append(f"xatlas {problem} with options {options_text(attempt)}")
         except subprocess.TimeoutExpired:
+            timed_out = True
             failures.append(f"xatlas timed out after {timeout:g} s with options "
                             f"{options_text(attempt)}")
         except RuntimeError as exc:

@@ -177,3 +177,32 @@ def test_garbage_from_xatlas_is_rejected():
     for fragment, change in cases.items():
         assert fragment in unwrap_mod._result_problem({**good, **change}, mesh)
     assert "incomplete" in unwrap_mod._result_problem({"uvs": good["uvs"]}, mesh)
+
+
+def test_unwrap_time_out_skips_fallbacks_that_cannot_help(monkeypatch):
+    """A hang is killed at the time budget; after it only attempts that do
+    less work (fewer chart iterations) are tried, not the jittered ones meant
+    for crashes, and the failure is a BakeInputError naming the time-out."""
+    tried = []
+
+    def fake_worker(arrays, options, timeout):
+        tried.append({k: v for k, v in options.items()
+                      if k not in ("width", "height", "padding")})
+        import subprocess
+
+        raise subprocess.TimeoutExpired("xatlas", timeout)
+
+    monkeypatch.setattr(unwrap_mod, "_run_worker", fake_worker)
+    mesh = build_mesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]]), np.array([[0, 1, 2]]))
+    with pytest.raises(BakeInputError, match="timed out after 7 s"):
+        unwrap_mod.unwrap(mesh, 32, 32, 1, 7.0, [])
+    assert tried[0] == {}
+    assert all("max_iterations" in t for t in tried[1:]) and len(tried) >= 2
+
+
+def test_unwrap_worker_really_is_killed_at_the_budget():
+    """The time budget is enforced on the real subprocess (a tiny budget that
+    no unwrap can meet: the worker is killed and reported, not waited for)."""
+    mesh = mesh_from_trimesh(trimesh.creation.icosphere(subdivisions=3), "ico3")
+    with pytest.raises(BakeInputError, match="timed out after 0.01 s"):
+        unwrap_mod.unwrap(mesh, 64, 64, 1, 0.01, [])
