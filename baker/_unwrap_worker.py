@@ -6,6 +6,7 @@ here means a crash costs this process only.  Usage (internal):
 """
 
 import sys
+import time
 
 import numpy as np
 
@@ -44,17 +45,28 @@ def main(argv: list[str]) -> int:
             pack.texels_per_unit = texels_per_unit
         atlas.generate(chart, pack)
 
+    budget = float(opts.get("budget", 0.0))  # seconds; 0 = no limit
+    start = time.monotonic()
     generate(max(width, height), 0.0)
+    last = time.monotonic() - start
     # xatlas' own density estimate often packs into more than `resolution`:
     # lower the texel density until the atlas fits W x H at one texel per
-    # atlas pixel, so the padding stays >= margin output texels.
+    # atlas pixel, so the padding stays >= margin output texels.  Each try
+    # recomputes the charts (minutes on 100k faces): when the time budget
+    # would not allow another, keep this single atlas; the caller scales it
+    # down uniformly (a little less padding) instead of timing out.
     for _ in range(10):
         if atlas.width <= width and atlas.height <= height and atlas.atlas_count == 1:
             break
+        elapsed = time.monotonic() - start
+        if atlas.atlas_count == 1 and budget > 0 and elapsed + 1.5 * last > budget:
+            break
+        t0 = time.monotonic()
         shrink = min(width / atlas.width, height / atlas.height, 1.0) * 0.98
         if atlas.atlas_count > 1:
             shrink = min(shrink, 0.9)
         generate(0, atlas.texels_per_unit * shrink)
+        last = time.monotonic() - t0
     vmapping, indices, uvs = atlas[0]
     np.savez(
         dst,

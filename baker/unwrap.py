@@ -115,7 +115,8 @@ ATTEMPTS = (
 
 
 def options_text(options: dict) -> str:
-    shown = {k: v for k, v in options.items() if k not in ("width", "height", "padding")}
+    shown = {k: v for k, v in options.items()
+             if k not in ("width", "height", "padding", "budget")}
     return ", ".join(f"{k}={v}" for k, v in shown.items()) or "defaults"
 
 
@@ -182,10 +183,11 @@ def unwrap(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
     failures = []
     result = None
     timed_out = False
-    for attempt in ATTEMPTS:
-        if timed_out and "max_iterations" not in attempt:
-            continue  # after a time-out only attempts that do less work can help
-        options = {"padding": max(1, margin), "width": width, "height": height, **attempt}
+    for attempt in ATTEMPTS:  # (the worker itself stops refining near the budget)
+        if timed_out:
+            break  # the fallbacks are for crashes; none of them does less work
+        options = {"padding": max(1, margin), "width": width, "height": height,
+                   "budget": 0.8 * timeout, **attempt}
         try:
             result = _run_worker(arrays, options, timeout)
             problem = _result_problem(result, mesh)

@@ -180,14 +180,14 @@ def test_garbage_from_xatlas_is_rejected():
 
 
 def test_unwrap_time_out_skips_fallbacks_that_cannot_help(monkeypatch):
-    """A hang is killed at the time budget; after it only attempts that do
-    less work (fewer chart iterations) are tried, not the jittered ones meant
-    for crashes, and the failure is a BakeInputError naming the time-out."""
+    """A hang is killed at the time budget; the fallbacks (jitter, other
+    chart options: none does less work) are for crashes and are not tried,
+    and the failure is a BakeInputError naming the time-out."""
     tried = []
 
     def fake_worker(arrays, options, timeout):
         tried.append({k: v for k, v in options.items()
-                      if k not in ("width", "height", "padding")})
+                      if k not in ("width", "height", "padding", "budget")})
         import subprocess
 
         raise subprocess.TimeoutExpired("xatlas", timeout)
@@ -196,8 +196,7 @@ def test_unwrap_time_out_skips_fallbacks_that_cannot_help(monkeypatch):
     mesh = build_mesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]]), np.array([[0, 1, 2]]))
     with pytest.raises(BakeInputError, match="timed out after 7 s"):
         unwrap_mod.unwrap(mesh, 32, 32, 1, 7.0, [])
-    assert tried[0] == {}
-    assert all("max_iterations" in t for t in tried[1:]) and len(tried) >= 2
+    assert tried == [{}]
 
 
 def test_unwrap_worker_really_is_killed_at_the_budget():
@@ -206,3 +205,19 @@ def test_unwrap_worker_really_is_killed_at_the_budget():
     mesh = mesh_from_trimesh(trimesh.creation.icosphere(subdivisions=3), "ico3")
     with pytest.raises(BakeInputError, match="timed out after 0.01 s"):
         unwrap_mod.unwrap(mesh, 64, 64, 1, 0.01, [])
+
+
+def test_worker_keeps_its_atlas_when_the_budget_allows_no_refinement():
+    """With no time left for another chart computation the worker returns
+    the atlas it has (larger than asked), and unwrap() scales it down
+    uniformly into the texture with a warning instead of timing out."""
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    m = load_mesh(os.path.join(here, "meshes", "sphere.obj"))
+    arrays = {"positions": m.positions, "faces": m.faces.astype(np.uint32),
+              "normals": m.normals.astype(np.float32)}
+    opts = {"padding": 4, "width": 48, "height": 48}
+    refined = unwrap_mod._run_worker(arrays, opts, 120.0)
+    hurried = unwrap_mod._run_worker(arrays, {**opts, "budget": 1e-6}, 120.0)
+    assert refined["width"] <= 48 and refined["height"] <= 48
+    assert max(hurried["width"], hurried["height"]) > 48  # one generate only
+    assert unwrap_mod._result_problem(hurried, m) is None
