@@ -407,8 +407,16 @@ def test_non_finite_values_are_never_written(tmp_path):
 # and light (40x below one 8-bit code value; tests/test_shade.py shows 2e-5
 # on tamer inputs), away from brick edges (EDGE_EPS), with the light and the
 # eye kept at least ~1 unit from the surface (a light closer than that
-# magnifies float32 rounding of LightPosition - ecPosition).
+# magnifies float32 rounding of LightPosition - ecPosition); for a specular
+# exponent below 1, plus the conditioning term of prop_tolerance().
 PROP_TOL = 1e-4
+
+
+def prop_tolerance(params) -> float:
+    """PROP_TOL, plus the conditioning of pow(x, e) for e < 1 near x = 0:
+    float32 rounding d ~ 4e-7 of reflect . view can move x^e by up to d^e
+    (unbounded slope at 0; d^0 = 1: an exponent of 0 is a step)."""
+    return PROP_TOL + params.specular * (4e-7) ** min(params.shininess, 1.0)
 
 unit = st.floats(0.0, 1.0, allow_nan=False)
 pcts = st.one_of(st.sampled_from([0.0, 1.0]), st.floats(0.0, 1.0))
@@ -433,7 +441,7 @@ def scenes(draw):
         mortar_color=[draw(unit) for _ in range(3)],
         light_position=(draw(st.floats(-5, 5)), draw(st.floats(-5, 5)), draw(st.floats(0, 6))),
         specular=draw(unit),
-        shininess=draw(st.floats(0.0, 64.0)),
+        shininess=draw(st.one_of(st.floats(0.0, 1.0), st.floats(1.0, 64.0))),
         modelview=mv.reshape(-1),
         margin=draw(st.integers(0, 4)),
     )
@@ -456,9 +464,10 @@ def test_property_kernel_matches_reference(device, scene):
     assert got["light"][m].min() >= 0.0 and got["light"][m].max() <= 1.0 + 1e-6
     near = edge_distance(texel_positions(mesh, ext)[:, :2], params) < EDGE_EPS
     err = np.abs(got["color"][m] - ref["color"][m]).max(axis=1)
-    assert (err[~near] <= PROP_TOL).all(), f"max error {err[~near].max():.3g}"
+    tol = prop_tolerance(params)
+    assert (err[~near] <= tol).all(), f"max error {err[~near].max():.3g}"
     assert near.mean() < 0.5  # (exact binary layouts put whole rows on edges)
-    np.testing.assert_allclose(got["light"][m], ref["light"][m], atol=PROP_TOL)
+    np.testing.assert_allclose(got["light"][m], ref["light"][m], atol=tol)
 
 
 @settings(max_examples=12, deadline=None, derandomize=True)
