@@ -234,6 +234,7 @@ def test_sliver_uv_triangle_is_shaded_along_its_longest_edge(device):
     assert (err[~near] < COLOR_TOL).all()
 
 
+@pytest.mark.filterwarnings("ignore:invalid value encountered in matmul:RuntimeWarning")
 def test_zero_and_non_finite_normals_give_no_light(device):
     """Normals that reach the kernel as zero or NaN (build_mesh repairs them
     first; a UVMesh from the API may not) give LightIntensity 0, never NaN."""
