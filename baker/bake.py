@@ -19,6 +19,7 @@ from .output import (
     TEXTURE_EXTS,
     TextureSink,
     Transaction,
+    check_not_input,
     check_writable,
     encode_display,
     write_glb,
@@ -124,6 +125,7 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
             mesh_out = default_mesh_out(out)
         if mesh_out:
             check_writable(mesh_out, MESH_EXTS, "mesh")
+            check_not_input(mesh_out, mesh)
     # the device is needed anyway: fail on a missing OpenCL before the slow stages
     from .device import get_device
 

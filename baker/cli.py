@@ -145,5 +145,5 @@ def main_entry() -> None:
     sys.exit(main())
 
 
-if __name__ == "__main__":
+if __name__ == "__main__":  # python -m baker.cli
     main_entry()

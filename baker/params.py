@@ -26,6 +26,9 @@ AA_MODES = ("none",)  # grown by the antialiasing work; parsed in parse_aa
 # refused up front rather than failing half way.
 MAX_TEXELS = 65536 * 65536
 MAX_SIDE = 65536
+# BrickSize bounds: beyond them position / BrickSize over- or underflows
+# long before the pattern could mean anything (docs/numerical.md)
+MIN_BRICK, MAX_BRICK = 1e-9, 1e9
 
 
 def default_modelview() -> tuple[float, ...]:
@@ -263,6 +266,11 @@ def validate(p: BakeParams) -> None:
             raise BakeInputError(f"{name.replace('_', '-')} must not be negative, got {c}")
     if any(not (s > 0) for s in p.brick_size):
         raise BakeInputError(f"brick-size must be two numbers > 0, got {p.brick_size}")
+    if any(not (MIN_BRICK <= s <= MAX_BRICK) for s in p.brick_size):
+        raise BakeInputError(
+            f"brick-size must be between {MIN_BRICK:g} and {MAX_BRICK:g} modeling units, "
+            f"got {p.brick_size}"
+        )
     if any(not (0.0 <= s <= 1.0) for s in p.brick_pct):
         raise BakeInputError(f"brick-pct must be two fractions in [0, 1], got {p.brick_pct}")
     if not 0.0 <= p.specular <= 1.0:
@@ -274,6 +282,11 @@ def validate(p: BakeParams) -> None:
     m = p.modelview_matrix
     if not np.all(np.isfinite(m)):
         raise BakeInputError("modelview must be 16 finite numbers")
+    if not np.array_equal(m[3], [0.0, 0.0, 0.0, 1.0]):
+        raise BakeInputError(
+            f"modelview's last row must be 0,0,0,1 (an affine model->eye matrix), "
+            f"got {tuple(float(x) for x in m[3])}"
+        )
     upper = m[:3, :3]
     scale = max(np.abs(upper).max(), 1e-300)
     det = np.linalg.det(upper / scale)

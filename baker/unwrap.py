@@ -8,6 +8,7 @@ texel density (square texels), never stretched.
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -101,11 +102,22 @@ def choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int, 
 
 
 # Fallbacks tried in order when an unwrap crashes or times out.
+# "jitter" perturbs the copy of the positions xatlas sees by that fraction of
+# the mesh's extent (the bake keeps the real positions): xatlas-python 0.0.11
+# segfaults in PackCharts on some very regular meshes, e.g.
+# trimesh.creation.icosphere(subdivisions=6), and a jittered copy packs fine.
 ATTEMPTS = (
     {},
-    {"block_align": True},
-    {"max_iterations": 4, "block_align": True},
+    {"jitter": 1e-4},
+    {"jitter": 1e-3, "block_align": True},
+    {"jitter": 1e-3, "max_iterations": 4, "block_align": True},
 )
+
+
+def options_text(options: dict) -> str:
+    shown = {k: v for k, v in options.items()
+             if k not in ("width", "height", "padding", "budget")}
+    return ", ".join(f"{k}={v}" for k, v in shown.items()) or "defaults"
 
 
 def _run_worker(arrays: dict, options: dict, timeout: float) -> dict:
@@ -123,28 +135,69 @@ def _run_worker(arrays: dict, options: dict, timeout: float) -> dict:
         )
         if proc.returncode != 0:
             tail = proc.stderr.decode(errors="replace").strip().splitlines()[-1:] or [""]
-            raise RuntimeError(f"xatlas exited with status {proc.returncode} {tail[0][:200]}")
+            if proc.returncode < 0:
+                try:
+                    how = f"crashed ({signal.Signals(-proc.returncode).name})"
+                except ValueError:
+                    how = f"crashed (signal {-proc.returncode})"
+            else:
+                how = f"failed (exit status {proc.returncode}"
+                how += f": {tail[0][:160]})" if tail[0] else ")"
+            raise RuntimeError(f"xatlas {how} with options {options_text(options)}")
         with np.load(dst) as data:
             return {k: data[k] for k in data.files}
+
+
+def _result_problem(result: dict, mesh: MeshData) -> str | None:
+    """Why a worker's answer cannot be used (native code can return garbage
+    without crashing), or None."""
+    try:
+        uvs = np.asarray(result["uvs"], np.float64)
+        vmap = np.asarray(result["vmapping"])
+        faces = np.asarray(result["faces"]).reshape(-1, 3)
+        w, h = int(result["width"]), int(result["height"])
+    except (KeyError, ValueError):
+        return "returned an incomplete result"
+    if w < 1 or h < 1 or uvs.ndim != 2 or uvs.shape != (vmap.shape[0], 2):
+        return "returned an empty or malformed atlas"
+    if not np.isfinite(uvs).all():
+        return "returned non-finite UVs"
+    if vmap.size == 0 or vmap.min() < 0 or vmap.max() >= mesh.positions.shape[0]:
+        return "returned a vertex mapping out of range"
+    if faces.shape[0] != mesh.faces.shape[0] or faces.min() < 0 or faces.max() >= vmap.shape[0]:
+        return "returned faces that do not match the mesh"
+    return None
 
 
 def unwrap(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
            notes: list[str]) -> UVMesh:
     """xatlas unwrap packed for a W x H texture with >= margin texels between charts."""
+    # xatlas works in float32: centre the mesh in float64 first so an object
+    # far from the origin keeps its precision (unwrapping is translation-free)
+    lo, hi = mesh.positions.min(axis=0), mesh.positions.max(axis=0)
     arrays = {
-        "positions": mesh.positions.astype(np.float32),
+        "positions": mesh.positions - (lo + hi) * 0.5,
         "faces": mesh.faces.astype(np.uint32),
         "normals": mesh.normals.astype(np.float32),
     }
     failures = []
     result = None
-    for attempt in ATTEMPTS:
-        options = {"padding": max(1, margin), "width": width, "height": height, **attempt}
+    timed_out = False
+    for attempt in ATTEMPTS:  # (the worker itself stops refining near the budget)
+        if timed_out:
+            break  # the fallbacks are for crashes; none of them does less work
+        options = {"padding": max(1, margin), "width": width, "height": height,
+                   "budget": 0.8 * timeout, **attempt}
         try:
             result = _run_worker(arrays, options, timeout)
-            break
+            problem = _result_problem(result, mesh)
+            if problem is None:
+                break
+            failures.append(f"xatlas {problem} with options {options_text(attempt)}")
         except subprocess.TimeoutExpired:
-            failures.append(f"timed out after {timeout:g} s")
+            timed_out = True
+            failures.append(f"xatlas timed out after {timeout:g} s with options "
+                            f"{options_text(attempt)}")
         except RuntimeError as exc:
             failures.append(str(exc))
         result = None

@@ -62,11 +62,17 @@ inline real step1(real edge, real x)
 }
 
 /* normalize() that maps the zero vector (and anything non-finite) to zero,
- * so a zero normal or a light on the surface gives no light, not NaN. */
+ * so a zero normal or a light on the surface gives no light, not NaN.
+ * Scaled by the largest component first, so the squared length neither
+ * overflows (a light 1e20 away) nor underflows (a 1e-25 normal) in float. */
 inline real3 safe_normalize(real3 v)
 {
-    real len2 = dot(v, v);
-    if (!(len2 > (real)0) || !isfinite(len2))
+    real big = fmax(fmax(fabs(v.x), fabs(v.y)), fabs(v.z));
+    if (!(big > (real)0) || !isfinite(big))
+        return (real3)(0, 0, 0);
+    v = v / big;
+    real len2 = dot(v, v); /* in [1, 3], or NaN when a component was NaN */
+    if (!(len2 >= (real)1) || !isfinite(len2))
         return (real3)(0, 0, 0);
     return v * rsqrt(len2);
 }
@@ -92,7 +98,9 @@ inline real light_intensity(real3 ec_position, real3 ec_normal, __constant real 
         real3 reflect_vec = reflect3(-light_vec, tnorm);
         real3 view_vec = safe_normalize(-ec_position);
         spec = fmax(dot(reflect_vec, view_vec), (real)0);
-        spec = pow(spec, P[P_SHINE]);
+        /* GLSL leaves pow(0, 0) undefined: no highlight where the reflection
+         * faces away (also for exponent 0, or one that rounds to 0 in float) */
+        spec = spec > (real)0 ? pow(spec, P[P_SHINE]) : (real)0;
     }
     return ((real)1 - P[P_SPEC]) * diffuse + P[P_SPEC] * spec;
 #endif
