@@ -35,6 +35,14 @@ def param_vector(params, dtype) -> np.ndarray:
     return p.astype(dtype)
 
 
+def apply3(matrix: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """(3, 3) matrix times (..., 3) row vectors -> (..., 3) float64.
+
+    einsum rather than ``vectors @ matrix.T``: for tall (N, 3) operands the
+    BLAS call costs ~20x more here (35 ms against 1.7 ms for 100k rows)."""
+    return np.einsum("ij,...j->...i", matrix, vectors)
+
+
 def cell_origins(points: np.ndarray, brick_size) -> np.ndarray:
     """(N, 3) float64 whole-period pattern origins near (N, 3) points."""
     bx, by = float(brick_size[0]), float(brick_size[1])
@@ -131,9 +139,9 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
     tri[:, T_Q0:T_Q0 + 3] = (p[:, 0] - origin) + np.einsum("fia,fa->fi", d, c0)
     tri[:, T_QI:T_QI + 3] = qi
     tri[:, T_QJ:T_QJ + 3] = qj
-    tri[:, T_E0:T_E0 + 3] = at_anchor @ m[:3, :3].T + m[:3, 3]
-    tri[:, T_EI:T_EI + 3] = qi @ m[:3, :3].T
-    tri[:, T_EJ:T_EJ + 3] = qj @ m[:3, :3].T
+    tri[:, T_E0:T_E0 + 3] = apply3(m[:3, :3], at_anchor) + m[:3, 3]
+    tri[:, T_EI:T_EI + 3] = apply3(m[:3, :3], qi)
+    tri[:, T_EJ:T_EJ + 3] = apply3(m[:3, :3], qj)
     tri[:, T_B1] = c0[:, 0]
     tri[:, T_B1 + 1] = inv[:, 0, 0]
     tri[:, T_B1 + 2] = inv[:, 0, 1]
@@ -141,7 +149,7 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
     tri[:, T_B2 + 1] = inv[:, 1, 0]
     tri[:, T_B2 + 2] = inv[:, 1, 1]
     normals = uvmesh.normals[faces]  # (F, 3, 3)
-    tri[:, T_EN:T_EN + 9] = (normals @ nm.T).reshape(n, 9)
+    tri[:, T_EN:T_EN + 9] = apply3(nm, normals).reshape(n, 9)
     if vertex_intensity is not None:
         tri[:, T_VI:T_VI + 3] = np.asarray(vertex_intensity, np.float64)[faces]
     tri[:, T_ORIGIN:T_ORIGIN + 3] = origin
@@ -197,8 +205,8 @@ class Shader:
         Eye-space inputs are computed here in float64 (large coordinates)."""
         cl = self.device.cl
         m = self.params.modelview_matrix
-        ec = np.ascontiguousarray(positions @ m[:3, :3].T + m[:3, 3], self.real)
-        en = np.ascontiguousarray(normals @ self.params.normal_matrix.T, self.real)
+        ec = np.ascontiguousarray(apply3(m[:3, :3], positions) + m[:3, 3], self.real)
+        en = np.ascontiguousarray(apply3(self.params.normal_matrix, normals), self.real)
         nv = ec.shape[0]
         out = np.zeros(nv, self.real)
         mf = cl.mem_flags
