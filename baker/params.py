@@ -20,7 +20,7 @@ LIGHTING_MODES = ("vertex", "texel", "none")
 UV_MODES = ("auto", "keep", "unwrap")
 OUTPUTS = ("color", "mask", "light", "position", "normal")
 PRECISIONS = ("fp32", "fp64")
-AA_MODES = ("none",)  # grown by the antialiasing work; parsed in parse_aa
+AA_MODES = ("none", "smooth", "analytic", "ssaa", "adaptive")  # parsed in parse_aa
 
 # A bake holds a few float32 planes per texel; beyond this many texels it is
 # refused up front rather than failing half way.

@@ -99,8 +99,15 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
     return tri, anchor.astype(np.int32)
 
 
+AA_CODE = {"none": 0, "smooth": 1, "analytic": 2, "ssaa": 3, "adaptive": 4}
+
+
 def shade_defines(params, outputs) -> dict:
+    """-D options that specialize kernels/brick.cl for these parameters."""
     d: dict[str, object] = {"LIGHTING": LIGHTING_CODE[params.lighting]}
+    d["AA_MODE"] = AA_CODE[params.aa]
+    if params.aa in ("ssaa", "adaptive"):
+        d["AA_N"] = int(params.aa_samples)
     if params.specular == 0:
         d["NO_SPECULAR"] = True
     if params.precision == "fp64":

@@ -6,6 +6,14 @@
  *   -DNO_SPECULAR      SpecularContribution == 0: no specular code at all
  *   -DOUT_LIGHT / -DOUT_POSITION / -DOUT_NORMAL   extra outputs
  *   -DBAKER_FP64       everything in double
+ *   -DAA_MODE=0..4     antialiasing of the brick/mortar decision over the
+ *                      texel's footprint (baker.h): none | smooth | analytic
+ *                      | ssaa (AA_N x AA_N samples) | adaptive (AA_N x AA_N
+ *                      samples only where crosses_edge(), else one)
+ *   -DAA_N=N           samples per axis (ssaa, adaptive)
+ *
+ * Light is evaluated once, at the texel centre, and multiplies the filtered
+ * albedo (see docs/accuracy.md for what that means for the filter).
  *
  * NumPy twin: baker/reference.py (shade_reference, vertex_light_reference).
  */
@@ -17,6 +25,18 @@
 #define LIGHTING_NONE 0
 #define LIGHTING_VERTEX 1
 #define LIGHTING_TEXEL 2
+
+#ifndef AA_MODE
+#define AA_MODE 0
+#endif
+#define AA_NONE 0
+#define AA_SMOOTH 1
+#define AA_ANALYTIC 2
+#define AA_SSAA 3
+#define AA_ADAPTIVE 4
+#ifndef AA_N
+#define AA_N 4
+#endif
 
 /* Listing 6.1 per vertex: the book's vertex shader.
  * ec_position, ec_normal: (V, 3) real, eye space (modelview applied on the
@@ -39,6 +59,23 @@ inline real3 tri_vec(__global const real *t, int offset)
 {
     return (real3)(t[offset], t[offset + 1], t[offset + 2]);
 }
+
+#if AA_MODE == AA_SSAA || AA_MODE == AA_ADAPTIVE
+/* AA_N x AA_N samples at the centres of a regular stratification of the
+ * footprint parallelogram mc + s*qi + t*qj, s, t in [-1/2, 1/2]. */
+inline real supersample(real2 mc, real2 qi, real2 qj, __constant real *P)
+{
+    real sum = 0;
+    for (int l = 0; l < AA_N; ++l) {
+        real t = ((real)l + (real)0.5) / (real)AA_N - (real)0.5;
+        for (int k = 0; k < AA_N; ++k) {
+            real s = ((real)k + (real)0.5) / (real)AA_N - (real)0.5;
+            sum += brick_point(mc + s * qi + t * qj, P);
+        }
+    }
+    return sum / (real)(AA_N * AA_N);
+}
+#endif
 
 /* One work-item per texel of a tile.
  *
@@ -86,7 +123,26 @@ __kernel void shade(__global const int *ext_id,
     real dj = (real)(j - anchor[2 * t + 1]);
 
     real3 mc = tri_vec(T, T_Q0) + di * tri_vec(T, T_QI) + dj * tri_vec(T, T_QJ);
+#if AA_MODE == AA_NONE
     real use_brick = brick_point(mc.xy, P);
+#else
+    /* the texel's footprint: exact per triangle (no finite differences) */
+    real2 qi = tri_vec(T, T_QI).xy, qj = tri_vec(T, T_QJ).xy;
+    real2 bs = (real2)(P[P_SIZE], P[P_SIZE + 1]);
+#if AA_MODE == AA_SMOOTH
+    real use_brick = smooth_coverage(mc.xy / bs, qi / bs, qj / bs, P);
+#elif AA_MODE == AA_ANALYTIC
+    real use_brick = analytic_coverage(mc.xy / bs, qi / bs, qj / bs, P);
+#elif AA_MODE == AA_SSAA
+    real use_brick = supersample(mc.xy, qi, qj, P);
+#elif AA_MODE == AA_ADAPTIVE
+    real use_brick = crosses_edge(mc.xy / bs, qi / bs, qj / bs, P)
+                         ? supersample(mc.xy, qi, qj, P)
+                         : brick_point(mc.xy, P);
+#else
+#error "unknown AA_MODE"
+#endif
+#endif
     real3 brick = (real3)(P[P_BRICK], P[P_BRICK + 1], P[P_BRICK + 2]);
     real3 mortar = (real3)(P[P_MORTAR], P[P_MORTAR + 1], P[P_MORTAR + 2]);
     real3 albedo = mix(mortar, brick, use_brick);
