@@ -39,7 +39,7 @@ from .reference import (
     vertex_light_reference,
 )
 
-LIGHT_SAMPLES = 4
+LIGHT_SAMPLES = 8
 _MIDPOINT_BELOW = 1e-7  # mean of F over narrower intervals: F at the midpoint
 
 
@@ -113,10 +113,13 @@ def exact_coverage(c, a, b, pct) -> np.ndarray:
     vertices' heights the cross-section [xl(y), xr(y)] is linear in y, so
     each piece (band x vertex interval) integrates in closed form:
     (y1 - y0) * (mean F over xr's range - mean F over xl's range)."""
-    c = np.asarray(c, np.float64)
-    a = np.asarray(a, np.float64)
-    b = np.asarray(b, np.float64)
-    px, py = float(pct[0]), float(pct[1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return _exact_coverage(np.asarray(c, np.float64), np.asarray(a, np.float64),
+                               np.asarray(b, np.float64), float(pct[0]), float(pct[1]))
+
+
+def _exact_coverage(c, a, b, px, py):
+    pct = (px, py)
     # whole periods (1 in x, 2 in y) change nothing: keep the numbers small
     base = np.stack([np.floor(c[:, 0]), 2.0 * np.floor(c[:, 1] * 0.5)], axis=1)
     c = c - base

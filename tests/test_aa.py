@@ -1,0 +1,322 @@
+"""Antialiasing: kernels vs their float64 NumPy twins, and everything vs the
+ground truth (baker/truth.py, the box filter over each texel's footprint).
+
+Tolerances (the reason for each is in the test's docstring) are stated in
+display values; 1/255 is one 8-bit code value.
+"""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scripts_meshes import grid_faces
+from test_shade import edge_distance, wavy_grid
+
+from baker.gutter import gutter_ids
+from baker.params import make_params
+from baker.raster import rasterize
+from baker.reference import (
+    barycentrics,
+    coverage_analytic,
+    crosses_edge,
+    shade_reference,
+    texel_footprint,
+)
+from baker.shade import Shader
+from baker.truth import dense_coverage, exact_coverage, texel_footprints, truth_color
+from baker.unwrap import UVMesh
+
+CODE = 1.0 / 255.0
+PCT = (0.9, 0.85)
+
+
+def plane(uv_affine, n=4, size=2.0, tilt=None):
+    """n x n grid over [-size/2, size/2]^2 (z = 0, or tilted by the 3x3 `tilt`),
+    UVs = uv_affine (2, 3) applied to (x, y, 1) of the untilted grid."""
+    t = np.linspace(-size / 2, size / 2, n + 1)
+    x, y = np.meshgrid(t, t)
+    flat = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], 1)
+    uv = np.c_[flat[:, :2], np.ones(len(flat))] @ np.asarray(uv_affine, np.float64).T
+    nrm = np.tile([0.0, 0.0, 1.0], (len(flat), 1))
+    pos = flat
+    if tilt is not None:
+        pos, nrm = flat @ tilt.T, nrm @ tilt.T
+    return UVMesh(pos, nrm, uv, grid_faces(n, n, False, False), np.arange(len(pos)), "test")
+
+
+def rotation_uv(deg, scale=0.45, shear=0.0, centre=(0.5, 0.5)):
+    th = np.deg2rad(deg)
+    r = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    m = r @ np.array([[1.0, shear], [0.0, 1.0]]) * scale
+    return np.c_[m, centre]
+
+
+def tilt_matrix(deg, axis_deg=45.0):
+    ax = np.deg2rad(axis_deg)
+    u = np.array([np.cos(ax), np.sin(ax), 0.0])
+    k = np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
+    t = np.deg2rad(deg)
+    return np.eye(3) + np.sin(t) * k + (1 - np.cos(t)) * k @ k
+
+
+def bake_tile(device, mesh, params, res, margin=0):
+    w, h = (res, res) if np.isscalar(res) else res
+    ids = rasterize(device, mesh.uvs, mesh.faces, w, h)
+    ext = gutter_ids(ids, margin)
+    color = Shader(device, mesh, w, h, params).tile(ext)["color"]
+    return ids, ext, color
+
+
+def errors_vs_truth(device, mesh, params, res):
+    """Kernel colour vs ground truth on covered texels: (max, rmse) in code values."""
+    ids, _, color = bake_tile(device, mesh, params, res)
+    truth = truth_color(mesh, ids, params)
+    m = ids > 0
+    e = np.abs(color[m][:, :3] - truth[m]) * 255
+    return e.max(), np.sqrt((e**2).mean())
+
+
+# ------------------------------------------------------ kernel vs twin ---
+def sample_edge_distance(mesh, ext, params, n):
+    """Per texel: smallest edge distance (cell units) over its n x n samples."""
+    h, w = ext.shape
+    rows, cols = np.nonzero(ext)
+    tri = np.abs(ext[rows, cols]) - 1
+    b = barycentrics(mesh.uvs, mesh.faces, tri, cols + 0.5, h - rows - 0.5, w, h)
+    pos = np.einsum("nk,nki->ni", b, mesh.positions[mesh.faces[tri]])
+    qi, qj = texel_footprint(mesh.uvs, mesh.faces, mesh.positions, tri, w, h)
+    dist = np.full(len(tri), np.inf)
+    offs = (np.arange(n) + 0.5) / n - 0.5
+    for t in offs:
+        for s in offs:
+            p = pos + s * qi + t * qj
+            dist = np.minimum(dist, edge_distance(p[:, :2], params))
+    return dist
+
+
+@pytest.mark.parametrize("aa", ["smooth", "analytic", "ssaa:3", "adaptive:3"])
+def test_aa_kernel_matches_reference(device, aa):
+    """Kernel (float32) vs its float64 twin, covered and gutter texels, random
+    geometry, normals and parameters, texel lighting.
+
+    Tolerance 2e-4 (0.05 code values): float32 positions carry ~1e-7 relative
+    error; analytic divides integrals by the footprint area (conditioning up to
+    ~1e3 for the thinnest footprints it integrates), smooth's smoothstep has
+    slope <= 1.5 / (half the footprint width).  Excluded: texels with a sample
+    point (the centre for smooth, every sample for ssaa/adaptive) within 1e-5
+    cell units of an edge, where float32 and float64 may decide differently."""
+    rng = np.random.default_rng(11)
+    for trial in range(2):
+        params = make_params(
+            aa=aa, lighting="texel", margin=3,
+            brick_size=rng.uniform(0.08, 0.4, 2), brick_pct=rng.uniform(0.5, 0.95, 2),
+            brick_color=rng.uniform(0, 1, 3), mortar_color=rng.uniform(0, 1, 3),
+        )
+        mesh = wavy_grid(rng, offset=rng.uniform(-3, 3, 2))
+        res = (72, 64) if trial == 0 else (40, 48)
+        ids, ext, got = bake_tile(device, mesh, params, res, margin=3)
+        ref = shade_reference(mesh, ext, params)["color"]
+        m = ext != 0
+        n = params.aa_samples if aa.startswith(("ssaa", "adaptive")) else 1
+        near = sample_edge_distance(mesh, ext, params, n) < 1e-5
+        err = np.abs(got[m] - ref[m]).max(axis=1)
+        bad = (err > 2e-4) & ~near
+        assert not bad.any(), f"{aa}: {bad.sum()} texels off by up to {err[bad].max():.3g}"
+        assert near.mean() < 0.05
+        assert (ext < 0).any()  # gutter texels were compared too
+
+
+def test_analytic_fp64_kernel_matches_reference(device):
+    """The double-precision variant agrees with the float64 twin to 1e-9 (the
+    same algorithm, both in double), on rotated, sheared, tilted footprints."""
+    if not device.has_fp64:
+        pytest.skip("device has no fp64")
+    mesh = plane(rotation_uv(23, shear=0.4), tilt=tilt_matrix(70))
+    params = make_params(aa="analytic", lighting="none", precision="fp64")
+    ids, _, got = bake_tile(device, mesh, params, 64)
+    ref = shade_reference(mesh, ids, params)["color"]
+    m = ids > 0
+    np.testing.assert_allclose(got[m][:, :3], ref[m][:, :3], atol=1e-6)
+
+
+def test_adaptive_equals_ssaa_and_skips_interior(device):
+    """adaptive:N is ssaa:N: on texels the (reference) edge test calls
+    interior every sample agrees with the centre, so the kernel's one sample
+    gives the same value within float rounding; elsewhere it runs the same
+    N x N code.  Most texels of a typical bake are interior."""
+    mesh = plane(rotation_uv(17))
+    for n in (2, 5):
+        p_ss = make_params(aa=f"ssaa:{n}", lighting="vertex", margin=2)
+        p_ad = make_params(aa=f"adaptive:{n}", lighting="vertex", margin=2)
+        ids, ext, ss = bake_tile(device, mesh, p_ss, 128, margin=2)
+        _, _, ad = bake_tile(device, mesh, p_ad, 128, margin=2)
+        m = ext != 0
+        fp = texel_footprints(mesh, ext, p_ss)
+        interior = ~crosses_edge(fp["c"], fp["a"], fp["b"], p_ss.brick_pct)
+        assert interior.mean() > 0.5
+        diff = np.abs(ad[m] - ss[m]).max(axis=1)
+        assert diff[interior].max() <= 1e-6
+        assert diff.max() <= 1e-6
+
+
+# ------------------------------------------------------- ground truth ---
+def test_exact_coverage_known_values():
+    """Parallelograms spanned by lattice periods ((1, 0) and (k, 2): one brick
+    cell pair, any shear) are fundamental domains: coverage = pct.x * pct.y
+    exactly, wherever they sit; a box inside one brick is 1, in mortar 0."""
+    rng = np.random.default_rng(3)
+    c = rng.uniform(-50, 50, (200, 2))
+    k = rng.integers(-3, 4, 200).astype(float)
+    a = np.tile([1.0, 0.0], (200, 1))
+    b = np.stack([k, np.full(200, 2.0)], 1)
+    for pct in ((0.9, 0.85), (0.3, 0.7), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)):
+        np.testing.assert_allclose(exact_coverage(c, a, b, pct), pct[0] * pct[1], atol=1e-12)
+        np.testing.assert_allclose(exact_coverage(c, b, a, pct), pct[0] * pct[1], atol=1e-12)
+    small = np.full((2, 2), 0.01)
+    small[:, 1] = [0.0, 0.0]
+    other = np.array([[0.0, 0.01], [0.0, 0.01]])
+    centre = np.array([[0.4, 0.4], [0.95, 0.4]])  # in a brick / in a vertical joint
+    np.testing.assert_allclose(exact_coverage(centre, small, other, PCT), [1.0, 0.0])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    cx=st.floats(-20, 20), cy=st.floats(-20, 20),
+    ax=st.floats(-1, 1), ay=st.floats(-1, 1), bx=st.floats(-1, 1), by=st.floats(-1, 1),
+    px=st.floats(0, 1), py=st.floats(0, 1),
+)
+def test_exact_coverage_is_additive_and_matches_dense(cx, cy, ax, ay, bx, by, px, py):
+    """Exact integration is additive: a footprint's coverage is the mean of its
+    four quarters' (to 1e-9).  Against 256 x 256 stratified point samples it
+    agrees within 0.01 (the Riemann sum's error: strata cut by an edge, for
+    footprints up to one cell a side)."""
+    c = np.array([[cx, cy]])
+    a, b = np.array([[ax, ay]]), np.array([[bx, by]])
+    if abs(ax * by - ay * bx) < 1e-3:
+        return
+    pct = (px, py)
+    whole = exact_coverage(c, a, b, pct)
+    quarters = [exact_coverage(c + s * a / 4 + t * b / 4, a / 2, b / 2, pct)
+                for s in (-1, 1) for t in (-1, 1)]
+    np.testing.assert_allclose(whole, np.mean(quarters, axis=0), atol=1e-9)
+    np.testing.assert_allclose(whole, dense_coverage(c, a, b, pct, 256), atol=0.01)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    cx=st.floats(-1e3, 1e3), cy=st.floats(-1e3, 1e3),
+    ax=st.floats(-0.6, 0.6), ay=st.floats(-0.6, 0.6), bx=st.floats(-0.6, 0.6),
+    by=st.floats(-0.6, 0.6), px=st.floats(0, 1), py=st.floats(0, 1),
+)
+def test_analytic_matches_dense_supersampling(cx, cy, ax, ay, bx, by, px, py):
+    """--aa analytic (float64 twin) on random footprints and parameters: within
+    0.01 of 256 x 256 dense supersampling (its Riemann error), and within 1e-7
+    of the exact integral: it is exact, not an approximation, for every
+    footprint with area >= 1e-4 of its bounding box (thinner ones: bounding box)."""
+    c = np.array([[cx, cy]])
+    a, b = np.array([[ax, ay]]), np.array([[bx, by]])
+    area, box = abs(ax * by - ay * bx), (abs(ax) + abs(bx)) * (abs(ay) + abs(by))
+    if area < 1e-3 * box or area < 1e-4:
+        return
+    pct = (px, py)
+    got = coverage_analytic(c, a, b, pct)
+    np.testing.assert_allclose(got, dense_coverage(c, a, b, pct, 256), atol=0.01)
+    np.testing.assert_allclose(got, exact_coverage(c, a, b, pct), atol=1e-7)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    cx=st.floats(-30, 30), cy=st.floats(-30, 30),
+    ax=st.floats(-0.4, 0.4), ay=st.floats(-0.4, 0.4), bx=st.floats(-0.4, 0.4),
+    by=st.floats(-0.4, 0.4), px=st.floats(0, 1), py=st.floats(0, 1),
+)
+def test_edge_test_is_conservative(cx, cy, ax, ay, bx, by, px, py):
+    """crosses_edge False => the pattern is constant on the footprint: all of
+    64 x 64 samples and the four corners equal the centre's value."""
+    c = np.array([[cx, cy]])
+    a, b = np.array([[ax, ay]]), np.array([[bx, by]])
+    pct = (px, py)
+    if crosses_edge(c, a, b, pct)[0]:
+        return
+    cov = dense_coverage(c, a, b, pct, 64)[0]
+    corners = [dense_coverage(c + s * a / 2 + t * b / 2, 0 * a, 0 * b, pct, 1)[0]
+               for s in (-1, 1) for t in (-1, 1)]
+    assert cov in (0.0, 1.0)
+    assert all(v == cov for v in corners)
+
+
+def test_lit_truth_converges():
+    """The lit truth's light quadrature (S x S sub-footprints, light at each
+    centre, pattern exact) converges: on a coarse grid with jittered normals
+    (the light varies fast: a harsh case) S = 16 changes no texel by more than
+    0.25 code values from the default S = 8, a quarter of the S = 4 -> 8 step
+    (second order), and the centre-only light (S = 1) is far off there."""
+    rng = np.random.default_rng(2)
+    mesh = wavy_grid(rng)
+    from baker.reference import raster_reference
+
+    ids = raster_reference(mesh.uvs, mesh.faces, 48, 48)
+    for lighting in ("vertex", "texel"):
+        params = make_params(lighting=lighting)
+        t = {s: truth_color(mesh, ids, params, light_samples=s) for s in (1, 4, 8, 16)}
+        d48 = np.abs(t[4] - t[8]).max() * 255
+        d816 = np.abs(t[8] - t[16]).max() * 255
+        assert d816 < 0.25 and d816 < 0.4 * d48
+        assert np.abs(t[1] - t[16]).max() * 255 > 1.0
+
+
+# --------------------------------------------------- error bounds ---
+@pytest.mark.parametrize("lighting", ["none", "vertex", "texel"])
+def test_analytic_exact_on_axis_aligned_plane(device, lighting):
+    """Issue bound: analytic max error <= 1/255 and RMSE <= 0.25/255 against
+    ground truth on a plane whose UVs are an axis-aligned affine image of its
+    xy (anisotropic scale, mirrored v, offset), lit or not; and 'none' is far
+    from it (the test can fail)."""
+    uv = np.array([[0.41, 0.0, 0.52], [0.0, -0.37, 0.49]])
+    mesh = plane(uv)
+    params = make_params(aa="analytic", lighting=lighting)
+    mx, rmse = errors_vs_truth(device, mesh, params, 160)
+    assert mx <= 1.0 and rmse <= 0.25, (mx, rmse)
+    mx0, rmse0 = errors_vs_truth(device, mesh, make_params(aa="none", lighting=lighting), 160)
+    assert mx0 > 20 and rmse0 > 5
+
+
+@pytest.mark.parametrize("case", ["rotated", "sheared", "tilted"])
+def test_analytic_on_rotated_and_sheared_planes(device, case):
+    """Issue bound: RMSE <= 1.5/255 on rotated or sheared footprints.  Ours is
+    exact there too, so max <= 1/255 is asserted as well; ssaa:4 for scale."""
+    uv = rotation_uv(30) if case == "rotated" else rotation_uv(-12, shear=0.6)
+    tilt = tilt_matrix(80, 30) if case == "tilted" else None
+    mesh = plane(uv, tilt=tilt)
+    params = make_params(aa="analytic", lighting="vertex")
+    mx, rmse = errors_vs_truth(device, mesh, params, 128)
+    assert rmse <= 1.5 and mx <= 1.0, (mx, rmse)
+    mx4, rmse4 = errors_vs_truth(device, mesh, make_params(aa="ssaa:4", lighting="vertex"), 128)
+    assert rmse4 > rmse
+
+
+@settings(max_examples=12, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    deg=st.floats(-90, 90), shear=st.floats(-0.8, 0.8), scale=st.floats(0.2, 0.45),
+    tilt=st.floats(0, 85), sx=st.floats(0.05, 0.5), sy=st.floats(0.03, 0.3),
+    px=st.floats(0.05, 1.0), py=st.floats(0.05, 1.0),
+)
+def test_analytic_kernel_vs_dense_truth_property(device, deg, shear, scale, tilt, sx, sy, px,
+                                                 py):
+    """Kernel analytic on random planes (rotation, shear, scale of the UVs,
+    tilt of the geometry) and random brick parameters, against a dense
+    (48 x 48 per texel) supersampled box filter: within 0.02 (the dense
+    sum's own error) per texel, and RMSE within 0.25/255 of the exact truth."""
+    mesh = plane(rotation_uv(deg, scale, shear), tilt=tilt_matrix(tilt))
+    params = make_params(aa="analytic", lighting="none", brick_size=(sx, sy),
+                         brick_pct=(px, py))
+    ids, _, got = bake_tile(device, mesh, params, 40)
+    fp = texel_footprints(mesh, ids, params)
+    dense = dense_coverage(fp["c"], fp["a"], fp["b"], params.brick_pct, 48)
+    brick, mortar = np.array(params.brick_color), np.array(params.mortar_color)
+    col = mortar + (brick - mortar) * dense[:, None]
+    kern = got[fp["rows"], fp["cols"], :3]
+    assert np.abs(kern - col).max() <= 0.02
+    exact = truth_color(mesh, ids, params)[fp["rows"], fp["cols"]]
+    assert np.sqrt(((kern - exact) ** 2).mean()) * 255 <= 0.25
