@@ -19,11 +19,14 @@ footprints (zero area) are dense-supersampled (the limit of the box filter).
 Lit truth (lighting vertex or texel): the box filter of the *lit* colour,
 albedo(p) * LightIntensity(p), where LightIntensity(p) is what the mode
 computes at p (vertex: the vertices' Listing 6.1 values interpolated with the
-owning triangle's clamped barycentrics; texel: Listing 6.1 at p with the
-interpolated, renormalized normal).  The pattern is integrated exactly on each
-of S x S sub-parallelograms and the (smooth) light taken at each one's centre
-(midpoint product quadrature; S = ``light_samples``); texels whose footprint
-is all brick or all mortar need only the light's S x S mean.
+owning triangle's barycentrics; texel: Listing 6.1 at p with the interpolated,
+renormalized normal).  Points of the footprint off the triangle continue its
+affine maps, light included (the barycentrics are clamped only for gutter
+texels, whose centre is off the triangle, as the kernel does).  The pattern
+is integrated exactly on each of S x S sub-parallelograms and the (smooth)
+light taken at each one's centre (midpoint product quadrature; S =
+``light_samples``); texels whose footprint is all brick or all mortar need
+only the light's S x S mean.
 """
 
 from __future__ import annotations
@@ -164,7 +167,8 @@ def texel_footprints(uvmesh, ext_ids: np.ndarray, params):
 
     Returns rows, cols (N,) int, tri (N,) int triangle per texel, x, y (N,)
     texel-space centres, pos (N, 3) modeling centres, qi, qj (N, 3) modeling
-    footprint edges, and c, a, b (N, 2) the pattern-space footprints."""
+    footprint edges, off (N,) bool centre outside its triangle (gutter), and
+    c, a, b (N, 2) the pattern-space footprints."""
     height, width = ext_ids.shape
     rows, cols = np.nonzero(ext_ids)
     tri = np.abs(ext_ids[rows, cols]) - 1
@@ -175,14 +179,20 @@ def texel_footprints(uvmesh, ext_ids: np.ndarray, params):
     qi, qj = texel_footprint(uvmesh.uvs, uvmesh.faces, uvmesh.positions, tri, width, height)
     bs = np.asarray(params.brick_size, np.float64)
     return dict(rows=rows, cols=cols, tri=tri, x=x, y=y, pos=pos, qi=qi, qj=qj,
+                off=(bary < 0).any(axis=1),
                 c=pos[:, :2] / bs, a=qi[:, :2] / bs, b=qj[:, :2] / bs)
 
 
-def _light_at(uvmesh, params, size, tri, x, y, pos, vi):
+def _light_at(uvmesh, params, size, tri, x, y, pos, vi, centre_off):
     """The mode's LightIntensity at texel-space points (x, y) of triangles tri
-    (pos: their (N, 3) modeling positions; size: image (width, height))."""
+    (pos: their (N, 3) modeling positions; size: image (width, height)).
+
+    A footprint's points off its triangle continue the triangle's affine maps,
+    as the position does (for vertex lighting the light is then exactly linear
+    over the footprint); only texels whose centre is off the triangle
+    (centre_off: gutter texels) use clamped barycentrics, as the kernel does."""
     bary = barycentrics(uvmesh.uvs, uvmesh.faces, tri, x, y, *size)
-    bc = clamp_barycentrics(bary)
+    bc = np.where(centre_off[:, None], clamp_barycentrics(bary), bary)
     f = uvmesh.faces[tri]
     if params.lighting == "vertex":
         return np.einsum("nk,nk->n", bc, vi[f])
@@ -225,7 +235,8 @@ def truth_color(uvmesh, ext_ids: np.ndarray, params, light_samples: int = LIGHT_
                 for s in s_off:
                     x, y = fp["x"][sl] + s, fp["y"][sl] + t
                     pos = fp["pos"][sl] + s * fp["qi"][sl] + t * fp["qj"][sl]
-                    li = _light_at(uvmesh, params, (width, height), fp["tri"][sl], x, y, pos, vi)
+                    li = _light_at(uvmesh, params, (width, height), fp["tri"][sl], x, y, pos, vi,
+                                   fp["off"][sl])
                     light += li
                     if mixed.any():
                         sub = exact_coverage(c[mixed] + s * a[mixed] + t * b[mixed],

@@ -132,7 +132,10 @@ __kernel void shade(__global const int *ext_id,
 #if AA_MODE == AA_SMOOTH
     real use_brick = smooth_coverage(mc.xy / bs, qi / bs, qj / bs, P);
 #elif AA_MODE == AA_ANALYTIC
-    real use_brick = analytic_coverage(mc.xy / bs, qi / bs, qj / bs, P);
+    /* texels the pattern is constant on need no integral (most of them) */
+    real use_brick = crosses_edge(mc.xy / bs, qi / bs, qj / bs, P)
+                         ? analytic_coverage(mc.xy / bs, qi / bs, qj / bs, P)
+                         : brick_point(mc.xy, P);
 #elif AA_MODE == AA_SSAA
     real use_brick = supersample(mc.xy, qi, qj, P);
 #elif AA_MODE == AA_ADAPTIVE

@@ -1,0 +1,326 @@
+"""`bake bench`: run time against error, per AA method.
+
+Sweeps AA modes x lighting x resolution over the bundled meshes (plane,
+sphere, torus) and a plane whose UVs are rotated against the pattern, and
+writes DIR/bench.json ({"rows": [...]}), DIR/bench.csv and DIR/bench.png.
+
+Each row is one (method, lighting, mesh, resolution): the median over
+``--runs`` bakes (after one warm-up bake that also builds the kernel, whose
+build time is reported apart) of every stage's seconds and of the whole
+bake, and the error of the baked colour against the ground truth
+(baker/truth.py) over the covered texels, in 8-bit code values: max (over
+texels and channels), p99.9 (99.9th percentile of each texel's largest
+channel error) and RMSE (over texels and channels).
+
+The UVs are computed once per mesh and resolution (xatlas, or the rotated
+plane's own) and handed to every bake as the mesh's own UVs, so all methods
+shade the same texels and the unwrap is not what is timed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import statistics
+import sys
+import time
+
+import numpy as np
+
+from .errors import BakeInputError
+
+METHODS_QUICK = ("none", "smooth", "analytic", "ssaa:2", "ssaa:4", "adaptive:2", "adaptive:4")
+METHODS_FULL = METHODS_QUICK + ("ssaa:8", "adaptive:8")
+LIGHTING_QUICK = ("none", "vertex")
+LIGHTING_FULL = ("none", "vertex", "texel")
+RES_QUICK = (256,)
+RES_FULL = (256, 512, 1024)
+MESHES = ("plane", "sphere", "torus", "plane-rotated")
+ROTATED_DEG = 30.0
+STAGES = ("load", "unwrap", "raster", "shade", "gutter", "write")
+
+
+def mesh_dir() -> str:
+    """The checkout's meshes/ folder (bench needs the bundled sample meshes)."""
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    return os.path.join(here, "meshes")
+
+
+def load_bench_mesh(name: str, resolution: int, meshes: str):
+    """MeshData with UVs for bench mesh `name` at `resolution` (unwrapped once)."""
+    from .mesh import MeshData, load_mesh
+    from .unwrap import unwrap
+
+    base = "plane" if name == "plane-rotated" else name
+    path = os.path.join(meshes, f"{base}.obj")
+    if not os.path.exists(path):
+        raise BakeInputError(f"bench mesh {path} not found: run from a checkout, or pass --meshes")
+    md = load_mesh(path)
+    if name == "plane-rotated":
+        xy = md.positions[:, :2]
+        th = np.deg2rad(ROTATED_DEG)
+        rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+        uv = (xy - xy.mean(axis=0)) @ rot.T
+        uv = uv / (np.abs(uv).max() * 2 / 0.94) + 0.5
+        return MeshData(positions=md.positions, faces=md.faces, normals=md.normals, uvs=uv,
+                        normals_from_file=True, source=name)
+    # unwrap splits vertices along seams: the bench mesh is the unwrapped one
+    um = unwrap(md, resolution, resolution, 8, 300.0, [])
+    return MeshData(positions=um.positions, faces=um.faces, normals=um.normals, uvs=um.uvs,
+                    normals_from_file=True, source=name)
+
+
+def error_stats(color: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> dict:
+    """Errors of color (H, W, >=3) against truth (H, W, 3) on mask (H, W) bool,
+    in 8-bit code values: max, p99.9 of per-texel max channel error, RMSE."""
+    e = np.abs(color[mask][:, :3].astype(np.float64) - truth[mask]) * 255.0
+    if e.size == 0:
+        return {"max": 0.0, "p99_9": 0.0, "rmse": 0.0}
+    per_texel = e.max(axis=1)
+    return {
+        "max": float(e.max()),
+        "p99_9": float(np.percentile(per_texel, 99.9)),
+        "rmse": float(np.sqrt(np.mean(e**2))),
+    }
+
+
+def run_sweep(methods, lightings, resolutions, meshes, runs: int, mesh_path: str,
+              light_samples: int, log=print) -> list[dict]:
+    """Bake every combination; returns the rows (see the module docstring)."""
+    from .bake import bake
+    from .truth import truth_color
+
+    rows = []
+    for res in resolutions:
+        for name in meshes:
+            md = load_bench_mesh(name, res, mesh_path)
+            for lighting in lightings:
+                truth = None
+                for method in methods:
+                    kw = dict(resolution=res, lighting=lighting, aa=method, uv="keep")
+                    first = bake(md, **kw)  # warm-up: builds (or loads) the kernel
+                    build = first.build_seconds
+                    if truth is None:
+                        t0 = time.perf_counter()
+                        truth = truth_color(first.uvmesh, first.ids, first.params,
+                                            light_samples=light_samples)
+                        log(f"  truth {name} {res} {lighting}: "
+                            f"{time.perf_counter() - t0:.1f} s")
+                        mask = first.ids > 0
+                    timings = [bake(md, **kw).timings for _ in range(runs)]
+                    seconds = {k: statistics.median(t[k] for t in timings) for k in STAGES}
+                    row = {
+                        "method": method,
+                        "aa": first.params.aa,
+                        "aa_samples": first.params.aa_samples,
+                        "lighting": lighting,
+                        "precision": first.params.precision,
+                        "mesh": name,
+                        "resolution": res,
+                        "texels": int(mask.sum()),
+                        "runs": runs,
+                        "seconds": seconds,
+                        "seconds_total": statistics.median(t["total"] for t in timings),
+                        "kernel_build_seconds": build,
+                        "error": error_stats(first.color, truth, mask),
+                        "device": first.device,
+                    }
+                    rows.append(row)
+                    log(f"{method:12s} {lighting:6s} {name:13s} {res:5d}  "
+                        f"shade {seconds['shade'] * 1e3:8.2f} ms  total "
+                        f"{row['seconds_total'] * 1e3:8.1f} ms  rmse "
+                        f"{row['error']['rmse']:7.3f}  max {row['error']['max']:7.2f}")
+    return rows
+
+
+METRICS = ("rmse", "p99_9")
+
+
+def summarize(rows: list[dict], metric: str = "rmse") -> dict:
+    """Per lighting, per method: summed median shade seconds over the sweep and
+    the pooled error -> {lighting: {method: (seconds, error, max)}}.  Pooled
+    RMSE is texel-weighted over the rows; pooled p99.9 is the texel-weighted
+    mean of the rows' p99.9; max is the largest max."""
+    out: dict[str, dict[str, tuple[float, float, float]]] = {}
+    for lighting in dict.fromkeys(r["lighting"] for r in rows):
+        sel = [r for r in rows if r["lighting"] == lighting]
+        out[lighting] = {}
+        for method in dict.fromkeys(r["method"] for r in sel):
+            rs = [r for r in sel if r["method"] == method]
+            secs = sum(r["seconds"]["shade"] for r in rs)
+            n = max(sum(r["texels"] for r in rs), 1)
+            if metric == "rmse":
+                err = float(np.sqrt(sum(r["error"]["rmse"] ** 2 * r["texels"] for r in rs) / n))
+            else:
+                err = sum(r["error"][metric] * r["texels"] for r in rs) / n
+            mx = max(r["error"]["max"] for r in rs)
+            out[lighting][method] = (secs, err, mx)
+    return out
+
+
+def pareto(points: dict[str, tuple[float, float, float]]) -> list[str]:
+    """Methods not dominated in (seconds, error), sorted by time."""
+    front = []
+    for m, (t, e, _) in points.items():
+        dominated = any(
+            (t2 <= t and e2 <= e) and (t2 < t or e2 < e)
+            for m2, (t2, e2, _) in points.items() if m2 != m
+        )
+        if not dominated:
+            front.append(m)
+    return sorted(front, key=lambda m: points[m][0])
+
+
+def plot(rows: list[dict], path: str) -> None:
+    """Log-log shade time vs error, one marker per method; a panel per
+    lighting (columns) and per error metric (RMSE, p99.9: rows); the Pareto
+    front of each panel drawn as a dashed line."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    lightings = list(dict.fromkeys(r["lighting"] for r in rows))
+    markers = "osD^v<>phX*P8"
+    style = {m: markers[i % len(markers)] for i, m in enumerate(methods)}
+    colors = {m: plt.cm.tab20(i % 20) for i, m in enumerate(methods)}
+    fig, axes = plt.subplots(len(METRICS), len(lightings), squeeze=False,
+                             figsize=(5.6 * len(lightings), 4.6 * len(METRICS)))
+    floor = 1e-3  # exact results are drawn on the floor of the log axis
+    for row_i, metric in enumerate(METRICS):
+        summary = summarize(rows, metric)
+        for ax, lighting in zip(axes[row_i], lightings, strict=True):
+            pts = summary[lighting]
+            for m, (t, e, _) in pts.items():
+                ax.scatter([t], [max(e, floor)], marker=style[m], s=70, color=colors[m],
+                           label=m, zorder=3, edgecolors="k", linewidths=0.5)
+                ax.annotate(m, (t, max(e, floor)), textcoords="offset points",
+                            xytext=(6, 4), fontsize=8)
+            front = pareto(pts)
+            ax.plot([pts[m][0] for m in front], [max(pts[m][1], floor) for m in front],
+                    "--", color="0.35", lw=1.2, zorder=2, label="Pareto front")
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("shade stage seconds (sum of medians over the sweep)")
+            label = "RMSE" if metric == "rmse" else "99.9th percentile error"
+            ax.set_ylabel(f"{label} vs ground truth (8-bit codes)")
+            ax.set_title(f"lighting = {lighting}: {label}", fontsize=10)
+            ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].legend(fontsize=7, loc="lower left")
+    res = sorted({r["resolution"] for r in rows})
+    meshes = list(dict.fromkeys(r["mesh"] for r in rows))
+    fig.suptitle(f"bake bench: {', '.join(meshes)} at {', '.join(map(str, res))}^2"
+                 f" ({rows[0]['device'] if rows else ''})", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+CSV_FIELDS = ("method", "aa", "aa_samples", "lighting", "precision", "mesh", "resolution",
+              "texels", "runs") + tuple(f"seconds_{s}" for s in STAGES) + (
+    "seconds_total", "kernel_build_seconds", "error_max", "error_p99_9", "error_rmse", "device")
+
+
+def write_outputs(rows: list[dict], out: str) -> list[str]:
+    """DIR/bench.json, DIR/bench.csv, DIR/bench.png; returns their paths."""
+    os.makedirs(out, exist_ok=True)
+    paths = [os.path.join(out, f) for f in ("bench.json", "bench.csv", "bench.png")]
+    doc = {
+        "rows": rows,
+        "pareto": {metric: {lt: pareto(pts) for lt, pts in summarize(rows, metric).items()}
+                   for metric in METRICS},
+        "units": {"seconds": "median wall seconds", "error": "8-bit code values (x255)"},
+    }
+    tmp = paths[0] + ".tmp"
+    with open(tmp, "w", encoding="utf-8") as fh:
+        json.dump(doc, fh, indent=1)
+    os.replace(tmp, paths[0])
+    tmp = paths[1] + ".tmp"
+    with open(tmp, "w", encoding="utf-8", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
+        w.writeheader()
+        for r in rows:
+            flat = {k: r[k] for k in CSV_FIELDS if k in r}
+            flat.update({f"seconds_{s}": r["seconds"][s] for s in STAGES})
+            flat.update({f"error_{k}": v for k, v in r["error"].items()})
+            w.writerow(flat)
+    os.replace(tmp, paths[1])
+    plot(rows, paths[2])
+    return paths
+
+
+def pareto_table(rows: list[dict], metric: str = "rmse") -> str:
+    """Markdown table of each lighting's Pareto front (time vs `metric`)."""
+    name = "RMSE" if metric == "rmse" else "p99.9"
+    lines = [f"| lighting | method | shade s (sum) | {name} | max |", "|---|---|---:|---:|---:|"]
+    for lighting, pts in summarize(rows, metric).items():
+        for m in pareto(pts):
+            t, e, mx = pts[m]
+            lines.append(f"| {lighting} | {m} | {t:.3f} | {e:.3f} | {mx:.2f} |")
+    return "\n".join(lines)
+
+
+def _list(text: str) -> list[str]:
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
+def main(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(prog="bake bench", description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", required=True, help="output folder for bench.json/.csv/.png")
+    p.add_argument("--quick", action="store_true",
+                   help="a small sweep (under a minute on 2 cores)")
+    p.add_argument("--methods", help="comma list of --aa values (default: per mode)")
+    p.add_argument("--lighting", help="comma list of lighting modes")
+    p.add_argument("--resolutions", help="comma list of resolutions (square)")
+    p.add_argument("--meshes", help=f"comma list from {', '.join(MESHES)}")
+    p.add_argument("--mesh-dir", default=mesh_dir(), help="folder with plane/sphere/torus.obj")
+    p.add_argument("--runs", type=int, help="timed runs per row (median; default 3 quick, 5)")
+    p.add_argument("--light-samples", type=int,
+                   help="lit ground truth: S x S light samples per texel (default 4 quick, 8)")
+    p.add_argument("--quiet", action="store_true")
+    try:
+        args = p.parse_args(argv)
+    except SystemExit as exc:
+        if exc.code:
+            raise BakeInputError("bad bake bench arguments (see bake bench --help)") from None
+        raise
+    quick = args.quick
+    methods = _list(args.methods) if args.methods else list(METHODS_QUICK if quick
+                                                             else METHODS_FULL)
+    lightings = _list(args.lighting) if args.lighting else list(LIGHTING_QUICK if quick
+                                                                else LIGHTING_FULL)
+    try:
+        resolutions = ([int(r) for r in _list(args.resolutions)] if args.resolutions
+                       else list(RES_QUICK if quick else RES_FULL))
+    except ValueError:
+        raise BakeInputError("--resolutions must be whole numbers, e.g. 256,512") from None
+    meshes = _list(args.meshes) if args.meshes else list(MESHES)
+    bad = [m for m in meshes if m not in MESHES]
+    if bad:
+        raise BakeInputError(f"unknown bench mesh(es) {', '.join(bad)}: use {', '.join(MESHES)}")
+    from .params import make_params
+
+    for m in methods:  # validate up front
+        make_params(aa=m)
+    for lt in lightings:
+        make_params(lighting=lt)
+    runs = args.runs if args.runs else (3 if quick else 5)
+    if runs < 1:
+        raise BakeInputError("--runs must be at least 1")
+    light_samples = args.light_samples or (4 if quick else 8)
+
+    def log(msg):
+        if not args.quiet:
+            print(msg, file=sys.stderr)
+
+    t0 = time.perf_counter()
+    rows = run_sweep(methods, lightings, resolutions, meshes, runs, args.mesh_dir,
+                     light_samples, log)
+    paths = write_outputs(rows, args.out)
+    for metric in METRICS:
+        log(pareto_table(rows, metric))
+    log(f"wrote {', '.join(paths)} in {time.perf_counter() - t0:.1f} s")
+    return 0

@@ -1,0 +1,47 @@
+"""`bake bench`: a tiny sweep through the real CLI writes the three files,
+with rows that hold what the issue asks for and errors that make sense."""
+
+import csv
+import json
+
+from PIL import Image
+
+from baker.cli import main
+
+
+def test_tiny_bench_writes_json_csv_png(tmp_path):
+    out = tmp_path / "bench"
+    rc = main(["bench", "--out", str(out), "--meshes", "plane-rotated,plane",
+               "--resolutions", "48", "--methods", "none,analytic,ssaa:2,adaptive:2",
+               "--lighting", "none,vertex", "--runs", "2", "--light-samples", "2", "--quiet"])
+    assert rc == 0
+    doc = json.loads((out / "bench.json").read_text())
+    rows = doc["rows"]
+    assert len(rows) == 2 * 4 * 2
+    for r in rows:
+        assert set(r["seconds"]) == {"load", "unwrap", "raster", "shade", "gutter", "write"}
+        assert r["seconds_total"] > 0 and r["kernel_build_seconds"] >= 0
+        assert set(r["error"]) == {"max", "p99_9", "rmse"}
+        assert r["texels"] > 500 and r["resolution"] == 48 and r["runs"] == 2
+        assert r["error"]["max"] >= r["error"]["p99_9"] >= 0
+    by = {(r["method"], r["mesh"], r["lighting"]): r["error"] for r in rows}
+    for mesh in ("plane", "plane-rotated"):
+        for lt in ("none", "vertex"):
+            assert by[("analytic", mesh, lt)]["rmse"] < 0.2 * by[("none", mesh, lt)]["rmse"]
+            assert by[("adaptive:2", mesh, lt)] == by[("ssaa:2", mesh, lt)]
+    # the unlit truth is exact and so is analytic: well under a code value
+    assert by[("analytic", "plane-rotated", "none")]["max"] < 0.5
+    assert "analytic" in doc["pareto"]["rmse"]["none"]
+    with open(out / "bench.csv", newline="") as fh:
+        table = list(csv.DictReader(fh))
+    assert len(table) == len(rows)
+    assert {"method", "mesh", "resolution", "seconds_shade", "seconds_total",
+            "kernel_build_seconds", "error_max", "error_p99_9", "error_rmse"} <= set(table[0])
+    with Image.open(out / "bench.png") as img:
+        assert img.format == "PNG" and img.size[0] > 400 and img.size[1] > 300
+
+
+def test_bench_bad_arguments_exit_2(tmp_path, capsys):
+    assert main(["bench", "--out", str(tmp_path), "--meshes", "teapot"]) == 2
+    assert "teapot" in capsys.readouterr().err
+    assert main(["bench", "--out", str(tmp_path), "--methods", "ssaa:x"]) == 2
