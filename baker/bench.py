@@ -125,6 +125,7 @@ def run_sweep(methods, lightings, resolutions, meshes, runs: int, mesh_path: str
                         "seconds_total": statistics.median(t["total"] for t in timings),
                         "kernel_build_seconds": build,
                         "error": error_stats(first.color, truth, mask),
+                        "truth_light_samples": light_samples if lighting != "none" else 0,
                         "device": first.device,
                     }
                     rows.append(row)
@@ -221,7 +222,8 @@ def plot(rows: list[dict], path: str) -> None:
 
 CSV_FIELDS = ("method", "aa", "aa_samples", "lighting", "precision", "mesh", "resolution",
               "texels", "runs") + tuple(f"seconds_{s}" for s in STAGES) + (
-    "seconds_total", "kernel_build_seconds", "error_max", "error_p99_9", "error_rmse", "device")
+    "seconds_total", "kernel_build_seconds", "error_max", "error_p99_9", "error_rmse",
+    "truth_light_samples", "device")
 
 
 def write_outputs(rows: list[dict], out: str) -> list[str]:
@@ -277,9 +279,9 @@ def main(argv: list[str]) -> int:
     p.add_argument("--resolutions", help="comma list of resolutions (square)")
     p.add_argument("--meshes", help=f"comma list from {', '.join(MESHES)}")
     p.add_argument("--mesh-dir", default=mesh_dir(), help="folder with plane/sphere/torus.obj")
-    p.add_argument("--runs", type=int, help="timed runs per row (median; default 3 quick, 5)")
+    p.add_argument("--runs", type=int, help="timed runs per row, after a warm-up (median; 3)")
     p.add_argument("--light-samples", type=int,
-                   help="lit ground truth: S x S light samples per texel (default 4 quick, 8)")
+                   help="lit ground truth: S x S light samples per texel (default 4)")
     p.add_argument("--quiet", action="store_true")
     try:
         args = p.parse_args(argv)
@@ -307,10 +309,10 @@ def main(argv: list[str]) -> int:
         make_params(aa=m)
     for lt in lightings:
         make_params(lighting=lt)
-    runs = args.runs if args.runs else (3 if quick else 5)
+    runs = args.runs if args.runs else 3
     if runs < 1:
         raise BakeInputError("--runs must be at least 1")
-    light_samples = args.light_samples or (4 if quick else 8)
+    light_samples = args.light_samples or 4
 
     def log(msg):
         if not args.quiet:

@@ -165,8 +165,9 @@ def _exact_coverage(c, a, b, px, py):
 def texel_footprints(uvmesh, ext_ids: np.ndarray, params):
     """Footprints of the texels to judge (ext_ids != 0), from first principles.
 
-    Returns rows, cols (N,) int, tri (N,) int triangle per texel, x, y (N,)
-    texel-space centres, pos (N, 3) modeling centres, qi, qj (N, 3) modeling
+    Returns rows, cols (N,) int, tri (N,) int triangle per texel, bary (N, 3)
+    barycentrics of the texel centre and dbx, dby (N, 3) their change per
+    texel column / row, pos (N, 3) modeling centres, qi, qj (N, 3) modeling
     footprint edges, off (N,) bool centre outside its triangle (gutter), and
     c, a, b (N, 2) the pattern-space footprints."""
     height, width = ext_ids.shape
@@ -175,28 +176,29 @@ def texel_footprints(uvmesh, ext_ids: np.ndarray, params):
     x = cols + 0.5
     y = (height - 1 - rows) + 0.5
     bary = barycentrics(uvmesh.uvs, uvmesh.faces, tri, x, y, width, height)
+    dbx = barycentrics(uvmesh.uvs, uvmesh.faces, tri, x + 1, y, width, height) - bary
+    dby = barycentrics(uvmesh.uvs, uvmesh.faces, tri, x, y + 1, width, height) - bary
     pos = np.einsum("nk,nki->ni", bary, uvmesh.positions[uvmesh.faces[tri]])
     qi, qj = texel_footprint(uvmesh.uvs, uvmesh.faces, uvmesh.positions, tri, width, height)
     bs = np.asarray(params.brick_size, np.float64)
-    return dict(rows=rows, cols=cols, tri=tri, x=x, y=y, pos=pos, qi=qi, qj=qj,
-                off=(bary < 0).any(axis=1),
+    return dict(rows=rows, cols=cols, tri=tri, bary=bary, dbx=dbx, dby=dby, pos=pos,
+                qi=qi, qj=qj, off=(bary < 0).any(axis=1),
                 c=pos[:, :2] / bs, a=qi[:, :2] / bs, b=qj[:, :2] / bs)
 
 
-def _light_at(uvmesh, params, size, tri, x, y, pos, vi, centre_off):
-    """The mode's LightIntensity at texel-space points (x, y) of triangles tri
-    (pos: their (N, 3) modeling positions; size: image (width, height)).
+def _light_at(params, bary, off, corner, pos):
+    """The mode's LightIntensity at footprint points with barycentrics bary
+    (N, 3) and modeling positions pos (N, 3); corner: (N, 3) vertex
+    intensities (vertex lighting) or (N, 3, 3) vertex normals (texel).
 
     A footprint's points off its triangle continue the triangle's affine maps,
     as the position does (for vertex lighting the light is then exactly linear
-    over the footprint); only texels whose centre is off the triangle
-    (centre_off: gutter texels) use clamped barycentrics, as the kernel does."""
-    bary = barycentrics(uvmesh.uvs, uvmesh.faces, tri, x, y, *size)
-    bc = np.where(centre_off[:, None], clamp_barycentrics(bary), bary)
-    f = uvmesh.faces[tri]
+    over the footprint); only texels whose centre is off the triangle (off:
+    gutter texels) use clamped barycentrics, as the kernel does."""
+    bc = np.where(off[:, None], clamp_barycentrics(bary), bary)
     if params.lighting == "vertex":
-        return np.einsum("nk,nk->n", bc, vi[f])
-    n = np.einsum("nk,nki->ni", bc, uvmesh.normals[f])
+        return np.einsum("nk,nk->n", bc, corner)
+    n = np.einsum("nk,nki->ni", bc, corner)
     ec, en = eye_space(pos, n, params)
     return light_intensity(ec, en, params)
 
@@ -216,9 +218,10 @@ def truth_color(uvmesh, ext_ids: np.ndarray, params, light_samples: int = LIGHT_
     pct = params.brick_pct
     n = fp["rows"].size
     out = np.zeros((height, width, 3))
-    vi = None
     if params.lighting == "vertex":
-        vi = vertex_light_reference(uvmesh.positions, uvmesh.normals, params)
+        corners = vertex_light_reference(uvmesh.positions, uvmesh.normals, params)
+    else:
+        corners = uvmesh.normals
     s_off = (np.arange(light_samples) + 0.5) / light_samples - 0.5
     for lo in range(0, n, chunk):
         sl = slice(lo, min(n, lo + chunk))
@@ -228,15 +231,15 @@ def truth_color(uvmesh, ext_ids: np.ndarray, params, light_samples: int = LIGHT_
             col = mortar + (brick - mortar) * cov[:, None]
         else:
             m = len(cov)
+            corner = corners[uvmesh.faces[fp["tri"][sl]]]
             mixed = (cov > 1e-12) & (cov < 1 - 1e-12)
             light = np.zeros(m)
             lit_albedo = np.zeros((m, 3))
             for t in s_off:
                 for s in s_off:
-                    x, y = fp["x"][sl] + s, fp["y"][sl] + t
+                    bary = fp["bary"][sl] + s * fp["dbx"][sl] + t * fp["dby"][sl]
                     pos = fp["pos"][sl] + s * fp["qi"][sl] + t * fp["qj"][sl]
-                    li = _light_at(uvmesh, params, (width, height), fp["tri"][sl], x, y, pos, vi,
-                                   fp["off"][sl])
+                    li = _light_at(params, bary, fp["off"][sl], corner, pos)
                     light += li
                     if mixed.any():
                         sub = exact_coverage(c[mixed] + s * a[mixed] + t * b[mixed],
