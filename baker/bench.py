@@ -182,6 +182,7 @@ def plot(rows: list[dict], path: str) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     methods = list(dict.fromkeys(r["method"] for r in rows))
     lightings = list(dict.fromkeys(r["lighting"] for r in rows))
@@ -190,7 +191,7 @@ def plot(rows: list[dict], path: str) -> None:
     colors = {m: plt.cm.tab20(i % 20) for i, m in enumerate(methods)}
     fig, axes = plt.subplots(len(METRICS), len(lightings), squeeze=False,
                              figsize=(5.6 * len(lightings), 4.6 * len(METRICS)))
-    floor = 1e-3  # exact results are drawn on the floor of the log axis
+    floor = 1e-3  # smaller errors (exact results) are drawn on this floor
     for row_i, metric in enumerate(METRICS):
         summary = summarize(rows, metric)
         for ax, lighting in zip(axes[row_i], lightings, strict=True):
@@ -205,9 +206,12 @@ def plot(rows: list[dict], path: str) -> None:
                     "--", color="0.35", lw=1.2, zorder=2, label="Pareto front")
             ax.set_xscale("log")
             ax.set_yscale("log")
+            ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            ax.xaxis.set_minor_formatter(NullFormatter())
             ax.set_xlabel("shade stage seconds (sum of medians over the sweep)")
             label = "RMSE" if metric == "rmse" else "99.9th percentile error"
-            ax.set_ylabel(f"{label} vs ground truth (8-bit codes)")
+            ax.set_ylabel(f"{label} vs ground truth (8-bit codes; floor {floor:g})")
             ax.set_title(f"lighting = {lighting}: {label}", fontsize=10)
             ax.grid(True, which="both", alpha=0.3)
     axes[0][0].legend(fontsize=7, loc="lower left")

@@ -22,7 +22,7 @@ computes at p (vertex: the vertices' Listing 6.1 values interpolated with the
 owning triangle's barycentrics; texel: Listing 6.1 at p with the interpolated,
 renormalized normal).  Points of the footprint off the triangle continue its
 affine maps, light included (the barycentrics are clamped only for gutter
-texels, whose centre is off the triangle, as the kernel does).  The pattern
+texels, whose centre is off the triangle, as the kernel clamps them).  The pattern
 is integrated exactly on each of S x S sub-parallelograms and the (smooth)
 light taken at each one's centre (midpoint product quadrature; S =
 ``light_samples``); texels whose footprint is all brick or all mortar need
@@ -168,7 +168,7 @@ def texel_footprints(uvmesh, ext_ids: np.ndarray, params):
     Returns rows, cols (N,) int, tri (N,) int triangle per texel, bary (N, 3)
     barycentrics of the texel centre and dbx, dby (N, 3) their change per
     texel column / row, pos (N, 3) modeling centres, qi, qj (N, 3) modeling
-    footprint edges, off (N,) bool centre outside its triangle (gutter), and
+    footprint edges, off (N,) bool gutter texel (centre off its triangle), and
     c, a, b (N, 2) the pattern-space footprints."""
     height, width = ext_ids.shape
     rows, cols = np.nonzero(ext_ids)
@@ -182,7 +182,7 @@ def texel_footprints(uvmesh, ext_ids: np.ndarray, params):
     qi, qj = texel_footprint(uvmesh.uvs, uvmesh.faces, uvmesh.positions, tri, width, height)
     bs = np.asarray(params.brick_size, np.float64)
     return dict(rows=rows, cols=cols, tri=tri, bary=bary, dbx=dbx, dby=dby, pos=pos,
-                qi=qi, qj=qj, off=(bary < 0).any(axis=1),
+                qi=qi, qj=qj, off=ext_ids[rows, cols] < 0,
                 c=pos[:, :2] / bs, a=qi[:, :2] / bs, b=qj[:, :2] / bs)
 
 
@@ -193,8 +193,10 @@ def _light_at(params, bary, off, corner, pos):
 
     A footprint's points off its triangle continue the triangle's affine maps,
     as the position does (for vertex lighting the light is then exactly linear
-    over the footprint); only texels whose centre is off the triangle (off:
-    gutter texels) use clamped barycentrics, as the kernel does."""
+    over the footprint); only gutter texels (off), whose centre is off the
+    triangle, use clamped barycentrics, as the kernel does (a covered texel's
+    centre can lie a rounding off its float64 triangle: the raster decides
+    coverage on fixed-point vertices, so that is not a test here)."""
     bc = np.where(off[:, None], clamp_barycentrics(bary), bary)
     if params.lighting == "vertex":
         return np.einsum("nk,nk->n", bc, corner)
