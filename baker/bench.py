@@ -30,6 +30,7 @@ import time
 import numpy as np
 
 from .errors import BakeInputError
+from .mesh import MeshData
 
 METHODS_QUICK = ("none", "smooth", "analytic", "ssaa:2", "ssaa:4", "adaptive:2", "adaptive:4")
 METHODS_FULL = METHODS_QUICK + ("ssaa:8", "adaptive:8")
@@ -48,9 +49,9 @@ def mesh_dir() -> str:
     return os.path.join(here, "meshes")
 
 
-def load_bench_mesh(name: str, resolution: int, meshes: str):
+def load_bench_mesh(name: str, resolution: int, meshes: str) -> MeshData:
     """MeshData with UVs for bench mesh `name` at `resolution` (unwrapped once)."""
-    from .mesh import MeshData, load_mesh
+    from .mesh import load_mesh
     from .unwrap import unwrap
 
     base = "plane" if name == "plane-rotated" else name

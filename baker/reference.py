@@ -225,7 +225,8 @@ EDGE_MARGIN_ABS32 = 1e-4  # the float32 kernel's margins (see baker.h)
 EDGE_MARGIN_REL32 = 1e-5
 
 
-def texel_footprint(uvs, faces, positions, tri: np.ndarray, width: int, height: int):
+def texel_footprint(uvs: np.ndarray, faces: np.ndarray, positions: np.ndarray, tri: np.ndarray,
+                    width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
     """Exact d(modeling position)/d(texel column) and d/d(texel row, +j up) of
     each texel's triangle: two (N, 3) float64 arrays (zero for zero-area UVs)."""
     xy = texel_coords(uvs, width, height)[faces[tri]]  # (N, 3, 2)
@@ -380,7 +381,9 @@ def _smoothstep(e0, e1, x):
 
 def _smooth_pulse(f, w, p, min_width=1e-12):
     h = 0.5 * np.maximum(w, min_width)
-    v = _smoothstep(-h, h, f) - _smoothstep(p - h, p + h, f) + _smoothstep(1 - h, 1 + h, f)
+    v = (1.0 - _smoothstep(p - 1 - h, p - 1 + h, f) + _smoothstep(-h, h, f)
+         - _smoothstep(p - h, p + h, f) + _smoothstep(1 - h, 1 + h, f)
+         - _smoothstep(1 + p - h, 1 + p + h, f))
     v = np.clip(v, 0.0, 1.0)
     return v + (p - v) * _smoothstep(0.5, 1.0, w)
 

@@ -162,7 +162,7 @@ def _exact_coverage(c, a, b, px, py):
     return out
 
 
-def texel_footprints(uvmesh, ext_ids: np.ndarray, params):
+def texel_footprints(uvmesh, ext_ids: np.ndarray, params) -> dict[str, np.ndarray]:
     """Footprints of the texels to judge (ext_ids != 0), from first principles.
 
     Returns rows, cols (N,) int, tri (N,) int triangle per texel, bary (N, 3)

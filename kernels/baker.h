@@ -292,13 +292,16 @@ inline real smoothstep1(real e0, real e1, real x)
 }
 
 /* The pulse train (1 on [0, p) mod 1) at fract f in [0, 1), its edges at
- * 0, p and 1 smoothed over width w; filters wider than half a cell fade to
- * the mean p (the book's advice for large filter widths). */
+ * p - 1, 0, p, 1 and 1 + p smoothed over width w (so p = 0 and p = 1 come
+ * out 0 and 1); filters wider than half a cell fade to the mean p (the
+ * book's advice for large filter widths). */
 inline real smooth_pulse(real f, real w, real p)
 {
     real h = (real)0.5 * fmax(w, (real)BOX_MIN_WIDTH);
-    real v = smoothstep1(-h, h, f) - smoothstep1(p - h, p + h, f) +
-             smoothstep1((real)1 - h, (real)1 + h, f);
+    real v = (real)1 - smoothstep1(p - (real)1 - h, p - (real)1 + h, f) +
+             smoothstep1(-h, h, f) - smoothstep1(p - h, p + h, f) +
+             smoothstep1((real)1 - h, (real)1 + h, f) -
+             smoothstep1((real)1 + p - h, (real)1 + p + h, f);
     v = clamp(v, (real)0, (real)1);
     return v + (p - v) * smoothstep1((real)0.5, (real)1, w);
 }

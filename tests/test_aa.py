@@ -320,3 +320,20 @@ def test_analytic_kernel_vs_dense_truth_property(device, deg, shear, scale, tilt
     assert np.abs(kern - col).max() <= 0.02
     exact = truth_color(mesh, ids, params)[fp["rows"], fp["cols"]]
     assert np.sqrt(((kern - exact) ** 2).mean()) * 255 <= 0.25
+
+
+def test_smooth_pulse_limits():
+    """smooth (twin) at BrickPct 0 and 1 is all mortar / all brick whatever
+    the filter width, and tends to the point sample as the width shrinks."""
+    from baker.reference import coverage_smooth, pattern_mask
+
+    rng = np.random.default_rng(4)
+    c = rng.uniform(-5, 5, (500, 2))
+    for w in (1e-9, 0.05, 0.3):
+        a = np.tile([w, 0.0], (500, 1))
+        b = np.tile([0.0, w], (500, 1))
+        np.testing.assert_allclose(coverage_smooth(c, a, b, (0.0, 0.7)), 0.0, atol=1e-12)
+        np.testing.assert_allclose(coverage_smooth(c, a, b, (0.6, 0.0)), 0.0, atol=1e-12)
+        np.testing.assert_allclose(coverage_smooth(c, a, b, (1.0, 1.0)), 1.0, atol=1e-12)
+    a, b = np.tile([1e-9, 0.0], (500, 1)), np.tile([0.0, 1e-9], (500, 1))
+    np.testing.assert_allclose(coverage_smooth(c, a, b, PCT), pattern_mask(c, PCT), atol=1e-6)
