@@ -175,10 +175,16 @@ def pareto(points: dict[str, tuple[float, float, float]]) -> list[str]:
     return sorted(front, key=lambda m: points[m][0])
 
 
+def sampling_points(points: dict) -> dict:
+    """The supersampling methods (ssaa:N, adaptive:N) of a summary panel."""
+    return {m: v for m, v in points.items() if m.startswith(("ssaa", "adaptive"))}
+
+
 def plot(rows: list[dict], path: str) -> None:
     """Log-log shade time vs error, one marker per method; a panel per
     lighting (columns) and per error metric (RMSE, p99.9: rows); the Pareto
-    front of each panel drawn as a dashed line."""
+    front of each panel dashed, the front among the supersampling methods
+    alone (ssaa vs adaptive) dotted."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -205,6 +211,10 @@ def plot(rows: list[dict], path: str) -> None:
             front = pareto(pts)
             ax.plot([pts[m][0] for m in front], [max(pts[m][1], floor) for m in front],
                     "--", color="0.35", lw=1.2, zorder=2, label="Pareto front")
+            sampling = pareto(sampling_points(pts))
+            ax.plot([pts[m][0] for m in sampling], [max(pts[m][1], floor) for m in sampling],
+                    ":", color="tab:purple", lw=1.2, zorder=2,
+                    label="front among ssaa/adaptive")
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
@@ -215,7 +225,7 @@ def plot(rows: list[dict], path: str) -> None:
             ax.set_ylabel(f"{label} vs ground truth (8-bit codes; floor {floor:g})")
             ax.set_title(f"lighting = {lighting}: {label}", fontsize=10)
             ax.grid(True, which="both", alpha=0.3)
-    axes[0][0].legend(fontsize=7, loc="lower left")
+    axes[0][0].legend(fontsize=7, loc="lower right")
     res = sorted({r["resolution"] for r in rows})
     meshes = list(dict.fromkeys(r["mesh"] for r in rows))
     fig.suptitle(f"bake bench: {', '.join(meshes)} at {', '.join(map(str, res))}^2"
@@ -239,6 +249,9 @@ def write_outputs(rows: list[dict], out: str) -> list[str]:
         "rows": rows,
         "pareto": {metric: {lt: pareto(pts) for lt, pts in summarize(rows, metric).items()}
                    for metric in METRICS},
+        "pareto_sampling": {metric: {lt: pareto(sampling_points(pts))
+                                     for lt, pts in summarize(rows, metric).items()}
+                            for metric in METRICS},
         "units": {"seconds": "median wall seconds", "error": "8-bit code values (x255)"},
     }
     tmp = paths[0] + ".tmp"

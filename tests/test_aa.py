@@ -337,3 +337,19 @@ def test_smooth_pulse_limits():
         np.testing.assert_allclose(coverage_smooth(c, a, b, (1.0, 1.0)), 1.0, atol=1e-12)
     a, b = np.tile([1e-9, 0.0], (500, 1)), np.tile([0.0, 1e-9], (500, 1))
     np.testing.assert_allclose(coverage_smooth(c, a, b, PCT), pattern_mask(c, PCT), atol=1e-6)
+
+
+@pytest.mark.parametrize("aa", ["analytic", "adaptive:3", "smooth"])
+def test_aa_invariant_under_whole_period_translation(device, aa):
+    """A mesh moved by whole pattern periods T = (k BrickSize.x, 2 m BrickSize.y,
+    z), |T| ~ 1e7, bakes the same (the kernel works on per-triangle cell-local
+    positions, footprints are translation-free): within 1e-4 in float32."""
+    params = make_params(aa=aa, lighting="none")
+    mesh = plane(rotation_uv(21, shear=0.3))
+    k, m = 33_333_333, 33_333_333
+    t = np.array([k * params.brick_size[0], 2 * m * params.brick_size[1], 5e6])
+    moved = UVMesh(mesh.positions + t, mesh.normals, mesh.uvs, mesh.faces, mesh.vmapping, "t")
+    _, _, a = bake_tile(device, mesh, params, 64)
+    _, _, b = bake_tile(device, moved, params, 64)
+    assert np.abs(a - b).max() <= 1e-4
+    assert np.ptp(a[..., 0]) > 0.05  # the pattern is there
