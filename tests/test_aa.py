@@ -126,17 +126,21 @@ def test_aa_kernel_matches_reference(device, aa):
         assert (ext < 0).any()  # gutter texels were compared too
 
 
-def test_analytic_fp64_kernel_matches_reference(device):
-    """The double-precision variant agrees with the float64 twin to 1e-9 (the
-    same algorithm, both in double), on rotated, sheared, tilted footprints."""
+@pytest.mark.parametrize("aa", ["smooth", "analytic", "ssaa:3", "adaptive:3"])
+def test_fp64_kernels_match_reference(device, aa):
+    """The double-precision variants agree with the float64 twins to 1e-6 on
+    rotated, sheared, tilted footprints (the same algorithms, both in double;
+    sample decisions may differ only for samples within rounding of an edge,
+    so 99.9 % of the texels are required, all of them for analytic)."""
     if not device.has_fp64:
         pytest.skip("device has no fp64")
     mesh = plane(rotation_uv(23, shear=0.4), tilt=tilt_matrix(70))
-    params = make_params(aa="analytic", lighting="none", precision="fp64")
+    params = make_params(aa=aa, lighting="texel", precision="fp64")
     ids, _, got = bake_tile(device, mesh, params, 64)
     ref = shade_reference(mesh, ids, params)["color"]
     m = ids > 0
-    np.testing.assert_allclose(got[m][:, :3], ref[m][:, :3], atol=1e-6)
+    err = np.abs(got[m][:, :3] - ref[m][:, :3]).max(axis=1)
+    assert (err <= 1e-6).mean() >= (1.0 if aa == "analytic" else 0.999), err.max()
 
 
 def test_adaptive_equals_ssaa_and_skips_interior(device):
