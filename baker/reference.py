@@ -264,7 +264,8 @@ def _pulse_mean(x0, x1, off, p, min_width):
 
 def box_coverage(x0, x1, y0, y1, pct, min_width: float = 1e-12) -> np.ndarray:
     """Brick fraction of axis-aligned boxes [x0, x1] x [y0, y1] (pattern space),
-    exact: the two row parities are integrated apart (period 2 in y)."""
+    exact: the two row parities are integrated apart (period 2 in y).
+    x0, x1, y0, y1: (N,) float64 -> (N,) float64 in [0, 1]."""
     px, py = float(pct[0]), float(pct[1])
 
     def bands(y):
@@ -399,7 +400,8 @@ def coverage_smooth(c, a, b, pct) -> np.ndarray:
 
 
 def coverage_ssaa(c, a, b, pct, n: int) -> np.ndarray:
-    """--aa ssaa:n: mean of Listing 6.2 at the n x n stratum centres of the footprint."""
+    """--aa ssaa:n: mean of Listing 6.2 at the n x n stratum centres of the
+    footprint.  c, a, b: (N, 2) float64 -> (N,) float64."""
     total = np.zeros(len(c))
     for l in range(n):
         t = (l + 0.5) / n - 0.5
@@ -438,7 +440,8 @@ def coverage_adaptive(c, a, b, pct, n: int) -> np.ndarray:
 
 
 def aa_coverage(params, c, a, b) -> np.ndarray:
-    """Brick fraction per texel for params.aa / params.aa_samples (pattern space)."""
+    """Brick fraction per texel for params.aa / params.aa_samples: footprints
+    c, a, b (N, 2) float64 in pattern space -> (N,) float64 in [0, 1]."""
     pct = params.brick_pct
     if params.aa == "none":
         return pattern_mask(c, pct)
