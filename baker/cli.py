@@ -39,30 +39,53 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resolution", default="1024", help="N or WxH texels (default 1024)")
     p.add_argument("--margin", default="8", help="gutter width in texels (default 8)")
     p.add_argument("--lighting", default="vertex", help="vertex (the book) | texel | none")
-    p.add_argument("--aa", default="none",
-                   help="none | smooth | analytic | ssaa:N | adaptive:N (default none)")
-    p.add_argument("--brick-color", help="R,G,B display values (default 1,0.3,0.2)")
-    p.add_argument("--mortar-color", help="R,G,B (default 0.85,0.86,0.84)")
-    p.add_argument("--brick-size", help="X,Y modeling units incl. mortar (default 0.3,0.15)")
-    p.add_argument("--brick-pct", help="X,Y brick fraction in [0,1] (default 0.9,0.85)")
-    p.add_argument("--light-position", help="X,Y,Z eye coordinates (default 0,0,4)")
-    p.add_argument("--modelview", help="16 numbers, row-major (default translate(0,0,-5))")
+    p.add_argument(
+        "--aa", default="none", help="none | smooth | analytic | ssaa:N | adaptive:N (default none)"
+    )
+    p.add_argument(
+        "--brick-color", nargs="+", metavar="N", help="R,G,B display values (default 1,0.3,0.2)"
+    )
+    p.add_argument("--mortar-color", nargs="+", metavar="N", help="R,G,B (default 0.85,0.86,0.84)")
+    p.add_argument(
+        "--brick-size",
+        nargs="+",
+        metavar="N",
+        help="X,Y modeling units incl. mortar (default 0.3,0.15)",
+    )
+    p.add_argument(
+        "--brick-pct", nargs="+", metavar="N", help="X,Y brick fraction in [0,1] (default 0.9,0.85)"
+    )
+    p.add_argument(
+        "--light-position", nargs="+", metavar="N", help="X,Y,Z eye coordinates (default 0,0,4)"
+    )
+    p.add_argument(
+        "--modelview",
+        nargs="+",
+        metavar="N",
+        help="16 numbers, row-major (default translate(0,0,-5))",
+    )
     p.add_argument("--specular", help="SpecularContribution in [0,1] (default 0.3)")
     p.add_argument("--shininess", help="specular exponent (default 16)")
-    p.add_argument("--uv", default="auto",
-                   help="auto (keep usable file UVs, else unwrap) | keep | unwrap")
+    p.add_argument(
+        "--uv", default="auto", help="auto (keep usable file UVs, else unwrap) | keep | unwrap"
+    )
     p.add_argument("--mesh-out", help="UV mesh .obj or .glb (default <out stem>.obj)")
     p.add_argument("--no-mesh-out", action="store_true", help="write no UV mesh")
-    p.add_argument("--outputs", default="color",
-                   help="comma list of color,mask,light,position,normal")
+    p.add_argument(
+        "--outputs", default="color", help="comma list of color,mask,light,position,normal"
+    )
     p.add_argument("--precision", default="fp32", help="fp32 | fp64")
     p.add_argument("--device", help="OpenCL device: P:D indices or a name substring")
     p.add_argument("--float", action="store_true", help="EXR: 32-bit float (default half)")
     p.add_argument("--16bit", dest="png16", action="store_true", help="PNG/TIFF: 16 bits")
-    p.add_argument("--alpha", action="store_true",
-                   help="PNG/TIFF: store coverage as alpha (Blender multiplies by it)")
-    p.add_argument("--raw", action="store_true",
-                   help="EXR: store display values instead of scene-linear")
+    p.add_argument(
+        "--alpha",
+        action="store_true",
+        help="PNG/TIFF: store coverage as alpha (Blender multiplies by it)",
+    )
+    p.add_argument(
+        "--raw", action="store_true", help="EXR: store display values instead of scene-linear"
+    )
     add_cache_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress or warnings")
@@ -71,11 +94,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def add_cache_arguments(p: argparse.ArgumentParser) -> None:
     """--cache-dir / --no-cache (shared with `bake batch`)."""
-    p.add_argument("--cache-dir",
-                   help="geometry cache folder (default $BAKER_CACHE_DIR, else "
-                   "$XDG_CACHE_HOME/brick-baker or ~/.cache/brick-baker)")
-    p.add_argument("--no-cache", action="store_true",
-                   help="neither read nor write the geometry cache")
+    p.add_argument(
+        "--cache-dir",
+        help="geometry cache folder (default $BAKER_CACHE_DIR, else "
+        "$XDG_CACHE_HOME/brick-baker or ~/.cache/brick-baker)",
+    )
+    p.add_argument(
+        "--no-cache", action="store_true", help="neither read nor write the geometry cache"
+    )
 
 
 def run_bake(argv: list[str]) -> int:
@@ -84,11 +110,32 @@ def run_bake(argv: list[str]) -> int:
 
     params = {
         k: getattr(args, k)
-        for k in ("resolution", "margin", "lighting", "aa", "brick_color", "mortar_color",
-                  "brick_size", "brick_pct", "light_position", "modelview", "specular",
-                  "shininess", "uv", "outputs", "precision", "device", "float", "png16",
-                  "alpha", "raw")
+        for k in (
+            "resolution",
+            "margin",
+            "lighting",
+            "aa",
+            "brick_color",
+            "mortar_color",
+            "brick_size",
+            "brick_pct",
+            "light_position",
+            "modelview",
+            "specular",
+            "shininess",
+            "uv",
+            "outputs",
+            "precision",
+            "device",
+            "float",
+            "png16",
+            "alpha",
+            "raw",
+        )
     }
+    for k, v in params.items():  # vector flags: "1,0.3,0.2", "1 0.3 0.2" or a mix
+        if isinstance(v, list):
+            params[k] = ",".join(v)
     mesh_out = "" if args.no_mesh_out else args.mesh_out
     progress = None
     if sys.stderr.isatty() and not args.quiet:
@@ -97,8 +144,15 @@ def run_bake(argv: list[str]) -> int:
         def progress(bands):
             return tqdm(bands, desc="bake", unit="band", leave=False, file=sys.stderr)
 
-    result = bake(args.mesh, args.out, mesh_out=mesh_out, progress=progress,
-                  cache=not args.no_cache, cache_dir=args.cache_dir, **params)
+    result = bake(
+        args.mesh,
+        args.out,
+        mesh_out=mesh_out,
+        progress=progress,
+        cache=not args.no_cache,
+        cache_dir=args.cache_dir,
+        **params,
+    )
     if not args.quiet:
         for w in result.warnings:
             print(f"bake: warning: {w}", file=sys.stderr)
@@ -132,8 +186,11 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.code or 0)
     except Exception as exc:  # noqa: BLE001 - the contract is one line, exit 1
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-        print(f"bake: internal error: {type(exc).__name__}: {msg[:300]}"
-              " (please report it; set BAKER_DEBUG=1 for a traceback)", file=sys.stderr)
+        print(
+            f"bake: internal error: {type(exc).__name__}: {msg[:300]}"
+            " (please report it; set BAKER_DEBUG=1 for a traceback)",
+            file=sys.stderr,
+        )
         import os
 
         if os.environ.get("BAKER_DEBUG"):

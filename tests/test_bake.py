@@ -223,3 +223,14 @@ def test_python_api_returns_arrays_mesh_and_timings():
     is_brick = np.isclose(rgb, (1.0, 0.3, 0.2), atol=1e-6).all(1)
     is_mortar = np.isclose(rgb, (0.85, 0.86, 0.84), atol=1e-6).all(1)
     assert (is_brick | is_mortar).all() and is_brick.any() and is_mortar.any()
+
+
+def test_vector_flags_take_commas_or_separate_numbers(tmp_path):
+    mesh = os.path.join(MESHES, "plane.obj")
+    a, b = str(tmp_path / "a.exr"), str(tmp_path / "b.exr")
+    common = ["--resolution", "48", "--no-mesh-out", "--quiet"]
+    assert main([mesh, "--out", a, "--modelview", "1,0,0,0,0,1,0,0,0,0,1,-6,0,0,0,1",
+                 "--brick-size", "0.2,0.1", *common]) == 0
+    assert main([mesh, "--out", b, "--modelview", *"1 0 0 0 0 1 0 0 0 0 1 -6 0 0 0 1".split(),
+                 "--brick-size", "0.2", "0.1", *common]) == 0
+    np.testing.assert_array_equal(read_image(a)[0], read_image(b)[0])
