@@ -22,10 +22,11 @@ OUTPUTS = ("color", "mask", "light", "position", "normal")
 PRECISIONS = ("fp32", "fp64")
 AA_MODES = ("none", "smooth", "analytic", "ssaa", "adaptive")  # parsed in parse_aa
 
-# A bake holds a few float32 planes per texel; beyond this many texels it is
-# refused up front rather than failing half way.
-MAX_TEXELS = 65536 * 65536
-MAX_SIDE = 65536
+# Bakes stream in row bands, so memory stays bounded at any size; beyond
+# 32768^2 (1 G texels: hours on a CPU, and xatlas packs into a bitmap of that
+# size) a bake is refused up front rather than left to fail half way.
+MAX_TEXELS = 32768 * 32768
+MAX_SIDE = 32768
 # BrickSize bounds: beyond them position / BrickSize over- or underflows
 # long before the pattern could mean anything (docs/numerical.md)
 MIN_BRICK, MAX_BRICK = 1e-9, 1e9
