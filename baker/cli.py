@@ -182,6 +182,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("bake: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `bake ... --json | head`: the reader left; not our error
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # so the exit-time flush stays quiet
+        return 141
     except SystemExit as exc:  # --help
         return int(exc.code or 0)
     except Exception as exc:  # noqa: BLE001 - the contract is one line, exit 1
