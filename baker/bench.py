@@ -44,7 +44,8 @@ STAGES = ("load", "unwrap", "raster", "shade", "gutter", "write")
 
 
 def mesh_dir() -> str:
-    """The checkout's meshes/ folder (bench needs the bundled sample meshes)."""
+    """The checkout's meshes/ folder; an installed package falls back to
+    generating the same meshes (baker/samples.py) when it is absent."""
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     return os.path.join(here, "meshes")
 
@@ -56,9 +57,12 @@ def load_bench_mesh(name: str, resolution: int, meshes: str) -> MeshData:
 
     base = "plane" if name == "plane-rotated" else name
     path = os.path.join(meshes, f"{base}.obj")
-    if not os.path.exists(path):
-        raise BakeInputError(f"bench mesh {path} not found: run from a checkout, or pass --meshes")
-    md = load_mesh(path)
+    if os.path.exists(path):
+        md = load_mesh(path)
+    else:  # an installed package without the checkout: the same meshes, generated
+        from .samples import sample_mesh
+
+        md = sample_mesh(base)
     if name == "plane-rotated":
         xy = md.positions[:, :2]
         th = np.deg2rad(ROTATED_DEG)
