@@ -344,7 +344,8 @@ def _pulse_integral_mean(u, v, p):
 
 def _chain_x(e, first, second):
     """Twin of baker.h chain_x: (N,) heights, (N, 2) upward edges."""
-    with np.errstate(divide="ignore", invalid="ignore"):
+    # both np.where branches are evaluated: the unused one may divide by ~0
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         up = first[:, 0] * (e / first[:, 1])
         t = np.where(second[:, 1] > 0, (e - first[:, 1]) / second[:, 1], 0.0)
     return np.where(e < first[:, 1], up, first[:, 0] + second[:, 0] * np.minimum(t, 1.0))
