@@ -196,6 +196,11 @@ class _ImageFile:
             buf.set_pixels(oiio.ROI(0, self.spec.width, 0, self.spec.height), self.full)
             config = oiio.ImageSpec(self.spec)
             config.attribute("maketx:filtername", "box")
+            # TIFF (maketx' container) keeps no custom attributes: the bake
+            # parameters go in its ImageDescription
+            params = self.spec.getattribute("baker:params")
+            if params:
+                config.attribute("ImageDescription", f"brick-baker params {params}")
             if not oiio.ImageBufAlgo.make_texture(oiio.MakeTxTexture, buf, self.path, config):
                 raise BakeInternalError(f"writing {self.path} failed: {oiio.geterror()}")
             self.full = None
