@@ -234,3 +234,20 @@ def test_vector_flags_take_commas_or_separate_numbers(tmp_path):
     assert main([mesh, "--out", b, "--modelview", *"1 0 0 0 0 1 0 0 0 0 1 -6 0 0 0 1".split(),
                  "--brick-size", "0.2", "0.1", *common]) == 0
     np.testing.assert_array_equal(read_image(a)[0], read_image(b)[0])
+
+
+def test_tx_is_tiled_and_mipmapped_with_linear_values(tmp_path):
+    mesh = os.path.join(MESHES, "plane.obj")
+    tx, exr = str(tmp_path / "p.tx"), str(tmp_path / "p.exr")
+    common = ["--resolution", "64", "--no-mesh-out", "--quiet", "--float"]
+    assert main([mesh, "--out", tx, *common]) == 0
+    assert main([mesh, "--out", exr, *common]) == 0
+    inp = oiio.ImageInput.open(tx)
+    spec = inp.spec()
+    levels = 1
+    while inp.seek_subimage(0, levels):
+        levels += 1
+    inp.close()
+    assert spec.tile_width > 0 and levels == 7  # 64 -> 1
+    assert "brick-baker params" in spec.getattribute("ImageDescription")
+    np.testing.assert_allclose(read_image(tx)[0], read_image(exr)[0], atol=1e-6)
