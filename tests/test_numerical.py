@@ -13,6 +13,7 @@ from conftest import assert_images_close
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scripts_meshes import grid_faces
+from test_shade import edge_distance
 
 from baker import bake
 from baker.gutter import gutter_ids
@@ -142,16 +143,6 @@ def kernel_and_reference(device, uvmesh, params, res=(64, 56), outputs=("light",
     got = Shader(device, uvmesh, w, h, params, outputs).tile(ext)
     ref = shade_reference(uvmesh, ext, params, outputs)
     return got, ref, ext
-
-
-def edge_distance(pos_xy, params):
-    px = pos_xy[:, 0] / params.brick_size[0]
-    py = pos_xy[:, 1] / params.brick_size[1]
-    px = np.where(fract(py * 0.5) > 0.5, px + 0.5, px)
-    fx, fy = fract(px), fract(py)
-    dx = np.minimum.reduce([fx, np.abs(fx - params.brick_pct[0]), 1 - fx])
-    dy = np.minimum.reduce([fy, np.abs(fy - params.brick_pct[1]), 1 - fy])
-    return np.minimum.reduce([dx, dy, np.abs(fract(py * 0.5) - 0.5) * 2])
 
 
 def texel_positions(uvmesh, ext):
