@@ -223,7 +223,10 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
                 if geo_store is not None:
                     geo_store.write_band(r0, ext, timings)
             t0 = time.perf_counter()
-            shaded = shader.tile(np.ascontiguousarray(ext), 0, r0)
+            # a bake that keeps its arrays shades straight into their rows
+            dest = None if full is None else {
+                k: full[k][r0 : r0 + bh] for k in ("color",) + extra}
+            shaded = shader.tile(np.ascontiguousarray(ext), 0, r0, out=dest)
             timings["shade"] += time.perf_counter() - t0
             t0 = time.perf_counter()
             color = shaded["color"]
@@ -236,11 +239,11 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
             t0 = time.perf_counter()
             if sink is not None:
                 sink.write_band(r0, color, aovs)
-            if full is not None:
-                full["color"][r0 : r0 + bh] = color
+            if full is not None:  # (color and the shaded outputs are in place)
                 full["ids"][r0 : r0 + bh] = ids
                 for name in aov_names:
-                    full[name][r0 : r0 + bh] = aovs[name]
+                    if name not in dest:
+                        full[name][r0 : r0 + bh] = aovs[name]
             if glb_rgb is not None:
                 glb_rgb[r0 : r0 + bh] = encode_display(color[..., :3], 8)
             timings["write"] += time.perf_counter() - t0

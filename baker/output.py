@@ -20,6 +20,8 @@ import numpy as np
 from .errors import BakeInputError, BakeInternalError
 
 TEXTURE_EXTS = (".exr", ".png", ".tif", ".tiff", ".tx")
+# rows per block handed to the EXR encoder thread (zip compresses 16 at a time)
+EXR_BLOCK_ROWS = 128
 MESH_EXTS = (".obj", ".glb")
 
 
@@ -167,6 +169,8 @@ class _ImageFile:
             spec.attribute(k, v)
         self.spec = spec
         self.rows_written = 0
+        self.pool = None
+        self.pending: list = []
         if tx:
             self.full = np.zeros((height, width, len(channels)), np.float32)
             return
@@ -178,18 +182,64 @@ class _ImageFile:
             self.out = None
             raise BakeInternalError(f"opening {path} failed: {msg}")
 
-    def write_rows(self, r0: int, pixels: np.ndarray) -> None:
-        """pixels: (rows, W, C) in the file's type (float32 for half/float)."""
+    def write_rows(self, r0: int, pixels: np.ndarray, wait: bool = True) -> None:
+        """pixels: (rows, W, C) in the file's type (float32, or float16 for a
+        half scanline file; float32 for a .tx).
+
+        wait=False hands the rows to this file's encoder thread and returns
+        (OpenImageIO releases the GIL while it compresses, so the caller
+        prepares the next rows meanwhile); the rows are written in order, the
+        array must not change until close(), and a failure is raised by a
+        later write_rows or by close()."""
         if r0 != self.rows_written:
             raise BakeInternalError("bands must be written top to bottom, in order")
         n = pixels.shape[0]
         if self.tx:
             self.full[r0 : r0 + n] = pixels
-        elif not self.out.write_scanlines(r0, r0 + n, 0, np.ascontiguousarray(pixels)):
-            raise BakeInternalError(f"writing {self.path} failed: {self.out.geterror()}")
+        elif wait and not self.pending:
+            self._encode(r0, pixels)
+        else:
+            self._check_pending()
+            if self.pool is None:
+                from concurrent.futures import ThreadPoolExecutor
+
+                self.pool = ThreadPoolExecutor(1, thread_name_prefix="baker-encode")
+            self.pending.append(self.pool.submit(self._encode, r0, pixels))
+            if wait:
+                self._drain()
         self.rows_written += n
 
+    def _encode(self, r0: int, pixels: np.ndarray) -> None:
+        if not self.out.write_scanlines(r0, r0 + pixels.shape[0], 0,
+                                        np.ascontiguousarray(pixels)):
+            raise BakeInternalError(f"writing {self.path} failed: {self.out.geterror()}")
+
+    def _check_pending(self) -> None:
+        """Raise the error of a finished encode, if any; forget finished ones."""
+        while self.pending and self.pending[0].done():
+            self.pending.pop(0).result()
+
+    def _drain(self) -> None:
+        """Wait for every queued encode; raises the first failure."""
+        try:
+            while self.pending:
+                self.pending.pop(0).result()
+        finally:
+            for f in self.pending:  # after a failure: drop or finish the rest
+                if not f.cancel():
+                    f.exception()
+            self.pending = []
+
     def close(self) -> None:
+        try:
+            self._drain()
+        finally:
+            if self.pool is not None:
+                self.pool.shutdown()
+                self.pool = None
+            self._close()
+
+    def _close(self) -> None:
         if self.tx:
             oiio = self.oiio
             buf = oiio.ImageBuf(self.spec)
@@ -275,12 +325,13 @@ class TextureSink:
         for k in self.aov_names:
             _assert_finite(k, aovs[k])
         if self.exr:
-            rgb = color[..., :3] if self.params.raw else srgb_to_linear(color[..., :3])
-            planes = [rgb.astype(np.float32), color[..., 3:4]]
-            for name in self.aov_names:
-                a = aovs[name]
-                planes.append((a[..., None] if a.ndim == 2 else a).astype(np.float32))
-            self.files[0][1].write_rows(r0, np.concatenate(planes, axis=2))
+            f = self.files[0][1]
+            # blocks of rows: each is converted while the previous one is
+            # compressed on the encoder thread (a whole number of EXR zip blocks)
+            step = color.shape[0] if f.tx else EXR_BLOCK_ROWS
+            for a in range(0, color.shape[0], step):
+                b = min(color.shape[0], a + step)
+                f.write_rows(r0 + a, self._exr_pixels(color[a:b], aovs, a, b, f), wait=False)
             return
         pix = color if self.params.alpha else color[..., :3]
         self.files[0][1].write_rows(r0, encode_display(pix, self.bits))
@@ -291,6 +342,26 @@ class TextureSink:
                 continue
             a = a * 0.5 + 0.5 if name == "normal" else a
             f.write_rows(r0, encode_display(a[..., None] if a.ndim == 2 else a, self.bits))
+
+    def _exr_pixels(self, color: np.ndarray, aovs: dict, a: int, b: int,
+                    f: _ImageFile) -> np.ndarray:
+        """(b - a, W, C) EXR channels of rows a:b of a band: linear (or raw)
+        RGB, coverage, the extra outputs.  color: (b - a, W, 4) float32.
+        float16 for a half scanline file (NumPy rounds to nearest even, as
+        OpenImageIO's own conversion does), else float32."""
+        half = f.fmt == "half" and not f.tx
+        pix = np.empty(color.shape[:2] + (f.spec.nchannels,), np.float16 if half else np.float32)
+        rgb = color[..., :3] if self.params.raw else srgb_to_linear(color[..., :3])
+        with np.errstate(over="ignore"):  # beyond 65504 is inf in a half file either way
+            pix[..., :3] = rgb
+            pix[..., 3] = color[..., 3]
+            k = 4
+            for name in self.aov_names:
+                v = aovs[name][a:b]
+                n = 1 if v.ndim == 2 else v.shape[2]
+                pix[..., k : k + n] = v[..., None] if v.ndim == 2 else v
+                k += n
+        return pix
 
     def close(self) -> list[str]:
         for _, f in self.files:
@@ -337,12 +408,20 @@ def obj_text(uvmesh, mtl_name: str | None, material: str = "brick") -> str:
     return buf.getvalue()
 
 
+_ROWS_PER_CALL = 4096
+
+
 def _rows(buf, fmt: str, arr: np.ndarray) -> None:
-    """np.savetxt(buf, arr, fmt) byte for byte, in one formatting call (savetxt
-    formats row by row in Python: seconds for a 100k-triangle mesh)."""
+    """np.savetxt(buf, arr, fmt) byte for byte, one formatting call per 4096
+    rows (savetxt formats row by row in Python: seconds for a 100k-triangle
+    mesh).  The OBJ is formatted on a thread while the bake goes on; one call
+    holds the GIL throughout, so a call per block of rows (a few ms each)
+    lets the bake's own thread run in between."""
     arr = np.asarray(arr)
-    if arr.shape[0]:
-        buf.write(((fmt + "\n") * arr.shape[0]) % tuple(arr.ravel().tolist()))
+    line = fmt + "\n"
+    for i in range(0, arr.shape[0], _ROWS_PER_CALL):
+        block = arr[i : i + _ROWS_PER_CALL]
+        buf.write((line * block.shape[0]) % tuple(block.ravel().tolist()))
 
 
 def mtl_text(texture_name: str, material: str = "brick") -> str:

@@ -226,12 +226,14 @@ class Shader:
         cl.enqueue_copy(self.device.queue, out, out_buf)
         return out
 
-    def tile(self, ext_ids: np.ndarray, x0: int = 0, r0: int = 0) -> dict:
+    def tile(self, ext_ids: np.ndarray, x0: int = 0, r0: int = 0, out: dict | None = None) -> dict:
         """Shade a tile. ext_ids (th, tw) int32 (see kernels/brick.cl).
 
         Returns {"color": (th, tw, 4) float32 display RGB + coverage, and
         "light" (th, tw), "position"/"normal" (th, tw, 3) float32 if asked},
-        zero where ext_ids == 0."""
+        zero where ext_ids == 0.  out: optional name -> C-contiguous float32
+        array of that shape (e.g. rows of a whole-image array) to shade into
+        instead of new arrays; the returned dict then holds those arrays."""
         cl = self.device.cl
         th, tw = ext_ids.shape
         ctx, q = self.device.context, self.device.queue
@@ -240,12 +242,22 @@ class Shader:
         id_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=ids)
         shapes = {"color": (th, tw, 4), "light": (th, tw), "position": (th, tw, 3),
                   "normal": (th, tw, 3)}
-        host = {k: np.zeros(s, np.float32) for k, s in shapes.items()
-                if k == "color" or k in self.outputs}
+        host = {}
+        for k, s in shapes.items():
+            if k != "color" and k not in self.outputs:
+                continue
+            dst = (out or {}).get(k)
+            if dst is None:
+                dst = np.empty(s, np.float32)  # the kernel writes every texel
+            elif dst.shape != s or dst.dtype != np.float32 or not dst.flags.c_contiguous:
+                from .errors import BakeInternalError
+
+                raise BakeInternalError(f"tile output {k}: need a C-contiguous float32 {s}")
+            host[k] = dst
         bufs = {}
         for k in shapes:
             if k in host:
-                bufs[k] = cl.Buffer(ctx, mf.READ_WRITE | mf.COPY_HOST_PTR, hostbuf=host[k])
+                bufs[k] = cl.Buffer(ctx, mf.WRITE_ONLY, host[k].nbytes)
             else:
                 bufs[k] = cl.Buffer(ctx, mf.READ_WRITE, 16)  # unused by this variant
         self.kernel(

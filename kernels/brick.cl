@@ -82,6 +82,7 @@ inline real supersample(real2 mc, real2 qi, real2 qj, __constant real *P)
  * ext_id:   (tile_h, tile_w) int32; > 0 covered by triangle ext_id - 1,
  *           < 0 gutter texel continuing triangle -ext_id - 1's plane,
  *           0 = nothing to shade (left for the push-pull fill).
+ *           Every output texel is written: zeros where nothing is shaded.
  * tri:      (F, TRI_STRIDE) real, see baker.h; anchor: (F, 2) int32 texel
  *           (i, j) that the per-triangle affine maps are relative to.
  * color:    (tile_h, tile_w, 4) float32 display-referred RGB, A = coverage.
@@ -108,11 +109,21 @@ __kernel void shade(__global const int *ext_id,
         return;
     long texel = (long)gy * tile_w + gx;
     int id = ext_id[texel];
-    if (id == 0)
+    int t = id == 0 ? 0 : (id > 0 ? id : -id) - 1;
+    if (id == 0 || t >= n_tris) {
+        /* nothing to shade: zeros (the host does not clear the outputs) */
+        vstore4((float4)(0.0f, 0.0f, 0.0f, 0.0f), texel, color);
+#ifdef OUT_LIGHT
+        light[texel] = 0.0f;
+#endif
+#ifdef OUT_POSITION
+        vstore3((float3)(0.0f, 0.0f, 0.0f), texel, position);
+#endif
+#ifdef OUT_NORMAL
+        vstore3((float3)(0.0f, 0.0f, 0.0f), texel, normal);
+#endif
         return;
-    int t = (id > 0 ? id : -id) - 1;
-    if (t >= n_tris)
-        return;
+    }
     float coverage = id > 0 ? 1.0f : 0.0f;
 
     __global const real *T = tri + (long)t * TRI_STRIDE;

@@ -232,8 +232,10 @@ def test_unwrapped_mesh_is_cached_with_its_atlas(tmp_path):
 
 
 def test_only_covered_and_gutter_texels_are_shaded(grid, device):
-    """The shade kernel writes nothing where ext id == 0: empty atlas space is
-    left to the push-pull fill."""
+    """The shade kernel shades nothing where ext id == 0 (it writes zeros
+    there): empty atlas space is left to the push-pull fill.  Shading into
+    given arrays (``out=``, as a bake keeping its arrays does) gives the same,
+    whatever they held."""
     from baker.gutter import gutter_ids
     from baker.mesh import load_mesh
     from baker.raster import rasterize
@@ -248,18 +250,30 @@ def test_only_covered_and_gutter_texels_are_shaded(grid, device):
     color = Shader(device, uvm, RES, RES, params).tile(ext)["color"]
     assert np.all(color[ext == 0] == 0)
     assert np.all(color[ext != 0][:, :3].max(axis=1) > 0)
+    params = make_params(resolution=RES, uv="keep", margin=2, outputs="color,light,normal")
+    shader = Shader(device, uvm, RES, RES, params, ("light", "normal"))
+    fresh = shader.tile(ext)
+    dest = {"color": np.full((RES, RES, 4), np.nan, np.float32),
+            "light": np.full((RES, RES), np.nan, np.float32),
+            "normal": np.full((RES, RES, 3), np.nan, np.float32)}
+    into = shader.tile(ext, out=dest)
+    for k in dest:
+        assert into[k] is dest[k]
+        np.testing.assert_array_equal(into[k], fresh[k])
+        assert np.all(into[k][ext == 0] == 0)
 
 
 def test_fast_warm_path_helpers_match_the_plain_ones():
     """The warm path's faster OBJ formatting and push-pull give the results of
-    the straightforward code (np.savetxt; a full-resolution select)."""
+    the straightforward code (np.savetxt; a full-resolution select), bit for bit."""
     import io
 
     from baker.gutter import push_pull
-    from baker.output import _rows
+    from baker.output import _ROWS_PER_CALL, _rows
 
     rng = np.random.default_rng(5)
     for fmt, arr in (("v %.17g %.17g %.17g", rng.normal(size=(50, 3)) * 1e5),
+                     ("vt %.9f %.9f", rng.random((2 * _ROWS_PER_CALL + 3, 2))),
                      ("vt %.9f %.9f", rng.random((7, 2))),
                      ("f %d/%d/%d", rng.integers(1, 99, (9, 3))),
                      ("v %.17g %.17g %.17g", np.zeros((0, 3)))):
@@ -278,8 +292,77 @@ def test_fast_warm_path_helpers_match_the_plain_ones():
         # an unknown texel gets a weighted mean of known colours: inside their range
         lo, hi = color[known].min(axis=0), color[known].max(axis=0)
         assert (filled[~known] >= lo - 1e-6).all() and (filled[~known] <= hi + 1e-6).all()
+    for h, w in ((64, 64), (130, 66), (33, 17), (1, 6), (2, 1), (7, 2)):
+        known = rng.random((h, w)) < rng.uniform(0.05, 0.9)
+        known[: h // 2] = False
+        known.flat[-1] = True
+        rgba = rng.random((h, w, 4)).astype(np.float32)
+        expect = _plain_push_pull(rgba[..., :3].copy(), known)
+        got = rgba.copy()
+        push_pull(got[..., :3], known)  # a strided view, as a bake passes it
+        np.testing.assert_array_equal(got[..., :3], expect)
+        np.testing.assert_array_equal(got[..., 3], rgba[..., 3])
     one = np.zeros((4, 4, 1), np.float32)
     mask = np.zeros((4, 4), bool)
     mask[0, 0] = True
     one[0, 0] = 0.75
     assert np.all(push_pull(one, mask) == 0.75)  # a single known texel fills all
+
+
+def _plain_push_pull(color, known):
+    """push_pull as first written: a masked full-resolution product, strided
+    2x2 sums, and a gather/scatter of the unknown texels (the reference for
+    the chunked, view-based one in baker/gutter.py).  color (H, W, C) float32."""
+    w = known.astype(np.float32)
+    c = color * w[..., None]
+    sums = []
+    while True:
+        h2, w2 = (c.shape[0] + 1) // 2, (c.shape[1] + 1) // 2
+        if c.shape[0] % 2 or c.shape[1] % 2:
+            c = np.pad(c, ((0, h2 * 2 - c.shape[0]), (0, w2 * 2 - c.shape[1]), (0, 0)))
+            w = np.pad(w, ((0, h2 * 2 - w.shape[0]), (0, w2 * 2 - w.shape[1])))
+        c = c[0::2, 0::2] + c[1::2, 0::2] + c[0::2, 1::2] + c[1::2, 1::2]
+        w = w[0::2, 0::2] + w[1::2, 0::2] + w[0::2, 1::2] + w[1::2, 1::2]
+        sums.append((c, w))
+        if h2 == 1 and w2 == 1:
+            break
+    avg = sums[-1][0] / np.maximum(sums[-1][1], 1e-30)[..., None]
+    for c, w in reversed(sums[:-1]):
+        up = np.repeat(np.repeat(avg, 2, axis=0), 2, axis=1)[: c.shape[0], : c.shape[1]]
+        avg = np.where((w > 0)[..., None], c / np.maximum(w, 1e-30)[..., None], up)
+    rows, cols = np.nonzero(~known)
+    color[rows, cols] = avg[rows >> 1, cols >> 1]
+    return color
+
+
+@pytest.mark.parametrize("half", [True, False])
+def test_exr_blocks_on_the_encoder_thread_match_one_write(tmp_path, half):
+    """An EXR band is converted and handed to the encoder thread in blocks of
+    rows; the file holds exactly the values of a one-piece conversion (sRGB
+    decode, then float32 or OpenImageIO's own rounding to half), also for a
+    band that is not a whole number of blocks and for values beyond half's range."""
+    import OpenImageIO as oiio
+
+    from baker.output import EXR_BLOCK_ROWS, Transaction, srgb_to_linear, write_texture
+
+    h, w = 2 * EXR_BLOCK_ROWS + 37, 19
+    rng = np.random.default_rng(3)
+    color = rng.random((h, w, 4)).astype(np.float32)
+    color[..., 3] = rng.random((h, w)) < 0.5
+    aovs = {"mask": color[..., 3].copy(),
+            "position": (rng.normal(size=(h, w, 3)) * 3e4).astype(np.float32)}
+    params = make_params(resolution=f"{w}x{h}", half=half)
+    path = str(tmp_path / "blocks.exr")
+    txn = Transaction()
+    write_texture(txn, path, color, aovs, params, {"version": "t"})
+    txn.commit()
+    expect = np.concatenate([srgb_to_linear(color[..., :3]), color[..., 3:4],
+                             aovs["mask"][..., None], aovs["position"]], axis=2)
+    buf = oiio.ImageBuf(path)
+    assert buf.spec().nchannels == 8
+    got = buf.get_pixels(oiio.FLOAT)
+    if half:  # OpenImageIO's float -> half of the one-piece float32 band
+        ref = oiio.ImageBuf(oiio.ImageSpec(w, h, 8, oiio.HALF))
+        ref.set_pixels(oiio.ROI(0, w, 0, h), expect)
+        expect = ref.get_pixels(oiio.FLOAT)
+    np.testing.assert_array_equal(got, expect)
