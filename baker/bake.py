@@ -12,7 +12,7 @@ import numpy as np
 from . import __version__
 from .cache import GeometryLookup, open_cache
 from .errors import BakeInputError
-from .gutter import gutter_ids, push_pull
+from .gutter import gutter_ids
 from .mesh import MeshData, load_mesh, mesh_from_trimesh
 from .output import (
     MESH_EXTS,
@@ -226,11 +226,12 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
             # a bake that keeps its arrays shades straight into their rows
             dest = None if full is None else {
                 k: full[k][r0 : r0 + bh] for k in ("color",) + extra}
-            shaded = shader.tile(np.ascontiguousarray(ext), 0, r0, out=dest)
+            # the fill beyond the gutter (push-pull over the band) runs on the
+            # device too, before the colour comes back: its time is in "shade"
+            shaded = shader.tile(np.ascontiguousarray(ext), 0, r0, out=dest, fill=True)
             timings["shade"] += time.perf_counter() - t0
             t0 = time.perf_counter()
             color = shaded["color"]
-            push_pull(color[..., :3], ext != 0)  # (alpha is set just below)
             color[..., 3] = (ids > 0).astype(np.float32)  # coverage stays coverage
             aovs = {}
             for name in aov_names:

@@ -223,6 +223,18 @@ def write_sidecar(out: str, key: str, outputs: list[str]) -> None:
         raise
 
 
+def sweep_cache_temps(jobs: list[Job]) -> int:
+    """Delete the temporary geometry-cache files a killed run left in the
+    jobs' cache folders (a writer's own sweep runs only on a cache miss, and
+    a re-run may hit every entry).  Returns how many were removed."""
+    from .cache import GeometryCache, cache_disabled_by_env, remove_dead_temps
+
+    if cache_disabled_by_env():
+        return 0
+    folders = {GeometryCache(job.cache_dir).folder for job in jobs if job.cache}
+    return sum(remove_dead_temps(os.path.join(f, ".*.tmp-*")) for f in sorted(folders))
+
+
 def sweep_stale_temps(job: Job) -> int:
     """Delete temporary files a killed run left beside this job's outputs
     (``.<stem>.tmp-<pid>-<hex><ext>``, ``<sidecar>.tmp-<pid>-<hex>``) whose
@@ -471,6 +483,7 @@ def run_batch(manifest: str, *, jobs: int = 1, scheduler: str | None = None,
     job_list = load_manifest(manifest, cache_dir=cache_dir, cache=cache)
     reports: dict[int, dict] = {}
     todo = []
+    sweep_cache_temps(job_list)
     for job in job_list:
         sweep_stale_temps(job)
         plan = plan_job(job, force)

@@ -187,13 +187,21 @@ def geometry_key(mesh_id: str, params) -> str:
 
 
 def _pid_alive(pid: int) -> bool:
+    """Whether process `pid` may still write: it exists and is not a zombie
+    (a killed process whose parent, also killed, has not been reaped yet)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:
         return True
-    return True
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            stat = fh.read()
+    except OSError:
+        return True  # no procfs: assume it runs
+    end = stat.rfind(b")")  # "pid (comm) state ...": comm may hold spaces
+    return stat[end + 2 : end + 3] != b"Z"
 
 
 def remove_dead_temps(pattern: str) -> int:

@@ -226,14 +226,18 @@ class Shader:
         cl.enqueue_copy(self.device.queue, out, out_buf)
         return out
 
-    def tile(self, ext_ids: np.ndarray, x0: int = 0, r0: int = 0, out: dict | None = None) -> dict:
+    def tile(self, ext_ids: np.ndarray, x0: int = 0, r0: int = 0, out: dict | None = None,
+             fill: bool = False) -> dict:
         """Shade a tile. ext_ids (th, tw) int32 (see kernels/brick.cl).
 
         Returns {"color": (th, tw, 4) float32 display RGB + coverage, and
         "light" (th, tw), "position"/"normal" (th, tw, 3) float32 if asked},
         zero where ext_ids == 0.  out: optional name -> C-contiguous float32
         array of that shape (e.g. rows of a whole-image array) to shade into
-        instead of new arrays; the returned dict then holds those arrays."""
+        instead of new arrays; the returned dict then holds those arrays.
+        fill: also fill the colour of texels whose ext id is 0 by push-pull
+        over this tile, on the device (baker/fill.py; the same values as
+        gutter.push_pull on the returned RGB), before it is copied back."""
         cl = self.device.cl
         th, tw = ext_ids.shape
         ctx, q = self.device.context, self.device.queue
@@ -266,6 +270,10 @@ class Shader:
             np.int32(th), self.tri_buf, self.anchor_buf, np.int32(self.n_tris), self.p_buf,
             bufs["color"], bufs["light"], bufs["position"], bufs["normal"],
         )
+        if fill:
+            from .fill import enqueue_push_pull
+
+            enqueue_push_pull(self.device, bufs["color"], id_buf, th, tw)
         for k, arr in host.items():
             cl.enqueue_copy(q, arr, bufs[k])
         return host

@@ -366,3 +366,27 @@ def test_exr_blocks_on_the_encoder_thread_match_one_write(tmp_path, half):
         ref.set_pixels(oiio.ROI(0, w, 0, h), expect)
         expect = ref.get_pixels(oiio.FLOAT)
     np.testing.assert_array_equal(got, expect)
+
+
+@pytest.mark.parametrize("shape", [(64, 64), (37, 20), (1, 9), (5, 1), (1, 1), (130, 66)])
+def test_device_push_pull_matches_its_numpy_twin(device, shape):
+    """kernels/fill.cl against gutter.push_pull: the same sums in the same
+    order, so the fill agrees to the rounding of one float32 division
+    (stated tolerance: rtol 1e-6; PoCL's is exact); coverage and known texels
+    are untouched; also with no known texel, or all of them."""
+    from baker.fill import push_pull_device
+    from baker.gutter import push_pull
+
+    rng = np.random.default_rng(sum(shape))
+    for frac in (0.0, 0.03, 0.5, 1.0):
+        color = rng.random(shape + (4,)).astype(np.float32)
+        ext = np.where(rng.random(shape) < frac, rng.integers(-9, 10, shape), 0).astype(np.int32)
+        if shape[0] > 2:
+            ext[: shape[0] // 2] = 0  # a large unknown region: several pyramid levels
+        color[ext == 0, :3] = 0  # as the shade kernel leaves them
+        expect = color.copy()
+        push_pull(expect[..., :3], ext != 0)
+        got = push_pull_device(device, color, ext)
+        np.testing.assert_allclose(got, expect, rtol=1e-6, atol=0)
+        np.testing.assert_array_equal(got[ext != 0], color[ext != 0])
+        np.testing.assert_array_equal(got[..., 3], color[..., 3])
