@@ -219,6 +219,10 @@ class _ImageFile:
         while self.pending and self.pending[0].done():
             self.pending.pop(0).result()
 
+    def flush(self) -> None:
+        """Wait until every row handed over so far is written (raises a failure)."""
+        self._drain()
+
     def _drain(self) -> None:
         """Wait for every queued encode; raises the first failure."""
         try:
@@ -326,6 +330,9 @@ class TextureSink:
             _assert_finite(k, aovs[k])
         if self.exr:
             f = self.files[0][1]
+            # the previous band's blocks were compressed while this band was
+            # shaded; wait for them, so at most one band is queued (bounded memory)
+            f.flush()
             # blocks of rows: each is converted while the previous one is
             # compressed on the encoder thread (a whole number of EXR zip blocks)
             step = color.shape[0] if f.tx else EXR_BLOCK_ROWS
