@@ -12,7 +12,7 @@ import numpy as np
 from . import __version__
 from .cache import GeometryLookup, open_cache
 from .errors import BakeInputError
-from .gutter import gutter_ids, push_pull
+from .gutter import gutter_ids
 from .mesh import MeshData, load_mesh, mesh_from_trimesh
 from .output import (
     MESH_EXTS,
@@ -223,11 +223,15 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
                 if geo_store is not None:
                     geo_store.write_band(r0, ext, timings)
             t0 = time.perf_counter()
-            shaded = shader.tile(np.ascontiguousarray(ext), 0, r0)
+            # a bake that keeps its arrays shades straight into their rows
+            dest = None if full is None else {
+                k: full[k][r0 : r0 + bh] for k in ("color",) + extra}
+            # the fill beyond the gutter (push-pull over the band) runs on the
+            # device too, before the colour comes back: its time is in "shade"
+            shaded = shader.tile(np.ascontiguousarray(ext), 0, r0, out=dest, fill=True)
             timings["shade"] += time.perf_counter() - t0
             t0 = time.perf_counter()
             color = shaded["color"]
-            push_pull(color[..., :3], ext != 0)  # (alpha is set just below)
             color[..., 3] = (ids > 0).astype(np.float32)  # coverage stays coverage
             aovs = {}
             for name in aov_names:
@@ -236,11 +240,11 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
             t0 = time.perf_counter()
             if sink is not None:
                 sink.write_band(r0, color, aovs)
-            if full is not None:
-                full["color"][r0 : r0 + bh] = color
+            if full is not None:  # (color and the shaded outputs are in place)
                 full["ids"][r0 : r0 + bh] = ids
                 for name in aov_names:
-                    full[name][r0 : r0 + bh] = aovs[name]
+                    if name not in dest:
+                        full[name][r0 : r0 + bh] = aovs[name]
             if glb_rgb is not None:
                 glb_rgb[r0 : r0 + bh] = encode_display(color[..., :3], 8)
             timings["write"] += time.perf_counter() - t0
