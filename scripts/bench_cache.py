@@ -30,7 +30,9 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from make_meshes import grid_faces, torus, write_obj  # noqa: E402
+from make_meshes import write_obj  # noqa: E402
+
+from baker.samples import grid_faces, torus  # noqa: E402
 
 BAKE = [sys.executable, "-m", "baker.cli"]
 
