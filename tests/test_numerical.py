@@ -13,7 +13,7 @@ from conftest import assert_images_close
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scripts_meshes import grid_faces
-from test_shade import edge_distance
+from test_shade import edge_distance, wavy_grid
 
 from baker import bake
 from baker.gutter import gutter_ids
@@ -126,16 +126,6 @@ def test_float32_without_cell_origins_would_fail():
 
 
 # ------------------------------------------------------------ fp64 kernel ---
-def _wavy(rng, n=10, offset=(0.0, 0.0)):
-    t = np.linspace(-1, 1, n + 1)
-    x, y = np.meshgrid(t, t)
-    pos = np.stack([x.ravel() + offset[0], y.ravel() + offset[1],
-                    0.2 * rng.standard_normal(x.size)], 1)
-    nrm = np.c_[0.3 * rng.standard_normal((x.size, 2)), np.ones(x.size)]
-    uv = (np.stack([x.ravel(), y.ravel()], 1) + 1) * 0.45 + 0.05
-    return UVMesh(pos, nrm, uv, grid_faces(n, n, False, False), np.arange(len(pos)), "test")
-
-
 def kernel_and_reference(device, uvmesh, params, res=(64, 56), outputs=("light",)):
     w, h = res
     ids = rasterize(device, uvmesh.uvs, uvmesh.faces, w, h)
@@ -160,7 +150,7 @@ def test_fp64_kernel_matches_reference_to_double_rounding(device, lighting):
         pytest.skip(f"{device.name} has no double precision")
     rng = np.random.default_rng(11)
     params = make_params(lighting=lighting, precision="fp64", margin=3)
-    mesh = _wavy(rng, offset=(-1.3, 0.7))
+    mesh = wavy_grid(rng, offset=(-1.3, 0.7))
     got, ref, ext = kernel_and_reference(device, mesh, params)
     m = ext != 0
     near = edge_distance(texel_positions(mesh, ext)[:, :2], params) < 1e-12
@@ -176,7 +166,7 @@ def test_fp64_refused_cleanly_without_device_support(device, monkeypatch):
     monkeypatch.setattr(device, "has_fp64", False)
     params = make_params(precision="fp64")
     with pytest.raises(BakeInputError, match="no double support"):
-        Shader(device, _wavy(np.random.default_rng(0)), 8, 8, params)
+        Shader(device, wavy_grid(np.random.default_rng(0)), 8, 8, params)
 
 
 # ------------------------------------------------------------ degenerate ---
@@ -420,7 +410,7 @@ def scenes(draw):
     rng = np.random.default_rng(seed)
     n = draw(st.integers(1, 7))
     offset = (draw(st.floats(-50, 50)), draw(st.floats(-50, 50)))
-    mesh = _wavy(rng, n=n, offset=offset)
+    mesh = wavy_grid(rng, n=n, offset=offset)
     mesh.positions[:, 2] *= draw(st.floats(0.0, 3.0))
     mv = translate([draw(st.floats(-1, 1)), draw(st.floats(-1, 1)), draw(st.floats(-8, -4))])
     mv = mv @ rotation(draw(st.floats(-0.8, 0.8)), draw(st.floats(-0.8, 0.8)))
