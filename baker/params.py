@@ -116,6 +116,14 @@ def _floats(name: str, value: Any, n: int | None) -> tuple[float, ...]:
     return out
 
 
+def _choice(label: str, value: Any, allowed: tuple[str, ...]) -> str:
+    """One of `allowed` (case-insensitive), else BakeInputError naming them."""
+    text = str(value).lower()
+    if text not in allowed:
+        raise BakeInputError(f"unknown {label} {text!r}: use {', '.join(allowed)}")
+    return text
+
+
 def parse_resolution(value: Any) -> tuple[int, int]:
     """'N' or 'WxH' (or an int, or a pair) -> (W, H)."""
     if isinstance(value, int | np.integer) and not isinstance(value, bool):
@@ -184,7 +192,7 @@ def make_params(**kwargs: Any) -> BakeParams:
         out["width"], out["height"] = parse_resolution(kw.pop("resolution"))
     for side in ("width", "height"):
         if side in kw:
-            out["width" if side == "width" else "height"] = parse_resolution(kw.pop(side))[0]
+            out[side] = parse_resolution(kw.pop(side))[0]
     if "margin" in kw:
         try:
             margin = int(kw.pop("margin"))
@@ -194,12 +202,7 @@ def make_params(**kwargs: Any) -> BakeParams:
             raise BakeInputError(f"margin must be between 0 and 4096 texels, got {margin}")
         out["margin"] = margin
     if "lighting" in kw:
-        lighting = str(kw.pop("lighting")).lower()
-        if lighting not in LIGHTING_MODES:
-            raise BakeInputError(
-                f"unknown lighting {lighting!r}: use {', '.join(LIGHTING_MODES)}"
-            )
-        out["lighting"] = lighting
+        out["lighting"] = _choice("lighting", kw.pop("lighting"), LIGHTING_MODES)
     if "aa" in kw:
         out["aa"], out["aa_samples"] = parse_aa(kw.pop("aa"))
         kw.pop("aa_samples", None)
@@ -220,10 +223,7 @@ def make_params(**kwargs: Any) -> BakeParams:
         if name in kw:
             out[name] = _floats(name, kw.pop(name), 1)[0]
     if "uv" in kw:
-        uv = str(kw.pop("uv")).lower()
-        if uv not in UV_MODES:
-            raise BakeInputError(f"unknown --uv {uv!r}: use {', '.join(UV_MODES)}")
-        out["uv"] = uv
+        out["uv"] = _choice("--uv", kw.pop("uv"), UV_MODES)
     if "outputs" in kw:
         outs = kw.pop("outputs")
         if isinstance(outs, str):
@@ -238,10 +238,7 @@ def make_params(**kwargs: Any) -> BakeParams:
             outs.insert(0, "color")
         out["outputs"] = tuple(outs)
     if "precision" in kw:
-        prec = str(kw.pop("precision")).lower()
-        if prec not in PRECISIONS:
-            raise BakeInputError(f"unknown --precision {prec!r}: use fp32 or fp64")
-        out["precision"] = prec
+        out["precision"] = _choice("--precision", kw.pop("precision"), PRECISIONS)
     if "float" in kw:
         out["half"] = not bool(kw.pop("float"))
     kw.pop("mesh_out", None)
