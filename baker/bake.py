@@ -25,7 +25,7 @@ from .output import (
     write_glb,
     write_obj,
 )
-from .params import BakeParams, make_params
+from .params import SCALAR_OUTPUTS, BakeParams, make_params
 from .unwrap import UVMesh, choose_uvs
 
 STAGES = ("load", "unwrap", "raster", "shade", "gutter", "write")
@@ -176,7 +176,7 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     full = None
     if keep_arrays:
         full = {"color": np.zeros((h, w, 4), np.float32), "ids": np.zeros((h, w), np.int32)}
-        full.update({k: np.zeros((h, w) if k in ("mask", "light") else (h, w, 3), np.float32)
+        full.update({k: np.zeros((h, w) if k in SCALAR_OUTPUTS else (h, w, 3), np.float32)
                      for k in aov_names})
     glb_rgb = None
     if out is not None and mesh_out and mesh_out.lower().endswith(".glb") and not keep_arrays:

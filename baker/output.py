@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import BakeInputError, BakeInternalError
+from .params import SCALAR_OUTPUTS
 
 TEXTURE_EXTS = (".exr", ".png", ".tif", ".tiff", ".tx")
 # rows per block handed to the EXR encoder thread (zip compresses 16 at a time)
@@ -295,7 +296,7 @@ class TextureSink:
         if self.exr:
             channels = ["R", "G", "B", "A"]
             for name in self.aov_names:
-                channels += [f"{name}.Y"] if name in ("mask", "light") else [
+                channels += [f"{name}.Y"] if name in SCALAR_OUTPUTS else [
                     f"{name}.{c}" for c in "XYZ"]
             attrs = dict(meta)
             attrs["oiio:ColorSpace"] = "srgb_rec709_scene" if params.raw else "lin_rec709_scene"

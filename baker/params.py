@@ -19,6 +19,8 @@ from .errors import BakeInputError
 LIGHTING_MODES = ("vertex", "texel", "none")
 UV_MODES = ("auto", "keep", "unwrap")
 OUTPUTS = ("color", "mask", "light", "position", "normal")
+# extra outputs with one channel per texel; the others have three (X, Y, Z)
+SCALAR_OUTPUTS = ("mask", "light")
 PRECISIONS = ("fp32", "fp64")
 AA_MODES = ("none", "smooth", "analytic", "ssaa", "adaptive")  # parsed in parse_aa
 
