@@ -3,32 +3,26 @@
 from __future__ import annotations
 
 import os
-import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import __version__
 from .cache import GeometryLookup, open_cache
+from .device import get_device
 from .errors import BakeInputError
-from .gutter import gutter_ids
+from .geometry import CachedIds, RasterizedIds
 from .mesh import MeshData, load_mesh, mesh_from_trimesh
-from .output import (
-    MESH_EXTS,
-    TEXTURE_EXTS,
-    TextureSink,
-    Transaction,
-    check_not_input,
-    check_writable,
-    encode_display,
-    write_glb,
-    write_obj,
-)
+from .output import MESH_EXTS, TEXTURE_EXTS, check_not_input, check_writable
 from .params import SCALAR_OUTPUTS, BakeParams, make_params
+from .shade import Shader
+from .timing import StageClock
 from .unwrap import UVMesh, choose_uvs
+from .write import OutputWriter
 
 STAGES = ("load", "unwrap", "raster", "shade", "gutter", "write")
+# extra outputs the shade kernel computes (the mask is the coverage itself)
+SHADED_OUTPUTS = ("light", "position", "normal")
 # Images are processed in bands of at most this many texels (~60 bytes each
 # of working memory), and only bakes up to KEEP_ARRAYS_TEXELS keep the whole
 # image in memory for the Python API by default.
@@ -106,200 +100,166 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     Python API caches only when given a ``cache_dir``; ``cache=True`` uses
     the default folder, ``cache=False`` never caches (the CLI caches by default).
     """
-    if params is None:
-        params = make_params(**kwargs)
-    elif kwargs:
-        raise BakeInputError("pass either params= or keyword parameters, not both")
-    timings = {k: 0.0 for k in STAGES}
-    timings["cache"] = 0.0
-    stages = {}
-    notes: list[str] = []
-    if out is not None:
-        check_writable(out, TEXTURE_EXTS, "texture")
-        if out.lower().endswith(".tx") and params.width * params.height > TX_MAX_TEXELS:
-            raise BakeInputError(
-                f".tx output is built in memory: at most {TX_MAX_TEXELS} texels; "
-                "bake an .exr and convert it with maketx"
-            )
-        if mesh_out is None:
-            mesh_out = default_mesh_out(out)
-        if mesh_out:
-            check_writable(mesh_out, MESH_EXTS, "mesh")
-            check_not_input(mesh_out, mesh)
-    # the device is needed anyway: fail on a missing OpenCL before the slow stages
-    from .device import get_device
-
-    device = get_device(params.device)
+    params = resolve_params(params, kwargs)
+    mesh_out = check_outputs(mesh, out, mesh_out, params)
+    device = get_device(params.device)  # fail on a missing OpenCL before the slow stages
     build0 = device.build_seconds
-
-    w, h = params.width, params.height
-    geo_cache = GeometryLookup(open_cache(cache, cache_dir), params)
-    cached = geo_cache.lookup(mesh, timings)  # None: a miss, or no cache
-    n_notes = len(notes)
-    if cached is not None:
-        uvmesh = cached.uvmesh
-        notes += cached.notes
-        stages.update(load="cached", unwrap="cached")
-    else:
-        t0 = time.perf_counter()
-        if isinstance(mesh, MeshData):
-            md = mesh
-        elif isinstance(mesh, str | os.PathLike):
-            md = load_mesh(mesh)
-        else:
-            md = mesh_from_trimesh(mesh)
-        notes += md.warnings
-        timings["load"] = time.perf_counter() - t0
-        stages["load"] = "ran"
-
-        t0 = time.perf_counter()
-        uvmesh = choose_uvs(md, params.uv, w, h, params.margin, params.unwrap_timeout, notes)
-        timings["unwrap"] = time.perf_counter() - t0
-        stages["unwrap"] = "ran" if uvmesh.source == "xatlas" else "kept file UVs"
-
-    from .raster import Rasterizer
-    from .shade import Shader
-
-    rasterizer = None
-    if cached is None:
-        t0 = time.perf_counter()
-        rasterizer = Rasterizer(device, uvmesh.uvs, uvmesh.faces, w, h)
-        timings["raster"] += time.perf_counter() - t0
-    t0 = time.perf_counter()
-    extra = tuple(o for o in params.outputs if o in ("light", "position", "normal"))
+    clock = StageClock(STAGES + ("cache",))
+    lookup = GeometryLookup(open_cache(cache, cache_dir), params)
+    uvmesh, source, notes, stages = prepare_geometry(mesh, params, lookup, device, clock)
     aov_names = tuple(o for o in params.outputs if o != "color")
-    shader = Shader(device, uvmesh, w, h, params, extra)
-    timings["shade"] += time.perf_counter() - t0
-
     if keep_arrays is None:
-        keep_arrays = w * h <= KEEP_ARRAYS_TEXELS
-    full = None
-    if keep_arrays:
-        full = {"color": np.zeros((h, w, 4), np.float32), "ids": np.zeros((h, w), np.int32)}
-        full.update({k: np.zeros((h, w) if k in SCALAR_OUTPUTS else (h, w, 3), np.float32)
-                     for k in aov_names})
-    glb_rgb = None
-    if out is not None and mesh_out and mesh_out.lower().endswith(".glb") and not keep_arrays:
-        glb_rgb = np.zeros((h, w, 3), np.uint8)  # the GLB embeds an 8-bit copy
-
+        keep_arrays = params.width * params.height <= KEEP_ARRAYS_TEXELS
     header = {"version": __version__, "params": params.shading_key()}
-    txn, mesh_txn = Transaction(), Transaction()
-    sink = geo_store = mesh_job = None
-    pool = ThreadPoolExecutor(1)
+    writer = None
     try:
-        if cached is None:
-            geo_store = geo_cache.writer(uvmesh, notes[n_notes:])
-        if out is not None and mesh_out and not mesh_out.lower().endswith(".glb"):
-            # the OBJ is formatted (Python) while the bands shade and encode
-            mesh_job = pool.submit(write_obj, mesh_txn, mesh_out, uvmesh, out)
-        if out is not None:
-            t0 = time.perf_counter()
-            sink = TextureSink(txn, out, w, h, params, aov_names, header)
-            timings["write"] += time.perf_counter() - t0
-        band = max(1, min(h, band_texels // max(w, 1)))
-        margin = params.margin
-        bands = range(0, h, band)
-        if progress:
-            bands = progress(bands)
-        for r0 in bands:
-            bh = min(band, h - r0)
-            # a halo of `margin` rows: the gutter of this band's texels may
-            # continue a triangle covering a texel of the neighbouring band
-            h0, h1 = max(0, r0 - margin), min(h, r0 + bh + margin)
-            if cached is not None:
-                t0 = time.perf_counter()
-                ext = np.array(cached.ext[r0 : r0 + bh])
-                ids = np.maximum(ext, 0)
-                timings["cache"] += time.perf_counter() - t0
-            else:
-                t0 = time.perf_counter()
-                ids_halo = rasterizer.tile(0, h0, w, h1 - h0)
-                timings["raster"] += time.perf_counter() - t0
-                t0 = time.perf_counter()
-                ext_halo = gutter_ids(ids_halo, margin)
-                core = slice(r0 - h0, r0 - h0 + bh)
-                ids, ext = ids_halo[core], ext_halo[core]
-                timings["gutter"] += time.perf_counter() - t0
-                if geo_store is not None:
-                    geo_store.write_band(r0, ext, timings)
-            t0 = time.perf_counter()
-            # a bake that keeps its arrays shades straight into their rows
-            dest = None if full is None else {
-                k: full[k][r0 : r0 + bh] for k in ("color",) + extra}
-            # the fill beyond the gutter (push-pull over the band) runs on the
-            # device too, before the colour comes back: its time is in "shade"
-            shaded = shader.tile(np.ascontiguousarray(ext), 0, r0, out=dest, fill=True)
-            timings["shade"] += time.perf_counter() - t0
-            t0 = time.perf_counter()
-            color = shaded["color"]
-            color[..., 3] = (ids > 0).astype(np.float32)  # coverage stays coverage
-            aovs = {}
-            for name in aov_names:
-                aovs[name] = color[..., 3].copy() if name == "mask" else shaded[name]
-            timings["gutter"] += time.perf_counter() - t0
-            t0 = time.perf_counter()
-            if sink is not None:
-                sink.write_band(r0, color, aovs)
-            if full is not None:  # (color and the shaded outputs are in place)
-                full["ids"][r0 : r0 + bh] = ids
-                for name in aov_names:
-                    if name not in dest:
-                        full[name][r0 : r0 + bh] = aovs[name]
-            if glb_rgb is not None:
-                glb_rgb[r0 : r0 + bh] = encode_display(color[..., :3], 8)
-            timings["write"] += time.perf_counter() - t0
-
-        if geo_store is not None:
-            geo_store.commit(timings)
-            geo_store = None
-        t0 = time.perf_counter()
-        outputs = []
-        if sink is not None:
-            outputs += sink.close()
-            sink = None
-            if mesh_out:
-                if mesh_out.lower().endswith(".glb"):
-                    rgb = glb_rgb if glb_rgb is not None else encode_display(
-                        full["color"][..., :3], 8)
-                    outputs += write_glb(txn, mesh_out, uvmesh, rgb)
-                else:
-                    outputs += mesh_job.result()
-                    txn.staged += mesh_txn.staged
-                    mesh_txn.staged = []
-            txn.commit()
-            stages["write"] = "ran"
-        else:
-            stages["write"] = "skipped (no output path)"
-        timings["write"] += time.perf_counter() - t0
+        with clock("shade"):
+            shader = Shader(device, uvmesh, params.width, params.height, params,
+                            tuple(o for o in aov_names if o in SHADED_OUTPUTS))
+        arrays = ImageArrays(params.width, params.height, aov_names) if keep_arrays else None
+        with clock("write"):
+            writer = OutputWriter(out, mesh_out or "", uvmesh, params, aov_names, header,
+                                  keeps_color=keep_arrays)
+        for r0, rows in bands(params.height, params.width, band_texels, progress):
+            ids, ext = source.band(r0, rows)
+            with clock("shade"):
+                color, aovs = shade_band(shader, ids, ext, r0, aov_names, arrays)
+            with clock("write"):
+                writer.write_band(r0, color, aovs)
+        source.commit()
+        with clock("write"):
+            outputs = writer.commit(None if arrays is None else arrays.color)
     except BaseException:
-        if sink is not None:
-            sink.discard()
-        if geo_store is not None:
-            geo_store.abort()
-        if mesh_job is not None:
-            mesh_job.exception()  # let it finish staging before the abort
-        txn.abort()
-        mesh_txn.abort()
+        if writer is not None:
+            writer.abort()
+        source.abort()
         raise
-    finally:
-        pool.shutdown()
-    for k in ("raster", "shade", "gutter"):
-        stages[k] = "ran"
-    if cached is not None:
-        stages.update(raster="cached", gutter="ran (fill only; gutter ids cached)")
-    stages["cache"] = geo_cache.status
-
-    result = BakeResult(
-        color=full["color"] if full else None,
-        mask=full["color"][..., 3].copy() if full else None,
-        aovs={k: full[k] for k in aov_names} if full else {},
-        ids=full["ids"] if full else None,
-        uvmesh=uvmesh, params=params, timings=timings, warnings=notes, stages=stages,
-        device=device.name, outputs=outputs, resolution=(w, h),
+    stages.update(source.stages, shade="ran",
+                  write="ran" if out is not None else "skipped (no output path)",
+                  cache=lookup.status)
+    if lookup.error:
+        notes.append(lookup.error)
+    return BakeResult(
+        color=None if arrays is None else arrays.color,
+        mask=None if arrays is None else arrays.color[..., 3].copy(),
+        aovs={} if arrays is None else arrays.aovs,
+        ids=None if arrays is None else arrays.ids,
+        uvmesh=uvmesh, params=params, timings={**clock.seconds, "total": clock.total()},
+        warnings=notes, stages=stages, device=device.name, outputs=outputs,
+        resolution=(params.width, params.height),
+        build_seconds=device.build_seconds - build0, cache=lookup.report(),
     )
-    result.build_seconds = device.build_seconds - build0
-    result.cache = geo_cache.report()
-    if geo_cache.error:
-        notes.append(geo_cache.error)
-    result.timings["total"] = sum(timings[k] for k in STAGES) + timings.get("cache", 0.0)
-    return result
+
+
+def resolve_params(params: BakeParams | None, kwargs: dict) -> BakeParams:
+    if params is None:
+        return make_params(**kwargs)
+    if kwargs:
+        raise BakeInputError("pass either params= or keyword parameters, not both")
+    return params
+
+
+def check_outputs(mesh, out: str | None, mesh_out: str | None, params: BakeParams) -> str | None:
+    """Refuse unwritable outputs before any work; the UV mesh path to write
+    ("" or None for none)."""
+    if out is None:
+        return mesh_out
+    check_writable(out, TEXTURE_EXTS, "texture")
+    if out.lower().endswith(".tx") and params.width * params.height > TX_MAX_TEXELS:
+        raise BakeInputError(
+            f".tx output is built in memory: at most {TX_MAX_TEXELS} texels; "
+            "bake an .exr and convert it with maketx"
+        )
+    if mesh_out is None:
+        mesh_out = default_mesh_out(out)
+    if mesh_out:
+        check_writable(mesh_out, MESH_EXTS, "mesh")
+        check_not_input(mesh_out, mesh)
+    return mesh_out
+
+
+def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
+                     clock: StageClock):
+    """Load and unwrap the mesh, or take both from the cache.
+
+    Returns (uvmesh, source of the per-band texel ids, warnings, stages)."""
+    cached = lookup.lookup(mesh, clock.seconds)  # None: a miss, or no cache
+    if cached is not None:
+        stages = {"load": "cached", "unwrap": "cached"}
+        return cached.uvmesh, CachedIds(cached.ext, clock), list(cached.notes), stages
+    notes: list[str] = []
+    with clock("load"):
+        md = load_input(mesh)
+    notes += md.warnings
+    with clock("unwrap"):
+        uvmesh = choose_uvs(md, params.uv, params.width, params.height, params.margin,
+                            params.unwrap_timeout, notes)
+    stages = {"load": "ran",
+              "unwrap": "ran" if uvmesh.source == "xatlas" else "kept file UVs"}
+    store = lookup.writer(uvmesh, list(notes))
+    try:
+        source = RasterizedIds(device, uvmesh, params.width, params.height, params.margin,
+                               store, clock)
+    except BaseException:
+        if store is not None:
+            store.abort()
+        raise
+    return uvmesh, source, notes, stages
+
+
+def load_input(mesh) -> MeshData:
+    """A path, a trimesh object or a MeshData -> MeshData."""
+    if isinstance(mesh, MeshData):
+        return mesh
+    if isinstance(mesh, str | os.PathLike):
+        return load_mesh(mesh)
+    return mesh_from_trimesh(mesh)
+
+
+def bands(height: int, width: int, band_texels: int, progress=None):
+    """(first row, rows) of each band, top to bottom, through `progress` if given."""
+    band = max(1, min(height, band_texels // max(width, 1)))
+    starts = range(0, height, band)
+    if progress:
+        starts = progress(starts)
+    for r0 in starts:
+        yield r0, min(band, height - r0)
+
+
+class ImageArrays:
+    """The whole-image arrays a bake returns (the Python API); bands shade
+    straight into their rows.
+
+    color (H, W, 4) float32 display RGB + coverage; ids (H, W) int32 triangle
+    id + 1, 0 = empty; aovs name -> (H, W) or (H, W, 3) float32."""
+
+    def __init__(self, width: int, height: int, aov_names: tuple[str, ...]):
+        self.color = np.zeros((height, width, 4), np.float32)
+        self.ids = np.zeros((height, width), np.int32)
+        self.aovs = {k: np.zeros((height, width) if k in SCALAR_OUTPUTS else (height, width, 3),
+                                 np.float32) for k in aov_names}
+
+    def rows(self, r0: int, rows: int, names: tuple[str, ...]) -> dict:
+        """Views of rows r0:r0+rows of the colour and of the named outputs."""
+        views = {"color": self.color[r0 : r0 + rows]}
+        views.update({k: self.aovs[k][r0 : r0 + rows] for k in names})
+        return views
+
+
+def shade_band(shader: Shader, ids: np.ndarray, ext: np.ndarray, r0: int,
+               aov_names: tuple[str, ...], arrays: ImageArrays | None):
+    """Shade one band (and fill what lies beyond the gutter, on the device).
+
+    Returns colour (rows, W, 4) float32 with A = coverage, and the extra
+    outputs by name; with ``arrays``, they are views of its rows."""
+    rows = ids.shape[0]
+    dest = None if arrays is None else arrays.rows(r0, rows, shader.outputs)
+    shaded = shader.tile(np.ascontiguousarray(ext), 0, r0, out=dest, fill=True)
+    color = shaded["color"]
+    color[..., 3] = (ids > 0).astype(np.float32)  # coverage stays coverage
+    aovs = {k: color[..., 3].copy() if k == "mask" else shaded[k] for k in aov_names}
+    if arrays is not None:
+        arrays.ids[r0 : r0 + rows] = ids
+        if "mask" in aovs:
+            arrays.aovs["mask"][r0 : r0 + rows] = aovs["mask"]
+    return color, aovs

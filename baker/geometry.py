@@ -1,0 +1,74 @@
+"""Where each texel's triangle comes from, band by band: rasterized with its
+gutter (and stored in the cache as it goes), or read back from the cache.
+
+Both sources hand the pipeline the same two arrays per band of rows:
+``ids`` (rows, W) int32, triangle id + 1, 0 = empty texel, and ``ext``
+(rows, W) int32 ext ids (> 0 covered by triangle ext - 1, < 0 a gutter texel
+continuing triangle -ext - 1, 0 empty; see kernels/brick.cl).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .gutter import gutter_ids
+from .raster import Rasterizer
+from .timing import StageClock
+
+
+class RasterizedIds:
+    """Rasterize each band with a halo of ``margin`` rows (the gutter of a
+    band's texels may continue a triangle covering a texel of the next band),
+    assign the gutter, and hand the band to the cache writer if there is one."""
+
+    stages = {"raster": "ran", "gutter": "ran"}
+
+    def __init__(self, device, uvmesh, width: int, height: int, margin: int, store,
+                 clock: StageClock):
+        self.height, self.width, self.margin = height, width, margin
+        self.store, self.clock = store, clock
+        with clock("raster"):
+            self.rasterizer = Rasterizer(device, uvmesh.uvs, uvmesh.faces, width, height)
+
+    def band(self, r0: int, rows: int) -> tuple[np.ndarray, np.ndarray]:
+        h0, h1 = max(0, r0 - self.margin), min(self.height, r0 + rows + self.margin)
+        with self.clock("raster"):
+            ids_halo = self.rasterizer.tile(0, h0, self.width, h1 - h0)
+        with self.clock("gutter"):
+            ext_halo = gutter_ids(ids_halo, self.margin)
+        core = slice(r0 - h0, r0 - h0 + rows)
+        ids, ext = ids_halo[core], ext_halo[core]
+        if self.store is not None:
+            self.store.write_band(r0, ext, self.clock.seconds)
+        return ids, ext
+
+    def commit(self) -> None:
+        if self.store is not None:
+            self.store.commit(self.clock.seconds)
+            self.store = None
+
+    def abort(self) -> None:
+        if self.store is not None:
+            self.store.abort()
+            self.store = None
+
+
+class CachedIds:
+    """The ext ids of a cache hit (a read-only memory map), read band by band
+    so a warm bake's memory stays bounded."""
+
+    stages = {"raster": "cached", "gutter": "ran (fill only; gutter ids cached)"}
+
+    def __init__(self, ext: np.ndarray, clock: StageClock):
+        self.ext, self.clock = ext, clock
+
+    def band(self, r0: int, rows: int) -> tuple[np.ndarray, np.ndarray]:
+        with self.clock("cache"):
+            ext = np.array(self.ext[r0 : r0 + rows])
+            return np.maximum(ext, 0), ext
+
+    def commit(self) -> None:
+        pass
+
+    def abort(self) -> None:
+        pass

@@ -1,0 +1,80 @@
+"""The write stage: the texture band by band and the UV mesh beside it,
+staged under temporary names and renamed into place together on commit."""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from .output import TextureSink, Transaction, encode_display, write_glb, write_obj
+
+
+def wants_glb(mesh_out: str | None) -> bool:
+    return bool(mesh_out) and mesh_out.lower().endswith(".glb")
+
+
+class OutputWriter:
+    """Everything one bake writes.
+
+    texture: path or None (nothing is written); mesh_out: UV mesh path or ""
+    (none).  ``write_band`` takes colour (rows, W, 4) float32 display RGB +
+    coverage and the extra outputs of those rows; ``commit`` renames every
+    file into place and returns their paths; ``abort`` removes them all, so
+    a failed bake leaves earlier files untouched."""
+
+    def __init__(self, texture: str | None, mesh_out: str, uvmesh, params,
+                 aov_names: tuple[str, ...], header: dict, keeps_color: bool):
+        self.texture, self.mesh_out, self.uvmesh = texture, mesh_out, uvmesh
+        self.txn, self.mesh_txn = Transaction(), Transaction()
+        self.pool = ThreadPoolExecutor(1)
+        self.sink = self.mesh_job = self.glb_rgb = None
+        if texture is None:
+            return
+        w, h = params.width, params.height
+        try:
+            if mesh_out and not wants_glb(mesh_out):
+                # the OBJ is formatted (Python) while the bands shade and encode
+                self.mesh_job = self.pool.submit(write_obj, self.mesh_txn, mesh_out, uvmesh,
+                                                 texture)
+            elif mesh_out and not keeps_color:
+                self.glb_rgb = np.zeros((h, w, 3), np.uint8)  # the GLB embeds an 8-bit copy
+            self.sink = TextureSink(self.txn, texture, w, h, params, aov_names, header)
+        except BaseException:
+            self.abort()
+            raise
+
+    def write_band(self, r0: int, color: np.ndarray, aovs: dict) -> None:
+        if self.sink is not None:
+            self.sink.write_band(r0, color, aovs)
+        if self.glb_rgb is not None:
+            self.glb_rgb[r0 : r0 + color.shape[0]] = encode_display(color[..., :3], 8)
+
+    def commit(self, color: np.ndarray | None) -> list[str]:
+        """color: the whole (H, W, 4) image when the bake kept it, else None."""
+        if self.sink is None:
+            self.pool.shutdown()
+            return []
+        outputs = self.sink.close()
+        self.sink = None
+        if wants_glb(self.mesh_out):
+            rgb = self.glb_rgb if self.glb_rgb is not None else encode_display(
+                color[..., :3], 8)
+            outputs += write_glb(self.txn, self.mesh_out, self.uvmesh, rgb)
+        elif self.mesh_out:
+            outputs += self.mesh_job.result()
+            self.txn.staged += self.mesh_txn.staged
+            self.mesh_txn.staged = []
+        self.txn.commit()
+        self.pool.shutdown()
+        return outputs
+
+    def abort(self) -> None:
+        if self.sink is not None:
+            self.sink.discard()
+            self.sink = None
+        if self.mesh_job is not None:
+            self.mesh_job.exception()  # let it finish staging before the abort
+        self.txn.abort()
+        self.mesh_txn.abort()
+        self.pool.shutdown()
