@@ -2,7 +2,7 @@
 sphere and torus (xatlas), re-bake their exported OBJs with --uv keep
 --aa none, and compare PNG and linear EXR (in display values) with an
 independent float64 render of the book's formulas in UV space
-(tests/test_bake.py:independent_render).  Prints the fraction within 1/255.
+(baker/book.py, which shares no code with the baker).  Prints the fraction within 1/255.
 
     python scripts/check_fidelity.py [RESOLUTION]
 """
@@ -14,13 +14,28 @@ import tempfile
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "tests"))
 os.environ.setdefault("BAKER_NO_CACHE", "1")
 
-from test_bake import independent_render, read_image  # noqa: E402
+import OpenImageIO as oiio  # noqa: E402
+import trimesh  # noqa: E402
 
+from baker import book  # noqa: E402
 from baker.cli import main  # noqa: E402
 from baker.output import linear_to_srgb  # noqa: E402
+from baker.params import make_params  # noqa: E402
+
+
+def book_render(obj: str, res: int, lighting: str):
+    """The exported mesh rendered by baker/book.py: colour (H, W, 3), covered
+    (H, W) bool, and (H, W) bool "farther than 1e-4 cells from a brick edge"."""
+    m = trimesh.load(obj, process=False)
+    p = make_params(lighting=lighting)
+    color, covered, mc = book.render_uv(
+        np.asarray(m.vertices, np.float64), np.asarray(m.vertex_normals, np.float64),
+        np.asarray(m.visual.uv, np.float64), np.asarray(m.faces), res, res, p)
+    far = np.zeros(covered.shape, bool)
+    far[covered] = book.edge_distance(mc[covered][:, :2], p) > 1e-4
+    return color, covered, far
 
 
 def run(res: int, tmp: str) -> None:
@@ -30,17 +45,17 @@ def run(res: int, tmp: str) -> None:
                      "--resolution", str(res), "--quiet"]) == 0
         obj = os.path.join(tmp, f"{name}.obj")
         for lighting in ("vertex", "texel"):
-            ref, ids, far = independent_render(obj, res, lighting=lighting)
+            ref, covered_ref, far = book_render(obj, res, lighting)
             for ext in ("png", "exr"):
                 out = os.path.join(tmp, f"re_{name}_{lighting}.{ext}")
                 assert main([obj, "--out", out, "--uv", "keep", "--lighting", lighting,
                              "--aa", "none", "--resolution", str(res), "--no-mesh-out",
                              "--quiet"]) == 0
-                px, _ = read_image(out)
+                px = oiio.ImageBuf(out).get_pixels(oiio.FLOAT)
                 rgb = px[..., :3] if ext == "png" else linear_to_srgb(px[..., :3])
                 err = np.abs(rgb - ref[..., :3]).max(-1) * 255
-                interior = err[(ids > 0) & far]
-                covered = err[ids > 0]
+                interior = err[covered_ref & far]
+                covered = err[covered_ref]
                 print(f"{name:6s} {lighting:6s} {ext}: "
                       f"{100 * (interior <= 1.0001).mean():.3f}% of {interior.size} interior "
                       f"texels within 1/255 (max {interior.max():.2f}/255); "

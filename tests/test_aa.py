@@ -7,7 +7,7 @@ display values; 1/255 is one 8-bit code value.
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scripts_meshes import grid_faces
 from test_shade import edge_distance, wavy_grid
@@ -196,8 +196,7 @@ def test_exact_coverage_is_additive_and_matches_dense(cx, cy, ax, ay, bx, by, px
     footprints up to one cell a side)."""
     c = np.array([[cx, cy]])
     a, b = np.array([[ax, ay]]), np.array([[bx, by]])
-    if abs(ax * by - ay * bx) < 1e-3:
-        return
+    assume(abs(ax * by - ay * bx) >= 1e-3)
     pct = (px, py)
     whole = exact_coverage(c, a, b, pct)
     quarters = [exact_coverage(c + s * a / 4 + t * b / 4, a / 2, b / 2, pct)
@@ -223,8 +222,7 @@ def test_analytic_matches_dense_supersampling(cx, cy, ax, ay, bx, by, px, py):
     c = np.array([[cx, cy]])
     a, b = np.array([[ax, ay]]), np.array([[bx, by]])
     area, box = abs(ax * by - ay * bx), (abs(ax) + abs(bx)) * (abs(ay) + abs(by))
-    if area < 1e-3 * box or area < 1e-4:
-        return
+    assume(area >= 1e-3 * box and area >= 1e-4)
     pct = (px, py)
     got = coverage_analytic(c, a, b, pct)
     np.testing.assert_allclose(got, dense_coverage(c, a, b, pct, 256), atol=0.01)
@@ -243,8 +241,7 @@ def test_edge_test_is_conservative(cx, cy, ax, ay, bx, by, px, py):
     c = np.array([[cx, cy]])
     a, b = np.array([[ax, ay]]), np.array([[bx, by]])
     pct = (px, py)
-    if crosses_edge(c, a, b, pct)[0]:
-        return
+    assume(not crosses_edge(c, a, b, pct)[0])
     cov = dense_coverage(c, a, b, pct, 64)[0]
     corners = [dense_coverage(c + s * a / 2 + t * b / 2, 0 * a, 0 * b, pct, 1)[0]
                for s in (-1, 1) for t in (-1, 1)]

@@ -1,9 +1,10 @@
 """End to end: files written by `bake` against an independent UV-space render.
 
 The independent render re-reads the exported mesh with trimesh (not the
-baker's loader), rasterizes with the NumPy reference and evaluates the book's
-formulas in float64 at texel centres: what the book's GLSL produces when
-rasterized in UV space.  Compared with the shared image rule (conftest):
+baker's loader) and evaluates the book's listings as transcribed in
+baker/book.py, which shares no code with the baker (its own float64
+point-in-triangle coverage, its own GLSL built-ins): what the book's GLSL
+produces when rasterized in UV space.  Compared with the shared image rule (conftest):
 >= 99.9 % of covered texels within 1/255, excluding texels whose centre lies
 within 1e-4 cell units of a brick edge (there float32 and float64 may put
 the centre on different sides; GLSL would be as arbitrary).
@@ -17,13 +18,12 @@ import OpenImageIO as oiio
 import pytest
 import trimesh
 from conftest import MESHES, assert_images_close
-from test_shade import edge_distance
 
+from baker import book
+from baker.book import edge_distance
 from baker.cli import main
 from baker.output import linear_to_srgb
 from baker.params import make_params
-from baker.reference import barycentrics, raster_reference, shade_reference
-from baker.unwrap import UVMesh
 
 RES = 192
 
@@ -34,19 +34,16 @@ def read_image(path):
 
 
 def independent_render(obj_path, res, **params):
+    """(H, W, 3) float64 display RGB, (H, W) bool covered, (H, W) bool "centre
+    farther than 1e-4 cell units from a brick edge", from baker/book.py."""
     m = trimesh.load(obj_path, process=False)
-    uvm = UVMesh(np.asarray(m.vertices), np.asarray(m.vertex_normals), np.asarray(m.visual.uv),
-                 np.asarray(m.faces), np.arange(len(m.vertices)), "independent")
-    ids = raster_reference(uvm.uvs, uvm.faces, res, res)
     p = make_params(**params)
-    color = shade_reference(uvm, ids, p)["color"]
-    rows, cols = np.nonzero(ids)
-    tri = ids[rows, cols] - 1
-    b = barycentrics(uvm.uvs, uvm.faces, tri, cols + 0.5, res - rows - 0.5, res, res)
-    pos = np.einsum("nk,nki->ni", b, uvm.positions[uvm.faces[tri]])
-    far = np.zeros(ids.shape, bool)
-    far[rows, cols] = edge_distance(pos[:, :2], p) > 1e-4
-    return color, ids, far
+    color, covered, mc = book.render_uv(
+        np.asarray(m.vertices, np.float64), np.asarray(m.vertex_normals, np.float64),
+        np.asarray(m.visual.uv, np.float64), np.asarray(m.faces), res, res, p)
+    far = np.zeros(covered.shape, bool)
+    far[covered] = book.edge_distance(mc[covered][:, :2], p) > 1e-4
+    return color, covered, far
 
 
 @pytest.fixture(scope="module")
@@ -66,17 +63,20 @@ def unwrapped(tmp_path_factory):
 @pytest.mark.parametrize("lighting", ["vertex", "texel"])
 def test_matches_book_glsl_rasterized_in_uv_space(tmp_path, unwrapped, name, lighting):
     obj = unwrapped[name]
-    ref, ids, far = independent_render(obj, RES, lighting=lighting)
+    ref, covered, far = independent_render(obj, RES, lighting=lighting)
     for ext in ("png", "exr"):
         tex = str(tmp_path / f"rebake.{ext}")
         assert main([obj, "--out", tex, "--uv", "keep", "--lighting", lighting, "--aa", "none",
                      "--resolution", str(RES), "--no-mesh-out", "--quiet"]) == 0
         pixels, spec = read_image(tex)
         rgb = pixels[..., :3] if ext == "png" else linear_to_srgb(pixels[..., :3])
-        covered = ids > 0
         assert covered.mean() > 0.2
-        if ext == "exr":  # A is the coverage, exactly
-            np.testing.assert_array_equal(pixels[..., 3] > 0.5, covered)
+        if ext == "exr":
+            # A is the coverage. The baker snaps UVs to 1/256 texel and the
+            # oracle does not, so a centre within 1/256 texel of a chart's
+            # border may fall on either side: a handful of texels, no more
+            flips = (pixels[..., 3] > 0.5) != covered
+            assert flips.sum() <= 4, f"{flips.sum()} texels differ in coverage"
         assert_images_close(f"{name}_{lighting}_{ext}", rgb, ref[..., :3], covered & far)
 
 

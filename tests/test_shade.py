@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 from scripts_meshes import grid_faces
 
+from baker.book import edge_distance
 from baker.gutter import gutter_ids
 from baker.params import make_params
 from baker.raster import rasterize
 from baker.reference import (
     barycentrics,
-    fract,
     shade_reference,
     vertex_light_reference,
 )
@@ -40,19 +40,6 @@ def wavy_grid(rng, n=10, offset=(0.0, 0.0)):
     uv = (np.stack([x.ravel(), y.ravel()], 1) + 1) * 0.45 + 0.05
     faces = grid_faces(n, n, False, False)
     return UVMesh(pos, nrm, uv, faces, np.arange(len(pos)), "test")
-
-
-def edge_distance(pos_xy, params):
-    """Distance (in cell units) of each position to the nearest brick edge."""
-    px = pos_xy[:, 0] / params.brick_size[0]
-    py = pos_xy[:, 1] / params.brick_size[1]
-    px = np.where(fract(py * 0.5) > 0.5, px + 0.5, px)
-    fx, fy = fract(px), fract(py)
-    dx = np.minimum.reduce([fx, np.abs(fx - params.brick_pct[0]), 1 - fx])
-    dy = np.minimum.reduce([fy, np.abs(fy - params.brick_pct[1]), 1 - fy])
-    # the row parity flips at fract(py / 2) = 0.5 too
-    dr = np.abs(fract(py * 0.5) - 0.5) * 2
-    return np.minimum.reduce([dx, dy, dr])
 
 
 def compare(device, uvmesh, params, res=(96, 80), outputs=("light", "position", "normal")):
