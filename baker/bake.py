@@ -12,7 +12,7 @@ from .cache import GeometryLookup, open_cache
 from .device import get_device
 from .errors import BakeInputError
 from .geometry import CachedIds, RasterizedIds
-from .mesh import MeshData, load_mesh, mesh_from_trimesh
+from .mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
 from .output import MESH_EXTS, TEXTURE_EXTS, check_not_input, check_writable
 from .params import SCALAR_OUTPUTS, BakeParams, make_params
 from .shade import Shader
@@ -183,6 +183,8 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     """Load and unwrap the mesh, or take both from the cache.
 
     Returns (uvmesh, source of the per-band texel ids, warnings, stages)."""
+    if isinstance(mesh, str | os.PathLike):
+        check_mesh_path(mesh)  # a bad input fails alike with a warm cache
     cached = lookup.lookup(mesh, clock.seconds)  # None: a miss, or no cache
     if cached is not None:
         stages = {"load": "cached", "unwrap": "cached"}

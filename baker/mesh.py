@@ -84,8 +84,11 @@ def _part_arrays(geom, transform):
     return positions, faces, normals, uvs
 
 
-def load_mesh(path: str | os.PathLike) -> MeshData:
-    """Load a mesh file into a :class:`MeshData`; raises BakeInputError."""
+def check_mesh_path(path: str | os.PathLike) -> str:
+    """The path as a str, if it names a readable, non-empty file of a
+    supported format; else BakeInputError saying which of those it is not.
+    (Checked before the geometry cache is consulted, so a bad input fails
+    the same way with a warm cache as without.)"""
     path = os.fspath(path)
     if not os.path.exists(path):
         raise BakeInputError(f"mesh file not found: {path}")
@@ -101,6 +104,13 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
         raise BakeInputError(f"mesh file is not readable: {path}")
     if os.path.getsize(path) == 0:
         raise BakeInputError(f"mesh file is empty: {path}")
+    return path
+
+
+def load_mesh(path: str | os.PathLike) -> MeshData:
+    """Load a mesh file into a :class:`MeshData`; raises BakeInputError."""
+    path = check_mesh_path(path)
+    ext = os.path.splitext(path)[1].lower()
     import trimesh
 
     try:
@@ -109,11 +119,16 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
             loaded = trimesh.load(path, process=False)
     except BakeInputError:
         raise
+    except IndexError:  # what trimesh raises for a face naming a missing vertex
+        raise BakeInputError(
+            f"cannot read mesh {path}: a face refers to a vertex the file does not have "
+            "(the file is corrupt or truncated); re-export it"
+        ) from None
     except Exception as exc:  # trimesh raises many kinds on garbage input
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else "unreadable"
         raise BakeInputError(
             f"cannot read mesh {path}: the file is corrupt, truncated or not {ext[1:].upper()} "
-            f"({type(exc).__name__}: {msg[:160]}); re-export it"
+            f"({msg[:160]}); re-export it"
         ) from None
     return mesh_from_trimesh(loaded, source=path)
 
@@ -202,6 +217,10 @@ def build_mesh(
     positions, faces, normals, uvs, merged = merge_duplicates(positions, faces, normals, uvs)
     if merged:
         notes.append(f"merged {merged} duplicate vertices (same position, normal and UV)")
+    faces, duplicates = drop_duplicate_faces(faces)
+    if duplicates:
+        notes.append(f"dropped {duplicates} exact duplicate triangles (the same vertices and "
+                     "winding as an earlier one; Blender drops them on import too)")
     tri = positions[faces]
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area2 = np.linalg.norm(cross, axis=1)
@@ -258,6 +277,19 @@ def build_mesh(
         dropped_degenerate=dropped,
         source=source,
     )
+
+
+def drop_duplicate_faces(faces: np.ndarray) -> tuple[np.ndarray, int]:
+    """Faces (F, 3) int64 without exact repeats (the same vertices in the same
+    cyclic order, i.e. the same triangle with the same winding) of an earlier
+    face, first occurrences kept in file order; and how many were dropped.
+    A reversed copy is a back face of a double-sided model and is kept."""
+    start = np.argmin(faces, axis=1)
+    key = np.take_along_axis(faces, (start[:, None] + np.arange(3)) % 3, axis=1)
+    _, first = np.unique(key, axis=0, return_index=True)
+    if first.size == faces.shape[0]:
+        return faces, 0
+    return faces[np.sort(first)], int(faces.shape[0] - first.size)
 
 
 def merge_duplicates(positions, faces, normals=None, uvs=None):
