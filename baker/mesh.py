@@ -121,8 +121,8 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
         raise
     except IndexError:  # what trimesh raises for a face naming a missing vertex
         raise BakeInputError(
-            f"cannot read mesh {path}: a face refers to a vertex the file does not have "
-            "(the file is corrupt or truncated); re-export it"
+            f"cannot read mesh {path}: the file is corrupt, truncated or not "
+            f"{ext[1:].upper()} (a face refers to a vertex the file does not have); re-export it"
         ) from None
     except Exception as exc:  # trimesh raises many kinds on garbage input
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else "unreadable"
