@@ -101,6 +101,8 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     the default folder, ``cache=False`` never caches (the CLI caches by default).
     """
     params = resolve_params(params, kwargs)
+    if isinstance(mesh, str | os.PathLike):
+        check_mesh_path(mesh)  # the input first; and alike with a warm cache or without
     mesh_out = check_outputs(mesh, out, mesh_out, params)
     device = get_device(params.device)  # fail on a missing OpenCL before the slow stages
     build0 = device.build_seconds
@@ -111,7 +113,7 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     if keep_arrays is None:
         keep_arrays = params.width * params.height <= KEEP_ARRAYS_TEXELS
     header = {"version": __version__, "params": params.shading_key()}
-    writer = None
+    writer, unlit = None, UnlitCount(params)
     try:
         with clock("shade"):
             shader = Shader(device, uvmesh, params.width, params.height, params,
@@ -124,6 +126,7 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
             ids, ext = source.band(r0, rows)
             with clock("shade"):
                 color, aovs = shade_band(shader, ids, ext, r0, aov_names, arrays)
+                unlit.add(ids, color)
             with clock("write"):
                 writer.write_band(r0, color, aovs)
         source.commit()
@@ -139,6 +142,8 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
                   cache=lookup.status)
     if lookup.error:
         notes.append(lookup.error)
+    if unlit.note():
+        notes.append(unlit.note())
     return BakeResult(
         color=None if arrays is None else arrays.color,
         mask=None if arrays is None else arrays.color[..., 3].copy(),
@@ -183,8 +188,6 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     """Load and unwrap the mesh, or take both from the cache.
 
     Returns (uvmesh, source of the per-band texel ids, warnings, stages)."""
-    if isinstance(mesh, str | os.PathLike):
-        check_mesh_path(mesh)  # a bad input fails alike with a warm cache
     cached = lookup.lookup(mesh, clock.seconds)  # None: a miss, or no cache
     if cached is not None:
         stages = {"load": "cached", "unwrap": "cached"}
@@ -265,3 +268,30 @@ def shade_band(shader: Shader, ids: np.ndarray, ext: np.ndarray, r0: int,
         if "mask" in aovs:
             arrays.aovs["mask"][r0 : r0 + rows] = aovs["mask"]
     return color, aovs
+
+
+class UnlitCount:
+    """Counts covered texels that get no light at all, for one note when they
+    are most of the texture: the book's light sits at eye (0, 0, 4), and on
+    many real meshes most surfaces face away from it and come out black."""
+
+    def __init__(self, params: BakeParams):
+        # black means "no light" only when neither colour is black itself
+        self.active = params.lighting != "none" and min(
+            max(params.brick_color), max(params.mortar_color)) > 0
+        self.covered = self.dark = 0
+        self.light = tuple(params.light_position)
+
+    def add(self, ids: np.ndarray, color: np.ndarray) -> None:
+        """ids (rows, W) int32 triangle id + 1; color (rows, W, 4) float32."""
+        if self.active:
+            covered = ids > 0
+            self.covered += int(covered.sum())
+            self.dark += int((covered & (color[..., :3].max(axis=-1) <= 0)).sum())
+
+    def note(self) -> str | None:
+        if not self.covered or self.dark * 2 <= self.covered:
+            return None
+        return (f"{100 * self.dark / self.covered:.0f} % of the covered texels get no light "
+                f"(they face away from the light at eye {self.light}): use --lighting none "
+                "for albedo, or move the light with --light-position")

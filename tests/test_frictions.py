@@ -57,3 +57,19 @@ def test_a_txt_mesh_is_refused_with_a_warm_cache_too(tmp_path, capsys):
     assert main([str(txt), "--out", str(tmp_path / "b.png"), *args]) == 2
     assert "unsupported mesh format '.txt'" in capsys.readouterr().err
     assert not (tmp_path / "b.png").exists()
+
+
+def test_a_mostly_unlit_bake_says_so_once(tmp_path, capsys):
+    plane = os.path.join(MESHES, "plane.obj")
+    assert main([plane, "--out", str(tmp_path / "lit.png"), "--resolution", "32"]) == 0
+    assert "no light" not in capsys.readouterr().err
+    # turned 180 degrees about y: the plane faces away from the light
+    away = "-1,0,0,0,0,1,0,0,0,0,-1,-5,0,0,0,1"
+    assert main([plane, "--out", str(tmp_path / "dark.png"), "--resolution", "32",
+                 f"--modelview={away}"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("get no light") == 1
+    assert "--lighting none" in err and "--light-position" in err
+    assert main([plane, "--out", str(tmp_path / "albedo.png"), "--resolution", "32",
+                 f"--modelview={away}", "--lighting", "none"]) == 0
+    assert "no light" not in capsys.readouterr().err
