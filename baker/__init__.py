@@ -6,11 +6,10 @@ into UV-atlas textures with OpenCL.
     >>> result.color.shape          # (H, W, 4) float32, display RGB + coverage
 """
 
-__version__ = "0.1.0"
-
-from .bake import BakeResult, bake  # noqa: E402
-from .errors import BakeInputError, BakeInternalError  # noqa: E402
-from .params import BakeParams, make_params  # noqa: E402
+from .bake import BakeResult, bake
+from .errors import BakeInputError, BakeInternalError
+from .params import BakeParams, make_params
+from .version import __version__
 
 __all__ = ["bake", "BakeResult", "BakeParams", "make_params", "BakeInputError",
            "BakeInternalError", "__version__"]

@@ -9,24 +9,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import __version__
 from .cache import GeometryLookup, open_cache
+from .colour import encode_display
+from .device import get_device
 from .errors import BakeInputError
+from .files import Transaction
 from .gutter import gutter_ids
 from .mesh import MeshData, load_mesh, mesh_from_trimesh
-from .output import (
-    MESH_EXTS,
-    TEXTURE_EXTS,
-    TextureSink,
-    Transaction,
-    check_not_input,
-    check_writable,
-    encode_display,
-    write_glb,
-    write_obj,
-)
+from .mesh_writers import check_mesh_out, default_mesh_out, write_glb, write_obj
 from .params import SCALAR_OUTPUTS, BakeParams, make_params
+from .raster import Rasterizer
+from .shade import Shader
+from .textures import TextureSink, check_texture_out
 from .unwrap import UVMesh, choose_uvs
+from .version import __version__
 
 STAGES = ("load", "unwrap", "raster", "shade", "gutter", "write")
 # Images are processed in bands of at most this many texels (~60 bytes each
@@ -34,7 +30,6 @@ STAGES = ("load", "unwrap", "raster", "shade", "gutter", "write")
 # image in memory for the Python API by default.
 BAND_TEXELS = 1 << 23
 KEEP_ARRAYS_TEXELS = 4096 * 4096
-TX_MAX_TEXELS = 8192 * 8192
 
 
 @dataclass
@@ -83,10 +78,6 @@ class BakeResult:
         }
 
 
-def default_mesh_out(out: str) -> str:
-    return os.path.splitext(out)[0] + ".obj"
-
-
 def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
          params: BakeParams | None = None, progress=None, keep_arrays: bool | None = None,
          band_texels: int = BAND_TEXELS, cache: bool | None = None,
@@ -114,27 +105,22 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     timings["cache"] = 0.0
     stages = {}
     notes: list[str] = []
+    mesh_fmt = None
     if out is not None:
-        check_writable(out, TEXTURE_EXTS, "texture")
-        if out.lower().endswith(".tx") and params.width * params.height > TX_MAX_TEXELS:
-            raise BakeInputError(
-                f".tx output is built in memory: at most {TX_MAX_TEXELS} texels; "
-                "bake an .exr and convert it with maketx"
-            )
+        check_texture_out(out, params.width, params.height)
         if mesh_out is None:
             mesh_out = default_mesh_out(out)
         if mesh_out:
-            check_writable(mesh_out, MESH_EXTS, "mesh")
-            check_not_input(mesh_out, mesh)
+            mesh_fmt = check_mesh_out(mesh_out, mesh)
     # the device is needed anyway: fail on a missing OpenCL before the slow stages
-    from .device import get_device
-
     device = get_device(params.device)
     build0 = device.build_seconds
 
     w, h = params.width, params.height
     geo_cache = GeometryLookup(open_cache(cache, cache_dir), params)
-    cached = geo_cache.lookup(mesh, timings)  # None: a miss, or no cache
+    t0 = time.perf_counter()
+    cached = geo_cache.lookup(mesh)  # None: a miss, or no cache
+    timings["cache"] += time.perf_counter() - t0
     n_notes = len(notes)
     if cached is not None:
         uvmesh = cached.uvmesh
@@ -157,9 +143,6 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
         timings["unwrap"] = time.perf_counter() - t0
         stages["unwrap"] = "ran" if uvmesh.source == "xatlas" else "kept file UVs"
 
-    from .raster import Rasterizer
-    from .shade import Shader
-
     rasterizer = None
     if cached is None:
         t0 = time.perf_counter()
@@ -179,7 +162,7 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
         full.update({k: np.zeros((h, w) if k in SCALAR_OUTPUTS else (h, w, 3), np.float32)
                      for k in aov_names})
     glb_rgb = None
-    if out is not None and mesh_out and mesh_out.lower().endswith(".glb") and not keep_arrays:
+    if mesh_fmt is not None and mesh_fmt.embeds_texture and not keep_arrays:
         glb_rgb = np.zeros((h, w, 3), np.uint8)  # the GLB embeds an 8-bit copy
 
     header = {"version": __version__, "params": params.shading_key()}
@@ -189,7 +172,7 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     try:
         if cached is None:
             geo_store = geo_cache.writer(uvmesh, notes[n_notes:])
-        if out is not None and mesh_out and not mesh_out.lower().endswith(".glb"):
+        if mesh_fmt is not None and not mesh_fmt.embeds_texture:
             # the OBJ is formatted (Python) while the bands shade and encode
             mesh_job = pool.submit(write_obj, mesh_txn, mesh_out, uvmesh, out)
         if out is not None:
@@ -221,7 +204,9 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
                 ids, ext = ids_halo[core], ext_halo[core]
                 timings["gutter"] += time.perf_counter() - t0
                 if geo_store is not None:
-                    geo_store.write_band(r0, ext, timings)
+                    t0 = time.perf_counter()
+                    geo_store.write_band(r0, ext)
+                    timings["cache"] += time.perf_counter() - t0
             t0 = time.perf_counter()
             # a bake that keeps its arrays shades straight into their rows
             dest = None if full is None else {
@@ -250,22 +235,23 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
             timings["write"] += time.perf_counter() - t0
 
         if geo_store is not None:
-            geo_store.commit(timings)
+            t0 = time.perf_counter()
+            geo_store.commit()
+            timings["cache"] += time.perf_counter() - t0
             geo_store = None
         t0 = time.perf_counter()
         outputs = []
         if sink is not None:
             outputs += sink.close()
             sink = None
-            if mesh_out:
-                if mesh_out.lower().endswith(".glb"):
+            if mesh_fmt is not None:
+                if mesh_fmt.embeds_texture:
                     rgb = glb_rgb if glb_rgb is not None else encode_display(
                         full["color"][..., :3], 8)
                     outputs += write_glb(txn, mesh_out, uvmesh, rgb)
                 else:
                     outputs += mesh_job.result()
-                    txn.staged += mesh_txn.staged
-                    mesh_txn.staged = []
+                    txn.adopt(mesh_txn)
             txn.commit()
             stages["write"] = "ran"
         else:

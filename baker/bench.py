@@ -30,6 +30,7 @@ import time
 import numpy as np
 
 from .errors import BakeInputError
+from .files import atomic_write
 from .mesh import MeshData
 
 METHODS_QUICK = ("none", "smooth", "analytic", "ssaa:2", "ssaa:4", "adaptive:2", "adaptive:4")
@@ -258,20 +259,19 @@ def write_outputs(rows: list[dict], out: str) -> list[str]:
                             for metric in METRICS},
         "units": {"seconds": "median wall seconds", "error": "8-bit code values (x255)"},
     }
-    tmp = paths[0] + ".tmp"
-    with open(tmp, "w", encoding="utf-8") as fh:
-        json.dump(doc, fh, indent=1)
-    os.replace(tmp, paths[0])
-    tmp = paths[1] + ".tmp"
-    with open(tmp, "w", encoding="utf-8", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
-        w.writeheader()
-        for r in rows:
-            flat = {k: r[k] for k in CSV_FIELDS if k in r}
-            flat.update({f"seconds_{s}": r["seconds"][s] for s in STAGES})
-            flat.update({f"error_{k}": v for k, v in r["error"].items()})
-            w.writerow(flat)
-    os.replace(tmp, paths[1])
+    atomic_write(paths[0], json.dumps(doc, indent=1))
+
+    def write_csv(tmp: str) -> None:
+        with open(tmp, "w", encoding="utf-8", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
+            w.writeheader()
+            for r in rows:
+                flat = {k: r[k] for k in CSV_FIELDS if k in r}
+                flat.update({f"seconds_{s}": r["seconds"][s] for s in STAGES})
+                flat.update({f"error_{k}": v for k, v in r["error"].items()})
+                w.writerow(flat)
+
+    atomic_write(paths[1], write_csv)
     plot(rows, paths[2])
     return paths
 

@@ -1,12 +1,26 @@
-"""Command line: a thin layer over baker.bake(); main(argv) -> exit code."""
+"""Command line: a thin layer over baker.bake(), baker.batch and baker.bench;
+main(argv) -> exit code.
+
+Subcommands: ``bake [bake] MESH ...`` (the default: any first argument that
+is not another subcommand is the mesh), ``bake batch MANIFEST ...`` and
+``bake bench ...`` (which parses its own arguments).
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
+from . import bench
+from .bake import bake
+from .batch import run_batch
 from .errors import BakeInputError
+
+# first arguments that name a subcommand; anything else is `bake MESH ...`
+# (so a mesh file named "bake" still bakes, as it always has)
+COMMANDS = ("batch", "bench")
 
 EXAMPLES = """\
 examples:
@@ -21,16 +35,25 @@ exit status: 0 success, 2 bad input or arguments (one line on stderr), 1 interna
 """
 
 
+DESCRIPTION = ("Bake the lit brick shader (OpenGL Shading Language, ch. 6) into a "
+               "texture over a mesh's UV atlas, with OpenCL.")
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, exit 2 (argparse prints usage + error)
         raise BakeInputError(f"{message} (see bake --help)")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(
+    """The whole command line: subcommands bake, batch and bench."""
+    top = _Parser(prog="bake", description=DESCRIPTION, epilog=EXAMPLES,
+                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = top.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = sub.add_parser(
+        "bake",
         prog="bake",
-        description="Bake the lit brick shader (OpenGL Shading Language, ch. 6) into a "
-        "texture over a mesh's UV atlas, with OpenCL.",
+        help="bake one mesh (the default subcommand)",
+        description=DESCRIPTION,
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -89,7 +112,25 @@ def build_parser() -> argparse.ArgumentParser:
     add_cache_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress or warnings")
-    return p
+    add_batch_parser(sub)
+    # bench parses its own arguments: everything after "bench" goes to it
+    sub.add_parser("bench", add_help=False, help="time against error, per AA method")
+    return top
+
+
+def add_batch_parser(sub) -> None:
+    """`bake batch MANIFEST.toml ...`."""
+    p = sub.add_parser("batch", prog="bake batch", help="bake every job of a TOML manifest",
+                       description="Bake every [[job]] of a TOML manifest; "
+                       "skip jobs whose outputs are up to date.")
+    p.add_argument("manifest", help="MANIFEST.toml")
+    p.add_argument("--jobs", default="1", help="local worker processes (default 1)")
+    p.add_argument("--scheduler", help="Dask scheduler ADDRESS (tcp://host:8786): run the "
+                   "jobs on that cluster instead of local workers")
+    p.add_argument("--force", action="store_true", help="re-bake up-to-date jobs too")
+    add_cache_arguments(p)
+    p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or messages")
 
 
 def add_cache_arguments(p: argparse.ArgumentParser) -> None:
@@ -104,10 +145,19 @@ def add_cache_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def run_bake(argv: list[str]) -> int:
-    args = build_parser().parse_args(argv)
-    from .bake import bake
+def parse_args(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
+    """(arguments, the rest): the rest is bench's to parse, empty otherwise."""
+    if not argv or argv[0] not in COMMANDS:
+        argv = ["bake", *argv]
+    parser = build_parser()
+    args, rest = parser.parse_known_args(argv)
+    if rest and args.command != "bench":
+        parser.error(f"unrecognized arguments: {' '.join(rest)}")
+    return args, rest
 
+
+def run_bake(args: argparse.Namespace) -> int:
+    """`bake MESH ...`: exit 0 on success."""
     params = {
         k: getattr(args, k)
         for k in (
@@ -164,18 +214,44 @@ def run_bake(argv: list[str]) -> int:
     return 0
 
 
+def run_batch_command(args: argparse.Namespace) -> int:
+    """`bake batch ...`: exit 0 if every job baked or was skipped, 1 if any
+    failed, 2 for a bad manifest or arguments."""
+    try:
+        jobs = int(args.jobs)
+    except ValueError:
+        raise BakeInputError(f"--jobs must be a whole number, got {args.jobs!r}") from None
+    if jobs < 1:
+        raise BakeInputError(f"--jobs must be at least 1, got {jobs}")
+    progress = not args.quiet and not args.json and sys.stderr.isatty()
+    report = run_batch(args.manifest, jobs=jobs, scheduler=args.scheduler, force=args.force,
+                       cache=not args.no_cache, cache_dir=args.cache_dir, progress=progress)
+    if args.json:
+        print(json.dumps(report))
+    elif not args.quiet:
+        if not progress:
+            for r in report["jobs"]:
+                if r["status"] == "failed":
+                    print(f"bake batch: failed {r['out']}: {r['error']}", file=sys.stderr)
+        print(f"bake batch: {report['baked']} baked, {report['skipped']} skipped, "
+              f"{report['failed']} failed in {report['seconds']:.2f} s", file=sys.stderr)
+    return 1 if report["failed"] else 0
+
+
+def run(argv: list[str]) -> int:
+    """Parse and run one command; raises what main() maps to exit codes."""
+    args, rest = parse_args(argv)
+    if args.command == "bench":
+        return bench.main(rest)
+    if args.command == "batch":
+        return run_batch_command(args)
+    return run_bake(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        if argv and argv[0] == "batch":
-            from .batch import main as batch_main
-
-            return batch_main(argv[1:])
-        if argv and argv[0] == "bench":
-            from .bench import main as bench_main
-
-            return bench_main(argv[1:])
-        return run_bake(argv)
+        return run(argv)
     except BakeInputError as exc:
         print(f"bake: error: {exc}", file=sys.stderr)
         return 2
@@ -183,8 +259,6 @@ def main(argv: list[str] | None = None) -> int:
         print("bake: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # `bake ... --json | head`: the reader left; not our error
-        import os
-
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so the exit-time flush stays quiet
         return 141
@@ -197,8 +271,6 @@ def main(argv: list[str] | None = None) -> int:
             " (please report it; set BAKER_DEBUG=1 for a traceback)",
             file=sys.stderr,
         )
-        import os
-
         if os.environ.get("BAKER_DEBUG"):
             raise
         return 1

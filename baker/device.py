@@ -21,24 +21,14 @@ import contextlib
 import os
 import threading
 import time
-from importlib import resources
 
 from .errors import BakeInputError
+from .paths import default_cache_dir, kernel_dir
 
 _NO_OPENCL_HELP = (
     "no OpenCL platform found: install one with `pip install 'pyopencl[pocl]'` "
     "(a CPU driver), or your GPU vendor's OpenCL driver"
 )
-
-
-def kernel_dir() -> str:
-    """Folder holding the .cl sources and baker.h: package data when installed,
-    else the checkout's kernels/ (running from a source tree)."""
-    try:
-        return str(resources.files("baker.kernels"))
-    except ModuleNotFoundError:
-        here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-        return os.path.join(here, "kernels")
 
 
 def kernel_source(name: str) -> str:
@@ -92,8 +82,6 @@ def build_lock():
     """Hold the inter-process program-build lock; yields the folder for
     pyopencl's binary cache (None: pyopencl's default, when the cache folder
     cannot be written or the platform has no fcntl)."""
-    from .cache import default_cache_dir
-
     root = default_cache_dir()
     try:
         import fcntl

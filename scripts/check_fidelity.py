@@ -20,7 +20,7 @@ os.environ.setdefault("BAKER_NO_CACHE", "1")
 from test_bake import independent_render, read_image  # noqa: E402
 
 from baker.cli import main  # noqa: E402
-from baker.output import linear_to_srgb  # noqa: E402
+from baker.colour import linear_to_srgb  # noqa: E402
 
 
 def run(res: int, tmp: str) -> None:

@@ -20,7 +20,7 @@ from conftest import MESHES, assert_images_close
 from test_shade import edge_distance
 
 from baker.cli import main
-from baker.output import linear_to_srgb
+from baker.colour import linear_to_srgb
 from baker.params import make_params
 from baker.reference import barycentrics, raster_reference, shade_reference
 from baker.unwrap import UVMesh

@@ -303,10 +303,11 @@ def test_sweep_removes_only_dead_writers_temporaries(scene):
     dead.wait()
     names = {f".a.tmp-{dead.pid}-0a1b2c3d.png": False,          # killed texture writer
              f".a.tmp-{os.getpid()}-0a1b2c3d.png": True,        # a live writer's
-             f".a.png.bake-key.json.tmp-{dead.pid}-00ff00ff": False,
+             f"..a.png.bake-key.tmp-{dead.pid}-00ff00ff.json": False,  # its sidecar
+             f".a_mask.tmp-{dead.pid}-0a1b2c3d.png": False,     # an extra output
              f".a.tmp-{dead.pid}-0a1b2c3d.mtl": False,
              f".other.tmp-{dead.pid}-0a1b2c3d.png": True}        # not this job's
     for name in names:
         (root / "out" / name).write_text("partial")
-    assert sweep_stale_temps(job) == 3
+    assert sweep_stale_temps(job) == 4
     assert {n: (root / "out" / n).exists() for n in names} == names

@@ -269,7 +269,7 @@ def test_fast_warm_path_helpers_match_the_plain_ones():
     import io
 
     from baker.gutter import push_pull
-    from baker.output import _ROWS_PER_CALL, _rows
+    from baker.mesh_writers import _ROWS_PER_CALL, _rows
 
     rng = np.random.default_rng(5)
     for fmt, arr in (("v %.17g %.17g %.17g", rng.normal(size=(50, 3)) * 1e5),
@@ -343,7 +343,9 @@ def test_exr_blocks_on_the_encoder_thread_match_one_write(tmp_path, half):
     band that is not a whole number of blocks and for values beyond half's range."""
     import OpenImageIO as oiio
 
-    from baker.output import EXR_BLOCK_ROWS, Transaction, srgb_to_linear, write_texture
+    from baker.colour import srgb_to_linear
+    from baker.files import Transaction
+    from baker.textures import EXR_BLOCK_ROWS, write_texture
 
     h, w = 2 * EXR_BLOCK_ROWS + 37, 19
     rng = np.random.default_rng(3)

@@ -18,7 +18,7 @@ from test_shade import edge_distance, wavy_grid
 from baker import bake
 from baker.gutter import gutter_ids
 from baker.mesh import build_mesh, load_mesh
-from baker.output import obj_text
+from baker.mesh_writers import obj_text
 from baker.params import make_params
 from baker.raster import rasterize
 from baker.reference import (
@@ -373,7 +373,8 @@ def test_negative_coordinates_fract_clamps_like_opencl(device):
 
 def test_non_finite_values_are_never_written(tmp_path):
     from baker.errors import BakeInternalError
-    from baker.output import Transaction, write_texture
+    from baker.files import Transaction
+    from baker.textures import write_texture
 
     color = np.zeros((4, 4, 4), np.float32)
     color[1, 2, 0] = np.nan

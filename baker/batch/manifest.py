@@ -1,0 +1,127 @@
+"""The batch manifest (TOML): its keys, its jobs, its structural checks.
+
+See the package docstring for the format.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..errors import BakeInputError
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python < 3.11
+    import tomli as tomllib  # type: ignore[no-redef]
+
+# manifest keys (CLI long names, "_" for "-") -> make_params keywords
+PARAM_KEYS = {
+    "resolution", "margin", "lighting", "aa", "brick_color", "mortar_color", "brick_size",
+    "brick_pct", "light_position", "modelview", "specular", "shininess", "uv", "outputs",
+    "precision", "device", "float", "png16", "alpha", "raw", "unwrap_timeout",
+}
+ALIASES = {"16bit": "png16"}
+JOB_ONLY = {"mesh", "out"}
+PATH_KEYS = {"mesh_out", "no_mesh_out"}
+
+
+@dataclass
+class Job:
+    """One bake of a manifest: absolute paths and loose parameter values."""
+
+    index: int
+    mesh: str
+    out: str
+    mesh_out: str | None  # None: <out stem>.obj; "": no mesh
+    options: dict[str, Any] = field(default_factory=dict)
+    cache: bool = True
+    cache_dir: str | None = None
+
+
+def _norm_key(key: str) -> str:
+    key = key.replace("-", "_")
+    return ALIASES.get(key, key)
+
+
+def _check_keys(table: dict, where: str, allowed: set[str]) -> dict:
+    out = {}
+    for k, v in table.items():
+        nk = _norm_key(k)
+        if nk not in allowed:
+            raise BakeInputError(
+                f"{where}: unknown option {k!r}; use bake options with _ for - "
+                f"({', '.join(sorted(PARAM_KEYS | PATH_KEYS))})"
+            )
+        out[nk] = v
+    return out
+
+
+def load_manifest(path: str, cache_dir: str | None = None, cache: bool = True) -> list[Job]:
+    """Parse MANIFEST.toml into jobs; structural errors raise BakeInputError
+    (exit 2, nothing baked).  Parameter values are checked per job, later,
+    so one bad value fails its job alone."""
+    if not os.path.isfile(path):
+        raise BakeInputError(f"manifest not found: {path}")
+    try:
+        with open(path, "rb") as fh:
+            doc = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise BakeInputError(f"{path} is not valid TOML: {exc}") from None
+    except OSError as exc:
+        raise BakeInputError(f"cannot read manifest {path}: {exc.strerror}") from None
+    base = os.path.dirname(os.path.abspath(path))
+
+    def rel(p: str) -> str:
+        return os.path.normpath(os.path.join(base, os.path.expanduser(p)))
+
+    unknown = set(doc) - {"defaults", "job", "cache_dir"}
+    if unknown:
+        raise BakeInputError(
+            f"{path}: unknown top-level key(s) {', '.join(sorted(unknown))}; "
+            "use [defaults], [[job]] and cache_dir"
+        )
+    defaults = doc.get("defaults", {})
+    if not isinstance(defaults, dict):
+        raise BakeInputError(f"{path}: [defaults] must be a table")
+    defaults = _check_keys(defaults, f"{path} [defaults]", PARAM_KEYS | PATH_KEYS)
+    if "mesh_out" in defaults:
+        raise BakeInputError(f"{path} [defaults]: mesh_out is per job (or use no_mesh_out)")
+    if cache_dir is None and "cache_dir" in doc:
+        cache_dir = rel(str(doc["cache_dir"]))
+    entries = doc.get("job", [])
+    if not isinstance(entries, list) or not entries:
+        raise BakeInputError(f"{path}: no [[job]] entries (each needs mesh and out)")
+    jobs: list[Job] = []
+    seen: dict[str, int] = {}
+    for i, entry in enumerate(entries):
+        job = _job(i, entry, f"{path} job {i + 1}", defaults, rel, seen)
+        job.cache, job.cache_dir = cache, cache_dir
+        jobs.append(job)
+    return jobs
+
+
+def _job(i: int, entry: object, where: str, defaults: dict, rel: Callable[[str], str],
+         seen: dict[str, int]) -> Job:
+    """One [[job]] table as a Job; `seen` maps each output taken so far to its job."""
+    if not isinstance(entry, dict):
+        raise BakeInputError(f"{where}: must be a table")
+    entry = _check_keys(entry, where, PARAM_KEYS | PATH_KEYS | JOB_ONLY)
+    for k in ("mesh", "out"):
+        if not isinstance(entry.get(k), str) or not entry[k]:
+            raise BakeInputError(f"{where}: needs {k} = \"PATH\"")
+    out = rel(entry.pop("out"))
+    if out in seen:
+        raise BakeInputError(f"{where}: out {out} is also job {seen[out]}'s output")
+    seen[out] = i + 1
+    mesh = rel(entry.pop("mesh"))
+    opts = {**defaults, **entry}
+    no_mesh = bool(opts.pop("no_mesh_out", False))
+    mesh_out = opts.pop("mesh_out", None)
+    if no_mesh:
+        mesh_out = ""
+    elif mesh_out:
+        mesh_out = rel(str(mesh_out))
+    return Job(i, mesh, out, mesh_out, opts)

@@ -1,0 +1,193 @@
+"""Files written atomically, and the one place that knows temporary names.
+
+Every file the tool writes (textures, UV meshes, cache entries, batch
+sidecars, bench reports) is written under a temporary name in its final
+folder and renamed into place with ``os.replace``, so a failed or killed
+run leaves earlier files untouched and nothing half written.  A temporary
+name is ``.<stem>.tmp-<pid>-<hex><ext>``: hidden, beside its final file,
+keeping the extension (OpenImageIO and NumPy choose a format by it) and the
+writer's process id, by which :func:`sweep_dead_temps` tells what a killed
+run left from what a live one is still writing.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+import secrets
+import tempfile
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import TypeVar
+
+from .errors import BakeInputError
+
+TEMP_MARK = ".tmp-"
+F = TypeVar("F")
+
+
+def temp_path(final: str | os.PathLike) -> str:
+    """A fresh temporary name for `final`, in its folder (see the module docstring)."""
+    folder, name = os.path.split(os.path.abspath(os.fspath(final)))
+    stem, ext = os.path.splitext(name)
+    return os.path.join(folder, f".{stem}{TEMP_MARK}{os.getpid()}-{secrets.token_hex(4)}{ext}")
+
+
+@dataclass
+class Transaction:
+    """Stage files under temporary names; ``commit`` renames them into place
+    in the order they were staged, ``abort`` deletes them.
+
+    As a context manager it commits on success and aborts on any exception."""
+
+    staged: list[tuple[str, str]] = field(default_factory=list)
+
+    def stage(self, final: str) -> str:
+        """The temporary path to write `final` to."""
+        tmp = temp_path(final)
+        self.staged.append((tmp, final))
+        return tmp
+
+    def adopt(self, other: Transaction) -> None:
+        """Take over another transaction's staged files (committed after ours)."""
+        self.staged += other.staged
+        other.staged = []
+
+    def commit(self) -> list[str]:
+        done = []
+        for tmp, final in self.staged:
+            os.replace(tmp, final)
+            done.append(final)
+        self.staged = []
+        return done
+
+    def abort(self) -> None:
+        for tmp, _ in self.staged:
+            try:
+                os.unlink(tmp)
+            except OSError:  # never written, or already renamed into place
+                pass
+        self.staged = []
+
+    def __enter__(self) -> Transaction:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.commit()
+        else:
+            self.abort()
+
+
+def atomic_write(path: str | os.PathLike, data: bytes | str | Callable[[str], object]) -> str:
+    """Write `path` atomically: bytes, text (UTF-8), or a callable that writes
+    the file at the temporary path it is given.  Returns `path`."""
+    final = os.fspath(path)
+    with Transaction() as txn:
+        tmp = txn.stage(final)
+        if callable(data):
+            data(tmp)
+        else:
+            mode, enc = ("wb", None) if isinstance(data, bytes) else ("w", "utf-8")
+            with open(tmp, mode, encoding=enc) as fh:
+                fh.write(data)
+    return final
+
+
+def _pid_alive(pid: int) -> bool:
+    """Whether process `pid` may still write: it exists and is not a zombie
+    (a killed process whose parent, also killed, has not been reaped yet)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            stat = fh.read()
+    except OSError:
+        return True  # no procfs: assume it runs
+    end = stat.rfind(b")")  # "pid (comm) state ...": comm may hold spaces
+    return stat[end + 2 : end + 3] != b"Z"
+
+
+def _writer_pid(path: str) -> int | None:
+    try:
+        return int(path.rsplit(TEMP_MARK, 1)[-1].split("-", 1)[0])
+    except ValueError:
+        return None
+
+
+def sweep_dead_temps(folder: str | os.PathLike, stem_glob: str = "*") -> int:
+    """Delete the temporary files in `folder` whose final file's stem matches
+    the glob `stem_glob` (default: all) and whose writer, a process on this
+    machine, is gone: what a killed run left.  Returns how many were removed."""
+    removed = 0
+    pattern = os.path.join(os.fspath(folder), f".{stem_glob}{TEMP_MARK}*")
+    for path in glob.glob(pattern):
+        pid = _writer_pid(path)
+        if pid is None or pid == os.getpid() or _pid_alive(pid):
+            continue
+        try:
+            os.unlink(path)
+            removed += 1
+        except OSError:
+            pass
+    return removed
+
+
+def sweep_temps_of(finals: Iterable[str]) -> int:
+    """:func:`sweep_dead_temps` for the temporaries of the files `finals` and of
+    their siblings (``<stem>_<name>.<ext>``, the extra outputs)."""
+    return sum(sweep_dead_temps(os.path.dirname(os.path.abspath(f)),
+                                glob.escape(os.path.splitext(os.path.basename(f))[0]) + "*")
+               for f in finals)
+
+
+def format_for(path: str, formats: Mapping[str, F], what: str) -> F:
+    """The entry of `formats` (by lower-case extension) for `path`, or a
+    BakeInputError naming the extensions that can be written."""
+    ext = os.path.splitext(path)[1].lower()
+    if ext not in formats:
+        raise BakeInputError(
+            f"cannot write {what} {path!r}: unknown extension {ext or '(none)'!r}; "
+            f"use {', '.join(formats)}"
+        )
+    return formats[ext]
+
+
+def check_writable(path: str) -> None:
+    """Fail early (before any work) if `path` cannot be written."""
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        if os.path.exists(folder):
+            raise BakeInputError(f"output folder {folder} is a file, not a folder")
+        raise BakeInputError(f"output folder does not exist: {folder} (create it first)")
+    if os.path.isdir(path):
+        raise BakeInputError(f"output path is a directory: {path}")
+    # os.access() answers "yes" for root even on a read-only mount: try it
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".baker-probe-", dir=folder)
+    except OSError as exc:
+        raise BakeInputError(
+            f"output folder is not writable: {folder} ({exc.strerror or exc}); "
+            "choose another --out folder"
+        ) from None
+    os.close(fd)
+    os.unlink(probe)
+    if os.path.exists(path) and not os.path.isfile(path):
+        raise BakeInputError(f"output path exists and is not a regular file: {path}")
+
+
+def check_not_input(path: str, source: object) -> None:
+    """Refuse to write over the mesh being baked (e.g. ``bake wall.obj --out
+    wall.png`` would write its UV mesh to wall.obj)."""
+    if not isinstance(source, str | os.PathLike) or not os.path.exists(path):
+        return
+    if os.path.exists(source) and os.path.samefile(path, source):
+        raise BakeInputError(
+            f"the UV mesh would overwrite the input mesh {os.fspath(source)}: "
+            "pass --mesh-out OTHER.obj or --no-mesh-out"
+        )
+

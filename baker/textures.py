@@ -1,0 +1,371 @@
+"""Texture files with OpenImageIO: what each extension implies, and the
+band-by-band writer with its encoder thread.
+
+Colour conventions (SPEC §3, baker/colour.py): PNG and TIFF store display
+values as sRGB-encoded integers; EXR (and .tx) store scene-linear values
+(sRGB decoded) unless ``raw`` is set, with the colour space in the header.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from .colour import encode_display, srgb_to_linear
+from .errors import BakeInputError, BakeInternalError
+from .files import Transaction, check_writable, format_for
+from .params import SCALAR_OUTPUTS
+
+# rows per block handed to the EXR encoder thread (zip compresses 16 at a time)
+EXR_BLOCK_ROWS = 128
+# a .tx is gathered whole in memory (float32 RGBA + outputs) for make_texture
+TX_MAX_TEXELS = 8192 * 8192
+
+
+@dataclass(frozen=True)
+class TextureFormat:
+    """What writing a texture with a given extension means.
+
+    layered: one float file holding RGBA and every extra output as channels
+    (``light.Y``, ``normal.X`` ...), scene-linear unless raw; else an integer
+    file of display code values, one sibling file per extra output.
+    mipmapped: a tiled MIP-mapped texture that OpenImageIO's make_texture
+    builds from the whole image in memory (so at most TX_MAX_TEXELS).
+    compressions: the "compression" attribute for (float, half) pixels.
+    writer_ext: the extension whose OpenImageIO writer is needed."""
+
+    ext: str
+    description: str
+    layered: bool
+    mipmapped: bool = False
+    compressions: tuple[str | None, str | None] = (None, None)
+    writer_ext: str = ""
+
+    def compression(self, half: bool) -> str | None:
+        return self.compressions[1 if half else 0]
+
+
+TEXTURE_FORMATS = {
+    ".exr": TextureFormat(".exr", "OpenEXR scanlines, half or float, zip-compressed",
+                          layered=True, compressions=("zips", "zip"), writer_ext=".exr"),
+    ".png": TextureFormat(".png", "PNG, 8 or 16-bit sRGB code values", layered=False,
+                          writer_ext=".png"),
+    ".tif": TextureFormat(".tif", "TIFF, 8 or 16-bit sRGB code values, zip-compressed",
+                          layered=False, compressions=("zip", "zip"), writer_ext=".tif"),
+    ".tiff": TextureFormat(".tiff", "TIFF, 8 or 16-bit sRGB code values, zip-compressed",
+                           layered=False, compressions=("zip", "zip"), writer_ext=".tiff"),
+    ".tx": TextureFormat(".tx", "tiled MIP-mapped float TIFF (maketx), built in memory",
+                         layered=True, mipmapped=True, writer_ext=".tif"),
+}
+TEXTURE_EXTS = tuple(TEXTURE_FORMATS)
+
+
+def texture_format(path: str) -> TextureFormat:
+    """The TextureFormat of `path`'s extension (BakeInputError if unknown)."""
+    return format_for(path, TEXTURE_FORMATS, "texture")
+
+
+def check_texture_out(path: str, width: int, height: int) -> TextureFormat:
+    """Fail early (before any work) if the texture `path` cannot be written
+    at width x height; returns its format."""
+    fmt = texture_format(path)
+    check_writable(path)
+    if not _oiio_can_write(fmt.writer_ext):
+        raise BakeInputError(
+            f"this OpenImageIO build cannot write {fmt.ext} files ({path}); use .exr or .png"
+        )
+    if fmt.mipmapped and width * height > TX_MAX_TEXELS:
+        raise BakeInputError(
+            f"{fmt.ext} output is built in memory: at most {TX_MAX_TEXELS} texels; "
+            "bake an .exr and convert it with maketx"
+        )
+    return fmt
+
+
+def _oiio_can_write(ext: str) -> bool:
+    """Whether OpenImageIO has a writer for files named ``*<ext>``."""
+    import OpenImageIO as oiio
+
+    out = oiio.ImageOutput.create("probe" + ext)
+    if out is None:
+        oiio.geterror()  # clear the pending error message
+        return False
+    return True
+
+
+def sibling(path: str, suffix: str, ext: str | None = None) -> str:
+    """``<stem>_<suffix><ext>`` beside `path` (ext: path's own by default)."""
+    stem, e = os.path.splitext(path)
+    return f"{stem}_{suffix}{ext or e}"
+
+
+def _assert_finite(name: str, arr: np.ndarray) -> None:
+    if not np.all(np.isfinite(arr)):
+        raise BakeInternalError(f"refusing to write non-finite values in {name}")
+
+
+class _ImageFile:
+    """One OpenImageIO output written band by band (scanlines, top first),
+    or, for a tiled mip-mapped .tx, gathered and handed to make_texture."""
+
+    def __init__(self, path: str, width: int, height: int, channels: list[str], fmt: str,
+                 attrs: dict, mipmapped: bool = False):
+        import OpenImageIO as oiio
+
+        self.oiio = oiio
+        self.path, self.tx, self.fmt = path, mipmapped, fmt
+        typedesc = {"half": oiio.HALF, "float": oiio.FLOAT, "uint8": oiio.UINT8,
+                    "uint16": oiio.UINT16}[fmt]
+        spec = oiio.ImageSpec(width, height, len(channels), typedesc)
+        spec.channelnames = tuple(channels)
+        if "A" in channels:
+            spec.alpha_channel = channels.index("A")
+        for k, v in attrs.items():
+            spec.attribute(k, v)
+        self.spec = spec
+        self.rows_written = 0
+        self.pool = None
+        self.pending: list = []
+        if mipmapped:
+            self.full = np.zeros((height, width, len(channels)), np.float32)
+            return
+        self.out = oiio.ImageOutput.create(path)
+        if self.out is None:
+            raise BakeInputError(f"OpenImageIO cannot write {path}: {oiio.geterror()}")
+        if not self.out.open(path, spec):
+            msg = self.out.geterror()
+            self.out = None
+            raise BakeInternalError(f"opening {path} failed: {msg}")
+
+    def write_rows(self, r0: int, pixels: np.ndarray, wait: bool = True) -> None:
+        """pixels: (rows, W, C) in the file's type (float32, or float16 for a
+        half scanline file; float32 for a .tx), C-contiguous or not.
+
+        wait=False hands the rows to this file's encoder thread and returns
+        (OpenImageIO releases the GIL while it compresses, so the caller
+        prepares the next rows meanwhile); the rows are written in order, the
+        array must not change until close(), and a failure is raised by a
+        later write_rows or by close()."""
+        if r0 != self.rows_written:
+            raise BakeInternalError("bands must be written top to bottom, in order")
+        n = pixels.shape[0]
+        if self.tx:
+            self.full[r0 : r0 + n] = pixels
+        elif wait and not self.pending:
+            self._encode(r0, pixels)
+        else:
+            self._check_pending()
+            if self.pool is None:
+                from concurrent.futures import ThreadPoolExecutor
+
+                self.pool = ThreadPoolExecutor(1, thread_name_prefix="baker-encode")
+            self.pending.append(self.pool.submit(self._encode, r0, pixels))
+            if wait:
+                self._drain()
+        self.rows_written += n
+
+    def _encode(self, r0: int, pixels: np.ndarray) -> None:
+        if not self.out.write_scanlines(r0, r0 + pixels.shape[0], 0,
+                                        np.ascontiguousarray(pixels)):
+            raise BakeInternalError(f"writing {self.path} failed: {self.out.geterror()}")
+
+    def _check_pending(self) -> None:
+        """Raise the error of a finished encode, if any; forget finished ones."""
+        while self.pending and self.pending[0].done():
+            self.pending.pop(0).result()
+
+    def flush(self) -> None:
+        """Wait until every row handed over so far is written (raises a failure)."""
+        self._drain()
+
+    def _drain(self) -> None:
+        """Wait for every queued encode; raises the first failure."""
+        try:
+            while self.pending:
+                self.pending.pop(0).result()
+        finally:
+            for f in self.pending:  # after a failure: drop or finish the rest
+                if not f.cancel():
+                    f.exception()
+            self.pending = []
+
+    def close(self) -> None:
+        try:
+            self._drain()
+        finally:
+            if self.pool is not None:
+                self.pool.shutdown()
+                self.pool = None
+            self._close()
+
+    def _close(self) -> None:
+        if self.tx:
+            self._make_texture()
+        elif self.out is not None:
+            self.out.close()
+            self.out = None
+
+    def _make_texture(self) -> None:
+        oiio = self.oiio
+        buf = oiio.ImageBuf(self.spec)
+        buf.set_pixels(oiio.ROI(0, self.spec.width, 0, self.spec.height), self.full)
+        config = oiio.ImageSpec(self.spec)
+        config.attribute("maketx:filtername", "box")
+        # TIFF (maketx' container) keeps no custom attributes: the bake
+        # parameters go in its ImageDescription
+        params = self.spec.getattribute("baker:params")
+        if params:
+            config.attribute("ImageDescription", f"brick-baker params {params}")
+        if not oiio.ImageBufAlgo.make_texture(oiio.MakeTxTexture, buf, self.path, config):
+            raise BakeInternalError(f"writing {self.path} failed: {oiio.geterror()}")
+        self.full = None
+
+
+class TextureSink:
+    """Writes the texture (and, for PNG/TIFF, one sibling file per extra output)
+    band by band into staged files of a Transaction, so memory does not grow
+    with the image.  Bands arrive top to bottom.
+
+    aov_names: extra outputs in order ("mask", "light", "position", "normal").
+    """
+
+    def __init__(self, txn: Transaction, path: str, width: int, height: int, params,
+                 aov_names: tuple[str, ...], header: dict):
+        self.path = path
+        self.params = params
+        self.aov_names = tuple(aov_names)
+        self.format = texture_format(path)
+        self.ext = self.format.ext
+        meta = {
+            "Software": f"brick-baker {header.get('version', '')}",
+            "baker:params": json.dumps(header.get("params", {}), sort_keys=True),
+            "baker:version": str(header.get("version", "")),
+        }
+        self.files: list[tuple[str | None, _ImageFile]] = []
+        self.paths = [path]
+        if self.format.layered:
+            self._open_layered(txn, width, height, meta)
+        else:
+            self._open_display(txn, width, height, meta)
+
+    def _open_layered(self, txn: Transaction, width: int, height: int, meta: dict) -> None:
+        """One float file: RGBA, then each extra output's channels."""
+        params = self.params
+        channels = ["R", "G", "B", "A"]
+        for name in self.aov_names:
+            channels += [f"{name}.Y"] if name in SCALAR_OUTPUTS else [
+                f"{name}.{c}" for c in "XYZ"]
+        attrs = dict(meta)
+        attrs["oiio:ColorSpace"] = "srgb_rec709_scene" if params.raw else "lin_rec709_scene"
+        compression = self.format.compression(params.half)
+        if compression:
+            attrs["compression"] = compression
+        fmt = "half" if params.half else "float"
+        self.files.append((None, _ImageFile(txn.stage(self.path), width, height, channels, fmt,
+                                            attrs, mipmapped=self.format.mipmapped)))
+
+    def _open_display(self, txn: Transaction, width: int, height: int, meta: dict) -> None:
+        """An integer file of display code values, and a sibling per extra output."""
+        params, path = self.params, self.path
+        self.bits = 16 if params.png16 else 8
+        fmt = "uint16" if self.bits == 16 else "uint8"
+        attrs = dict(meta)
+        attrs["oiio:ColorSpace"] = "srgb_rec709_scene"
+        compression = self.format.compression(params.half)
+        if compression:
+            attrs["compression"] = compression
+        channels = ["R", "G", "B", "A"] if params.alpha else ["R", "G", "B"]
+        self.files.append((None, _ImageFile(txn.stage(path), width, height, channels, fmt,
+                                            attrs)))
+        for name in self.aov_names:
+            if name == "position":  # unbounded floats do not belong in an integer image
+                dst = sibling(path, name, ".exr")
+                f = _ImageFile(txn.stage(dst), width, height, ["X", "Y", "Z"], "float",
+                               {**meta, "compression": "zip", "oiio:ColorSpace": "Raw"})
+            else:
+                dst = sibling(path, name)
+                chans = ["R", "G", "B"] if name == "normal" else ["Y"]
+                f = _ImageFile(txn.stage(dst), width, height, chans, fmt,
+                               {**meta, "oiio:ColorSpace": "Raw"})
+            self.files.append((name, f))
+            self.paths.append(dst)
+
+    def write_band(self, r0: int, color: np.ndarray, aovs: dict) -> None:
+        """color (rows, W, 4) float32 display RGB + coverage; aovs name ->
+        (rows, W) or (rows, W, 3) float32.  Never writes a non-finite value."""
+        _assert_finite("color", color)
+        for k in self.aov_names:
+            _assert_finite(k, aovs[k])
+        if self.format.layered:
+            self._write_layered(r0, color, aovs)
+            return
+        pix = color if self.params.alpha else color[..., :3]
+        self.files[0][1].write_rows(r0, encode_display(pix, self.bits))
+        for name, f in self.files[1:]:
+            a = aovs[name]
+            if name == "position":
+                f.write_rows(r0, a.astype(np.float32))
+                continue
+            a = a * 0.5 + 0.5 if name == "normal" else a
+            f.write_rows(r0, encode_display(a[..., None] if a.ndim == 2 else a, self.bits))
+
+    def _write_layered(self, r0: int, color: np.ndarray, aovs: dict) -> None:
+        f = self.files[0][1]
+        # the previous band's blocks were compressed while this band was
+        # shaded; wait for them, so at most one band is queued (bounded memory)
+        f.flush()
+        # blocks of rows: each is converted while the previous one is
+        # compressed on the encoder thread (a whole number of EXR zip blocks)
+        step = color.shape[0] if f.tx else EXR_BLOCK_ROWS
+        for a in range(0, color.shape[0], step):
+            b = min(color.shape[0], a + step)
+            f.write_rows(r0 + a, self._layered_pixels(color[a:b], aovs, a, b, f), wait=False)
+
+    def _layered_pixels(self, color: np.ndarray, aovs: dict, a: int, b: int,
+                        f: _ImageFile) -> np.ndarray:
+        """(b - a, W, C) channels of rows a:b of a band: linear (or raw)
+        RGB, coverage, the extra outputs.  color: (b - a, W, 4) float32.
+        float16 for a half scanline file (NumPy rounds to nearest even, as
+        OpenImageIO's own conversion does), else float32."""
+        half = f.fmt == "half" and not f.tx
+        pix = np.empty(color.shape[:2] + (f.spec.nchannels,), np.float16 if half else np.float32)
+        rgb = color[..., :3] if self.params.raw else srgb_to_linear(color[..., :3])
+        with np.errstate(over="ignore"):  # beyond 65504 is inf in a half file either way
+            pix[..., :3] = rgb
+            pix[..., 3] = color[..., 3]
+            k = 4
+            for name in self.aov_names:
+                v = aovs[name][a:b]
+                n = 1 if v.ndim == 2 else v.shape[2]
+                pix[..., k : k + n] = v[..., None] if v.ndim == 2 else v
+                k += n
+        return pix
+
+    def close(self) -> list[str]:
+        for _, f in self.files:
+            f.close()
+        return list(self.paths)
+
+    def discard(self) -> None:
+        for _, f in self.files:
+            try:
+                f.close()
+            except Exception:  # noqa: BLE001 - closing while unwinding another error
+                pass
+
+
+def write_texture(txn: Transaction, path: str, color: np.ndarray, aovs: dict, params,
+                  header: dict) -> list[str]:
+    """Stage a whole texture at once (see TextureSink).  color (H, W, 4)
+    float32; aovs name -> (H, W) or (H, W, 3) float32."""
+    h, w = color.shape[:2]
+    sink = TextureSink(txn, path, w, h, params, tuple(aovs), header)
+    try:
+        sink.write_band(0, color, aovs)
+    except BaseException:
+        sink.discard()
+        raise
+    return sink.close()
