@@ -93,7 +93,7 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     larger bakes stream bands to disk and return none, so memory stays bounded).
     band_texels: texels shaded per band (memory per band ~ 60 bytes a texel).
     progress: optional wrapper for the band iterator (e.g. tqdm).
-    cache, cache_dir: the geometry cache (baker/cache.py).  By default the
+    cache, cache_dir: the geometry cache (baker/cache/).  By default the
     Python API caches only when given a ``cache_dir``; ``cache=True`` uses
     the default folder, ``cache=False`` never caches (the CLI caches by default).
     """

@@ -49,6 +49,15 @@ def build_parser() -> argparse.ArgumentParser:
     top = _Parser(prog="bake", description=DESCRIPTION, epilog=EXAMPLES,
                   formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = top.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    add_bake_parser(sub)
+    add_batch_parser(sub)
+    # bench parses its own arguments: everything after "bench" goes to it
+    sub.add_parser("bench", add_help=False, help="time against error, per AA method")
+    return top
+
+
+def add_bake_parser(sub) -> argparse.ArgumentParser:
+    """`bake [bake] MESH --out TEXTURE ...` (prog "bake": its help is the tool's)."""
     p = sub.add_parser(
         "bake",
         prog="bake",
@@ -112,10 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_cache_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress or warnings")
-    add_batch_parser(sub)
-    # bench parses its own arguments: everything after "bench" goes to it
-    sub.add_parser("bench", add_help=False, help="time against error, per AA method")
-    return top
+    return p
 
 
 def add_batch_parser(sub) -> None:
