@@ -56,7 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
     return top
 
 
-def add_bake_parser(sub) -> argparse.ArgumentParser:
+def add_bake_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """`bake [bake] MESH --out TEXTURE ...` (prog "bake": its help is the tool's)."""
     p = sub.add_parser(
         "bake",
@@ -124,7 +124,7 @@ def add_bake_parser(sub) -> argparse.ArgumentParser:
     return p
 
 
-def add_batch_parser(sub) -> None:
+def add_batch_parser(sub: argparse._SubParsersAction) -> None:
     """`bake batch MANIFEST.toml ...`."""
     p = sub.add_parser("batch", prog="bake batch", help="bake every job of a TOML manifest",
                        description="Bake every [[job]] of a TOML manifest; "
