@@ -7,17 +7,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import __version__
 from .cache import GeometryLookup, open_cache
 from .device import get_device
 from .errors import BakeInputError
 from .geometry import CachedIds, RasterizedIds
 from .mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
-from .output import MESH_EXTS, TEXTURE_EXTS, check_not_input, check_writable
+from .mesh_writers import check_mesh_out, default_mesh_out
 from .params import SCALAR_OUTPUTS, BakeParams, make_params
 from .shade import Shader
+from .textures import check_texture_out
 from .timing import StageClock
 from .unwrap import UVMesh, choose_uvs
+from .version import __version__
 from .write import OutputWriter
 
 STAGES = ("load", "unwrap", "raster", "shade", "gutter", "write")
@@ -28,7 +29,6 @@ SHADED_OUTPUTS = ("light", "position", "normal")
 # image in memory for the Python API by default.
 BAND_TEXELS = 1 << 23
 KEEP_ARRAYS_TEXELS = 4096 * 4096
-TX_MAX_TEXELS = 8192 * 8192
 
 
 @dataclass
@@ -77,10 +77,6 @@ class BakeResult:
         }
 
 
-def default_mesh_out(out: str) -> str:
-    return os.path.splitext(out)[0] + ".obj"
-
-
 def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
          params: BakeParams | None = None, progress=None, keep_arrays: bool | None = None,
          band_texels: int = BAND_TEXELS, cache: bool | None = None,
@@ -96,7 +92,7 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     larger bakes stream bands to disk and return none, so memory stays bounded).
     band_texels: texels shaded per band (memory per band ~ 60 bytes a texel).
     progress: optional wrapper for the band iterator (e.g. tqdm).
-    cache, cache_dir: the geometry cache (baker/cache.py).  By default the
+    cache, cache_dir: the geometry cache (baker/cache/).  By default the
     Python API caches only when given a ``cache_dir``; ``cache=True`` uses
     the default folder, ``cache=False`` never caches (the CLI caches by default).
     """
@@ -169,17 +165,11 @@ def check_outputs(mesh, out: str | None, mesh_out: str | None, params: BakeParam
     ("" or None for none)."""
     if out is None:
         return mesh_out
-    check_writable(out, TEXTURE_EXTS, "texture")
-    if out.lower().endswith(".tx") and params.width * params.height > TX_MAX_TEXELS:
-        raise BakeInputError(
-            f".tx output is built in memory: at most {TX_MAX_TEXELS} texels; "
-            "bake an .exr and convert it with maketx"
-        )
+    check_texture_out(out, params.width, params.height)
     if mesh_out is None:
         mesh_out = default_mesh_out(out)
     if mesh_out:
-        check_writable(mesh_out, MESH_EXTS, "mesh")
-        check_not_input(mesh_out, mesh)
+        check_mesh_out(mesh_out, mesh)
     return mesh_out
 
 
@@ -188,7 +178,8 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     """Load and unwrap the mesh, or take both from the cache.
 
     Returns (uvmesh, source of the per-band texel ids, warnings, stages)."""
-    cached = lookup.lookup(mesh, clock.seconds)  # None: a miss, or no cache
+    with clock("cache"):
+        cached = lookup.lookup(mesh)  # None: a miss, or no cache
     if cached is not None:
         stages = {"load": "cached", "unwrap": "cached"}
         return cached.uvmesh, CachedIds(cached.ext, clock), list(cached.notes), stages

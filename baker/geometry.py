@@ -39,12 +39,14 @@ class RasterizedIds:
         core = slice(r0 - h0, r0 - h0 + rows)
         ids, ext = ids_halo[core], ext_halo[core]
         if self.store is not None:
-            self.store.write_band(r0, ext, self.clock.seconds)
+            with self.clock("cache"):
+                self.store.write_band(r0, ext)
         return ids, ext
 
     def commit(self) -> None:
         if self.store is not None:
-            self.store.commit(self.clock.seconds)
+            with self.clock("cache"):
+                self.store.commit()
             self.store = None
 
     def abort(self) -> None:

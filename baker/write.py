@@ -7,11 +7,10 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from .output import TextureSink, Transaction, encode_display, write_glb, write_obj
-
-
-def wants_glb(mesh_out: str | None) -> bool:
-    return bool(mesh_out) and mesh_out.lower().endswith(".glb")
+from .colour import encode_display
+from .files import Transaction
+from .mesh_writers import mesh_format, write_glb, write_obj
+from .textures import TextureSink
 
 
 class OutputWriter:
@@ -26,6 +25,7 @@ class OutputWriter:
     def __init__(self, texture: str | None, mesh_out: str, uvmesh, params,
                  aov_names: tuple[str, ...], header: dict, keeps_color: bool):
         self.texture, self.mesh_out, self.uvmesh = texture, mesh_out, uvmesh
+        self.mesh_fmt = mesh_format(mesh_out) if texture is not None and mesh_out else None
         self.txn, self.mesh_txn = Transaction(), Transaction()
         self.pool = ThreadPoolExecutor(1)
         self.sink = self.mesh_job = self.glb_rgb = None
@@ -33,11 +33,11 @@ class OutputWriter:
             return
         w, h = params.width, params.height
         try:
-            if mesh_out and not wants_glb(mesh_out):
+            if self.mesh_fmt is not None and not self.mesh_fmt.embeds_texture:
                 # the OBJ is formatted (Python) while the bands shade and encode
                 self.mesh_job = self.pool.submit(write_obj, self.mesh_txn, mesh_out, uvmesh,
                                                  texture)
-            elif mesh_out and not keeps_color:
+            elif self.mesh_fmt is not None and not keeps_color:
                 self.glb_rgb = np.zeros((h, w, 3), np.uint8)  # the GLB embeds an 8-bit copy
             self.sink = TextureSink(self.txn, texture, w, h, params, aov_names, header)
         except BaseException:
@@ -57,14 +57,13 @@ class OutputWriter:
             return []
         outputs = self.sink.close()
         self.sink = None
-        if wants_glb(self.mesh_out):
+        if self.mesh_fmt is not None and self.mesh_fmt.embeds_texture:
             rgb = self.glb_rgb if self.glb_rgb is not None else encode_display(
                 color[..., :3], 8)
             outputs += write_glb(self.txn, self.mesh_out, self.uvmesh, rgb)
-        elif self.mesh_out:
+        elif self.mesh_fmt is not None:
             outputs += self.mesh_job.result()
-            self.txn.staged += self.mesh_txn.staged
-            self.mesh_txn.staged = []
+            self.txn.adopt(self.mesh_txn)
         self.txn.commit()
         self.pool.shutdown()
         return outputs

@@ -21,7 +21,7 @@ import trimesh  # noqa: E402
 
 from baker import book  # noqa: E402
 from baker.cli import main  # noqa: E402
-from baker.output import linear_to_srgb  # noqa: E402
+from baker.colour import linear_to_srgb  # noqa: E402
 from baker.params import make_params  # noqa: E402
 
 

@@ -22,7 +22,7 @@ from conftest import MESHES, assert_images_close
 from baker import book
 from baker.book import edge_distance
 from baker.cli import main
-from baker.output import linear_to_srgb
+from baker.colour import linear_to_srgb
 from baker.params import make_params
 
 RES = 192
