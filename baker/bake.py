@@ -182,7 +182,7 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     if out is not None and mesh_out and mesh_out.lower().endswith(".glb") and not keep_arrays:
         glb_rgb = np.zeros((h, w, 3), np.uint8)  # the GLB embeds an 8-bit copy
 
-    header = {"version": __version__, "params": params.shading_key()}
+    header = {"version": __version__, "params": params.output_key()}
     txn, mesh_txn = Transaction(), Transaction()
     sink = geo_store = mesh_job = None
     pool = ThreadPoolExecutor(1)

@@ -42,6 +42,7 @@ from typing import Any
 
 from . import __version__
 from .errors import BakeInputError
+from .params import MANIFEST_ALIASES, MANIFEST_KEYS
 
 try:
     import tomllib
@@ -49,12 +50,8 @@ except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib  # type: ignore[no-redef]
 
 # manifest keys (CLI long names, "_" for "-") -> make_params keywords
-PARAM_KEYS = {
-    "resolution", "margin", "lighting", "aa", "brick_color", "mortar_color", "brick_size",
-    "brick_pct", "light_position", "modelview", "specular", "shininess", "uv", "outputs",
-    "precision", "device", "float", "png16", "alpha", "raw", "unwrap_timeout",
-}
-ALIASES = {"16bit": "png16"}
+PARAM_KEYS = MANIFEST_KEYS
+ALIASES = MANIFEST_ALIASES
 JOB_ONLY = {"mesh", "out"}
 PATH_KEYS = {"mesh_out", "no_mesh_out"}
 SIDECAR_SUFFIX = ".bake-key.json"
@@ -170,7 +167,7 @@ def job_key(job: Job, params, mesh_digest: str) -> str:
     from .bake import default_mesh_out
 
     mesh_out = default_mesh_out(job.out) if job.mesh_out is None else job.mesh_out
-    doc = {"tool": tool_fingerprint(), "mesh": mesh_digest, "params": params.as_dict(),
+    doc = {"tool": tool_fingerprint(), "mesh": mesh_digest, "params": params.output_key(),
            "out": job.out, "mesh_out": mesh_out}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 

@@ -7,6 +7,7 @@ import json
 import sys
 
 from .errors import BakeInputError
+from .params import add_bake_arguments, keywords_from_args
 
 EXAMPLES = """\
 examples:
@@ -36,56 +37,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("mesh", help="mesh file: .obj .ply .stl .off .glb .gltf")
     p.add_argument("--out", required=True, help="texture: .exr .png .tif .tx")
-    p.add_argument("--resolution", default="1024", help="N or WxH texels (default 1024)")
-    p.add_argument("--margin", default="8", help="gutter width in texels (default 8)")
-    p.add_argument("--lighting", default="vertex", help="vertex (the book) | texel | none")
-    p.add_argument(
-        "--aa", default="none", help="none | smooth | analytic | ssaa:N | adaptive:N (default none)"
-    )
-    p.add_argument(
-        "--brick-color", nargs="+", metavar="N", help="R,G,B display values (default 1,0.3,0.2)"
-    )
-    p.add_argument("--mortar-color", nargs="+", metavar="N", help="R,G,B (default 0.85,0.86,0.84)")
-    p.add_argument(
-        "--brick-size",
-        nargs="+",
-        metavar="N",
-        help="X,Y modeling units incl. mortar (default 0.3,0.15)",
-    )
-    p.add_argument(
-        "--brick-pct", nargs="+", metavar="N", help="X,Y brick fraction in [0,1] (default 0.9,0.85)"
-    )
-    p.add_argument(
-        "--light-position", nargs="+", metavar="N", help="X,Y,Z eye coordinates (default 0,0,4)"
-    )
-    p.add_argument(
-        "--modelview",
-        nargs="+",
-        metavar="N",
-        help="16 numbers, row-major (default translate(0,0,-5))",
-    )
-    p.add_argument("--specular", help="SpecularContribution in [0,1] (default 0.3)")
-    p.add_argument("--shininess", help="specular exponent (default 16)")
-    p.add_argument(
-        "--uv", default="auto", help="auto (keep usable file UVs, else unwrap) | keep | unwrap"
-    )
+    add_bake_arguments(p)
     p.add_argument("--mesh-out", help="UV mesh .obj or .glb (default <out stem>.obj)")
     p.add_argument("--no-mesh-out", action="store_true", help="write no UV mesh")
-    p.add_argument(
-        "--outputs", default="color", help="comma list of color,mask,light,position,normal"
-    )
-    p.add_argument("--precision", default="fp32", help="fp32 | fp64")
-    p.add_argument("--device", help="OpenCL device: P:D indices or a name substring")
-    p.add_argument("--float", action="store_true", help="EXR: 32-bit float (default half)")
-    p.add_argument("--16bit", dest="png16", action="store_true", help="PNG/TIFF: 16 bits")
-    p.add_argument(
-        "--alpha",
-        action="store_true",
-        help="PNG/TIFF: store coverage as alpha (Blender multiplies by it)",
-    )
-    p.add_argument(
-        "--raw", action="store_true", help="EXR: store display values instead of scene-linear"
-    )
     add_cache_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress or warnings")
@@ -108,34 +62,7 @@ def run_bake(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
     from .bake import bake
 
-    params = {
-        k: getattr(args, k)
-        for k in (
-            "resolution",
-            "margin",
-            "lighting",
-            "aa",
-            "brick_color",
-            "mortar_color",
-            "brick_size",
-            "brick_pct",
-            "light_position",
-            "modelview",
-            "specular",
-            "shininess",
-            "uv",
-            "outputs",
-            "precision",
-            "device",
-            "float",
-            "png16",
-            "alpha",
-            "raw",
-        )
-    }
-    for k, v in params.items():  # vector flags: "1,0.3,0.2", "1 0.3 0.2" or a mix
-        if isinstance(v, list):
-            params[k] = ",".join(v)
+    params = keywords_from_args(args)
     mesh_out = "" if args.no_mesh_out else args.mesh_out
     progress = None
     if sys.stderr.isatty() and not args.quiet:

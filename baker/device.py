@@ -23,6 +23,7 @@ import threading
 import time
 from importlib import resources
 
+from .abi import BUILD_DEFINES
 from .errors import BakeInputError
 
 _NO_OPENCL_HELP = (
@@ -137,7 +138,8 @@ class Device:
         self.builds = 0
 
     def program(self, filename: str, defines: dict[str, object] | None = None):
-        defines = dict(sorted((defines or {}).items()))
+        # every build gets the host's shared constants (baker/abi.py)
+        defines = dict(sorted({**BUILD_DEFINES, **(defines or {})}.items()))
         key = (filename, tuple(defines.items()))
         with self._lock:
             prog = self._programs.get(key)

@@ -1,37 +1,45 @@
-"""Bake parameters: one dataclass, parsed and validated once.
+"""Bake parameters: one table, from which everything else is derived.
+
+Each parameter is one :class:`~baker.param_table.Param` in :data:`TABLE`:
+the core ones below, and each pattern's own (baker/patterns/).  From it come
+the :class:`BakeParams` fields, :func:`make_params` (parsing and validation),
+the CLI flags and their help (:func:`add_bake_arguments`), the manifest keys
+(:data:`MANIFEST_KEYS`, :data:`MANIFEST_ALIASES`), the output key that job
+keys and EXR headers hold (:meth:`BakeParams.output_key`) and the kernels'
+argument vectors (:data:`LIGHT_PARAMS`, the patterns' ``PARAMS``).
 
 Defaults are the book's application values (OpenGL Shading Language §7.11);
 see SPEC §2.  Every public entry point (CLI, ``baker.bake``, batch manifests)
-goes through :func:`make_params`, so validation lives here only.
+goes through :func:`make_params`, so validation lives in the table only.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import math
-from dataclasses import dataclass, field
+import argparse
 from typing import Any
 
 import numpy as np
 
+from .abi import AA_DEFAULT_SAMPLES, AA_MODES, AA_SAMPLED, LIGHTING_MODES
 from .errors import BakeInputError
+from .param_table import Param, ParamTable, choice, flag, floats, number
+from .patterns import DEFAULT as DEFAULT_PATTERN
+from .patterns import PATTERNS, param_owners, pattern_params
 
-LIGHTING_MODES = ("vertex", "texel", "none")
 UV_MODES = ("auto", "keep", "unwrap")
 OUTPUTS = ("color", "mask", "light", "position", "normal")
 # extra outputs with one channel per texel; the others have three (X, Y, Z)
 SCALAR_OUTPUTS = ("mask", "light")
 PRECISIONS = ("fp32", "fp64")
-AA_MODES = ("none", "smooth", "analytic", "ssaa", "adaptive")  # parsed in parse_aa
 
 # Bakes stream in row bands, so memory stays bounded at any size; beyond
 # 32768^2 (1 G texels: hours on a CPU, and xatlas packs into a bitmap of that
 # size) a bake is refused up front rather than left to fail half way.
 MAX_TEXELS = 32768 * 32768
 MAX_SIDE = 32768
-# BrickSize bounds: beyond them position / BrickSize over- or underflows
-# long before the pattern could mean anything (docs/numerical.md)
-MIN_BRICK, MAX_BRICK = 1e-9, 1e9
+MAX_MARGIN = 4096
+# make_params keywords accepted and ignored (bake() takes mesh_out itself)
+IGNORED_KEYWORDS = frozenset({"mesh_out"})
 
 
 def default_modelview() -> tuple[float, ...]:
@@ -39,93 +47,7 @@ def default_modelview() -> tuple[float, ...]:
     return (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, -5.0, 0.0, 0.0, 0.0, 1.0)
 
 
-@dataclass(frozen=True)
-class BakeParams:
-    """Everything that decides a bake's pixels (and a few output choices).
-
-    Colours are display values (the book's framebuffer values); positions and
-    sizes are in modeling units; ``light_position`` is in eye coordinates.
-    """
-
-    width: int = 1024
-    height: int = 1024
-    margin: int = 8
-    lighting: str = "vertex"
-    aa: str = "none"
-    aa_samples: int = 1
-    brick_color: tuple[float, float, float] = (1.0, 0.3, 0.2)
-    mortar_color: tuple[float, float, float] = (0.85, 0.86, 0.84)
-    brick_size: tuple[float, float] = (0.30, 0.15)
-    brick_pct: tuple[float, float] = (0.90, 0.85)
-    light_position: tuple[float, float, float] = (0.0, 0.0, 4.0)
-    modelview: tuple[float, ...] = field(default_factory=default_modelview)
-    specular: float = 0.3
-    shininess: float = 16.0
-    uv: str = "auto"
-    outputs: tuple[str, ...] = ("color",)
-    precision: str = "fp32"
-    device: str | None = None
-    # output encoding
-    half: bool = True
-    png16: bool = False
-    alpha: bool = False
-    raw: bool = False
-    unwrap_timeout: float = 300.0
-
-    @property
-    def modelview_matrix(self) -> np.ndarray:
-        """(4, 4) float64 model -> eye matrix."""
-        return np.asarray(self.modelview, dtype=np.float64).reshape(4, 4)
-
-    @property
-    def normal_matrix(self) -> np.ndarray:
-        """(3, 3) float64 inverse transpose of the modelview's upper 3x3."""
-        return np.linalg.inv(self.modelview_matrix[:3, :3]).T
-
-    def as_dict(self) -> dict[str, Any]:
-        """Plain JSON-able dict (for EXR headers and --json)."""
-        d = dataclasses.asdict(self)
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
-
-    def shading_key(self) -> dict[str, Any]:
-        """The fields that change pixels (cache / batch keys)."""
-        d = self.as_dict()
-        d.pop("device", None)
-        d.pop("unwrap_timeout", None)
-        return d
-
-
-def _floats(name: str, value: Any, n: int | None) -> tuple[float, ...]:
-    if isinstance(value, str):
-        parts = [p for p in value.replace(" ", ",").split(",") if p != ""]
-    elif isinstance(value, int | float | np.floating | np.integer):
-        parts = [value]
-    else:
-        try:
-            parts = list(value)
-        except TypeError:
-            raise BakeInputError(f"{name} must be {n} numbers, got {value!r}") from None
-    try:
-        out = tuple(float(p) for p in parts)
-    except (TypeError, ValueError):
-        raise BakeInputError(
-            f"{name} must be {n or 'some'} numbers separated by commas, got {value!r}"
-        ) from None
-    if n is not None and len(out) != n:
-        raise BakeInputError(f"{name} must be {n} numbers separated by commas, got {len(out)}")
-    if not all(math.isfinite(x) for x in out):
-        raise BakeInputError(f"{name} must be finite numbers, got {value!r}")
-    return out
-
-
-def _choice(label: str, value: Any, allowed: tuple[str, ...]) -> str:
-    """One of `allowed` (case-insensitive), else BakeInputError naming them."""
-    text = str(value).lower()
-    if text not in allowed:
-        raise BakeInputError(f"unknown {label} {text!r}: use {', '.join(allowed)}")
-    return text
-
-
+# ------------------------------------------------------------- parsers ---
 def parse_resolution(value: Any) -> tuple[int, int]:
     """'N' or 'WxH' (or an int, or a pair) -> (W, H)."""
     if isinstance(value, int | np.integer) and not isinstance(value, bool):
@@ -159,13 +81,24 @@ def parse_resolution(value: Any) -> tuple[int, int]:
     return w, h
 
 
+def _side(value: Any) -> int:
+    return parse_resolution(value)[0]
+
+
+def _or_list(words: list[str]) -> str:
+    return ", ".join(words[:-1]) + " or " + words[-1]
+
+
+AA_SPELLINGS = [m + (":N" if m in AA_SAMPLED else "") for m in AA_MODES]
+
+
 def parse_aa(value: str) -> tuple[str, int]:
     """'none' | 'smooth' | 'analytic' | 'ssaa:N' | 'adaptive:N' -> (mode, N)."""
     text = str(value).strip().lower()
     mode, _, n = text.partition(":")
-    if mode in ("ssaa", "adaptive"):
+    if mode in AA_SAMPLED:
         try:
-            samples = int(n) if n else 4
+            samples = int(n) if n else AA_DEFAULT_SAMPLES
         except ValueError:
             raise BakeInputError(f"--aa {mode}:N needs a whole number N, got {value!r}") from None
         if not 1 <= samples <= 64:
@@ -173,113 +106,54 @@ def parse_aa(value: str) -> tuple[str, int]:
         return mode, samples
     if n:
         raise BakeInputError(f"--aa {mode} takes no ':N', got {value!r}")
-    if mode in ("none", "smooth", "analytic"):
+    if mode in AA_MODES:
         return mode, 1
-    raise BakeInputError(
-        f"unknown --aa {value!r}: use none, smooth, analytic, ssaa:N or adaptive:N"
-    )
+    raise BakeInputError(f"unknown --aa {value!r}: use {_or_list(AA_SPELLINGS)}")
 
 
-def make_params(**kwargs: Any) -> BakeParams:
-    """Validate loose keyword values (strings from the CLI or a manifest, or
-    Python values) into a :class:`BakeParams`.  Raises BakeInputError."""
-    fields = {f.name for f in dataclasses.fields(BakeParams)}
-    fields |= {"resolution", "float", "mesh_out"}
-    unknown = set(kwargs) - fields
-    if unknown:
-        raise BakeInputError(f"unknown bake parameter(s): {', '.join(sorted(unknown))}")
-    kw = {k: v for k, v in kwargs.items() if v is not None}
-    out: dict[str, Any] = {}
-    if "resolution" in kw:
-        out["width"], out["height"] = parse_resolution(kw.pop("resolution"))
-    for side in ("width", "height"):
-        if side in kw:
-            out[side] = parse_resolution(kw.pop(side))[0]
-    if "margin" in kw:
-        try:
-            margin = int(kw.pop("margin"))
-        except (TypeError, ValueError):
-            raise BakeInputError("margin must be a whole number of texels") from None
-        if not 0 <= margin <= 4096:
-            raise BakeInputError(f"margin must be between 0 and 4096 texels, got {margin}")
-        out["margin"] = margin
-    if "lighting" in kw:
-        out["lighting"] = _choice("lighting", kw.pop("lighting"), LIGHTING_MODES)
-    if "aa" in kw:
-        out["aa"], out["aa_samples"] = parse_aa(kw.pop("aa"))
-        kw.pop("aa_samples", None)
-    for name in ("brick_color", "mortar_color"):
-        if name in kw:
-            out[name] = _floats(name.replace("_", "-"), kw.pop(name), 3)
-    for name in ("brick_size", "brick_pct"):
-        if name in kw:
-            out[name] = _floats(name.replace("_", "-"), kw.pop(name), 2)
-    if "light_position" in kw:
-        out["light_position"] = _floats("light-position", kw.pop("light_position"), 3)
-    if "modelview" in kw:
-        mv = kw.pop("modelview")
-        if isinstance(mv, np.ndarray):
-            mv = mv.reshape(-1).tolist()
-        out["modelview"] = _floats("modelview", mv, 16)
-    for name in ("specular", "shininess", "unwrap_timeout"):
-        if name in kw:
-            out[name] = _floats(name, kw.pop(name), 1)[0]
-    if "uv" in kw:
-        out["uv"] = _choice("--uv", kw.pop("uv"), UV_MODES)
-    if "outputs" in kw:
-        outs = kw.pop("outputs")
-        if isinstance(outs, str):
-            outs = [o.strip().lower() for o in outs.split(",") if o.strip()]
-        outs = list(dict.fromkeys(outs))
-        bad = [o for o in outs if o not in OUTPUTS]
-        if bad:
-            raise BakeInputError(
-                f"unknown output(s) {', '.join(bad)}: choose from {', '.join(OUTPUTS)}"
-            )
-        if "color" not in outs:
-            outs.insert(0, "color")
-        out["outputs"] = tuple(outs)
-    if "precision" in kw:
-        out["precision"] = _choice("--precision", kw.pop("precision"), PRECISIONS)
-    if "float" in kw:
-        out["half"] = not bool(kw.pop("float"))
-    kw.pop("mesh_out", None)
-    for name in ("half", "png16", "alpha", "raw"):
-        if name in kw:
-            out[name] = bool(kw.pop(name))
-    if "device" in kw:
-        out["device"] = str(kw.pop("device"))
-    if kw:  # width/height handled above; anything left is a programming error
-        raise BakeInputError(f"unknown bake parameter(s): {', '.join(sorted(kw))}")
-    params = BakeParams(**out)
-    validate(params)
-    return params
+def parse_margin(value: Any) -> int:
+    try:
+        margin = int(value)
+    except (TypeError, ValueError):
+        raise BakeInputError("margin must be a whole number of texels") from None
+    if not 0 <= margin <= MAX_MARGIN:
+        raise BakeInputError(f"margin must be between 0 and {MAX_MARGIN} texels, got {margin}")
+    return margin
 
 
-def validate(p: BakeParams) -> None:
-    """Checks that need several fields, or that make_params cannot skip."""
-    for name in ("brick_color", "mortar_color"):
-        c = getattr(p, name)
-        if len(c) != 3 or not all(math.isfinite(x) for x in c):
-            raise BakeInputError(f"{name.replace('_', '-')} must be three finite numbers")
-        if any(x < 0 for x in c):
-            raise BakeInputError(f"{name.replace('_', '-')} must not be negative, got {c}")
-    if any(not (s > 0) for s in p.brick_size):
-        raise BakeInputError(f"brick-size must be two numbers > 0, got {p.brick_size}")
-    if any(not (MIN_BRICK <= s <= MAX_BRICK) for s in p.brick_size):
+def parse_outputs(value: Any) -> tuple[str, ...]:
+    """'mask,light' or a list -> outputs, colour first, each once."""
+    outs = value
+    if isinstance(outs, str):
+        outs = [o.strip().lower() for o in outs.split(",") if o.strip()]
+    outs = list(dict.fromkeys(outs))
+    bad = [o for o in outs if o not in OUTPUTS]
+    if bad:
         raise BakeInputError(
-            f"brick-size must be between {MIN_BRICK:g} and {MAX_BRICK:g} modeling units, "
-            f"got {p.brick_size}"
+            f"unknown output(s) {', '.join(bad)}: choose from {', '.join(OUTPUTS)}"
         )
-    if any(not (0.0 <= s <= 1.0) for s in p.brick_pct):
-        raise BakeInputError(f"brick-pct must be two fractions in [0, 1], got {p.brick_pct}")
-    if not 0.0 <= p.specular <= 1.0:
-        raise BakeInputError(f"specular must be in [0, 1], got {p.specular}")
-    if not 0.0 <= p.shininess <= 4096:
-        raise BakeInputError(f"shininess must be in [0, 4096], got {p.shininess}")
-    if not p.unwrap_timeout > 0:
+    if "color" not in outs:
+        outs.insert(0, "color")
+    return tuple(outs)
+
+
+def _not_half(value: Any) -> bool:
+    return not bool(value)
+
+
+# -------------------------------------------------------------- checks ---
+def _check_range(label: str, lo: float, hi: float, value: float) -> None:
+    if not lo <= value <= hi:
+        raise BakeInputError(f"{label} must be in [{lo:g}, {hi:g}], got {value}")
+
+
+def _check_timeout(value: float) -> None:
+    if not value > 0:
         raise BakeInputError("unwrap timeout must be > 0 seconds")
-    m = p.modelview_matrix
+
+
+def _check_modelview(value: tuple[float, ...]) -> None:
+    m = np.asarray(value, dtype=np.float64).reshape(4, 4)
     if not np.all(np.isfinite(m)):
         raise BakeInputError("modelview must be 16 finite numbers")
     if not np.array_equal(m[3], [0.0, 0.0, 0.0, 1.0]):
@@ -295,3 +169,114 @@ def validate(p: BakeParams) -> None:
             "modelview's upper 3x3 is singular: the normal matrix (its inverse transpose) "
             "does not exist"
         )
+
+
+# --------------------------------------------------------------- table ---
+def _in(label: str, lo: float, hi: float):
+    return lambda value: _check_range(label, lo, hi, value)
+
+
+_LEAD = (
+    Param("resolution", (1024, 1024), parse_resolution, "N or WxH texels", type=(int, int),
+          fields=("width", "height"), default_text="1024",
+          keywords={"width": _side, "height": _side}),
+    Param("margin", 8, parse_margin, "gutter width in texels", type=int),
+    Param("lighting", next(iter(LIGHTING_MODES)), choice("lighting", LIGHTING_MODES),
+          " | ".join(LIGHTING_MODES) + "; vertex is the book's", type=str),
+    Param("aa", (next(iter(AA_MODES)), 1), parse_aa, " | ".join(AA_SPELLINGS),
+          type=(str, int), fields=("aa", "aa_samples"), default_text=next(iter(AA_MODES))),
+    # added after the first release: absent from keys and headers at its default
+    Param("pattern", DEFAULT_PATTERN, choice("--pattern", PATTERNS), " | ".join(PATTERNS),
+          type=str, metavar="NAME", keyed_at_default=False),
+)
+_TAIL = (
+    Param("light_position", (0.0, 0.0, 4.0), floats("light-position", 3),
+          "X,Y,Z eye coordinates", type=tuple[float, float, float], metavar="N", nargs="+",
+          vector=3),
+    Param("modelview", default_modelview(), floats("modelview", 16), "16 numbers, row-major",
+          type=tuple[float, ...], metavar="N", nargs="+", default_text="translate(0,0,-5)",
+          check=_check_modelview),
+    Param("specular", 0.3, number("specular"), "SpecularContribution in [0,1]", type=float,
+          vector=1, check=_in("specular", 0.0, 1.0)),
+    Param("shininess", 16.0, number("shininess"), "specular exponent", type=float, vector=1,
+          check=_in("shininess", 0.0, 4096)),
+    Param("uv", UV_MODES[0], choice("--uv", UV_MODES),
+          " | ".join(UV_MODES) + "; auto keeps usable file UVs, else unwraps", type=str),
+    Param("outputs", ("color",), parse_outputs, "comma list of " + ",".join(OUTPUTS),
+          type=tuple[str, ...]),
+    Param("precision", PRECISIONS[0], choice("--precision", PRECISIONS),
+          " | ".join(PRECISIONS), type=str),
+    Param("device", None, str, "OpenCL device: P:D indices or a name substring",
+          type=str | None, default_text="first GPU, else first device", output=False),
+    Param("float", True, _not_half, "EXR: 32-bit float", type=bool, fields=("half",),
+          switch=True, default_text="half", keywords={"half": flag}),
+    Param("png16", False, flag, "PNG/TIFF: 16 bits", type=bool, flags=("--16bit",),
+          switch=True, default_text="8"),
+    Param("alpha", False, flag, "PNG/TIFF: store coverage as alpha (Blender multiplies by it)",
+          type=bool, switch=True),
+    Param("raw", False, flag, "EXR: store display values instead of scene-linear", type=bool,
+          switch=True),
+    Param("unwrap_timeout", 300.0, number("unwrap_timeout"), "seconds the unwrap may take",
+          type=float, flags=(), output=False, check=_check_timeout),
+)
+TABLE = ParamTable(_LEAD + pattern_params() + _TAIL, owners=param_owners())
+# the shade kernel's lighting vector (kernels/baker.h light_intensity, -DL_<NAME>)
+LIGHT_PARAMS = tuple(p for p in TABLE.params if p.vector and p.name not in param_owners())
+MANIFEST_KEYS = TABLE.manifest_keys()
+MANIFEST_ALIASES = TABLE.manifest_aliases()
+
+
+class _BakeParamsMethods:
+    """Everything that decides a bake's pixels (and a few output choices).
+
+    Colours are display values (the book's framebuffer values); positions and
+    sizes are in modeling units; ``light_position`` is in eye coordinates.
+    One field per table field (baker/params.py TABLE), validated by make_params.
+    """
+
+    @property
+    def modelview_matrix(self) -> np.ndarray:
+        """(4, 4) float64 model -> eye matrix."""
+        return np.asarray(self.modelview, dtype=np.float64).reshape(4, 4)
+
+    @property
+    def normal_matrix(self) -> np.ndarray:
+        """(3, 3) float64 inverse transpose of the modelview's upper 3x3."""
+        return np.linalg.inv(self.modelview_matrix[:3, :3]).T
+
+    def as_dict(self) -> dict[str, Any]:
+        """Every field, JSON-able (tuples as lists)."""
+        return {name: list(v) if isinstance(v, tuple) else v
+                for name, v in ((n, getattr(self, n)) for n, _, _ in TABLE.dataclass_fields())}
+
+    def output_key(self) -> dict[str, Any]:
+        """The fields that change the output files, JSON-able: what batch job
+        keys hash and EXR headers record.  Never the device."""
+        return TABLE.output_key(self, self.pattern)
+
+
+BakeParams = TABLE.make_dataclass("BakeParams", _BakeParamsMethods, __name__)
+
+
+def make_params(**kwargs: Any) -> BakeParams:
+    """Validate loose keyword values (strings from the CLI or a manifest, or
+    Python values) into a :class:`BakeParams`.  Raises BakeInputError."""
+    values = TABLE.parse({k: v for k, v in kwargs.items() if k not in IGNORED_KEYWORDS})
+    params = BakeParams(**values)
+    validate(params)
+    return params
+
+
+def validate(p: BakeParams) -> None:
+    """Every parameter's range checks (the table's ``check``s), in table order."""
+    TABLE.check(p)
+
+
+def add_bake_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add every bake parameter's flag to `parser`, help stating its default."""
+    TABLE.add_arguments(parser)
+
+
+def keywords_from_args(args: argparse.Namespace) -> dict[str, Any]:
+    """make_params keywords of the flags given on a command line."""
+    return TABLE.keywords_from_namespace(args)

@@ -40,7 +40,8 @@ class Rasterizer:
         self.n_tris = int(faces.shape[0])
         mf = cl.mem_flags
         self.fx_buf = cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=self.fx)
-        self.kernel = device.kernel("raster.cl", "raster_triangles", {"SUBPIXEL": 256})
+        # SUBPIXEL reaches the kernel with every build's defines (baker/abi.py)
+        self.kernel = device.kernel("raster.cl", "raster_triangles")
 
     def tile(self, x0: int = 0, r0: int = 0, tw: int | None = None, th: int | None = None):
         """(th, tw) int32 triangle id + 1 per texel, 0 = empty, row 0 = image row r0."""

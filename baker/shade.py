@@ -1,38 +1,36 @@
-"""Brick + lighting on the OpenCL device (kernels/brick.cl, -D variants).
+"""Lighting + AA over a pattern on the OpenCL device (kernels/shade.cl, -D variants).
 
+The pattern (baker/patterns/, e.g. the book's brick) is chosen by
+``params.pattern``; this module knows nothing of it beyond its contract.
 The host prepares one record per triangle in float64 (``triangle_setup``):
 affine maps from a texel's integer offset to its barycentrics, modeling
 position and eye position.  Positions are taken relative to a per-triangle
-pattern-cell origin that is a whole number of pattern periods (BrickSize.x
-in x, 2*BrickSize.y in y, so the row parity is kept), which leaves the
-kernel small numbers to work on wherever the object sits.
+pattern-cell origin that is a whole number of pattern periods (the
+pattern's ``period``), which leaves the kernel small numbers to work on
+wherever the object sits.
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
+
 import numpy as np
 
+from .abi import AA_MODES, AA_SAMPLED, LIGHTING_MODES, TRI_FIELDS, TRI_OFFSETS, TRI_STRIDE
+from .device import kernel_source
+from .param_table import pack_vector, vector_layout
+from .params import LIGHT_PARAMS
+from .patterns import get_pattern, kernel_defines, kernel_vector
 from .texel import texel_coords
 
-TRI_STRIDE = 48
-T_Q0, T_QI, T_QJ, T_E0, T_EI, T_EJ = 0, 3, 6, 9, 12, 15
-T_B1, T_B2, T_EN, T_VI, T_ORIGIN, T_MN = 18, 21, 24, 33, 36, 39
-P_COUNT = 16
-
-LIGHTING_CODE = {"none": 0, "vertex": 1, "texel": 2}
+LIGHT_PREFIX = "L_"
+_TRI_WIDTH = dict(TRI_FIELDS)
 
 
-def param_vector(params, dtype) -> np.ndarray:
-    """(P_COUNT,) shading constants in the layout of kernels/baker.h."""
-    p = np.zeros(P_COUNT, dtype=np.float64)
-    p[0:3] = params.brick_color
-    p[3:6] = params.mortar_color
-    p[6:8] = params.brick_size
-    p[8:10] = params.brick_pct
-    p[10:13] = params.light_position
-    p[13] = params.specular
-    p[14] = params.shininess
-    return p.astype(dtype)
+def light_vector(params, dtype) -> np.ndarray:
+    """(L_COUNT,) lighting constants (LIGHT_PARAMS, in their -DL_* layout)."""
+    return pack_vector(params, LIGHT_PARAMS).astype(dtype)
 
 
 def apply3(matrix: np.ndarray, vectors: np.ndarray) -> np.ndarray:
@@ -43,13 +41,20 @@ def apply3(matrix: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     return np.einsum("ij,...j->...i", matrix, vectors)
 
 
-def cell_origins(points: np.ndarray, brick_size) -> np.ndarray:
-    """(N, 3) float64 whole-period pattern origins near (N, 3) points."""
-    bx, by = float(brick_size[0]), float(brick_size[1])
+def cell_origins(points: np.ndarray, period: np.ndarray) -> np.ndarray:
+    """(N, 3) float64 whole-period pattern origins near (N, 3) points;
+    period (3,) float64, 0 where the pattern has none (origin 0 there)."""
     o = np.zeros_like(points)
-    o[:, 0] = np.round(points[:, 0] / bx) * bx
-    o[:, 1] = np.round(points[:, 1] / (2 * by)) * (2 * by)
+    for axis in range(3):
+        if period[axis] > 0:
+            o[:, axis] = np.round(points[:, axis] / period[axis]) * period[axis]
     return o
+
+
+def _put(tri: np.ndarray, name: str, values: np.ndarray) -> None:
+    """Store (F, n) values in record field `name` of tri (F, TRI_STRIDE)."""
+    o = TRI_OFFSETS[name]
+    tri[:, o:o + _TRI_WIDTH[name]] = np.asarray(values).reshape(tri.shape[0], -1)
 
 
 # A UV triangle whose height is below this fraction of its longest edge is
@@ -132,39 +137,39 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
     at_anchor = p[:, 0] + np.einsum("fia,fa->fi", d, c0)
     qi = np.einsum("fia,fa->fi", d, inv[:, :, 0])
     qj = np.einsum("fia,fa->fi", d, inv[:, :, 1])
-    origin = cell_origins(p[:, 0], params.brick_size)
+    origin = cell_origins(p[:, 0], get_pattern(params.pattern).period(params))
     m = params.modelview_matrix
     nm = params.normal_matrix
-    tri = np.zeros((n, TRI_STRIDE))
-    tri[:, T_Q0:T_Q0 + 3] = (p[:, 0] - origin) + np.einsum("fia,fa->fi", d, c0)
-    tri[:, T_QI:T_QI + 3] = qi
-    tri[:, T_QJ:T_QJ + 3] = qj
-    tri[:, T_E0:T_E0 + 3] = apply3(m[:3, :3], at_anchor) + m[:3, 3]
-    tri[:, T_EI:T_EI + 3] = apply3(m[:3, :3], qi)
-    tri[:, T_EJ:T_EJ + 3] = apply3(m[:3, :3], qj)
-    tri[:, T_B1] = c0[:, 0]
-    tri[:, T_B1 + 1] = inv[:, 0, 0]
-    tri[:, T_B1 + 2] = inv[:, 0, 1]
-    tri[:, T_B2] = c0[:, 1]
-    tri[:, T_B2 + 1] = inv[:, 1, 0]
-    tri[:, T_B2 + 2] = inv[:, 1, 1]
     normals = uvmesh.normals[faces]  # (F, 3, 3)
-    tri[:, T_EN:T_EN + 9] = apply3(nm, normals).reshape(n, 9)
+    tri = np.zeros((n, TRI_STRIDE))
+    _put(tri, "Q0", (p[:, 0] - origin) + np.einsum("fia,fa->fi", d, c0))
+    _put(tri, "QI", qi)
+    _put(tri, "QJ", qj)
+    _put(tri, "E0", apply3(m[:3, :3], at_anchor) + m[:3, 3])
+    _put(tri, "EI", apply3(m[:3, :3], qi))
+    _put(tri, "EJ", apply3(m[:3, :3], qj))
+    _put(tri, "B1", np.stack([c0[:, 0], inv[:, 0, 0], inv[:, 0, 1]], 1))
+    _put(tri, "B2", np.stack([c0[:, 1], inv[:, 1, 0], inv[:, 1, 1]], 1))
+    _put(tri, "EN", apply3(nm, normals))
     if vertex_intensity is not None:
-        tri[:, T_VI:T_VI + 3] = np.asarray(vertex_intensity, np.float64)[faces]
-    tri[:, T_ORIGIN:T_ORIGIN + 3] = origin
-    tri[:, T_MN:T_MN + 9] = normals.reshape(n, 9)
+        _put(tri, "VI", np.asarray(vertex_intensity, np.float64)[faces])
+    _put(tri, "ORIGIN", origin)
+    _put(tri, "MN", normals)
     return tri, anchor.astype(np.int32)
 
 
-AA_CODE = {"none": 0, "smooth": 1, "analytic": 2, "ssaa": 3, "adaptive": 4}
-
-
 def shade_defines(params, outputs) -> dict:
-    """-D options that specialize kernels/brick.cl for these parameters."""
-    d: dict[str, object] = {"LIGHTING": LIGHTING_CODE[params.lighting]}
-    d["AA_MODE"] = AA_CODE[params.aa]
-    if params.aa in ("ssaa", "adaptive"):
+    """-D options that specialize kernels/shade.cl for these parameters:
+    the pattern, the lighting vector's layout and the variant."""
+    pattern = get_pattern(params.pattern)
+    d: dict[str, object] = kernel_defines(pattern, params)
+    # the pattern's source reaches the program by a macro #include, which
+    # pyopencl's binary cache cannot see: its digest in the options keys it
+    d["PATTERN_DIGEST"] = _source_digest(pattern.SOURCE)
+    d.update(vector_layout(LIGHT_PARAMS, LIGHT_PREFIX))
+    d["LIGHTING"] = LIGHTING_MODES[params.lighting]
+    d["AA_MODE"] = AA_MODES[params.aa]
+    if params.aa in AA_SAMPLED:
         d["AA_N"] = int(params.aa_samples)
     if params.specular == 0:
         d["NO_SPECULAR"] = True
@@ -174,6 +179,11 @@ def shade_defines(params, outputs) -> dict:
         if name in outputs:
             d[f"OUT_{name.upper()}"] = True
     return d
+
+
+@functools.cache
+def _source_digest(filename: str) -> str:
+    return hashlib.sha256(kernel_source(filename).encode()).hexdigest()[:16]
 
 
 class Shader:
@@ -191,10 +201,12 @@ class Shader:
 
             raise BakeInputError(f"--precision fp64: device {device.name} has no double support")
         self.defines = shade_defines(params, self.outputs)
-        self.pvec = param_vector(params, self.real)
         mf = cl.mem_flags
         ctx = device.context
-        self.p_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=self.pvec)
+        self.l_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
+                               hostbuf=light_vector(params, self.real))
+        pvec = kernel_vector(get_pattern(params.pattern), params).astype(self.real)
+        self.p_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=pvec)
         vi = None
         if params.lighting == "vertex":
             vi = self.vertex_light(uvmesh.positions, uvmesh.normals)
@@ -205,7 +217,7 @@ class Shader:
         anchor = anchor if self.n_tris else np.zeros((1, 2), np.int32)
         self.tri_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=tri)
         self.anchor_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=anchor)
-        self.kernel = device.kernel("brick.cl", "shade", self.defines)
+        self.kernel = device.kernel("shade.cl", "shade", self.defines)
 
     def vertex_light(self, positions: np.ndarray, normals: np.ndarray) -> np.ndarray:
         """(V,) LightIntensity at each vertex, by the vertex_light kernel.
@@ -218,17 +230,17 @@ class Shader:
         out = np.zeros(nv, self.real)
         mf = cl.mem_flags
         ctx = self.device.context
-        k = self.device.kernel("brick.cl", "vertex_light", self.defines)
+        k = self.device.kernel("shade.cl", "vertex_light", self.defines)
         ec_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=ec)
         en_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=en)
         out_buf = cl.Buffer(ctx, mf.WRITE_ONLY, out.nbytes)
-        k(self.device.queue, (nv,), None, ec_buf, en_buf, np.int32(nv), self.p_buf, out_buf)
+        k(self.device.queue, (nv,), None, ec_buf, en_buf, np.int32(nv), self.l_buf, out_buf)
         cl.enqueue_copy(self.device.queue, out, out_buf)
         return out
 
     def tile(self, ext_ids: np.ndarray, x0: int = 0, r0: int = 0, out: dict | None = None,
              fill: bool = False) -> dict:
-        """Shade a tile. ext_ids (th, tw) int32 (see kernels/brick.cl).
+        """Shade a tile. ext_ids (th, tw) int32 (see kernels/shade.cl).
 
         Returns {"color": (th, tw, 4) float32 display RGB + coverage, and
         "light" (th, tw), "position"/"normal" (th, tw, 3) float32 if asked},
@@ -267,7 +279,8 @@ class Shader:
         self.kernel(
             q, (tw, th), None,
             id_buf, np.int32(self.height), np.int32(x0), np.int32(r0), np.int32(tw),
-            np.int32(th), self.tri_buf, self.anchor_buf, np.int32(self.n_tris), self.p_buf,
+            np.int32(th), self.tri_buf, self.anchor_buf, np.int32(self.n_tris),
+            self.l_buf, self.p_buf,
             bufs["color"], bufs["light"], bufs["position"], bufs["normal"],
         )
         if fill:

@@ -1,4 +1,5 @@
-/* Shared helpers for the brick baker kernels.
+/* Shared helpers of the shading kernels (kernels/shade.cl and the pattern it
+ * includes); nothing pattern-specific.
  *
  * Everything precision-dependent goes through `real`: float by default,
  * double when the program is built with -DBAKER_FP64 (--precision fp64).
@@ -22,32 +23,27 @@ typedef float3 real3;
 #define FRACT_MAX 0x1.fffffep-1f
 #endif
 
-/* Per-triangle setup record, filled on the host in float64 (baker/shade.py,
- * triangle_setup) and stored as `real`.  Offsets in units of `real`. */
-#define TRI_STRIDE 48
-#define T_Q0 0      /* local modeling position at the anchor texel centre */
-#define T_QI 3      /* d position / d texel column  (texel footprint edge) */
-#define T_QJ 6      /* d position / d texel row, +j = +v = up              */
-#define T_E0 9      /* eye-space position at the anchor texel centre       */
-#define T_EI 12
-#define T_EJ 15
-#define T_B1 18     /* b1 = c0 + c1*di + c2*dj                             */
-#define T_B2 21     /* b2 = c0 + c1*di + c2*dj                             */
-#define T_EN 24     /* eye-space vertex normals n0, n1, n2 (9)             */
-#define T_VI 33     /* per-vertex light intensity (vertex lighting)        */
-#define T_ORIGIN 36 /* pattern cell origin added back for the position AOV */
-#define T_MN 39     /* modeling-space vertex normals n0, n1, n2 (9)        */
+/* The host's constants (baker/abi.py), passed to every build as -D options
+ * by baker/device.py: the per-triangle record's layout (TRI_STRIDE, T_*,
+ * filled by baker/shade.py triangle_setup, offsets in units of `real`) and
+ * the LIGHTING_* and AA_* mode codes.  No copies here: a build without them
+ * is a bug, not a default. */
+#if !defined(TRI_STRIDE) || !defined(T_Q0) || !defined(T_QI) || !defined(T_QJ) || \
+    !defined(T_E0) || !defined(T_EI) || !defined(T_EJ) || !defined(T_B1) || !defined(T_B2) || \
+    !defined(T_EN) || !defined(T_VI) || !defined(T_ORIGIN) || !defined(T_MN)
+#error "triangle record layout missing: build with baker/abi.py BUILD_DEFINES"
+#endif
+#if !defined(LIGHTING_NONE) || !defined(LIGHTING_VERTEX) || !defined(LIGHTING_TEXEL) || \
+    !defined(AA_NONE) || !defined(AA_SMOOTH) || !defined(AA_ANALYTIC) || !defined(AA_SSAA) || \
+    !defined(AA_ADAPTIVE)
+#error "mode codes missing: build with baker/abi.py BUILD_DEFINES"
+#endif
 
-/* Shading parameters, one small constant array (kernel argument, so a new
- * colour or light does not rebuild the program). */
-#define P_BRICK 0       /* BrickColor r g b   */
-#define P_MORTAR 3      /* MortarColor r g b  */
-#define P_SIZE 6        /* BrickSize x y      */
-#define P_PCT 8         /* BrickPct x y       */
-#define P_LIGHT 10      /* LightPosition (eye) x y z */
-#define P_SPEC 13       /* SpecularContribution      */
-#define P_SHINE 14      /* specular exponent         */
-#define P_COUNT 16
+/* The lighting vector L (a kernel argument, so a new light does not rebuild
+ * the program): offsets -DL_<NAME> from baker/params.py LIGHT_PARAMS. */
+#if !defined(L_LIGHT_POSITION) || !defined(L_SPECULAR) || !defined(L_SHININESS)
+#error "lighting vector layout missing: build with baker/shade.py shade_defines"
+#endif
 
 /* OpenCL's fract(): x - floor(x) clamped below 1 (NumPy twin: reference.fract). */
 inline real fract1(real x)
@@ -84,10 +80,10 @@ inline real3 reflect3(real3 i, real3 n)
 }
 
 /* Listing 6.1, from ecPosition and the (unnormalized) eye-space normal. */
-inline real light_intensity(real3 ec_position, real3 ec_normal, __constant real *P)
+inline real light_intensity(real3 ec_position, real3 ec_normal, __constant real *L)
 {
     real3 tnorm = safe_normalize(ec_normal);
-    real3 light = (real3)(P[P_LIGHT], P[P_LIGHT + 1], P[P_LIGHT + 2]);
+    real3 light = (real3)(L[L_LIGHT_POSITION], L[L_LIGHT_POSITION + 1], L[L_LIGHT_POSITION + 2]);
     real3 light_vec = safe_normalize(light - ec_position);
     real diffuse = fmax(dot(light_vec, tnorm), (real)0);
 #ifdef NO_SPECULAR
@@ -100,196 +96,10 @@ inline real light_intensity(real3 ec_position, real3 ec_normal, __constant real 
         spec = fmax(dot(reflect_vec, view_vec), (real)0);
         /* GLSL leaves pow(0, 0) undefined: no highlight where the reflection
          * faces away (also for exponent 0, or one that rounds to 0 in float) */
-        spec = spec > (real)0 ? pow(spec, P[P_SHINE]) : (real)0;
+        spec = spec > (real)0 ? pow(spec, L[L_SHININESS]) : (real)0;
     }
-    return ((real)1 - P[P_SPEC]) * diffuse + P[P_SPEC] * spec;
+    return ((real)1 - L[L_SPECULAR]) * diffuse + L[L_SPECULAR] * spec;
 #endif
-}
-
-/* Listing 6.2's useBrick.x * useBrick.y at modeling position (x, y), after
- * the row offset: 1 = brick, 0 = mortar. */
-inline real brick_point(real2 mc, __constant real *P)
-{
-    real2 position = (real2)(mc.x / P[P_SIZE], mc.y / P[P_SIZE + 1]);
-    if (fract1(position.y * (real)0.5) > (real)0.5)
-        position.x += (real)0.5;
-    position.x = fract1(position.x);
-    position.y = fract1(position.y);
-    return step1(position.x, P[P_PCT]) * step1(position.y, P[P_PCT + 1]);
-}
-
-
-/* ------------------------------------------------------------------------
- * Antialiasing (brick.cl, -DAA_MODE).  Everything below works in pattern
- * space, q = MCposition / BrickSize: one brick cell is the unit square, rows
- * are y in [k, k+1), odd rows (fract(y/2) > 1/2) shifted by +1/2 in x.  A
- * texel's footprint is the parallelogram c + s*a + t*b, s, t in [-1/2, 1/2],
- * with a = Qi.xy / BrickSize and b = Qj.xy / BrickSize (exact, per triangle).
- * NumPy twins: baker/reference.py (coverage_* and crosses_edge).
- * ---------------------------------------------------------------------- */
-
-#ifdef BAKER_FP64
-#define BOX_MIN_WIDTH 1e-12    /* narrower boxes are point-sampled per axis */
-#define EDGE_MARGIN_ABS 1e-9   /* adaptive edge test: margin in cell units */
-#define EDGE_MARGIN_REL 1e-13
-#else
-#define BOX_MIN_WIDTH 1e-6f
-#define EDGE_MARGIN_ABS 1e-4f
-#define EDGE_MARGIN_REL 1e-5f
-#endif
-
-/* Listing 6.2 at pattern-space point q (same decisions as brick_point). */
-inline real brick_pattern(real2 q, __constant real *P)
-{
-    if (fract1(q.y * (real)0.5) > (real)0.5)
-        q.x += (real)0.5;
-    return step1(fract1(q.x), P[P_PCT]) * step1(fract1(q.y), P[P_PCT + 1]);
-}
-
-/* Integral over [0, x] of the pulse train that is 1 on [0, p) mod 1
- * (the book's section 14.4.5 integral of the brick step). */
-inline real pulse_integral(real x, real p)
-{
-    real n = floor(x);
-    return n * p + fmin(x - n, p);
-}
-
-/* Integral over [0, y] of the brick bands [k, k + p) of even rows (.x) and
- * of odd rows (.y): the row offset is integrated exactly by keeping the
- * two parities apart (period 2 in y). */
-inline real2 band_integral(real y, real p)
-{
-    real n = floor(y * (real)0.5);
-    real r = y - (real)2 * n; /* in [0, 2] */
-    return (real2)(n * p + fmin(r, p), n * p + clamp(r - (real)1, (real)0, p));
-}
-
-/* Mean over x in [x0, x1] of the pulse train shifted by off. */
-inline real pulse_mean(real x0, real x1, real off, real p)
-{
-    real w = x1 - x0;
-    if (w > (real)BOX_MIN_WIDTH)
-        return (pulse_integral(x1 + off, p) - pulse_integral(x0 + off, p)) / w;
-    return step1(fract1((real)0.5 * (x0 + x1) + off), p);
-}
-
-/* Brick fraction of the axis-aligned box [x0, x1] x [y0, y1] (pattern
- * space), exact: sum over the two row parities of (mean of the x pulse
- * train with that parity's offset) * (mean of that parity's bands in y). */
-inline real box_coverage(real x0, real x1, real y0, real y1, __constant real *P)
-{
-    real px = P[P_PCT], py = P[P_PCT + 1];
-    real h = y1 - y0;
-    real2 band;
-    if (h > (real)BOX_MIN_WIDTH) {
-        band = (band_integral(y1, py) - band_integral(y0, py)) / h;
-    } else {
-        real ym = (real)0.5 * (y0 + y1);
-        real in_band = step1(fract1(ym), py);
-        band = fract1(ym * (real)0.5) > (real)0.5 ? (real2)(0, in_band) : (real2)(in_band, 0);
-    }
-    return pulse_mean(x0, x1, (real)0, px) * band.x + pulse_mean(x0, x1, (real)0.5, px) * band.y;
-}
-
-/* Mean of pulse_integral (F) over [u, v] (either order): the footprint's
- * cross-section edge sweeps x linearly, and the integral of F(x(y)) dy is
- * dy * (mean of F over the x range).  Small ranges use the kink form
- * mean = F(mid) + sum over kinks k in [lo, hi] of ds_k ((hi-k)^2/(2d) - max(mid-k, 0))
- * (F is piecewise linear: slope 1 on [n, n+p), 0 on [n+p, n+1); kinks
- * ds = -1 at n+p, +1 at n+1), which has no cancellation in float. */
-inline real pulse_integral_mean(real u, real v, real p)
-{
-    real lo = fmin(u, v), hi = fmax(u, v);
-    real n = floor(lo);
-    lo -= n;
-    hi -= n; /* lo in [0, 1) */
-    real d = hi - lo;
-    real mid = (real)0.5 * (lo + hi);
-    real mean;
-    if (d > (real)1) {
-        /* wide: closed-form second integral, differenced (d >= 1: no cancellation) */
-        real nh = floor(hi), rh = hi - nh, rl = lo;
-        real f2h = p * nh * (nh - (real)1) * (real)0.5 + nh * (p - (real)0.5 * p * p) +
-                   nh * p * rh + (rh < p ? (real)0.5 * rh * rh : p * (rh - (real)0.5 * p));
-        real f2l = rl < p ? (real)0.5 * rl * rl : p * (rl - (real)0.5 * p);
-        mean = (f2h - f2l) / d;
-    } else {
-        mean = pulse_integral(mid, p);
-        if (d > (real)BOX_MIN_WIDTH) {
-            real k1 = p, k2 = (real)1, k3 = (real)1 + p; /* hi < 2 */
-            if (k1 >= lo && k1 <= hi)
-                mean -= (hi - k1) * (hi - k1) / ((real)2 * d) - fmax(mid - k1, (real)0);
-            if (k2 >= lo && k2 <= hi)
-                mean += (hi - k2) * (hi - k2) / ((real)2 * d) - fmax(mid - k2, (real)0);
-            if (k3 >= lo && k3 <= hi)
-                mean -= (hi - k3) * (hi - k3) / ((real)2 * d) - fmax(mid - k3, (real)0);
-        }
-    }
-    return n * p + mean;
-}
-
-#ifndef AA_MAX_ROWS
-#define AA_MAX_ROWS 16 /* taller footprints: bounding box (minified far) */
-#endif
-
-/* x offset, at height e above the lowest vertex, of the boundary chain
- * that climbs edge `first` and then edge `second` (both with y >= 0). */
-inline real chain_x(real e, real2 first, real2 second)
-{
-    if (e < first.y)
-        return first.x * (e / first.y);
-    real t = second.y > (real)0 ? (e - first.y) / second.y : (real)0;
-    return first.x + second.x * fmin(t, (real)1);
-}
-
-/* --aa analytic: the brick fraction of the footprint parallelogram
- * (c, a, b), integrated exactly.  Only the brick bands y in [k, k + p.y)
- * contribute; in row k the pattern is the x pulse train shifted by 1/2 for
- * odd k, so the footprint is split at brick-row (and band) boundaries and
- * the half-brick offset is integrated exactly.  Between the heights of its
- * vertices the footprint's cross-section [xl(y), xr(y)] is linear in y, so
- * each piece (band x vertex interval) is
- *     dy * (mean F over xr's range - mean F over xl's range).
- * Axis-aligned footprints take the one-box shortcut; collapsed ones (no
- * area) and ones taller than AA_MAX_ROWS rows use their bounding box. */
-inline real analytic_coverage(real2 c, real2 a, real2 b, __constant real *P)
-{
-    c -= (real2)(floor(c.x), (real)2 * floor(c.y * (real)0.5)); /* small numbers, same parity */
-    real ax = fabs(a.x), ay = fabs(a.y), bx = fabs(b.x), by = fabs(b.y);
-    real W = ax + bx, H = ay + by;
-    real adet = fabs(a.x * b.y - a.y * b.x);
-    real eps = (real)1e-6;
-    int aligned = (ay <= eps * H && bx <= eps * W) || (ax <= eps * W && by <= eps * H);
-    if (aligned || !(adet > (real)1e-4 * W * H) ||
-        floor(c.y + (real)0.5 * H) - floor(c.y - (real)0.5 * H) >= (real)AA_MAX_ROWS)
-        return box_coverage(c.x - (real)0.5 * W, c.x + (real)0.5 * W,
-                            c.y - (real)0.5 * H, c.y + (real)0.5 * H, P);
-    real px = P[P_PCT], py = P[P_PCT + 1];
-    /* edges pointing up (A.y, B.y >= 0); lowest vertex lo = c - (A + B)/2;
-     * the two chains lo -> lo+A -> top and lo -> lo+B -> top bound it */
-    real2 A = a.y < (real)0 ? -a : a, B = b.y < (real)0 ? -b : b;
-    real2 lo = c - (real)0.5 * (A + B);
-    real h1 = fmin(A.y, B.y), h2 = fmax(A.y, B.y);
-    real ys[4] = {(real)0, h1, h2, H}; /* vertex heights above lo.y */
-    real total = 0;
-    real row = floor(lo.y);
-    for (int r = 0; r < AA_MAX_ROWS && row <= lo.y + H; ++r, row += (real)1) {
-        real off = (row - (real)2 * floor(row * (real)0.5)) > (real)0.5 ? (real)0.5 : (real)0;
-        real x0 = lo.x + off;
-        for (int s = 0; s < 3; ++s) {
-            real e0 = fmax(row - lo.y, ys[s]), e1 = fmin(row + py - lo.y, ys[s + 1]);
-            if (!(e1 > e0))
-                continue;
-            /* the chains at heights e0, e1 (linear in between) */
-            real ua0 = chain_x(e0, A, B), ua1 = chain_x(e1, A, B);
-            real ub0 = chain_x(e0, B, A), ub1 = chain_x(e1, B, A);
-            /* convex: one chain is left of the other over the whole piece */
-            real sgn = (ua0 + ua1) >= (ub0 + ub1) ? (real)1 : (real)-1;
-            total += sgn * (e1 - e0) * (pulse_integral_mean(x0 + ua0, x0 + ua1, px) -
-                                        pulse_integral_mean(x0 + ub0, x0 + ub1, px));
-        }
-    }
-    return clamp(total / adet, (real)0, (real)1);
 }
 
 /* GLSL smoothstep, spelled out (OpenCL's is undefined for edge0 >= edge1). */
@@ -299,59 +109,8 @@ inline real smoothstep1(real e0, real e1, real x)
     return t * t * ((real)3 - (real)2 * t);
 }
 
-/* The pulse train (1 on [0, p) mod 1) at fract f in [0, 1), its edges at
- * p - 1, 0, p, 1 and 1 + p smoothed over width w (so p = 0 and p = 1 come
- * out 0 and 1); filters wider than half a cell fade to the mean p (the
- * book's advice for large filter widths). */
-inline real smooth_pulse(real f, real w, real p)
-{
-    real h = (real)0.5 * fmax(w, (real)BOX_MIN_WIDTH);
-    real v = (real)1 - smoothstep1(p - (real)1 - h, p - (real)1 + h, f) +
-             smoothstep1(-h, h, f) - smoothstep1(p - h, p + h, f) +
-             smoothstep1((real)1 - h, (real)1 + h, f) -
-             smoothstep1((real)1 + p - h, (real)1 + p + h, f);
-    v = clamp(v, (real)0, (real)1);
-    return v + (p - v) * smoothstep1((real)0.5, (real)1, w);
-}
-
-/* --aa smooth: the book's suggestion; smoothstep over the footprint's
- * bounding-box width per axis, row offset decided at the texel centre. */
-inline real smooth_coverage(real2 c, real2 a, real2 b, __constant real *P)
-{
-    real2 q = c;
-    if (fract1(q.y * (real)0.5) > (real)0.5)
-        q.x += (real)0.5;
-    real wx = fabs(a.x) + fabs(b.x), wy = fabs(a.y) + fabs(b.y);
-    return smooth_pulse(fract1(q.x), wx, P[P_PCT]) * smooth_pulse(fract1(q.y), wy, P[P_PCT + 1]);
-}
-
-/* --aa adaptive: 1 when the footprint (c, a, b) may contain a brick/mortar
- * edge or a row boundary, 0 when the pattern is provably constant on it.
- * Conservative and exact: the footprint's bounding box, widened by a margin
- * larger than the rounding of any sample position, is tested against the
- * row, band and brick intervals. */
-inline int crosses_edge(real2 c, real2 a, real2 b, __constant real *P)
-{
-    real margin = (real)EDGE_MARGIN_ABS + (real)EDGE_MARGIN_REL * (fabs(c.x) + fabs(c.y));
-    real hw = (real)0.5 * (fabs(a.x) + fabs(b.x)) + margin;
-    real hh = (real)0.5 * (fabs(a.y) + fabs(b.y)) + margin;
-    real y0 = c.y - hh, y1 = c.y + hh;
-    real row = floor(y0);
-    if (y1 >= row + (real)1)
-        return 1;
-    real py = P[P_PCT + 1];
-    if (y0 - row > py)
-        return 0; /* all in the mortar band */
-    if (y1 - row >= py)
-        return 1;
-    real off = (row - (real)2 * floor(row * (real)0.5)) > (real)0.5 ? (real)0.5 : (real)0;
-    real x0 = c.x - hw + off, x1 = c.x + hw + off;
-    real col = floor(x0);
-    if (x1 >= col + (real)1)
-        return 1;
-    real px = P[P_PCT];
-    return !((x1 - col < px) || (x0 - col > px));
-}
+/* #include of a file named by a -D option (kernels/shade.cl's pattern) */
+#define BAKER_STR(x) #x
+#define BAKER_XSTR(x) BAKER_STR(x)
 
 #endif
-

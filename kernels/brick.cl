@@ -1,202 +1,284 @@
-/* The lit brick shader of OpenGL Shading Language chapter 6, evaluated in
- * UV space.  Variants are chosen at build time (baker/device.py):
+/* The book's brick (Listing 6.2): the first pattern.  kernels/shade.cl
+ * includes it (-DPATTERN_SOURCE=brick.cl) and calls the pattern contract at
+ * the end of this file (see baker/patterns/__init__.py).
  *
- *   -DLIGHTING=0|1|2   none | vertex (Listing 6.1 at the vertices,
- *                      interpolated) | texel (per-texel position & normal)
- *   -DNO_SPECULAR      SpecularContribution == 0: no specular code at all
- *   -DOUT_LIGHT / -DOUT_POSITION / -DOUT_NORMAL   extra outputs
- *   -DBAKER_FP64       everything in double
- *   -DAA_MODE=0..4     antialiasing of the brick/mortar decision over the
- *                      texel's footprint (baker.h): none | smooth | analytic
- *                      | ssaa (AA_N x AA_N samples) | adaptive (AA_N x AA_N
- *                      samples only where crosses_edge(), else one)
- *   -DAA_N=N           samples per axis (ssaa, adaptive)
- *
- * Light is evaluated once, at the texel centre, and multiplies the filtered
- * albedo (see docs/accuracy.md for what that means for the filter).
- *
- * NumPy twin: baker/reference.py (shade_reference, vertex_light_reference).
+ * P is the pattern's vector: offsets -DP_<NAME> from baker/patterns/brick.py
+ * PARAMS (BrickColor, MortarColor, BrickSize, BrickPct).
+ * NumPy twin and ground truth: baker/patterns/brick.py.
  */
+#ifndef BRICK_CL
+#define BRICK_CL
+
 #include "baker.h"
 
-#ifndef LIGHTING
-#define LIGHTING 1
-#endif
-#define LIGHTING_NONE 0
-#define LIGHTING_VERTEX 1
-#define LIGHTING_TEXEL 2
-
-#ifndef AA_MODE
-#define AA_MODE 0
-#endif
-#define AA_NONE 0
-#define AA_SMOOTH 1
-#define AA_ANALYTIC 2
-#define AA_SSAA 3
-#define AA_ADAPTIVE 4
-#ifndef AA_N
-#define AA_N 4
+#if !defined(P_BRICK_COLOR) || !defined(P_MORTAR_COLOR) || !defined(P_BRICK_SIZE) || \
+    !defined(P_BRICK_PCT) || !defined(AA_MAX_ROWS)
+#error "brick vector layout missing: build with baker/patterns kernel_defines"
 #endif
 
-/* Listing 6.1 per vertex: the book's vertex shader.
- * ec_position, ec_normal: (V, 3) real, eye space (modelview applied on the
- * host in float64); intensity: (V,) real. */
-__kernel void vertex_light(__global const real *ec_position,
-                           __global const real *ec_normal,
-                           const int n_vertices,
-                           __constant real *P,
-                           __global real *intensity)
+/* Listing 6.2's useBrick.x * useBrick.y at modeling position (x, y), after
+ * the row offset: 1 = brick, 0 = mortar. */
+inline real brick_point(real2 mc, __constant real *P)
 {
-    int v = get_global_id(0);
-    if (v >= n_vertices)
-        return;
-    real3 p = vload3(v, ec_position);
-    real3 n = vload3(v, ec_normal);
-    intensity[v] = light_intensity(p, n, P);
+    real2 position = (real2)(mc.x / P[P_BRICK_SIZE], mc.y / P[P_BRICK_SIZE + 1]);
+    if (fract1(position.y * (real)0.5) > (real)0.5)
+        position.x += (real)0.5;
+    position.x = fract1(position.x);
+    position.y = fract1(position.y);
+    return step1(position.x, P[P_BRICK_PCT]) * step1(position.y, P[P_BRICK_PCT + 1]);
 }
 
-inline real3 tri_vec(__global const real *t, int offset)
+
+/* ------------------------------------------------------------------------
+ * Antialiasing (brick.cl, -DAA_MODE).  Everything below works in pattern
+ * space, q = MCposition / BrickSize: one brick cell is the unit square, rows
+ * are y in [k, k+1), odd rows (fract(y/2) > 1/2) shifted by +1/2 in x.  A
+ * texel's footprint is the parallelogram c + s*a + t*b, s, t in [-1/2, 1/2],
+ * with a = Qi.xy / BrickSize and b = Qj.xy / BrickSize (exact, per triangle).
+ * NumPy twins: baker/patterns/brick.py (coverage_* and crosses_edge).
+ * ---------------------------------------------------------------------- */
+
+#ifdef BAKER_FP64
+#define BOX_MIN_WIDTH 1e-12    /* narrower boxes are point-sampled per axis */
+#define EDGE_MARGIN_ABS 1e-9   /* adaptive edge test: margin in cell units */
+#define EDGE_MARGIN_REL 1e-13
+#else
+#define BOX_MIN_WIDTH 1e-6f
+#define EDGE_MARGIN_ABS 1e-4f
+#define EDGE_MARGIN_REL 1e-5f
+#endif
+
+/* Integral over [0, x] of the pulse train that is 1 on [0, p) mod 1
+ * (the book's section 14.4.5 integral of the brick step). */
+inline real pulse_integral(real x, real p)
 {
-    return (real3)(t[offset], t[offset + 1], t[offset + 2]);
+    real n = floor(x);
+    return n * p + fmin(x - n, p);
 }
 
-#if AA_MODE == AA_SSAA || AA_MODE == AA_ADAPTIVE
-/* AA_N x AA_N samples at the centres of a regular stratification of the
- * footprint parallelogram mc + s*qi + t*qj, s, t in [-1/2, 1/2]. */
-inline real supersample(real2 mc, real2 qi, real2 qj, __constant real *P)
+/* Integral over [0, y] of the brick bands [k, k + p) of even rows (.x) and
+ * of odd rows (.y): the row offset is integrated exactly by keeping the
+ * two parities apart (period 2 in y). */
+inline real2 band_integral(real y, real p)
 {
-    real sum = 0;
-    for (int l = 0; l < AA_N; ++l) {
-        real t = ((real)l + (real)0.5) / (real)AA_N - (real)0.5;
-        for (int k = 0; k < AA_N; ++k) {
-            real s = ((real)k + (real)0.5) / (real)AA_N - (real)0.5;
-            sum += brick_point(mc + s * qi + t * qj, P);
+    real n = floor(y * (real)0.5);
+    real r = y - (real)2 * n; /* in [0, 2] */
+    return (real2)(n * p + fmin(r, p), n * p + clamp(r - (real)1, (real)0, p));
+}
+
+/* Mean over x in [x0, x1] of the pulse train shifted by off. */
+inline real pulse_mean(real x0, real x1, real off, real p)
+{
+    real w = x1 - x0;
+    if (w > (real)BOX_MIN_WIDTH)
+        return (pulse_integral(x1 + off, p) - pulse_integral(x0 + off, p)) / w;
+    return step1(fract1((real)0.5 * (x0 + x1) + off), p);
+}
+
+/* Brick fraction of the axis-aligned box [x0, x1] x [y0, y1] (pattern
+ * space), exact: sum over the two row parities of (mean of the x pulse
+ * train with that parity's offset) * (mean of that parity's bands in y). */
+inline real box_coverage(real x0, real x1, real y0, real y1, __constant real *P)
+{
+    real px = P[P_BRICK_PCT], py = P[P_BRICK_PCT + 1];
+    real h = y1 - y0;
+    real2 band;
+    if (h > (real)BOX_MIN_WIDTH) {
+        band = (band_integral(y1, py) - band_integral(y0, py)) / h;
+    } else {
+        real ym = (real)0.5 * (y0 + y1);
+        real in_band = step1(fract1(ym), py);
+        band = fract1(ym * (real)0.5) > (real)0.5 ? (real2)(0, in_band) : (real2)(in_band, 0);
+    }
+    return pulse_mean(x0, x1, (real)0, px) * band.x + pulse_mean(x0, x1, (real)0.5, px) * band.y;
+}
+
+/* Mean of pulse_integral (F) over [u, v] (either order): the footprint's
+ * cross-section edge sweeps x linearly, and the integral of F(x(y)) dy is
+ * dy * (mean of F over the x range).  Small ranges use the kink form
+ * mean = F(mid) + sum over kinks k in [lo, hi] of ds_k ((hi-k)^2/(2d) - max(mid-k, 0))
+ * (F is piecewise linear: slope 1 on [n, n+p), 0 on [n+p, n+1); kinks
+ * ds = -1 at n+p, +1 at n+1), which has no cancellation in float. */
+inline real pulse_integral_mean(real u, real v, real p)
+{
+    real lo = fmin(u, v), hi = fmax(u, v);
+    real n = floor(lo);
+    lo -= n;
+    hi -= n; /* lo in [0, 1) */
+    real d = hi - lo;
+    real mid = (real)0.5 * (lo + hi);
+    real mean;
+    if (d > (real)1) {
+        /* wide: closed-form second integral, differenced (d >= 1: no cancellation) */
+        real nh = floor(hi), rh = hi - nh, rl = lo;
+        real f2h = p * nh * (nh - (real)1) * (real)0.5 + nh * (p - (real)0.5 * p * p) +
+                   nh * p * rh + (rh < p ? (real)0.5 * rh * rh : p * (rh - (real)0.5 * p));
+        real f2l = rl < p ? (real)0.5 * rl * rl : p * (rl - (real)0.5 * p);
+        mean = (f2h - f2l) / d;
+    } else {
+        mean = pulse_integral(mid, p);
+        if (d > (real)BOX_MIN_WIDTH) {
+            real k1 = p, k2 = (real)1, k3 = (real)1 + p; /* hi < 2 */
+            if (k1 >= lo && k1 <= hi)
+                mean -= (hi - k1) * (hi - k1) / ((real)2 * d) - fmax(mid - k1, (real)0);
+            if (k2 >= lo && k2 <= hi)
+                mean += (hi - k2) * (hi - k2) / ((real)2 * d) - fmax(mid - k2, (real)0);
+            if (k3 >= lo && k3 <= hi)
+                mean -= (hi - k3) * (hi - k3) / ((real)2 * d) - fmax(mid - k3, (real)0);
         }
     }
-    return sum / (real)(AA_N * AA_N);
+    return n * p + mean;
 }
-#endif
 
-/* One work-item per texel of a tile.
- *
- * ext_id:   (tile_h, tile_w) int32; > 0 covered by triangle ext_id - 1,
- *           < 0 gutter texel continuing triangle -ext_id - 1's plane,
- *           0 = nothing to shade (left for the push-pull fill).
- *           Every output texel is written: zeros where nothing is shaded.
- * tri:      (F, TRI_STRIDE) real, see baker.h; anchor: (F, 2) int32 texel
- *           (i, j) that the per-triangle affine maps are relative to.
- * color:    (tile_h, tile_w, 4) float32 display-referred RGB, A = coverage.
- * light:    (tile_h, tile_w) float32 LightIntensity      [OUT_LIGHT]
- * position: (tile_h, tile_w, 3) float32 modeling position [OUT_POSITION]
- * normal:   (tile_h, tile_w, 3) float32 modeling normal   [OUT_NORMAL]
- */
-__kernel void shade(__global const int *ext_id,
-                    const int image_h,
-                    const int x0, const int r0,
-                    const int tile_w, const int tile_h,
-                    __global const real *tri,
-                    __global const int *anchor,
-                    const int n_tris,
-                    __constant real *P,
-                    __global float *color,
-                    __global float *light,
-                    __global float *position,
-                    __global float *normal)
+
+/* x offset, at height e above the lowest vertex, of the boundary chain
+ * that climbs edge `first` and then edge `second` (both with y >= 0). */
+inline real chain_x(real e, real2 first, real2 second)
 {
-    int gx = get_global_id(0);
-    int gy = get_global_id(1);
-    if (gx >= tile_w || gy >= tile_h)
-        return;
-    long texel = (long)gy * tile_w + gx;
-    int id = ext_id[texel];
-    int t = id == 0 ? 0 : (id > 0 ? id : -id) - 1;
-    if (id == 0 || t >= n_tris) {
-        /* nothing to shade: zeros (the host does not clear the outputs) */
-        vstore4((float4)(0.0f, 0.0f, 0.0f, 0.0f), texel, color);
-#ifdef OUT_LIGHT
-        light[texel] = 0.0f;
-#endif
-#ifdef OUT_POSITION
-        vstore3((float3)(0.0f, 0.0f, 0.0f), texel, position);
-#endif
-#ifdef OUT_NORMAL
-        vstore3((float3)(0.0f, 0.0f, 0.0f), texel, normal);
-#endif
-        return;
-    }
-    float coverage = id > 0 ? 1.0f : 0.0f;
-
-    __global const real *T = tri + (long)t * TRI_STRIDE;
-    /* texel (i, j) relative to the triangle's anchor: small exact integers */
-    int i = x0 + gx;
-    int j = image_h - 1 - (r0 + gy);
-    real di = (real)(i - anchor[2 * t]);
-    real dj = (real)(j - anchor[2 * t + 1]);
-
-    real3 mc = tri_vec(T, T_Q0) + di * tri_vec(T, T_QI) + dj * tri_vec(T, T_QJ);
-#if AA_MODE == AA_NONE
-    real use_brick = brick_point(mc.xy, P);
-#else
-    /* the texel's footprint: exact per triangle (no finite differences) */
-    real2 qi = tri_vec(T, T_QI).xy, qj = tri_vec(T, T_QJ).xy;
-    real2 bs = (real2)(P[P_SIZE], P[P_SIZE + 1]);
-#if AA_MODE == AA_SMOOTH
-    real use_brick = smooth_coverage(mc.xy / bs, qi / bs, qj / bs, P);
-#elif AA_MODE == AA_ANALYTIC
-    /* texels the pattern is constant on need no integral (most of them) */
-    real use_brick = crosses_edge(mc.xy / bs, qi / bs, qj / bs, P)
-                         ? analytic_coverage(mc.xy / bs, qi / bs, qj / bs, P)
-                         : brick_point(mc.xy, P);
-#elif AA_MODE == AA_SSAA
-    real use_brick = supersample(mc.xy, qi, qj, P);
-#elif AA_MODE == AA_ADAPTIVE
-    real use_brick = crosses_edge(mc.xy / bs, qi / bs, qj / bs, P)
-                         ? supersample(mc.xy, qi, qj, P)
-                         : brick_point(mc.xy, P);
-#else
-#error "unknown AA_MODE"
-#endif
-#endif
-    real3 brick = (real3)(P[P_BRICK], P[P_BRICK + 1], P[P_BRICK + 2]);
-    real3 mortar = (real3)(P[P_MORTAR], P[P_MORTAR + 1], P[P_MORTAR + 2]);
-    real3 albedo = mix(mortar, brick, use_brick);
-
-    /* Barycentrics, clamped to the triangle for everything but the pattern:
-     * a no-op on covered texels, and a gutter texel then gets the light of
-     * the nearest edge instead of an extrapolated (possibly negative) one. */
-    real b1 = T[T_B1] + di * T[T_B1 + 1] + dj * T[T_B1 + 2];
-    real b2 = T[T_B2] + di * T[T_B2 + 1] + dj * T[T_B2 + 2];
-    real b0 = (real)1 - b1 - b2;
-    b0 = fmax(b0, (real)0);
-    b1 = fmax(b1, (real)0);
-    b2 = fmax(b2, (real)0);
-    real bsum = b0 + b1 + b2;
-    b0 /= bsum;
-    b1 /= bsum;
-    b2 /= bsum;
-
-#if LIGHTING == LIGHTING_VERTEX
-    real intensity = b0 * T[T_VI] + b1 * T[T_VI + 1] + b2 * T[T_VI + 2];
-#elif LIGHTING == LIGHTING_TEXEL
-    real3 ec = tri_vec(T, T_E0) + di * tri_vec(T, T_EI) + dj * tri_vec(T, T_EJ);
-    real3 en = b0 * tri_vec(T, T_EN) + b1 * tri_vec(T, T_EN + 3) + b2 * tri_vec(T, T_EN + 6);
-    real intensity = light_intensity(ec, en, P);
-#else
-    real intensity = (real)1;
-#endif
-    real3 c = albedo * intensity;
-    vstore4((float4)((float)c.x, (float)c.y, (float)c.z, coverage), texel, color);
-
-#ifdef OUT_LIGHT
-    light[texel] = (float)intensity;
-#endif
-#ifdef OUT_POSITION
-    real3 pos = mc + tri_vec(T, T_ORIGIN);
-    vstore3((float3)((float)pos.x, (float)pos.y, (float)pos.z), texel, position);
-#endif
-#ifdef OUT_NORMAL
-    real3 mn = safe_normalize(b0 * tri_vec(T, T_MN) + b1 * tri_vec(T, T_MN + 3) +
-                              b2 * tri_vec(T, T_MN + 6));
-    vstore3((float3)((float)mn.x, (float)mn.y, (float)mn.z), texel, normal);
-#endif
+    if (e < first.y)
+        return first.x * (e / first.y);
+    real t = second.y > (real)0 ? (e - first.y) / second.y : (real)0;
+    return first.x + second.x * fmin(t, (real)1);
 }
+
+/* --aa analytic: the brick fraction of the footprint parallelogram
+ * (c, a, b), integrated exactly.  Only the brick bands y in [k, k + p.y)
+ * contribute; in row k the pattern is the x pulse train shifted by 1/2 for
+ * odd k, so the footprint is split at brick-row (and band) boundaries and
+ * the half-brick offset is integrated exactly.  Between the heights of its
+ * vertices the footprint's cross-section [xl(y), xr(y)] is linear in y, so
+ * each piece (band x vertex interval) is
+ *     dy * (mean F over xr's range - mean F over xl's range).
+ * Axis-aligned footprints take the one-box shortcut; collapsed ones (no
+ * area) and ones taller than AA_MAX_ROWS rows use their bounding box. */
+inline real analytic_coverage(real2 c, real2 a, real2 b, __constant real *P)
+{
+    c -= (real2)(floor(c.x), (real)2 * floor(c.y * (real)0.5)); /* small numbers, same parity */
+    real ax = fabs(a.x), ay = fabs(a.y), bx = fabs(b.x), by = fabs(b.y);
+    real W = ax + bx, H = ay + by;
+    real adet = fabs(a.x * b.y - a.y * b.x);
+    real eps = (real)1e-6;
+    int aligned = (ay <= eps * H && bx <= eps * W) || (ax <= eps * W && by <= eps * H);
+    if (aligned || !(adet > (real)1e-4 * W * H) ||
+        floor(c.y + (real)0.5 * H) - floor(c.y - (real)0.5 * H) >= (real)AA_MAX_ROWS)
+        return box_coverage(c.x - (real)0.5 * W, c.x + (real)0.5 * W,
+                            c.y - (real)0.5 * H, c.y + (real)0.5 * H, P);
+    real px = P[P_BRICK_PCT], py = P[P_BRICK_PCT + 1];
+    /* edges pointing up (A.y, B.y >= 0); lowest vertex lo = c - (A + B)/2;
+     * the two chains lo -> lo+A -> top and lo -> lo+B -> top bound it */
+    real2 A = a.y < (real)0 ? -a : a, B = b.y < (real)0 ? -b : b;
+    real2 lo = c - (real)0.5 * (A + B);
+    real h1 = fmin(A.y, B.y), h2 = fmax(A.y, B.y);
+    real ys[4] = {(real)0, h1, h2, H}; /* vertex heights above lo.y */
+    real total = 0;
+    real row = floor(lo.y);
+    for (int r = 0; r < AA_MAX_ROWS && row <= lo.y + H; ++r, row += (real)1) {
+        real off = (row - (real)2 * floor(row * (real)0.5)) > (real)0.5 ? (real)0.5 : (real)0;
+        real x0 = lo.x + off;
+        for (int s = 0; s < 3; ++s) {
+            real e0 = fmax(row - lo.y, ys[s]), e1 = fmin(row + py - lo.y, ys[s + 1]);
+            if (!(e1 > e0))
+                continue;
+            /* the chains at heights e0, e1 (linear in between) */
+            real ua0 = chain_x(e0, A, B), ua1 = chain_x(e1, A, B);
+            real ub0 = chain_x(e0, B, A), ub1 = chain_x(e1, B, A);
+            /* convex: one chain is left of the other over the whole piece */
+            real sgn = (ua0 + ua1) >= (ub0 + ub1) ? (real)1 : (real)-1;
+            total += sgn * (e1 - e0) * (pulse_integral_mean(x0 + ua0, x0 + ua1, px) -
+                                        pulse_integral_mean(x0 + ub0, x0 + ub1, px));
+        }
+    }
+    return clamp(total / adet, (real)0, (real)1);
+}
+
+/* The pulse train (1 on [0, p) mod 1) at fract f in [0, 1), its edges at
+ * p - 1, 0, p, 1 and 1 + p smoothed over width w (so p = 0 and p = 1 come
+ * out 0 and 1); filters wider than half a cell fade to the mean p (the
+ * book's advice for large filter widths). */
+inline real smooth_pulse(real f, real w, real p)
+{
+    real h = (real)0.5 * fmax(w, (real)BOX_MIN_WIDTH);
+    real v = (real)1 - smoothstep1(p - (real)1 - h, p - (real)1 + h, f) +
+             smoothstep1(-h, h, f) - smoothstep1(p - h, p + h, f) +
+             smoothstep1((real)1 - h, (real)1 + h, f) -
+             smoothstep1((real)1 + p - h, (real)1 + p + h, f);
+    v = clamp(v, (real)0, (real)1);
+    return v + (p - v) * smoothstep1((real)0.5, (real)1, w);
+}
+
+/* --aa smooth: the book's suggestion; smoothstep over the footprint's
+ * bounding-box width per axis, row offset decided at the texel centre. */
+inline real smooth_coverage(real2 c, real2 a, real2 b, __constant real *P)
+{
+    real2 q = c;
+    if (fract1(q.y * (real)0.5) > (real)0.5)
+        q.x += (real)0.5;
+    real wx = fabs(a.x) + fabs(b.x), wy = fabs(a.y) + fabs(b.y);
+    return smooth_pulse(fract1(q.x), wx, P[P_BRICK_PCT]) *
+           smooth_pulse(fract1(q.y), wy, P[P_BRICK_PCT + 1]);
+}
+
+/* --aa adaptive: 1 when the footprint (c, a, b) may contain a brick/mortar
+ * edge or a row boundary, 0 when the pattern is provably constant on it.
+ * Conservative and exact: the footprint's bounding box, widened by a margin
+ * larger than the rounding of any sample position, is tested against the
+ * row, band and brick intervals. */
+inline int crosses_edge(real2 c, real2 a, real2 b, __constant real *P)
+{
+    real margin = (real)EDGE_MARGIN_ABS + (real)EDGE_MARGIN_REL * (fabs(c.x) + fabs(c.y));
+    real hw = (real)0.5 * (fabs(a.x) + fabs(b.x)) + margin;
+    real hh = (real)0.5 * (fabs(a.y) + fabs(b.y)) + margin;
+    real y0 = c.y - hh, y1 = c.y + hh;
+    real row = floor(y0);
+    if (y1 >= row + (real)1)
+        return 1;
+    real py = P[P_BRICK_PCT + 1];
+    if (y0 - row > py)
+        return 0; /* all in the mortar band */
+    if (y1 - row >= py)
+        return 1;
+    real off = (row - (real)2 * floor(row * (real)0.5)) > (real)0.5 ? (real)0.5 : (real)0;
+    real x0 = c.x - hw + off, x1 = c.x + hw + off;
+    real col = floor(x0);
+    if (x1 >= col + (real)1)
+        return 1;
+    real px = P[P_BRICK_PCT];
+    return !((x1 - col < px) || (x0 - col > px));
+}
+
+/* ---------------------------------------------------- pattern contract --
+ * mc: modeling position of the texel centre; qi, qj: the texel footprint's
+ * edges (exact, per triangle); pattern space is q = mc.xy / BrickSize. */
+
+inline real pattern_point(real3 mc, __constant real *P)
+{
+    return brick_point(mc.xy, P);
+}
+
+inline real pattern_smooth(real3 mc, real3 qi, real3 qj, __constant real *P)
+{
+    real2 bs = (real2)(P[P_BRICK_SIZE], P[P_BRICK_SIZE + 1]);
+    return smooth_coverage(mc.xy / bs, qi.xy / bs, qj.xy / bs, P);
+}
+
+inline real pattern_analytic(real3 mc, real3 qi, real3 qj, __constant real *P)
+{
+    real2 bs = (real2)(P[P_BRICK_SIZE], P[P_BRICK_SIZE + 1]);
+    return analytic_coverage(mc.xy / bs, qi.xy / bs, qj.xy / bs, P);
+}
+
+inline int pattern_may_cross(real3 mc, real3 qi, real3 qj, __constant real *P)
+{
+    real2 bs = (real2)(P[P_BRICK_SIZE], P[P_BRICK_SIZE + 1]);
+    return crosses_edge(mc.xy / bs, qi.xy / bs, qj.xy / bs, P);
+}
+
+/* Listing 6.2's mix(MortarColor, BrickColor, useBrick) */
+inline real3 pattern_albedo(real w, __constant real *P)
+{
+    real3 brick = (real3)(P[P_BRICK_COLOR], P[P_BRICK_COLOR + 1], P[P_BRICK_COLOR + 2]);
+    real3 mortar = (real3)(P[P_MORTAR_COLOR], P[P_MORTAR_COLOR + 1], P[P_MORTAR_COLOR + 2]);
+    return mix(mortar, brick, w);
+}
+
+#endif

@@ -14,8 +14,10 @@
  * atomic_max, so the result never depends on scheduling.
  */
 
+/* SUBPIXEL comes from the host (baker/texel.py, via baker/abi.py), which
+ * snaps the vertices with the same factor: no copy here. */
 #ifndef SUBPIXEL
-#define SUBPIXEL 256
+#error "SUBPIXEL missing: build with baker/abi.py BUILD_DEFINES"
 #endif
 
 inline long floor_div(long a, long b)

@@ -1,0 +1,116 @@
+"""Patterns: what a bake paints, one module each, chosen by name (``pattern``).
+
+A pattern is a module in this package plus its OpenCL source in kernels/.
+Every module here (not starting with "_") is registered when the package is
+imported, so adding one is all a new pattern takes.  A module provides:
+
+``NAME``, ``SOURCE``
+    its name (the ``pattern`` value) and its kernels/ file.
+``PARAMS``
+    its Params (baker/param_table.py).  They join the global table: flags,
+    manifest keys, BakeParams fields, and the output key of bakes with this
+    pattern.  Its ``vector`` parameters, in order, are the pattern's kernel
+    argument vector, with ``-DP_<NAME>`` offsets.  Patterns may share a
+    parameter by importing one another's Param (the same object).
+``defines(params)``
+    further -D options for its source.
+``period(params)``
+    (3,) float64 whole periods in modeling x, y, z (0: none): baker/shade.py
+    moves each triangle's coordinates by whole periods so the kernel works on
+    small numbers.
+``pattern_space(x, params)``
+    (N, 3) modeling positions or footprint edges -> (N, k) pattern space,
+    a linear map.
+``point(q, params)``, ``smooth(c, a, b, params)``, ``analytic(...)``,
+``may_cross(...)`` -> (N,) bool, ``albedo(w, params)`` -> (N, 3)
+    the NumPy twin of the source's functions (below), in pattern space.
+``exact(c, a, b, params)``
+    ground truth: the exact box filter of the pattern's weight over each
+    footprint (baker/truth.py), sharing no code with the twin.
+
+Its OpenCL source defines, for kernels/shade.cl (which includes it by
+``-DPATTERN_SOURCE``), with mc, qi, qj the modeling-space texel centre and
+footprint edges and P the pattern's vector::
+
+    real  pattern_point(real3 mc, __constant real *P);     /* weight in [0, 1] */
+    real  pattern_smooth(real3 mc, real3 qi, real3 qj, __constant real *P);
+    real  pattern_analytic(real3 mc, real3 qi, real3 qj, __constant real *P);
+    int   pattern_may_cross(real3 mc, real3 qi, real3 qj, __constant real *P);
+    real3 pattern_albedo(real w, __constant real *P);
+
+This package never imports OpenCL (the reference and the ground truth use it).
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from ..param_table import Param, pack_vector, vector_layout
+
+DEFAULT = "brick"
+REQUIRED = ("NAME", "SOURCE", "PARAMS", "defines", "period", "pattern_space", "point",
+            "smooth", "analytic", "may_cross", "albedo", "exact")
+VECTOR_PREFIX = "P_"
+
+
+def check_pattern(module: Any) -> None:
+    """Raise TypeError unless `module` provides the pattern contract."""
+    missing = [name for name in REQUIRED if not hasattr(module, name)]
+    if missing:
+        raise TypeError(f"pattern {module!r} lacks {', '.join(missing)}")
+
+
+def discover() -> dict[str, ModuleType]:
+    """{NAME: module} of every pattern module in this package, by module name."""
+    found: dict[str, ModuleType] = {}
+    for info in pkgutil.iter_modules(__path__):
+        if info.name.startswith("_"):
+            continue
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        check_pattern(module)
+        found[module.NAME] = module
+    return found
+
+
+PATTERNS = discover()
+
+
+def get_pattern(name: str, patterns: dict[str, Any] | None = None) -> Any:
+    """The pattern module called `name`."""
+    return (PATTERNS if patterns is None else patterns)[name]
+
+
+def pattern_params(patterns: dict[str, Any] | None = None) -> tuple[Param, ...]:
+    """Every pattern's Params, each once (first use first)."""
+    seen: dict[str, Param] = {}
+    for module in (PATTERNS if patterns is None else patterns).values():
+        for p in module.PARAMS:
+            if seen.setdefault(p.name, p) is not p:
+                raise ValueError(f"two patterns declare different parameters {p.name!r}")
+    return tuple(seen.values())
+
+
+def param_owners(patterns: dict[str, Any] | None = None) -> dict[str, frozenset[str]]:
+    """Parameter name -> the patterns that use it."""
+    owners: dict[str, set[str]] = {}
+    for name, module in (PATTERNS if patterns is None else patterns).items():
+        for p in module.PARAMS:
+            owners.setdefault(p.name, set()).add(name)
+    return {k: frozenset(v) for k, v in owners.items()}
+
+
+def kernel_defines(pattern: Any, params: Any) -> dict[str, object]:
+    """-D options that put `pattern` into kernels/shade.cl: its source, its
+    vector's offsets and its own defines."""
+    return {"PATTERN_SOURCE": pattern.SOURCE,
+            **vector_layout(pattern.PARAMS, VECTOR_PREFIX), **pattern.defines(params)}
+
+
+def kernel_vector(pattern: Any, params: Any) -> np.ndarray:
+    """(P_COUNT,) float64: the pattern's argument vector for these params."""
+    return pack_vector(params, pattern.PARAMS)

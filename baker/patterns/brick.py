@@ -1,0 +1,431 @@
+"""The book's brick (Listing 6.2), the first pattern: its parameters, its
+kernel specialization, its NumPy twin and its ground-truth integral.
+
+Its OpenCL source is kernels/brick.cl (the pattern contract is in
+baker/patterns/__init__.py).  Pattern space is q = MCposition.xy / BrickSize:
+one brick cell is the unit square, rows are y in [k, k+1), odd rows
+(fract(y/2) > 1/2) shifted by +1/2 in x.  A texel's footprint there is the
+parallelogram c + s*a + t*b, s, t in [-1/2, 1/2].  Arrays: c, a, b (N, 2)
+float64 -> (N,) float64, unless a docstring says otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..errors import BakeInputError
+from ..glsl import fract, step
+from ..param_table import Param, floats
+
+NAME = "brick"
+SOURCE = "brick.cl"
+
+# BrickSize bounds: beyond them position / BrickSize over- or underflows
+# long before the pattern could mean anything (docs/numerical.md)
+MIN_BRICK, MAX_BRICK = 1e-9, 1e9
+# footprints taller than this many brick rows: bounding box (minified far);
+# passed to kernels/brick.cl as -DAA_MAX_ROWS
+AA_MAX_ROWS = 16
+EDGE_MARGIN_ABS32 = 1e-4  # the float32 kernel's margins (see kernels/brick.cl)
+EDGE_MARGIN_REL32 = 1e-5
+
+
+# ---------------------------------------------------------- parameters ---
+def _check_colour(label: str, c: tuple[float, ...]) -> None:
+    if len(c) != 3 or not all(math.isfinite(x) for x in c):
+        raise BakeInputError(f"{label} must be three finite numbers")
+    if any(x < 0 for x in c):
+        raise BakeInputError(f"{label} must not be negative, got {c}")
+
+
+def _check_size(size: tuple[float, ...]) -> None:
+    if any(not (s > 0) for s in size):
+        raise BakeInputError(f"brick-size must be two numbers > 0, got {size}")
+    if any(not (MIN_BRICK <= s <= MAX_BRICK) for s in size):
+        raise BakeInputError(
+            f"brick-size must be between {MIN_BRICK:g} and {MAX_BRICK:g} modeling units, "
+            f"got {size}"
+        )
+
+
+def _check_pct(pct: tuple[float, ...]) -> None:
+    if any(not (0.0 <= s <= 1.0) for s in pct):
+        raise BakeInputError(f"brick-pct must be two fractions in [0, 1], got {pct}")
+
+
+def _colour(name: str, default: tuple[float, float, float], help_text: str) -> Param:
+    label = name.replace("_", "-")
+    return Param(name, default, floats(label, 3), help_text, type=tuple[float, float, float],
+                 metavar="N", nargs="+", vector=3, check=lambda c: _check_colour(label, c))
+
+
+BRICK_COLOR = _colour("brick_color", (1.0, 0.3, 0.2), "R,G,B display values")
+MORTAR_COLOR = _colour("mortar_color", (0.85, 0.86, 0.84), "R,G,B")
+BRICK_SIZE = Param("brick_size", (0.30, 0.15), floats("brick-size", 2),
+                   "X,Y modeling units incl. mortar", type=tuple[float, float], metavar="N",
+                   nargs="+", vector=2, check=_check_size)
+BRICK_PCT = Param("brick_pct", (0.90, 0.85), floats("brick-pct", 2),
+                  "X,Y brick fraction in [0,1]", type=tuple[float, float], metavar="N",
+                  nargs="+", vector=2, check=_check_pct)
+PARAMS = (BRICK_COLOR, MORTAR_COLOR, BRICK_SIZE, BRICK_PCT)
+
+
+# ----------------------------------------------------- the pattern seam ---
+def defines(params: Any) -> dict[str, object]:
+    """-D options of kernels/brick.cl beyond its vector offsets."""
+    return {"AA_MAX_ROWS": AA_MAX_ROWS}
+
+
+def period(params: Any) -> np.ndarray:
+    """(3,) float64 whole pattern periods in modeling x, y, z (0: none):
+    BrickSize.x, and 2 BrickSize.y so the row parity is kept."""
+    bx, by = float(params.brick_size[0]), float(params.brick_size[1])
+    return np.array([bx, 2 * by, 0.0])
+
+
+def pattern_space(x: np.ndarray, params: Any) -> np.ndarray:
+    """(N, 3) float64 modeling positions or footprint edges -> (N, 2) float64
+    pattern space (a linear map: x, y over BrickSize)."""
+    return np.asarray(x, np.float64)[:, :2] / np.asarray(params.brick_size, np.float64)
+
+
+def albedo(w: np.ndarray, params: Any) -> np.ndarray:
+    """(N,) float64 brick fraction -> (N, 3) float64 colour: Listing 6.2's mix."""
+    brick = np.asarray(params.brick_color, np.float64)
+    mortar = np.asarray(params.mortar_color, np.float64)
+    return mortar + (brick - mortar) * w[:, None]
+
+
+def point(q: np.ndarray, params: Any) -> np.ndarray:
+    """Twin of brick.cl pattern_point, in pattern space (--aa none)."""
+    return pattern_mask(q, params.brick_pct)
+
+
+def smooth(c, a, b, params: Any) -> np.ndarray:
+    """Twin of brick.cl pattern_smooth (--aa smooth)."""
+    return coverage_smooth(c, a, b, params.brick_pct)
+
+
+def analytic(c, a, b, params: Any) -> np.ndarray:
+    """Twin of brick.cl pattern_analytic (--aa analytic)."""
+    return coverage_analytic(c, a, b, params.brick_pct)
+
+
+def may_cross(c, a, b, params: Any) -> np.ndarray:
+    """Twin of brick.cl pattern_may_cross (float32 margins): (N,) bool."""
+    return crosses_edge(c, a, b, params.brick_pct)
+
+
+def exact(c, a, b, params: Any) -> np.ndarray:
+    """Ground truth: the exact brick fraction of each footprint (truth.py)."""
+    return exact_coverage(c, a, b, params.brick_pct)
+
+
+# ------------------------------------------------------------ NumPy twin ---
+def brick_mask(mc_xy: np.ndarray, brick_size, brick_pct) -> np.ndarray:
+    """Listing 6.2's useBrick.x * useBrick.y: (N, 2) float64 -> (N,) float64 in {0, 1}."""
+    mc_xy = np.asarray(mc_xy, dtype=np.float64)
+    px = mc_xy[:, 0] / brick_size[0]
+    py = mc_xy[:, 1] / brick_size[1]
+    px = np.where(fract(py * 0.5) > 0.5, px + 0.5, px)
+    return step(fract(px), brick_pct[0]) * step(fract(py), brick_pct[1])
+
+
+def pattern_mask(q: np.ndarray, pct) -> np.ndarray:
+    """Listing 6.2 at pattern-space points q (N, 2): (N,) float64 in {0, 1}."""
+    q = np.asarray(q, np.float64)
+    qx = np.where(fract(q[:, 1] * 0.5) > 0.5, q[:, 0] + 0.5, q[:, 0])
+    return step(fract(qx), pct[0]) * step(fract(q[:, 1]), pct[1])
+
+
+def _pulse_integral(x, p):
+    n = np.floor(x)
+    return n * p + np.minimum(x - n, p)
+
+
+def _pulse_mean(x0, x1, off, p, min_width):
+    w = x1 - x0
+    wide = w > min_width
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mean = (_pulse_integral(x1 + off, p) - _pulse_integral(x0 + off, p)) / w
+    point = step(fract(0.5 * (x0 + x1) + off), p)
+    return np.where(wide, mean, point)
+
+
+def box_coverage(x0, x1, y0, y1, pct, min_width: float = 1e-12) -> np.ndarray:
+    """Brick fraction of axis-aligned boxes [x0, x1] x [y0, y1] (pattern space),
+    exact: the two row parities are integrated apart (period 2 in y).
+    x0, x1, y0, y1: (N,) float64 -> (N,) float64 in [0, 1]."""
+    px, py = float(pct[0]), float(pct[1])
+
+    def bands(y):
+        n = np.floor(y * 0.5)
+        r = y - 2.0 * n
+        return n * py + np.minimum(r, py), n * py + np.clip(r - 1.0, 0.0, py)
+
+    h = y1 - y0
+    e1, o1 = bands(y1)
+    e0, o0 = bands(y0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        even, odd = (e1 - e0) / h, (o1 - o0) / h
+    ym = 0.5 * (y0 + y1)
+    in_band = step(fract(ym), py)
+    odd_row = fract(ym * 0.5) > 0.5
+    tall = h > min_width
+    even = np.where(tall, even, np.where(odd_row, 0.0, in_band))
+    odd = np.where(tall, odd, np.where(odd_row, in_band, 0.0))
+    return (_pulse_mean(x0, x1, 0.0, px, min_width) * even
+            + _pulse_mean(x0, x1, 0.5, px, min_width) * odd)
+
+
+def _pulse_integral_mean(u, v, p):
+    """Mean of the pulse integral F over [u, v] (twin of baker.h
+    pulse_integral_mean: kink form for ranges up to one cell, else closed form)."""
+    lo, hi = np.minimum(u, v), np.maximum(u, v)
+    n = np.floor(lo)
+    lo, hi = lo - n, hi - n
+    d = hi - lo
+    mid = 0.5 * (lo + hi)
+    mean = _pulse_integral(mid, p)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k, ds in ((p, -1.0), (1.0, 1.0), (1.0 + p, -1.0)):
+            inside = (k >= lo) & (k <= hi) & (d > 1e-12)
+            term = (hi - k) ** 2 / (2.0 * d) - np.maximum(mid - k, 0.0)
+            mean = mean + np.where(inside, ds * term, 0.0)
+        nh = np.floor(hi)
+        rh = hi - nh
+
+        def tail(r):
+            return np.where(r < p, 0.5 * r * r, p * (r - 0.5 * p))
+
+        f2h = p * nh * (nh - 1) * 0.5 + nh * (p - 0.5 * p * p) + nh * p * rh + tail(rh)
+        wide = (f2h - tail(lo)) / d
+    return n * p + np.where(d > 1.0, wide, mean)
+
+
+def _chain_x(e, first, second):
+    """Twin of baker.h chain_x: (N,) heights, (N, 2) upward edges."""
+    # both np.where branches are evaluated: the unused one may divide by ~0
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        up = first[:, 0] * (e / first[:, 1])
+        t = np.where(second[:, 1] > 0, (e - first[:, 1]) / second[:, 1], 0.0)
+    return np.where(e < first[:, 1], up, first[:, 0] + second[:, 0] * np.minimum(t, 1.0))
+
+
+def coverage_analytic(c, a, b, pct) -> np.ndarray:
+    """--aa analytic (twin of baker.h analytic_coverage): the footprint's brick
+    fraction integrated exactly, piece by piece (brick band x vertex interval);
+    axis-aligned footprints in one box; collapsed or very tall ones: bounding box."""
+    c = np.asarray(c, np.float64).copy()
+    a = np.asarray(a, np.float64)
+    b = np.asarray(b, np.float64)
+    c[:, 0] -= np.floor(c[:, 0])
+    c[:, 1] -= 2.0 * np.floor(c[:, 1] * 0.5)
+    ax, ay, bx, by = np.abs(a[:, 0]), np.abs(a[:, 1]), np.abs(b[:, 0]), np.abs(b[:, 1])
+    W, H = ax + bx, ay + by
+    adet = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    out = box_coverage(c[:, 0] - 0.5 * W, c[:, 0] + 0.5 * W, c[:, 1] - 0.5 * H,
+                       c[:, 1] + 0.5 * H, pct)
+    eps = 1e-6
+    aligned = ((ay <= eps * H) & (bx <= eps * W)) | ((ax <= eps * W) & (by <= eps * H))
+    tall = np.floor(c[:, 1] + 0.5 * H) - np.floor(c[:, 1] - 0.5 * H) >= AA_MAX_ROWS
+    ok = ~aligned & (adet > 1e-4 * W * H) & ~tall
+    if not ok.any():
+        return out
+    c, a, b, H, adet = c[ok], a[ok], b[ok], H[ok], adet[ok]
+    px, py = float(pct[0]), float(pct[1])
+    A = np.where(a[:, 1:] < 0, -a, a)
+    B = np.where(b[:, 1:] < 0, -b, b)
+    lo = c - 0.5 * (A + B)
+    ys = [np.zeros(len(c)), np.minimum(A[:, 1], B[:, 1]), np.maximum(A[:, 1], B[:, 1]), H]
+    total = np.zeros(len(c))
+    row0 = np.floor(lo[:, 1])
+    for r in range(AA_MAX_ROWS):
+        row = row0 + r
+        live_row = row <= lo[:, 1] + H
+        if not live_row.any():
+            break
+        off = np.where(row - 2.0 * np.floor(row * 0.5) > 0.5, 0.5, 0.0)
+        x0 = lo[:, 0] + off
+        for s in range(3):
+            e0 = np.maximum(row - lo[:, 1], ys[s])
+            e1 = np.minimum(row + py - lo[:, 1], ys[s + 1])
+            live = live_row & (e1 > e0)
+            if not live.any():
+                continue
+            ua0, ua1 = _chain_x(e0, A, B), _chain_x(e1, A, B)
+            ub0, ub1 = _chain_x(e0, B, A), _chain_x(e1, B, A)
+            sgn = np.where(ua0 + ua1 >= ub0 + ub1, 1.0, -1.0)
+            piece = sgn * (e1 - e0) * (_pulse_integral_mean(x0 + ua0, x0 + ua1, px)
+                                       - _pulse_integral_mean(x0 + ub0, x0 + ub1, px))
+            total += np.where(live, piece, 0.0)
+    out[ok] = np.clip(total / adet, 0.0, 1.0)
+    return out
+
+
+def _smoothstep(e0, e1, x):
+    t = np.clip((x - e0) / (e1 - e0), 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def _smooth_pulse(f, w, p, min_width=1e-12):
+    h = 0.5 * np.maximum(w, min_width)
+    v = (1.0 - _smoothstep(p - 1 - h, p - 1 + h, f) + _smoothstep(-h, h, f)
+         - _smoothstep(p - h, p + h, f) + _smoothstep(1 - h, 1 + h, f)
+         - _smoothstep(1 + p - h, 1 + p + h, f))
+    v = np.clip(v, 0.0, 1.0)
+    return v + (p - v) * _smoothstep(0.5, 1.0, w)
+
+
+def coverage_smooth(c, a, b, pct) -> np.ndarray:
+    """--aa smooth (twin of baker.h smooth_coverage): smoothstep over the
+    footprint's bounding-box width per axis, row offset at the centre."""
+    c = np.asarray(c, np.float64)
+    qx = np.where(fract(c[:, 1] * 0.5) > 0.5, c[:, 0] + 0.5, c[:, 0])
+    wx = np.abs(a[:, 0]) + np.abs(b[:, 0])
+    wy = np.abs(a[:, 1]) + np.abs(b[:, 1])
+    return _smooth_pulse(fract(qx), wx, pct[0]) * _smooth_pulse(fract(c[:, 1]), wy, pct[1])
+
+
+def crosses_edge(c, a, b, pct, margin_abs: float = EDGE_MARGIN_ABS32,
+                 margin_rel: float = EDGE_MARGIN_REL32) -> np.ndarray:
+    """(N,) bool: may the footprint contain a brick/mortar edge or a row
+    boundary (twin of baker.h crosses_edge)?  False proves it constant."""
+    c = np.asarray(c, np.float64)
+    margin = margin_abs + margin_rel * (np.abs(c[:, 0]) + np.abs(c[:, 1]))
+    hw = 0.5 * (np.abs(a[:, 0]) + np.abs(b[:, 0])) + margin
+    hh = 0.5 * (np.abs(a[:, 1]) + np.abs(b[:, 1])) + margin
+    y0, y1 = c[:, 1] - hh, c[:, 1] + hh
+    row = np.floor(y0)
+    px, py = pct
+    off = np.where(row - 2.0 * np.floor(row * 0.5) > 0.5, 0.5, 0.0)
+    x0, x1 = c[:, 0] - hw + off, c[:, 0] + hw + off
+    col = np.floor(x0)
+    in_x = (x1 < col + 1) & ((x1 - col < px) | (x0 - col > px))
+    interior = (y1 < row + 1) & ((y0 - row > py) | ((y1 - row < py) & in_x))
+    return ~interior
+
+
+# ---------------------------------------------------------- ground truth ---
+# The box filter of the brick indicator, integrated exactly.  Shares no code
+# with the twin above (or with kernels/brick.cl): it is what they are judged by.
+_MIDPOINT_BELOW = 1e-7  # mean of F over narrower intervals: F at the midpoint
+
+
+def _F(x, p):
+    """Integral over [0, x] of the pulse train 1 on [0, p) mod 1."""
+    n = np.floor(x)
+    return n * p + np.minimum(x - n, p)
+
+
+def _F2(x, p):
+    """Integral over [0, x] of _F (closed form, piecewise quadratic)."""
+    n = np.floor(x)
+    r = x - n
+    tail = np.where(r < p, 0.5 * r * r, 0.5 * p * p + p * (r - p))
+    return p * n * (n - 1) * 0.5 + n * (p - 0.5 * p * p) + n * p * r + tail
+
+
+def _mean_F(u, v, p):
+    """Mean of _F over [u, v] (either order), in a numerically kind form:
+    shifted by whole periods (F(x + n) = F(x) + n p) before differencing."""
+    n = np.floor(np.minimum(u, v))
+    u0, v0 = u - n, v - n
+    d = v0 - u0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mean = (_F2(v0, p) - _F2(u0, p)) / d
+    mid = _F(0.5 * (u0 + v0), p)
+    return n * p + np.where(np.abs(d) > _MIDPOINT_BELOW, mean, mid)
+
+
+def _cross_section(verts, y):
+    """x extent [xl, xr] of convex quads `verts` (N, 4, 2) at heights y (N,)."""
+    xl = np.full(y.shape, np.inf)
+    xr = np.full(y.shape, -np.inf)
+    for k in range(4):
+        p, q = verts[:, k], verts[:, (k + 1) % 4]
+        dy = q[:, 1] - p[:, 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (y - p[:, 1]) / dy
+        ok = (dy != 0) & (t >= -1e-12) & (t <= 1 + 1e-12)
+        x = p[:, 0] + np.clip(t, 0.0, 1.0) * (q[:, 0] - p[:, 0])
+        xl = np.where(ok, np.minimum(xl, x), xl)
+        xr = np.where(ok, np.maximum(xr, x), xr)
+    return xl, xr
+
+
+def _pattern_samples(q, pct):
+    """Listing 6.2 at pattern-space points q (..., 2): 1 brick, 0 mortar."""
+    x, y = q[..., 0], q[..., 1]
+    fy2 = y * 0.5 - np.floor(y * 0.5)
+    x = np.where(fy2 > 0.5, x + 0.5, x)
+    fx, fy = x - np.floor(x), y - np.floor(y)
+    return ((fx <= pct[0]) & (fy <= pct[1])).astype(np.float64)
+
+
+def dense_coverage(c, a, b, pct, n: int = 64) -> np.ndarray:
+    """Brick fraction of footprints by n x n stratum-centre point samples
+    (the box filter's Riemann sum).  c, a, b (N, 2) -> (N,) float64."""
+    s = (np.arange(n) + 0.5) / n - 0.5
+    ss, tt = np.meshgrid(s, s, indexing="ij")
+    q = (c[:, None, None, :] + ss[None, :, :, None] * a[:, None, None, :]
+         + tt[None, :, :, None] * b[:, None, None, :])
+    return _pattern_samples(q, pct).mean(axis=(1, 2))
+
+
+def exact_coverage(c, a, b, pct) -> np.ndarray:
+    """Exact brick area fraction of the parallelograms c + s a + t b,
+    s, t in [-1/2, 1/2], in pattern space.  c, a, b: (N, 2) float64 -> (N,).
+
+    Only brick bands y in [k, k + pct.y) contribute; in a band of row k the
+    pattern is the x pulse train shifted by 1/2 when k is odd.  Between the
+    vertices' heights the cross-section [xl(y), xr(y)] is linear in y, so
+    each piece (band x vertex interval) integrates in closed form:
+    (y1 - y0) * (mean F over xr's range - mean F over xl's range)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return _exact_coverage(np.asarray(c, np.float64), np.asarray(a, np.float64),
+                               np.asarray(b, np.float64), float(pct[0]), float(pct[1]))
+
+
+def _exact_coverage(c, a, b, px, py):
+    pct = (px, py)
+    # whole periods (1 in x, 2 in y) change nothing: keep the numbers small
+    base = np.stack([np.floor(c[:, 0]), 2.0 * np.floor(c[:, 1] * 0.5)], axis=1)
+    c = c - base
+    adet = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    size = (np.abs(a) + np.abs(b)).prod(axis=1)
+    flat = ~(adet > 1e-9 * size) | ~(adet > 0)
+    out = np.zeros(len(c))
+    if flat.any():
+        out[flat] = dense_coverage(c[flat], a[flat], b[flat], pct, 256)
+    ok = ~flat
+    if not ok.any():
+        return out
+    c, a, b, adet = c[ok], a[ok], b[ok], adet[ok]
+    signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], np.float64) * 0.5
+    verts = (c[:, None, :] + signs[None, :, 0, None] * a[:, None, :]
+             + signs[None, :, 1, None] * b[:, None, :])  # (N, 4, 2), in order
+    ys = np.sort(verts[:, :, 1], axis=1)
+    y_lo, y_hi = ys[:, 0], ys[:, 3]
+    row0 = np.floor(y_lo)
+    rows = int((np.floor(y_hi) - row0).max()) + 1
+    total = np.zeros(len(c))
+    for k in range(rows):
+        row = row0 + k
+        off = np.where(row - 2.0 * np.floor(row * 0.5) > 0.5, 0.5, 0.0)
+        for seg in range(3):
+            y0 = np.maximum(row, ys[:, seg])
+            y1 = np.minimum(row + py, ys[:, seg + 1])
+            live = y1 > y0
+            if not live.any():
+                continue
+            xl0, xr0 = _cross_section(verts, y0)
+            xl1, xr1 = _cross_section(verts, y1)
+            piece = (y1 - y0) * (_mean_F(xr0 + off, xr1 + off, px)
+                                 - _mean_F(xl0 + off, xl1 + off, px))
+            total += np.where(live & np.isfinite(piece), piece, 0.0)
+    out[ok] = np.clip(total / adet, 0.0, 1.0)
+    return out
