@@ -53,8 +53,8 @@ def cell_origins(points: np.ndarray, period: np.ndarray) -> np.ndarray:
 
 def _put(tri: np.ndarray, name: str, values: np.ndarray) -> None:
     """Store (F, n) values in record field `name` of tri (F, TRI_STRIDE)."""
-    o = TRI_OFFSETS[name]
-    tri[:, o:o + _TRI_WIDTH[name]] = np.asarray(values).reshape(tri.shape[0], -1)
+    o, n = TRI_OFFSETS[name], _TRI_WIDTH[name]
+    tri[:, o:o + n] = np.asarray(values).reshape(tri.shape[0], n)
 
 
 # A UV triangle whose height is below this fraction of its longest edge is

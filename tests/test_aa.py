@@ -14,16 +14,11 @@ from test_shade import edge_distance, wavy_grid
 
 from baker.gutter import gutter_ids
 from baker.params import make_params
+from baker.patterns.brick import coverage_analytic, crosses_edge, dense_coverage, exact_coverage
 from baker.raster import rasterize
-from baker.reference import (
-    barycentrics,
-    coverage_analytic,
-    crosses_edge,
-    shade_reference,
-    texel_footprint,
-)
+from baker.reference import barycentrics, shade_reference, texel_footprint
 from baker.shade import Shader
-from baker.truth import dense_coverage, exact_coverage, texel_footprints, truth_color
+from baker.truth import texel_footprints, truth_color
 from baker.unwrap import UVMesh
 
 CODE = 1.0 / 255.0
@@ -332,7 +327,7 @@ def test_analytic_kernel_vs_dense_truth_property(device, deg, shear, scale, tilt
 def test_smooth_pulse_limits():
     """smooth (twin) at BrickPct 0 and 1 is all mortar / all brick whatever
     the filter width, and tends to the point sample as the width shrinks."""
-    from baker.reference import coverage_smooth, pattern_mask
+    from baker.patterns.brick import coverage_smooth, pattern_mask
 
     rng = np.random.default_rng(4)
     c = rng.uniform(-5, 5, (500, 2))

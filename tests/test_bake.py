@@ -101,7 +101,8 @@ def test_exported_obj_texture_agrees_at_vertices(tmp_path):
     fx, fy = (x - x0)[:, None], (y - y0)[:, None]
     s = (pixels[y0, x0] * (1 - fx) * (1 - fy) + pixels[y0, x0 + 1] * fx * (1 - fy)
          + pixels[y0 + 1, x0] * (1 - fx) * fy + pixels[y0 + 1, x0 + 1] * fx * fy)
-    from baker.reference import brick_mask, vertex_light_reference
+    from baker.patterns.brick import brick_mask
+    from baker.reference import vertex_light_reference
 
     p = make_params()
     pos = np.asarray(m.vertices)

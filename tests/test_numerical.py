@@ -16,19 +16,14 @@ from scripts_meshes import grid_faces
 from test_shade import edge_distance, wavy_grid
 
 from baker import bake
+from baker.glsl import FRACT_MAX64, fract
 from baker.gutter import gutter_ids
 from baker.mesh import build_mesh, load_mesh
 from baker.output import obj_text
 from baker.params import make_params
+from baker.patterns.brick import brick_mask
 from baker.raster import rasterize
-from baker.reference import (
-    FRACT_MAX64,
-    barycentrics,
-    brick_mask,
-    fract,
-    shade_reference,
-    vertex_light_reference,
-)
+from baker.reference import barycentrics, shade_reference, vertex_light_reference
 from baker.shade import Shader
 from baker.unwrap import UVMesh
 

@@ -1,4 +1,5 @@
-"""kernels/brick.cl (shade, vertex_light) against the float64 NumPy reference.
+"""kernels/shade.cl (shade, vertex_light) over kernels/brick.cl against the float64
+NumPy reference.
 
 Tolerance: the kernel runs in float32.  Away from pattern edges its colour
 differs from float64 by rounding only: positions carry ~1e-7 relative error,
@@ -13,15 +14,11 @@ import numpy as np
 import pytest
 from scripts_meshes import grid_faces
 
+from baker.glsl import fract
 from baker.gutter import gutter_ids
 from baker.params import make_params
 from baker.raster import rasterize
-from baker.reference import (
-    barycentrics,
-    fract,
-    shade_reference,
-    vertex_light_reference,
-)
+from baker.reference import barycentrics, shade_reference, vertex_light_reference
 from baker.shade import Shader
 from baker.unwrap import UVMesh
 
