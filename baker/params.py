@@ -185,9 +185,6 @@ _LEAD = (
           " | ".join(LIGHTING_MODES) + "; vertex is the book's", type=str),
     Param("aa", (next(iter(AA_MODES)), 1), parse_aa, " | ".join(AA_SPELLINGS),
           type=(str, int), fields=("aa", "aa_samples"), default_text=next(iter(AA_MODES))),
-    # added after the first release: absent from keys and headers at its default
-    Param("pattern", DEFAULT_PATTERN, choice("--pattern", PATTERNS), " | ".join(PATTERNS),
-          type=str, metavar="NAME", keyed_at_default=False),
 )
 _TAIL = (
     Param("light_position", (0.0, 0.0, 4.0), floats("light-position", 3),
@@ -219,9 +216,25 @@ _TAIL = (
     Param("unwrap_timeout", 300.0, number("unwrap_timeout"), "seconds the unwrap may take",
           type=float, flags=(), output=False, check=_check_timeout),
 )
-TABLE = ParamTable(_LEAD + pattern_params() + _TAIL, owners=param_owners())
+
+
+def pattern_param(patterns: dict[str, Any]) -> Param:
+    """The ``pattern`` choice among the registered patterns.  Added after the
+    first release, so it is absent from keys and headers at its default."""
+    return Param("pattern", DEFAULT_PATTERN, choice("--pattern", patterns),
+                 " | ".join(patterns), type=str, metavar="NAME", keyed_at_default=False)
+
+
+def build_table(patterns: dict[str, Any]) -> ParamTable:
+    """The table for a pattern registry: the core parameters, with the
+    patterns' own after --aa (so the help lists them there)."""
+    return ParamTable(_LEAD + (pattern_param(patterns),) + pattern_params(patterns) + _TAIL,
+                      owners=param_owners(patterns))
+
+
+TABLE = build_table(PATTERNS)
 # the shade kernel's lighting vector (kernels/baker.h light_intensity, -DL_<NAME>)
-LIGHT_PARAMS = tuple(p for p in TABLE.params if p.vector and p.name not in param_owners())
+LIGHT_PARAMS = tuple(p for p in TABLE.params if p.vector and p.name not in TABLE.owners)
 MANIFEST_KEYS = TABLE.manifest_keys()
 MANIFEST_ALIASES = TABLE.manifest_aliases()
 

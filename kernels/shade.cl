@@ -73,6 +73,63 @@ inline real supersample(real3 mc, real3 qi, real3 qj, __constant real *P)
 }
 #endif
 
+/* The pattern's weight over the texel with its centre at mc and triangle
+ * record T, by the build's AA_MODE. */
+inline real texel_weight(real3 mc, __global const real *T, __constant real *P)
+{
+#if AA_MODE == AA_NONE
+    return pattern_point(mc, P);
+#else
+    /* the texel's footprint: exact per triangle (no finite differences) */
+    real3 qi = tri_vec(T, T_QI), qj = tri_vec(T, T_QJ);
+#if AA_MODE == AA_SMOOTH
+    return pattern_smooth(mc, qi, qj, P);
+#elif AA_MODE == AA_ANALYTIC
+    /* texels the pattern is constant on need no integral (most of them) */
+    return pattern_may_cross(mc, qi, qj, P) ? pattern_analytic(mc, qi, qj, P)
+                                            : pattern_point(mc, P);
+#elif AA_MODE == AA_SSAA
+    return supersample(mc, qi, qj, P);
+#elif AA_MODE == AA_ADAPTIVE
+    return pattern_may_cross(mc, qi, qj, P) ? supersample(mc, qi, qj, P)
+                                            : pattern_point(mc, P);
+#else
+#error "unknown AA_MODE"
+#endif
+#endif
+}
+
+/* Barycentrics, clamped to the triangle for everything but the pattern:
+ * a no-op on covered texels, and a gutter texel then gets the light of the
+ * nearest edge instead of an extrapolated (possibly negative) one. */
+inline real3 clamped_barycentrics(__global const real *T, real di, real dj)
+{
+    real b1 = T[T_B1] + di * T[T_B1 + 1] + dj * T[T_B1 + 2];
+    real b2 = T[T_B2] + di * T[T_B2 + 1] + dj * T[T_B2 + 2];
+    real b0 = (real)1 - b1 - b2;
+    b0 = fmax(b0, (real)0);
+    b1 = fmax(b1, (real)0);
+    b2 = fmax(b2, (real)0);
+    real bsum = b0 + b1 + b2;
+    return (real3)(b0 / bsum, b1 / bsum, b2 / bsum);
+}
+
+/* Nothing to shade: zeros in every output (the host does not clear them). */
+inline void clear_texel(long texel, __global float *color, __global float *light,
+                        __global float *position, __global float *normal)
+{
+    vstore4((float4)(0.0f, 0.0f, 0.0f, 0.0f), texel, color);
+#ifdef OUT_LIGHT
+    light[texel] = 0.0f;
+#endif
+#ifdef OUT_POSITION
+    vstore3((float3)(0.0f, 0.0f, 0.0f), texel, position);
+#endif
+#ifdef OUT_NORMAL
+    vstore3((float3)(0.0f, 0.0f, 0.0f), texel, normal);
+#endif
+}
+
 /* One work-item per texel of a tile.
  *
  * ext_id:   (tile_h, tile_w) int32; > 0 covered by triangle ext_id - 1,
@@ -109,17 +166,7 @@ __kernel void shade(__global const int *ext_id,
     int id = ext_id[texel];
     int t = id == 0 ? 0 : (id > 0 ? id : -id) - 1;
     if (id == 0 || t >= n_tris) {
-        /* nothing to shade: zeros (the host does not clear the outputs) */
-        vstore4((float4)(0.0f, 0.0f, 0.0f, 0.0f), texel, color);
-#ifdef OUT_LIGHT
-        light[texel] = 0.0f;
-#endif
-#ifdef OUT_POSITION
-        vstore3((float3)(0.0f, 0.0f, 0.0f), texel, position);
-#endif
-#ifdef OUT_NORMAL
-        vstore3((float3)(0.0f, 0.0f, 0.0f), texel, normal);
-#endif
+        clear_texel(texel, color, light, position, normal);
         return;
     }
     float coverage = id > 0 ? 1.0f : 0.0f;
@@ -132,41 +179,11 @@ __kernel void shade(__global const int *ext_id,
     real dj = (real)(j - anchor[2 * t + 1]);
 
     real3 mc = tri_vec(T, T_Q0) + di * tri_vec(T, T_QI) + dj * tri_vec(T, T_QJ);
-#if AA_MODE == AA_NONE
-    real weight = pattern_point(mc, P);
-#else
-    /* the texel's footprint: exact per triangle (no finite differences) */
-    real3 qi = tri_vec(T, T_QI), qj = tri_vec(T, T_QJ);
-#if AA_MODE == AA_SMOOTH
-    real weight = pattern_smooth(mc, qi, qj, P);
-#elif AA_MODE == AA_ANALYTIC
-    /* texels the pattern is constant on need no integral (most of them) */
-    real weight = pattern_may_cross(mc, qi, qj, P) ? pattern_analytic(mc, qi, qj, P)
-                                                   : pattern_point(mc, P);
-#elif AA_MODE == AA_SSAA
-    real weight = supersample(mc, qi, qj, P);
-#elif AA_MODE == AA_ADAPTIVE
-    real weight = pattern_may_cross(mc, qi, qj, P) ? supersample(mc, qi, qj, P)
-                                                   : pattern_point(mc, P);
-#else
-#error "unknown AA_MODE"
-#endif
-#endif
+    real weight = texel_weight(mc, T, P);
     real3 albedo = pattern_albedo(weight, P);
 
-    /* Barycentrics, clamped to the triangle for everything but the pattern:
-     * a no-op on covered texels, and a gutter texel then gets the light of
-     * the nearest edge instead of an extrapolated (possibly negative) one. */
-    real b1 = T[T_B1] + di * T[T_B1 + 1] + dj * T[T_B1 + 2];
-    real b2 = T[T_B2] + di * T[T_B2 + 1] + dj * T[T_B2 + 2];
-    real b0 = (real)1 - b1 - b2;
-    b0 = fmax(b0, (real)0);
-    b1 = fmax(b1, (real)0);
-    b2 = fmax(b2, (real)0);
-    real bsum = b0 + b1 + b2;
-    b0 /= bsum;
-    b1 /= bsum;
-    b2 /= bsum;
+    real3 b = clamped_barycentrics(T, di, dj);
+    real b0 = b.x, b1 = b.y, b2 = b.z;
 
 #if LIGHTING == LIGHTING_VERTEX
     real intensity = b0 * T[T_VI] + b1 * T[T_VI + 1] + b2 * T[T_VI + 2];

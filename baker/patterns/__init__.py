@@ -80,9 +80,9 @@ def discover() -> dict[str, ModuleType]:
 PATTERNS = discover()
 
 
-def get_pattern(name: str, patterns: dict[str, Any] | None = None) -> Any:
-    """The pattern module called `name`."""
-    return (PATTERNS if patterns is None else patterns)[name]
+def get_pattern(name: str) -> Any:
+    """The registered pattern module called `name`."""
+    return PATTERNS[name]
 
 
 def pattern_params(patterns: dict[str, Any] | None = None) -> tuple[Param, ...]:
