@@ -10,6 +10,8 @@ the interpolated modeling position, the pattern's NumPy twin
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from .patterns import get_pattern
@@ -245,7 +247,8 @@ def texel_footprint(uvs: np.ndarray, faces: np.ndarray, positions: np.ndarray, t
     return jac[:, :, 0], jac[:, :, 1]
 
 
-def coverage_ssaa(pattern, params, c, a, b, n: int) -> np.ndarray:
+def coverage_ssaa(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.ndarray,
+                  n: int) -> np.ndarray:
     """--aa ssaa:n: mean of the pattern's point weight at the n x n stratum
     centres of the footprint (twin of shade.cl supersample)."""
     total = np.zeros(len(c))
@@ -257,7 +260,8 @@ def coverage_ssaa(pattern, params, c, a, b, n: int) -> np.ndarray:
     return total / (n * n)
 
 
-def coverage_adaptive(pattern, params, c, a, b, n: int) -> np.ndarray:
+def coverage_adaptive(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.ndarray,
+                      n: int) -> np.ndarray:
     """--aa adaptive:n: ssaa:n where the pattern may change, one centre sample elsewhere."""
     out = pattern.point(c, params)
     x = pattern.may_cross(c, a, b, params)
@@ -266,7 +270,8 @@ def coverage_adaptive(pattern, params, c, a, b, n: int) -> np.ndarray:
     return out
 
 
-def aa_coverage(pattern, params, c, a, b) -> np.ndarray:
+def aa_coverage(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray,
+                b: np.ndarray) -> np.ndarray:
     """The pattern's weight per texel for params.aa / params.aa_samples:
     footprints c, a, b (N, k) float64 in its space -> (N,) float64 in [0, 1]."""
     if params.aa == "none":

@@ -104,22 +104,22 @@ def point(q: np.ndarray, params: Any) -> np.ndarray:
     return pattern_mask(q, params.brick_pct)
 
 
-def smooth(c, a, b, params: Any) -> np.ndarray:
+def smooth(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarray:
     """Twin of brick.cl pattern_smooth (--aa smooth)."""
     return coverage_smooth(c, a, b, params.brick_pct)
 
 
-def analytic(c, a, b, params: Any) -> np.ndarray:
+def analytic(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarray:
     """Twin of brick.cl pattern_analytic (--aa analytic)."""
     return coverage_analytic(c, a, b, params.brick_pct)
 
 
-def may_cross(c, a, b, params: Any) -> np.ndarray:
+def may_cross(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarray:
     """Twin of brick.cl pattern_may_cross (float32 margins): (N,) bool."""
     return crosses_edge(c, a, b, params.brick_pct)
 
 
-def exact(c, a, b, params: Any) -> np.ndarray:
+def exact(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarray:
     """Ground truth: the exact brick fraction of each footprint (truth.py)."""
     return exact_coverage(c, a, b, params.brick_pct)
 
