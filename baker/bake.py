@@ -108,7 +108,7 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     aov_names = tuple(o for o in params.outputs if o != "color")
     if keep_arrays is None:
         keep_arrays = params.width * params.height <= KEEP_ARRAYS_TEXELS
-    header = {"version": __version__, "params": params.shading_key()}
+    header = {"version": __version__, "params": params.output_key()}
     writer, unlit = None, UnlitCount(params)
     try:
         with clock("shade"):

@@ -22,6 +22,7 @@ import os
 import threading
 import time
 
+from .abi import BUILD_DEFINES
 from .errors import BakeInputError
 from .paths import default_cache_dir, kernel_dir
 
@@ -125,7 +126,8 @@ class Device:
         self.builds = 0
 
     def program(self, filename: str, defines: dict[str, object] | None = None):
-        defines = dict(sorted((defines or {}).items()))
+        # every build gets the host's shared constants (baker/abi.py)
+        defines = dict(sorted({**BUILD_DEFINES, **(defines or {})}.items()))
         key = (filename, tuple(defines.items()))
         with self._lock:
             prog = self._programs.get(key)

@@ -23,6 +23,6 @@ def job_params(job: Job):
 
 def job_key(job: Job, params, mesh_digest: str) -> str:
     mesh_out = default_mesh_out(job.out) if job.mesh_out is None else job.mesh_out
-    doc = {"tool": tool_fingerprint(), "mesh": mesh_digest, "params": params.as_dict(),
+    doc = {"tool": tool_fingerprint(), "mesh": mesh_digest, "params": params.output_key(),
            "out": job.out, "mesh_out": mesh_out}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import BakeInputError
+from ..params import MANIFEST_ALIASES, MANIFEST_KEYS
 
 try:
     import tomllib
@@ -18,12 +19,8 @@ except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib  # type: ignore[no-redef]
 
 # manifest keys (CLI long names, "_" for "-") -> make_params keywords
-PARAM_KEYS = {
-    "resolution", "margin", "lighting", "aa", "brick_color", "mortar_color", "brick_size",
-    "brick_pct", "light_position", "modelview", "specular", "shininess", "uv", "outputs",
-    "precision", "device", "float", "png16", "alpha", "raw", "unwrap_timeout",
-}
-ALIASES = {"16bit": "png16"}
+PARAM_KEYS = MANIFEST_KEYS
+ALIASES = MANIFEST_ALIASES
 JOB_ONLY = {"mesh", "out"}
 PATH_KEYS = {"mesh_out", "no_mesh_out"}
 
