@@ -105,32 +105,18 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     clock = StageClock(STAGES + ("cache",))
     lookup = GeometryLookup(open_cache(cache, cache_dir), params)
     uvmesh, source, notes, stages = prepare_geometry(mesh, params, lookup, device, clock)
-    aov_names = tuple(o for o in params.outputs if o != "color")
     if keep_arrays is None:
         keep_arrays = params.width * params.height <= KEEP_ARRAYS_TEXELS
-    header = {"version": __version__, "params": params.output_key()}
-    writer, unlit = None, UnlitCount(params)
+    aov_names = tuple(o for o in params.outputs if o != "color")
+    arrays = ImageArrays(params.width, params.height, aov_names) if keep_arrays else None
     try:
         with clock("shade"):
             shader = Shader(device, uvmesh, params.width, params.height, params,
                             tuple(o for o in aov_names if o in SHADED_OUTPUTS))
-        arrays = ImageArrays(params.width, params.height, aov_names) if keep_arrays else None
-        with clock("write"):
-            writer = OutputWriter(out, mesh_out or "", uvmesh, params, aov_names, header,
-                                  keeps_color=keep_arrays)
-        for r0, rows in bands(params.height, params.width, band_texels, progress):
-            ids, ext = source.band(r0, rows)
-            with clock("shade"):
-                color, aovs = shade_band(shader, ids, ext, r0, aov_names, arrays)
-                unlit.add(ids, color)
-            with clock("write"):
-                writer.write_band(r0, color, aovs)
-        source.commit()
-        with clock("write"):
-            outputs = writer.commit(None if arrays is None else arrays.color)
+        outputs, unlit = shade_and_write(shader, source, out, mesh_out or "", uvmesh, params,
+                                         arrays, bands(params.height, params.width,
+                                                       band_texels, progress), clock)
     except BaseException:
-        if writer is not None:
-            writer.abort()
         source.abort()
         raise
     stages.update(source.stages, shade="ran",
@@ -150,6 +136,34 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
         resolution=(params.width, params.height),
         build_seconds=device.build_seconds - build0, cache=lookup.report(),
     )
+
+
+def shade_and_write(shader: Shader, source, out: str | None, mesh_out: str, uvmesh,
+                    params: BakeParams, arrays: ImageArrays | None, band_iter,
+                    clock: StageClock) -> tuple[list[str], UnlitCount]:
+    """Shade every band of texel ids from `source`, write it, and commit the
+    files together (or remove them all on any failure). Returns the paths
+    written and the count of unlit texels."""
+    aov_names = tuple(o for o in params.outputs if o != "color")
+    header = {"version": __version__, "params": params.output_key()}
+    unlit = UnlitCount(params)
+    with clock("write"):
+        writer = OutputWriter(out, mesh_out, uvmesh, params, aov_names, header,
+                              keeps_color=arrays is not None)
+    try:
+        for r0, rows in band_iter:
+            ids, ext = source.band(r0, rows)
+            with clock("shade"):
+                color, aovs = shade_band(shader, ids, ext, r0, aov_names, arrays)
+                unlit.add(ids, color)
+            with clock("write"):
+                writer.write_band(r0, color, aovs)
+        source.commit()
+        with clock("write"):
+            return writer.commit(None if arrays is None else arrays.color), unlit
+    except BaseException:
+        writer.abort()
+        raise
 
 
 def resolve_params(params: BakeParams | None, kwargs: dict) -> BakeParams:

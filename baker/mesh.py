@@ -187,6 +187,42 @@ def build_mesh(
     are computed (area-weighted, smooth across vertices that share a position).
     """
     notes: list[str] = []
+    positions, faces = _checked_arrays(positions, faces, source)
+    had_normals = normals is not None
+    if normals is not None and np.shape(normals) != positions.shape:
+        notes.append("the file's normals do not match its vertices; computed smooth normals")
+        normals = None
+    if uvs is not None and np.shape(uvs) != (positions.shape[0], 2):
+        notes.append("the file's UVs do not match its vertices; ignoring them")
+        uvs = None
+    positions, faces, normals, uvs, merged = merge_duplicates(positions, faces, normals, uvs)
+    if merged:
+        notes.append(f"merged {merged} duplicate vertices (same position, normal and UV)")
+    faces, duplicates = drop_duplicate_faces(faces)
+    if duplicates:
+        notes.append(f"dropped {duplicates} exact duplicate triangles (the same vertices and "
+                     "winding as an earlier one; Blender drops them on import too)")
+    faces, cross, dropped = _drop_degenerate(positions, faces, source)
+    if dropped:
+        notes.append(f"dropped {dropped} degenerate (zero-area) triangles")
+    normals, from_file = _usable_normals(positions, faces, cross, normals, notes)
+    if normals is None:
+        if not had_normals:
+            notes.append("the mesh has no normals; computed smooth (area-weighted) normals")
+        normals = smooth_normals(positions, faces, cross)
+    if uvs is not None:
+        uvs = np.asarray(uvs, dtype=np.float64)
+        if uvs.shape != (positions.shape[0], 2) or not np.all(np.isfinite(uvs[np.unique(faces)])):
+            notes.append("the file's UVs are unusable (non-finite); ignoring them")
+            uvs = None
+    return MeshData(positions=positions, faces=faces, normals=normals, uvs=uvs,
+                    normals_from_file=from_file, warnings=notes, dropped_degenerate=dropped,
+                    source=source)
+
+
+def _checked_arrays(positions, faces, source: str) -> tuple[np.ndarray, np.ndarray]:
+    """(V, 3) float64 positions and (F, 3) int64 faces, or BakeInputError for
+    missing data, non-integer or out-of-range indices, non-finite used vertices."""
     positions = np.asarray(positions, dtype=np.float64)
     faces = np.asarray(faces)
     if positions.ndim != 2 or positions.shape[1] != 3 or positions.shape[0] == 0:
@@ -207,20 +243,12 @@ def build_mesh(
         raise BakeInputError(
             f"{source}: {bad} vertices have NaN or infinite coordinates; fix or remove them"
         )
-    had_normals = normals is not None
-    if normals is not None and np.shape(normals) != positions.shape:
-        notes.append("the file's normals do not match its vertices; computed smooth normals")
-        normals = None
-    if uvs is not None and np.shape(uvs) != (positions.shape[0], 2):
-        notes.append("the file's UVs do not match its vertices; ignoring them")
-        uvs = None
-    positions, faces, normals, uvs, merged = merge_duplicates(positions, faces, normals, uvs)
-    if merged:
-        notes.append(f"merged {merged} duplicate vertices (same position, normal and UV)")
-    faces, duplicates = drop_duplicate_faces(faces)
-    if duplicates:
-        notes.append(f"dropped {duplicates} exact duplicate triangles (the same vertices and "
-                     "winding as an earlier one; Blender drops them on import too)")
+    return positions, faces
+
+
+def _drop_degenerate(positions: np.ndarray, faces: np.ndarray, source: str):
+    """Faces without zero-area ones, their (F', 3) float64 edge cross products
+    (twice the area-weighted normals), and how many were dropped."""
     tri = positions[faces]
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area2 = np.linalg.norm(cross, axis=1)
@@ -232,51 +260,32 @@ def build_mesh(
     if dropped == faces.shape[0]:
         raise BakeInputError(f"{source}: every face is degenerate (zero area): nothing to bake")
     if dropped:
-        notes.append(f"dropped {dropped} degenerate (zero-area) triangles")
-        faces = faces[~degenerate]
-        cross = cross[~degenerate]
+        return faces[~degenerate], cross[~degenerate], dropped
+    return faces, cross, 0
 
-    from_file = normals is not None
-    if normals is not None:
-        normals = np.asarray(normals, dtype=np.float64)
-        length = np.linalg.norm(normals, axis=1)
-        bad = ~np.isfinite(length) | (length < 1e-12)
-        bad_used = np.zeros(positions.shape[0], bool)
-        bad_used[np.unique(faces)] = True
-        bad &= bad_used
-        if bad.all():
-            notes.append("the file's normals are all zero or invalid; computed smooth normals")
-            normals = None
-            from_file = False
-        else:
-            with np.errstate(invalid="ignore", divide="ignore"):
-                normals = normals / length[:, None]
-            if bad.any():
-                smooth = smooth_normals(positions, faces, cross)
-                normals[bad] = smooth[bad]
-                notes.append(
-                    f"{int(bad.sum())} zero or non-finite normals replaced by smooth normals"
-                )
-            normals[~np.isfinite(normals).all(axis=1)] = (0.0, 0.0, 1.0)
+
+def _usable_normals(positions, faces, cross, normals, notes: list[str]):
+    """The file's normals unit length, bad ones replaced by smooth normals;
+    (None, False) when none is usable. Returns (normals or None, from_file)."""
     if normals is None:
-        if not had_normals:
-            notes.append("the mesh has no normals; computed smooth (area-weighted) normals")
-        normals = smooth_normals(positions, faces, cross)
-    if uvs is not None:
-        uvs = np.asarray(uvs, dtype=np.float64)
-        if uvs.shape != (positions.shape[0], 2) or not np.all(np.isfinite(uvs[np.unique(faces)])):
-            notes.append("the file's UVs are unusable (non-finite); ignoring them")
-            uvs = None
-    return MeshData(
-        positions=positions,
-        faces=faces,
-        normals=normals,
-        uvs=uvs,
-        normals_from_file=from_file,
-        warnings=notes,
-        dropped_degenerate=dropped,
-        source=source,
-    )
+        return None, False
+    normals = np.asarray(normals, dtype=np.float64)
+    length = np.linalg.norm(normals, axis=1)
+    bad = ~np.isfinite(length) | (length < 1e-12)
+    bad_used = np.zeros(positions.shape[0], bool)
+    bad_used[np.unique(faces)] = True
+    bad &= bad_used
+    if bad.all():
+        notes.append("the file's normals are all zero or invalid; computed smooth normals")
+        return None, False
+    with np.errstate(invalid="ignore", divide="ignore"):
+        normals = normals / length[:, None]
+    if bad.any():
+        smooth = smooth_normals(positions, faces, cross)
+        normals[bad] = smooth[bad]
+        notes.append(f"{int(bad.sum())} zero or non-finite normals replaced by smooth normals")
+    normals[~np.isfinite(normals).all(axis=1)] = (0.0, 0.0, 1.0)
+    return normals, True
 
 
 def drop_duplicate_faces(faces: np.ndarray) -> tuple[np.ndarray, int]:
