@@ -15,7 +15,7 @@ from .mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
 from .mesh_writers import check_mesh_out, default_mesh_out
 from .params import SCALAR_OUTPUTS, BakeParams, make_params
 from .shade import Shader
-from .textures import check_texture_out
+from .textures import check_texture_out, ignored_options
 from .timing import StageClock
 from .unwrap import UVMesh, choose_uvs
 from .version import __version__
@@ -99,12 +99,13 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     params = resolve_params(params, kwargs)
     if isinstance(mesh, str | os.PathLike):
         check_mesh_path(mesh)  # the input first; and alike with a warm cache or without
-    mesh_out = check_outputs(mesh, out, mesh_out, params)
+    mesh_out, notes = check_outputs(mesh, out, mesh_out, params)
     device = get_device(params.device)  # fail on a missing OpenCL before the slow stages
     build0 = device.build_seconds
     clock = StageClock(STAGES + ("cache",))
     lookup = GeometryLookup(open_cache(cache, cache_dir), params)
-    uvmesh, source, notes, stages = prepare_geometry(mesh, params, lookup, device, clock)
+    uvmesh, source, stage_notes, stages = prepare_geometry(mesh, params, lookup, device, clock)
+    notes += stage_notes
     if keep_arrays is None:
         keep_arrays = params.width * params.height <= KEEP_ARRAYS_TEXELS
     aov_names = tuple(o for o in params.outputs if o != "color")
@@ -174,17 +175,18 @@ def resolve_params(params: BakeParams | None, kwargs: dict) -> BakeParams:
     return params
 
 
-def check_outputs(mesh, out: str | None, mesh_out: str | None, params: BakeParams) -> str | None:
-    """Refuse unwritable outputs before any work; the UV mesh path to write
-    ("" or None for none)."""
+def check_outputs(mesh, out: str | None, mesh_out: str | None,
+                  params: BakeParams) -> tuple[str | None, list[str]]:
+    """Refuse unwritable outputs before any work. Returns the UV mesh path to
+    write ("" or None for none) and notes on options the texture ignores."""
     if out is None:
-        return mesh_out
-    check_texture_out(out, params.width, params.height)
+        return mesh_out, []
+    fmt = check_texture_out(out, params.width, params.height)
     if mesh_out is None:
         mesh_out = default_mesh_out(out)
     if mesh_out:
         check_mesh_out(mesh_out, mesh)
-    return mesh_out
+    return mesh_out, ignored_options(fmt, params)
 
 
 def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,

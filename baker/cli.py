@@ -17,7 +17,8 @@ from . import bench
 from .bake import bake
 from .batch import run_batch
 from .errors import BakeInputError
-from .params import add_bake_arguments, keywords_from_args
+from .params import add_bake_arguments, join_vector_values, keywords_from_args
+from .version import __version__
 
 # first arguments that name a subcommand; anything else is `bake MESH ...`
 # (so a mesh file named "bake" still bakes, as it always has)
@@ -67,6 +68,7 @@ def add_bake_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    p.add_argument("--version", action="version", version=f"bake (brick-baker) {__version__}")
     p.add_argument("mesh", help="mesh file: .obj .ply .stl .off .glb .gltf")
     p.add_argument("--out", required=True, help="texture: .exr .png .tif .tx")
     add_bake_arguments(p)
@@ -109,6 +111,8 @@ def parse_args(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
     """(arguments, the rest): the rest is bench's to parse, empty otherwise."""
     if not argv or argv[0] not in COMMANDS:
         argv = ["bake", *argv]
+    if argv[0] == "bake":
+        argv = join_vector_values(argv)
     parser = build_parser()
     args, rest = parser.parse_known_args(argv)
     if rest and args.command != "bench":
@@ -186,27 +190,32 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return run(argv)
     except BakeInputError as exc:
-        print(f"bake: error: {exc}", file=sys.stderr)
-        return 2
+        return fail(argv, f"bake: error: {exc}", str(exc), 2)
     except KeyboardInterrupt:
-        print("bake: interrupted", file=sys.stderr)
-        return 130
+        return fail(argv, "bake: interrupted", "interrupted", 130)
     except BrokenPipeError:  # `bake ... --json | head`: the reader left; not our error
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so the exit-time flush stays quiet
         return 141
-    except SystemExit as exc:  # --help
+    except SystemExit as exc:  # --help, --version
         return int(exc.code or 0)
     except Exception as exc:  # noqa: BLE001 - the contract is one line, exit 1
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-        print(
-            f"bake: internal error: {type(exc).__name__}: {msg[:300]}"
-            " (please report it; set BAKER_DEBUG=1 for a traceback)",
-            file=sys.stderr,
-        )
+        text = f"internal error: {type(exc).__name__}: {msg[:300]}"
+        code = fail(argv, f"bake: {text} (please report it; set BAKER_DEBUG=1 for a traceback)",
+                    text, 1)
         if os.environ.get("BAKER_DEBUG"):
             raise
-        return 1
+        return code
+
+
+def fail(argv: list[str], line: str, message: str, code: int) -> int:
+    """One line on stderr; with --json, also one JSON object on stdout, so a
+    pipeline that parses stdout always gets one. Returns the exit code."""
+    print(line, file=sys.stderr)
+    if "--json" in argv:
+        print(json.dumps({"error": message, "exit": code}))
+    return code
 
 
 def main_entry() -> None:

@@ -12,6 +12,7 @@ run left from what a live one is still writing.
 
 from __future__ import annotations
 
+import errno
 import glob
 import os
 import secrets
@@ -41,24 +42,37 @@ class Transaction:
     As a context manager it commits on success and aborts on any exception."""
 
     staged: list[tuple[str, str]] = field(default_factory=list)
+    # folders stage() made for its files, removed again by abort() if empty
+    made: list[str] = field(default_factory=list)
 
     def stage(self, final: str) -> str:
-        """The temporary path to write `final` to."""
+        """The temporary path to write `final` to (its folder made if missing)."""
+        self._make_folder(os.path.dirname(os.path.abspath(final)))
         tmp = temp_path(final)
         self.staged.append((tmp, final))
         return tmp
 
+    def _make_folder(self, folder: str) -> None:
+        missing = []
+        while not os.path.isdir(folder):
+            missing.append(folder)
+            folder = os.path.dirname(folder)
+        for f in reversed(missing):
+            os.mkdir(f)
+            self.made.append(f)
+
     def adopt(self, other: Transaction) -> None:
         """Take over another transaction's staged files (committed after ours)."""
         self.staged += other.staged
-        other.staged = []
+        self.made += other.made
+        other.staged, other.made = [], []
 
     def commit(self) -> list[str]:
         done = []
         for tmp, final in self.staged:
             os.replace(tmp, final)
             done.append(final)
-        self.staged = []
+        self.staged, self.made = [], []
         return done
 
     def abort(self) -> None:
@@ -67,7 +81,12 @@ class Transaction:
                 os.unlink(tmp)
             except OSError:  # never written, or already renamed into place
                 pass
-        self.staged = []
+        for folder in reversed(self.made):
+            try:
+                os.rmdir(folder)
+            except OSError:  # something else was put there meanwhile: keep it
+                pass
+        self.staged, self.made = [], []
 
     def __enter__(self) -> Transaction:
         return self
@@ -148,6 +167,8 @@ def sweep_temps_of(finals: Iterable[str]) -> int:
 def format_for(path: str, formats: Mapping[str, F], what: str) -> F:
     """The entry of `formats` (by lower-case extension) for `path`, or a
     BakeInputError naming the extensions that can be written."""
+    if os.path.isdir(path):
+        raise BakeInputError(f"cannot write {what} {path!r}: it is a directory; name a file in it")
     ext = os.path.splitext(path)[1].lower()
     if ext not in formats:
         raise BakeInputError(
@@ -158,26 +179,36 @@ def format_for(path: str, formats: Mapping[str, F], what: str) -> F:
 
 
 def check_writable(path: str) -> None:
-    """Fail early (before any work) if `path` cannot be written."""
+    """Fail early (before any work) if `path` cannot be written. A missing
+    output folder is fine when it can be made (Transaction.stage makes it)."""
     folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        if os.path.exists(folder):
-            raise BakeInputError(f"output folder {folder} is a file, not a folder")
-        raise BakeInputError(f"output folder does not exist: {folder} (create it first)")
     if os.path.isdir(path):
-        raise BakeInputError(f"output path is a directory: {path}")
+        raise BakeInputError(f"output path is a directory: {path}; name a file in it")
+    existing = folder
+    while not os.path.isdir(existing):
+        if os.path.exists(existing):
+            raise BakeInputError(f"output folder {existing} is a file, not a folder")
+        existing = os.path.dirname(existing)
     # os.access() answers "yes" for root even on a read-only mount: try it
     try:
-        fd, probe = tempfile.mkstemp(prefix=".baker-probe-", dir=folder)
+        fd, probe = tempfile.mkstemp(prefix=".baker-probe-", dir=existing)
     except OSError as exc:
         raise BakeInputError(
-            f"output folder is not writable: {folder} ({exc.strerror or exc}); "
+            f"output folder is not writable: {existing} ({_why_not(exc)}); "
             "choose another --out folder"
         ) from None
     os.close(fd)
     os.unlink(probe)
     if os.path.exists(path) and not os.path.isfile(path):
         raise BakeInputError(f"output path exists and is not a regular file: {path}")
+
+
+def _why_not(exc: OSError) -> str:
+    """A plain reason a file cannot be created in a folder that exists."""
+    reasons = {errno.EACCES: "permission denied", errno.EPERM: "permission denied",
+               errno.EROFS: "a read-only file system", errno.ENOSPC: "no space left",
+               errno.EDQUOT: "disk quota exceeded"}
+    return reasons.get(exc.errno, "the system does not allow new files there")
 
 
 def check_not_input(path: str, source: object) -> None:

@@ -15,6 +15,7 @@ import argparse
 import dataclasses
 import functools
 import math
+import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from types import MappingProxyType
 from typing import Any
@@ -23,6 +24,9 @@ import numpy as np
 
 from .errors import BakeInputError
 
+# one number or a comma list of them ("-2,0,4", "1e-3,", ".5")
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_NUMBERS = re.compile(rf"{_NUMBER}(?:,{_NUMBER})*,?")
 _NO_KEYWORDS: Mapping[str, Callable[[Any], Any]] = MappingProxyType({})
 
 
@@ -246,6 +250,27 @@ class ParamTable:
             else:
                 parser.add_argument(*p.cli_flags, dest=p.name, default=None, nargs=p.nargs,
                                     metavar=p.metavar, help=help_text)
+
+    def join_vector_values(self, argv: list[str]) -> list[str]:
+        """argv with each vector flag and the numbers after it made one
+        ``--flag=n,n,n`` token. argparse reads "-2,0,4" (and "-1e-3") after a
+        flag as another option, so negative numbers need the "=" form; this
+        gives it to both the comma form and the separate-numbers form."""
+        vectors = {f for p in self.params if p.nargs == "+" for f in p.cli_flags}
+        out: list[str] = []
+        i = 0
+        while i < len(argv):
+            tok = argv[i]
+            i += 1
+            if tok not in vectors:
+                out.append(tok)
+                continue
+            values = []
+            while i < len(argv) and _NUMBERS.fullmatch(argv[i]):
+                values.append(argv[i])
+                i += 1
+            out.append(f"{tok}={','.join(values)}" if values else tok)
+        return out
 
     def keywords_from_namespace(self, ns: argparse.Namespace) -> dict[str, Any]:
         """Parsed CLI flags -> make_params keywords (flags not given: left out)."""

@@ -293,3 +293,10 @@ def add_bake_arguments(parser: argparse.ArgumentParser) -> None:
 def keywords_from_args(args: argparse.Namespace) -> dict[str, Any]:
     """make_params keywords of the flags given on a command line."""
     return TABLE.keywords_from_namespace(args)
+
+
+def join_vector_values(argv: list[str]) -> list[str]:
+    """argv with every vector flag's numbers in one ``--flag=a,b,c`` token, so
+    negative values work in both forms (``--light-position -2,0,4`` and
+    ``--light-position -2 0 4``)."""
+    return TABLE.join_vector_values(argv)

@@ -63,6 +63,23 @@ TEXTURE_FORMATS = {
 TEXTURE_EXTS = tuple(TEXTURE_FORMATS)
 
 
+def ignored_options(fmt: TextureFormat, params) -> list[str]:
+    """A note for each output option given that this format does not use
+    (e.g. --16bit with an EXR), rather than ignoring it silently."""
+    if fmt.layered:
+        unused = [("png16", "--16bit", "it stores half floats (--float for 32-bit)"),
+                  ("alpha", "--alpha", "its A channel always holds the coverage")]
+    else:
+        unused = [("half", "--float", "it stores 8 or 16-bit code values (--16bit)"),
+                  ("raw", "--raw", "it always stores display values")]
+    notes = []
+    for field, flag, why in unused:
+        value = getattr(params, field)
+        if (not value) if field == "half" else value:
+            notes.append(f"{flag} does not apply to a {fmt.ext} texture and is ignored: {why}")
+    return notes
+
+
 def texture_format(path: str) -> TextureFormat:
     """The TextureFormat of `path`'s extension (BakeInputError if unknown)."""
     return format_for(path, TEXTURE_FORMATS, "texture")
@@ -105,6 +122,19 @@ def sibling(path: str, suffix: str, ext: str | None = None) -> str:
 def _assert_finite(name: str, arr: np.ndarray) -> None:
     if not np.all(np.isfinite(arr)):
         raise BakeInternalError(f"refusing to write non-finite values in {name}")
+
+
+def _assert_fits_half(pix: np.ndarray, channels: list[str], path: str) -> None:
+    """The finiteness check on the values as stored: pix (rows, W, C) float16.
+    A finite float32 beyond 65504 becomes inf in half (e.g. positions of a
+    large object): refuse rather than write it."""
+    finite = np.isfinite(pix).all(axis=(0, 1))
+    if not finite.all():
+        bad = [c for c, ok in zip(channels, finite, strict=True) if not ok]
+        raise BakeInputError(
+            f"{', '.join(bad)} exceed half float's range (65504) in {path}: "
+            "bake with --float for 32-bit channels"
+        )
 
 
 class _ImageFile:
@@ -342,6 +372,8 @@ class TextureSink:
                 n = 1 if v.ndim == 2 else v.shape[2]
                 pix[..., k : k + n] = v[..., None] if v.ndim == 2 else v
                 k += n
+        if half:
+            _assert_fits_half(pix, f.spec.channelnames, self.path)
         return pix
 
     def close(self) -> list[str]:

@@ -144,20 +144,21 @@ CASES = [
     ("unknown flag", ["--bogus"], "good.obj", "unrecognized arguments: --bogus"),
     ("no --out", None, "good.obj", "the following arguments are required: --out"),
     # ------------------------------------------------------------ outputs
-    ("output folder missing", ["--out", "{dir}/nowhere/out.png"], "good.obj",
-     "output folder does not exist"),
+    # (a missing output folder is made, issue 10; one under a file cannot be)
+    ("output folder under a file", ["--out", "{dir}/good.obj/deeper/out.png"], "good.obj",
+     "is a file, not a folder"),
     ("output folder is a file", ["--out", "{dir}/good.obj/out.png"], "good.obj",
      "is a file, not a folder"),
     ("output folder unwritable", ["--out", "/proc/baker-out.png"], "good.obj",
      "output folder is not writable"),
-    ("output path is a folder", ["--out", "{dir}/adir.obj"], "good.obj", "unknown extension"),
+    ("output path is a folder", ["--out", "{dir}/adir.obj"], "good.obj", "is a directory"),
     ("output extension jpg", ["--out", "{dir}/out.jpg"], "good.obj",
      "unknown extension '.jpg'"),
     ("output extension none", ["--out", "{dir}/out"], "good.obj", "unknown extension '(none)'"),
     ("mesh-out extension", ["--mesh-out", "{dir}/out.fbx"], "good.obj",
      "unknown extension '.fbx'"),
-    ("mesh-out folder missing", ["--mesh-out", "{dir}/nowhere/out.obj"], "good.obj",
-     "output folder does not exist"),
+    ("mesh-out folder under a file", ["--mesh-out", "{dir}/good.obj/x/out.obj"], "good.obj",
+     "is a file, not a folder"),
     ("mesh-out over the input", ["--out", "{dir}/good.png"], "good.obj",
      "would overwrite the input mesh"),
     ("mesh-out over the input, explicit", ["--mesh-out", "{dir}/good.obj"], "good.obj",
@@ -230,7 +231,7 @@ def test_case_table_covers_every_listed_input():
         "brick-pct below 0", "brick-size zero", "brick-size negative", "colour two numbers",
         "colour nan", "light two numbers", "light nan", "modelview 15 numbers",
         "modelview nan", "modelview singular", "unknown aa", "unknown lighting",
-        "output folder missing", "output folder unwritable", "output extension jpg",
+        "output folder under a file", "output folder unwritable", "output extension jpg",
     ]
     assert not [n for n in needed if n not in ids]
 

@@ -340,7 +340,8 @@ def test_exr_blocks_on_the_encoder_thread_match_one_write(tmp_path, half):
     """An EXR band is converted and handed to the encoder thread in blocks of
     rows; the file holds exactly the values of a one-piece conversion (sRGB
     decode, then float32 or OpenImageIO's own rounding to half), also for a
-    band that is not a whole number of blocks and for values beyond half's range."""
+    band that is not a whole number of blocks. Values beyond half's range are
+    refused (they would be stored as inf)."""
     import OpenImageIO as oiio
 
     from baker.colour import srgb_to_linear
@@ -352,7 +353,7 @@ def test_exr_blocks_on_the_encoder_thread_match_one_write(tmp_path, half):
     color = rng.random((h, w, 4)).astype(np.float32)
     color[..., 3] = rng.random((h, w)) < 0.5
     aovs = {"mask": color[..., 3].copy(),
-            "position": (rng.normal(size=(h, w, 3)) * 3e4).astype(np.float32)}
+            "position": (rng.normal(size=(h, w, 3)) * 1e4).clip(-6e4, 6e4).astype(np.float32)}
     params = make_params(resolution=f"{w}x{h}", half=half)
     path = str(tmp_path / "blocks.exr")
     txn = Transaction()

@@ -73,3 +73,106 @@ def test_a_mostly_unlit_bake_says_so_once(tmp_path, capsys):
     assert main([plane, "--out", str(tmp_path / "albedo.png"), "--resolution", "32",
                  f"--modelview={away}", "--lighting", "none"]) == 0
     assert "no light" not in capsys.readouterr().err
+
+
+def test_colours_beyond_display_range_are_refused_with_a_hint(tmp_path, capsys):
+    out = tmp_path / "c.exr"
+    assert main([os.path.join(MESHES, "plane.obj"), "--out", str(out),
+                 "--brick-color", "255,80,50"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "[0, 1]" in err and "did you mean 1,0.314,0.196?" in err
+    assert not out.exists() and not (tmp_path / "c.obj").exists()
+
+
+def test_half_exr_refuses_values_beyond_half_range(tmp_path, capsys):
+    """Positions of a big object overflow half (65504): the check holds for
+    the values as stored, so the bake stops with a fix instead of writing inf."""
+    import numpy as np
+    import OpenImageIO as oiio
+    import trimesh
+
+    big = trimesh.creation.box(extents=(2e5, 2e5, 2e5))
+    mesh = tmp_path / "big.ply"
+    big.export(mesh)
+    out = tmp_path / "big.exr"
+    args = [str(mesh), "--out", str(out), "--resolution", "32", "--outputs", "position",
+            "--brick-size", "1e4,5e3", "--quiet"]
+    assert main(args) == 2
+    assert "exceed half float's range" in capsys.readouterr().err
+    assert not out.exists()
+    assert main([*args, "--float"]) == 0
+    assert np.isfinite(oiio.ImageBuf(str(out)).get_pixels(oiio.FLOAT)).all()
+
+
+def test_vector_flags_take_negative_numbers_in_both_forms(tmp_path):
+    import OpenImageIO as oiio
+
+    plane = os.path.join(MESHES, "plane.obj")
+    forms = {"eq": ["--light-position=-2,0,4"], "comma": ["--light-position", "-2,0,4"],
+             "separate": ["--light-position", "-2", "0", "4"],
+             "exp": ["--light-position", "-2e0", "0", "4"]}
+    pixels = {}
+    for name, flags in forms.items():
+        out = tmp_path / f"{name}.png"
+        assert main([plane, "--out", str(out), "--resolution", "32", "--quiet", *flags]) == 0
+        pixels[name] = oiio.ImageBuf(str(out)).get_pixels(oiio.UINT8)
+    for name in forms:
+        assert (pixels[name] == pixels["eq"]).all(), name
+
+
+def test_a_missing_output_folder_is_made_and_the_mesh_is_reported_first(tmp_path, capsys):
+    out = tmp_path / "new" / "deeper" / "t.png"
+    assert main([os.path.join(MESHES, "plane.obj"), "--out", str(out), "--resolution", "16",
+                 "--quiet"]) == 0
+    assert out.exists() and (tmp_path / "new" / "deeper" / "t.obj").exists()
+    assert main([str(tmp_path / "none.obj"), "--out", str(tmp_path / "no" / "x.png")]) == 2
+    assert "mesh file not found" in capsys.readouterr().err
+    assert not (tmp_path / "no").exists()
+
+
+def test_an_aborted_write_removes_the_folders_it_made(tmp_path):
+    from baker.files import Transaction
+
+    txn = Transaction()
+    tmp = txn.stage(str(tmp_path / "a" / "b" / "f.txt"))
+    with open(tmp, "w") as fh:
+        fh.write("x")
+    txn.abort()
+    assert not (tmp_path / "a").exists()
+
+
+def test_options_a_format_ignores_are_said(tmp_path, capsys):
+    plane = os.path.join(MESHES, "plane.obj")
+    assert main([plane, "--out", str(tmp_path / "a.exr"), "--resolution", "16", "--16bit"]) == 0
+    assert "--16bit does not apply to a .exr texture" in capsys.readouterr().err
+    assert main([plane, "--out", str(tmp_path / "a.png"), "--resolution", "16", "--float"]) == 0
+    assert "--float does not apply to a .png texture" in capsys.readouterr().err
+
+
+def test_out_naming_a_directory_says_so(tmp_path, capsys):
+    assert main([os.path.join(MESHES, "plane.obj"), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "is a directory" in err and "unknown extension" not in err
+
+
+def test_unwritable_system_folder_is_one_plain_sentence(capsys):
+    if not os.path.isdir("/proc"):
+        return
+    assert main([os.path.join(MESHES, "plane.obj"), "--out", "/proc/x.exr"]) == 2
+    err = capsys.readouterr().err
+    assert "not writable: /proc" in err and "No such file" not in err
+
+
+def test_version(capsys):
+    from baker.version import __version__
+
+    assert main(["--version"]) == 0
+    assert __version__ in capsys.readouterr().out
+
+
+def test_json_errors_print_a_json_object(tmp_path, capsys):
+    import json
+
+    assert main([str(tmp_path / "none.obj"), "--out", str(tmp_path / "x.png"), "--json"]) == 2
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["exit"] == 2 and "mesh file not found" in doc["error"]

@@ -39,6 +39,13 @@ def _check_colour(label: str, c: tuple[float, ...]) -> None:
         raise BakeInputError(f"{label} must be three finite numbers")
     if any(x < 0 for x in c):
         raise BakeInputError(f"{label} must not be negative, got {c}")
+    if any(x > 1 for x in c):
+        hint = ""
+        if all(x <= 255 and x == int(x) for x in c):  # an easy mistake: 8-bit code values
+            hint = f"; looks like 0-255: did you mean {','.join(f'{x / 255:.3g}' for x in c)}?"
+        raise BakeInputError(
+            f"{label} takes display values in [0, 1], got {','.join(f'{x:g}' for x in c)}{hint}"
+        )
 
 
 def _check_size(size: tuple[float, ...]) -> None:
