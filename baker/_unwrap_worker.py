@@ -12,6 +12,9 @@ import numpy as np
 
 
 def main(argv: list[str]) -> int:
+    from baker.lifeline import die_with_parent
+
+    die_with_parent()  # a killed bake (or batch worker) takes its unwrap with it
     import xatlas
 
     src, dst = argv

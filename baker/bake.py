@@ -77,7 +77,8 @@ class BakeResult:
         }
 
 
-def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
+def bake(mesh, out: str | os.PathLike | None = None, *,
+         mesh_out: str | os.PathLike | None = None,
          params: BakeParams | None = None, progress=None, keep_arrays: bool | None = None,
          band_texels: int = BAND_TEXELS, cache: bool | None = None,
          cache_dir: str | os.PathLike | None = None, **kwargs) -> BakeResult:
@@ -97,6 +98,8 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     the default folder, ``cache=False`` never caches (the CLI caches by default).
     """
     params = resolve_params(params, kwargs)
+    out = None if out is None else os.fspath(out)  # reports and writers hold str paths
+    mesh_out = None if mesh_out is None else os.fspath(mesh_out)
     if isinstance(mesh, str | os.PathLike):
         check_mesh_path(mesh)  # the input first; and alike with a warm cache or without
     mesh_out = check_outputs(mesh, out, mesh_out, params)

@@ -15,7 +15,7 @@ import sys
 
 from . import bench
 from .bake import bake
-from .batch import run_batch
+from .batch import BatchEvents, SchedulerUnreachable, run_batch
 from .errors import BakeInputError
 
 # first arguments that name a subcommand; anything else is `bake MESH ...`
@@ -31,8 +31,13 @@ examples:
   bake batch jobs.toml --jobs 2
   bake bench --quick --out bench-out
 
-exit status: 0 success, 2 bad input or arguments (one line on stderr), 1 internal error
+exit status: 0 success, 1 internal error, 2 bad input or arguments (one line on
+stderr), 3 some batch jobs failed, 4 Dask scheduler unreachable, 130 interrupted,
+141 stdout closed early (e.g. | head)
 """
+
+EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_JOBS_FAILED, EXIT_SCHEDULER = 0, 1, 2, 3, 4
+EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 130, 141
 
 
 DESCRIPTION = ("Bake the lit brick shader (OpenGL Shading Language, ch. 6) into a "
@@ -134,8 +139,16 @@ def add_batch_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", help="Dask scheduler ADDRESS (tcp://host:8786): run the "
                    "jobs on that cluster instead of local workers")
     p.add_argument("--force", action="store_true", help="re-bake up-to-date jobs too")
+    p.add_argument("--dry-run", action="store_true", help="check the manifest and every "
+                   "job's inputs; say per job bake / skip / fail; write nothing")
+    p.add_argument("--events", metavar="PATH", help="append JSON-lines events as they "
+                   "happen (- for stdout)")
+    p.add_argument("--log-dir", metavar="DIR", help="keep one log file per job in DIR")
+    p.add_argument("--output-manifest", metavar="PATH", help="write a JSON list of every "
+                   "file every job produced (sizes, sha256)")
     add_cache_arguments(p)
-    p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
+    p.add_argument("--json", action="store_true", help="print one JSON report on stdout "
+                   "(always, errors included)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or messages")
 
 
@@ -221,27 +234,68 @@ def run_bake(args: argparse.Namespace) -> int:
 
 
 def run_batch_command(args: argparse.Namespace) -> int:
-    """`bake batch ...`: exit 0 if every job baked or was skipped, 1 if any
-    failed, 2 for a bad manifest or arguments."""
+    """`bake batch ...`: exit 0 if every job baked or was skipped, 3 if any
+    failed, 2 for a bad manifest or arguments, 4 for an unreachable scheduler;
+    with --json a JSON object on stdout in every case."""
+    try:
+        report = _batch(args)
+    except BaseException as exc:
+        if args.json and not isinstance(exc, BrokenPipeError | SystemExit):
+            print(json.dumps({"error": str(exc).strip().splitlines()[0] if str(exc).strip()
+                              else type(exc).__name__, "exit": exit_code(exc)}))
+        raise
+    if args.json:
+        print(json.dumps(report))
+    elif not args.quiet:
+        _print_batch(report, args)
+    return EXIT_JOBS_FAILED if report.get("failed") else EXIT_OK
+
+
+def _batch(args: argparse.Namespace) -> dict:
     try:
         jobs = int(args.jobs)
     except ValueError:
         raise BakeInputError(f"--jobs must be a whole number, got {args.jobs!r}") from None
     if jobs < 1:
         raise BakeInputError(f"--jobs must be at least 1, got {jobs}")
-    progress = not args.quiet and not args.json and sys.stderr.isatty()
-    report = run_batch(args.manifest, jobs=jobs, scheduler=args.scheduler, force=args.force,
-                       cache=not args.no_cache, cache_dir=args.cache_dir, progress=progress)
-    if args.json:
-        print(json.dumps(report))
-    elif not args.quiet:
-        if not progress:
-            for r in report["jobs"]:
-                if r["status"] == "failed":
-                    print(f"bake batch: failed {r['out']}: {r['error']}", file=sys.stderr)
+    if args.events == "-" and args.json:
+        raise BakeInputError("--events - and --json both write to stdout: give --events a file")
+    tty = sys.stderr.isatty()
+    progress = not args.quiet and not args.json and tty and not args.dry_run
+    try:
+        events = BatchEvents(args.events, args.log_dir, lines=not args.quiet and not tty)
+    except OSError as exc:
+        raise BakeInputError(f"cannot write --events or --log-dir: {exc}") from None
+    try:
+        return run_batch(args.manifest, jobs=jobs, scheduler=args.scheduler, force=args.force,
+                         cache=not args.no_cache, cache_dir=args.cache_dir, progress=progress,
+                         dry_run=args.dry_run, events=events,
+                         output_manifest=args.output_manifest)
+    finally:
+        events.close()
+
+
+def _print_batch(report: dict, args: argparse.Namespace) -> None:
+    """The plain summary on stderr: failures (unless already said per job),
+    each job's warnings, what was retried, the counts."""
+    lines_said = not sys.stderr.isatty()
+    for r in report["jobs"]:
+        if args.dry_run:
+            tail = f": {r['error']}" if r.get("error") else ""
+            print(f"bake batch: {r['status']} {r['out']}{tail}", file=sys.stderr)
+        elif r["status"] == "failed" and not lines_said:
+            print(f"bake batch: failed {r['out']}: {r['error']}", file=sys.stderr)
+        if r["status"] != "skipped":
+            for w in r.get("warnings", []):
+                print(f"bake batch: warning: {r['out']}: {w}", file=sys.stderr)
+    if report.get("retried"):
+        print(f"bake batch: retried {', '.join(report['retried'])}", file=sys.stderr)
+    if args.dry_run:
+        print(f"bake batch: dry run: {report['bake']} to bake, {report['skip']} up to date, "
+              f"{report['fail']} would fail", file=sys.stderr)
+    else:
         print(f"bake batch: {report['baked']} baked, {report['skipped']} skipped, "
               f"{report['failed']} failed in {report['seconds']:.2f} s", file=sys.stderr)
-    return 1 if report["failed"] else 0
 
 
 def run(argv: list[str]) -> int:
@@ -254,20 +308,36 @@ def run(argv: list[str]) -> int:
     return run_bake(args)
 
 
+def exit_code(exc: BaseException) -> int:
+    """The documented exit status for an exception that ends a command."""
+    if isinstance(exc, BakeInputError):
+        return EXIT_INPUT
+    if isinstance(exc, SchedulerUnreachable):
+        return EXIT_SCHEDULER
+    if isinstance(exc, KeyboardInterrupt):
+        return EXIT_INTERRUPTED
+    if isinstance(exc, BrokenPipeError):
+        return EXIT_BROKEN_PIPE
+    return EXIT_INTERNAL
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         return run(argv)
     except BakeInputError as exc:
         print(f"bake: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_INPUT
+    except SchedulerUnreachable as exc:
+        print(f"bake: error: {exc}", file=sys.stderr)
+        return EXIT_SCHEDULER
     except KeyboardInterrupt:
         print("bake: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:  # `bake ... --json | head`: the reader left; not our error
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so the exit-time flush stays quiet
-        return 141
+        return EXIT_BROKEN_PIPE
     except SystemExit as exc:  # --help
         return int(exc.code or 0)
     except Exception as exc:  # noqa: BLE001 - the contract is one line, exit 1
@@ -279,7 +349,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         if os.environ.get("BAKER_DEBUG"):
             raise
-        return 1
+        return EXIT_INTERNAL
 
 
 def main_entry() -> None:

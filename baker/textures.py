@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -100,6 +102,15 @@ def sibling(path: str, suffix: str, ext: str | None = None) -> str:
     """``<stem>_<suffix><ext>`` beside `path` (ext: path's own by default)."""
     stem, e = os.path.splitext(path)
     return f"{stem}_{suffix}{ext or e}"
+
+
+def texture_outputs(path: str, aov_names: tuple[str, ...] | list[str]) -> list[str]:
+    """Every file a bake writes for texture `path` with these extra outputs
+    (what TextureSink stages), the texture first: a layered format holds them
+    all as channels, else one sibling each (``position`` as float EXR)."""
+    if texture_format(path).layered:
+        return [path]
+    return [path] + [sibling(path, n, ".exr" if n == "position" else None) for n in aov_names]
 
 
 def _assert_finite(name: str, arr: np.ndarray) -> None:
@@ -222,6 +233,36 @@ class _ImageFile:
         if not oiio.ImageBufAlgo.make_texture(oiio.MakeTxTexture, buf, self.path, config):
             raise BakeInternalError(f"writing {self.path} failed: {oiio.geterror()}")
         self.full = None
+        _restamp_mip_dates(self.path, date_stamp() or EPOCH_STAMP)
+
+
+# OpenImageIO stamps the current time into EXR and TIFF files (DateTime) unless
+# the spec holds one; an empty DateTime omits it.  So files are byte-identical
+# for the same inputs: the time is SOURCE_DATE_EPOCH's (reproducible builds'
+# convention) when set, else there is none.
+DATE_RE = re.compile(rb"\d{4}:\d\d:\d\d \d\d:\d\d:\d\d")
+EPOCH_STAMP = "1970:01:01 00:00:00"
+
+
+def date_stamp() -> str:
+    """The DateTime to write: SOURCE_DATE_EPOCH as UTC, or "" (none)."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
+    if not epoch.isdigit():
+        return ""
+    return time.strftime("%Y:%m:%d %H:%M:%S", time.gmtime(int(epoch)))
+
+
+def _restamp_mip_dates(path: str, stamp: str) -> None:
+    """maketx stamps every MIP level below the first with the current time
+    (TIFF DateTime and an XMP CreateDate, the same 19 ASCII characters), what
+    ever the spec says; overwrite them in place with `stamp`, same length, so
+    the file's structure is untouched.  `path` is the staged temporary file."""
+    with open(path, "r+b") as fh:
+        data = fh.read()
+        fixed = DATE_RE.sub(stamp.encode(), data)
+        if fixed != data:
+            fh.seek(0)
+            fh.write(fixed)
 
 
 class TextureSink:
@@ -243,6 +284,7 @@ class TextureSink:
             "Software": f"brick-baker {header.get('version', '')}",
             "baker:params": json.dumps(header.get("params", {}), sort_keys=True),
             "baker:version": str(header.get("version", "")),
+            "DateTime": date_stamp(),
         }
         self.files: list[tuple[str | None, _ImageFile]] = []
         self.paths = [path]

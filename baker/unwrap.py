@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import BakeInputError
+from .lifeline import child_env
 from .mesh import MeshData
 
 
@@ -124,7 +125,7 @@ def _run_worker(arrays: dict, options: dict, timeout: float) -> dict:
     with tempfile.TemporaryDirectory(prefix="baker-unwrap-") as tmp:
         src, dst = os.path.join(tmp, "in.npz"), os.path.join(tmp, "out.npz")
         np.savez(src, **arrays, **{f"opt_{k}": v for k, v in options.items()})
-        env = dict(os.environ)
+        env = child_env()
         pkg_root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
         env["PYTHONPATH"] = pkg_root + os.pathsep + env.get("PYTHONPATH", "")
         proc = subprocess.run(

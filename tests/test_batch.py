@@ -73,7 +73,8 @@ def assert_valid_outputs(report):
         assert job["status"] in ("baked", "skipped"), job
         side = json.load(open(sidecar_path(job["out"])))
         for item in side["outputs"]:
-            path = item["path"]
+            assert not os.path.isabs(item["path"])  # a moved folder keeps its key files
+            path = os.path.join(os.path.dirname(job["out"]), item["path"])
             assert os.path.getsize(path) == item["size"]
             if path.endswith((".png", ".exr", ".tif")):
                 buf = oiio.ImageBuf(path)
@@ -151,7 +152,7 @@ def test_bad_jobs_fail_alone(scene, capsys):
     ]
     manifest = make_manifest(root, jobs)
     os.makedirs(root / "out")
-    assert cli_main(["batch", manifest, "--json", "--jobs", "2"]) == 1
+    assert cli_main(["batch", manifest, "--json", "--jobs", "2"]) == 3
     rep = json.loads(capsys.readouterr().out)
     assert [j["status"] for j in rep["jobs"]] == ["baked", "failed", "failed", "failed",
                                                   "baked"]
@@ -161,8 +162,8 @@ def test_bad_jobs_fail_alone(scene, capsys):
     assert "lighting" in errors[3] and "sideways" in errors[3]
     assert rep["failed"] == 3 and rep["baked"] == 2
     assert not os.path.exists(root / "out" / "bad_mesh.png")
-    # without --json: one line per failure on stderr, exit status 1 still
-    assert cli_main(["batch", manifest]) == 1
+    # without --json: one line per failure on stderr, exit status 3 still
+    assert cli_main(["batch", manifest]) == 3
     err = capsys.readouterr().err
     assert "failed" in err and "sideways" in err and "2 skipped, 3 failed" in err
 

@@ -22,7 +22,9 @@ def job_params(job: Job):
 
 
 def job_key(job: Job, params, mesh_digest: str) -> str:
+    """The mesh by content and the outputs by their paths relative to the
+    manifest, so a project folder copied or moved elsewhere keeps its keys."""
     mesh_out = default_mesh_out(job.out) if job.mesh_out is None else job.mesh_out
-    doc = {"tool": tool_fingerprint(), "mesh": mesh_digest, "params": params.as_dict(),
-           "out": job.out, "mesh_out": mesh_out}
+    doc = {"tool": tool_fingerprint(), "mesh": mesh_digest, "params": params.shading_key(),
+           "out": job.rel(job.out), "mesh_out": job.rel(mesh_out) if mesh_out else ""}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
