@@ -310,3 +310,42 @@ def test_float_and_tiff_outputs_are_byte_identical_across_runs(tmp_path, monkeyp
     baker.bake(mesh, str(tmp_path / f"e{ext}"), mesh_out="", resolution=RES, uv="keep")
     spec = oiio.ImageInput.open(str(tmp_path / f"e{ext}")).spec()
     assert spec.getattribute("DateTime") == "2023:11:14 22:13:20"
+
+
+def bake_then_lose_the_worker(job, key):
+    """Bake, then kill the Dask worker before its result reaches the client
+    (once per job): the scheduler runs the task again elsewhere."""
+    from baker.batch import run_job
+
+    report = run_job(job, key)
+    marker = job.out + ".lost"
+    if not os.path.exists(marker):
+        open(marker, "w").close()
+        os._exit(1)
+    return report
+
+
+def test_dask_recomputed_jobs_skip_and_the_report_says_so(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    meshes(tmp_path, 2)
+    manifest = make_manifest(tmp_path, [{"mesh": "meshes/m0.obj", "out": "out/a.png"},
+                                        {"mesh": "meshes/m1.obj", "out": "out/b.png"}])
+    jobs = load_manifest(manifest)
+    for job in jobs:
+        job.run = "r1"
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        from baker.batch import run_dask
+        from baker.batch.jobs import check_job, plan_job
+
+        todo = [(j, plan_job(j, check_job(j))["key"]) for j in jobs]
+        done = []
+        run_dask(todo, cluster.scheduler_address, done.append, task=bake_then_lose_the_worker)
+    assert len(done) == 2
+    for r in done:
+        assert r["status"] == "baked" and r.get("recomputed") is True, r
+        assert r["retried"] >= 1
+        assert r["outputs"] and r["warnings"] == []
