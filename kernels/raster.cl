@@ -20,22 +20,7 @@
 #error "SUBPIXEL missing: build with baker/abi.py BUILD_DEFINES"
 #endif
 
-inline long floor_div(long a, long b)
-{
-    return a >= 0 ? a / b : -((-a + b - 1) / b);
-}
-
-inline int edge_inside(long ax, long ay, long bx, long by, long px, long py)
-{
-    long dx = bx - ax;
-    long dy = by - ay;
-    long e = dx * (py - ay) - dy * (px - ax);
-    if (e > 0)
-        return 1;
-    if (e < 0)
-        return 0;
-    return (dx > 0) || (dx == 0 && dy < 0);
-}
+#include "edge.h"
 
 /* tri_fx:   (F, 6) int64, counter-clockwise fixed-point texel coords
  *           x0 y0 x1 y1 x2 y2 (x = u*W*SUBPIXEL, y = v*H*SUBPIXEL, y up)
