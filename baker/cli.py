@@ -17,11 +17,13 @@ from . import bench
 from .bake import bake
 from .batch import run_batch
 from .errors import BakeInputError
-from .params import add_bake_arguments, keywords_from_args
+from .params import add_bake_arguments, keywords_from_args, make_params
+from .preview import PreviewRequest, preview_bake, preview_files
+from .screen import DEFAULT_SIZE, parse_size
 
 # first arguments that name a subcommand; anything else is `bake MESH ...`
 # (so a mesh file named "bake" still bakes, as it always has)
-COMMANDS = ("batch", "bench")
+COMMANDS = ("batch", "bench", "preview")
 
 EXAMPLES = """\
 examples:
@@ -29,6 +31,8 @@ examples:
   bake meshes/sphere.obj --out out/sphere.png --resolution 2048 --lighting texel
   bake mesh.glb --out out/wall.exr --brick-size 0.2,0.1 --outputs mask,light,normal
   bake mesh.obj --out out/albedo.png --lighting none --mesh-out out/albedo.glb
+  bake meshes/torus.obj --out out/torus.png --preview out/torus_preview.png --preview-compare
+  bake preview out/torus.obj out/torus.png --out out/look.png --preview-size 640x480
   bake batch jobs.toml --jobs 2
   bake bench --quick --out bench-out
 
@@ -52,6 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = top.add_subparsers(dest="command", required=True, parser_class=_Parser)
     add_bake_parser(sub)
     add_batch_parser(sub)
+    add_preview_parser(sub)
     # bench parses its own arguments: everything after "bench" goes to it
     sub.add_parser("bench", add_help=False, help="time against error, per AA method")
     return top
@@ -72,10 +77,40 @@ def add_bake_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     add_bake_arguments(p)
     p.add_argument("--mesh-out", help="UV mesh .obj or .glb (default <out stem>.obj)")
     p.add_argument("--no-mesh-out", action="store_true", help="write no UV mesh")
+    p.add_argument("--preview", metavar="PATH.png",
+                   help="also draw the baked mesh wearing its texture from the eye "
+                   "(SPEC 3b camera: the modelview, gluPerspective(40, aspect, 0.1, 1000))")
+    add_preview_arguments(p)
     add_cache_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress or warnings")
     return p
+
+
+def add_preview_arguments(p: argparse.ArgumentParser) -> None:
+    """--preview-size / --preview-book / --preview-compare (bake and bake preview)."""
+    p.add_argument("--preview-size", metavar="WxH",
+                   help="preview size in pixels, N or WxH (default 512x512)")
+    p.add_argument("--preview-book", action="store_true",
+                   help="draw the book's view instead: Listings 6.1/6.2 per pixel "
+                   "(Figure 6.4 for this mesh)")
+    p.add_argument("--preview-compare", action="store_true",
+                   help="draw texture view | book view | difference x8 side by side and "
+                   "print the share of object pixels within 2/255")
+
+
+def add_preview_parser(sub: argparse._SubParsersAction) -> None:
+    """`bake preview MESH TEXTURE --out PATH.png ...`."""
+    p = sub.add_parser("preview", prog="bake preview", help="draw a baked UV mesh with its "
+                       "texture from the eye", description="Draw a UV mesh that a bake wrote "
+                       "with its colour texture, from the eye (the bake's camera).")
+    p.add_argument("mesh", help="the UV mesh a bake wrote (.obj .glb ...)")
+    p.add_argument("texture", help="its colour texture (.png .exr .tif .tx)")
+    p.add_argument("--out", required=True, help="preview .png")
+    add_preview_arguments(p)
+    add_bake_arguments(p)  # the camera, light and pattern of the book's view
+    p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
+    p.add_argument("--quiet", action="store_true", help="no messages")
 
 
 def add_batch_parser(sub: argparse._SubParsersAction) -> None:
@@ -116,9 +151,48 @@ def parse_args(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
     return args, rest
 
 
+def preview_request(path: str | None, args: argparse.Namespace) -> PreviewRequest | None:
+    """The preview asked for (checked: writable .png, a valid size), or None;
+    preview options without a preview are an error."""
+    if path is None:
+        if args.preview_size or args.preview_book or args.preview_compare:
+            raise BakeInputError("--preview-size, --preview-book and --preview-compare "
+                                 "need --preview PATH.png")
+        return None
+    size = parse_size(args.preview_size) if args.preview_size else DEFAULT_SIZE
+    request = PreviewRequest(path, size, book=args.preview_book, compare=args.preview_compare)
+    request.check()
+    return request
+
+
+def print_preview(report: dict, quiet: bool) -> None:
+    if quiet:
+        return
+    print(f"wrote preview {report['path']} in {report['seconds']:.2f} s", file=sys.stderr)
+    if "within_2_255" in report:
+        print(f"preview: {100 * report['within_2_255']:.2f} % of {report['object_pixels']} "
+              "object pixels within 2/255 of the book's view", file=sys.stderr)
+
+
+def run_preview(args: argparse.Namespace) -> int:
+    """`bake preview MESH TEXTURE --out PATH.png`: exit 0 on success."""
+    params = make_params(**keywords_from_args(args))
+    request = preview_request(args.out, args)
+    report = preview_files(args.mesh, args.texture, request, params)
+    if args.json:
+        print(json.dumps({"preview": report}))
+    print_preview(report, args.quiet or args.json)
+    return 0
+
+
 def run_bake(args: argparse.Namespace) -> int:
     """`bake MESH ...`: exit 0 on success."""
     params = keywords_from_args(args)
+    request = preview_request(args.preview, args)
+    if request is not None and os.path.abspath(request.path) in {
+            os.path.abspath(p) for p in (args.out, args.mesh_out or args.out)}:
+        raise BakeInputError(f"--preview {request.path} would overwrite an output of the "
+                             "bake: choose another preview path")
     mesh_out = "" if args.no_mesh_out else args.mesh_out
     progress = None
     if sys.stderr.isatty() and not args.quiet:
@@ -139,11 +213,16 @@ def run_bake(args: argparse.Namespace) -> int:
     if not args.quiet:
         for w in result.warnings:
             print(f"bake: warning: {w}", file=sys.stderr)
+    summary = result.summary()
+    if request is not None:
+        summary["preview"] = preview_bake(result, request)
     if args.json:
-        print(json.dumps(result.summary()))
+        print(json.dumps(summary))
     elif not args.quiet:
         t = result.timings
         print(f"wrote {', '.join(result.outputs)} in {t['total']:.2f} s", file=sys.stderr)
+    if request is not None:
+        print_preview(summary["preview"], args.quiet or args.json)
     return 0
 
 
@@ -178,6 +257,8 @@ def run(argv: list[str]) -> int:
         return bench.main(rest)
     if args.command == "batch":
         return run_batch_command(args)
+    if args.command == "preview":
+        return run_preview(args)
     return run_bake(args)
 
 

@@ -1,0 +1,175 @@
+"""Previews: a picture of the baked mesh wearing its texture, the book's view
+(Figure 6.4 for this mesh), and the two side by side with their difference.
+
+``preview_bake(result, path)`` draws a BakeResult; ``preview_files(mesh,
+texture, path, params)`` draws a UV mesh and texture a bake wrote (``bake
+preview``).  Rendering: baker/screen.py (camera, clipping), kernels/preview.cl
+via baker/preview_device.py.  Files are 8-bit sRGB PNGs with an unassociated
+alpha (0 on the background, the covered fraction on the silhouette), written
+atomically with OpenImageIO.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .colour import encode_display, linear_to_srgb
+from .errors import BakeInputError
+from .files import atomic_write, check_writable
+from .screen import DEFAULT_SIZE, screen_triangles
+
+AGREE = 2.0 / 255.0  # --preview-compare reports the share of pixels within this
+DIFF_GAIN = 8.0  # the difference panel shows |texture view - book view| x DIFF_GAIN
+
+
+@dataclass
+class PreviewRequest:
+    """What to draw: path (.png), size (W, H), and which view: the texture
+    (default), the book's (book), or both with their difference (compare)."""
+
+    path: str
+    size: tuple[int, int] = DEFAULT_SIZE
+    book: bool = False
+    compare: bool = False
+
+    def check(self) -> None:
+        """Refuse an unwritable or non-PNG path before any work."""
+        if os.path.splitext(self.path)[1].lower() != ".png":
+            raise BakeInputError(f"--preview must name a .png file, got {self.path!r}")
+        check_writable(self.path)
+
+    @property
+    def modes(self) -> tuple[str, ...]:
+        if self.compare:
+            return ("texture", "book")
+        return ("book",) if self.book else ("texture",)
+
+
+def render_views(device, mesh, params, size: tuple[int, int], modes: tuple[str, ...],
+                 texture: np.ndarray | None) -> dict[str, np.ndarray]:
+    """mode -> (H, W, 4) float32 pixels (display RGB, unassociated; coverage A).
+
+    mesh: anything with positions, normals (V, 3), uvs (V, 2), faces (F, 3);
+    texture: (TH, TW, >=3) float display RGB, row 0 = largest v (mode texture)."""
+    from .preview_device import PreviewRenderer
+
+    tris = screen_triangles(mesh.positions, mesh.normals, mesh.uvs, mesh.faces, params, size)
+    renderer = PreviewRenderer(device, tris, params)
+    return {m: renderer.render(m, texture) for m in modes}
+
+
+def agreement(a: np.ndarray, b: np.ndarray, tol: float = AGREE) -> tuple[float, int]:
+    """(share, count) of the object pixels (alpha > 0 in either of the (H, W,
+    4) images) whose RGB differ by at most tol in every channel."""
+    obj = (a[..., 3] > 0) | (b[..., 3] > 0)
+    err = np.abs(a[..., :3] - b[..., :3]).max(axis=-1)[obj]
+    return (float((err <= tol + 1e-7).mean()) if err.size else 1.0), int(err.size)
+
+
+def compare_sheet(tex: np.ndarray, book: np.ndarray) -> np.ndarray:
+    """(H, 3W, 4) float32: texture view | book view | difference x DIFF_GAIN,
+    laid out with OpenImageIO (the difference is opaque on the object)."""
+    import OpenImageIO as oiio
+    from OpenImageIO import ImageBufAlgo as iba
+
+    h, w = tex.shape[:2]
+    a, b = oiio.ImageBuf(np.ascontiguousarray(tex)), oiio.ImageBuf(np.ascontiguousarray(book))
+    diff = iba.mul(iba.absdiff(a, b), (DIFF_GAIN,) * 3 + (0.0,))
+    alpha = np.maximum(tex[..., 3], book[..., 3])
+    diff_px = diff.get_pixels(oiio.FLOAT)
+    diff_px[..., 3] = alpha > 0
+    sheet = oiio.ImageBuf(oiio.ImageSpec(3 * w, h, 4, oiio.FLOAT))
+    for k, panel in enumerate((a, b, oiio.ImageBuf(np.ascontiguousarray(diff_px)))):
+        iba.paste(sheet, k * w, 0, 0, 0, panel)
+    return sheet.get_pixels(oiio.FLOAT)
+
+
+def write_png(path: str, pixels: np.ndarray) -> str:
+    """Write (H, W, 4) float display RGB + alpha as an 8-bit sRGB PNG with an
+    unassociated alpha, atomically."""
+    import OpenImageIO as oiio
+
+    code = encode_display(pixels, 8)
+    spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], 4, oiio.UINT8)
+    spec.attribute("oiio:ColorSpace", "srgb_rec709_scene")
+    spec.attribute("oiio:UnassociatedAlpha", 1)  # colour is not premultiplied
+
+    def write(tmp: str) -> None:
+        buf = oiio.ImageBuf(spec)
+        buf.set_pixels(oiio.ROI(), np.ascontiguousarray(code))
+        if not buf.write(tmp):
+            raise OSError(f"writing {path}: {buf.geterror() or oiio.geterror()}")
+
+    return atomic_write(path, write)
+
+
+def draw(device, mesh, params, request: PreviewRequest, texture: np.ndarray | None) -> dict:
+    """Render and write `request`; a JSON-able report (path, size, seconds,
+    and for compare the share of object pixels within 2/255)."""
+    t0 = time.perf_counter()
+    views = render_views(device, mesh, params, request.size, request.modes, texture)
+    report: dict = {"path": request.path, "size": list(request.size),
+                    "view": "compare" if request.compare else request.modes[0]}
+    if request.compare:
+        share, n = agreement(views["texture"], views["book"])
+        report.update(within_2_255=round(share, 6), object_pixels=n)
+        image = compare_sheet(views["texture"], views["book"])
+    else:
+        image = views[request.modes[0]]
+    write_png(request.path, image)
+    report["seconds"] = round(time.perf_counter() - t0, 4)
+    return report
+
+
+def preview_bake(result, request: PreviewRequest, device=None) -> dict:
+    """Draw a BakeResult (its UV mesh, texture and parameters); see draw()."""
+    from .device import get_device
+
+    texture = result.color
+    if texture is None and "texture" in request.modes:  # a streamed bake: read it back
+        texture = read_texture(result.outputs[0])
+    device = device or get_device(result.params.device)
+    return draw(device, result.uvmesh, result.params, request, texture)
+
+
+def preview_files(mesh_path: str, texture_path: str, request: PreviewRequest, params) -> dict:
+    """Draw a UV mesh and its colour texture from files (``bake preview``)."""
+    from .device import get_device
+    from .mesh import check_mesh_path, load_mesh
+
+    check_mesh_path(mesh_path)
+    request.check()
+    texture = read_texture(texture_path) if "texture" in request.modes else None
+    mesh = load_mesh(mesh_path)
+    if mesh.uvs is None:
+        raise BakeInputError(f"{mesh_path} has no UVs: pass the UV mesh a bake wrote "
+                             "(its --mesh-out, by default <out stem>.obj)")
+    return draw(get_device(params.device), mesh, params, request, texture)
+
+
+def read_texture(path: str) -> np.ndarray:
+    """(TH, TW, 3) float32 display RGB of a colour texture, row 0 = top:
+    float files (EXR, .tx) hold scene-linear values unless tagged sRGB and
+    are encoded back; integer files hold display code values."""
+    import OpenImageIO as oiio
+
+    if not os.path.isfile(path):
+        raise BakeInputError(f"texture not found: {path}")
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)  # keep gutter colour under alpha 0
+    buf = oiio.ImageBuf(path, 0, 0, config)
+    if buf.has_error or buf.spec().nchannels < 1:
+        raise BakeInputError(f"cannot read texture {path}: {buf.geterror().splitlines()[0]}")
+    spec = buf.spec()
+    px = buf.get_pixels(oiio.FLOAT)
+    rgb = px[..., :3] if spec.nchannels >= 3 else np.repeat(px[..., :1], 3, axis=-1)
+    space = str(spec.getattribute("oiio:ColorSpace") or "").lower()
+    if spec.format.basetype in (oiio.FLOAT, oiio.HALF) and not space.startswith("srgb"):
+        rgb = linear_to_srgb(rgb)
+    if not np.all(np.isfinite(rgb)):
+        raise BakeInputError(f"texture {path} holds non-finite values")
+    return np.ascontiguousarray(rgb, np.float32)

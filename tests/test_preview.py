@@ -1,0 +1,215 @@
+"""The preview (kernels/preview.cl, baker/preview*.py, baker/screen.py).
+
+Tolerances, stated once:
+- kernel vs NumPy twin: the sample -> triangle map is identical (exact edge
+  functions, float32 depth keys built without contraction); colours agree
+  within 0.5/255 (float32 against float64 barycentrics and lookups).
+- preview vs an independent per-pixel evaluation (rays through the pixel
+  centres, Moller-Trumbore in float64, the book's shaders from baker/book.py): within 4/255 on
+  >= 99 % of the object pixels at least 2 pixels from a brick edge and from
+  the silhouette; the silhouette itself within one pixel.
+- preview vs the book's view, --aa analytic bake at 2048^2: the same rule
+  (SPEC's issue 13: texture resampling differs only near edges).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import MESHES
+
+from baker import book
+from baker.preview import PreviewRequest, agreement, render_views
+from baker.screen import FOVY, SS, screen_triangles
+
+SIZE = (96, 72)  # the twin test: small and not square, so aspect bugs show
+LOOK = (256, 192)  # the sphere ~108 px tall: bricks ~8 px, room 2 px from their edges
+
+
+@pytest.fixture(scope="module")
+def sphere_bake():
+    import baker
+
+    return baker.bake(f"{MESHES}/sphere.obj", None, resolution=2048, aa="analytic")
+
+
+def test_kernel_matches_numpy_twin(device, sphere_bake):
+    from baker.preview_device import PreviewRenderer
+    from baker.preview_reference import render_reference, sample_ids
+
+    m, params = sphere_bake.uvmesh, sphere_bake.params
+    tris = screen_triangles(m.positions, m.normals, m.uvs, m.faces, params, SIZE)
+    renderer = PreviewRenderer(device, tris, params)
+    for mode in ("texture", "book"):
+        got = renderer.render(mode, sphere_bake.color)
+        ref = render_reference(tris, mode, params, sphere_bake.color)
+        assert np.array_equal(got[..., 3], ref[..., 3]), mode
+        assert np.abs(got - ref).max() <= 0.5 / 255, mode
+    ids = np.empty((SIZE[1] * SS, SIZE[0] * SS), np.int32)
+    device.cl.enqueue_copy(device.queue, ids, renderer._ids[0][2])
+    assert np.array_equal(ids, sample_ids(tris))
+
+
+def _pairs(mesh, params, size):
+    """(triangle, pixel) pairs whose pixel centre lies in the triangle's
+    projected bounding box (all vertices in front of the eye), and the rays
+    (model space origin (3,), directions (H*W, 3)) through every pixel centre."""
+    w, h = size
+    t = np.tan(np.radians(FOVY) / 2)
+    mv = params.modelview_matrix
+    eye = mesh.positions @ mv[:3, :3].T + mv[:3, 3]
+    col = (eye[:, 0] / -eye[:, 2] / (t * w / h) + 1) / 2 * w - 0.5
+    row = (1 - eye[:, 1] / -eye[:, 2] / t) / 2 * h - 0.5
+    f = mesh.faces
+    lo_c = np.clip(np.ceil(col[f].min(1)), 0, w).astype(int)
+    hi_c = np.clip(np.floor(col[f].max(1)), -1, w - 1).astype(int)
+    lo_r = np.clip(np.ceil(row[f].min(1)), 0, h).astype(int)
+    hi_r = np.clip(np.floor(row[f].max(1)), -1, h - 1).astype(int)
+    nc, nr = np.maximum(hi_c - lo_c + 1, 0), np.maximum(hi_r - lo_r + 1, 0)
+    n = nc * nr * (eye[f, 2].max(1) < 0)
+    tri = np.repeat(np.arange(len(f)), n)
+    k = np.arange(tri.size) - np.repeat(np.cumsum(n) - n, n)
+    pix = (lo_r[tri] + k // nc[tri]) * w + lo_c[tri] + k % nc[tri]
+    r, c = np.divmod(np.arange(w * h), w)
+    d_eye = np.stack([(2 * (c + 0.5) / w - 1) * t * w / h, (1 - 2 * (r + 0.5) / h) * t,
+                      -np.ones(w * h)], -1)
+    inv = np.linalg.inv(mv)
+    return tri, pix, inv[:3, 3], d_eye @ inv[:3, :3].T
+
+
+def ray_cast(mesh, params, size):
+    """Independent per-pixel evaluation: a ray through each pixel centre
+    (Moller-Trumbore, float64, nearest hit), the book's Listings 6.1/6.2
+    (baker/book.py) at the hit.  Returns colour (H, W, 3), hit (H, W) bool
+    and brick (H, W) bool (Listing 6.2's useBrick at the hit)."""
+    w, h = size
+    tri, pix, origin, dirs = _pairs(mesh, params, size)
+    p = mesh.positions[mesh.faces[tri]]
+    e1, e2, d = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0], dirs[pix]
+    pv = np.cross(d, e2)
+    det = np.einsum("ni,ni->n", e1, pv)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tv = origin - p[:, 0]
+        u = np.einsum("ni,ni->n", tv, pv) / det
+        qv = np.cross(tv, e1)
+        v = np.einsum("ni,ni->n", d, qv) / det
+        dist = np.einsum("ni,ni->n", e2, qv) / det
+    ok = (u >= 0) & (v >= 0) & (u + v <= 1) & (dist > 0) & (np.abs(det) > 0)
+    best = np.full(w * h, np.inf)
+    np.minimum.at(best, pix[ok], dist[ok])
+    win = np.nonzero(ok & (dist == best[pix]))[0]
+    win = win[np.unique(pix[win], return_index=True)[1]]  # one hit per pixel
+    bary = np.stack([1 - u[win] - v[win], u[win], v[win]], -1)
+    corners = mesh.faces[tri[win]]
+    mc = np.einsum("nk,nki->ni", bary, mesh.positions[corners])
+    li = book.light_intensity(mesh.positions, mesh.normals, params)
+    light = np.einsum("nk,nk->n", bary, li[corners])
+    color, hit, brick = np.zeros((w * h, 3)), np.zeros(w * h, bool), np.zeros(w * h, bool)
+    color[pix[win]] = book.brick_color(mc[:, :2].copy(), light, params)
+    hit[pix[win]] = True
+    brick[pix[win]] = book.brick_color(mc[:, :2].copy(), np.ones(len(win)), params)[:, 1] < 0.5
+    return color.reshape(h, w, 3), hit.reshape(h, w), brick.reshape(h, w)
+
+
+def far_from(mask: np.ndarray, px: int = 2) -> np.ndarray:
+    """(H, W) bool: pixels whose (2px+1)^2 neighbourhood is all the same in mask."""
+    pad = np.pad(mask, px, mode="edge")
+    same = np.ones(mask.shape, bool)
+    h, w = mask.shape
+    for dy in range(2 * px + 1):
+        for dx in range(2 * px + 1):
+            same &= pad[dy:dy + h, dx:dx + w] == mask
+    return same
+
+
+def test_sphere_matches_independent_evaluation(device, sphere_bake):
+    params = sphere_bake.params
+    views = render_views(device, sphere_bake.uvmesh, params, LOOK, ("texture",),
+                         sphere_bake.color)
+    pix = views["texture"]
+    color, hit, brick = ray_cast(sphere_bake.uvmesh, params, LOOK)
+    alpha = pix[..., 3]
+    # silhouette: full coverage -> the centre ray hits, none -> it misses
+    assert hit[alpha == 1].all() and not hit[alpha == 0].any()
+    assert abs(hit.any(axis=1).mean() - 0.56) < 0.03  # ~0.56 of the height (SPEC §3b)
+    inner = far_from(alpha == 1) & (alpha == 1) & far_from(brick)
+    assert inner.sum() > 0.2 * hit.sum()
+    err = np.abs(pix[..., :3] - color).max(-1)[inner]
+    assert (err <= 4 / 255).mean() >= 0.99, (err.max() * 255, (err <= 4 / 255).mean())
+
+
+def test_preview_agrees_with_book_view(device, sphere_bake):
+    params = sphere_bake.params
+    views = render_views(device, sphere_bake.uvmesh, params, LOOK, ("texture", "book"),
+                         sphere_bake.color)
+    tex, bk = views["texture"], views["book"]
+    _, hit, brick = ray_cast(sphere_bake.uvmesh, params, LOOK)
+    inner = far_from(tex[..., 3] == 1) & (tex[..., 3] == 1) & far_from(brick)
+    err = np.abs(tex[..., :3] - bk[..., :3]).max(-1)[inner]
+    assert inner.sum() > 0.2 * hit.sum()
+    assert (err <= 4 / 255).mean() >= 0.99, (err.max() * 255, (err <= 4 / 255).mean())
+    share, n = agreement(tex, bk)
+    assert n > 0 and 0.5 < share <= 1.0
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "baker.cli", *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+def _read(path):
+    import OpenImageIO as oiio
+
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)
+    return oiio.ImageBuf(str(path), 0, 0, config).get_pixels(oiio.FLOAT)
+
+
+def test_cli_preview_and_subcommand(tmp_path):
+    out, pv, cmp = tmp_path / "s.png", tmp_path / "pv.png", tmp_path / "cmp.png"
+    r = _cli(f"{MESHES}/sphere.obj", "--out", str(out), "--resolution", "256",
+             "--preview", str(pv), "--preview-size", "80x60", "--quiet")
+    assert r.returncode == 0, r.stderr
+    img = _read(pv)
+    assert img.shape == (60, 80, 4)
+    assert img[0, 0, 3] == 0 and img[30, 40, 3] == 1  # transparent around, opaque object
+    r = _cli("preview", str(tmp_path / "s.obj"), str(out), "--out", str(cmp),
+             "--preview-size", "40", "--preview-compare")
+    assert r.returncode == 0, r.stderr
+    assert "object pixels within 2/255 of the book's view" in r.stderr
+    assert _read(cmp).shape == (40, 120, 4)
+
+
+@pytest.mark.parametrize("args", [
+    ["--preview", "p.jpg"],
+    ["--preview", "p.png", "--preview-size", "0x10"],
+    ["--preview", "p.png", "--preview-size", "big"],
+    ["--preview-book"],
+    ["--preview", "s.png"],
+    ["--preview", "nofolder/p.png"],
+])
+def test_bad_preview_arguments(tmp_path, args):
+    args = [a if not a.endswith((".png", ".jpg")) else str(tmp_path / a) for a in args]
+    r = _cli(f"{MESHES}/sphere.obj", "--out", str(tmp_path / "s.png"), *args)
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and r.stderr.startswith("bake: error:")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("which", ["no-texture", "no-uvs", "bad-out"])
+def test_bad_preview_subcommand(tmp_path, which):
+    texture, mesh, out = str(tmp_path / "t.png"), f"{MESHES}/sphere.obj", str(tmp_path / "p.png")
+    if which == "no-uvs":
+        PreviewRequest(out).check()
+        import OpenImageIO as oiio
+
+        oiio.ImageBuf(np.zeros((4, 4, 3), np.float32)).write(texture)
+    if which == "bad-out":
+        out = str(tmp_path / "p.exr")
+    r = _cli("preview", mesh, texture, "--out", out)
+    assert r.returncode == 2, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "p.png").exists()
