@@ -16,6 +16,7 @@ import sys
 from . import bench
 from .bake import bake
 from .batch import run_batch
+from .batch.sheet import TILE
 from .errors import BakeInputError
 from .params import add_bake_arguments, keywords_from_args, make_params
 from .preview import PreviewRequest, preview_bake, preview_files
@@ -123,6 +124,10 @@ def add_batch_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", help="Dask scheduler ADDRESS (tcp://host:8786): run the "
                    "jobs on that cluster instead of local workers")
     p.add_argument("--force", action="store_true", help="re-bake up-to-date jobs too")
+    p.add_argument("--contact-sheet", metavar="SHEET.png",
+                   help="draw every finished job's preview, named, in one grid")
+    p.add_argument("--preview-size", metavar="WxH",
+                   help="contact sheet tile size, N or WxH (default 256x256)")
     add_cache_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress bar or messages")
@@ -236,8 +241,14 @@ def run_batch_command(args: argparse.Namespace) -> int:
     if jobs < 1:
         raise BakeInputError(f"--jobs must be at least 1, got {jobs}")
     progress = not args.quiet and not args.json and sys.stderr.isatty()
+    if args.preview_size and not args.contact_sheet:
+        raise BakeInputError("--preview-size needs --contact-sheet SHEET.png")
+    tile = parse_size(args.preview_size) if args.preview_size else TILE
+    if args.contact_sheet:
+        PreviewRequest(args.contact_sheet, tile).check()
     report = run_batch(args.manifest, jobs=jobs, scheduler=args.scheduler, force=args.force,
-                       cache=not args.no_cache, cache_dir=args.cache_dir, progress=progress)
+                       cache=not args.no_cache, cache_dir=args.cache_dir, progress=progress,
+                       contact_sheet=args.contact_sheet, sheet_size=tile)
     if args.json:
         print(json.dumps(report))
     elif not args.quiet:
@@ -247,6 +258,9 @@ def run_batch_command(args: argparse.Namespace) -> int:
                     print(f"bake batch: failed {r['out']}: {r['error']}", file=sys.stderr)
         print(f"bake batch: {report['baked']} baked, {report['skipped']} skipped, "
               f"{report['failed']} failed in {report['seconds']:.2f} s", file=sys.stderr)
+        if "contact_sheet" in report:
+            print(f"bake batch: wrote contact sheet {report['contact_sheet']['path']} "
+                  f"({report['contact_sheet']['jobs']} previews)", file=sys.stderr)
     return 1 if report["failed"] else 0
 
 

@@ -14,6 +14,7 @@ Tolerances, stated once:
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -213,3 +214,29 @@ def test_bad_preview_subcommand(tmp_path, which):
     assert r.returncode == 2, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "p.png").exists()
+
+
+def test_batch_contact_sheet(tmp_path):
+    (tmp_path / "jobs.toml").write_text(
+        f'[defaults]\nresolution = 64\n'
+        f'[[job]]\nmesh = "{MESHES}/plane.obj"\nout = "a.png"\n'
+        f'[[job]]\nmesh = "{MESHES}/plane.obj"\nout = "b.png"\nmesh_out = "b.glb"\n'
+        f'brick_size = [0.2, 0.1]\n')
+    sheet = tmp_path / "sheet.png"
+    for status in ("baked", "skipped"):  # up-to-date jobs are drawn too
+        r = _cli("batch", str(tmp_path / "jobs.toml"), "--contact-sheet", str(sheet),
+                 "--preview-size", "48x40", "--json")
+        assert r.returncode == 0, r.stderr
+        report = json.loads(r.stdout)
+        assert [j["status"] for j in report["jobs"]] == [status] * 2
+        assert report["contact_sheet"]["jobs"] == 2
+        img = _read(sheet)
+        assert img.shape == (40 + 24, 96, 4) and (img[..., 3] == 1).all()
+        sheet.unlink()
+
+
+def test_bad_contact_sheet(tmp_path):
+    (tmp_path / "jobs.toml").write_text(f'[[job]]\nmesh = "{MESHES}/plane.obj"\nout = "a.png"\n')
+    r = _cli("batch", str(tmp_path / "jobs.toml"), "--contact-sheet", str(tmp_path / "s.jpg"))
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["jobs.toml"]

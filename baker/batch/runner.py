@@ -13,6 +13,7 @@ from .cluster import run_dask
 from .jobs import plan_job, sweep_stale_temps
 from .local import run_local
 from .manifest import Job, load_manifest
+from .sheet import TILE, write_contact_sheet
 
 
 def _plan(job_list: list[Job], force: bool) -> tuple[dict[int, dict], list[tuple[Job, str]]]:
@@ -54,8 +55,11 @@ def _collector(reports: dict[int, dict], total: int, progress: bool):
 
 def run_batch(manifest: str, *, jobs: int = 1, scheduler: str | None = None,
               force: bool = False, cache: bool = True, cache_dir: str | None = None,
-              progress: bool = False) -> dict:
-    """Run a manifest; returns the report ({"jobs": [...], "baked": ..., ...})."""
+              progress: bool = False, contact_sheet: str | None = None,
+              sheet_size: tuple[int, int] = TILE) -> dict:
+    """Run a manifest; returns the report ({"jobs": [...], "baked": ..., ...}).
+    contact_sheet: also draw every finished job's preview into this PNG
+    (sheet_size pixels a tile; baker/batch/sheet.py)."""
     t0 = time.perf_counter()
     if cache_dir is not None:
         cache_dir = os.path.abspath(cache_dir)
@@ -75,7 +79,10 @@ def run_batch(manifest: str, *, jobs: int = 1, scheduler: str | None = None,
         r.pop("index", None)
     counts = {s: sum(1 for r in ordered if r["status"] == s)
               for s in ("baked", "skipped", "failed")}
+    sheet = None
+    if contact_sheet:
+        sheet = write_contact_sheet(contact_sheet, job_list, ordered, sheet_size)
     return {"jobs": ordered, **counts, "seconds": round(time.perf_counter() - t0, 4),
             "workers": None if scheduler else min(jobs, len(todo)),
             "scheduler": scheduler, "manifest": os.path.abspath(manifest),
-            "version": __version__}
+            "version": __version__, **({"contact_sheet": sheet} if sheet else {})}

@@ -1,0 +1,83 @@
+"""The batch contact sheet (``bake batch ... --contact-sheet SHEET.png``):
+every baked (or up-to-date) job's preview in a grid, each with its name.
+
+Each job is drawn from the files it wrote (its UV mesh and colour texture),
+with its own camera and parameters (baker/preview.py), so skipped jobs
+appear too.  The sheet is composed with OpenImageIO's ImageBufAlgo (over a
+neutral grey, labels by render_text) and written atomically as an 8-bit
+sRGB PNG.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+from ..errors import BakeInputError
+from ..mesh_writers import default_mesh_out
+from .keys import job_params
+from .manifest import Job
+
+TILE = (256, 256)  # default preview size per job
+LABEL_H = 24  # pixels under each tile for its name
+BACKGROUND = (0.18, 0.18, 0.18, 1.0)
+
+
+def job_views(jobs: list[Job], reports: list[dict], size: tuple[int, int], device):
+    """[(name, (H, W, 4) float32 preview or None, note)] in manifest order."""
+    from ..preview import read_texture, render_views
+
+    out = []
+    for job, report in zip(jobs, reports, strict=True):
+        name = os.path.basename(job.out)
+        mesh_path = default_mesh_out(job.out) if job.mesh_out is None else job.mesh_out
+        if report["status"] == "failed" or not mesh_path:
+            out.append((name, None, "failed" if report["status"] == "failed" else "no UV mesh"))
+            continue
+        try:
+            from ..mesh import load_mesh
+
+            mesh = load_mesh(mesh_path)
+            views = render_views(device, mesh, job_params(job), size, ("texture",),
+                                 read_texture(job.out))
+            out.append((name, views["texture"], ""))
+        except (BakeInputError, OSError) as exc:
+            out.append((name, None, str(exc).splitlines()[0][:40]))
+    return out
+
+
+def compose(views: list, size: tuple[int, int], columns: int | None = None):
+    """An OpenImageIO ImageBuf (RGBA float): the previews over grey in a
+    grid of `columns` (default ~square), each name rendered beneath it."""
+    import OpenImageIO as oiio
+    from OpenImageIO import ImageBufAlgo as iba
+
+    w, h = size
+    cols = columns or max(1, math.ceil(math.sqrt(len(views))))
+    rows = max(1, math.ceil(len(views) / cols))
+    cell_h = h + LABEL_H
+    sheet = iba.fill(BACKGROUND, oiio.ROI(0, cols * w, 0, rows * cell_h, 0, 1, 0, 4))
+    for k, (name, pixels, note) in enumerate(views):
+        x, y = (k % cols) * w, (k // cols) * cell_h
+        if pixels is not None:
+            tile = oiio.ImageBuf(pixels)
+            # un-premultiplied preview -> premultiplied for `over`
+            iba.premult(tile, tile)
+            iba.paste(sheet, x, y, 0, 0, iba.over(tile, iba.fill(BACKGROUND, tile.roi)))
+        label = f"{name} ({note})" if note else name
+        iba.render_text(sheet, x + 6, y + h + LABEL_H - 7, label, 14, "", (1, 1, 1, 1))
+    return sheet
+
+
+def write_contact_sheet(path: str, jobs: list[Job], reports: list[dict],
+                        size: tuple[int, int] = TILE, device=None) -> dict:
+    """Draw and write the sheet; {"path", "jobs" drawn, "missing" names}."""
+    import OpenImageIO as oiio
+
+    from ..device import get_device
+    from ..preview import write_png
+
+    views = job_views(jobs, reports, size, device or get_device(None))
+    write_png(path, compose(views, size).get_pixels(oiio.FLOAT))
+    return {"path": path, "jobs": sum(v[1] is not None for v in views),
+            "missing": [v[0] for v in views if v[1] is None]}
