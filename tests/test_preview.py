@@ -240,3 +240,47 @@ def test_bad_contact_sheet(tmp_path):
     r = _cli("batch", str(tmp_path / "jobs.toml"), "--contact-sheet", str(tmp_path / "s.jpg"))
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["jobs.toml"]
+
+
+def _plane_params(modelview):
+    from baker.params import make_params
+
+    return make_params(modelview=tuple(np.asarray(modelview, float).ravel()))
+
+
+@pytest.mark.parametrize("case", ["fills-view", "crosses-near-plane", "behind-eye"])
+def test_clipped_views_match_twin(device, case):
+    """Triangles clipped at the near plane and the guard band, or all behind
+    the eye: the kernel matches its twin, and no sample is lost or doubled."""
+    from types import SimpleNamespace
+
+    from conftest import plane_mesh
+
+    from baker.preview_device import PreviewRenderer
+    from baker.preview_reference import render_reference
+
+    pos, nrm, faces, uv = plane_mesh(8, size=2.0)
+    mv = np.eye(4)
+    if case == "fills-view":
+        mv[2, 3] = -0.5
+    elif case == "crosses-near-plane":
+        a = np.radians(80)  # tilted towards the eye: its far half is behind it
+        mv[:3, :3] = [[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]]
+        mv[2, 3] = -0.3
+    else:
+        mv[2, 3] = 5.0
+    params = _plane_params(mv)
+    mesh = SimpleNamespace(positions=pos, normals=nrm, uvs=uv, faces=faces)
+    texture = np.random.default_rng(1).random((16, 16, 3)).astype(np.float32)
+    tris = screen_triangles(pos, nrm, uv, faces, params, (40, 30))
+    got = PreviewRenderer(device, tris, params).render("texture", texture)
+    ref = render_reference(tris, "texture", params, texture)
+    assert np.array_equal(got[..., 3], ref[..., 3])
+    assert np.abs(got - ref).max() <= 0.5 / 255
+    alpha = render_views(device, mesh, params, (40, 30), ("book",), None)["book"][..., 3]
+    if case == "fills-view":
+        assert (alpha == 1).all()
+    elif case == "behind-eye":
+        assert (alpha == 0).all()
+    else:
+        assert 0 < alpha.mean() < 1 and np.isfinite(got).all()
