@@ -58,7 +58,10 @@ class Transaction:
             missing.append(folder)
             folder = os.path.dirname(folder)
         for f in reversed(missing):
-            os.mkdir(f)
+            try:
+                os.mkdir(f)
+            except FileExistsError:  # another writer made it meanwhile: theirs
+                continue
             self.made.append(f)
 
     def adopt(self, other: Transaction) -> None:

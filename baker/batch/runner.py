@@ -22,6 +22,7 @@ from .jobs import check_collisions, check_job, plan_job, sweep_stale_temps
 from .local import run_local
 from .manifest import Job, load_manifest
 from .outputs import write_output_manifest
+from .sheet import TILE, write_contact_sheet
 
 REPORT_SCHEMA = 2
 DRY_STATUS = {"todo": "bake", "skipped": "skip", "failed": "fail"}
@@ -88,9 +89,13 @@ def run_batch(manifest: str | os.PathLike, *, jobs: int = 1, scheduler: str | No
               force: bool = False, cache: bool = True,
               cache_dir: str | os.PathLike | None = None, progress: bool = False,
               dry_run: bool = False, events: BatchEvents | None = None,
-              output_manifest: str | os.PathLike | None = None) -> dict:
+              output_manifest: str | os.PathLike | None = None,
+              contact_sheet: str | os.PathLike | None = None,
+              sheet_size: tuple[int, int] = TILE) -> dict:
     """Run a manifest; returns the report ({"jobs": [...], "baked": ..., ...}).
-    dry_run: check everything and say per job bake / skip / fail, writing nothing."""
+    dry_run: check everything and say per job bake / skip / fail, writing nothing.
+    contact_sheet: also draw every finished job's preview into this PNG
+    (sheet_size pixels a tile; baker/batch/sheet.py)."""
     t0 = time.perf_counter()
     manifest = os.fspath(manifest)
     events = events or BatchEvents()
@@ -118,6 +123,9 @@ def run_batch(manifest: str | os.PathLike, *, jobs: int = 1, scheduler: str | No
     events.emit("batch_end", **{k: v for k, v in report.items() if k not in ("jobs", "schema")})
     if output_manifest is not None and not dry_run:
         write_output_manifest(output_manifest, job_list, report["jobs"])
+    if contact_sheet and not dry_run:
+        report["contact_sheet"] = write_contact_sheet(os.fspath(contact_sheet), job_list,
+                                                      report["jobs"], sheet_size)
     return report
 
 
