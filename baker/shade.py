@@ -270,19 +270,8 @@ class Shader:
 
                 raise BakeInternalError(f"tile output {k}: need a C-contiguous float32 {s}")
             host[k] = dst
-        bufs = {}
-        for k in shapes:
-            if k in host:
-                bufs[k] = cl.Buffer(ctx, mf.WRITE_ONLY, host[k].nbytes)
-            else:
-                bufs[k] = cl.Buffer(ctx, mf.READ_WRITE, 16)  # unused by this variant
-        self.kernel(
-            q, (tw, th), None,
-            id_buf, np.int32(self.height), np.int32(x0), np.int32(r0), np.int32(tw),
-            np.int32(th), self.tri_buf, self.anchor_buf, np.int32(self.n_tris),
-            self.l_buf, self.p_buf,
-            bufs["color"], bufs["light"], bufs["position"], bufs["normal"],
-        )
+        bufs = {k: cl.Buffer(ctx, mf.WRITE_ONLY, host[k].nbytes) for k in host}
+        self.launch(id_buf, x0, r0, tw, th, bufs)
         if fill:
             from .fill import enqueue_push_pull
 
@@ -290,3 +279,25 @@ class Shader:
         for k, arr in host.items():
             cl.enqueue_copy(q, arr, bufs[k])
         return host
+
+    def launch(self, id_buf, x0: int, r0: int, tw: int, th: int, bufs: dict) -> None:
+        """Enqueue the shade kernel on a (th, tw) tile already on the device.
+
+        id_buf: (th, tw) int32 ext ids; bufs: name -> device buffer of the
+        tile's outputs ("color" (th, tw, 4) float32 and those of
+        self.outputs).  The throughput benchmark times this call alone."""
+        cl = self.device.cl
+        spare = None
+        args = []
+        for k in ("color", "light", "position", "normal"):
+            buf = bufs.get(k)
+            if buf is None:  # unused by this variant; OpenCL wants a buffer anyway
+                spare = spare or cl.Buffer(self.device.context, cl.mem_flags.READ_WRITE, 16)
+                buf = spare
+            args.append(buf)
+        self.kernel(
+            self.device.queue, (tw, th), None,
+            id_buf, np.int32(self.height), np.int32(x0), np.int32(r0), np.int32(tw),
+            np.int32(th), self.tri_buf, self.anchor_buf, np.int32(self.n_tris),
+            self.l_buf, self.p_buf, *args,
+        )
