@@ -13,9 +13,6 @@ import json
 import os
 import sys
 
-from . import bench
-from .bake import bake
-from .batch import run_batch
 from .errors import BakeInputError
 from .params import add_bake_arguments, keywords_from_args
 
@@ -118,6 +115,8 @@ def parse_args(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
 
 def run_bake(args: argparse.Namespace) -> int:
     """`bake MESH ...`: exit 0 on success."""
+    from .bake import bake  # each subcommand imports only what it runs (start-up time)
+
     params = keywords_from_args(args)
     mesh_out = "" if args.no_mesh_out else args.mesh_out
     progress = None
@@ -156,6 +155,8 @@ def run_batch_command(args: argparse.Namespace) -> int:
         raise BakeInputError(f"--jobs must be a whole number, got {args.jobs!r}") from None
     if jobs < 1:
         raise BakeInputError(f"--jobs must be at least 1, got {jobs}")
+    from .batch import run_batch
+
     progress = not args.quiet and not args.json and sys.stderr.isatty()
     report = run_batch(args.manifest, jobs=jobs, scheduler=args.scheduler, force=args.force,
                        cache=not args.no_cache, cache_dir=args.cache_dir, progress=progress)
@@ -175,6 +176,8 @@ def run(argv: list[str]) -> int:
     """Parse and run one command; raises what main() maps to exit codes."""
     args, rest = parse_args(argv)
     if args.command == "bench":
+        from . import bench
+
         return bench.main(rest)
     if args.command == "batch":
         return run_batch_command(args)

@@ -10,7 +10,6 @@ smooth, finite colour everywhere at every mip level.
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
 
 
 def gutter_ids(ids: np.ndarray, margin: int) -> np.ndarray:
@@ -24,6 +23,10 @@ def gutter_ids(ids: np.ndarray, margin: int) -> np.ndarray:
     empty = ids == 0
     if margin <= 0 or not empty.any() or empty.all():
         return ext
+    # imported here: scipy.ndimage costs ~0.2 s of start-up, and a warm bake
+    # (gutter ids from the cache) never gets here
+    from scipy import ndimage
+
     dist, (ri, ci) = ndimage.distance_transform_cdt(
         empty, metric="chessboard", return_distances=True, return_indices=True
     )

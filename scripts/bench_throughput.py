@@ -16,7 +16,8 @@ One run measures, on the chosen OpenCL device, at N x N on the bundled torus
   pixels alone (half RGBA zip EXR; 8-bit RGB PNG, as a bake writes them);
 - ``bake exr`` / ``bake png``: a warm bake (geometry cached, kernels built)
   through the Python API, the stages it reports;
-- ``process 256``: a whole ``bake`` process for a warm 256 x 256 bake.
+- ``process 256``: a whole ``bake`` process for a warm 256 x 256 bake
+  (bytecode caches written, as an installed package has them).
 
 Every figure is the best of --repeat runs after a warm-up (the machine may
 be shared: the best run is the one least disturbed); the ratios that the
@@ -195,7 +196,10 @@ def time_process(work: str, cache_dir: str, device: str | None, repeat: int) -> 
            "--resolution", "256", "--quiet", "--no-mesh-out", "--cache-dir", cache_dir]
     if device:
         cmd += ["--device", device]
-    return best_of(lambda: subprocess.run(cmd, check=True), repeat)
+    # with bytecode caches, as an installed package has them (pip compiles
+    # them): PYTHONDONTWRITEBYTECODE would time the compilation of every module
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return best_of(lambda: subprocess.run(cmd, check=True, env=env), repeat)
 
 
 def measure(res: int, repeat: int, work: str, device: str | None) -> dict:
