@@ -9,7 +9,7 @@ import numpy as np
 
 from .cache import GeometryLookup, open_cache
 from .device import get_device
-from .errors import BakeInputError
+from .errors import BakeInputError, BakeInternalError
 from .geometry import CachedIds, RasterizedIds
 from .mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
 from .mesh_writers import check_mesh_out, default_mesh_out
@@ -151,13 +151,15 @@ def shade_and_write(shader: Shader, source, out: str | None, mesh_out: str, uvme
         writer = OutputWriter(out, mesh_out, uvmesh, params, aov_names, header,
                               keeps_color=arrays is not None)
     try:
+        # the texture's pixels are encoded on the device when its format allows
+        encoding = writer.device_encoding()
         for r0, rows in band_iter:
             ids, ext = source.band(r0, rows)
             with clock("shade"):
-                color, aovs = shade_band(shader, ids, ext, r0, aov_names, arrays)
-                unlit.add(ids, color)
+                color, aovs, encoded = shade_band(shader, ids, ext, r0, aov_names, arrays,
+                                                  encoding, writer.needs_color, unlit)
             with clock("write"):
-                writer.write_band(r0, color, aovs)
+                writer.write_band(r0, color, aovs, encoded)
         source.commit()
         with clock("write"):
             return writer.commit(None if arrays is None else arrays.color), unlit
@@ -257,22 +259,37 @@ class ImageArrays:
 
 
 def shade_band(shader: Shader, ids: np.ndarray, ext: np.ndarray, r0: int,
-               aov_names: tuple[str, ...], arrays: ImageArrays | None):
-    """Shade one band (and fill what lies beyond the gutter, on the device).
+               aov_names: tuple[str, ...], arrays: ImageArrays | None, encoding,
+               needs_color: bool, unlit: UnlitCount):
+    """Shade one band (and fill what lies beyond the gutter, on the device),
+    counting its unlit texels into `unlit`.
 
-    Returns colour (rows, W, 4) float32 with A = coverage, and the extra
-    outputs by name; with ``arrays``, they are views of its rows."""
+    Returns colour (rows, W, 4) float32 with A = coverage, the extra outputs
+    by name (with ``arrays``, views of its rows), and the texture file's
+    pixels when `encoding` (a textures.DeviceEncoding) has the device make
+    them, else None; the colour is then None unless something needs it."""
     rows = ids.shape[0]
     dest = None if arrays is None else arrays.rows(r0, rows, shader.outputs)
-    shaded = shader.tile(np.ascontiguousarray(ext), 0, r0, out=dest, fill=True)
-    color = shaded["color"]
-    color[..., 3] = (ids > 0).astype(np.float32)  # coverage stays coverage
-    aovs = {k: color[..., 3].copy() if k == "mask" else shaded[k] for k in aov_names}
+    color_back = encoding is None or needs_color or bool(aov_names) or arrays is not None
+    shaded = shader.tile(np.ascontiguousarray(ext), 0, r0, out=dest, fill=True,
+                         encode=encoding, color_back=color_back)
+    color = shaded.get("color")
+    if color is not None:
+        # the kernel's coverage, ext > 0, is ids > 0: both sources give ids = max(ext, 0)
+        color[..., 3] = (ids > 0).astype(np.float32)
+    aovs = {k: (ids > 0).astype(np.float32) if k == "mask" else shaded[k] for k in aov_names}
     if arrays is not None:
         arrays.ids[r0 : r0 + rows] = ids
         if "mask" in aovs:
             arrays.aovs["mask"][r0 : r0 + rows] = aovs["mask"]
-    return color, aovs
+    if "stats" in shaded:
+        covered, dark, bad = shaded["stats"]
+        if bad:
+            raise BakeInternalError("refusing to write non-finite values in color")
+        unlit.add_counts(covered, dark)
+    else:
+        unlit.add(ids, color)
+    return color, aovs, shaded.get("encoded")
 
 
 class UnlitCount:
@@ -293,6 +310,12 @@ class UnlitCount:
             covered = ids > 0
             self.covered += int(covered.sum())
             self.dark += int((covered & (color[..., :3].max(axis=-1) <= 0)).sum())
+
+    def add_counts(self, covered: int, dark: int) -> None:
+        """The counts of a band, made on the device (kernels/encode.cl)."""
+        if self.active:
+            self.covered += covered
+            self.dark += dark
 
     def note(self) -> str | None:
         if not self.covered or self.dark * 2 <= self.covered:

@@ -186,6 +186,30 @@ def _source_digest(filename: str) -> str:
     return hashlib.sha256(kernel_source(filename).encode()).hexdigest()[:16]
 
 
+def encode_tile(device, encoding, color_buf, id_buf, th: int, tw: int) -> dict:
+    """The texture file's pixels of a shaded tile, made on the device
+    (kernels/encode.cl; NumPy twin: textures.TextureSink's host path).
+
+    color_buf: (th, tw, 4) float32 display RGB + coverage on the device;
+    id_buf: (th, tw) int32 ext ids (> 0 covered); encoding: a
+    textures.DeviceEncoding.  Returns {"encoded": (th, tw, C) of
+    encoding.dtype, "stats": (covered texels, covered texels whose RGB is
+    all <= 0, non-finite texels)}; waits for the device."""
+    cl = device.cl
+    q, ctx = device.queue, device.context
+    chunks = -(-tw // encoding.defines()["ENC_CHUNK"])
+    pixels = np.empty((th, tw, encoding.channels), encoding.dtype)
+    stats = np.empty((th, chunks, 4), np.int32)  # per work-item, summed here: no atomics
+    pix_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, pixels.nbytes)
+    stat_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, stats.nbytes)
+    k = device.kernel("encode.cl", "encode", encoding.defines())
+    k(q, (chunks, th), None, color_buf, id_buf, np.int32(tw), pix_buf, stat_buf)
+    cl.enqueue_copy(q, pixels, pix_buf)
+    cl.enqueue_copy(q, stats, stat_buf)
+    covered, dark, bad = (int(v) for v in stats.reshape(-1, 4)[:, :3].sum(0, np.int64))
+    return {"encoded": pixels, "stats": (covered, dark, bad)}
+
+
 class Shader:
     """Per-atlas shading state on the device; shades tiles of an ext-id buffer."""
 
@@ -239,7 +263,7 @@ class Shader:
         return out
 
     def tile(self, ext_ids: np.ndarray, x0: int = 0, r0: int = 0, out: dict | None = None,
-             fill: bool = False) -> dict:
+             fill: bool = False, encode=None, color_back: bool = True) -> dict:
         """Shade a tile. ext_ids (th, tw) int32 (see kernels/shade.cl).
 
         Returns {"color": (th, tw, 4) float32 display RGB + coverage, and
@@ -249,7 +273,12 @@ class Shader:
         instead of new arrays; the returned dict then holds those arrays.
         fill: also fill the colour of texels whose ext id is 0 by push-pull
         over this tile, on the device (baker/fill.py; the same values as
-        gutter.push_pull on the returned RGB), before it is copied back."""
+        gutter.push_pull on the returned RGB), before it is copied back.
+        encode: a textures.DeviceEncoding: also return "encoded", the
+        texture file's pixels (th, tw, C) of its dtype made from the (filled)
+        colour on the device, and "stats" (covered texels, covered texels
+        with no light, non-finite texels) of the colour; color_back=False
+        then leaves the float colour (and the other outputs) on the device."""
         cl = self.device.cl
         th, tw = ext_ids.shape
         ctx, q = self.device.context, self.device.queue
@@ -270,15 +299,20 @@ class Shader:
 
                 raise BakeInternalError(f"tile output {k}: need a C-contiguous float32 {s}")
             host[k] = dst
-        bufs = {k: cl.Buffer(ctx, mf.WRITE_ONLY, host[k].nbytes) for k in host}
+        # read-write: the fill and the encode kernel read the colour back
+        bufs = {k: cl.Buffer(ctx, mf.READ_WRITE, host[k].nbytes) for k in host}
         self.launch(id_buf, x0, r0, tw, th, bufs)
         if fill:
             from .fill import enqueue_push_pull
 
             enqueue_push_pull(self.device, bufs["color"], id_buf, th, tw)
-        for k, arr in host.items():
-            cl.enqueue_copy(q, arr, bufs[k])
-        return host
+        result = dict(host) if color_back else {}
+        if encode is not None:
+            result.update(encode_tile(self.device, encode, bufs["color"], id_buf, th, tw))
+        for k in result:
+            if k in bufs:
+                cl.enqueue_copy(q, host[k], bufs[k])
+        return result
 
     def launch(self, id_buf, x0: int, r0: int, tw: int, th: int, bufs: dict) -> None:
         """Enqueue the shade kernel on a (th, tw) tile already on the device.

@@ -63,6 +63,46 @@ TEXTURE_FORMATS = {
 TEXTURE_EXTS = tuple(TEXTURE_FORMATS)
 
 
+@dataclass(frozen=True)
+class DeviceEncoding:
+    """What the device's encode kernel (kernels/encode.cl) makes of a band's
+    shaded colour: the texture file's pixels, ready for OpenImageIO.
+
+    half: EXR half RGBA, sRGB-decoded unless raw; else integer code values
+    of `bits` (8 or 16) bits, RGB, or RGBA when alpha."""
+
+    half: bool
+    raw: bool = False
+    bits: int = 8
+    alpha: bool = False
+
+    @property
+    def channels(self) -> int:
+        return 4 if self.half or self.alpha else 3
+
+    @property
+    def dtype(self) -> type:
+        return np.float16 if self.half else (np.uint8 if self.bits == 8 else np.uint16)
+
+    def defines(self) -> dict[str, object]:
+        """-D options of kernels/encode.cl for this encoding."""
+        d: dict[str, object] = {"ENC_CHUNK": ENCODE_CHUNK}
+        if self.half:
+            d["ENC_HALF"] = True
+            if self.raw:
+                d["ENC_RAW"] = True
+        else:
+            d["ENC_BITS"] = self.bits
+            if self.alpha:
+                d["ENC_ALPHA"] = True
+        return d
+
+
+# texels one encode work-item converts along a row (its counts are summed
+# on the host: (W / ENCODE_CHUNK) small records a row)
+ENCODE_CHUNK = 64
+
+
 def texture_format(path: str) -> TextureFormat:
     """The TextureFormat of `path`'s extension (BakeInputError if unknown)."""
     return format_for(path, TEXTURE_FORMATS, "texture")
@@ -293,17 +333,33 @@ class TextureSink:
             self.files.append((name, f))
             self.paths.append(dst)
 
-    def write_band(self, r0: int, color: np.ndarray, aovs: dict) -> None:
+    def device_encoding(self) -> DeviceEncoding | None:
+        """How the device may encode the colour file's pixels, or None when
+        the host must (a float or .tx file, or an EXR holding extra outputs)."""
+        if self.format.layered:
+            if self.format.mipmapped or not self.params.half or self.aov_names:
+                return None
+            return DeviceEncoding(half=True, raw=bool(self.params.raw))
+        return DeviceEncoding(half=False, bits=self.bits, alpha=bool(self.params.alpha))
+
+    def write_band(self, r0: int, color: np.ndarray | None, aovs: dict,
+                   encoded: np.ndarray | None = None) -> None:
         """color (rows, W, 4) float32 display RGB + coverage; aovs name ->
-        (rows, W) or (rows, W, 3) float32.  Never writes a non-finite value."""
-        _assert_finite("color", color)
+        (rows, W) or (rows, W, 3) float32.  Never writes a non-finite value.
+        encoded: the colour file's pixels made on the device (see
+        device_encoding; (rows, W, C) of its dtype, checked finite there),
+        written as they are; color is then not needed."""
+        if encoded is None:
+            _assert_finite("color", color)
         for k in self.aov_names:
             _assert_finite(k, aovs[k])
         if self.format.layered:
-            self._write_layered(r0, color, aovs)
+            self._write_layered(r0, color, aovs, encoded)
             return
-        pix = color if self.params.alpha else color[..., :3]
-        self.files[0][1].write_rows(r0, encode_display(pix, self.bits))
+        if encoded is None:
+            pix = color if self.params.alpha else color[..., :3]
+            encoded = encode_display(pix, self.bits)
+        self.files[0][1].write_rows(r0, encoded)
         for name, f in self.files[1:]:
             a = aovs[name]
             if name == "position":
@@ -312,11 +368,15 @@ class TextureSink:
             a = a * 0.5 + 0.5 if name == "normal" else a
             f.write_rows(r0, encode_display(a[..., None] if a.ndim == 2 else a, self.bits))
 
-    def _write_layered(self, r0: int, color: np.ndarray, aovs: dict) -> None:
+    def _write_layered(self, r0: int, color: np.ndarray | None, aovs: dict,
+                       encoded: np.ndarray | None) -> None:
         f = self.files[0][1]
         # the previous band's blocks were compressed while this band was
         # shaded; wait for them, so at most one band is queued (bounded memory)
         f.flush()
+        if encoded is not None:  # ready: the encoder thread takes the band whole
+            f.write_rows(r0, encoded, wait=False)
+            return
         # blocks of rows: each is converted while the previous one is
         # compressed on the encoder thread (a whole number of EXR zip blocks)
         step = color.shape[0] if f.tx else EXR_BLOCK_ROWS

@@ -44,9 +44,19 @@ class OutputWriter:
             self.abort()
             raise
 
-    def write_band(self, r0: int, color: np.ndarray, aovs: dict) -> None:
+    def device_encoding(self):
+        """The texture's DeviceEncoding (textures.py), or None: the host encodes."""
+        return None if self.sink is None else self.sink.device_encoding()
+
+    @property
+    def needs_color(self) -> bool:
+        """Whether write_band needs the float colour beside device-encoded pixels."""
+        return self.glb_rgb is not None
+
+    def write_band(self, r0: int, color: np.ndarray | None, aovs: dict,
+                   encoded: np.ndarray | None = None) -> None:
         if self.sink is not None:
-            self.sink.write_band(r0, color, aovs)
+            self.sink.write_band(r0, color, aovs, encoded)
         if self.glb_rgb is not None:
             self.glb_rgb[r0 : r0 + color.shape[0]] = encode_display(color[..., :3], 8)
 
