@@ -13,15 +13,12 @@ import json
 import os
 import sys
 
-from . import bench
-from .bake import bake
-from .batch import BatchEvents, SchedulerUnreachable, run_batch
-from .batch.sheet import TILE
-from .errors import BakeInputError
+from .errors import BakeInputError, SchedulerUnreachable
 from .params import add_bake_arguments, join_vector_values, keywords_from_args, make_params
-from .preview import PreviewRequest, preview_bake, preview_files
-from .screen import DEFAULT_SIZE, parse_size
 from .version import __version__
+
+# Each subcommand imports the modules it runs inside its function (bake,
+# batch, bench, preview): a warm 256² bake's whole process stays ~0.4 s.
 
 # first arguments that name a subcommand; anything else is `bake MESH ...`
 # (so a mesh file named "bake" still bakes, as it always has)
@@ -173,9 +170,12 @@ def parse_args(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
     return args, rest
 
 
-def preview_request(path: str | None, args: argparse.Namespace) -> PreviewRequest | None:
-    """The preview asked for (checked: writable .png, a valid size), or None;
-    preview options without a preview are an error."""
+def preview_request(path: str | None, args: argparse.Namespace):
+    """The PreviewRequest asked for (checked: writable .png, a valid size), or
+    None; preview options without a preview are an error."""
+    from .preview import PreviewRequest
+    from .screen import DEFAULT_SIZE, parse_size
+
     if path is None:
         if args.preview_size or args.preview_book or args.preview_compare:
             raise BakeInputError("--preview-size, --preview-book and --preview-compare "
@@ -200,6 +200,8 @@ def run_preview(args: argparse.Namespace) -> int:
     """`bake preview MESH TEXTURE --out PATH.png`: exit 0 on success."""
     params = make_params(**keywords_from_args(args))
     request = preview_request(args.out, args)
+    from .preview import preview_files
+
     report = preview_files(args.mesh, args.texture, request, params)
     if args.json:
         print(json.dumps({"preview": report}))
@@ -209,6 +211,9 @@ def run_preview(args: argparse.Namespace) -> int:
 
 def run_bake(args: argparse.Namespace) -> int:
     """`bake MESH ...`: exit 0 on success."""
+    from .bake import bake
+    from .preview import preview_bake
+
     params = keywords_from_args(args)
     request = preview_request(args.preview, args)
     if request is not None and os.path.abspath(request.path) in {
@@ -273,6 +278,11 @@ def _batch(args: argparse.Namespace) -> dict:
     progress = not args.quiet and not args.json and tty and not args.dry_run
     if args.preview_size and not args.contact_sheet:
         raise BakeInputError("--preview-size needs --contact-sheet SHEET.png")
+    from .batch import BatchEvents, run_batch
+    from .batch.sheet import TILE
+    from .preview import PreviewRequest
+    from .screen import parse_size
+
     tile = parse_size(args.preview_size) if args.preview_size else TILE
     if args.contact_sheet:
         PreviewRequest(args.contact_sheet, tile).check()
@@ -320,6 +330,8 @@ def run(argv: list[str]) -> int:
     """Parse and run one command; raises what main() maps to exit codes."""
     args, rest = parse_args(argv)
     if args.command == "bench":
+        from . import bench
+
         return bench.main(rest)
     if args.command == "batch":
         return run_batch_command(args)

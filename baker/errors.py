@@ -10,3 +10,7 @@ class BakeInputError(ValueError):
 
 class BakeInternalError(RuntimeError):
     """Something failed that the user could not have prevented: exit status 1."""
+
+
+class SchedulerUnreachable(RuntimeError):
+    """The Dask scheduler could not be reached: exit status 4."""

@@ -38,7 +38,8 @@ instead, under the same rules.
 - ``runner``: :func:`run_batch`, a whole manifest.
 """
 
-from .cluster import SchedulerUnreachable, run_dask
+from ..errors import SchedulerUnreachable
+from .cluster import run_dask
 from .events import BatchEvents
 from .jobs import check_job, job_files, plan_job, run_job, sweep_stale_temps
 from .local import run_local

@@ -14,15 +14,11 @@ import dataclasses
 import secrets
 from collections.abc import Callable
 
-from ..errors import BakeInputError
+from ..errors import BakeInputError, SchedulerUnreachable
 from .jobs import error_line, failed_report, retry_wanted, run_job
 from .manifest import Job
 
 Task = Callable[[Job, str], dict]
-
-
-class SchedulerUnreachable(RuntimeError):
-    """The Dask scheduler could not be reached (exit status 4)."""
 
 
 def run_isolated(task: Task, job: Job, key: str) -> dict:
