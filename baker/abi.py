@@ -34,6 +34,9 @@ TRI_FIELDS = (
     ("VI", 3),      # per-vertex light intensity (vertex lighting)
     ("ORIGIN", 3),  # pattern cell origin, added back for the position output
     ("MN", 9),      # modeling-space vertex normals n0, n1, n2
+    ("P0", 3),      # pattern coordinates at the anchor texel centre, less a
+    ("PI", 3),      # whole-period pattern origin; d/d texel column and row
+    ("PJ", 3),      # (= Q0, QI, QJ when the pattern transform is the identity)
 )
 TRI_OFFSETS = {}
 _offset = 0

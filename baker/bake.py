@@ -14,6 +14,7 @@ from .geometry import CachedIds, RasterizedIds
 from .mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
 from .mesh_writers import check_mesh_out, default_mesh_out
 from .params import SCALAR_OUTPUTS, BakeParams, make_params
+from .pattern_coords import fit_params, fit_report, pattern_transform
 from .shade import Shader
 from .textures import check_texture_out
 from .timing import StageClock
@@ -40,6 +41,8 @@ class BakeResult:
     aovs:   name -> (H, W) or (H, W, 3) float32 extra outputs asked for
     ids:    (H, W) int32 triangle id + 1 per texel, 0 = empty (uvmesh.faces order)
     uvmesh: the mesh as baked, with its UVs
+    params: the parameters used: the fits (--frame auto, --bricks-across)
+            applied, so baking them again gives the same result
     The arrays are None for a streamed bake (keep_arrays=False).
     """
 
@@ -73,6 +76,8 @@ class BakeResult:
             "uv_source": self.uvmesh.source,
             "covered_texels": None if self.mask is None else int(self.mask.sum()),
             "warnings": self.warnings,
+            "modelview": [float(v) for v in self.params.modelview],
+            "pattern_transform": [float(v) for v in pattern_transform(self.params).reshape(-1)],
             "version": __version__,
         }
 
@@ -105,6 +110,12 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     clock = StageClock(STAGES + ("cache",))
     lookup = GeometryLookup(open_cache(cache, cache_dir), params)
     uvmesh, source, notes, stages = prepare_geometry(mesh, params, lookup, device, clock)
+    requested = params
+    try:  # the fits that need the mesh: --frame auto, --bricks-across
+        params = fit_params(requested, uvmesh.positions)
+    except BaseException:
+        source.abort()
+        raise
     if keep_arrays is None:
         keep_arrays = params.width * params.height <= KEEP_ARRAYS_TEXELS
     aov_names = tuple(o for o in params.outputs if o != "color")
@@ -113,9 +124,11 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
         with clock("shade"):
             shader = Shader(device, uvmesh, params.width, params.height, params,
                             tuple(o for o in aov_names if o in SHADED_OUTPUTS))
+        header = {"version": __version__,
+                  "params": {**requested.output_key(), **fit_report(requested, params)}}
         outputs, unlit = shade_and_write(shader, source, out, mesh_out or "", uvmesh, params,
-                                         arrays, bands(params.height, params.width,
-                                                       band_texels, progress), clock)
+                                         header, arrays, bands(params.height, params.width,
+                                                               band_texels, progress), clock)
     except BaseException:
         source.abort()
         raise
@@ -139,13 +152,13 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
 
 
 def shade_and_write(shader: Shader, source, out: str | None, mesh_out: str, uvmesh,
-                    params: BakeParams, arrays: ImageArrays | None, band_iter,
+                    params: BakeParams, header: dict, arrays: ImageArrays | None, band_iter,
                     clock: StageClock) -> tuple[list[str], UnlitCount]:
-    """Shade every band of texel ids from `source`, write it, and commit the
+    """Shade every band of texel ids from `source`, write it (with `header`:
+    version and the output key, the fits' choices included), and commit the
     files together (or remove them all on any failure). Returns the paths
     written and the count of unlit texels."""
     aov_names = tuple(o for o in params.outputs if o != "color")
-    header = {"version": __version__, "params": params.output_key()}
     unlit = UnlitCount(params)
     with clock("write"):
         writer = OutputWriter(out, mesh_out, uvmesh, params, aov_names, header,

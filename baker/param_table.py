@@ -103,8 +103,11 @@ def _number_text(x: Any) -> str:
 
 
 # ------------------------------------------------------------- parsers ---
-def parse_floats(label: str, n: int | None, value: Any) -> tuple[float, ...]:
-    """n finite numbers from "1,2,3", "1 2 3", a number or a sequence."""
+def parse_floats(label: str, n: int | tuple[int, ...] | None, value: Any) -> tuple[float, ...]:
+    """n finite numbers from "1,2,3", "1 2 3", a number or a sequence; n may
+    be a tuple of the counts allowed (e.g. (2, 3))."""
+    counts = (n,) if isinstance(n, int) else n
+    what = " or ".join(str(k) for k in counts) if counts else "some"
     if isinstance(value, str):
         parts = [p for p in value.replace(" ", ",").split(",") if p != ""]
     elif isinstance(value, int | float | np.floating | np.integer):
@@ -115,22 +118,23 @@ def parse_floats(label: str, n: int | None, value: Any) -> tuple[float, ...]:
         try:
             parts = list(value)
         except TypeError:
-            raise BakeInputError(f"{label} must be {n} numbers, got {value!r}") from None
+            raise BakeInputError(f"{label} must be {what} numbers, got {value!r}") from None
     try:
         out = tuple(float(p) for p in parts)
     except (TypeError, ValueError):
         raise BakeInputError(
-            f"{label} must be {n or 'some'} numbers separated by commas, got {value!r}"
+            f"{label} must be {what} numbers separated by commas, got {value!r}"
         ) from None
-    if n is not None and len(out) != n:
-        raise BakeInputError(f"{label} must be {n} numbers separated by commas, got {len(out)}")
+    if counts is not None and len(out) not in counts:
+        raise BakeInputError(f"{label} must be {what} numbers separated by commas, "
+                             f"got {len(out)}")
     if not all(math.isfinite(x) for x in out):
         raise BakeInputError(f"{label} must be finite numbers, got {value!r}")
     return out
 
 
-def floats(label: str, n: int) -> Callable[[Any], tuple[float, ...]]:
-    """Parser of n finite numbers; errors name `label`."""
+def floats(label: str, n: int | tuple[int, ...]) -> Callable[[Any], tuple[float, ...]]:
+    """Parser of n finite numbers (n: a count or the counts allowed); errors name `label`."""
     return functools.partial(parse_floats, label, n)
 
 

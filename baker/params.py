@@ -25,6 +25,7 @@ from .errors import BakeInputError
 from .param_table import Param, ParamTable, choice, flag, floats, number
 from .patterns import DEFAULT as DEFAULT_PATTERN
 from .patterns import PATTERNS, param_owners, pattern_params
+from .patterns import resolve as resolve_pattern
 
 UV_MODES = ("auto", "keep", "unwrap")
 OUTPUTS = ("color", "mask", "light", "position", "normal")
@@ -171,6 +172,30 @@ def _check_modelview(value: tuple[float, ...]) -> None:
         )
 
 
+def _check_pattern_matrix(value: tuple[float, ...]) -> None:
+    m = np.asarray(value, dtype=np.float64).reshape(4, 4)
+    if not np.array_equal(m[3], [0.0, 0.0, 0.0, 1.0]):
+        raise BakeInputError(
+            f"pattern-matrix's last row must be 0,0,0,1 (an affine modeling->pattern matrix), "
+            f"got {tuple(float(x) for x in m[3])}"
+        )
+
+
+def _check_positive(label: str, lo: float, hi: float):
+    def check(value: float | None) -> None:
+        if value is not None and not lo <= value <= hi:
+            raise BakeInputError(f"{label} must be in [{lo:g}, {hi:g}], got {value}")
+    return check
+
+
+def _optional_number(label: str):
+    parse = number(label)
+    return lambda value: None if value is None else parse(value)
+
+
+FRAMES = ("modelview", "auto")
+
+
 # --------------------------------------------------------------- table ---
 def _in(label: str, lo: float, hi: float):
     return lambda value: _check_range(label, lo, hi, value)
@@ -193,6 +218,10 @@ _TAIL = (
     Param("modelview", default_modelview(), floats("modelview", 16), "16 numbers, row-major",
           type=tuple[float, ...], metavar="N", nargs="+", default_text="translate(0,0,-5)",
           check=_check_modelview),
+    Param("frame", FRAMES[0], choice("--frame", FRAMES),
+          "modelview: --modelview as given | auto: the object's bounding sphere at the "
+          "origin scaled to radius 1, then translate(0,0,-5)", type=str, metavar="MODE",
+          keyed_at_default=False),
     Param("specular", 0.3, number("specular"), "SpecularContribution in [0,1]", type=float,
           vector=1, check=_in("specular", 0.0, 1.0)),
     Param("shininess", 16.0, number("shininess"), "specular exponent", type=float, vector=1,
@@ -218,6 +247,25 @@ _TAIL = (
 )
 
 
+# Pattern coordinates (baker/pattern_coords.py): added after the first
+# release, so absent from keys and headers at their defaults.
+_COORDS = (
+    Param("pattern_scale", 1.0, number("pattern-scale"),
+          "S: pattern coordinates = S * (pattern-matrix . modeling)", type=float,
+          metavar="S", check=_check_positive("pattern-scale", 1e-9, 1e9),
+          keyed_at_default=False),
+    Param("pattern_matrix", tuple(float(v) for v in np.eye(4).reshape(-1)),
+          floats("pattern-matrix", 16), "16 numbers, row-major, affine: modeling -> pattern "
+          "coordinates (lighting untouched)", type=tuple[float, ...], metavar="N", nargs="+",
+          default_text="identity", check=_check_pattern_matrix, keyed_at_default=False),
+    Param("bricks_across", None, _optional_number("bricks-across"),
+          "N: scale the pattern so the object's largest extent spans N bricks "
+          "(BrickSize scaled, proportions kept)", type=float | None, metavar="N",
+          default_text="off", check=_check_positive("bricks-across", 1e-6, 1e9),
+          keyed_at_default=False),
+)
+
+
 def pattern_param(patterns: dict[str, Any]) -> Param:
     """The ``pattern`` choice among the registered patterns.  Added after the
     first release, so it is absent from keys and headers at its default."""
@@ -228,8 +276,8 @@ def pattern_param(patterns: dict[str, Any]) -> Param:
 def build_table(patterns: dict[str, Any]) -> ParamTable:
     """The table for a pattern registry: the core parameters, with the
     patterns' own after --aa (so the help lists them there)."""
-    return ParamTable(_LEAD + (pattern_param(patterns),) + pattern_params(patterns) + _TAIL,
-                      owners=param_owners(patterns))
+    return ParamTable(_LEAD + (pattern_param(patterns),) + pattern_params(patterns) + _COORDS
+                      + _TAIL, owners=param_owners(patterns))
 
 
 TABLE = build_table(PATTERNS)
@@ -275,14 +323,18 @@ def make_params(**kwargs: Any) -> BakeParams:
     """Validate loose keyword values (strings from the CLI or a manifest, or
     Python values) into a :class:`BakeParams`.  Raises BakeInputError."""
     values = TABLE.parse({k: v for k, v in kwargs.items() if k not in IGNORED_KEYWORDS})
-    params = BakeParams(**values)
+    params = resolve_pattern(BakeParams(**values))
     validate(params)
     return params
 
 
 def validate(p: BakeParams) -> None:
-    """Every parameter's range checks (the table's ``check``s), in table order."""
+    """Every parameter's range checks (the table's ``check``s), in table order,
+    then the checks across parameters."""
     TABLE.check(p)
+    if p.frame == "auto" and tuple(p.modelview) != default_modelview():
+        raise BakeInputError("--frame auto computes the modelview: give --modelview or "
+                             "--frame auto, not both")
 
 
 def add_bake_arguments(parser: argparse.ArgumentParser) -> None:

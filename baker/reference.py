@@ -4,7 +4,8 @@ This is the kernels' independent check and the ground truth's building
 block.  It never imports OpenCL and shares nothing with the kernels' host
 code except the texel conventions in ``baker.texel``.  It computes from
 first principles: barycentrics of each texel centre in its UV triangle,
-the interpolated modeling position, the pattern's NumPy twin
+the interpolated modeling position (through the pattern transform,
+baker/pattern_coords.py), the pattern's NumPy twin
 (baker/patterns/, e.g. Listing 6.2) and Listing 6.1.
 """
 
@@ -14,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from .pattern_coords import to_pattern_points, to_pattern_vectors
 from .patterns import get_pattern
 from .texel import SUBPIXEL, fixed_triangles, texel_coords, triangle_texel_bounds
 
@@ -189,12 +191,13 @@ def shade_reference(uvmesh, ext_ids: np.ndarray, params, outputs=("color",)) -> 
     pos = np.einsum("nk,nki->ni", b, uvmesh.positions[f])
     bc = clamp_barycentrics(b)
     pattern = get_pattern(params.pattern)
-    c = pattern.pattern_space(pos, params)
+    c = pattern.pattern_space(to_pattern_points(pos, params), params)
     if params.aa == "none":
         weight = pattern.point(c, params)
     else:
         qi, qj = texel_footprint(uvmesh.uvs, uvmesh.faces, uvmesh.positions, tri, width, height)
-        edge_i, edge_j = pattern.pattern_space(qi, params), pattern.pattern_space(qj, params)
+        edge_i = pattern.pattern_space(to_pattern_vectors(qi, params), params)
+        edge_j = pattern.pattern_space(to_pattern_vectors(qj, params), params)
         weight = aa_coverage(pattern, params, c, edge_i, edge_j)
     albedo = pattern.albedo(weight, params)
     if params.lighting == "vertex":

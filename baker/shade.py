@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
 
 import numpy as np
 
@@ -21,6 +22,8 @@ from .abi import AA_MODES, AA_SAMPLED, LIGHTING_MODES, TRI_FIELDS, TRI_OFFSETS, 
 from .device import kernel_source
 from .param_table import pack_vector, vector_layout
 from .params import LIGHT_PARAMS
+from .paths import kernel_dir
+from .pattern_coords import is_identity, to_pattern_points, to_pattern_vectors
 from .patterns import get_pattern, kernel_defines, kernel_vector
 from .texel import texel_coords
 
@@ -137,7 +140,8 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
     at_anchor = p[:, 0] + np.einsum("fia,fa->fi", d, c0)
     qi = np.einsum("fia,fa->fi", d, inv[:, :, 0])
     qj = np.einsum("fia,fa->fi", d, inv[:, :, 1])
-    origin = cell_origins(p[:, 0], get_pattern(params.pattern).period(params))
+    period = get_pattern(params.pattern).period(params)
+    origin = cell_origins(p[:, 0], period)
     m = params.modelview_matrix
     nm = params.normal_matrix
     normals = uvmesh.normals[faces]  # (F, 3, 3)
@@ -155,7 +159,25 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
         _put(tri, "VI", np.asarray(vertex_intensity, np.float64)[faces])
     _put(tri, "ORIGIN", origin)
     _put(tri, "MN", normals)
+    _put_pattern(tri, p[:, 0], d, c0, inv, period, params)
     return tri, anchor.astype(np.int32)
+
+
+def _put_pattern(tri: np.ndarray, p0: np.ndarray, d: np.ndarray, c0: np.ndarray,
+                 inv: np.ndarray, period: np.ndarray, params) -> None:
+    """The pattern-coordinate fields P0, PI, PJ of tri (F, TRI_STRIDE): the
+    modeling maps (p0 (F, 3) vertex 0, d (F, 3, 2) edges, c0 (F, 2) and inv
+    (F, 2, 2) the barycentric maps) through the pattern transform, relative
+    to a whole-period origin in pattern coordinates (float64 here, so the
+    kernel sees small numbers wherever the object or the transform puts it).
+    The same arithmetic as Q0, QI, QJ: equal to them for the identity."""
+    pp0 = to_pattern_points(p0, params)
+    pd = d if is_identity(params) else np.stack(
+        [to_pattern_vectors(d[:, :, k], params) for k in range(2)], axis=2)
+    origin = cell_origins(pp0, period)
+    _put(tri, "P0", (pp0 - origin) + np.einsum("fia,fa->fi", pd, c0))
+    _put(tri, "PI", np.einsum("fia,fa->fi", pd, inv[:, :, 0]))
+    _put(tri, "PJ", np.einsum("fia,fa->fi", pd, inv[:, :, 1]))
 
 
 def shade_defines(params, outputs) -> dict:
@@ -183,7 +205,12 @@ def shade_defines(params, outputs) -> dict:
 
 @functools.cache
 def _source_digest(filename: str) -> str:
-    return hashlib.sha256(kernel_source(filename).encode()).hexdigest()[:16]
+    """Digest of the pattern's source and of every kernels/ header (the
+    headers it includes are as invisible to pyopencl's cache as it is)."""
+    h = hashlib.sha256(kernel_source(filename).encode())
+    for name in sorted(f for f in os.listdir(kernel_dir()) if f.endswith(".h")):
+        h.update(kernel_source(name).encode())
+    return h.hexdigest()[:16]
 
 
 class Shader:

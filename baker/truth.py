@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .pattern_coords import to_pattern_points, to_pattern_vectors
 from .patterns import get_pattern
 from .reference import (
     barycentrics,
@@ -67,8 +68,9 @@ def texel_footprints(uvmesh, ext_ids: np.ndarray, params) -> dict[str, np.ndarra
     pattern = get_pattern(params.pattern)
     return dict(rows=rows, cols=cols, tri=tri, bary=bary, dbx=dbx, dby=dby, pos=pos,
                 qi=qi, qj=qj, off=ext_ids[rows, cols] < 0,
-                c=pattern.pattern_space(pos, params), a=pattern.pattern_space(qi, params),
-                b=pattern.pattern_space(qj, params))
+                c=pattern.pattern_space(to_pattern_points(pos, params), params),
+                a=pattern.pattern_space(to_pattern_vectors(qi, params), params),
+                b=pattern.pattern_space(to_pattern_vectors(qj, params), params))
 
 
 def _light_at(params, bary, off, corner, pos):

@@ -30,7 +30,8 @@ typedef float3 real3;
  * is a bug, not a default. */
 #if !defined(TRI_STRIDE) || !defined(T_Q0) || !defined(T_QI) || !defined(T_QJ) || \
     !defined(T_E0) || !defined(T_EI) || !defined(T_EJ) || !defined(T_B1) || !defined(T_B2) || \
-    !defined(T_EN) || !defined(T_VI) || !defined(T_ORIGIN) || !defined(T_MN)
+    !defined(T_EN) || !defined(T_VI) || !defined(T_ORIGIN) || !defined(T_MN) || \
+    !defined(T_P0) || !defined(T_PI) || !defined(T_PJ)
 #error "triangle record layout missing: build with baker/abi.py BUILD_DEFINES"
 #endif
 #if !defined(LIGHTING_NONE) || !defined(LIGHTING_VERTEX) || !defined(LIGHTING_TEXEL) || \

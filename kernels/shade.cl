@@ -73,15 +73,15 @@ inline real supersample(real3 mc, real3 qi, real3 qj, __constant real *P)
 }
 #endif
 
-/* The pattern's weight over the texel with its centre at mc and triangle
- * record T, by the build's AA_MODE. */
+/* The pattern's weight over the texel with its centre at mc (pattern
+ * coordinates) and triangle record T, by the build's AA_MODE. */
 inline real texel_weight(real3 mc, __global const real *T, __constant real *P)
 {
 #if AA_MODE == AA_NONE
     return pattern_point(mc, P);
 #else
     /* the texel's footprint: exact per triangle (no finite differences) */
-    real3 qi = tri_vec(T, T_QI), qj = tri_vec(T, T_QJ);
+    real3 qi = tri_vec(T, T_PI), qj = tri_vec(T, T_PJ);
 #if AA_MODE == AA_SMOOTH
     return pattern_smooth(mc, qi, qj, P);
 #elif AA_MODE == AA_ANALYTIC
@@ -178,8 +178,9 @@ __kernel void shade(__global const int *ext_id,
     real di = (real)(i - anchor[2 * t]);
     real dj = (real)(j - anchor[2 * t + 1]);
 
-    real3 mc = tri_vec(T, T_Q0) + di * tri_vec(T, T_QI) + dj * tri_vec(T, T_QJ);
-    real weight = texel_weight(mc, T, P);
+    /* pattern coordinates (what the pattern reads) at the texel centre */
+    real3 pc = tri_vec(T, T_P0) + di * tri_vec(T, T_PI) + dj * tri_vec(T, T_PJ);
+    real weight = texel_weight(pc, T, P);
     real3 albedo = pattern_albedo(weight, P);
 
     real3 b = clamped_barycentrics(T, di, dj);
@@ -201,6 +202,7 @@ __kernel void shade(__global const int *ext_id,
     light[texel] = (float)intensity;
 #endif
 #ifdef OUT_POSITION
+    real3 mc = tri_vec(T, T_Q0) + di * tri_vec(T, T_QI) + dj * tri_vec(T, T_QJ);
     real3 pos = mc + tri_vec(T, T_ORIGIN);
     vstore3((float3)((float)pos.x, (float)pos.y, (float)pos.z), texel, position);
 #endif

@@ -106,8 +106,12 @@ def test_output_key_holds_what_changes_the_output_and_never_the_device():
     key = p.output_key()
     assert "device" not in key and "unwrap_timeout" not in key
     assert sorted(key) == RELEASED_OUTPUT_KEYS  # EXR headers stay what 0.1.0 wrote
-    expected = {f for q in params.TABLE.params if q.output for f in q.field_names} - {"pattern"}
+    # parameters added since are left out while at their defaults
+    expected = {f for q in params.TABLE.params if q.output and q.keyed_at_default
+                for f in q.field_names}
     assert set(key) == expected
+    assert {"pattern", "frame", "pattern_scale", "pattern_matrix", "bricks_across"} <= {
+        q.name for q in params.TABLE.params if not q.keyed_at_default}
     assert key == params.make_params(device="1:0").output_key()
 
 

@@ -12,6 +12,13 @@ imported, so adding one is all a new pattern takes.  A module provides:
     pattern.  Its ``vector`` parameters, in order, are the pattern's kernel
     argument vector, with ``-DP_<NAME>`` offsets.  Patterns may share a
     parameter by importing one another's Param (the same object).
+``VECTOR`` (optional, default ``PARAMS``)
+    the Params of its kernel argument vector, when their slots differ from
+    the table entries' (brick3d shares the brick's BrickSize with 3 slots).
+``resolve(params)`` (optional, default: unchanged)
+    the params with the pattern's own values completed and checked, e.g.
+    brick3d's third BrickSize component; raises BakeInputError.  make_params
+    applies it before the table's range checks.
 ``defines(params)``
     further -D options for its source.
 ``period(params)``
@@ -19,8 +26,9 @@ imported, so adding one is all a new pattern takes.  A module provides:
     moves each triangle's coordinates by whole periods so the kernel works on
     small numbers.
 ``pattern_space(x, params)``
-    (N, 3) modeling positions or footprint edges -> (N, k) pattern space,
-    a linear map.
+    (N, 3) pattern coordinates (modeling coordinates after the optional
+    pattern transform, baker/pattern_coords.py) of positions or footprint
+    edges -> (N, k) pattern space, a linear map.
 ``point(q, params)``, ``smooth(c, a, b, params)``, ``analytic(...)``,
 ``may_cross(...)`` -> (N,) bool, ``albedo(w, params)`` -> (N, 3)
     the NumPy twin of the source's functions (below), in pattern space.
@@ -29,8 +37,10 @@ imported, so adding one is all a new pattern takes.  A module provides:
     footprint (baker/truth.py), sharing no code with the twin.
 
 Its OpenCL source defines, for kernels/shade.cl (which includes it by
-``-DPATTERN_SOURCE``), with mc, qi, qj the modeling-space texel centre and
-footprint edges and P the pattern's vector::
+``-DPATTERN_SOURCE``), with mc, qi, qj the texel centre and footprint edges
+in pattern coordinates (3D: the footprint is the parallelogram mc + s qi +
+t qj, s, t in [-1/2, 1/2], on a plane of any orientation) and P the
+pattern's vector::
 
     real  pattern_point(real3 mc, __constant real *P);     /* weight in [0, 1] */
     real  pattern_smooth(real3 mc, real3 qi, real3 qj, __constant real *P);
@@ -104,13 +114,25 @@ def param_owners(patterns: dict[str, Any] | None = None) -> dict[str, frozenset[
     return {k: frozenset(v) for k, v in owners.items()}
 
 
+def vector_params(pattern: Any) -> tuple[Param, ...]:
+    """The Params of the pattern's kernel vector (``VECTOR``, else ``PARAMS``)."""
+    return tuple(getattr(pattern, "VECTOR", pattern.PARAMS))
+
+
+def resolve(params: Any) -> Any:
+    """params with its pattern's own values completed and checked (the
+    pattern's optional ``resolve``)."""
+    hook = getattr(get_pattern(params.pattern), "resolve", None)
+    return params if hook is None else hook(params)
+
+
 def kernel_defines(pattern: Any, params: Any) -> dict[str, object]:
     """-D options that put `pattern` into kernels/shade.cl: its source, its
     vector's offsets and its own defines."""
     return {"PATTERN_SOURCE": pattern.SOURCE,
-            **vector_layout(pattern.PARAMS, VECTOR_PREFIX), **pattern.defines(params)}
+            **vector_layout(vector_params(pattern), VECTOR_PREFIX), **pattern.defines(params)}
 
 
 def kernel_vector(pattern: Any, params: Any) -> np.ndarray:
     """(P_COUNT,) float64: the pattern's argument vector for these params."""
-    return pack_vector(params, pattern.PARAMS)
+    return pack_vector(params, vector_params(pattern))

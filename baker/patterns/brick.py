@@ -43,7 +43,7 @@ def _check_colour(label: str, c: tuple[float, ...]) -> None:
 
 def _check_size(size: tuple[float, ...]) -> None:
     if any(not (s > 0) for s in size):
-        raise BakeInputError(f"brick-size must be two numbers > 0, got {size}")
+        raise BakeInputError(f"brick-size must be numbers > 0, got {size}")
     if any(not (MIN_BRICK <= s <= MAX_BRICK) for s in size):
         raise BakeInputError(
             f"brick-size must be between {MIN_BRICK:g} and {MAX_BRICK:g} modeling units, "
@@ -53,7 +53,7 @@ def _check_size(size: tuple[float, ...]) -> None:
 
 def _check_pct(pct: tuple[float, ...]) -> None:
     if any(not (0.0 <= s <= 1.0) for s in pct):
-        raise BakeInputError(f"brick-pct must be two fractions in [0, 1], got {pct}")
+        raise BakeInputError(f"brick-pct must be fractions in [0, 1], got {pct}")
 
 
 def _colour(name: str, default: tuple[float, float, float], help_text: str) -> Param:
@@ -64,16 +64,30 @@ def _colour(name: str, default: tuple[float, float, float], help_text: str) -> P
 
 BRICK_COLOR = _colour("brick_color", (1.0, 0.3, 0.2), "R,G,B display values")
 MORTAR_COLOR = _colour("mortar_color", (0.85, 0.86, 0.84), "R,G,B")
-BRICK_SIZE = Param("brick_size", (0.30, 0.15), floats("brick-size", 2),
-                   "X,Y modeling units incl. mortar", type=tuple[float, float], metavar="N",
-                   nargs="+", vector=2, check=_check_size)
-BRICK_PCT = Param("brick_pct", (0.90, 0.85), floats("brick-pct", 2),
-                  "X,Y brick fraction in [0,1]", type=tuple[float, float], metavar="N",
-                  nargs="+", vector=2, check=_check_pct)
+# X,Y for brick; brick3d (baker/patterns/brick3d.py) shares them and takes a Z
+# too.  Their kernel vector slots are 2 numbers here, 3 in brick3d's VECTOR.
+BRICK_SIZE = Param("brick_size", (0.30, 0.15), floats("brick-size", (2, 3)),
+                   "X,Y modeling units incl. mortar (brick3d: X,Y,Z, Z default 0.15)",
+                   type=tuple[float, ...], metavar="N", nargs="+", vector=2,
+                   check=_check_size)
+BRICK_PCT = Param("brick_pct", (0.90, 0.85), floats("brick-pct", (2, 3)),
+                  "X,Y brick fraction in [0,1] (brick3d: X,Y,Z, Z default 0.85)",
+                  type=tuple[float, ...], metavar="N", nargs="+", vector=2,
+                  check=_check_pct)
 PARAMS = (BRICK_COLOR, MORTAR_COLOR, BRICK_SIZE, BRICK_PCT)
 
 
 # ----------------------------------------------------- the pattern seam ---
+def resolve(params: Any) -> Any:
+    """The book's brick reads x and y only: a third BrickSize or BrickPct
+    number is refused (it would silently change nothing)."""
+    for label, value in (("brick-size", params.brick_size), ("brick-pct", params.brick_pct)):
+        if len(value) != 2:
+            raise BakeInputError(f"{label} takes two numbers (X,Y) for --pattern brick, "
+                                 f"got {len(value)} (three are for --pattern brick3d)")
+    return params
+
+
 def defines(params: Any) -> dict[str, object]:
     """-D options of kernels/brick.cl beyond its vector offsets."""
     return {"AA_MAX_ROWS": AA_MAX_ROWS}
