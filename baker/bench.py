@@ -4,7 +4,7 @@ Sweeps AA modes x lighting x resolution over the bundled meshes (plane,
 sphere, torus) and a plane whose UVs are rotated against the pattern, and
 writes DIR/bench.json ({"rows": [...]}), DIR/bench.csv and DIR/bench.png.
 
-Each row is one (method, lighting, mesh, resolution): the median over
+Each row is one (method, pattern, lighting, mesh, resolution): the median over
 ``--runs`` bakes (after one warm-up bake that also builds the kernel, whose
 build time is reported apart) of every stage's seconds and of the whole
 bake, and the error of the baked colour against the ground truth
@@ -42,6 +42,7 @@ RES_FULL = (256, 512, 1024)
 MESHES = ("plane", "sphere", "torus", "plane-rotated")
 ROTATED_DEG = 30.0
 STAGES = ("load", "unwrap", "raster", "shade", "gutter", "write")
+PATTERNS = ("brick", "brick3d")
 
 
 def mesh_dir() -> str:
@@ -93,66 +94,77 @@ def error_stats(color: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> dict:
 
 
 def run_sweep(methods, lightings, resolutions, meshes, runs: int, mesh_path: str,
-              light_samples: int, log=print) -> list[dict]:
+              light_samples: int, log=print, patterns=PATTERNS) -> list[dict]:
     """Bake every combination; returns the rows (see the module docstring)."""
-    from .bake import bake
-    from .truth import truth_color
-
     rows = []
     for res in resolutions:
         for name in meshes:
             md = load_bench_mesh(name, res, mesh_path)
-            for lighting in lightings:
-                truth = None
-                for method in methods:
-                    kw = dict(resolution=res, lighting=lighting, aa=method, uv="keep")
-                    first = bake(md, **kw)  # warm-up: builds (or loads) the kernel
-                    build = first.build_seconds
-                    if truth is None:
-                        t0 = time.perf_counter()
-                        truth = truth_color(first.uvmesh, first.ids, first.params,
-                                            light_samples=light_samples)
-                        log(f"  truth {name} {res} {lighting}: "
-                            f"{time.perf_counter() - t0:.1f} s")
-                        mask = first.ids > 0
-                    timings = [bake(md, **kw).timings for _ in range(runs)]
-                    seconds = {k: statistics.median(t[k] for t in timings) for k in STAGES}
-                    row = {
-                        "method": method,
-                        "aa": first.params.aa,
-                        "aa_samples": first.params.aa_samples,
-                        "lighting": lighting,
-                        "precision": first.params.precision,
-                        "mesh": name,
-                        "resolution": res,
-                        "texels": int(mask.sum()),
-                        "runs": runs,
-                        "seconds": seconds,
-                        "seconds_total": statistics.median(t["total"] for t in timings),
-                        "kernel_build_seconds": build,
-                        "error": error_stats(first.color, truth, mask),
-                        "truth_light_samples": light_samples if lighting != "none" else 0,
-                        "device": first.device,
-                    }
-                    rows.append(row)
-                    log(f"{method:12s} {lighting:6s} {name:13s} {res:5d}  "
-                        f"shade {seconds['shade'] * 1e3:8.2f} ms  total "
-                        f"{row['seconds_total'] * 1e3:8.1f} ms  rmse "
-                        f"{row['error']['rmse']:7.3f}  max {row['error']['max']:7.2f}")
+            for pattern in patterns:
+                for lighting in lightings:
+                    rows += _method_rows(md, name, res, pattern, lighting, methods, runs,
+                                         light_samples, log)
     return rows
+
+
+def _method_rows(md: MeshData, name: str, res: int, pattern: str, lighting: str, methods,
+                 runs: int, light_samples: int, log) -> list[dict]:
+    """The rows of every method for one mesh, resolution, pattern and lighting
+    (one ground truth for them all)."""
+    from .bake import bake
+    from .truth import truth_color
+
+    rows, truth = [], None
+    for method in methods:
+        kw = dict(resolution=res, lighting=lighting, aa=method, uv="keep", pattern=pattern)
+        first = bake(md, **kw)  # warm-up: builds (or loads) the kernel
+        if truth is None:
+            t0 = time.perf_counter()
+            truth = truth_color(first.uvmesh, first.ids, first.params,
+                                light_samples=light_samples)
+            log(f"  truth {name} {res} {pattern} {lighting}: "
+                f"{time.perf_counter() - t0:.1f} s")
+            mask = first.ids > 0
+        timings = [bake(md, **kw).timings for _ in range(runs)]
+        seconds = {k: statistics.median(t[k] for t in timings) for k in STAGES}
+        row = {
+            "method": method, "pattern": pattern, "aa": first.params.aa,
+            "aa_samples": first.params.aa_samples, "lighting": lighting,
+            "precision": first.params.precision, "mesh": name, "resolution": res,
+            "texels": int(mask.sum()), "runs": runs, "seconds": seconds,
+            "seconds_total": statistics.median(t["total"] for t in timings),
+            "kernel_build_seconds": first.build_seconds,
+            "error": error_stats(first.color, truth, mask),
+            "truth_light_samples": light_samples if lighting != "none" else 0,
+            "device": first.device,
+        }
+        rows.append(row)
+        log(f"{method:12s} {pattern:8s} {lighting:6s} {name:13s} {res:5d}  "
+            f"shade {seconds['shade'] * 1e3:8.2f} ms  total "
+            f"{row['seconds_total'] * 1e3:8.1f} ms  rmse "
+            f"{row['error']['rmse']:7.3f}  max {row['error']['max']:7.2f}")
+    return rows
+
+
+def panel(row: dict) -> str:
+    """The summary panel of a row: its lighting for the book's brick (as
+    before patterns), "pattern, lighting" for the others."""
+    pattern = row.get("pattern", "brick")
+    return row["lighting"] if pattern == "brick" else f"{pattern}, {row['lighting']}"
 
 
 METRICS = ("rmse", "p99_9")
 
 
 def summarize(rows: list[dict], metric: str = "rmse") -> dict:
-    """Per lighting, per method: summed median shade seconds over the sweep and
-    the pooled error -> {lighting: {method: (seconds, error, max)}}.  Pooled
-    RMSE is texel-weighted over the rows; pooled p99.9 is the texel-weighted
-    mean of the rows' p99.9; max is the largest max."""
+    """Per panel (lighting; "pattern, lighting" for patterns other than the
+    brick), per method: summed median shade seconds over the sweep and the
+    pooled error -> {panel: {method: (seconds, error, max)}}.  Pooled RMSE is
+    texel-weighted over the rows; pooled p99.9 is the texel-weighted mean of
+    the rows' p99.9; max is the largest max."""
     out: dict[str, dict[str, tuple[float, float, float]]] = {}
-    for lighting in dict.fromkeys(r["lighting"] for r in rows):
-        sel = [r for r in rows if r["lighting"] == lighting]
+    for lighting in dict.fromkeys(panel(r) for r in rows):
+        sel = [r for r in rows if panel(r) == lighting]
         out[lighting] = {}
         for method in dict.fromkeys(r["method"] for r in sel):
             rs = [r for r in sel if r["method"] == method]
@@ -197,7 +209,7 @@ def plot(rows: list[dict], path: str) -> None:
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     methods = list(dict.fromkeys(r["method"] for r in rows))
-    lightings = list(dict.fromkeys(r["lighting"] for r in rows))
+    lightings = list(dict.fromkeys(panel(r) for r in rows))
     markers = "osD^v<>phX*P8"
     style = {m: markers[i % len(markers)] for i, m in enumerate(methods)}
     colors = {m: plt.cm.tab20(i % 20) for i, m in enumerate(methods)}
@@ -228,7 +240,8 @@ def plot(rows: list[dict], path: str) -> None:
             ax.set_xlabel("shade stage seconds (sum of medians over the sweep)")
             label = "RMSE" if metric == "rmse" else "99.9th percentile error"
             ax.set_ylabel(f"{label} vs ground truth (8-bit codes; floor {floor:g})")
-            ax.set_title(f"lighting = {lighting}: {label}", fontsize=10)
+            ax.set_title(f"{'' if ',' in lighting else 'brick, '}{lighting}: {label}",
+                         fontsize=10)
             ax.grid(True, which="both", alpha=0.3)
     axes[0][0].legend(fontsize=7, loc="lower right")
     res = sorted({r["resolution"] for r in rows})
@@ -240,8 +253,8 @@ def plot(rows: list[dict], path: str) -> None:
     plt.close(fig)
 
 
-CSV_FIELDS = ("method", "aa", "aa_samples", "lighting", "precision", "mesh", "resolution",
-              "texels", "runs") + tuple(f"seconds_{s}" for s in STAGES) + (
+CSV_FIELDS = ("method", "pattern", "aa", "aa_samples", "lighting", "precision", "mesh",
+              "resolution", "texels", "runs") + tuple(f"seconds_{s}" for s in STAGES) + (
     "seconds_total", "kernel_build_seconds", "error_max", "error_p99_9", "error_rmse",
     "truth_light_samples", "device")
 
@@ -279,7 +292,8 @@ def write_outputs(rows: list[dict], out: str) -> list[str]:
 def pareto_table(rows: list[dict], metric: str = "rmse") -> str:
     """Markdown table of each lighting's Pareto front (time vs `metric`)."""
     name = "RMSE" if metric == "rmse" else "p99.9"
-    lines = [f"| lighting | method | shade s (sum) | {name} | max |", "|---|---|---:|---:|---:|"]
+    lines = [f"| lighting (pattern) | method | shade s (sum) | {name} | max |",
+             "|---|---|---:|---:|---:|"]
     for lighting, pts in summarize(rows, metric).items():
         for m in pareto(pts):
             t, e, mx = pts[m]
@@ -291,7 +305,8 @@ def _list(text: str) -> list[str]:
     return [t.strip() for t in text.split(",") if t.strip()]
 
 
-def main(argv: list[str]) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """`bake bench`'s own arguments."""
     p = argparse.ArgumentParser(prog="bake bench", description=__doc__.split("\n\n")[0])
     p.add_argument("--out", required=True, help="output folder for bench.json/.csv/.png")
     p.add_argument("--quick", action="store_true",
@@ -300,11 +315,18 @@ def main(argv: list[str]) -> int:
     p.add_argument("--lighting", help="comma list of lighting modes")
     p.add_argument("--resolutions", help="comma list of resolutions (square)")
     p.add_argument("--meshes", help=f"comma list from {', '.join(MESHES)}")
+    p.add_argument("--patterns", help=f"comma list of --pattern values (default "
+                   f"{','.join(PATTERNS)})")
     p.add_argument("--mesh-dir", default=mesh_dir(), help="folder with plane/sphere/torus.obj")
     p.add_argument("--runs", type=int, help="timed runs per row, after a warm-up (median; 3)")
     p.add_argument("--light-samples", type=int,
                    help="lit ground truth: S x S light samples per texel (default 4)")
     p.add_argument("--quiet", action="store_true")
+    return p
+
+
+def main(argv: list[str]) -> int:
+    p = build_parser()
     try:
         args = p.parse_args(argv)
     except SystemExit as exc:
@@ -331,6 +353,9 @@ def main(argv: list[str]) -> int:
         make_params(aa=m)
     for lt in lightings:
         make_params(lighting=lt)
+    patterns = _list(args.patterns) if args.patterns else list(PATTERNS)
+    for pt in patterns:
+        make_params(pattern=pt)
     runs = args.runs if args.runs else 3
     if runs < 1:
         raise BakeInputError("--runs must be at least 1")
@@ -342,7 +367,7 @@ def main(argv: list[str]) -> int:
 
     t0 = time.perf_counter()
     rows = run_sweep(methods, lightings, resolutions, meshes, runs, args.mesh_dir,
-                     light_samples, log)
+                     light_samples, log, patterns)
     paths = write_outputs(rows, args.out)
     for metric in METRICS:
         log(pareto_table(rows, metric))

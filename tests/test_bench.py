@@ -13,11 +13,18 @@ def test_tiny_bench_writes_json_csv_png(tmp_path):
     out = tmp_path / "bench"
     rc = main(["bench", "--out", str(out), "--meshes", "plane-rotated,plane",
                "--resolutions", "48", "--methods", "none,analytic,ssaa:2,adaptive:2",
-               "--lighting", "none,vertex", "--runs", "2", "--light-samples", "2", "--quiet"])
+               "--lighting", "none,vertex", "--runs", "2", "--light-samples", "2", "--quiet",
+               "--patterns", "brick,brick3d"])
     assert rc == 0
     doc = json.loads((out / "bench.json").read_text())
     rows = doc["rows"]
-    assert len(rows) == 2 * 4 * 2
+    assert len(rows) == 2 * 4 * 2 * 2
+    by3 = {(r["method"], r["mesh"], r["lighting"]): r["error"] for r in rows
+           if r["pattern"] == "brick3d"}
+    assert by3[("analytic", "plane-rotated", "none")]["max"] < 0.5  # exact in 3D too
+    assert by3[("adaptive:2", "plane", "vertex")] == by3[("ssaa:2", "plane", "vertex")]
+    assert "analytic" in doc["pareto"]["rmse"]["brick3d, none"]
+    rows = [r for r in rows if r["pattern"] == "brick"]
     for r in rows:
         assert set(r["seconds"]) == {"load", "unwrap", "raster", "shade", "gutter", "write"}
         assert r["seconds_total"] > 0 and r["kernel_build_seconds"] >= 0
@@ -34,7 +41,7 @@ def test_tiny_bench_writes_json_csv_png(tmp_path):
     assert "analytic" in doc["pareto"]["rmse"]["none"]
     with open(out / "bench.csv", newline="") as fh:
         table = list(csv.DictReader(fh))
-    assert len(table) == len(rows)
+    assert len(table) == 2 * len(rows) and {"brick", "brick3d"} == {t["pattern"] for t in table}
     assert {"method", "mesh", "resolution", "seconds_shade", "seconds_total",
             "kernel_build_seconds", "error_max", "error_p99_9", "error_rmse"} <= set(table[0])
     with Image.open(out / "bench.png") as img:
