@@ -73,6 +73,31 @@ def torus(nu: int = 96, nv: int = 48, big: float = 1.0, small: float = 0.4):
 SAMPLES = {"plane": plane, "sphere": sphere, "torus": torus}
 
 
+def uv_cube(n: int = 4, size: float = 1.6, centre=(0.061, 0.033, 0.047)):
+    """A cube of side `size` at `centre`, an n x n grid on each face (own
+    vertices per face, so the normals are the faces'), with UVs laid out as
+    a 3 x 2 atlas with gaps (+x, -x, +y / -y, +z, -z): positions, normals,
+    faces, uvs (V, 2) float64.  The default centre keeps every face off the
+    default brick joint planes."""
+    t = np.linspace(-0.5, 0.5, n + 1)
+    u, v = (g.ravel() for g in np.meshgrid(t, t))
+    pos, nrm, uvs, faces = [], [], [], []
+    for k, (axis, sign) in enumerate([(a, s) for a in range(3) for s in (1, -1)]):
+        o1, o2 = [i for i in range(3) if i != axis]
+        p = np.zeros((u.size, 3))
+        p[:, axis] = 0.5 * sign
+        p[:, o1], p[:, o2] = (u, v) if sign > 0 else (v, u)  # outward winding
+        nm = np.zeros(3)
+        nm[axis] = sign
+        cell = np.array([k % 3, k // 3], float)
+        pos.append(p * size + np.asarray(centre, np.float64))
+        nrm.append(np.tile(nm, (u.size, 1)))
+        uvs.append((np.stack([u, v], 1) + 0.5) * 0.3 + [0.02, 0.1] + cell * [0.33, 0.5])
+        faces.append(grid_faces(n, n, False, False) + k * u.size)
+    return (np.concatenate(pos), np.concatenate(nrm), np.concatenate(faces),
+            np.concatenate(uvs))
+
+
 def sample_mesh(name: str) -> MeshData:
     """One of SAMPLES as a validated MeshData (what loading meshes/NAME.obj gives,
     up to the files' 9-decimal rounding)."""

@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from scripts_meshes import grid_faces
 from test_aa import bake_tile, plane, rotation_uv, sample_edge_distance, tilt_matrix
 from test_shade import wavy_grid
 
@@ -27,6 +26,7 @@ from baker.patterns.brick3d import (
     exact_coverage3,
 )
 from baker.reference import shade_reference
+from baker.samples import uv_cube
 from baker.truth import texel_footprints, truth_color
 from baker.unwrap import UVMesh
 
@@ -35,31 +35,13 @@ PCT3 = (0.9, 0.85, 0.85)
 
 
 def cube(n=4, size=1.6, centre=(0.061, 0.033, 0.047), rotate=None):
-    """An n x n grid on each of a cube's six faces (seamed: own vertices per
-    face), UVs in a 3 x 2 atlas with gaps; `rotate` (3, 3) turns it.  The
-    default centre keeps every face off the default joint planes (a face on
-    one is a separate case: test_brick3d_face_exactly_on_a_joint_plane)."""
-    t = np.linspace(-0.5, 0.5, n + 1)
-    u, v = (g.ravel() for g in np.meshgrid(t, t))
-    pos, nrm, uvs, faces = [], [], [], []
-    for k, (axis, sign) in enumerate([(a, s) for a in range(3) for s in (1, -1)]):
-        o1, o2 = [i for i in range(3) if i != axis]
-        p = np.zeros((u.size, 3))
-        p[:, axis] = 0.5 * sign
-        p[:, o1], p[:, o2] = (u, v) if sign > 0 else (v, u)  # outward winding
-        nm = np.zeros(3)
-        nm[axis] = sign
-        cell = np.array([k % 3, k // 3], float)
-        base = len(pos) * u.size
-        pos.append(p * size + centre)
-        nrm.append(np.tile(nm, (u.size, 1)))
-        uvs.append((np.stack([u, v], 1) + 0.5) * 0.3 + 0.02 + cell * [0.33, 0.49])
-        faces.append(grid_faces(n, n, False, False) + base)
-    pos, nrm = np.concatenate(pos), np.concatenate(nrm)
+    """baker.samples.uv_cube as a UVMesh (faces off the default joint planes:
+    a face on one is a separate case, test_brick3d_face_exactly_on_a_joint_plane);
+    `rotate` (3, 3) turns it."""
+    pos, nrm, faces, uv = uv_cube(n, size, centre)
     if rotate is not None:
         pos, nrm = pos @ rotate.T, nrm @ rotate.T
-    return UVMesh(pos, nrm, np.concatenate(uvs), np.concatenate(faces), np.arange(len(pos)),
-                  "cube")
+    return UVMesh(pos, nrm, uv, faces, np.arange(len(pos)), "cube")
 
 
 def face_distance(mesh, ext, params, n):
