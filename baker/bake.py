@@ -110,12 +110,7 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
     clock = StageClock(STAGES + ("cache",))
     lookup = GeometryLookup(open_cache(cache, cache_dir), params)
     uvmesh, source, notes, stages = prepare_geometry(mesh, params, lookup, device, clock)
-    requested = params
-    try:  # the fits that need the mesh: --frame auto, --bricks-across
-        params = fit_params(requested, uvmesh.positions)
-    except BaseException:
-        source.abort()
-        raise
+    params, header = fitted_params(params, uvmesh, source)
     if keep_arrays is None:
         keep_arrays = params.width * params.height <= KEEP_ARRAYS_TEXELS
     aov_names = tuple(o for o in params.outputs if o != "color")
@@ -124,8 +119,6 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
         with clock("shade"):
             shader = Shader(device, uvmesh, params.width, params.height, params,
                             tuple(o for o in aov_names if o in SHADED_OUTPUTS))
-        header = {"version": __version__,
-                  "params": {**requested.output_key(), **fit_report(requested, params)}}
         outputs, unlit = shade_and_write(shader, source, out, mesh_out or "", uvmesh, params,
                                          header, arrays, bands(params.height, params.width,
                                                                band_texels, progress), clock)
@@ -149,6 +142,20 @@ def bake(mesh, out: str | None = None, *, mesh_out: str | None = None,
         resolution=(params.width, params.height),
         build_seconds=device.build_seconds - build0, cache=lookup.report(),
     )
+
+
+def fitted_params(requested: BakeParams, uvmesh, source) -> tuple[BakeParams, dict]:
+    """The fits that need the mesh (--frame auto, --bricks-across) applied,
+    and the output files' header: the requested output key with what the
+    fits chose (the modelview used, the pattern transform used).  On a bad
+    fit the texel-id source is aborted (nothing half-cached)."""
+    try:
+        params = fit_params(requested, uvmesh.positions)
+    except BaseException:
+        source.abort()
+        raise
+    return params, {"version": __version__,
+                    "params": {**requested.output_key(), **fit_report(requested, params)}}
 
 
 def shade_and_write(shader: Shader, source, out: str | None, mesh_out: str, uvmesh,
