@@ -18,6 +18,7 @@ from .shade import Shader
 from .textures import check_texture_out, ignored_options
 from .timing import StageClock
 from .unwrap import UVMesh, choose_uvs
+from .usd_io import GLTF_UNITS, SceneUnits, is_usd, stage_units
 from .version import __version__
 from .write import OutputWriter
 
@@ -119,7 +120,8 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
                             tuple(o for o in aov_names if o in SHADED_OUTPUTS))
         outputs, unlit = shade_and_write(shader, source, out, mesh_out or "", uvmesh, params,
                                          arrays, bands(params.height, params.width,
-                                                       band_texels, progress), clock)
+                                                       band_texels, progress), clock,
+                                         units=mesh_units(mesh, mesh_out))
     except BaseException:
         source.abort()
         raise
@@ -144,16 +146,17 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
 
 def shade_and_write(shader: Shader, source, out: str | None, mesh_out: str, uvmesh,
                     params: BakeParams, arrays: ImageArrays | None, band_iter,
-                    clock: StageClock) -> tuple[list[str], UnlitCount]:
+                    clock: StageClock, units: SceneUnits = GLTF_UNITS,
+                    ) -> tuple[list[str], UnlitCount]:
     """Shade every band of texel ids from `source`, write it, and commit the
     files together (or remove them all on any failure). Returns the paths
-    written and the count of unlit texels."""
+    written and the count of unlit texels; `units`: what a USD mesh declares."""
     aov_names = tuple(o for o in params.outputs if o != "color")
     header = {"version": __version__, "params": params.output_key()}
     unlit = UnlitCount(params)
     with clock("write"):
         writer = OutputWriter(out, mesh_out, uvmesh, params, aov_names, header,
-                              keeps_color=arrays is not None)
+                              keeps_color=arrays is not None, units=units)
     try:
         for r0, rows in band_iter:
             ids, ext = source.band(r0, rows)
@@ -168,6 +171,14 @@ def shade_and_write(shader: Shader, source, out: str | None, mesh_out: str, uvme
     except BaseException:
         writer.abort()
         raise
+
+
+def mesh_units(mesh, mesh_out: str | None) -> SceneUnits:
+    """The upAxis and metersPerUnit a USD UV mesh declares: the input stage's
+    when the mesh is a USD file (its coordinates are kept), else glTF's."""
+    if mesh_out and is_usd(mesh_out) and isinstance(mesh, str | os.PathLike):
+        return stage_units(os.fspath(mesh))
+    return GLTF_UNITS
 
 
 def resolve_params(params: BakeParams | None, kwargs: dict) -> BakeParams:

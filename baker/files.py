@@ -52,6 +52,11 @@ class Transaction:
         self.staged.append((tmp, final))
         return tmp
 
+    def staged_path(self, final: str) -> str | None:
+        """The temporary file staged for `final` (None if it is not staged here),
+        e.g. a texture that a .usdz packages before either is renamed into place."""
+        return next((tmp for tmp, f in self.staged if f == final), None)
+
     def _make_folder(self, folder: str) -> None:
         missing = []
         while not os.path.isdir(folder):

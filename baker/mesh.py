@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import BakeInputError
+from .usd_io import USD_EXTS, is_usd, pxr_modules, read_usd
 
-SUPPORTED = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+SUPPORTED = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf", *USD_EXTS)
 
 
 @dataclass
@@ -58,7 +59,8 @@ def _scene_parts(loaded):
 
 
 def _part_arrays(geom, transform):
-    """Arrays of one instance: positions, faces, normals (or None), uvs (or None)."""
+    """Arrays of one trimesh instance: positions, faces, normals (or None), uvs
+    (or None), placed by its transform."""
     positions = np.asarray(geom.vertices, dtype=np.float64)
     faces = np.asarray(geom.faces, dtype=np.int64).reshape(-1, 3)
     normals = None
@@ -75,6 +77,14 @@ def _part_arrays(geom, transform):
         uv = np.asarray(uv, dtype=np.float64)
         if uv.shape == (positions.shape[0], 2):
             uvs = uv
+    return _placed(positions, faces, normals, uvs, transform)
+
+
+def _placed(positions: np.ndarray, faces: np.ndarray, normals: np.ndarray | None,
+            uvs: np.ndarray | None, transform: np.ndarray):
+    """The part's arrays in scene coordinates: positions (V, 3) and normals
+    (V, 3) float64 through the (4, 4) float64 transform (column vectors),
+    faces (F, 3) int64 reversed where it mirrors, so they stay counter-clockwise."""
     if not np.allclose(transform, np.eye(4)):
         positions = positions @ transform[:3, :3].T + transform[:3, 3]
         if normals is not None:
@@ -104,12 +114,17 @@ def check_mesh_path(path: str | os.PathLike) -> str:
         raise BakeInputError(f"mesh file is not readable: {path}")
     if os.path.getsize(path) == 0:
         raise BakeInputError(f"mesh file is empty: {path}")
+    if is_usd(path):
+        pxr_modules(f"reading {path}")  # usd-core is optional: say so before any work
     return path
 
 
 def load_mesh(path: str | os.PathLike) -> MeshData:
     """Load a mesh file into a :class:`MeshData`; raises BakeInputError."""
     path = check_mesh_path(path)
+    if is_usd(path):
+        return mesh_from_parts([_placed(*part) for part in read_usd(path)], source=path,
+                               what="visible Mesh prims with faces")
     ext = os.path.splitext(path)[1].lower()
     import trimesh
 
@@ -147,12 +162,18 @@ def mesh_from_trimesh(loaded, source: str = "<mesh>") -> MeshData:
         raise BakeInputError(
             f"{source} holds no triangles (only points or lines): a bake needs faces"
         )
-    arrays = [_part_arrays(g, t) for g, t in parts]
+    return mesh_from_parts([_part_arrays(g, t) for g, t in parts], source=source)
+
+
+def mesh_from_parts(arrays: list[tuple], source: str = "<mesh>",
+                    what: str = "triangles (only points or lines)") -> MeshData:
+    """One validated :class:`MeshData` from a scene's parts, each (positions
+    (V, 3) float64, faces (F, 3) int64, normals (V, 3) float64 or None, uvs
+    (V, 2) float64 or None) in scene coordinates.  Normals and UVs are kept
+    only if every part has them; `what` says what a scene without faces lacks."""
     arrays = [a for a in arrays if a[1].shape[0] > 0]
     if not arrays:
-        raise BakeInputError(
-            f"{source} holds no triangles (only points or lines): a bake needs faces"
-        )
+        raise BakeInputError(f"{source} holds no {what}: a bake needs faces")
     positions, faces, normals, uvs = [], [], [], []
     offset = 0
     all_normals = all(a[2] is not None for a in arrays)

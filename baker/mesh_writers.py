@@ -1,8 +1,11 @@
-"""The UV mesh files: what .obj and .glb imply, and their writers.
+"""The UV mesh files: what .obj, .glb and USD imply, and their writers.
 
 An .obj comes with an .mtl beside it whose map_Kd names the texture; a .glb
 embeds an opaque 8-bit sRGB PNG of the colour instead, so it needs the
 colour in memory (the pipeline keeps an 8-bit copy when it streams bands).
+A .usda or .usdc refers to the texture from a UsdPreviewSurface material
+(baker/usd_io.py); a .usdz packages the texture file itself when the format
+allows it (PNG, EXR), else an 8-bit sRGB PNG copy as the GLB does.
 """
 
 from __future__ import annotations
@@ -14,22 +17,55 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .files import Transaction, check_not_input, check_writable, format_for
+from .errors import BakeInternalError
+from .files import Transaction, check_not_input, check_writable, format_for, temp_path
+from .textures import TEXTURE_FORMATS
+from .usd_io import GLTF_UNITS, USDZ_TEXTURES, SceneUnits, pxr_modules
+
+
+@dataclass(frozen=True)
+class MeshTexture:
+    """The texture a UV mesh shows, as its writer needs it.
+
+    path: the texture's final path; raw: the texture holds display values
+    (--raw); units: the stage metadata a USD file declares.  For writers
+    that embed the texture (written after it): staged, the temporary file
+    now holding its bytes, and rgb, (H, W, 3) uint8 display code values with
+    row 0 at the top (only when the format asks for it, see needs_rgb)."""
+
+    path: str
+    raw: bool = False
+    units: SceneUnits = GLTF_UNITS
+    staged: str | None = None
+    rgb: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
 class MeshFormat:
     """What writing a UV mesh with a given extension means.
 
-    embeds_texture: the file holds an 8-bit copy of the colour texture (GLB),
-    written after the bands; else it refers to the texture file (OBJ + MTL)
-    and can be formatted while the bands shade.
-    companions: the other files written with it, from its path."""
+    embeds_texture: the file holds the texture (GLB: an 8-bit copy of the
+    colour; USDZ: the texture file), written after the bands; else it refers
+    to the texture file (OBJ + MTL, USD) and can be written while the bands shade.
+    companions: the other files written with it, from its path.
+    write: stages the file(s) in a transaction; returns the final paths.
+    rgb_for: whether it embeds an 8-bit copy of the colour for a given texture path."""
 
     ext: str
     description: str
     embeds_texture: bool
     companions: Callable[[str], list[str]]
+    write: Callable[[Transaction, str, object, MeshTexture], list[str]]
+    rgb_for: Callable[[str], bool] = lambda texture: False
+
+    def needs_rgb(self, texture: str) -> bool:
+        """Whether writing it with `texture` needs the colour as 8-bit display values."""
+        return self.embeds_texture and self.rgb_for(texture)
+
+    def check_available(self, path: str) -> None:
+        """BakeInputError (exit 2) if writing `path` needs a missing optional package."""
+        if self.ext in USD_MESH_EXTS:
+            pxr_modules(f"writing {path}")
 
     def outputs(self, path: str) -> list[str]:
         """Every file written for the mesh `path`, the mesh first."""
@@ -40,11 +76,35 @@ def mtl_path(obj_path: str) -> str:
     return os.path.splitext(obj_path)[0] + ".mtl"
 
 
+def _obj(txn: Transaction, path: str, uvmesh, texture: MeshTexture) -> list[str]:
+    return write_obj(txn, path, uvmesh, texture.path)
+
+
+def _glb(txn: Transaction, path: str, uvmesh, texture: MeshTexture) -> list[str]:
+    return write_glb(txn, path, uvmesh, texture.rgb)
+
+
+def _usd(txn: Transaction, path: str, uvmesh, texture: MeshTexture) -> list[str]:
+    return write_usd(txn, path, uvmesh, texture)
+
+
+def _usdz(txn: Transaction, path: str, uvmesh, texture: MeshTexture) -> list[str]:
+    return write_usdz(txn, path, uvmesh, texture)
+
+
+USD_MESH_EXTS = (".usda", ".usdc", ".usdz")
 MESH_FORMATS = {
     ".obj": MeshFormat(".obj", "Wavefront OBJ + MTL naming the texture", False,
-                       lambda p: [mtl_path(p)]),
+                       lambda p: [mtl_path(p)], _obj),
     ".glb": MeshFormat(".glb", "binary glTF with the colour as an embedded 8-bit PNG", True,
-                       lambda p: []),
+                       lambda p: [], _glb, rgb_for=lambda texture: True),
+    ".usda": MeshFormat(".usda", "USD text layer, UsdPreviewSurface reading the texture",
+                        False, lambda p: [], _usd),
+    ".usdc": MeshFormat(".usdc", "USD crate layer, UsdPreviewSurface reading the texture",
+                        False, lambda p: [], _usd),
+    ".usdz": MeshFormat(".usdz", "USD package holding the layer and the texture (PNG and "
+                        "EXR as they are, others as an 8-bit PNG copy)", True, lambda p: [],
+                        _usdz, rgb_for=lambda texture: not _usdz_packs(texture)),
 }
 MESH_EXTS = tuple(MESH_FORMATS)
 
@@ -63,6 +123,7 @@ def check_mesh_out(path: str, source: object) -> MeshFormat:
     """Fail early if the UV mesh `path` cannot be written or would overwrite
     `source`, the mesh being baked; returns its format."""
     fmt = mesh_format(path)
+    fmt.check_available(path)
     check_writable(path)
     check_not_input(path, source)
     return fmt
@@ -142,4 +203,66 @@ def write_glb(txn: Transaction, path: str, uvmesh, rgb: np.ndarray) -> list[str]
     data = trimesh.exchange.gltf.export_glb(trimesh.Scene(mesh), include_normals=True)
     with open(txn.stage(path), "wb") as fh:
         fh.write(data)
+    return [path]
+
+
+def texture_color_space(texture: str, raw: bool) -> str:
+    """UsdUVTexture's sourceColorSpace for a texture file: "raw" for the
+    scene-linear float files (EXR, .tx), "sRGB" for display code values
+    (PNG, TIFF, and a float file written with --raw)."""
+    fmt = TEXTURE_FORMATS.get(os.path.splitext(texture)[1].lower())
+    return "raw" if fmt is not None and fmt.layered and not raw else "sRGB"
+
+
+def _usdz_packs(texture: str) -> bool:
+    """Whether a .usdz may hold this texture file as it is."""
+    return os.path.splitext(texture)[1].lower() in USDZ_TEXTURES
+
+
+def _asset_path(target: str, layer: str) -> str:
+    """`target` relative to the folder of `layer`, as a USD asset path
+    ("./" anchors it to the layer rather than the resolver's search path)."""
+    rel = os.path.relpath(os.path.abspath(target), os.path.dirname(os.path.abspath(layer)))
+    rel = rel.replace(os.sep, "/")
+    return rel if rel.startswith("../") else f"./{rel}"
+
+
+def write_usd(txn: Transaction, path: str, uvmesh, texture: MeshTexture) -> list[str]:
+    """Stage a .usda or .usdc (by `path`'s extension, which the temporary
+    name keeps) whose material reads the texture file beside it."""
+    from .usd_io import export_layer, uv_mesh_stage
+
+    stage = uv_mesh_stage(uvmesh, _asset_path(texture.path, path),
+                          texture_color_space(texture.path, texture.raw), texture.units)
+    export_layer(stage, txn.stage(path))
+    return [path]
+
+
+def write_usdz(txn: Transaction, path: str, uvmesh, texture: MeshTexture) -> list[str]:
+    """Stage a .usdz: a crate layer and the texture, the staged texture file
+    itself when a package may hold its format, else an 8-bit sRGB PNG of
+    `texture.rgb` (as the GLB embeds)."""
+    from PIL import Image
+
+    from .usd_io import uv_mesh_stage
+    from .usd_io import write_usdz as package
+
+    stem = os.path.splitext(os.path.basename(path))[0]
+    layer_tmp = temp_path(os.path.splitext(path)[0] + ".usdc")
+    png_tmp = None
+    if _usdz_packs(texture.path):
+        source, name = texture.staged, os.path.basename(texture.path)
+        space = texture_color_space(texture.path, texture.raw)
+    else:
+        png_tmp = source = temp_path(os.path.splitext(path)[0] + ".png")
+        name, space = os.path.splitext(os.path.basename(texture.path))[0] + ".png", "sRGB"
+        Image.fromarray(np.ascontiguousarray(texture.rgb), mode="RGB").save(png_tmp)
+    if source is None or not os.path.isfile(source):
+        raise BakeInternalError(f"cannot package the texture in {path}: it was not staged")
+    try:
+        stage = uv_mesh_stage(uvmesh, f"./{name}", space, texture.units)
+        package(txn.stage(path), stage, layer_tmp, f"{stem}.usdc", source, name)
+    finally:
+        if png_tmp is not None and os.path.exists(png_tmp):
+            os.unlink(png_tmp)
     return [path]

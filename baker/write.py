@@ -9,21 +9,24 @@ import numpy as np
 
 from .colour import encode_display
 from .files import Transaction
-from .mesh_writers import mesh_format, write_glb, write_obj
+from .mesh_writers import MeshTexture, mesh_format
 from .textures import TextureSink
+from .usd_io import GLTF_UNITS, SceneUnits
 
 
 class OutputWriter:
     """Everything one bake writes.
 
     texture: path or None (nothing is written); mesh_out: UV mesh path or ""
-    (none).  ``write_band`` takes colour (rows, W, 4) float32 display RGB +
-    coverage and the extra outputs of those rows; ``commit`` renames every
-    file into place and returns their paths; ``abort`` removes them all, so
-    a failed bake leaves earlier files untouched."""
+    (none); units: the stage metadata a USD mesh declares.  ``write_band``
+    takes colour (rows, W, 4) float32 display RGB + coverage and the extra
+    outputs of those rows; ``commit`` renames every file into place and
+    returns their paths; ``abort`` removes them all, so a failed bake leaves
+    earlier files untouched."""
 
     def __init__(self, texture: str | None, mesh_out: str, uvmesh, params,
-                 aov_names: tuple[str, ...], header: dict, keeps_color: bool):
+                 aov_names: tuple[str, ...], header: dict, keeps_color: bool,
+                 units: SceneUnits = GLTF_UNITS):
         self.texture, self.mesh_out, self.uvmesh = texture, mesh_out, uvmesh
         self.mesh_fmt = mesh_format(mesh_out) if texture is not None and mesh_out else None
         self.txn, self.mesh_txn = Transaction(), Transaction()
@@ -31,13 +34,15 @@ class OutputWriter:
         self.sink = self.mesh_job = self.glb_rgb = None
         if texture is None:
             return
+        self.mesh_texture = MeshTexture(texture, raw=bool(params.raw), units=units)
         w, h = params.width, params.height
         try:
             if self.mesh_fmt is not None and not self.mesh_fmt.embeds_texture:
-                # the OBJ is formatted (Python) while the bands shade and encode
-                self.mesh_job = self.pool.submit(write_obj, self.mesh_txn, mesh_out, uvmesh,
-                                                 texture)
-            elif self.mesh_fmt is not None and not keeps_color:
+                # the OBJ (or USD layer) is formatted while the bands shade and encode
+                self.mesh_job = self.pool.submit(self.mesh_fmt.write, self.mesh_txn, mesh_out,
+                                                 uvmesh, self.mesh_texture)
+            elif (self.mesh_fmt is not None and self.mesh_fmt.needs_rgb(texture)
+                  and not keeps_color):
                 self.glb_rgb = np.zeros((h, w, 3), np.uint8)  # the GLB embeds an 8-bit copy
             self.sink = TextureSink(self.txn, texture, w, h, params, aov_names, header)
         except BaseException:
@@ -58,15 +63,23 @@ class OutputWriter:
         outputs = self.sink.close()
         self.sink = None
         if self.mesh_fmt is not None and self.mesh_fmt.embeds_texture:
-            rgb = self.glb_rgb if self.glb_rgb is not None else encode_display(
-                color[..., :3], 8)
-            outputs += write_glb(self.txn, self.mesh_out, self.uvmesh, rgb)
+            outputs += self._write_embedding(color)
         elif self.mesh_fmt is not None:
             outputs += self.mesh_job.result()
             self.txn.adopt(self.mesh_txn)
         self.txn.commit()
         self.pool.shutdown()
         return outputs
+
+    def _write_embedding(self, color: np.ndarray | None) -> list[str]:
+        """Stage a UV mesh that holds the texture, now that it is written."""
+        rgb = None
+        if self.mesh_fmt.needs_rgb(self.texture):
+            rgb = self.glb_rgb if self.glb_rgb is not None else encode_display(
+                color[..., :3], 8)
+        texture = MeshTexture(self.texture, self.mesh_texture.raw, self.mesh_texture.units,
+                              staged=self.txn.staged_path(self.texture), rgb=rgb)
+        return self.mesh_fmt.write(self.txn, self.mesh_out, self.uvmesh, texture)
 
     def abort(self) -> None:
         if self.sink is not None:

@@ -79,7 +79,7 @@ def check_job(job: Job) -> BakeParams:
     check_mesh_path(job.mesh)
     texture_format(job.out)
     if mesh_out_of(job):
-        mesh_format(mesh_out_of(job))
+        mesh_format(mesh_out_of(job)).check_available(mesh_out_of(job))
     return params
 
 

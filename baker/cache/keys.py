@@ -21,6 +21,7 @@ import numpy as np
 from ..paths import kernel_dir, package_dir
 from ..texel import SUBPIXEL
 from ..unwrap import ATTEMPTS
+from ..usd_io import is_usd, layer_files
 from ..version import __version__
 from .entry import FORMAT
 
@@ -29,7 +30,8 @@ _CHUNK = 1 << 20
 # the sources whose code decides a cached geometry (besides the version),
 # relative to the package (.py) or the kernels folder (.cl, .h)
 GEOMETRY_SOURCES = ("mesh.py", "unwrap.py", "_unwrap_worker.py", "raster.py", "texel.py",
-                    "gutter.py", "cache/keys.py", "cache/entry.py", "raster.cl", "baker.h")
+                    "gutter.py", "cache/keys.py", "cache/entry.py", "usd_io.py", "raster.cl",
+                    "baker.h")
 
 
 def _hash_file(h, path: str) -> None:
@@ -60,15 +62,20 @@ def _gltf_buffers(path: str) -> list[str]:
 
 
 def file_digest(path: str | os.PathLike) -> str:
-    """sha256 hex of a mesh file's bytes (and, for .gltf, of the files it references)."""
+    """sha256 hex of a mesh file's bytes (and, for .gltf, of the files it
+    references; for USD, of the other layers it composes)."""
     path = os.fspath(path)
     h = hashlib.sha256()
     _hash_file(h, path)
+    extras = []
     if path.lower().endswith(".gltf"):
-        for extra in _gltf_buffers(path):
-            h.update(b"\0" + os.path.basename(extra).encode())
-            if os.path.isfile(extra):
-                _hash_file(h, extra)
+        extras = _gltf_buffers(path)
+    elif is_usd(path) and not path.lower().endswith(".usdz"):  # a package holds its layers
+        extras = layer_files(path)
+    for extra in extras:
+        h.update(b"\0" + os.path.basename(extra).encode())
+        if os.path.isfile(extra):
+            _hash_file(h, extra)
     return h.hexdigest()
 
 
