@@ -100,15 +100,15 @@ def check_collisions(jobs: list[Job], params: list[BakeParams | BakeInputError])
             other = writer.setdefault(os.path.normcase(f), job)
             if other is not job:
                 raise BakeInputError(
-                    f"job {other.index + 1} (out {other.rel(other.out)}) and job "
-                    f"{job.index + 1} (out {job.rel(job.out)}) both write {job.rel(f)}: "
+                    f"{other.label(with_out=True)} and {job.label(with_out=True)} both "
+                    f"write {job.rel(f)}: "
                     "give one of them another out or mesh_out (or no_mesh_out = true)")
     for job in jobs:
         other = writer.get(os.path.normcase(job.mesh))
         if other is not None:
             raise BakeInputError(
-                f"job {other.index + 1} (out {other.rel(other.out)}) writes "
-                f"{job.rel(job.mesh)}, the mesh job {job.index + 1} reads")
+                f"{other.label(with_out=True)} writes "
+                f"{job.rel(job.mesh)}, the mesh {job.label()} reads")
 
 
 def plan_job(job: Job, params: BakeParams | BakeInputError, refresh: bool = True) -> dict:

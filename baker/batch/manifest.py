@@ -5,12 +5,14 @@ See the package docstring for the format.
 
 from __future__ import annotations
 
+import glob
 import os
-from collections.abc import Callable
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import BakeInputError
+from ..mesh import SUPPORTED
 from ..params import MANIFEST_ALIASES, MANIFEST_KEYS
 
 try:
@@ -25,6 +27,11 @@ JOB_ONLY = {"mesh", "out"}
 PATH_KEYS = {"mesh_out", "no_mesh_out"}
 # how the batch runs a job, not what it bakes (never part of its key)
 RUN_KEYS = {"timeout", "retries"}
+# what a job's out and mesh_out may name of its mesh file: assets/props/crate.glb ->
+# {stem} crate, {name} crate.glb, {parent} props
+TEMPLATE_FIELDS = ("stem", "name", "parent")
+_PLACEHOLDER = re.compile(r"\{([^{}]*)\}")
+_GLOB_CHARS = re.compile(r"[*?[]")
 
 
 @dataclass
@@ -43,10 +50,24 @@ class Job:
     retries: int = 0  # further attempts after a failure that is not bad input
     run: str = ""  # the batch run's id, recorded in the key files it writes
     force: bool = False  # re-bake even if up to date (but once per run)
+    entry: int = 0  # the [[job]] table it comes from (1-based); 0: index + 1
+    pattern: str = ""  # the table's mesh glob or folder, when it named one
 
     def rel(self, path: str) -> str:
         """`path` relative to the manifest's folder (as keys and reports hold it)."""
         return os.path.relpath(path, self.root) if self.root else path
+
+    def label(self, with_out: bool = False) -> str:
+        """How messages name the job: its number (events and logs use it too),
+        with the [[job]] table and mesh when a glob or folder made it or an
+        earlier one shifted the numbers, and its out if asked."""
+        entry = self.entry or self.index + 1
+        details = []
+        if self.pattern or entry != self.index + 1:
+            details += [f"[[job]] {entry}", f"mesh {self.rel(self.mesh)}"]
+        if with_out:
+            details.append(f"out {self.rel(self.out)}")
+        return f"job {self.index + 1}" + (f" ({', '.join(details)})" if details else "")
 
 
 def _norm_key(key: str) -> str:
@@ -84,10 +105,6 @@ def load_manifest(path: str | os.PathLike, cache_dir: str | os.PathLike | None =
     except OSError as exc:
         raise BakeInputError(f"cannot read manifest {path}: {exc.strerror}") from None
     base = os.path.dirname(os.path.abspath(path))
-
-    def rel(p: str) -> str:
-        return os.path.normpath(os.path.join(base, os.path.expanduser(p)))
-
     unknown = set(doc) - {"defaults", "job", "cache_dir"}
     if unknown:
         raise BakeInputError(
@@ -101,42 +118,112 @@ def load_manifest(path: str | os.PathLike, cache_dir: str | os.PathLike | None =
     if "mesh_out" in defaults:
         raise BakeInputError(f"{path} [defaults]: mesh_out is per job (or use no_mesh_out)")
     if cache_dir is None and "cache_dir" in doc:
-        cache_dir = rel(str(doc["cache_dir"]))
+        cache_dir = _path(base, str(doc["cache_dir"]))
     entries = doc.get("job", [])
     if not isinstance(entries, list) or not entries:
         raise BakeInputError(f"{path}: no [[job]] entries (each needs mesh and out)")
     jobs: list[Job] = []
-    seen: dict[str, int] = {}
+    seen: dict[str, Job] = {}
     for i, entry in enumerate(entries):
-        job = _job(i, entry, f"{path} job {i + 1}", defaults, rel, seen)
-        job.cache, job.cache_dir, job.root = cache, cache_dir, base
-        jobs.append(job)
+        for job in _entry_jobs(i, entry, f"{path} job {i + 1}", defaults, base, seen,
+                               len(jobs)):
+            job.cache, job.cache_dir = cache, cache_dir
+            jobs.append(job)
     return jobs
 
 
-def _job(i: int, entry: object, where: str, defaults: dict, rel: Callable[[str], str],
-         seen: dict[str, int]) -> Job:
-    """One [[job]] table as a Job; `seen` maps each output taken so far to its job."""
+def _entry_jobs(i: int, entry: object, where: str, defaults: dict, base: str,
+                seen: dict[str, Job], first: int) -> list[Job]:
+    """The jobs of one [[job]] table: one per mesh file its mesh names (a path,
+    a glob or a folder), numbered from `first`; `seen` maps each output taken
+    so far to its job."""
     if not isinstance(entry, dict):
         raise BakeInputError(f"{where}: must be a table")
     entry = _check_keys(entry, where, PARAM_KEYS | PATH_KEYS | RUN_KEYS | JOB_ONLY)
     for k in ("mesh", "out"):
         if not isinstance(entry.get(k), str) or not entry[k]:
             raise BakeInputError(f"{where}: needs {k} = \"PATH\"")
-    out = rel(entry.pop("out"))
-    if out in seen:
-        raise BakeInputError(f"{where}: out {out} is also job {seen[out]}'s output")
-    seen[out] = i + 1
-    mesh = rel(entry.pop("mesh"))
+    pattern, out = entry.pop("mesh"), entry.pop("out")
+    meshes, expanded = expand_meshes(pattern, base, where)
     opts = {**defaults, **entry}
     no_mesh = bool(opts.pop("no_mesh_out", False))
     mesh_out = opts.pop("mesh_out", None)
-    if no_mesh:
-        mesh_out = ""
-    elif mesh_out:
-        mesh_out = rel(str(mesh_out))
     timeout, retries = _run_options(where, opts.pop("timeout", None), opts.pop("retries", 0))
-    return Job(i, mesh, out, mesh_out, opts, timeout=timeout, retries=retries)
+    jobs = []
+    for mesh in meshes:
+        job = Job(first + len(jobs), mesh, _path(base, fill_template(out, mesh, where, "out")),
+                  "" if no_mesh else _mesh_out(mesh_out, mesh, base, where), dict(opts),
+                  timeout=timeout, retries=retries, entry=i + 1,
+                  pattern=pattern if expanded else "", root=base)
+        if job.out in seen:
+            raise _taken(where, job, seen[job.out])
+        seen[job.out] = job
+        jobs.append(job)
+    return jobs
+
+
+def _taken(where: str, job: Job, other: Job) -> BakeInputError:
+    """The error for two jobs with one out (one line, naming both)."""
+    if job.label() == f"job {job.index + 1}" and other.label() == f"job {other.index + 1}":
+        return BakeInputError(f"{where}: out {job.out} is also {other.label()}'s output")
+    return BakeInputError(f"{where}: {other.label()} and {job.label()} both write out "
+                          f"{job.rel(job.out)}: name each mesh's out, e.g. with {{stem}}")
+
+
+def _path(base: str, p: str) -> str:
+    """A manifest path (relative to its folder, ~ expanded) as an absolute path."""
+    return os.path.normpath(os.path.join(base, os.path.expanduser(p)))
+
+
+def _mesh_out(mesh_out: object, mesh: str, base: str, where: str) -> str | None:
+    if not mesh_out:
+        return None
+    return _path(base, fill_template(str(mesh_out), mesh, where, "mesh_out"))
+
+
+def fill_template(template: str, mesh: str, where: str, key: str) -> str:
+    """`template` with {stem}, {name} and {parent} of the mesh file filled in;
+    any other {placeholder} is bad input (exit 2)."""
+    name = os.path.basename(mesh)
+    fields = {"stem": os.path.splitext(name)[0], "name": name,
+              "parent": os.path.basename(os.path.dirname(mesh))}
+
+    def fill(match: re.Match) -> str:
+        if match.group(1) not in fields:
+            raise BakeInputError(
+                f"{where}: {key} {template!r} has an unknown placeholder {match.group(0)}; "
+                f"use {', '.join('{' + f + '}' for f in TEMPLATE_FIELDS)}")
+        return fields[match.group(1)]
+
+    return _PLACEHOLDER.sub(fill, template)
+
+
+def expand_meshes(pattern: str, base: str, where: str) -> tuple[list[str], bool]:
+    """The mesh files a job's mesh names, as absolute paths, and whether it
+    was a glob or folder: a file (or a missing path without glob characters,
+    which fails its job alone) is itself; a folder is the mesh files in it
+    (not in its subfolders); a glob (``*``, ``?``, ``[...]``, ``**`` for any
+    depth) is the mesh files it matches.  Sorted by path, so the jobs and
+    their numbers are the same on every machine; hidden files are left out.
+    A glob or folder with no mesh file is bad input (exit 2)."""
+    full = _path(base, pattern)
+    if os.path.isfile(full) or not (os.path.isdir(full) or _GLOB_CHARS.search(pattern)):
+        return [full], False
+    if os.path.isdir(full):
+        found = [os.path.join(full, n) for n in os.listdir(full) if not n.startswith(".")]
+    else:
+        pattern = os.path.expanduser(pattern)
+        # relative to the manifest's folder by root_dir, so glob characters in
+        # that folder's own path are taken literally
+        found = [_path(base, p) for p in glob.glob(
+            pattern, root_dir=None if os.path.isabs(pattern) else base, recursive=True)]
+    meshes = sorted(p for p in found
+                    if os.path.isfile(p) and os.path.splitext(p)[1].lower() in SUPPORTED)
+    if not meshes:
+        kind = "folder" if os.path.isdir(full) else "glob"
+        raise BakeInputError(f"{where}: mesh {kind} {pattern!r} matches no mesh file "
+                             f"({', '.join(SUPPORTED)})")
+    return meshes, True
 
 
 def _run_options(where: str, timeout: object, retries: object) -> tuple[float | None, int]:
