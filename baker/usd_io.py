@@ -77,9 +77,10 @@ def _open_stage(m: SimpleNamespace, path: str, load: bool = True):
     try:
         stage = m.Usd.Stage.Open(path, m.Usd.Stage.LoadAll if load else m.Usd.Stage.LoadNone)
     except Exception as exc:  # pxr raises Tf.ErrorException on unreadable files
-        first = (str(exc).strip().splitlines() or ["unreadable"])[-1].strip()
+        # "Error in 'pxr...::UsdStage::Open' at line N in file ... : 'why'": keep the why
+        why = (str(exc).strip().splitlines() or ["unreadable"])[-1].rsplit(" : ", 1)[-1]
         raise BakeInputError(f"cannot read mesh {path}: not a readable USD file "
-                             f"({first[:160]}); re-export it") from None
+                             f"({why.strip(chr(39))[:160]}); re-export it") from None
     if stage is None:
         raise BakeInputError(f"cannot read mesh {path}: not a readable USD file; re-export it")
     return stage

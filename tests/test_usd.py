@@ -172,3 +172,35 @@ def test_without_usd_core_usd_is_bad_input(tmp_path, capsys, monkeypatch, args):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "install usd-core" in err
     assert sorted(os.listdir(tmp_path)) == before
+
+
+def test_unreadable_and_empty_stages_are_bad_input(tmp_path, capsys):
+    (tmp_path / "junk.usda").write_text("not a layer\n")
+    empty = Usd.Stage.CreateNew(str(tmp_path / "empty.usda"))
+    UsdGeom.Xform.Define(empty, "/nothing")
+    empty.Save()
+    for name, needle in (("junk.usda", "not a readable USD file"),
+                         ("empty.usda", "holds no visible Mesh prims with faces")):
+        assert main([str(tmp_path / name), "--out", str(tmp_path / "x.png")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and needle in err[0], err
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_a_batch_globs_usd_stages_and_writes_usdz(tmp_path):
+    from test_batch import make_manifest
+
+    from baker.batch import run_batch
+
+    os.makedirs(tmp_path / "stages")
+    write_stage(tmp_path / "stages" / "a.usda")
+    write_stage(tmp_path / "stages" / "b.usdc", up="Y", meters=1.0)
+    manifest = make_manifest(tmp_path, [{"mesh": "stages/*", "out": "out/{stem}.png",
+                                         "mesh_out": "out/{stem}.usdz"}])
+    report = run_batch(manifest)
+    assert (report["baked"], report["failed"]) == (2, 0), report
+    for stem, up in (("a", "Z"), ("b", "Y")):
+        usdz = str(tmp_path / "out" / f"{stem}.usdz")
+        assert validation_errors(usdz) == []
+        assert UsdGeom.GetStageUpAxis(Usd.Stage.Open(usdz)) == up
+    assert run_batch(manifest)["skipped"] == 2
