@@ -204,3 +204,16 @@ def test_a_batch_globs_usd_stages_and_writes_usdz(tmp_path):
         assert validation_errors(usdz) == []
         assert UsdGeom.GetStageUpAxis(Usd.Stage.Open(usdz)) == up
     assert run_batch(manifest)["skipped"] == 2
+
+
+def test_usd_mesh_formats_say_what_they_write():
+    from baker.mesh_writers import mesh_format
+
+    for ext in (".usda", ".usdc"):
+        fmt = mesh_format("m" + ext)
+        assert not fmt.embeds_texture and fmt.outputs("d/m" + ext) == ["d/m" + ext]
+    usdz = mesh_format("m.usdz")
+    assert usdz.embeds_texture and usdz.outputs("m.usdz") == ["m.usdz"]
+    assert not usdz.needs_rgb("t.png") and not usdz.needs_rgb("t.exr")
+    assert usdz.needs_rgb("t.tif") and usdz.needs_rgb("t.tx")
+    assert mesh_format("m.glb").needs_rgb("t.exr") and not mesh_format("m.obj").needs_rgb("t.png")

@@ -11,6 +11,9 @@ A manifest (TOML)::
     mesh = "meshes/torus.obj"    # paths are relative to the manifest's folder
     out = "out/torus.exr"
     brick_size = [0.2, 0.1]      # overrides for this job
+    [[job]]
+    mesh = "assets/*.glb"        # a glob or a folder: one job per mesh file, sorted
+    out = "out/{stem}.exr"       # {stem}, {name}, {parent} of each mesh file
 
 Each job's *key* hashes the mesh file's bytes, every bake parameter, the
 output paths relative to the manifest and the tool (version and a digest of
