@@ -104,11 +104,7 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     the default folder, ``cache=False`` never caches (the CLI caches by default).
     """
     params = resolve_params(params, kwargs)
-    out = None if out is None else os.fspath(out)  # reports and writers hold str paths
-    mesh_out = None if mesh_out is None else os.fspath(mesh_out)
-    if isinstance(mesh, str | os.PathLike):
-        check_mesh_path(mesh)  # the input first; and alike with a warm cache or without
-    mesh_out, notes = check_outputs(mesh, out, mesh_out, params)
+    out, mesh_out, notes = check_paths(mesh, out, mesh_out, params)
     device = get_device(params.device)  # fail on a missing OpenCL before the slow stages
     build0 = device.build_seconds
     clock = StageClock(STAGES + ("cache",))
@@ -139,11 +135,8 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     if unlit.note():
         notes.append(unlit.note())
     return BakeResult(
-        color=None if arrays is None else arrays.color,
-        mask=None if arrays is None else arrays.color[..., 3].copy(),
-        aovs={} if arrays is None else arrays.aovs,
-        ids=None if arrays is None else arrays.ids,
-        uvmesh=uvmesh, params=params, timings={**clock.seconds, "total": clock.total()},
+        **ImageArrays.result_fields(arrays), uvmesh=uvmesh, params=params,
+        timings={**clock.seconds, "total": clock.total()},
         warnings=notes, stages=stages, device=device.name, outputs=outputs,
         resolution=(params.width, params.height),
         build_seconds=device.build_seconds - build0, cache=lookup.report(),
@@ -209,6 +202,19 @@ def resolve_params(params: BakeParams | None, kwargs: dict) -> BakeParams:
     if kwargs:
         raise BakeInputError("pass either params= or keyword parameters, not both")
     return params
+
+
+def check_paths(mesh, out: str | os.PathLike | None, mesh_out: str | os.PathLike | None,
+                params: BakeParams) -> tuple[str | None, str | None, list[str]]:
+    """The mesh first, then the outputs, before any work (and alike with a
+    warm cache or without). Returns the texture and UV mesh paths as str and
+    notes on options the texture ignores."""
+    out = None if out is None else os.fspath(out)  # reports and writers hold str paths
+    mesh_out = None if mesh_out is None else os.fspath(mesh_out)
+    if isinstance(mesh, str | os.PathLike):
+        check_mesh_path(mesh)
+    mesh_out, notes = check_outputs(mesh, out, mesh_out, params)
+    return out, mesh_out, notes
 
 
 def check_outputs(mesh, out: str | None, mesh_out: str | None,
@@ -286,6 +292,14 @@ class ImageArrays:
         self.ids = np.zeros((height, width), np.int32)
         self.aovs = {k: np.zeros((height, width) if k in SCALAR_OUTPUTS else (height, width, 3),
                                  np.float32) for k in aov_names}
+
+    @staticmethod
+    def result_fields(arrays: ImageArrays | None) -> dict:
+        """BakeResult's array fields (None for a streamed bake)."""
+        if arrays is None:
+            return {"color": None, "mask": None, "aovs": {}, "ids": None}
+        return {"color": arrays.color, "mask": arrays.color[..., 3].copy(),
+                "aovs": arrays.aovs, "ids": arrays.ids}
 
     def rows(self, r0: int, rows: int, names: tuple[str, ...]) -> dict:
         """Views of rows r0:r0+rows of the colour and of the named outputs."""
