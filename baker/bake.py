@@ -98,7 +98,9 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     keep_arrays: return the full-image arrays (default: when W*H <= 4096^2;
     larger bakes stream bands to disk and return none, so memory stays bounded).
     band_texels: texels shaded per band (memory per band ~ 60 bytes a texel).
-    progress: optional wrapper for the band iterator (e.g. tqdm).
+    progress: optional wrapper for the band iterator (e.g. tqdm); if it has a
+    ``stage(name)`` method, it is told each stage as it starts
+    (baker/progress.py: StageProgress).
     cache, cache_dir: the geometry cache (baker/cache/).  By default the
     Python API caches only when given a ``cache_dir``; ``cache=True`` uses
     the default folder, ``cache=False`` never caches (the CLI caches by default).
@@ -107,7 +109,7 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     out, mesh_out, notes = check_paths(mesh, out, mesh_out, params)
     device = get_device(params.device)  # fail on a missing OpenCL before the slow stages
     build0 = device.build_seconds
-    clock = StageClock(STAGES + ("cache",))
+    clock = StageClock(STAGES + ("cache",), on_enter=getattr(progress, "stage", None))
     lookup = GeometryLookup(open_cache(cache, cache_dir), params)
     uvmesh, source, stage_notes, stages = prepare_geometry(mesh, params, lookup, device, clock)
     notes += stage_notes

@@ -223,20 +223,15 @@ def run_bake(args: argparse.Namespace) -> int:
     mesh_out = "" if args.no_mesh_out else args.mesh_out
     progress = None
     if sys.stderr.isatty() and not args.quiet:
-        from tqdm import tqdm
+        from .progress import StageProgress
 
-        def progress(bands):
-            return tqdm(bands, desc="bake", unit="band", leave=False, file=sys.stderr)
-
-    result = bake(
-        args.mesh,
-        args.out,
-        mesh_out=mesh_out,
-        progress=progress,
-        cache=not args.no_cache,
-        cache_dir=args.cache_dir,
-        **params,
-    )
+        progress = StageProgress()
+    try:
+        result = bake(args.mesh, args.out, mesh_out=mesh_out, progress=progress,
+                      cache=not args.no_cache, cache_dir=args.cache_dir, **params)
+    finally:
+        if progress is not None:
+            progress.close()
     if not args.quiet:
         for w in result.warnings:
             print(f"bake: warning: {w}", file=sys.stderr)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 
@@ -13,11 +13,14 @@ class StageClock:
     A stage can be entered many times (once per band); ``seconds`` holds the
     totals in the order the names were given."""
 
-    def __init__(self, names: tuple[str, ...]):
+    def __init__(self, names: tuple[str, ...], on_enter: Callable[[str], None] | None = None):
         self.seconds: dict[str, float] = dict.fromkeys(names, 0.0)
+        self.on_enter = on_enter  # e.g. a progress line naming the stage
 
     @contextmanager
     def __call__(self, name: str) -> Iterator[None]:
+        if self.on_enter is not None:
+            self.on_enter(name)
         t0 = time.perf_counter()
         try:
             yield

@@ -176,3 +176,24 @@ def test_json_errors_print_a_json_object(tmp_path, capsys):
     assert main([str(tmp_path / "none.obj"), "--out", str(tmp_path / "x.png"), "--json"]) == 2
     doc = json.loads(capsys.readouterr().out)
     assert doc["exit"] == 2 and "mesh file not found" in doc["error"]
+
+
+def test_progress_names_every_stage(tmp_path):
+    """The terminal line names each stage as it starts (load and unwrap
+    included: a 100k-face unwrap used to sit silent), and counts the bands."""
+    import io
+
+    import baker
+    from baker.progress import StageProgress
+
+    buf = io.StringIO()
+    progress = StageProgress(file=buf, refresh=0.01)
+    try:
+        baker.bake(os.path.join(MESHES, "sphere.obj"), str(tmp_path / "s.png"),
+                   resolution=64, uv="unwrap", progress=progress, band_texels=64 * 16)
+    finally:
+        progress.close()
+    text = buf.getvalue()
+    for name in ("bake: load", "bake: unwrap", "bake: raster", "bake: shade and write 0/4 bands",
+                 "bake: shade and write 3/4 bands", "bake: write 4/4 bands"):
+        assert name in text, name
