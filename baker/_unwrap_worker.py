@@ -2,36 +2,202 @@
 
 xatlas is native code that can abort or crash on some inputs; running it
 here means a crash costs this process only.  Usage (internal):
-``python -m baker._unwrap_worker IN.npz OUT.npz``.
+
+``python -m baker._unwrap_worker IN.npz OUT.npz``
+    one whole-mesh unwrap (chart + pack), see ``unwrap.unwrap``;
+``python -m baker._unwrap_worker --charts IN.npz OUTDIR``
+    chart each piece of IN (see ``charts.chart_pieces``) and write
+    ``OUTDIR/piece_<id>.npz`` as each one finishes, printing ``done <id> <s>``;
+    a piece that runs past its budget ends this process by SIGALRM, so the
+    parent knows which piece it was (the first one without an answer);
+``python -m baker._unwrap_worker --pack IN.npz OUT.npz``
+    one xatlas pack of chart UVs (see ``pack.pack_charts``).
 """
 
+import os
+import signal
 import sys
 import time
 
 import numpy as np
 
+# Run as a script by path (not ``-m baker...``) so that a worker imports only
+# NumPy and xatlas: the package's __init__ (the whole bake) costs ~0.4 s a start.
+UNASSIGNED = 0xFFFFFFFF  # xatlas' chart index of a face it left out of every chart
 
-def main(argv: list[str]) -> int:
+
+def isometric(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(F, 3, 2) float64: every triangle flat with its true edge lengths.
+    positions (V, 3) float64, faces (F, 3) int64."""
+    p = positions[faces]
+    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    l1 = np.maximum(np.linalg.norm(e1, axis=1), 1e-300)
+    out = np.zeros((faces.shape[0], 3, 2))
+    out[:, 1, 0] = l1
+    out[:, 2, 0] = (e1 * e2).sum(axis=1) / l1
+    out[:, 2, 1] = np.linalg.norm(np.cross(e1, e2), axis=1) / l1
+    return out
+
+
+def _jittered(positions: np.ndarray, jitter: float) -> np.ndarray:
+    """A copy moved by up to `jitter` of the extent, from a fixed seed.
+
+    xatlas-python 0.0.11 segfaults in PackCharts on very regular meshes
+    (icosphere(6)); a tiny deterministic perturbation of the copy xatlas sees
+    avoids it.  The bake keeps the real positions (via vmapping)."""
+    if jitter <= 0:
+        return positions
+    extent = float(np.ptp(positions, axis=0).max()) or 1.0
+    rng = np.random.default_rng(0)
+    return positions + rng.uniform(-1.0, 1.0, positions.shape) * jitter * extent
+
+
+def chart_options(opts: dict):
     import xatlas
 
-    src, dst = argv
-    data = np.load(src)
-    opts = {k[4:]: data[k].item() for k in data.files if k.startswith("opt_")}
-    positions = np.asarray(data["positions"], np.float64)
-    jitter = float(opts.get("jitter", 0.0))
-    if jitter > 0:
-        # xatlas-python 0.0.11 segfaults in PackCharts on very regular meshes
-        # (icosphere(6)); a tiny deterministic perturbation of the copy xatlas
-        # sees avoids it.  The bake keeps the real positions (via vmapping).
-        extent = float(np.ptp(positions, axis=0).max()) or 1.0
-        rng = np.random.default_rng(0)
-        positions = positions + rng.uniform(-1.0, 1.0, positions.shape) * jitter * extent
-    atlas = xatlas.Atlas()
-    atlas.add_mesh(positions.astype(np.float32), data["faces"], normals=data["normals"])
     chart = xatlas.ChartOptions()
     for k in ("max_iterations", "max_cost", "normal_deviation_weight"):
         if k in opts:
             setattr(chart, k, opts[k])
+    return chart
+
+
+def chart_one(positions: np.ndarray, faces: np.ndarray, normals: np.ndarray,
+              opts: dict) -> dict:
+    """Chart one piece: xatlas' charts with their own UVs, unpacked.
+
+    positions (V, 3) float64 (centred by the caller), faces (F, 3) uint32,
+    normals (V, 3) float32.  Returns uvs (N, 2) float64 in xatlas texels
+    (each chart is rescaled to its 3D area by the caller), faces (F, 3)
+    int64 into uvs in input face order, vmapping (N,) int64 into positions,
+    chart (F,) int64 chart of each face, numbered from 0 within the piece.
+    """
+    import xatlas
+
+    atlas = xatlas.Atlas()
+    atlas.add_mesh(_jittered(positions, float(opts.get("jitter", 0.0))).astype(np.float32),
+                   faces, normals=normals)
+    pack = xatlas.PackOptions()
+    # only the charts are kept (the real pack comes later, of every piece
+    # together), so this pack is made as cheap as possible: a small atlas,
+    # no padding
+    pack.resolution = 64
+    pack.padding = 0
+    pack.blockAlign = bool(opts.get("block_align", False))
+    atlas.generate(chart_options(opts), pack)
+    vmapping, indices, uvs = atlas[0]
+    indices = np.asarray(indices, np.int64).reshape(-1, 3)
+    _, vchart = atlas.get_mesh_vertex_assignment(0)
+    uvs = np.asarray(uvs, np.float64) * (atlas.width, atlas.height)
+    vmapping = np.asarray(vmapping, np.int64)
+    chart = np.asarray(vchart, np.int64)[indices[:, 0]]
+    left = np.flatnonzero(chart == UNASSIGNED)
+    if left.size:
+        # faces xatlas skipped (degenerate in float32, duplicates) still
+        # need texels: each becomes a chart of its own, laid flat
+        corners = vmapping[indices[left]]
+        indices[left] = uvs.shape[0] + np.arange(3 * left.size).reshape(-1, 3)
+        uvs = np.concatenate([uvs, isometric(positions, corners).reshape(-1, 2)])
+        vmapping = np.concatenate([vmapping, corners.reshape(-1)])
+        kept = chart[chart != UNASSIGNED]
+        chart[left] = (int(kept.max()) + 1 if kept.size else 0) + np.arange(left.size)
+    return {"uvs": uvs, "faces": indices, "vmapping": vmapping, "chart": chart}
+
+
+def charts_main(src: str, outdir: str) -> int:
+    data = np.load(src)
+    opts = {k[4:]: data[k].item() for k in data.files if k.startswith("opt_")}
+    ids, voff, foff = data["piece_ids"], data["vert_offsets"], data["face_offsets"]
+    budgets = data["budgets"]
+    # fault injection for tests: these pieces crash (as xatlas can)
+    crash = {int(p) for p in str(opts.pop("fail_pieces", "")).split(",") if p}
+    positions, faces, normals = data["positions"], data["faces"], data["normals"]
+    for k, pid in enumerate(ids):
+        v0, v1, f0, f1 = voff[k], voff[k + 1], foff[k], foff[k + 1]
+        t0 = time.monotonic()
+        # the default SIGALRM action ends the process even inside native code
+        signal.setitimer(signal.ITIMER_REAL, float(budgets[k]))
+        if int(pid) in crash:
+            os.kill(os.getpid(), signal.SIGSEGV)
+        result = chart_one(positions[v0:v1], faces[f0:f1], normals[v0:v1], opts)
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        tmp = os.path.join(outdir, f"piece_{pid}.tmp.npz")
+        np.savez(tmp, **result)
+        os.replace(tmp, os.path.join(outdir, f"piece_{pid}.npz"))
+        print(f"done {pid} {time.monotonic() - t0:.6f}", flush=True)
+    return 0
+
+
+def _pack_once(data, opts: dict, texels_per_unit: float):
+    import xatlas
+
+    # a fresh atlas each time: a second generate() of a UV-mesh atlas in
+    # xatlas-python 0.0.11 loops on failed asserts
+    atlas = xatlas.Atlas()
+    atlas.add_uv_mesh(data["uvs"], data["faces"], data["chart"].reshape(-1, 1))
+    pack = xatlas.PackOptions()
+    pack.padding = int(opts["padding"])
+    pack.resolution = int(opts["resolution"])  # 0: one atlas, as large as it takes
+    pack.texels_per_unit = float(texels_per_unit)
+    pack.bilinear = False  # the padding alone keeps charts 2 * padding + 1 apart
+    pack.blockAlign = bool(opts.get("block_align", False))
+    pack.rotate_charts = bool(opts.get("rotate", True))
+    pack.bruteForce = bool(opts.get("brute_force", False))
+    atlas.generate(xatlas.ChartOptions(), pack)
+    return atlas
+
+
+def _snapshot(atlas, density: float, packs: int) -> dict:
+    vmapping, indices, uvs = atlas[0]
+    return {"vmapping": np.asarray(vmapping, np.int64),
+            "faces": np.asarray(indices, np.int64).reshape(-1, 3),
+            "uvs": np.asarray(uvs, np.float64), "width": atlas.width,
+            "height": atlas.height, "chart_count": atlas.chart_count,
+            "utilization": float(atlas.get_utilization(0)), "texels_per_unit": density,
+            "packs": packs}
+
+
+def pack_main(src: str, dst: str) -> int:
+    """Bisect (log scale, `tries` packs) for the largest density whose one
+    atlas fits width x height, and save that atlas.
+
+    A square target is packed into fixed-size atlases (resolution = the
+    side): it fits when one atlas holds every chart.  Otherwise xatlas sizes
+    the atlas itself and it fits when both sides do.  The density can never
+    exceed `max_density` (the charts' area alone would fill the texture)."""
+    data = {k: v for k, v in np.load(src).items()}  # read once, packed several times
+    opts = {k[4:]: data[k].item() for k in data if k.startswith("opt_")}
+    width, height = int(opts["width"]), int(opts["height"])
+    opts["resolution"] = width if width == height else 0
+    lo, hi = 0.0, float(opts["max_density"])
+    density = float(opts["texels_per_unit"])
+    best = None
+    for k in range(int(opts["tries"]) + 16):  # past `tries`, only until one fits
+        atlas = _pack_once(data, opts, density)
+        if atlas.atlas_count == 1 and atlas.width <= width and atlas.height <= height:
+            lo, best = density, _snapshot(atlas, density, k + 1)
+        else:
+            hi = density
+        if best is not None and (k + 1 >= int(opts["tries"]) or hi < 1.01 * lo):
+            break
+        density = float(np.sqrt(lo * hi)) if lo > 0 else density / 1.6
+    if best is None:
+        print("no density tried fits the atlas", file=sys.stderr)
+        return 3
+    np.savez(dst, **best)
+    return 0
+
+
+def whole_main(src: str, dst: str) -> int:
+    import xatlas
+
+    data = np.load(src)
+    opts = {k[4:]: data[k].item() for k in data.files if k.startswith("opt_")}
+    positions = _jittered(np.asarray(data["positions"], np.float64),
+                          float(opts.get("jitter", 0.0)))
+    atlas = xatlas.Atlas()
+    atlas.add_mesh(positions.astype(np.float32), data["faces"], normals=data["normals"])
+    chart = chart_options(opts)
     width, height = int(opts["width"]), int(opts["height"])
 
     def generate(resolution: int, texels_per_unit: float) -> None:
@@ -87,6 +253,14 @@ def main(argv: list[str]) -> int:
         padding=opts["padding"],
     )
     return 0
+
+
+def main(argv: list[str]) -> int:
+    if argv[0] == "--charts":
+        return charts_main(*argv[1:])
+    if argv[0] == "--pack":
+        return pack_main(*argv[1:])
+    return whole_main(*argv)
 
 
 if __name__ == "__main__":

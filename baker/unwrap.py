@@ -1,4 +1,9 @@
-"""UV atlas: keep the file's UVs or unwrap with xatlas (in a subprocess).
+"""UV atlas: keep the file's UVs or unwrap with xatlas (in subprocesses).
+
+Two unwraps: ``method="partitioned"`` (the default) charts pieces of the
+mesh in parallel workers (baker/charts.py) and packs every chart at once
+(baker/pack.py); ``method="whole"`` is one xatlas run over the whole mesh
+(``unwrap``), kept for comparison.  See docs/unwrap.md.
 
 xatlas-python normalizes u by the atlas width and v by its height, so a
 non-square atlas is rescaled here onto the output's W x H with one uniform
@@ -12,12 +17,16 @@ import signal
 import subprocess
 import sys
 import tempfile
-from dataclasses import dataclass
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .errors import BakeInputError
 from .mesh import MeshData
+from .partition import check_outliers, unwrap_budget
+from .uvquality import texel_density
 
 
 @dataclass
@@ -38,6 +47,7 @@ class UVMesh:
     vmapping: np.ndarray
     source: str  # "file" or "xatlas"
     charts: int = 0
+    report: dict = field(default_factory=dict)  # see unwrap_partitioned
 
 
 def uv_problem(uvs: np.ndarray, faces: np.ndarray, width: int, height: int) -> str | None:
@@ -79,9 +89,21 @@ def keep_uvs(mesh: MeshData) -> UVMesh:
     )
 
 
+METHODS = ("partitioned", "whole")
+# Covered fraction below which the bake warns that the texture is mostly gutter.
+POOR_COVERAGE = 0.25
+
+
 def choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int, timeout: float,
-               notes: list[str]) -> UVMesh:
-    """Apply --uv auto|keep|unwrap."""
+               notes: list[str], *, method: str = "partitioned", jobs: int | None = None,
+               progress: Callable[[int, int], None] | None = None,
+               report: dict | None = None) -> UVMesh:
+    """Apply --uv auto|keep|unwrap.
+
+    method: "partitioned" or "whole" (see the module docstring); jobs: worker
+    processes for the partitioned charting (default: the CPU count; the UVs
+    do not depend on it); progress(pieces done, pieces) is called as pieces
+    finish; report, if given, is filled with UVMesh.report."""
     if mode == "keep":
         if mesh.uvs is None:
             raise BakeInputError(
@@ -98,7 +120,22 @@ def choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int, 
         if problem is None:
             return keep_uvs(mesh)
         notes.append(f"the file's UVs are not usable ({problem}); unwrapping with xatlas")
-    return unwrap(mesh, width, height, margin, timeout, notes)
+    if method not in METHODS:
+        raise BakeInputError(f"unwrap method must be one of {', '.join(METHODS)}, got {method!r}")
+    check_outliers(mesh.positions, mesh.faces, mesh.source or "the mesh")
+    if method == "whole":
+        t0 = time.perf_counter()
+        uvm = unwrap(mesh, width, height, margin, unwrap_budget(mesh.n_faces, timeout), notes)
+        uvm.report = {"method": "whole", "pieces": 1, "charts": uvm.charts,
+                      "seconds_charting": time.perf_counter() - t0, "seconds_packing": 0.0,
+                      "texel_density": texel_density(uvm.uvs, uvm.faces, uvm.positions,
+                                                     width, height)}
+    else:
+        uvm = unwrap_partitioned(mesh, width, height, margin, timeout, notes, jobs=jobs,
+                                 progress=progress)
+    if report is not None:
+        report.update(uvm.report)
+    return uvm
 
 
 # Fallbacks tried in order when an unwrap crashes or times out.
@@ -231,3 +268,52 @@ def unwrap(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
         source="xatlas",
         charts=int(result["chart_count"]),
     )
+
+
+def coverage_warning(utilization: float, charts: int, width: int, height: int,
+                     margin: int) -> str | None:
+    """The warning for an atlas that leaves most of the texture empty, with
+    the fixes, or None."""
+    if not utilization < POOR_COVERAGE:
+        return None
+    return (f"the {charts} charts cover only {100 * utilization:.1f} % of the {width}x{height} "
+            f"texture (each keeps a {margin}-texel gutter): lower --margin or raise "
+            "--resolution for sharper bricks")
+
+
+def unwrap_partitioned(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
+                       notes: list[str], *, jobs: int | None = None,
+                       progress: Callable[[int, int], None] | None = None,
+                       charts=None) -> UVMesh:
+    """Chart pieces in parallel, pack every chart once (W x H, >= margin
+    texels of gutter per chart).  `charts` (a charts.Charts, e.g. from a
+    cache under charts.chart_key) skips the charting.
+
+    UVMesh.report: method, pieces, charts, packer ("xatlas" or "shelf"),
+    utilization (chart area / texture area), texel_density (texels per
+    modeling unit, area-weighted), seconds_charting, seconds_packing,
+    fallbacks (list of str), warning (str or None)."""
+    from .charts import chart_mesh
+    from .pack import pack_charts
+
+    cached = charts is not None
+    if charts is None:
+        charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress)
+    packed = pack_charts(charts, width, height, margin, unwrap_budget(charts.n_charts, timeout))
+    notes += [f"xatlas needed a fallback after: {f}" for f in charts.fallbacks]
+    notes += packed.notes
+    warning = coverage_warning(packed.utilization, charts.n_charts, width, height, margin)
+    if warning:
+        notes.append(warning)
+    vmap = charts.vmapping
+    uvm = UVMesh(positions=mesh.positions[vmap], normals=mesh.normals[vmap], uvs=packed.uvs,
+                 faces=charts.faces, vmapping=vmap, source="xatlas", charts=charts.n_charts)
+    uvm.report = {
+        "method": "partitioned", "pieces": charts.pieces, "charts": charts.n_charts,
+        "packer": packed.packer, "utilization": packed.utilization,
+        "texel_density": texel_density(uvm.uvs, uvm.faces, uvm.positions, width, height),
+        "seconds_charting": 0.0 if cached else charts.seconds,
+        "seconds_packing": packed.seconds, "charts_cached": cached,
+        "fallbacks": list(charts.fallbacks), "warning": warning,
+    }
+    return uvm

@@ -1,0 +1,313 @@
+"""Charts apart from packing: each piece of a mesh charted by xatlas in
+worker processes (baker/_unwrap_worker.py), a piece that crashes or runs past
+its budget retried alone and, failing that, projected onto planes.
+
+Charts depend only on the geometry and the chart options (``chart_key``),
+never on the resolution or margin, so a cache can keep them
+(``charts_to_bytes`` / ``charts_from_bytes``) and a re-bake at another
+resolution only re-packs (baker/pack.py).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .mesh import MeshData
+from .partition import partition_faces, unwrap_budget
+from .planar import planar_charts
+
+# Bumped whenever charting changes what it produces (invalidates cached charts).
+CHART_VERSION = 1
+# Faces per piece: xatlas charts 400-face pieces of a 102,400-triangle torus
+# in 1.4 s in all, 1,600-face ones in 3.4 s, 6,400-face ones in 5.3 s; bigger
+# pieces give fewer seams (see docs/unwrap.md for the measurements).
+PIECE_FACES = 2000
+# Retried alone, in order, when a piece crashes (none of these does less
+# work, so a piece that timed out goes straight to the planar fallback).
+PIECE_RETRIES = ({"jitter": 1e-4}, {"jitter": 1e-3, "block_align": True})
+
+WORKER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "_unwrap_worker.py")
+
+Progress = Callable[[int, int], None]
+
+
+@dataclass
+class Charts:
+    """Every chart of a mesh, unpacked, in modeling units.
+
+    uvs:      (N, 2) float64 chart coordinates; each chart scaled so its UV
+              area equals its 3D area, its lower-left corner at (0, 0)
+    faces:    (F, 3) int64 indices into uvs, in the mesh's face order
+    chart:    (F,) int64 chart of each face, 0 .. n_charts - 1
+    vmapping: (N,) int64 mesh vertex of each chart vertex
+    """
+
+    uvs: np.ndarray
+    faces: np.ndarray
+    chart: np.ndarray
+    vmapping: np.ndarray
+    pieces: int = 1
+    fallbacks: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+
+    @property
+    def n_charts(self) -> int:
+        return int(self.chart.max()) + 1 if self.chart.size else 0
+
+
+def chart_key(mesh: MeshData, method: str, options: dict | None = None) -> str:
+    """Hex digest of what the charts depend on: positions, faces, normals,
+    the partition method and piece size, chart options, CHART_VERSION (and
+    not the resolution, margin or density: those only re-pack)."""
+    h = hashlib.sha256()
+    for a in (mesh.positions, mesh.faces, mesh.normals):
+        a = np.ascontiguousarray(a)
+        h.update(f"{a.dtype.str}{a.shape}".encode())
+        h.update(a.tobytes())
+    meta = {"method": method, "piece_faces": PIECE_FACES, "version": CHART_VERSION,
+            "options": options or {}}
+    h.update(json.dumps(meta, sort_keys=True).encode())
+    return h.hexdigest()
+
+
+def charts_to_bytes(charts: Charts) -> bytes:
+    """An .npz (uncompressed) of the arrays and a JSON of the rest."""
+    buf = io.BytesIO()
+    meta = json.dumps({"pieces": charts.pieces, "fallbacks": charts.fallbacks,
+                       "seconds": charts.seconds})
+    np.savez(buf, uvs=charts.uvs, faces=charts.faces, chart=charts.chart,
+             vmapping=charts.vmapping, meta=np.frombuffer(meta.encode(), np.uint8))
+    return buf.getvalue()
+
+
+def charts_from_bytes(data: bytes) -> Charts:
+    with np.load(io.BytesIO(data)) as z:
+        meta = json.loads(z["meta"].tobytes().decode())
+        return Charts(uvs=z["uvs"], faces=z["faces"], chart=z["chart"],
+                      vmapping=z["vmapping"], **meta)
+
+
+def _piece_input(mesh: MeshData, idx: np.ndarray) -> dict:
+    """One piece as the worker takes it: used (n,) int64 mesh vertices;
+    positions (n, 3) float64 centred (xatlas works in float32, so each piece
+    keeps its own precision); faces (f, 3) uint32 local; normals (n, 3) float32."""
+    f = mesh.faces[idx]
+    used, local = np.unique(f, return_inverse=True)
+    p = mesh.positions[used]
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    return {"used": used, "positions": p - (lo + hi) * 0.5,
+            "faces": local.reshape(-1, 3).astype(np.uint32),
+            "normals": mesh.normals[used].astype(np.float32)}
+
+
+def _failure_text(rc: int, stderr: bytes, budget: float) -> str:
+    if rc == -signal.SIGALRM:
+        return f"timed out after {budget:g} s"
+    if rc < 0:
+        try:
+            return f"crashed ({signal.Signals(-rc).name})"
+        except ValueError:
+            return f"crashed (signal {-rc})"
+    tail = stderr.decode(errors="replace").strip().splitlines()[-1:] or [""]
+    return f"failed (exit status {rc}" + (f": {tail[0][:160]})" if tail[0] else ")")
+
+
+def _launch(inputs: dict, pids: list[int], budgets: dict, opts: dict, tmp: str):
+    pos = [inputs[p]["positions"] for p in pids]
+    fcs = [inputs[p]["faces"] for p in pids]
+    src = os.path.join(tmp, f"in_{pids[0]}.npz")
+    np.savez(src, positions=np.concatenate(pos), faces=np.concatenate(fcs),
+             normals=np.concatenate([inputs[p]["normals"] for p in pids]),
+             vert_offsets=np.cumsum([0] + [len(a) for a in pos]),
+             face_offsets=np.cumsum([0] + [len(a) for a in fcs]),
+             piece_ids=np.array(pids), budgets=np.array([budgets[p] for p in pids]),
+             **{f"opt_{k}": v for k, v in opts.items()})
+    return subprocess.Popen([sys.executable, WORKER, "--charts", src, tmp],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def _run_chunk(inputs: dict, pids: list[int], budgets: dict, opts: dict, tmp: str,
+               on_done: Callable[[int], None]) -> dict[int, str]:
+    """Chart pieces `pids` in worker processes, one after another; a piece
+    that kills its worker is recorded and the next worker takes the rest.
+    Returns {piece id: why it failed}; the others are in tmp/piece_<id>.npz."""
+    failed: dict[int, str] = {}
+    remaining = list(pids)
+    while remaining:
+        proc = _launch(inputs, remaining, budgets, opts, tmp)
+        # a backstop only: the worker ends itself when a piece overruns
+        killer = threading.Timer(sum(budgets[p] for p in remaining) + 30.0, proc.kill)
+        killer.start()
+        try:
+            for line in proc.stdout:
+                on_done(int(line.split()[1]))
+            stderr = proc.stderr.read()
+            rc = proc.wait()
+        finally:
+            killer.cancel()
+        done = [p for p in remaining if os.path.exists(os.path.join(tmp, f"piece_{p}.npz"))]
+        if rc == 0 and len(done) == len(remaining):
+            break
+        bad = next(p for p in remaining if p not in done)
+        failed[bad] = _failure_text(rc, stderr, budgets[bad])
+        remaining = remaining[remaining.index(bad) + 1:]
+    return failed
+
+
+def _normalized(uvs: np.ndarray, faces: np.ndarray, chart: np.ndarray,
+                positions: np.ndarray) -> np.ndarray:
+    """Scale each chart so its UV area is its 3D area, and move its lower-left
+    corner to (0, 0): the pack then sees every piece's charts at one density.
+    uvs (N, 2) float64, faces (F, 3) int64, chart (F,) int64, positions (N, 3)
+    float64 per chart vertex.  Returns (N, 2) float64."""
+    n = int(chart.max()) + 1
+    t = uvs[faces]
+    a2 = np.abs((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
+                - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
+    p = positions[faces]
+    a3 = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    s2, s3 = np.bincount(chart, a2, n), np.bincount(chart, a3, n)
+    scale = np.where(s2 > 0, np.sqrt(s3 / np.where(s2 > 0, s2, 1.0)), 1.0)
+    vchart = np.zeros(uvs.shape[0], np.int64)
+    vchart[faces.reshape(-1)] = np.repeat(chart, 3)
+    out = uvs * scale[vchart][:, None]
+    lo = np.full((n, 2), np.inf)
+    np.minimum.at(lo, vchart, out)
+    return out - lo[vchart]
+
+
+def _assemble(mesh: MeshData, pieces: list[np.ndarray], inputs: dict, results: dict) -> Charts:
+    """One Charts from every piece's answer, faces back in mesh order."""
+    faces = np.empty((mesh.n_faces, 3), np.int64)
+    chart = np.empty(mesh.n_faces, np.int64)
+    uvs, vmap = [], []
+    n_uv = n_chart = 0
+    for pid, idx in enumerate(pieces):
+        r = results[pid]
+        faces[idx] = r["faces"] + n_uv
+        chart[idx] = r["chart"] + n_chart
+        uvs.append(r["uvs"])
+        vmap.append(inputs[pid]["used"][r["vmapping"]])
+        n_uv += r["uvs"].shape[0]
+        n_chart += int(r["chart"].max()) + 1
+    uv, vm = np.concatenate(uvs), np.concatenate(vmap)
+    return Charts(uvs=_normalized(uv, faces, chart, mesh.positions[vm]), faces=faces,
+                  chart=chart, vmapping=vm, pieces=len(pieces))
+
+
+def _load_piece(path: str, n_faces: int, n_verts: int) -> dict | None:
+    """A worker's answer for one piece, or None if it is unusable (native
+    code can answer garbage without crashing)."""
+    try:
+        with np.load(path) as z:
+            r = {k: z[k] for k in ("uvs", "faces", "vmapping", "chart")}
+    except (OSError, KeyError, ValueError):
+        return None
+    ok = (r["faces"].shape == (n_faces, 3) and r["uvs"].shape == (r["vmapping"].size, 2)
+          and np.isfinite(r["uvs"]).all() and r["chart"].shape == (n_faces,)
+          and r["faces"].min() >= 0 and r["faces"].max() < r["uvs"].shape[0]
+          and r["vmapping"].min() >= 0 and r["vmapping"].max() < n_verts
+          and r["chart"].min() >= 0 and r["chart"].max() < n_faces)
+    return r if ok else None
+
+
+def _chart_pass(inputs: dict, pids: list[int], budgets: dict, opts: dict, jobs: int,
+                on_done: Callable[[int], None]) -> tuple[dict, dict]:
+    """Chart pieces `pids` over `jobs` parallel workers.  Returns
+    ({piece: answer}, {piece: why it failed}).  Pieces go to workers in
+    contiguous runs, one per worker; what a piece gets never depends on which worker charted it."""
+    runs = max(1, min(len(pids), jobs))  # a worker start costs ~0.2 s
+    chunks = [list(c) for c in np.array_split(np.array(pids, np.int64), runs) if len(c)]
+    results, failed = {}, {}
+    with tempfile.TemporaryDirectory(prefix="baker-charts-") as tmp:
+        with ThreadPoolExecutor(jobs) as pool:
+            futures = [pool.submit(_run_chunk, inputs, [int(p) for p in c], budgets, opts,
+                                   tmp, on_done) for c in chunks]
+            for f in futures:
+                failed.update(f.result())
+        for p in pids:
+            if p in failed:
+                continue
+            nf, nv = inputs[p]["faces"].shape[0], inputs[p]["positions"].shape[0]
+            r = _load_piece(os.path.join(tmp, f"piece_{p}.npz"), nf, nv)
+            if r is None:
+                failed[p] = "returned an unusable answer"
+            else:
+                results[p] = r
+    return results, failed
+
+
+def _progress_counter(total: int, progress: Progress | None) -> Callable[[int], None]:
+    lock, done = threading.Lock(), [0]
+
+    def on_done(_pid: int) -> None:
+        with lock:
+            done[0] += 1
+            if progress is not None:
+                progress(min(done[0], total), total)
+    return on_done
+
+
+def _fallback(inputs: dict, pid: int, why: str, budgets: dict, opts: dict,
+              on_done: Callable[[int], None]) -> tuple[dict, str]:
+    """Charts for a piece whose first try failed, and what happened."""
+    tries = [why]
+    for retry in PIECE_RETRIES if "timed out" not in why else ():
+        got, bad = _chart_pass(inputs, [pid], budgets, {**opts, **retry}, 1, on_done)
+        shown = ", ".join(f"{k}={v}" for k, v in retry.items())
+        if pid in got:
+            return got[pid], f"{'; '.join(tries)}; charted with {shown}"
+        tries.append(f"{bad[pid]} with {shown}")
+    p = inputs[pid]
+    on_done(pid)
+    return (planar_charts(p["positions"], p["faces"].astype(np.int64)),
+            f"{'; '.join(tries)}; planar charts instead")
+
+
+def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None = None,
+               timeout: float = 300.0, progress: Progress | None = None,
+               options: dict | None = None, piece_faces: int | None = None) -> Charts:
+    """Chart `mesh`: one piece (method "whole") or pieces of at most
+    `piece_faces` faces ("partitioned"), `jobs` worker processes at a time
+    (default: the CPU count; the result is the same for any count).
+
+    Each piece has a budget of ``unwrap_budget(its faces, timeout)`` seconds.
+    A piece whose worker crashes is retried alone with PIECE_RETRIES; one
+    that still fails, or timed out, gets planar charts (baker/planar.py),
+    and Charts.fallbacks says which and why.  `options` are xatlas chart
+    options (max_iterations, max_cost, normal_deviation_weight) and, for
+    tests, ``fail_pieces``: "2,5" makes those pieces crash on the first try.
+    """
+    import time
+
+    t0 = time.perf_counter()
+    size = mesh.n_faces if method == "whole" else (piece_faces or PIECE_FACES)
+    pieces = partition_faces(mesh.positions, mesh.faces, max(1, size))
+    inputs = {pid: _piece_input(mesh, idx) for pid, idx in enumerate(pieces)}
+    budgets = {pid: unwrap_budget(idx.size, timeout) for pid, idx in enumerate(pieces)}
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(pieces)))
+    on_done = _progress_counter(len(pieces), progress)
+    opts = dict(options or {})
+    results, failed = _chart_pass(inputs, list(inputs), budgets, opts, jobs, on_done)
+    opts.pop("fail_pieces", None)
+    notes = []
+    for pid in sorted(failed):
+        results[pid], how = _fallback(inputs, pid, failed[pid], budgets, opts, on_done)
+        notes.append(f"piece {pid} ({pieces[pid].size} faces): xatlas {how}")
+    charts = _assemble(mesh, pieces, inputs, results)
+    charts.fallbacks = notes
+    charts.seconds = time.perf_counter() - t0
+    return charts

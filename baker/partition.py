@@ -1,0 +1,80 @@
+"""Split a mesh into pieces of bounded size, and the checks made before any
+unwrap (outlier vertices, a time budget that fits the mesh).
+
+xatlas' charting cost grows much faster than the number of faces it is given
+(on a 102,400-triangle torus: 1.4 s summed over 256 pieces of 400 faces,
+5.3 s over 16 pieces of 6,400, about a minute for the whole mesh), so the
+partitioned unwrap charts small pieces and packs all their charts at once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import BakeInputError
+
+# A vertex this many robust extents from the median of the mesh is treated
+# as corruption (a flipped exponent byte), not geometry: it would make
+# xatlas' extent, and so its grids, absurd.
+OUTLIER_EXTENTS = 1000.0
+
+
+def partition_faces(positions: np.ndarray, faces: np.ndarray, max_faces: int) -> list[np.ndarray]:
+    """Recursive bisection of face centroids at the median of the longest axis.
+
+    positions (V, 3) float64, faces (F, 3) int64.  Returns the pieces in a
+    fixed depth-first order, each an (n,) int64 array of face indices,
+    ascending, n <= max_faces; together they are every face exactly once.
+    Deterministic: only the geometry decides (argpartition's introselect is
+    deterministic; ties on the median go by index order within the piece).
+    """
+    centroids = positions[faces].mean(axis=1)
+    pieces: list[np.ndarray] = []
+    stack = [np.arange(faces.shape[0], dtype=np.int64)]
+    while stack:
+        idx = stack.pop()
+        if idx.size <= max_faces:
+            pieces.append(idx)
+            continue
+        c = centroids[idx]
+        axis = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
+        half = idx.size // 2
+        order = np.argpartition(c[:, axis], half, kind="introselect")
+        # pushed high half first so the low half is split (and listed) first
+        stack.append(np.sort(idx[order[half:]]))
+        stack.append(np.sort(idx[order[:half]]))
+    return pieces
+
+
+def check_outliers(positions: np.ndarray, faces: np.ndarray, source: str = "the mesh") -> None:
+    """Raise BakeInputError if a used vertex lies absurdly far from the rest.
+
+    positions (V, 3) float64, faces (F, 3) int64.  The robust extent is the
+    1st-99th percentile range per axis (at least 1e-12 of the largest
+    coordinate, so a flat mesh is fine); a vertex more than OUTLIER_EXTENTS
+    robust extents from the median, on any axis, is named with its index and
+    coordinates.
+    """
+    used = np.unique(faces)
+    p = positions[used]
+    if p.shape[0] < 8:
+        return
+    lo, med, hi = np.percentile(p, [1.0, 50.0, 99.0], axis=0)
+    extent = max(float((hi - lo).max()), 1e-12 * float(np.abs(med).max()), 1e-300)
+    far = np.abs(p - med).max(axis=1) / extent
+    worst = int(np.argmax(far))
+    if far[worst] > OUTLIER_EXTENTS:
+        v = int(used[worst])
+        x, y, z = (f"{c:.6g}" for c in positions[v])
+        raise BakeInputError(
+            f"{source}: vertex {v} at ({x}, {y}, {z}) is {far[worst]:.3g} times the extent "
+            f"of the rest of the mesh ({extent:.6g}) from its centre: a corrupted "
+            "coordinate? Fix or remove that vertex"
+        )
+
+
+def unwrap_budget(n_faces: int, limit: float) -> float:
+    """Seconds one xatlas run over `n_faces` faces may take before it counts
+    as a hang: 5 s plus 2 ms a face (a 100k-face whole-mesh unwrap takes
+    about a minute on 2 cores), never more than `limit` (--unwrap-timeout)."""
+    return float(min(limit, 5.0 + 2e-3 * n_faces))
