@@ -158,9 +158,17 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     8.0 % in 0.8 s.  A crashing xatlas pack costs only its own process."""
     t0 = time.perf_counter()
     best, notes = None, []
+    used = margin
+    # each chart takes at least (2 * margin + 1)^2 texels with its gutter
+    while used > 0 and charts.n_charts * (2 * used + 2) ** 2 > width * height:
+        used //= 2
+    if used < margin:
+        notes.append(f"the {charts.n_charts} charts cannot fit {width}x{height} with "
+                     f"{margin}-texel gutters: packed with {used} (raise --resolution)")
     if charts.n_charts <= XATLAS_MAX_CHARTS:
-        best, notes = _xatlas_pack(charts, width, height, margin, timeout)
-    uvs, density = shelf_pack(charts, width, height, margin)
+        best, more = _xatlas_pack(charts, width, height, used, timeout)
+        notes += more
+    uvs, density = shelf_pack(charts, width, height, used)
     if best is None or density > best.texels_per_unit:
         filled = density ** 2 * float(chart_sides(charts)[1].sum()) / (width * height)
         best = Packed(uvs=uvs, texels_per_unit=density, utilization=filled, coarse=1,
@@ -188,7 +196,9 @@ def _shelf_layout(sides: np.ndarray, order: np.ndarray, density: float, width: i
 def shelf_pack(charts: Charts, width: int, height: int, margin: int) -> tuple[np.ndarray, float]:
     """Deterministic row packing (no native code): ((N, 2) float64 UVs in
     [0, 1], texels per unit).  The density is bisected to the largest that
-    fits; boxes are 2 * margin + 2 texels apart."""
+    fits; boxes are 2 * margin + 2 texels apart (at worst a chart is
+    shrunk to nothing: the caller keeps the count of gutters within the
+    texture)."""
     sides, _ = chart_sides(charts)
     order = np.lexsort((np.arange(sides.shape[0]), -sides[:, 1]))
     gap = 2.0 * margin + 2.0

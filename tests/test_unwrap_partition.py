@@ -1,0 +1,251 @@
+"""The partitioned unwrap: pieces charted in parallel workers, one pack.
+
+Meshes are generated tori and spheres of a few thousand faces cut into
+pieces of a few hundred, so every test runs in seconds; textures are
+256-512 texels a side.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import baker.charts as charts_mod
+from baker.charts import chart_key, chart_mesh, charts_from_bytes, charts_to_bytes
+from baker.errors import BakeInputError
+from baker.mesh import build_mesh
+from baker.pack import pack_charts, shelf_pack
+from baker.partition import partition_faces, unwrap_budget
+from baker.reference import raster_coverage_count, raster_reference
+from baker.samples import sphere, torus
+from baker.unwrap import choose_uvs, unwrap_partitioned
+from baker.uvquality import covered_fraction, density_spread, mean_anisotropy
+
+RES = 512
+PIECE = 600  # faces per piece in these tests: 4,608 faces -> 8 pieces
+
+
+@pytest.fixture(scope="module")
+def ring():
+    """A 4,608-face torus."""
+    p, n, f = torus(64, 36)
+    return build_mesh(p, f, n)
+
+
+@pytest.fixture(scope="module")
+def ring_charts(ring):
+    return chart_mesh(ring, piece_faces=PIECE, jobs=2)
+
+
+def chart_labels(uvs, faces, chart, width, height):
+    """(H, W) int64 chart + 1 of each covered texel, 0 = empty."""
+    ids = raster_reference(uvs, faces, width, height)
+    return np.where(ids > 0, chart[np.maximum(ids - 1, 0)] + 1, 0)
+
+
+def min_chart_gap(labels, limit):
+    """Smallest chessboard distance between texels of two different charts
+    (limit + 1 if none is that close)."""
+    h, w = labels.shape
+    best = limit + 1
+    for dy in range(limit + 1):
+        for dx in range(-limit, limit + 1):
+            d = max(abs(dx), dy)
+            if (dy == 0 and dx <= 0) or d >= best:
+                continue
+            a = labels[dy:, max(dx, 0):w + min(dx, 0)]
+            b = labels[:h - dy, max(-dx, 0):w - max(dx, 0)]
+            if ((a != b) & (a > 0) & (b > 0)).any():
+                best = d
+    return best
+
+
+def test_partition_is_bounded_complete_and_deterministic(ring):
+    pieces = partition_faces(ring.positions, ring.faces, PIECE)
+    assert all(p.size <= PIECE for p in pieces)
+    np.testing.assert_array_equal(np.sort(np.concatenate(pieces)), np.arange(ring.n_faces))
+    again = partition_faces(ring.positions.copy(), ring.faces.copy(), PIECE)
+    assert all(np.array_equal(a, b) for a, b in zip(pieces, again, strict=True))
+
+
+def test_uvs_are_byte_identical_whatever_the_worker_count(ring, ring_charts):
+    one = chart_mesh(ring, piece_faces=PIECE, jobs=1)
+    for a in ("uvs", "faces", "chart", "vmapping"):
+        assert getattr(one, a).tobytes() == getattr(ring_charts, a).tobytes()
+    p1 = pack_charts(one, RES, RES, 4)
+    p2 = pack_charts(ring_charts, RES, RES, 4)
+    assert p1.uvs.tobytes() == p2.uvs.tobytes()
+    # and through choose_uvs, run to run (9,216 faces: 8 pieces of the default size)
+    big = build_mesh(*_torus_arrays(96, 48))
+    u1 = choose_uvs(big, "unwrap", RES, RES, 4, 60.0, [], jobs=1)
+    u2 = choose_uvs(big, "unwrap", RES, RES, 4, 60.0, [], jobs=2)
+    assert u1.uvs.tobytes() == u2.uvs.tobytes() and u1.faces.tobytes() == u2.faces.tobytes()
+
+
+def _torus_arrays(nu, nv):
+    p, n, f = torus(nu, nv)
+    return p, f, n
+
+
+def test_faces_keep_the_mesh_order_and_vertices(ring, ring_charts):
+    uvm = unwrap_partitioned(ring, RES, RES, 4, 60.0, [], charts=ring_charts)
+    np.testing.assert_array_equal(uvm.vmapping[uvm.faces], ring.faces)
+    np.testing.assert_array_equal(uvm.positions, ring.positions[uvm.vmapping])
+    assert 0.0 <= uvm.uvs.min() and uvm.uvs.max() <= 1.0
+
+
+def test_no_overlap_and_margin_respected_after_packing(ring_charts):
+    for margin in (2, 4):
+        packed = pack_charts(ring_charts, RES, RES, margin)
+        count = raster_coverage_count(packed.uvs, ring_charts.faces, RES, RES)
+        assert count.max() == 1
+        labels = chart_labels(packed.uvs, ring_charts.faces, ring_charts.chart, RES, RES)
+        # every chart keeps its own margin-texel gutter
+        assert min_chart_gap(labels, 2 * margin + 1) >= 2 * margin + 1
+
+
+def test_shelf_packer_alone_has_no_overlap_and_keeps_the_margin(ring_charts):
+    uvs, density = shelf_pack(ring_charts, RES, RES, 3)
+    assert density > 0
+    assert raster_coverage_count(uvs, ring_charts.faces, RES, RES).max() == 1
+    labels = chart_labels(uvs, ring_charts.faces, ring_charts.chart, RES, RES)
+    assert min_chart_gap(labels, 7) >= 7
+
+
+def test_a_crashing_piece_is_retried_alone(ring, ring_charts):
+    got = chart_mesh(ring, piece_faces=PIECE, jobs=2, options={"fail_pieces": "3"})
+    assert len(got.fallbacks) == 1
+    assert got.fallbacks[0].startswith("piece 3 ") and "SIGSEGV" in got.fallbacks[0]
+    assert "charted with jitter=0.0001" in got.fallbacks[0]
+    # the other pieces are untouched
+    piece3 = partition_faces(ring.positions, ring.faces, PIECE)[3]
+    others = np.setdiff1d(np.arange(ring.n_faces), piece3)
+    np.testing.assert_array_equal(got.uvs[got.faces[others]],
+                                  ring_charts.uvs[ring_charts.faces[others]])
+
+
+def test_a_piece_that_keeps_failing_gets_planar_charts(ring, monkeypatch):
+    monkeypatch.setattr(charts_mod, "PIECE_RETRIES", ())
+    got = chart_mesh(ring, piece_faces=PIECE, jobs=2, options={"fail_pieces": "0,5"})
+    assert [f.split()[1] for f in got.fallbacks] == ["0", "5"]
+    assert all("planar charts instead" in f for f in got.fallbacks)
+    uvm = unwrap_partitioned(ring, RES, RES, 2, 60.0, [], charts=got)
+    assert raster_coverage_count(uvm.uvs, uvm.faces, RES, RES).max() == 1
+    assert covered_fraction(uvm.uvs, uvm.faces, RES, RES) > 0.3
+    # planar charts stretch, but boundedly (no triangle leans past ~55 degrees)
+    assert mean_anisotropy(uvm.uvs, uvm.faces, uvm.positions) < 1.6
+
+
+def test_quality_against_the_whole_mesh_unwrap(ring, ring_charts):
+    notes: list[str] = []
+    part = unwrap_partitioned(ring, RES, RES, 4, 60.0, notes, charts=ring_charts)
+    whole = choose_uvs(ring, "unwrap", RES, RES, 4, 60.0, [], method="whole")
+    assert whole.report["method"] == "whole" and whole.source == "xatlas"
+    q = {}
+    for name, u in (("part", part), ("whole", whole)):
+        q[name] = (covered_fraction(u.uvs, u.faces, RES, RES),
+                   density_spread(u.uvs, u.faces, u.positions, RES, RES),
+                   mean_anisotropy(u.uvs, u.faces, u.positions))
+    assert q["part"][0] >= q["whole"][0] - 0.02
+    assert q["part"][1] <= 1.15 * q["whole"][1]
+    assert q["part"][2] <= 1.05
+    assert not notes
+
+
+def test_report_and_progress(ring):
+    seen = []
+    notes: list[str] = []
+    report: dict = {}
+    uvm = choose_uvs(ring, "unwrap", 256, 256, 2, 60.0, notes, jobs=2,
+                     progress=lambda done, total: seen.append((done, total)), report=report)
+    assert report == uvm.report
+    assert report["method"] == "partitioned" and report["pieces"] == 4
+    assert report["charts"] == uvm.charts > 0
+    assert 0.3 < report["utilization"] < 1.0
+    assert report["seconds_charting"] > 0 and report["seconds_packing"] > 0
+    # area-weighted texels per unit: the torus' area is 4 pi^2 R r
+    area = 4 * np.pi ** 2 * 1.0 * 0.4
+    assert 0.3 < report["texel_density"] ** 2 * area / 256 ** 2 < 1.0
+    assert seen[-1] == (4, 4) and [d for d, _ in seen] == sorted(d for d, _ in seen)
+
+
+def test_poor_coverage_warns_with_the_fix():
+    """Many tiny separate parts at a small resolution and a wide margin."""
+    cells = []
+    for k in range(300):
+        x, y = (k % 20) * 3.0, (k // 20) * 3.0
+        cells.append([[x, y, 0], [x + 1, y, 0], [x, y + 1, 0]])
+    pos = np.array(cells, float).reshape(-1, 3)
+    mesh = build_mesh(pos, np.arange(pos.shape[0]).reshape(-1, 3))
+    notes: list[str] = []
+    uvm = choose_uvs(mesh, "unwrap", 256, 256, 4, 60.0, notes)
+    assert uvm.report["warning"] and uvm.report["warning"] in notes
+    assert "lower --margin" in uvm.report["warning"] and "--resolution" in uvm.report["warning"]
+
+
+def test_charts_round_trip_and_key(ring, ring_charts):
+    back = charts_from_bytes(charts_to_bytes(ring_charts))
+    for a in ("uvs", "faces", "chart", "vmapping"):
+        np.testing.assert_array_equal(getattr(back, a), getattr(ring_charts, a))
+    assert back.pieces == ring_charts.pieces
+    key = chart_key(ring, "partitioned")
+    assert key == chart_key(replace(ring, positions=ring.positions.copy()), "partitioned")
+    moved = replace(ring, positions=ring.positions + 1e-3)
+    assert chart_key(moved, "partitioned") != key
+    assert chart_key(ring, "partitioned", {"max_iterations": 2}) != key
+    # re-packing cached charts at another resolution needs no charting
+    uvm = unwrap_partitioned(ring, 256, 256, 2, 60.0, [], charts=back)
+    assert uvm.report["charts_cached"] and uvm.report["seconds_charting"] == 0.0
+
+
+def _corrupted_sphere():
+    p, n, f = sphere(30, 16)  # 900 faces
+    p = p.copy()
+    p[17] = (2.3e11, p[17, 1], p[17, 2])
+    return build_mesh(p, f, n)
+
+
+def test_an_outlier_vertex_is_refused_up_front_naming_it():
+    mesh = _corrupted_sphere()
+    t0 = time.perf_counter()
+    for method in ("partitioned", "whole"):
+        with pytest.raises(BakeInputError, match=r"vertex 17 at \(2\.3e\+11, "):
+            choose_uvs(mesh, "unwrap", 256, 256, 2, 300.0, [], method=method)
+    assert time.perf_counter() - t0 < 2.0
+
+
+def test_the_budget_scales_with_the_faces():
+    assert unwrap_budget(894, 300.0) < 10.0
+    assert unwrap_budget(100_000, 300.0) > 60.0
+    assert unwrap_budget(10_000_000, 300.0) == 300.0
+
+
+def test_a_hanging_piece_times_out_alone(ring, monkeypatch):
+    """A piece past its budget is killed (SIGALRM in its worker), not retried
+    (no retry does less work), and gets planar charts; the rest is charted."""
+    monkeypatch.setattr(charts_mod, "unwrap_budget", lambda n, limit: 1e-4 if n == 576 else 60.0)
+    pieces = partition_faces(ring.positions, ring.faces, PIECE)
+    assert sum(p.size == 576 for p in pieces) == 8  # every piece: all time out
+    got = chart_mesh(ring, piece_faces=PIECE, jobs=2)
+    assert len(got.fallbacks) == 8
+    assert all("timed out" in f and "planar" in f for f in got.fallbacks)
+
+
+def test_unknown_method_is_bad_input(ring):
+    with pytest.raises(BakeInputError, match="unwrap method"):
+        choose_uvs(ring, "unwrap", 64, 64, 1, 60.0, [], method="smart")
+
+
+@pytest.mark.skipif(not os.path.isdir("/work/shared/meshes"), reason="no /work/shared/meshes")
+def test_many_small_parts_fill_more_than_xatlas_alone():
+    """chair_model.obj: 6,840 parts; xatlas' own pack reaches ~2.4 % covered
+    texels at 2048^2, margin 8 (the issue: ~5 % at best)."""
+    from baker.mesh import load_mesh
+
+    mesh = load_mesh("/work/shared/meshes/chair_model.obj")
+    uvm = choose_uvs(mesh, "unwrap", 2048, 2048, 8, 300.0, [])
+    assert covered_fraction(uvm.uvs, uvm.faces, 2048, 2048) > 0.05
