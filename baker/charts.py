@@ -68,16 +68,19 @@ class Charts:
         return int(self.chart.max()) + 1 if self.chart.size else 0
 
 
-def chart_key(mesh: MeshData, method: str, options: dict | None = None) -> str:
+def chart_key(mesh: MeshData, method: str, options: dict | None = None,
+              piece_faces: int = PIECE_FACES) -> str:
     """Hex digest of what the charts depend on: positions, faces, normals,
-    the partition method and piece size, chart options, CHART_VERSION (and
-    not the resolution, margin or density: those only re-pack)."""
+    the partition method and piece size (``partition.piece_faces``: it
+    depends on the resolution and margin only for small textures), chart
+    options, CHART_VERSION.  Not the resolution, margin or density: those
+    only re-pack."""
     h = hashlib.sha256()
     for a in (mesh.positions, mesh.faces, mesh.normals):
         a = np.ascontiguousarray(a)
         h.update(f"{a.dtype.str}{a.shape}".encode())
         h.update(a.tobytes())
-    meta = {"method": method, "piece_faces": PIECE_FACES, "version": CHART_VERSION,
+    meta = {"method": method, "piece_faces": piece_faces, "version": CHART_VERSION,
             "options": options or {}}
     h.update(json.dumps(meta, sort_keys=True).encode())
     return h.hexdigest()

@@ -78,3 +78,15 @@ def unwrap_budget(n_faces: int, limit: float) -> float:
     as a hang: 5 s plus 2 ms a face (a 100k-face whole-mesh unwrap takes
     about a minute on 2 cores), never more than `limit` (--unwrap-timeout)."""
     return float(min(limit, 5.0 + 2e-3 * n_faces))
+
+
+def piece_faces(n_faces: int, width: int, height: int, margin: int, base: int) -> int:
+    """Faces per piece: `base`, unless the texture is too small for that
+    many pieces.  Every piece adds chart borders, each with its gutter, so a
+    piece should get at least (16 * margin)^2 texels of the half of the
+    texture charts typically fill; at 192^2, margin 8, a 9,216-face torus is
+    then one piece (cut in 8 it covers 13 % of the texture instead of 30 %)."""
+    if margin <= 0:
+        return base
+    most = max(1, int(0.5 * width * height / (16 * margin) ** 2))
+    return max(base, -(-n_faces // most))

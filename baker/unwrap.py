@@ -25,7 +25,7 @@ import numpy as np
 
 from .errors import BakeInputError
 from .mesh import MeshData
-from .partition import check_outliers, unwrap_budget
+from .partition import check_outliers, piece_faces, unwrap_budget
 from .uvquality import texel_density
 
 
@@ -293,12 +293,14 @@ def unwrap_partitioned(mesh: MeshData, width: int, height: int, margin: int, tim
     utilization (chart area / texture area), texel_density (texels per
     modeling unit, area-weighted), seconds_charting, seconds_packing,
     fallbacks (list of str), warning (str or None)."""
-    from .charts import chart_mesh
+    from .charts import PIECE_FACES, chart_mesh
     from .pack import pack_charts
 
     cached = charts is not None
     if charts is None:
-        charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress)
+        size = piece_faces(mesh.n_faces, width, height, margin, PIECE_FACES)
+        charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress,
+                            piece_faces=size)
     packed = pack_charts(charts, width, height, margin, unwrap_budget(charts.n_charts, timeout))
     notes += [f"xatlas needed a fallback after: {f}" for f in charts.fallbacks]
     notes += packed.notes
