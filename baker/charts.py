@@ -35,6 +35,12 @@ CHART_VERSION = 1
 # in 1.4 s in all, 1,600-face ones in 3.4 s, 6,400-face ones in 5.3 s; bigger
 # pieces give fewer seams (see docs/unwrap.md for the measurements).
 PIECE_FACES = 2000
+# xatlas chart options for every piece.  max_iterations=0 (xatlas' default
+# is 1) skips the chart-merging refinement: on the 100k-face skull at 2048^2,
+# margin 8, it charts in 58 % of the time and the atlas covers 51.3 % of the
+# texture instead of 48.5 % (the whole-mesh unwrap: 51.4 %), density spread
+# 1.110 and anisotropy 1.016 (1.099, 1.015 with the default).
+CHART_OPTIONS = {"max_iterations": 0}
 # Retried alone, in order, when a piece crashes (none of these does less
 # work, so a piece that timed out goes straight to the planar fallback).
 PIECE_RETRIES = ({"jitter": 1e-4}, {"jitter": 1e-3, "block_align": True})
@@ -81,7 +87,7 @@ def chart_key(mesh: MeshData, method: str, options: dict | None = None,
         h.update(f"{a.dtype.str}{a.shape}".encode())
         h.update(a.tobytes())
     meta = {"method": method, "piece_faces": piece_faces, "version": CHART_VERSION,
-            "options": options or {}}
+            "options": {**CHART_OPTIONS, **(options or {})}}
     h.update(json.dumps(meta, sort_keys=True).encode())
     return h.hexdigest()
 
@@ -291,7 +297,8 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
     A piece whose worker crashes is retried alone with PIECE_RETRIES; one
     that still fails, or timed out, gets planar charts (baker/planar.py),
     and Charts.fallbacks says which and why.  `options` are xatlas chart
-    options (max_iterations, max_cost, normal_deviation_weight) and, for
+    options over CHART_OPTIONS (max_iterations, max_cost,
+    normal_deviation_weight) and, for
     tests, ``fail_pieces``: "2,5" makes those pieces crash on the first try.
     """
     import time
@@ -303,7 +310,7 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
     budgets = {pid: unwrap_budget(idx.size, timeout) for pid, idx in enumerate(pieces)}
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(pieces)))
     on_done = _progress_counter(len(pieces), progress)
-    opts = dict(options or {})
+    opts = {**CHART_OPTIONS, **(options or {})}
     results, failed = _chart_pass(inputs, list(inputs), budgets, opts, jobs, on_done)
     opts.pop("fail_pieces", None)
     notes = []

@@ -125,7 +125,10 @@ def choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int, 
     check_outliers(mesh.positions, mesh.faces, mesh.source or "the mesh")
     if method == "whole":
         t0 = time.perf_counter()
-        uvm = unwrap(mesh, width, height, margin, unwrap_budget(mesh.n_faces, timeout), notes)
+        # the whole-mesh pack's cost grows with the texels too (31.6 s for
+        # 9,216 faces at 16384^2)
+        budget = min(timeout, unwrap_budget(mesh.n_faces, timeout) + 3e-7 * width * height)
+        uvm = unwrap(mesh, width, height, margin, budget, notes)
         uvm.report = {"method": "whole", "pieces": 1, "charts": uvm.charts,
                       "seconds_charting": time.perf_counter() - t0, "seconds_packing": 0.0,
                       "texel_density": texel_density(uvm.uvs, uvm.faces, uvm.positions,
