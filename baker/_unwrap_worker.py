@@ -79,19 +79,25 @@ def chart_one(positions: np.ndarray, faces: np.ndarray, normals: np.ndarray,
                    faces, normals=normals)
     pack = xatlas.PackOptions()
     # only the charts are kept (the real pack comes later, of every piece
-    # together), so this pack is made as cheap as possible: a small atlas,
-    # no padding
-    pack.resolution = 64
+    # together), so this pack is cheap: no padding, a modest atlas.  Not
+    # smaller: xatlas stretches a chart under a texel or so to a texel in
+    # each direction, which distorts the tiny charts (CesiumMilkTruck.glb:
+    # mean anisotropy 1.14 at 64^2, 1.03 at 256^2, 1.02 at 512^2)
+    pack.resolution = 512
     pack.padding = 0
     pack.blockAlign = bool(opts.get("block_align", False))
     atlas.generate(chart_options(opts), pack)
     vmapping, indices, uvs = atlas[0]
     indices = np.asarray(indices, np.int64).reshape(-1, 3)
-    _, vchart = atlas.get_mesh_vertex_assignment(0)
+    vatlas, vchart = atlas.get_mesh_vertex_assignment(0)
     uvs = np.asarray(uvs, np.float64) * (atlas.width, atlas.height)
     vmapping = np.asarray(vmapping, np.int64)
     chart = np.asarray(vchart, np.int64)[indices[:, 0]]
     left = np.flatnonzero(chart == UNASSIGNED)
+    # chart indices restart in each atlas when the charts spill over several
+    kept = chart != UNASSIGNED
+    pair = np.asarray(vatlas, np.int64)[indices[:, 0]] * (1 << 32) + chart
+    chart[kept] = np.unique(pair[kept], return_inverse=True)[1]
     if left.size:
         # faces xatlas skipped (degenerate in float32, duplicates) still
         # need texels: each becomes a chart of its own, laid flat
