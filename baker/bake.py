@@ -75,6 +75,9 @@ class BakeResult:
             "device": self.device,
             "triangles": int(self.uvmesh.faces.shape[0]),
             "uv_source": self.uvmesh.source,
+            # pieces, charts, utilization, texel density, seconds charting and
+            # packing (docs/unwrap.md); empty for file UVs and cache hits
+            "unwrap": self.uvmesh.report,
             "covered_texels": None if self.mask is None else int(self.mask.sum()),
             "warnings": self.warnings,
             "modelview": [float(v) for v in self.params.modelview],
@@ -111,7 +114,8 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     build0 = device.build_seconds
     clock = StageClock(STAGES + ("cache",), on_enter=getattr(progress, "stage", None))
     lookup = GeometryLookup(open_cache(cache, cache_dir), params)
-    uvmesh, source, stage_notes, stages = prepare_geometry(mesh, params, lookup, device, clock)
+    uvmesh, source, stage_notes, stages = prepare_geometry(mesh, params, lookup, device, clock,
+                                                           progress)
     notes += stage_notes
     params, header = fitted_params(params, uvmesh, source)
     if keep_arrays is None:
@@ -234,7 +238,7 @@ def check_outputs(mesh, out: str | None, mesh_out: str | None,
 
 
 def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
-                     clock: StageClock):
+                     clock: StageClock, progress=None):
     """Load and unwrap the mesh, or take both from the cache.
 
     Returns (uvmesh, source of the per-band texel ids, warnings, stages)."""
@@ -249,7 +253,8 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     notes += md.warnings
     with clock("unwrap"):
         uvmesh = choose_uvs(md, params.uv, params.width, params.height, params.margin,
-                            params.unwrap_timeout, notes)
+                            params.unwrap_timeout, notes, method=params.unwrap_method,
+                            jobs=params.unwrap_jobs, progress=piece_progress(progress))
     stages = {"load": "ran",
               "unwrap": "ran" if uvmesh.source == "xatlas" else "kept file UVs"}
     store = lookup.writer(uvmesh, list(notes))
@@ -261,6 +266,15 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
             store.abort()
         raise
     return uvmesh, source, notes, stages
+
+
+def piece_progress(progress):
+    """The unwrap's progress(pieces done, pieces) for a progress line with a
+    ``stage`` method, else None."""
+    stage = getattr(progress, "stage", None)
+    if stage is None:
+        return None
+    return lambda done, total: stage("unwrap", done, total, "pieces")
 
 
 def load_input(mesh) -> MeshData:

@@ -5,12 +5,15 @@ An oracle for end-to-end checks, deliberately sharing no code with the baker
 out here again, one texel (or vertex) per row, and UV-space coverage is a
 plain float64 point-in-triangle test rather than the baker's fixed-point
 edge functions. It is what the book's GLSL produces when rasterized in UV
-space, up to the side of an edge a texel centre lying exactly on one is given.
+space; a texel centre exactly on an edge goes to the triangle that holds
+the centre nudged by (eps^2, eps), the tie rule README states.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+NUDGE = 1e-5  # texels: the tie rule's epsilon (its square must stay above float64's ulp)
 
 
 def _normalize(v: np.ndarray) -> np.ndarray:
@@ -59,13 +62,17 @@ def render_uv(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray, faces
               width: int, height: int, params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The lit brick at every texel centre covered by a UV triangle.
 
-    positions, normals: (V, 3) float64; uvs: (V, 2) float64; faces: (F, 3)
-    int. Returns colour (H, W, 3) float64 display RGB (0 where uncovered),
-    covered (H, W) bool, and the modeling position (H, W, 3) float64; row 0
-    is the top of the image (largest v). A later triangle wins an overlap."""
+    positions, normals: (V, 3) float64; uvs: (V, 2) float64 (snapped to
+    1/256 texel, as the raster does); faces: (F, 3) int. Returns colour
+    (H, W, 3) float64 display RGB (0 where uncovered), covered (H, W) bool,
+    and the modeling position (H, W, 3) float64; row 0 is the top of the
+    image (largest v). A later triangle wins an overlap."""
     tri = np.full((height, width), -1, np.int64)
     bary = np.zeros((height, width, 3))
-    px = uvs * (width, height)
+    # UV vertices snapped to 1/256 texel, the raster's documented precision:
+    # without it a vertex within 1/512 texel of a centre puts that centre on
+    # a different side than the baker does, a real but meaningless difference
+    px = np.rint(uvs * (width, height) * 256.0) / 256.0
     for f, (i, j, k) in enumerate(np.asarray(faces)):
         a, b, c = px[i], px[j], px[k]
         lo = np.floor(np.minimum(np.minimum(a, b), c) - 0.5).astype(int)
@@ -74,16 +81,18 @@ def render_uv(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray, faces
         ys = np.arange(max(lo[1], 0), min(hi[1], height - 1) + 1)
         if xs.size == 0 or ys.size == 0:
             continue
-        gx, gy = np.meshgrid(xs + 0.5, ys + 0.5)
+        # the centre nudged by (eps^2, eps): a centre on an edge belongs to the
+        # one triangle the nudged point falls in (the convention README states)
+        gx, gy = np.meshgrid(xs + 0.5 + NUDGE * NUDGE, ys + 0.5 + NUDGE)
         den = (b[1] - c[1]) * (a[0] - c[0]) + (c[0] - b[0]) * (a[1] - c[1])
         if den == 0.0:
             continue
         wa = ((b[1] - c[1]) * (gx - c[0]) + (c[0] - b[0]) * (gy - c[1])) / den
         wb = ((c[1] - a[1]) * (gx - c[0]) + (a[0] - c[0]) * (gy - c[1])) / den
         w = np.stack([wa, wb, 1.0 - wa - wb], -1)
-        inside = (w >= -1e-12).all(-1)
-        rows = height - 1 - (gy[inside] - 0.5).astype(int)
-        cols = (gx[inside] - 0.5).astype(int)
+        inside = (w >= 0.0).all(-1)
+        rows = height - 1 - np.floor(gy[inside]).astype(int)
+        cols = np.floor(gx[inside]).astype(int)
         tri[rows, cols] = f
         bary[rows, cols] = w[inside]
     covered = tri >= 0

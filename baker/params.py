@@ -28,6 +28,9 @@ from .patterns import PATTERNS, param_owners, pattern_params
 from .patterns import resolve as resolve_pattern
 
 UV_MODES = ("auto", "keep", "unwrap")
+# how xatlas is asked to unwrap (docs/unwrap.md): pieces charted in parallel
+# then one pack of every chart, or the whole mesh at once
+UNWRAP_METHODS = ("partitioned", "whole")
 OUTPUTS = ("color", "mask", "light", "position", "normal")
 # extra outputs with one channel per texel; the others have three (X, Y, Z)
 SCALAR_OUTPUTS = ("mask", "light")
@@ -110,6 +113,16 @@ def parse_aa(value: str) -> tuple[str, int]:
     if mode in AA_MODES:
         return mode, 1
     raise BakeInputError(f"unknown --aa {value!r}: use {_or_list(AA_SPELLINGS)}")
+
+
+def parse_jobs(value: Any) -> int:
+    try:
+        jobs = int(value)
+    except (TypeError, ValueError):
+        raise BakeInputError(f"unwrap jobs must be a whole number, got {value!r}") from None
+    if not 1 <= jobs <= 256:
+        raise BakeInputError(f"unwrap jobs must be between 1 and 256, got {jobs}")
+    return jobs
 
 
 def parse_margin(value: Any) -> int:
@@ -244,6 +257,13 @@ _TAIL = (
           switch=True),
     Param("unwrap_timeout", 300.0, number("unwrap_timeout"), "seconds the unwrap may take",
           type=float, flags=(), output=False, check=_check_timeout),
+    # the UVs depend on the method (so it keys outputs and the cache), never
+    # on the number of worker processes
+    Param("unwrap_method", UNWRAP_METHODS[0], choice("--unwrap-method", UNWRAP_METHODS),
+          " | ".join(UNWRAP_METHODS) + "; partitioned charts pieces in parallel, then packs "
+          "every chart at once (docs/unwrap.md)", type=str, keyed_at_default=False),
+    Param("unwrap_jobs", None, parse_jobs, "worker processes charting the pieces",
+          type=int | None, default_text="the CPU count", output=False),
 )
 
 

@@ -18,6 +18,7 @@ import OpenImageIO as oiio
 import pytest
 import trimesh
 from conftest import MESHES, assert_images_close
+from scipy import ndimage
 
 from baker import book
 from baker.book import edge_distance
@@ -74,9 +75,14 @@ def test_matches_book_glsl_rasterized_in_uv_space(tmp_path, unwrapped, name, lig
         if ext == "exr":
             # A is the coverage. The baker snaps UVs to 1/256 texel and the
             # oracle does not, so a centre within 1/256 texel of a chart's
-            # border may fall on either side: a handful of texels, no more
+            # border may fall on either side of it
+            # border: so every flip must lie on one, and they stay rare
             flips = (pixels[..., 3] > 0.5) != covered
-            assert flips.sum() <= 4, f"{flips.sum()} texels differ in coverage"
+            ring = np.ones((3, 3), bool)  # the 8 neighbours: a corner touches too
+            border = (ndimage.binary_dilation(covered, ring)
+                      & ~ndimage.binary_erosion(covered, ring))
+            assert not (flips & ~border).any(), "coverage differs inside a chart"
+            assert flips.sum() <= 1e-3 * covered.sum(), f"{flips.sum()} texels differ"
         assert_images_close(f"{name}_{lighting}_{ext}", rgb, ref[..., :3], covered & far)
 
 

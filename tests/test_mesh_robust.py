@@ -101,9 +101,11 @@ def test_unwrap_crash_becomes_exit_2(monkeypatch):
 
 def test_icosphere6_bakes_through_a_fallback():
     """xatlas-python 0.0.11 segfaults in PackCharts on icosphere(6) (81,920
-    faces); the jittered fallback unwraps it and the bake completes."""
+    faces) unwrapped whole; the jittered fallback unwraps it and the bake
+    completes. (The partitioned unwrap, the default, packs it without a crash:
+    test_unwrap_partition.py.)"""
     ico = trimesh.creation.icosphere(subdivisions=6)
-    result = bake(ico, None, resolution=128, margin=1, lighting="none")
+    result = bake(ico, None, resolution=128, margin=1, lighting="none", unwrap_method="whole")
     assert any("xatlas needed a fallback" in w and "SIGSEGV" in w for w in result.warnings)
     uvm = result.uvmesh
     assert uvm.faces.shape[0] == 81920

@@ -29,7 +29,8 @@ _CHUNK = 1 << 20
 
 # the sources whose code decides a cached geometry (besides the version),
 # relative to the package (.py) or the kernels folder (.cl, .h)
-GEOMETRY_SOURCES = ("mesh.py", "unwrap.py", "_unwrap_worker.py", "raster.py", "texel.py",
+GEOMETRY_SOURCES = ("mesh.py", "unwrap.py", "_unwrap_worker.py", "partition.py", "charts.py",
+                    "pack.py", "planar.py", "raster.py", "texel.py",
                     "gutter.py", "cache/keys.py", "cache/entry.py", "usd_io.py", "raster.cl",
                     "baker.h")
 
@@ -105,7 +106,11 @@ def sources_digest(names: tuple[str, ...] | None = None) -> str:
     even one made without a version bump."""
     here, kdir = package_dir(), kernel_dir()
     if names is None:
-        files = sorted(glob.glob(os.path.join(here, "**", "*.py"), recursive=True))
+        # installed, kernels/ sits inside the package with an __init__.py; in
+        # a checkout beside it: leave that file out, so both digest alike
+        inside = os.path.join(os.path.abspath(kdir), "")
+        files = sorted(f for f in glob.glob(os.path.join(here, "**", "*.py"), recursive=True)
+                       if not os.path.abspath(f).startswith(inside))
         for pattern in ("*.cl", "*.h"):
             files += sorted(glob.glob(os.path.join(kdir, pattern)))
     else:
@@ -145,6 +150,7 @@ def geometry_key(mesh_id: str, params) -> str:
         "width": params.width,
         "height": params.height,
         "margin": params.margin,
+        "unwrap_method": params.unwrap_method,
         "unwrap_attempts": [sorted(a.items()) for a in ATTEMPTS],
         "subpixel": SUBPIXEL,
     }
