@@ -197,3 +197,17 @@ def test_progress_names_every_stage(tmp_path):
     for name in ("bake: load", "bake: unwrap", "bake: raster", "bake: shade and write 0/4 bands",
                  "bake: shade and write 3/4 bands", "bake: write 4/4 bands"):
         assert name in text, name
+
+
+def test_changing_the_device_does_not_rebake_a_batch(tmp_path):
+    """Job keys hold what changes the pixels: naming the device re-bakes nothing."""
+    from baker.batch import run_batch
+
+    shutil.copy(os.path.join(MESHES, "plane.obj"), tmp_path / "p.obj")
+    manifest = tmp_path / "jobs.toml"
+    job = '[[job]]\nmesh = "p.obj"\nout = "out/p.png"\nresolution = 32\n'
+    manifest.write_text(job)
+    assert run_batch(manifest)["baked"] == 1
+    manifest.write_text('[defaults]\ndevice = "0:0"\n' + job)
+    report = run_batch(manifest)
+    assert report["skipped"] == 1 and report["baked"] == 0
