@@ -230,7 +230,12 @@ def encode_tile(device, encoding, color_buf, id_buf, th: int, tw: int) -> dict:
     pix_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, pixels.nbytes)
     stat_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, stats.nbytes)
     k = device.kernel("encode.cl", "encode", encoding.defines())
-    k(q, (chunks, th), None, color_buf, id_buf, np.int32(tw), pix_buf, stat_buf)
+    table = ()
+    if encoding.uses_table:
+        from .encode_table import encode_table
+
+        table = encode_table(device).args()
+    k(q, (chunks, th), None, color_buf, id_buf, np.int32(tw), pix_buf, stat_buf, *table)
     cl.enqueue_copy(q, pixels, pix_buf)
     cl.enqueue_copy(q, stats, stat_buf)
     covered, dark, bad = (int(v) for v in stats.reshape(-1, 4)[:, :3].sum(0, np.int64))

@@ -88,12 +88,19 @@ class DeviceEncoding:
     shaded colour: the texture file's pixels, ready for OpenImageIO.
 
     half: EXR half RGBA, sRGB-decoded unless raw; else integer code values
-    of `bits` (8 or 16) bits, RGB, or RGBA when alpha."""
+    of `bits` (8 or 16) bits, RGB, or RGBA when alpha.  table: the decode's
+    halves read from baker/encode_table.py's table (the same bits; False
+    evaluates the decode, for the tests that check the table against it)."""
 
     half: bool
     raw: bool = False
     bits: int = 8
     alpha: bool = False
+    table: bool = True
+
+    @property
+    def uses_table(self) -> bool:
+        return self.half and not self.raw and self.table
 
     @property
     def channels(self) -> int:
@@ -110,6 +117,10 @@ class DeviceEncoding:
             d["ENC_HALF"] = True
             if self.raw:
                 d["ENC_RAW"] = True
+            elif self.table:
+                from .encode_table import ENC_SHIFT, ENC_STEPS
+
+                d.update(ENC_TABLE=True, ENC_SHIFT=ENC_SHIFT, ENC_STEPS=ENC_STEPS)
         else:
             d["ENC_BITS"] = self.bits
             if self.alpha:

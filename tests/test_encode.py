@@ -8,7 +8,9 @@ and rounded once to float, NumPy's float32 power is within about 1 ulp of
 that, so the linear values agree to 1 float32 ulp (<= 1.2e-7 absolute for
 values <= 1) and their halves differ by at most 1 half ulp, only where that
 float ulp straddles a half rounding boundary (about 1 value in 10^4).
-The counts (covered, unlit, non-finite) are exact.
+The counts (covered, unlit, non-finite) are exact.  The decode's table
+(baker/encode_table.py, what a bake uses) gives the evaluated decode's
+half bits exactly: checked on every float of its range.
 """
 
 import numpy as np
@@ -88,3 +90,33 @@ def test_non_finite_texels_are_counted(device):
     color[5, 129, 0] = np.inf
     got = run(device, color, ext, DeviceEncoding(half=True))
     assert got["stats"][2] == 2
+
+
+def test_decode_table_is_the_decode_on_every_float(device):
+    """The EXR encode's table (baker/encode_table.py) against the exact
+    decode it was built from, on every float of its range (0.04045, 1]
+    (42 M values; identical half bits, none allowed to differ), and either
+    side of it."""
+    from baker.encode_table import _HI, _LO, decoded_halves, encode_table
+
+    table = encode_table(device)
+    lo, hi = int(_LO), int(_HI)
+    step = 1 << 23
+    for base in range(lo - 4096, hi + 4096, step):
+        n = min(step, hi + 4096 - base)
+        exact = decoded_halves(device, base, n)
+        got = decoded_halves(device, base, n, table)
+        bad = np.flatnonzero(exact != got)
+        assert bad.size == 0, (f"table differs at float bits {base + bad[:5]}: "
+                               f"{got[bad[:5]]} != {exact[bad[:5]]}")
+
+
+def test_linear_halves_table_and_decode_agree(device):
+    """The encode kernel with the table and with the evaluated decode: the
+    same bits on the sample (its out-of-range values included)."""
+    rng = np.random.default_rng(7)
+    color, ext = sample(rng)
+    a = run(device, color, ext, DeviceEncoding(half=True))
+    b = run(device, color, ext, DeviceEncoding(half=True, table=False))
+    assert np.array_equal(a["encoded"].view(np.uint16), b["encoded"].view(np.uint16))
+    assert a["stats"] == b["stats"]
