@@ -309,10 +309,8 @@ def shade_band(shader: Shader, ids: np.ndarray, ext: np.ndarray, r0: int,
     color_back = encoding is None or needs_color or bool(aov_names) or arrays is not None
     shaded = shader.tile(np.ascontiguousarray(ext), 0, r0, out=dest, fill=True,
                          encode=encoding, color_back=color_back)
+    # the kernel's coverage (A), ext > 0, is ids > 0: both sources give ids = max(ext, 0)
     color = shaded.get("color")
-    if color is not None:
-        # the kernel's coverage, ext > 0, is ids > 0: both sources give ids = max(ext, 0)
-        color[..., 3] = (ids > 0).astype(np.float32)
     aovs = {k: (ids > 0).astype(np.float32) if k == "mask" else shaded[k] for k in aov_names}
     if arrays is not None:
         arrays.ids[r0 : r0 + rows] = ids

@@ -160,6 +160,27 @@ class Device:
         return k
 
 
+class BufferPool:
+    """Device buffers kept from one band to the next, one per name: a bake's
+    bands are the same size but the last, and a fresh buffer costs the first
+    kernel that writes it a page fault per page.  Holds at most one buffer a
+    name, so memory stays that of one band."""
+
+    def __init__(self, device: Device):
+        self.device = device
+        self._bufs: dict[str, object] = {}
+
+    def get(self, name: str, nbytes: int):
+        """A READ_WRITE buffer of nbytes for `name` (its old contents, if any)."""
+        buf = self._bufs.get(name)
+        if buf is None or buf.size != nbytes:
+            cl = self.device.cl
+            buf = self._bufs[name] = None  # let the old one go first
+            buf = self._bufs[name] = cl.Buffer(self.device.context, cl.mem_flags.READ_WRITE,
+                                               max(nbytes, 1))
+        return buf
+
+
 _default: dict[str | None, Device] = {}
 
 

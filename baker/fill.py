@@ -22,17 +22,21 @@ def pyramid_shapes(h: int, w: int) -> list[tuple[int, int]]:
             return shapes
 
 
-def enqueue_push_pull(device, color_buf, ext_buf, h: int, w: int) -> None:
+def enqueue_push_pull(device, color_buf, ext_buf, h: int, w: int, pool=None) -> None:
     """Enqueue the fill of color_buf in place.
 
     color_buf: (h, w, 4) float32 RGB + coverage on the device (RGB of
     texels whose ext id is 0 is replaced, coverage kept); ext_buf: (h, w)
     int32 ext ids (0 = unknown).  Uses device.queue (in order): anything
-    enqueued after it sees the filled colour."""
+    enqueued after it sees the filled colour.  pool: a device.BufferPool
+    to take the pyramid's levels from (kept for the next band), else new."""
     cl = device.cl
     q, ctx = device.queue, device.context
     shapes = pyramid_shapes(h, w)
-    levels = [cl.Buffer(ctx, cl.mem_flags.READ_WRITE, 16 * a * b) for a, b in shapes]
+    if pool is None:
+        levels = [cl.Buffer(ctx, cl.mem_flags.READ_WRITE, 16 * a * b) for a, b in shapes]
+    else:
+        levels = [pool.get(f"fill level {i}", 16 * a * b) for i, (a, b) in enumerate(shapes)]
     k = {n: device.kernel("fill.cl", n) for n in ("pp_reduce0", "pp_reduce", "pp_pull",
                                                   "pp_fill")}
     i32 = np.int32

@@ -19,7 +19,7 @@ import os
 import numpy as np
 
 from .abi import AA_MODES, AA_SAMPLED, LIGHTING_MODES, TRI_FIELDS, TRI_OFFSETS, TRI_STRIDE
-from .device import kernel_source
+from .device import BufferPool, kernel_source
 from .param_table import pack_vector, vector_layout
 from .params import LIGHT_PARAMS
 from .paths import kernel_dir
@@ -213,7 +213,7 @@ def _source_digest(filename: str) -> str:
     return h.hexdigest()[:16]
 
 
-def encode_tile(device, encoding, color_buf, id_buf, th: int, tw: int) -> dict:
+def encode_tile(device, encoding, color_buf, id_buf, th: int, tw: int, pool=None) -> dict:
     """The texture file's pixels of a shaded tile, made on the device
     (kernels/encode.cl; NumPy twin: textures.TextureSink's host path).
 
@@ -221,14 +221,18 @@ def encode_tile(device, encoding, color_buf, id_buf, th: int, tw: int) -> dict:
     id_buf: (th, tw) int32 ext ids (> 0 covered); encoding: a
     textures.DeviceEncoding.  Returns {"encoded": (th, tw, C) of
     encoding.dtype, "stats": (covered texels, covered texels whose RGB is
-    all <= 0, non-finite texels)}; waits for the device."""
+    all <= 0, non-finite texels)}; waits for the device.  pool: a
+    device.BufferPool for the device-side outputs (kept for the next band)."""
     cl = device.cl
     q, ctx = device.queue, device.context
     chunks = -(-tw // encoding.defines()["ENC_CHUNK"])
     pixels = np.empty((th, tw, encoding.channels), encoding.dtype)
     stats = np.empty((th, chunks, 4), np.int32)  # per work-item, summed here: no atomics
-    pix_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, pixels.nbytes)
-    stat_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, stats.nbytes)
+    if pool is None:
+        pix_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, pixels.nbytes)
+        stat_buf = cl.Buffer(ctx, cl.mem_flags.WRITE_ONLY, stats.nbytes)
+    else:
+        pix_buf, stat_buf = pool.get("encoded", pixels.nbytes), pool.get("stats", stats.nbytes)
     k = device.kernel("encode.cl", "encode", encoding.defines())
     table = ()
     if encoding.uses_table:
@@ -274,6 +278,8 @@ class Shader:
         self.tri_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=tri)
         self.anchor_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=anchor)
         self.kernel = device.kernel("shade.cl", "shade", self.defines)
+        # a band's device buffers, reused by the next band (tile())
+        self.pool = BufferPool(device)
 
     def vertex_light(self, positions: np.ndarray, normals: np.ndarray) -> np.ndarray:
         """(V,) LightIntensity at each vertex, by the vertex_light kernel.
@@ -313,10 +319,10 @@ class Shader:
         then leaves the float colour (and the other outputs) on the device."""
         cl = self.device.cl
         th, tw = ext_ids.shape
-        ctx, q = self.device.context, self.device.queue
-        mf = cl.mem_flags
+        q = self.device.queue
         ids = np.ascontiguousarray(ext_ids, np.int32)
-        id_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=ids)
+        id_buf = self.pool.get("ext", ids.nbytes)
+        cl.enqueue_copy(q, id_buf, ids)
         shapes = {"color": (th, tw, 4), "light": (th, tw), "position": (th, tw, 3),
                   "normal": (th, tw, 3)}
         host = {}
@@ -332,15 +338,16 @@ class Shader:
                 raise BakeInternalError(f"tile output {k}: need a C-contiguous float32 {s}")
             host[k] = dst
         # read-write: the fill and the encode kernel read the colour back
-        bufs = {k: cl.Buffer(ctx, mf.READ_WRITE, host[k].nbytes) for k in host}
+        bufs = {k: self.pool.get(k, host[k].nbytes) for k in host}
         self.launch(id_buf, x0, r0, tw, th, bufs)
         if fill:
             from .fill import enqueue_push_pull
 
-            enqueue_push_pull(self.device, bufs["color"], id_buf, th, tw)
+            enqueue_push_pull(self.device, bufs["color"], id_buf, th, tw, self.pool)
         result = dict(host) if color_back else {}
         if encode is not None:
-            result.update(encode_tile(self.device, encode, bufs["color"], id_buf, th, tw))
+            result.update(encode_tile(self.device, encode, bufs["color"], id_buf, th, tw,
+                                      self.pool))
         for k in result:
             if k in bufs:
                 cl.enqueue_copy(q, host[k], bufs[k])

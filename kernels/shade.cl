@@ -114,11 +114,14 @@ inline real3 clamped_barycentrics(__global const real *T, real di, real dj)
     return (real3)(b0 / bsum, b1 / bsum, b2 / bsum);
 }
 
-/* Nothing to shade: zeros in every output (the host does not clear them). */
-inline void clear_texel(long texel, __global float *color, __global float *light,
-                        __global float *position, __global float *normal)
+/* Nothing to shade: zeros in every output (the host does not clear them)
+ * but the coverage, 1 for a covered texel (an id past the triangles), so
+ * the colour's A is ext > 0 everywhere and the host need not set it. */
+inline void clear_texel(long texel, float coverage, __global float *color,
+                        __global float *light, __global float *position,
+                        __global float *normal)
 {
-    vstore4((float4)(0.0f, 0.0f, 0.0f, 0.0f), texel, color);
+    vstore4((float4)(0.0f, 0.0f, 0.0f, coverage), texel, color);
 #ifdef OUT_LIGHT
     light[texel] = 0.0f;
 #endif
@@ -139,7 +142,8 @@ inline void clear_texel(long texel, __global float *color, __global float *light
  * tri:      (F, TRI_STRIDE) real, layout in baker/abi.py; anchor: (F, 2)
  *           int32 texel (i, j) that the per-triangle affine maps are relative to.
  * L:        (L_COUNT,) real lighting vector; P: (P_COUNT,) the pattern's.
- * color:    (tile_h, tile_w, 4) float32 display-referred RGB, A = coverage.
+ * color:    (tile_h, tile_w, 4) float32 display-referred RGB, A = coverage
+ *           (ext_id > 0).
  * light:    (tile_h, tile_w) float32 LightIntensity      [OUT_LIGHT]
  * position: (tile_h, tile_w, 3) float32 modeling position [OUT_POSITION]
  * normal:   (tile_h, tile_w, 3) float32 modeling normal   [OUT_NORMAL]
@@ -166,7 +170,7 @@ __kernel void shade(__global const int *ext_id,
     int id = ext_id[texel];
     int t = id == 0 ? 0 : (id > 0 ? id : -id) - 1;
     if (id == 0 || t >= n_tris) {
-        clear_texel(texel, color, light, position, normal);
+        clear_texel(texel, id > 0 ? 1.0f : 0.0f, color, light, position, normal);
         return;
     }
     float coverage = id > 0 ? 1.0f : 0.0f;
