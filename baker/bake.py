@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass, field
 
@@ -114,8 +115,8 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     build0 = device.build_seconds
     clock = StageClock(STAGES + ("cache",), on_enter=getattr(progress, "stage", None))
     lookup = GeometryLookup(open_cache(cache, cache_dir), params)
-    uvmesh, source, stage_notes, stages = prepare_geometry(mesh, params, lookup, device, clock,
-                                                           progress)
+    params, uvmesh, source, stage_notes, stages = prepare_geometry(mesh, params, lookup,
+                                                                   device, clock, progress)
     notes += stage_notes
     params, header = fitted_params(params, uvmesh, source)
     if keep_arrays is None:
@@ -159,8 +160,12 @@ def fitted_params(requested: BakeParams, uvmesh, source) -> tuple[BakeParams, di
     except BaseException:
         source.abort()
         raise
-    return params, {"version": __version__,
-                    "params": {**requested.output_key(), **fit_report(requested, params)}}
+    header = {**requested.output_key(), **fit_report(requested, params)}
+    if requested.texel_density is not None:
+        # the side it led to and the density the pack reached (>= the request)
+        header.update(resolution=[params.width, params.height],
+                      texel_density_reached=uvmesh.report.get("texel_density"))
+    return params, {"version": __version__, "params": header}
 
 
 def shade_and_write(shader: Shader, source, out: str | None, mesh_out: str, uvmesh,
@@ -241,12 +246,14 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
                      clock: StageClock, progress=None):
     """Load and unwrap the mesh, or take both from the cache.
 
-    Returns (uvmesh, source of the per-band texel ids, warnings, stages)."""
+    Returns (params, with the resolution --texel-density chose; uvmesh;
+    source of the per-band texel ids; warnings; stages)."""
     with clock("cache"):
         cached = lookup.lookup(mesh)  # None: a miss, or no cache
     if cached is not None:
         stages = {"load": "cached", "unwrap": "cached"}
-        return cached.uvmesh, CachedIds(cached.ext, clock), list(cached.notes), stages
+        return (params, cached.uvmesh, CachedIds(cached.ext, clock), list(cached.notes),
+                stages)
     notes: list[str] = []
     with clock("load"):
         md = load_input(mesh)
@@ -254,7 +261,10 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     with clock("unwrap"):
         uvmesh = choose_uvs(md, params.uv, params.width, params.height, params.margin,
                             params.unwrap_timeout, notes, method=params.unwrap_method,
-                            jobs=params.unwrap_jobs, progress=piece_progress(progress))
+                            jobs=params.unwrap_jobs, progress=piece_progress(progress),
+                            charts_cache=lookup.charts_cache(),
+                            texel_density=params.texel_density)
+    params = density_resolution(params, uvmesh)
     stages = {"load": "ran",
               "unwrap": "ran" if uvmesh.source == "xatlas" else "kept file UVs"}
     store = lookup.writer(uvmesh, list(notes))
@@ -265,7 +275,16 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
         if store is not None:
             store.abort()
         raise
-    return uvmesh, source, notes, stages
+    return params, uvmesh, source, notes, stages
+
+
+def density_resolution(params: BakeParams, uvmesh: UVMesh) -> BakeParams:
+    """params with the side --texel-density led to (the unwrap's report);
+    params as given without one."""
+    if params.texel_density is None:
+        return params
+    side = int(uvmesh.report["resolution"][0])
+    return dataclasses.replace(params, width=side, height=side)
 
 
 def piece_progress(progress):

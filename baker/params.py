@@ -16,6 +16,7 @@ goes through :func:`make_params`, so validation lives in the table only.
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Any
 
 import numpy as np
@@ -209,6 +210,11 @@ def _optional_number(label: str):
 FRAMES = ("modelview", "auto")
 
 
+def _positive_density(value: float | None) -> None:
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise BakeInputError(f"--texel-density must be a positive number, got {value}")
+
+
 # --------------------------------------------------------------- table ---
 def _in(label: str, lo: float, hi: float):
     return lambda value: _check_range(label, lo, hi, value)
@@ -218,6 +224,13 @@ _LEAD = (
     Param("resolution", (1024, 1024), parse_resolution, "N or WxH texels", type=(int, int),
           fields=("width", "height"), default_text="1024",
           keywords={"width": _side, "height": _side}),
+    # after the table's first parameters: keyed only when given, so the keys
+    # and headers of bakes without it stay what they were
+    Param("texel_density", None, _optional_number("texel-density"),
+          "texels per modeling unit, instead of --resolution: the square side follows "
+          "from the packed charts, rounded up to a multiple of 4", type=float | None,
+          metavar="T", default_text="none", keyed_at_default=False,
+          check=_positive_density),
     Param("margin", 8, parse_margin, "gutter width in texels", type=int),
     Param("lighting", next(iter(LIGHTING_MODES)), choice("lighting", LIGHTING_MODES),
           " | ".join(LIGHTING_MODES) + "; vertex is the book's", type=str),
@@ -342,6 +355,9 @@ BakeParams = TABLE.make_dataclass("BakeParams", _BakeParamsMethods, __name__)
 def make_params(**kwargs: Any) -> BakeParams:
     """Validate loose keyword values (strings from the CLI or a manifest, or
     Python values) into a :class:`BakeParams`.  Raises BakeInputError."""
+    if kwargs.get("texel_density") is not None and {"resolution", "width", "height"} & set(kwargs):
+        raise BakeInputError("give --resolution or --texel-density, not both (the density "
+                             "decides the resolution)")
     values = TABLE.parse({k: v for k, v in kwargs.items() if k not in IGNORED_KEYWORDS})
     params = resolve_pattern(BakeParams(**values))
     validate(params)

@@ -90,6 +90,12 @@ def keep_uvs(mesh: MeshData) -> UVMesh:
     )
 
 
+def kept_uvs(mesh: MeshData, density: float | None) -> UVMesh:
+    """The file's UVs, with the side for `density` when one is asked for."""
+    uvm = keep_uvs(mesh)
+    return uvm if density is None else file_uvs_at_density(uvm, density)
+
+
 METHODS = ("partitioned", "whole")
 # Covered fraction below which the bake warns that the texture is mostly gutter.
 POOR_COVERAGE = 0.25
@@ -98,13 +104,28 @@ POOR_COVERAGE = 0.25
 def choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int, timeout: float,
                notes: list[str], *, method: str = "partitioned", jobs: int | None = None,
                progress: Callable[[int, int], None] | None = None,
-               report: dict | None = None) -> UVMesh:
+               report: dict | None = None, charts_cache=None,
+               texel_density: float | None = None) -> UVMesh:
     """Apply --uv auto|keep|unwrap.
 
     method: "partitioned" or "whole" (see the module docstring); jobs: worker
     processes for the partitioned charting (default: the CPU count; the UVs
     do not depend on it); progress(pieces done, pieces) is called as pieces
-    finish; report, if given, is filled with UVMesh.report."""
+    finish; report, if given, is filled with UVMesh.report; charts_cache (a
+    cache.ChartsCache or None) keeps the partitioned unwrap's charts apart
+    from their packing; texel_density (texels per unit, instead of width and
+    height) makes the report's ``resolution`` the square side to bake at."""
+    uvm = _choose_uvs(mesh, mode, width, height, margin, timeout, notes, method, jobs,
+                      progress, charts_cache, texel_density)
+    if report is not None:
+        report.update(uvm.report)
+    return uvm
+
+
+def _choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int,
+                timeout: float, notes: list[str], method: str, jobs: int | None, progress,
+                charts_cache, density: float | None) -> UVMesh:
+    """choose_uvs without the report copy."""
     if mode == "keep":
         if mesh.uvs is None:
             raise BakeInputError(
@@ -115,15 +136,20 @@ def choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int, 
             raise BakeInputError(f"--uv keep: {problem}; use --uv unwrap")
         if problem:
             notes.append(f"--uv keep: {problem}; overlapping texels go to the last triangle")
-        return keep_uvs(mesh)
+        return kept_uvs(mesh, density)
     if mode == "auto" and mesh.uvs is not None:
         problem = uv_problem(mesh.uvs, mesh.faces, width, height)
         if problem is None:
-            return keep_uvs(mesh)
+            return kept_uvs(mesh, density)
         notes.append(f"the file's UVs are not usable ({problem}); unwrapping with xatlas")
     if method not in METHODS:
         raise BakeInputError(f"unwrap method must be one of {', '.join(METHODS)}, got {method!r}")
     check_outliers(mesh.positions, mesh.faces, mesh.source or "the mesh")
+    if density is not None:
+        if method != "partitioned":
+            raise BakeInputError("--texel-density needs --unwrap-method partitioned")
+        return unwrap_at_density(mesh, density, margin, timeout, notes, jobs=jobs,
+                                 progress=progress, charts_cache=charts_cache)
     if method == "whole":
         t0 = time.perf_counter()
         # the whole-mesh pack's cost grows with the texels too (31.6 s for
@@ -136,9 +162,7 @@ def choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int, 
                                                      width, height)}
     else:
         uvm = unwrap_partitioned(mesh, width, height, margin, timeout, notes, jobs=jobs,
-                                 progress=progress)
-    if report is not None:
-        report.update(uvm.report)
+                                 progress=progress, charts_cache=charts_cache)
     return uvm
 
 
@@ -285,27 +309,57 @@ def coverage_warning(utilization: float, charts: int, width: int, height: int,
             "--resolution for sharper bricks")
 
 
+def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
+               jobs: int | None, progress: Callable[[int, int], None] | None,
+               charts_cache=None):
+    """The mesh's charts for this texture's piece size (``piece_faces``: it
+    depends on the resolution and margin only for small textures), from
+    `charts_cache` when it has them, else charted and stored there.
+    Returns (charts.Charts, whether they came from the cache)."""
+    from .charts import PIECE_FACES, chart_key, chart_mesh
+
+    size = piece_faces(mesh.n_faces, width, height, margin, PIECE_FACES)
+    key = None if charts_cache is None else chart_key(mesh, "partitioned", None, size)
+    if key is not None:
+        charts = charts_cache.load(key, mesh.n_faces, mesh.positions.shape[0])
+        if charts is not None:
+            if progress is not None:
+                progress(charts.pieces, charts.pieces)
+            return charts, True
+    charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress, piece_faces=size)
+    if key is not None:
+        charts_cache.store(key, charts)
+    return charts, False
+
+
 def unwrap_partitioned(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
                        notes: list[str], *, jobs: int | None = None,
                        progress: Callable[[int, int], None] | None = None,
-                       charts=None) -> UVMesh:
+                       charts=None, charts_cache=None) -> UVMesh:
     """Chart pieces in parallel, pack every chart once (W x H, >= margin
     texels of gutter per chart).  `charts` (a charts.Charts, e.g. from a
-    cache under charts.chart_key) skips the charting.
+    cache under charts.chart_key) skips the charting; so does a hit in
+    `charts_cache` (a cache.ChartsCache: ``load(key, faces, vertices)``,
+    ``store(key, charts)``), which a fresh charting is stored into.
 
     UVMesh.report: method, pieces, charts, packer ("xatlas" or "shelf"),
     utilization (chart area / texture area), texel_density (texels per
     modeling unit, area-weighted), seconds_charting, seconds_packing,
     fallbacks (list of str), warning (str or None)."""
-    from .charts import PIECE_FACES, chart_mesh
     from .pack import pack_charts
 
     cached = charts is not None
     if charts is None:
-        size = piece_faces(mesh.n_faces, width, height, margin, PIECE_FACES)
-        charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress,
-                            piece_faces=size)
+        charts, cached = charts_for(mesh, width, height, margin, timeout, jobs, progress,
+                                    charts_cache)
     packed = pack_charts(charts, width, height, margin, unwrap_budget(charts.n_charts, timeout))
+    return packed_uvmesh(mesh, charts, packed, cached, width, height, margin, notes)
+
+
+def packed_uvmesh(mesh: MeshData, charts, packed, cached: bool, width: int, height: int,
+                  margin: int, notes: list[str]) -> UVMesh:
+    """The UVMesh of charts placed by a pack (pack.Packed), with its report
+    (see unwrap_partitioned); the notes get the fallbacks and warnings."""
     notes += [f"xatlas needed a fallback after: {f}" for f in charts.fallbacks]
     notes += packed.notes
     warning = coverage_warning(packed.utilization, charts.n_charts, width, height, margin)
@@ -322,4 +376,38 @@ def unwrap_partitioned(mesh: MeshData, width: int, height: int, margin: int, tim
         "seconds_packing": packed.seconds, "charts_cached": cached,
         "fallbacks": list(charts.fallbacks), "warning": warning,
     }
+    return uvm
+
+
+def unwrap_at_density(mesh: MeshData, density: float, margin: int, timeout: float,
+                      notes: list[str], *, jobs: int | None = None,
+                      progress: Callable[[int, int], None] | None = None,
+                      charts_cache=None) -> UVMesh:
+    """The partitioned unwrap packed into the smallest square (side a
+    multiple of density.SIDE_STEP) that gives every chart >= `density`
+    texels per unit (baker/density.py).  UVMesh.report adds ``resolution``
+    [side, side] and ``texel_density_requested``; its ``texel_density`` is
+    the density reached."""
+    from .density import first_side, pack_at_density, surface_area
+
+    side = first_side(surface_area(mesh.positions, mesh.faces), density)
+    charts, cached = charts_for(mesh, side, side, margin, timeout, jobs, progress, charts_cache)
+    side, packed = pack_at_density(charts, density, margin, side,
+                                   unwrap_budget(charts.n_charts, timeout))
+    uvm = packed_uvmesh(mesh, charts, packed, cached, side, side, margin, notes)
+    uvm.report.update(resolution=[side, side], texel_density_requested=density)
+    return uvm
+
+
+def file_uvs_at_density(uvm: UVMesh, density: float) -> UVMesh:
+    """File UVs kept under --texel-density: the square side (a multiple of
+    density.SIDE_STEP, rounded up) at which they give `density` texels per
+    unit on the area-weighted mean, in UVMesh.report."""
+    from .density import check_side, round_side
+
+    per_side = texel_density(uvm.uvs, uvm.faces, uvm.positions, 1, 1)
+    check_side(density / max(per_side, 1e-300), density, "the file's UVs")
+    side = round_side(density / per_side)
+    uvm.report = {"resolution": [side, side], "texel_density_requested": density,
+                  "texel_density": texel_density(uvm.uvs, uvm.faces, uvm.positions, side, side)}
     return uvm

@@ -13,14 +13,17 @@ the gutter assignment.
   temporary files a killed run left.
 - ``keys``: content digests and the geometry key.
 - ``entry``: the entry format, its reader and its band-by-band writer.
+- ``charts_entry``: the charts entry kind (charts apart from packing, keyed
+  by geometry and chart options only).
 - ``lookup``: one bake's use of the cache, and its report.
 """
 
+from .charts_entry import ChartsCache
 from .entry import FORMAT, Geometry, GeometryCache, GeometryWriter
 from .keys import file_digest, geometry_key, mesh_digest, sources_digest
 from .lookup import GeometryLookup
 from .policy import cache_disabled_by_env, default_cache_dir, open_cache, sweep_cache_temps
 
-__all__ = ["FORMAT", "Geometry", "GeometryCache", "GeometryWriter", "GeometryLookup",
+__all__ = ["ChartsCache", "FORMAT", "Geometry", "GeometryCache", "GeometryWriter", "GeometryLookup",
            "file_digest", "geometry_key", "mesh_digest", "sources_digest",
            "cache_disabled_by_env", "default_cache_dir", "open_cache", "sweep_cache_temps"]

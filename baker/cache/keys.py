@@ -33,6 +33,9 @@ GEOMETRY_SOURCES = ("mesh.py", "unwrap.py", "_unwrap_worker.py", "partition.py",
                     "pack.py", "planar.py", "raster.py", "texel.py",
                     "gutter.py", "cache/keys.py", "cache/entry.py", "usd_io.py", "raster.cl",
                     "baker.h")
+# the sources whose code decides cached charts (cache/charts_entry.py)
+CHART_SOURCES = ("charts.py", "_unwrap_worker.py", "partition.py", "planar.py",
+                 "cache/charts_entry.py")
 
 
 def _hash_file(h, path: str) -> None:
@@ -155,3 +158,10 @@ def geometry_key(mesh_id: str, params) -> str:
         "subpixel": SUBPIXEL,
     }
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+def charts_salt() -> str:
+    """What cached charts depend on besides ``charts.chart_key``: the
+    charting code (a digest of CHART_SOURCES), xatlas' version, the tool's."""
+    return json.dumps({"sources": sources_digest(CHART_SOURCES), "xatlas": _xatlas_version(),
+                       "version": __version__}, sort_keys=True)

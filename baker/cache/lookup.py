@@ -5,8 +5,9 @@ from __future__ import annotations
 import os
 
 from ..mesh import MeshData, mesh_from_trimesh
+from .charts_entry import ChartsCache
 from .entry import Geometry, GeometryCache, GeometryWriter
-from .keys import file_digest, geometry_key, mesh_digest
+from .keys import charts_salt, file_digest, geometry_key, mesh_digest
 
 
 class GeometryLookup:
@@ -23,10 +24,13 @@ class GeometryLookup:
         self.corrupt = False
         self._lookup_error: str | None = None
         self._writer: GeometryWriter | None = None
+        self._charts: ChartsCache | None = None
 
     def lookup(self, mesh) -> Geometry | None:
         """The cached geometry of `mesh` (a path, MeshData or trimesh object), or None."""
-        if self.cache is None:
+        if self.cache is None or self.params.texel_density is not None:
+            # the density decides the resolution only after the pack; such a
+            # bake keys no geometry entry (its charts are still cached)
             return None
         try:
             if isinstance(mesh, str | os.PathLike):
@@ -55,6 +59,15 @@ class GeometryLookup:
                                          self.params.height)
         return self._writer
 
+    def charts_cache(self) -> ChartsCache | None:
+        """The charts entries beside the geometry (a re-bake at another
+        resolution, margin or density re-packs them), or None with no cache."""
+        if self.cache is None:
+            return None
+        if self._charts is None:
+            self._charts = ChartsCache(self.cache.folder, charts_salt())
+        return self._charts
+
     @property
     def stored(self) -> bool:
         return self._writer is not None and self._writer.committed
@@ -64,6 +77,8 @@ class GeometryLookup:
         """Why an entry was ignored or not stored, for the bake's warnings."""
         if self._writer is not None and self._writer.error:
             return self._writer.error
+        if self._lookup_error is None and self._charts is not None:
+            return self._charts.last_error
         return self._lookup_error
 
     @property
@@ -72,6 +87,8 @@ class GeometryLookup:
             return "disabled"
         if self.hit:
             return "hit: load, unwrap, raster and gutter ids served from cache"
+        if self.params.texel_density is not None:
+            return "charts only (--texel-density: the resolution follows the pack)"
         if self.key is None:
             return "not used (mesh not readable)"
         what = "stored" if self.stored else "not stored"
