@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .gutter import gutter_ids
+from .gutter_device import DeviceGutter
 from .raster import Rasterizer
 from .timing import StageClock
 
@@ -29,13 +29,17 @@ class RasterizedIds:
         self.store, self.clock = store, clock
         with clock("raster"):
             self.rasterizer = Rasterizer(device, uvmesh.uvs, uvmesh.faces, width, height)
+        with clock("gutter"):
+            self.gutter = DeviceGutter(device)
 
     def band(self, r0: int, rows: int) -> tuple[np.ndarray, np.ndarray]:
         h0, h1 = max(0, r0 - self.margin), min(self.height, r0 + rows + self.margin)
         with self.clock("raster"):
-            ids_halo = self.rasterizer.tile(0, h0, self.width, h1 - h0)
+            ids_halo, id_buf = self.rasterizer.tile_on_device(0, h0, self.width, h1 - h0)
         with self.clock("gutter"):
-            ext_halo = gutter_ids(ids_halo, self.margin)
+            # the same ext ids as gutter.gutter_ids(ids_halo, margin), ties
+            # included (kernels/gutter.cl), from the raster's device buffer
+            ext_halo = self.gutter.ext(id_buf, h1 - h0, self.width, self.margin)
         core = slice(r0 - h0, r0 - h0 + rows)
         ids, ext = ids_halo[core], ext_halo[core]
         if self.store is not None:

@@ -45,17 +45,23 @@ class Rasterizer:
 
     def tile(self, x0: int = 0, r0: int = 0, tw: int | None = None, th: int | None = None):
         """(th, tw) int32 triangle id + 1 per texel, 0 = empty, row 0 = image row r0."""
+        return self.tile_on_device(x0, r0, tw, th)[0]
+
+    def tile_on_device(self, x0: int = 0, r0: int = 0, tw: int | None = None,
+                       th: int | None = None):
+        """tile()'s ids and the device buffer holding them (for the gutter
+        kernel, so the ids need not go back to the device)."""
         cl = self.device.cl
         tw = self.width - x0 if tw is None else tw
         th = self.height - r0 if th is None else th
         out = np.zeros((th, tw), np.int32)
+        mf = cl.mem_flags
+        id_buf = cl.Buffer(self.device.context, mf.READ_WRITE | mf.COPY_HOST_PTR, hostbuf=out)
         tris = tile_triangles(self.bounds, self.height, x0, r0, tw, th)
         if tris.size == 0:
-            return out
-        mf = cl.mem_flags
+            return out, id_buf
         q = self.device.queue
         list_buf = cl.Buffer(self.device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=tris)
-        id_buf = cl.Buffer(self.device.context, mf.READ_WRITE | mf.COPY_HOST_PTR, hostbuf=out)
         self.kernel(
             q, (int(tris.size),), None,
             self.fx_buf, list_buf, np.int32(tris.size), np.int32(self.n_tris),
@@ -63,8 +69,7 @@ class Rasterizer:
             id_buf,
         )
         cl.enqueue_copy(q, out, id_buf)
-        return out
-
+        return out, id_buf
 
 def rasterize(device, uvs: np.ndarray, faces: np.ndarray, width: int, height: int) -> np.ndarray:
     """(H, W) int32 triangle id + 1 per texel, 0 = empty texel, row 0 = top."""
