@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .device import BufferPool
 from .texel import fixed_triangles, triangle_texel_bounds
 
 
@@ -42,6 +43,7 @@ class Rasterizer:
         self.fx_buf = cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=self.fx)
         # SUBPIXEL reaches the kernel with every build's defines (baker/abi.py)
         self.kernel = device.kernel("raster.cl", "raster_triangles")
+        self.pool = BufferPool(device)
 
     def tile(self, x0: int = 0, r0: int = 0, tw: int | None = None, th: int | None = None):
         """(th, tw) int32 triangle id + 1 per texel, 0 = empty, row 0 = image row r0."""
@@ -56,11 +58,15 @@ class Rasterizer:
         th = self.height - r0 if th is None else th
         out = np.zeros((th, tw), np.int32)
         mf = cl.mem_flags
-        id_buf = cl.Buffer(self.device.context, mf.READ_WRITE | mf.COPY_HOST_PTR, hostbuf=out)
+        q = self.device.queue
+        # zeroed on the device in a buffer kept from band to band: uploading
+        # a host array of zeros and faulting in a fresh buffer each band cost
+        # as much as the copy back (bench_gutter.py)
+        id_buf = self.pool.get("ids", out.nbytes)
+        cl.enqueue_fill_buffer(q, id_buf, np.int32(0), 0, out.nbytes)
         tris = tile_triangles(self.bounds, self.height, x0, r0, tw, th)
         if tris.size == 0:
             return out, id_buf
-        q = self.device.queue
         list_buf = cl.Buffer(self.device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=tris)
         self.kernel(
             q, (int(tris.size),), None,
