@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .device import BufferPool
 from .texel import fixed_triangles, triangle_texel_bounds
 
 
@@ -42,20 +43,31 @@ class Rasterizer:
         self.fx_buf = cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=self.fx)
         # SUBPIXEL reaches the kernel with every build's defines (baker/abi.py)
         self.kernel = device.kernel("raster.cl", "raster_triangles")
+        self.pool = BufferPool(device)
 
     def tile(self, x0: int = 0, r0: int = 0, tw: int | None = None, th: int | None = None):
         """(th, tw) int32 triangle id + 1 per texel, 0 = empty, row 0 = image row r0."""
+        return self.tile_on_device(x0, r0, tw, th)[0]
+
+    def tile_on_device(self, x0: int = 0, r0: int = 0, tw: int | None = None,
+                       th: int | None = None):
+        """tile()'s ids and the device buffer holding them (for the gutter
+        kernel, so the ids need not go back to the device)."""
         cl = self.device.cl
         tw = self.width - x0 if tw is None else tw
         th = self.height - r0 if th is None else th
         out = np.zeros((th, tw), np.int32)
-        tris = tile_triangles(self.bounds, self.height, x0, r0, tw, th)
-        if tris.size == 0:
-            return out
         mf = cl.mem_flags
         q = self.device.queue
+        # zeroed on the device in a buffer kept from band to band: uploading
+        # a host array of zeros and faulting in a fresh buffer each band cost
+        # as much as the copy back (bench_gutter.py)
+        id_buf = self.pool.get("ids", out.nbytes)
+        cl.enqueue_fill_buffer(q, id_buf, np.int32(0), 0, out.nbytes)
+        tris = tile_triangles(self.bounds, self.height, x0, r0, tw, th)
+        if tris.size == 0:
+            return out, id_buf
         list_buf = cl.Buffer(self.device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=tris)
-        id_buf = cl.Buffer(self.device.context, mf.READ_WRITE | mf.COPY_HOST_PTR, hostbuf=out)
         self.kernel(
             q, (int(tris.size),), None,
             self.fx_buf, list_buf, np.int32(tris.size), np.int32(self.n_tris),
@@ -63,8 +75,7 @@ class Rasterizer:
             id_buf,
         )
         cl.enqueue_copy(q, out, id_buf)
-        return out
-
+        return out, id_buf
 
 def rasterize(device, uvs: np.ndarray, faces: np.ndarray, width: int, height: int) -> np.ndarray:
     """(H, W) int32 triangle id + 1 per texel, 0 = empty texel, row 0 = top."""
