@@ -11,14 +11,16 @@ import numpy as np
 from .cache import GeometryLookup, open_cache
 from .device import get_device
 from .errors import BakeInputError, BakeInternalError
+from .files import Transaction
 from .geometry import CachedIds, RasterizedIds
 from .mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
-from .mesh_writers import check_mesh_out, default_mesh_out
+from .mesh_writers import MeshTexture, check_mesh_out, default_mesh_out, mesh_format
 from .params import SCALAR_OUTPUTS, BakeParams, make_params
 from .pattern_coords import fit_params, fit_report, pattern_transform
 from .shade import Shader
-from .textures import check_texture_out, ignored_options
+from .textures import check_texture_out, ignored_options, sibling
 from .timing import StageClock
+from .udim import PATTERN, split_tiles, tile_path, tile_sibling
 from .unwrap import UVMesh, choose_uvs
 from .usd_io import GLTF_UNITS, SceneUnits, is_usd, stage_units
 from .version import __version__
@@ -62,11 +64,14 @@ class BakeResult:
     build_seconds: float = 0.0
     resolution: tuple = (0, 0)
     cache: dict = field(default_factory=dict)
+    # a UDIM bake's tiles: {"tile", "outputs", "covered_texels", "coverage"}
+    tiles: list = field(default_factory=list)
 
     def summary(self) -> dict:
-        """JSON-able report (the CLI's --json)."""
+        """JSON-able report (the CLI's --json); a UDIM bake adds ``udim``."""
         w, h = self.resolution
-        return {
+        udim = {"udim": {"tiles": self.tiles}} if self.tiles else {}
+        return {**udim,
             "outputs": self.outputs,
             "resolution": [w, h],
             "timings": {k: round(v, 6) for k, v in self.timings.items()},
@@ -119,22 +124,18 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
                                                                    device, clock, progress)
     notes += stage_notes
     params, header = fitted_params(params, uvmesh, source)
-    if keep_arrays is None:
-        keep_arrays = params.width * params.height <= KEEP_ARRAYS_TEXELS
+    if keep_arrays is None:  # (a UDIM bake returns none: one image per tile)
+        keep_arrays = params.width * params.height <= KEEP_ARRAYS_TEXELS and not params.udim
     aov_names = tuple(o for o in params.outputs if o != "color")
     arrays = ImageArrays(params.width, params.height, aov_names) if keep_arrays else None
-    try:
-        with clock("shade"):
-            shader = Shader(device, uvmesh, params.width, params.height, params,
-                            tuple(o for o in aov_names if o in SHADED_OUTPUTS))
-        outputs, unlit = shade_and_write(shader, source, out, mesh_out or "", uvmesh, params,
-                                         header, arrays, bands(params.height, params.width,
-                                                               band_texels, progress), clock,
-                                         units=mesh_units(mesh, mesh_out))
-    except BaseException:
-        source.abort()
-        raise
-    stages.update(source.stages, shade="ran",
+    job = ShadeJob(device, out, mesh_out or "", params, header, clock, progress,
+                   band_texels, mesh_units(mesh, mesh_out))
+    if params.udim:
+        outputs, unlit, tiles = shade_tiles(job, uvmesh)
+    else:
+        outputs, unlit = shade_one(job, source, uvmesh, arrays)
+        tiles = []
+    stages.update(RasterizedIds.stages if source is None else source.stages, shade="ran",
                   write="ran" if out is not None else "skipped (no output path)",
                   cache=lookup.status)
     if lookup.error:
@@ -146,7 +147,7 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
         timings={**clock.seconds, "total": clock.total()},
         warnings=notes, stages=stages, device=device.name, outputs=outputs,
         resolution=(params.width, params.height),
-        build_seconds=device.build_seconds - build0, cache=lookup.report(),
+        build_seconds=device.build_seconds - build0, cache=lookup.report(), tiles=tiles,
     )
 
 
@@ -168,19 +169,108 @@ def fitted_params(requested: BakeParams, uvmesh, source) -> tuple[BakeParams, di
     return params, {"version": __version__, "params": header}
 
 
+@dataclass
+class ShadeJob:
+    """What shading every texture of a bake needs besides its geometry:
+    mesh_out "" for no UV mesh; units what a USD mesh declares."""
+
+    device: object
+    out: str | None
+    mesh_out: str
+    params: BakeParams
+    header: dict
+    clock: StageClock
+    progress: object
+    band_texels: int
+    units: SceneUnits
+
+
+def shade_one(job: ShadeJob, source, uvmesh, arrays: ImageArrays | None,
+              out: str | None = None, mesh_out: str | None = None,
+              outer: Transaction | None = None) -> tuple[list[str], UnlitCount]:
+    """One texture of `uvmesh` (UVs in [0, 1]) from the texel ids of
+    `source`: shaded, written (to `out`, default the job's; with `outer`,
+    staged there to commit with other tiles).  `source` is aborted on failure."""
+    p = job.params
+    aov_names = tuple(o for o in p.outputs if o != "color")
+    try:
+        with job.clock("shade"):
+            shader = Shader(job.device, uvmesh, p.width, p.height, p,
+                            tuple(o for o in aov_names if o in SHADED_OUTPUTS))
+        return shade_and_write(
+            shader, source, job.out if out is None else out,
+            job.mesh_out if mesh_out is None else mesh_out, uvmesh, p, job.header, arrays,
+            bands(p.height, p.width, job.band_texels, job.progress), job.clock,
+            units=job.units, outer=outer, siblings=sibling if outer is None else tile_sibling)
+    except BaseException:
+        source.abort()
+        raise
+
+
+def shade_tiles(job: ShadeJob, uvmesh) -> tuple[list[str], UnlitCount, list[dict]]:
+    """A UDIM bake (baker/udim.py): each tile's faces rasterized, given
+    their gutter, shaded and written as ``<stem>.<tile>.<ext>`` by the
+    single-texture pipeline, the UV mesh naming ``<stem>.<UDIM>.<ext>``;
+    every file is committed together, or none.  Returns the paths, the
+    unlit count over all tiles and per tile {"tile", "outputs",
+    "covered_texels", "coverage"} (covered fraction of the tile)."""
+    p, outer = job.params, Transaction()
+    unlit, outputs, tiles = UnlitCount(p), [], []
+    try:
+        for t in split_tiles(uvmesh):
+            source = CountedIds(RasterizedIds(job.device, t.uvmesh, p.width, p.height,
+                                              p.margin, None, job.clock))
+            out = None if job.out is None else tile_path(job.out, t.number)
+            files, part = shade_one(job, source, t.uvmesh, None, out, "", outer)
+            unlit.add_counts(part.covered, part.dark)
+            outputs += files
+            tiles.append({"tile": t.number, "outputs": files, "covered_texels": source.covered,
+                          "coverage": source.covered / (p.width * p.height)})
+        if job.out is not None and job.mesh_out:
+            texture = MeshTexture(tile_path(job.out, PATTERN), raw=bool(p.raw), units=job.units)
+            outputs += mesh_format(job.mesh_out).write(outer, job.mesh_out, uvmesh, texture)
+        outer.commit()
+    except BaseException:
+        outer.abort()
+        raise
+    return outputs, unlit, tiles
+
+
+class CountedIds:
+    """A texel-id source (geometry.py) that counts the covered texels it hands out."""
+
+    def __init__(self, source):
+        self.source, self.covered = source, 0
+        self.stages = source.stages
+
+    def band(self, r0: int, rows: int) -> tuple[np.ndarray, np.ndarray]:
+        ids, ext = self.source.band(r0, rows)
+        self.covered += int(np.count_nonzero(ids))
+        return ids, ext
+
+    def commit(self) -> None:
+        self.source.commit()
+
+    def abort(self) -> None:
+        self.source.abort()
+
+
 def shade_and_write(shader: Shader, source, out: str | None, mesh_out: str, uvmesh,
                     params: BakeParams, header: dict, arrays: ImageArrays | None, band_iter,
                     clock: StageClock, units: SceneUnits = GLTF_UNITS,
+                    outer: Transaction | None = None, siblings=sibling,
                     ) -> tuple[list[str], UnlitCount]:
     """Shade every band of texel ids from `source`, write it (with `header`:
     version and the output key, the fits' choices included), and commit the
     files together (or remove them all on any failure). Returns the paths
-    written and the count of unlit texels; `units`: what a USD mesh declares."""
+    written and the count of unlit texels; `units`: what a USD mesh declares;
+    `outer`, `siblings`: see write.OutputWriter (a UDIM tile's)."""
     aov_names = tuple(o for o in params.outputs if o != "color")
     unlit = UnlitCount(params)
     with clock("write"):
         writer = OutputWriter(out, mesh_out, uvmesh, params, aov_names, header,
-                              keeps_color=arrays is not None, units=units)
+                              keeps_color=arrays is not None, units=units, outer=outer,
+                              siblings=siblings)
     try:
         # the texture's pixels are encoded on the device when its format allows
         encoding = writer.device_encoding()
@@ -238,7 +328,12 @@ def check_outputs(mesh, out: str | None, mesh_out: str | None,
     if mesh_out is None:
         mesh_out = default_mesh_out(out)
     if mesh_out:
-        check_mesh_out(mesh_out, mesh)
+        fmt_out = check_mesh_out(mesh_out, mesh)
+        if params.udim and fmt_out.embeds_texture:
+            raise BakeInputError(
+                f"--udim writes one texture per tile, which {os.path.basename(mesh_out)} "
+                f"cannot hold ({fmt_out.ext}: no UDIM tiles in glTF or a .usdz here): "
+                "write the UV mesh as .obj, .usda or .usdc")
     return mesh_out, ignored_options(fmt, params)
 
 
@@ -263,10 +358,12 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
                             params.unwrap_timeout, notes, method=params.unwrap_method,
                             jobs=params.unwrap_jobs, progress=piece_progress(progress),
                             charts_cache=lookup.charts_cache(),
-                            texel_density=params.texel_density)
+                            texel_density=params.texel_density, udim=params.udim)
     params = density_resolution(params, uvmesh)
     stages = {"load": "ran",
               "unwrap": "ran" if uvmesh.source == "xatlas" else "kept file UVs"}
+    if params.udim:  # rasterized tile by tile (shade_tiles)
+        return params, uvmesh, None, notes, stages
     store = lookup.writer(uvmesh, list(notes))
     try:
         source = RasterizedIds(device, uvmesh, params.width, params.height, params.margin,

@@ -216,3 +216,43 @@ def shelf_pack(charts: Charts, width: int, height: int, margin: int) -> tuple[np
     vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
     texel = at[vchart] + charts.uvs * lo
     return np.clip(texel / (width, height), 0.0, 1.0), lo
+
+
+def shelf_pack_tiles(charts: Charts, density: float, width: int, height: int,
+                     margin: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """Rows of chart boxes at a fixed `density` (texels per unit), tallest
+    first, spilling into a new width x height tile when a row would pass the
+    tile's top (UDIM, baker/udim.py).  A chart never crosses a tile: each
+    lies whole in the tile it starts in, its gutter too (boxes are
+    2 * margin + 2 texels apart, as in ``shelf_pack``).
+
+    Returns ((N, 2) float64 UVs in [0, 1) of the chart's own tile for
+    charts.uvs' vertices, (C,) int64 tile index (0-based, in fill order) of
+    each chart, the number of tiles).  Raises ValueError naming the largest
+    chart if one does not fit a tile at this density."""
+    sides, _ = chart_sides(charts)
+    px = sides * density
+    big = int(np.argmax(np.maximum(px[:, 0] / width, px[:, 1] / height)))
+    if px[big, 0] > width or px[big, 1] > height:
+        raise ValueError(f"chart {big} spans {px[big, 0]:.0f}x{px[big, 1]:.0f} texels at "
+                         f"{density:g} texels per unit, more than a {width}x{height} tile")
+    order = np.lexsort((np.arange(sides.shape[0]), -sides[:, 1]))
+    gap = 2.0 * margin + 2.0
+    at = np.zeros((sides.shape[0], 2))
+    tile = np.zeros(sides.shape[0], np.int64)
+    k, x, y, row = 0, 0.0, 0.0, 0.0
+    for c in order:
+        w, h = px[c]
+        if x > 0 and x + w > width:
+            x, y, row = 0.0, y + row + gap, 0.0
+        if y > 0 and y + h > height:  # the row does not fit this tile: the next one
+            k, x, y, row = k + 1, 0.0, 0.0, 0.0
+        at[c], tile[c] = (x, y), k
+        x += w + gap
+        row = max(row, h)
+    vchart = np.zeros(charts.uvs.shape[0], np.int64)
+    vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
+    texel = at[vchart] + charts.uvs * density
+    # inset from the tile's far edges so a chart's UVs stay in [0, 1) of its
+    # tile (u = 1 is the next tile's first column); 1e-6 is 1/1000 texel at 1024
+    return np.clip(texel / (width, height), 0.0, 1.0 - 1e-6), tile, k + 1

@@ -231,6 +231,10 @@ _LEAD = (
           "from the packed charts, rounded up to a multiple of 4", type=float | None,
           metavar="T", default_text="none", keyed_at_default=False,
           check=_positive_density),
+    # keyed only when on, so bakes without it keep their keys and headers
+    Param("udim", False, flag, "spill charts that do not fit one --resolution tile into "
+          "UDIM tiles 1001, 1002, ... (<stem>.<tile>.<ext>; with --texel-density)",
+          type=bool, switch=True, keyed_at_default=False),
     Param("margin", 8, parse_margin, "gutter width in texels", type=int),
     Param("lighting", next(iter(LIGHTING_MODES)), choice("lighting", LIGHTING_MODES),
           " | ".join(LIGHTING_MODES) + "; vertex is the book's", type=str),
@@ -355,9 +359,11 @@ BakeParams = TABLE.make_dataclass("BakeParams", _BakeParamsMethods, __name__)
 def make_params(**kwargs: Any) -> BakeParams:
     """Validate loose keyword values (strings from the CLI or a manifest, or
     Python values) into a :class:`BakeParams`.  Raises BakeInputError."""
-    if kwargs.get("texel_density") is not None and {"resolution", "width", "height"} & set(kwargs):
+    if (kwargs.get("texel_density") is not None and {"resolution", "width", "height"} & set(kwargs)
+            and not flag(kwargs.get("udim", False))):
+        # with --udim the resolution is the tile's; without, the density decides it
         raise BakeInputError("give --resolution or --texel-density, not both (the density "
-                             "decides the resolution)")
+                             "decides the resolution; with --udim --resolution is the tile's)")
     values = TABLE.parse({k: v for k, v in kwargs.items() if k not in IGNORED_KEYWORDS})
     params = resolve_pattern(BakeParams(**values))
     validate(params)

@@ -12,6 +12,7 @@ import json
 import os
 import re
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -172,13 +173,15 @@ def sibling(path: str, suffix: str, ext: str | None = None) -> str:
     return f"{stem}_{suffix}{ext or e}"
 
 
-def texture_outputs(path: str, aov_names: tuple[str, ...] | list[str]) -> list[str]:
+def texture_outputs(path: str, aov_names: tuple[str, ...] | list[str],
+                    siblings: Callable[..., str] = sibling) -> list[str]:
     """Every file a bake writes for texture `path` with these extra outputs
     (what TextureSink stages), the texture first: a layered format holds them
-    all as channels, else one sibling each (``position`` as float EXR)."""
+    all as channels, else one sibling each (``position`` as float EXR);
+    `siblings` names them (udim.tile_sibling for a UDIM tile)."""
     if texture_format(path).layered:
         return [path]
-    return [path] + [sibling(path, n, ".exr" if n == "position" else None) for n in aov_names]
+    return [path] + [siblings(path, n, ".exr" if n == "position" else None) for n in aov_names]
 
 
 def _assert_finite(name: str, arr: np.ndarray) -> None:
@@ -355,8 +358,10 @@ class TextureSink:
     """
 
     def __init__(self, txn: Transaction, path: str, width: int, height: int, params,
-                 aov_names: tuple[str, ...], header: dict):
+                 aov_names: tuple[str, ...], header: dict,
+                 siblings: Callable[..., str] = sibling):
         self.path = path
+        self.siblings = siblings
         self.params = params
         self.aov_names = tuple(aov_names)
         self.format = texture_format(path)
@@ -405,11 +410,11 @@ class TextureSink:
                                             attrs)))
         for name in self.aov_names:
             if name == "position":  # unbounded floats do not belong in an integer image
-                dst = sibling(path, name, ".exr")
+                dst = self.siblings(path, name, ".exr")
                 f = _ImageFile(txn.stage(dst), width, height, ["X", "Y", "Z"], "float",
                                {**meta, "compression": "zip", "oiio:ColorSpace": "Raw"})
             else:
-                dst = sibling(path, name)
+                dst = self.siblings(path, name)
                 chans = ["R", "G", "B"] if name == "normal" else ["Y"]
                 f = _ImageFile(txn.stage(dst), width, height, chans, fmt,
                                {**meta, "oiio:ColorSpace": "Raw"})

@@ -105,7 +105,7 @@ def choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int, 
                notes: list[str], *, method: str = "partitioned", jobs: int | None = None,
                progress: Callable[[int, int], None] | None = None,
                report: dict | None = None, charts_cache=None,
-               texel_density: float | None = None) -> UVMesh:
+               texel_density: float | None = None, udim: bool = False) -> UVMesh:
     """Apply --uv auto|keep|unwrap.
 
     method: "partitioned" or "whole" (see the module docstring); jobs: worker
@@ -114,9 +114,11 @@ def choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int, 
     finish; report, if given, is filled with UVMesh.report; charts_cache (a
     cache.ChartsCache or None) keeps the partitioned unwrap's charts apart
     from their packing; texel_density (texels per unit, instead of width and
-    height) makes the report's ``resolution`` the square side to bake at."""
+    height) makes the report's ``resolution`` the square side to bake at;
+    with `udim` the density is kept and the charts spill into width x height
+    UDIM tiles (``unwrap_udim``)."""
     uvm = _choose_uvs(mesh, mode, width, height, margin, timeout, notes, method, jobs,
-                      progress, charts_cache, texel_density)
+                      progress, charts_cache, texel_density, udim)
     if report is not None:
         report.update(uvm.report)
     return uvm
@@ -124,7 +126,7 @@ def choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int, 
 
 def _choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int,
                 timeout: float, notes: list[str], method: str, jobs: int | None, progress,
-                charts_cache, density: float | None) -> UVMesh:
+                charts_cache, density: float | None, udim: bool = False) -> UVMesh:
     """choose_uvs without the report copy."""
     if mode == "keep":
         if mesh.uvs is None:
@@ -136,11 +138,11 @@ def _choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int,
             raise BakeInputError(f"--uv keep: {problem}; use --uv unwrap")
         if problem:
             notes.append(f"--uv keep: {problem}; overlapping texels go to the last triangle")
-        return kept_uvs(mesh, density)
+        return kept_uvs(mesh, None if udim else density)
     if mode == "auto" and mesh.uvs is not None:
         problem = uv_problem(mesh.uvs, mesh.faces, width, height)
         if problem is None:
-            return kept_uvs(mesh, density)
+            return kept_uvs(mesh, None if udim else density)
         notes.append(f"the file's UVs are not usable ({problem}); unwrapping with xatlas")
     if method not in METHODS:
         raise BakeInputError(f"unwrap method must be one of {', '.join(METHODS)}, got {method!r}")
@@ -148,6 +150,9 @@ def _choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int,
     if density is not None:
         if method != "partitioned":
             raise BakeInputError("--texel-density needs --unwrap-method partitioned")
+        if udim:
+            return unwrap_udim(mesh, density, width, height, margin, timeout, notes, jobs=jobs,
+                               progress=progress, charts_cache=charts_cache)
         return unwrap_at_density(mesh, density, margin, timeout, notes, jobs=jobs,
                                  progress=progress, charts_cache=charts_cache)
     if method == "whole":
@@ -410,4 +415,45 @@ def file_uvs_at_density(uvm: UVMesh, density: float) -> UVMesh:
     side = round_side(density / per_side)
     uvm.report = {"resolution": [side, side], "texel_density_requested": density,
                   "texel_density": texel_density(uvm.uvs, uvm.faces, uvm.positions, side, side)}
+    return uvm
+
+
+def unwrap_udim(mesh: MeshData, density: float, width: int, height: int, margin: int,
+                timeout: float, notes: list[str], *, jobs: int | None = None,
+                progress: Callable[[int, int], None] | None = None,
+                charts_cache=None) -> UVMesh:
+    """The partitioned unwrap at exactly `density` texels per unit, charts
+    in rows spilling into width x height UDIM tiles (pack.shelf_pack_tiles,
+    baker/udim.py).  UVs are UDIM UVs: tile k at u in [k % 10, k % 10 + 1),
+    v in [k // 10, k // 10 + 1).  UVMesh.report adds ``tiles`` (their UDIM
+    numbers), ``resolution`` (the tile's) and ``texel_density_requested``.
+    More than udim.MAX_TILES tiles are refused: up front from the surface
+    area, else after the pack; so is a chart larger than a tile."""
+    from .density import surface_area
+    from .pack import Packed, chart_sides, shelf_pack_tiles
+    from .udim import check_area, check_tile_count, place_in_tiles, tile_number
+
+    check_area(surface_area(mesh.positions, mesh.faces), density, width, height)
+    charts, cached = charts_for(mesh, width, height, margin, timeout, jobs, progress,
+                                charts_cache)
+    t0 = time.perf_counter()
+    try:
+        uvs, tile, n = shelf_pack_tiles(charts, density, width, height, margin)
+    except ValueError as exc:
+        raise BakeInputError(f"--udim: {exc}: raise --resolution or lower --texel-density"
+                             ) from None
+    check_tile_count(n, f"the {charts.n_charts} charts as packed at {density:g} texels per "
+                     f"unit into {width}x{height} tiles")
+    vtile = np.zeros(uvs.shape[0], np.int64)
+    vtile[charts.faces.reshape(-1)] = np.repeat(tile[charts.chart], 3)
+    filled = density ** 2 * float(chart_sides(charts)[1].sum()) / (n * width * height)
+    packed = Packed(uvs=place_in_tiles(uvs, vtile), texels_per_unit=density,
+                    utilization=filled, coarse=1, packs=0, packer="shelf",
+                    seconds=time.perf_counter() - t0, notes=[])
+    # no coverage warning: the density is the user's, and only the last
+    # tile is partly empty by construction
+    uvm = packed_uvmesh(mesh, charts, packed, cached, width, height, margin, mine := [])
+    notes += [m for m in mine if m != uvm.report["warning"]]
+    uvm.report.update(tiles=[tile_number(k) for k in range(n)], resolution=[width, height],
+                      texel_density_requested=density, warning=None)
     return uvm

@@ -3,6 +3,7 @@ staged under temporary names and renamed into place together on commit."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -10,7 +11,7 @@ import numpy as np
 from .colour import encode_display
 from .files import Transaction
 from .mesh_writers import MeshTexture, mesh_format
-from .textures import TextureSink
+from .textures import TextureSink, sibling
 from .usd_io import GLTF_UNITS, SceneUnits
 
 
@@ -26,8 +27,12 @@ class OutputWriter:
 
     def __init__(self, texture: str | None, mesh_out: str, uvmesh, params,
                  aov_names: tuple[str, ...], header: dict, keeps_color: bool,
-                 units: SceneUnits = GLTF_UNITS):
+                 units: SceneUnits = GLTF_UNITS, outer: Transaction | None = None,
+                 siblings: Callable[..., str] = sibling):
         self.texture, self.mesh_out, self.uvmesh = texture, mesh_out, uvmesh
+        # with `outer` (a UDIM bake's tiles), commit hands the staged files to
+        # it, so every tile is renamed into place together
+        self.outer = outer
         self.mesh_fmt = mesh_format(mesh_out) if texture is not None and mesh_out else None
         self.txn, self.mesh_txn = Transaction(), Transaction()
         self.pool = ThreadPoolExecutor(1)
@@ -44,7 +49,8 @@ class OutputWriter:
             elif (self.mesh_fmt is not None and self.mesh_fmt.needs_rgb(texture)
                   and not keeps_color):
                 self.glb_rgb = np.zeros((h, w, 3), np.uint8)  # the GLB embeds an 8-bit copy
-            self.sink = TextureSink(self.txn, texture, w, h, params, aov_names, header)
+            self.sink = TextureSink(self.txn, texture, w, h, params, aov_names, header,
+                                    siblings)
         except BaseException:
             self.abort()
             raise
@@ -77,7 +83,10 @@ class OutputWriter:
         elif self.mesh_fmt is not None:
             outputs += self.mesh_job.result()
             self.txn.adopt(self.mesh_txn)
-        self.txn.commit()
+        if self.outer is None:
+            self.txn.commit()
+        else:
+            self.outer.adopt(self.txn)
         self.pool.shutdown()
         return outputs
 

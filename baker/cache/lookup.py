@@ -28,9 +28,10 @@ class GeometryLookup:
 
     def lookup(self, mesh) -> Geometry | None:
         """The cached geometry of `mesh` (a path, MeshData or trimesh object), or None."""
-        if self.cache is None or self.params.texel_density is not None:
-            # the density decides the resolution only after the pack; such a
-            # bake keys no geometry entry (its charts are still cached)
+        if self.cache is None or self.params.texel_density is not None or self.params.udim:
+            # the density decides the resolution only after the pack, and a
+            # UDIM bake rasterizes tile by tile: neither keys a geometry entry
+            # (their charts are still cached)
             return None
         try:
             if isinstance(mesh, str | os.PathLike):
@@ -87,6 +88,8 @@ class GeometryLookup:
             return "disabled"
         if self.hit:
             return "hit: load, unwrap, raster and gutter ids served from cache"
+        if self.params.udim:
+            return "charts only (--udim: tiles are rasterized afresh)"
         if self.params.texel_density is not None:
             return "charts only (--texel-density: the resolution follows the pack)"
         if self.key is None:
