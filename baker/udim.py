@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +48,13 @@ def tile_sibling(path: str, suffix: str, ext: str | None = None) -> str:
     rest, e = os.path.splitext(path)
     stem, tile = os.path.splitext(rest)
     return f"{stem}_{suffix}{tile}{ext or e}"
+
+
+def tile_regex(pattern: str) -> re.Pattern:
+    """A regex matching the files of `pattern` (a path holding PATTERN):
+    PATTERN stands for any 4-digit tile number."""
+    head, _, tail = pattern.partition(PATTERN)
+    return re.compile(re.escape(head) + r"\d{4}" + re.escape(tail))
 
 
 def check_tile_count(tiles: int, why: str) -> None:

@@ -18,6 +18,7 @@ from ..mesh import check_mesh_path
 from ..mesh_writers import default_mesh_out, mesh_format
 from ..params import BakeParams
 from ..textures import texture_format, texture_outputs
+from ..udim import PATTERN, tile_path, tile_regex, tile_sibling
 from .keys import job_key, job_params
 from .manifest import Job
 from .sidecar import check_outputs, remove_sidecar, sidecar_path, write_sidecar
@@ -60,7 +61,12 @@ def job_files(job: Job, params: BakeParams | None) -> list[str]:
     with valid params), the UV mesh and its companions, its key and lock files."""
     aovs = () if params is None else tuple(o for o in params.outputs if o != "color")
     try:
-        files = texture_outputs(job.out, aovs)
+        if params is not None and params.udim:
+            # the tile count is known only after packing: the files' pattern
+            # (check_collisions matches other jobs' files against it)
+            files = texture_outputs(tile_path(job.out, PATTERN), aovs, tile_sibling)
+        else:
+            files = texture_outputs(job.out, aovs)
     except BakeInputError:
         files = [job.out]
     mesh_out = mesh_out_of(job)
@@ -103,12 +109,26 @@ def check_collisions(jobs: list[Job], params: list[BakeParams | BakeInputError])
                     f"{other.label(with_out=True)} and {job.label(with_out=True)} both "
                     f"write {job.rel(f)}: "
                     "give one of them another out or mesh_out (or no_mesh_out = true)")
+    _check_tile_collisions(writer)
     for job in jobs:
         other = writer.get(os.path.normcase(job.mesh))
         if other is not None:
             raise BakeInputError(
                 f"{other.label(with_out=True)} writes "
                 f"{job.rel(job.mesh)}, the mesh {job.label()} reads")
+
+
+def _check_tile_collisions(writer: dict[str, Job]) -> None:
+    """BakeInputError if a file of one job is a tile another job's --udim
+    may write (its pattern ``<stem>.<UDIM>.<ext>`` with any tile number)."""
+    patterns = [(tile_regex(f), f, job) for f, job in writer.items() if PATTERN in f]
+    for pattern, name, owner in patterns:
+        for f, job in writer.items():
+            if job is not owner and pattern.fullmatch(f):
+                raise BakeInputError(
+                    f"{owner.label(with_out=True)} (--udim: {owner.rel(name)}) and "
+                    f"{job.label(with_out=True)} both write {job.rel(f)}: "
+                    "give one of them another out")
 
 
 def plan_job(job: Job, params: BakeParams | BakeInputError, refresh: bool = True) -> dict:

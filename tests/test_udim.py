@@ -1,0 +1,180 @@
+"""--udim (baker/udim.py): charts at --texel-density spill into UDIM tiles of
+--resolution.  A 1,152-face torus, margin 2, 64^2 tiles: at 20 texels per
+unit its charts need 4 tiles."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+import baker
+from baker.errors import BakeInputError
+from baker.mesh import build_mesh, load_mesh
+from baker.samples import torus
+from baker.udim import MAX_TILES, tile_number, tile_sibling
+
+TILE, MARGIN, DENSITY = 64, 2, 20
+BRICK, MORTAR = (255, 76, 51), (217, 219, 214)  # the book's colours as 8-bit sRGB
+
+
+@pytest.fixture(scope="module")
+def donut():
+    p, n, f = torus(32, 18)
+    return build_mesh(p, f, n)
+
+
+@pytest.fixture(scope="module")
+def tiled(donut, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("udim")
+    r = baker.bake(donut, folder / "t.png", texel_density=DENSITY, resolution=TILE,
+                   margin=MARGIN, uv="unwrap", udim=True, cache=False, lighting="none",
+                   outputs="color,mask")
+    return folder, r
+
+
+def read(path) -> np.ndarray:
+    import OpenImageIO as oiio
+
+    return oiio.ImageBuf(str(path)).get_pixels(oiio.UINT8).astype(int)
+
+
+def test_tile_numbers_and_names():
+    assert [tile_number(k) for k in (0, 1, 9, 10, 23)] == [1001, 1002, 1010, 1011, 1024]
+    assert tile_sibling("a/t.1002.png", "mask") == "a/t_mask.1002.png"
+    assert tile_sibling("t.1001.png", "position", ".exr") == "t_position.1001.exr"
+
+
+def test_tiles_are_named_and_listed(tiled):
+    folder, r = tiled
+    numbers = [t["tile"] for t in r.tiles]
+    assert len(numbers) >= 2 and numbers[:2] == [1001, 1002]
+    assert numbers == [tile_number(k) for k in range(len(numbers))]
+    assert r.uvmesh.report["tiles"] == numbers
+    names = sorted(os.listdir(folder))
+    want = [f"t.{n}.png" for n in numbers] + [f"t_mask.{n}.png" for n in numbers]
+    assert names == sorted(want + ["t.obj", "t.mtl"])
+    assert r.resolution == (TILE, TILE)
+    assert abs(r.uvmesh.report["texel_density"] - DENSITY) < 0.05 * DENSITY
+    summary = r.summary()["udim"]["tiles"]
+    assert [t["tile"] for t in summary] == numbers
+    json.dumps(r.summary())
+
+
+def test_uvs_lie_in_their_tiles_and_no_chart_crosses_one(tiled):
+    folder, r = tiled
+    uvm = load_mesh(str(folder / "t.obj"))
+    tri = uvm.uvs[uvm.faces]  # (F, 3, 2)
+    cell = np.floor(tri).astype(int)
+    # all three corners of a face in one tile: u in [k, k + 1)
+    assert (cell == cell[:, :1]).all()
+    k = cell[:, 0, 0] + 10 * cell[:, 0, 1]
+    assert set(k.tolist()) == set(range(len(r.tiles)))
+    assert (cell[:, 0, 0] < 10).all() and (cell >= 0).all()
+    # a vertex is shared only within its chart: no vertex of two tiles
+    vt = np.full(r.uvmesh.uvs.shape[0], -1)
+    ft = np.floor(r.uvmesh.uvs[r.uvmesh.faces].mean(axis=1)).astype(int)
+    ft = ft[:, 0] + 10 * ft[:, 1]
+    for corner in range(3):
+        v = r.uvmesh.faces[:, corner]
+        assert ((vt[v] == -1) | (vt[v] == ft)).all()
+        vt[v] = ft
+
+
+def test_every_tile_is_covered_and_gets_its_gutter(tiled):
+    folder, r = tiled
+    for t in r.tiles:
+        n = t["tile"]
+        mask = read(folder / f"t_mask.{n}.png")[..., 0] > 127
+        assert t["covered_texels"] == int(mask.sum()) > 0
+        assert t["coverage"] == pytest.approx(mask.mean())
+        color = read(folder / f"t.{n}.png")[..., :3]
+        d = ndimage.distance_transform_cdt(~mask, metric="chessboard")
+        gutter = (d >= 1) & (d <= MARGIN)
+        assert gutter.any()
+        # --lighting none: a gutter texel continues its triangle's bricks, so
+        # it is brick or mortar exactly (the fill beyond it blends)
+        pix = color[gutter]
+        ok = (pix == BRICK).all(axis=1) | (pix == MORTAR).all(axis=1)
+        assert ok.all(), f"tile {n}: {int((~ok).sum())} gutter texels not filled"
+
+
+def test_mtl_names_the_udim_pattern(tiled):
+    folder, _ = tiled
+    mtl = (folder / "t.mtl").read_text()
+    assert "map_Kd t.<UDIM>.png\n" in mtl
+
+
+def test_one_tile_when_everything_fits(donut, tmp_path):
+    r = baker.bake(donut, tmp_path / "a.png", texel_density=4, resolution=TILE,
+                   margin=MARGIN, uv="unwrap", udim=True, cache=False)
+    assert [t["tile"] for t in r.tiles] == [1001]
+    assert sorted(os.listdir(tmp_path)) == ["a.1001.png", "a.mtl", "a.obj"]
+    # --resolution alone: the single-tile pack's density, so one tile
+    r = baker.bake(donut, tmp_path / "b.png", resolution=TILE, margin=MARGIN, uv="unwrap",
+                   udim=True, cache=False)
+    assert [t["tile"] for t in r.tiles] == [1001] and r.tiles[0]["coverage"] > 0.2
+    assert (tmp_path / "b.1001.png").exists()
+
+
+def test_more_than_100_tiles_refused_up_front(donut, tmp_path):
+    with pytest.raises(BakeInputError, match=rf"needs \d+ tiles .*at most {MAX_TILES}"):
+        baker.bake(donut, tmp_path / "a.png", texel_density=300, resolution=16,
+                   margin=0, uv="unwrap", udim=True, cache=False)
+    assert os.listdir(tmp_path) == []
+
+
+def cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "baker.cli", *args], capture_output=True,
+                          text=True, cwd=cwd)
+
+
+def test_glb_refused_and_density_beyond_a_texture_allowed(tmp_path):
+    mesh = os.path.join(os.path.dirname(os.path.dirname(__file__)), "meshes", "torus.obj")
+    p = cli(mesh, "--out", "t.png", "--udim", "--mesh-out", "t.glb", "--resolution", "64",
+            cwd=tmp_path)
+    assert p.returncode == 2, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--udim" in lines[0] and "glTF" in lines[0]
+    assert os.listdir(tmp_path) == []
+    # past 32768 a side without --udim; with it the side is no limit (here a
+    # chart larger than a 8192^2 tile is, after charting)
+    p = cli(mesh, "--out", "t.png", "--udim", "--texel-density", "20000",
+            "--resolution", "8192", cwd=tmp_path)
+    assert p.returncode == 2 and "8192x8192 tile" in p.stderr and "32768" not in p.stderr
+    p = cli(mesh, "--out", "t.png", "--texel-density", "20000", cwd=tmp_path)
+    assert p.returncode == 2 and "32768" in p.stderr
+    assert os.listdir(tmp_path) == []
+
+
+def test_batch_collides_with_a_tile(tmp_path, capsys):
+    from test_batch import make_manifest
+    from test_batch_pipeline import meshes
+
+    from baker.cli import main as cli_main
+
+    meshes(tmp_path, 1)
+    manifest = make_manifest(tmp_path, [
+        {"mesh": "meshes/m0.obj", "out": "out/a.png", "udim": True},
+        {"mesh": "meshes/m0.obj", "out": "out/a.1003.png", "no_mesh_out": True}])
+    assert cli_main(["batch", manifest, "--dry-run"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--udim" in err[0] and "out/a.1003.png" in err[0], err
+    assert not os.path.exists(tmp_path / "out")
+
+
+def test_past_32768_a_side_is_tiles_not_a_refusal():
+    from baker.density import first_side
+    from baker.udim import check_area
+
+    area, density = 1.0, 40000.0  # 40000 texels a side with every texel covered
+    with pytest.raises(BakeInputError, match="32768"):
+        first_side(area, density)
+    check_area(area, density, 8192, 8192)  # 24 tiles' worth: allowed
+    with pytest.raises(BakeInputError, match=f"needs 1526 tiles .*at most {MAX_TILES}"):
+        check_area(area, density, 1024, 1024)
