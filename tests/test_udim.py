@@ -178,3 +178,34 @@ def test_past_32768_a_side_is_tiles_not_a_refusal():
     check_area(area, density, 8192, 8192)  # 24 tiles' worth: allowed
     with pytest.raises(BakeInputError, match=f"needs 1526 tiles .*at most {MAX_TILES}"):
         check_area(area, density, 1024, 1024)
+
+
+def test_a_failing_tile_leaves_no_file(donut, tmp_path, monkeypatch):
+    import importlib
+
+    bake_mod = importlib.import_module("baker.bake")
+
+    real, calls = bake_mod.shade_one, []
+
+    def second_fails(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise RuntimeError("tile 1002 failed")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(bake_mod, "shade_one", second_fails)
+    with pytest.raises(RuntimeError, match="1002"):
+        baker.bake(donut, tmp_path / "t.png", texel_density=DENSITY, resolution=TILE,
+                   margin=MARGIN, uv="unwrap", udim=True, cache=False)
+    assert os.listdir(tmp_path) == []  # tile 1001 was staged, never renamed in
+
+
+def test_aa_and_float_outputs_per_tile(donut, tmp_path):
+    r = baker.bake(donut, tmp_path / "t.png", texel_density=DENSITY, resolution=TILE,
+                   margin=MARGIN, uv="unwrap", udim=True, cache=False, aa="ssaa:4",
+                   outputs="color,position")
+    for t in r.tiles:
+        n = t["tile"]
+        assert t["outputs"] == [str(tmp_path / f"t.{n}.png"),
+                                str(tmp_path / f"t_position.{n}.exr")]
+        assert all(os.path.exists(f) for f in t["outputs"])
