@@ -216,6 +216,10 @@ def run_bake(args: argparse.Namespace) -> int:
 
     params = keywords_from_args(args)
     request = preview_request(args.preview, args)
+    if request is not None and args.udim:
+        # the preview samples one texture; the tiles are not read back yet
+        raise BakeInputError("--preview draws one texture: not with --udim's tiles "
+                             "(open the OBJ in Blender, or bake without --udim)")
     if request is not None and os.path.abspath(request.path) in {
             os.path.abspath(p) for p in (args.out, args.mesh_out or args.out)}:
         raise BakeInputError(f"--preview {request.path} would overwrite an output of the "
