@@ -200,7 +200,22 @@ def shade_defines(params, outputs) -> dict:
     for name in ("light", "position", "normal"):
         if name in outputs:
             d[f"OUT_{name.upper()}"] = True
+    d["SHADE_W"] = shade_width(params, outputs)
     return d
+
+
+# Texels per work-item of kernels/shade.cl's vector path: 8 floats, a
+# 256-bit register (measured against 16 at 4096^2: README Throughput)
+SHADE_VECTOR_WIDTH = 8
+
+
+def shade_width(params, outputs) -> int:
+    """Texels a shade work-item takes: SHADE_VECTOR_WIDTH where the kernel
+    has a vector path for the variant (kernels/shade.cl), else 1."""
+    vector = (getattr(get_pattern(params.pattern), "VECTOR_POINT", False)
+              and params.precision != "fp64" and params.aa in ("none", "analytic", "adaptive")
+              and not set(outputs) & {"light", "position", "normal"})
+    return SHADE_VECTOR_WIDTH if vector else 1
 
 
 @functools.cache
@@ -278,6 +293,7 @@ class Shader:
         self.tri_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=tri)
         self.anchor_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=anchor)
         self.kernel = device.kernel("shade.cl", "shade", self.defines)
+        self.shade_w = self.defines["SHADE_W"]
         # a band's device buffers, reused by the next band (tile())
         self.pool = BufferPool(device)
 
@@ -369,8 +385,9 @@ class Shader:
                 buf = spare
             args.append(buf)
         self.kernel(
-            self.device.queue, (tw, th), None,
+            self.device.queue, (-(-tw // self.shade_w), th), None,
             id_buf, np.int32(self.height), np.int32(x0), np.int32(r0), np.int32(tw),
             np.int32(th), self.tri_buf, self.anchor_buf, np.int32(self.n_tris),
             self.l_buf, self.p_buf, *args,
         )
+

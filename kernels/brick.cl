@@ -222,6 +222,28 @@ inline int pattern_may_cross(real3 mc, real3 qi, real3 qj, __constant real *P)
     return crosses_edge(mc.xy / bs, qi.xy / bs, qj.xy / bs, P);
 }
 
+#if defined(SHADE_W) && SHADE_W > 1
+/* pattern_point for a run of texels (kernels/shade.cl's vector path):
+ * brick_point's operations lane by lane, its branch a select. */
+#define PATTERN_POINT_V 1
+inline realv pattern_point_v(realv x, realv y, realv z, __constant real *P)
+{
+    realv px = x / P[P_BRICK_SIZE], py = y / P[P_BRICK_SIZE + 1];
+    realv half_y = py * (real)0.5;
+    px = select(px, px + (real)0.5,
+                fmin(half_y - floor(half_y), (realv)FRACT_MAX) > (realv)0.5);
+    px = fmin(px - floor(px), (realv)FRACT_MAX);
+    py = fmin(py - floor(py), (realv)FRACT_MAX);
+    realv bx = select((realv)1, (realv)0, (realv)P[P_BRICK_PCT] < px);
+    realv by = select((realv)1, (realv)0, (realv)P[P_BRICK_PCT + 1] < py);
+    return bx * by;
+}
+
+/* pattern_albedo's channel c for a run */
+#define PATTERN_ALBEDO_V(w, P, c) \
+    mix((realv)((P)[P_MORTAR_COLOR + (c)]), (realv)((P)[P_BRICK_COLOR + (c)]), (w))
+#endif
+
 /* Listing 6.2's mix(MortarColor, BrickColor, useBrick) */
 inline real3 pattern_albedo(real w, __constant real *P)
 {

@@ -15,6 +15,9 @@
  *                      samples) | adaptive (AA_N x AA_N samples only where the
  *                      pattern may change, else one)
  *   -DAA_N=N           samples per axis (ssaa, adaptive)
+ *   -DSHADE_W=W        texels per work-item: 1, or 8 / 16 for the vector
+ *                      path (float, colour only, AA none/analytic/adaptive,
+ *                      a pattern with pattern_point_v)
  *
  * The mode codes (LIGHTING_*, AA_*) and the triangle record layout come from
  * baker/abi.py, the lighting vector's offsets (L_*) from baker/params.py.
@@ -30,6 +33,32 @@
 #endif
 #if (AA_MODE == AA_SSAA || AA_MODE == AA_ADAPTIVE) && !defined(AA_N)
 #error "AA_N (samples per axis) missing"
+#endif
+
+#ifndef SHADE_W
+#error "SHADE_W (texels per work-item) missing: build with baker/shade.py shade_defines"
+#endif
+
+#if SHADE_W > 1
+/* the vector path's types (before the pattern, whose pattern_point_v uses them) */
+#define BAKER_CAT(a, b) a##b
+#define BAKER_XCAT(a, b) BAKER_CAT(a, b)
+typedef BAKER_XCAT(float, SHADE_W) realv;
+typedef BAKER_XCAT(float, SHADE_W) floatv;
+typedef BAKER_XCAT(int, SHADE_W) intv;
+#define VLOADV BAKER_XCAT(vload, SHADE_W)
+#define VLOADV_INT VLOADV
+#define VSTOREV BAKER_XCAT(vstore, SHADE_W)
+#define VSTOREF VSTOREV
+#define CONVERT_REALV BAKER_XCAT(convert_float, SHADE_W)
+#define CONVERT_FLOATV(x) (x)
+#if SHADE_W == 8
+#define LANE_INDEX ((intv)(0, 1, 2, 3, 4, 5, 6, 7))
+#elif SHADE_W == 16
+#define LANE_INDEX ((intv)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
+#else
+#error "SHADE_W: 1, 8 or 16"
+#endif
 #endif
 
 #include BAKER_XSTR(PATTERN_SOURCE)
@@ -133,39 +162,14 @@ inline void clear_texel(long texel, float coverage, __global float *color,
 #endif
 }
 
-/* One work-item per texel of a tile.
- *
- * ext_id:   (tile_h, tile_w) int32; > 0 covered by triangle ext_id - 1,
- *           < 0 gutter texel continuing triangle -ext_id - 1's plane,
- *           0 = nothing to shade (left for the push-pull fill).
- *           Every output texel is written: zeros where nothing is shaded.
- * tri:      (F, TRI_STRIDE) real, layout in baker/abi.py; anchor: (F, 2)
- *           int32 texel (i, j) that the per-triangle affine maps are relative to.
- * L:        (L_COUNT,) real lighting vector; P: (P_COUNT,) the pattern's.
- * color:    (tile_h, tile_w, 4) float32 display-referred RGB, A = coverage
- *           (ext_id > 0).
- * light:    (tile_h, tile_w) float32 LightIntensity      [OUT_LIGHT]
- * position: (tile_h, tile_w, 3) float32 modeling position [OUT_POSITION]
- * normal:   (tile_h, tile_w, 3) float32 modeling normal   [OUT_NORMAL]
- */
-__kernel void shade(__global const int *ext_id,
-                    const int image_h,
-                    const int x0, const int r0,
-                    const int tile_w, const int tile_h,
-                    __global const real *tri,
-                    __global const int *anchor,
-                    const int n_tris,
-                    __constant real *L,
-                    __constant real *P,
-                    __global float *color,
-                    __global float *light,
-                    __global float *position,
-                    __global float *normal)
+/* One texel of the tile at (gx, gy): the whole variant, scalar. */
+inline void shade_texel(int gx, int gy, __global const int *ext_id, const int image_h,
+                        const int x0, const int r0, const int tile_w,
+                        __global const real *tri, __global const int *anchor,
+                        const int n_tris, __constant real *L, __constant real *P,
+                        __global float *color, __global float *light,
+                        __global float *position, __global float *normal)
 {
-    int gx = get_global_id(0);
-    int gy = get_global_id(1);
-    if (gx >= tile_w || gy >= tile_h)
-        return;
     long texel = (long)gy * tile_w + gx;
     int id = ext_id[texel];
     int t = id == 0 ? 0 : (id > 0 ? id : -id) - 1;
@@ -215,4 +219,179 @@ __kernel void shade(__global const int *ext_id,
                               b2 * tri_vec(T, T_MN + 6));
     vstore3((float3)((float)mn.x, (float)mn.y, (float)mn.z), texel, normal);
 #endif
+}
+
+/* ------------------------------------------------------------------------
+ * The vector path: SHADE_W consecutive texels of a row at once, in real
+ * vectors.  PoCL does not vectorize this kernel across work-items (the
+ * per-texel triangle gathers and the AA branches defeat it), so a
+ * work-item takes a run of texels itself; when the run lies on one
+ * triangle (most runs do) its record is loaded once and every per-texel
+ * value is a vector of the same operations, lane by lane, as shade_texel
+ * does: the same bits.  The pattern opts in with PATTERN_POINT_V (its
+ * pattern_point_v); runs that straddle triangles, cross a tile's edge or
+ * meet an empty texel go through shade_texel.
+ * ---------------------------------------------------------------------- */
+#if SHADE_W > 1
+#if defined(BAKER_FP64) || defined(OUT_LIGHT) || defined(OUT_POSITION) || \
+    defined(OUT_NORMAL) || !defined(PATTERN_POINT_V)
+#error "SHADE_W > 1: float, colour only, a pattern with pattern_point_v (shade_defines)"
+#endif
+
+/* Component c of T[o0..] + di * T[oi..] + dj * T[oj..]: an affine map of
+ * the record, in tri_vec's arithmetic.  ((realv)(T)[..] would parse as a
+ * vector literal of the pointer.) */
+#define TRI_AFFINE_V(T, o0, oi, oj, c, di, dj) \
+    ((realv)((T)[(o0) + (c)]) + (di) * (T)[(oi) + (c)] + (dj) * (T)[(oj) + (c)])
+
+/* The run's ids: 1 when all SHADE_W texels from gx are on one triangle
+ * (covered or its gutter), that triangle in *t and A = coverage per lane. */
+inline int run_triangle(int gx, long texel, int tile_w, __global const int *ext_id,
+                        int n_tris, int *t, floatv *coverage)
+{
+    if (gx + SHADE_W > tile_w)
+        return 0;
+    intv id = VLOADV_INT(0, ext_id + texel);
+    intv a = select(-id, id, id > (intv)0);
+    int t0 = a.s0;
+    if (t0 == 0 || t0 > n_tris || any(a != (intv)t0))
+        return 0;
+    *t = t0 - 1;
+    *coverage = select((floatv)0.0f, (floatv)1.0f, id > (intv)0);
+    return 1;
+}
+
+/* Light for the run: barycentric lanes b0, b1, b2 and offsets di, dj. */
+inline realv run_light(__global const real *T, realv di, realv dj, __constant real *L)
+{
+#if LIGHTING == LIGHTING_NONE
+    return (realv)1;
+#else
+    realv b1 = TRI_AFFINE_V(T, T_B1, T_B1 + 1, T_B1 + 2, 0, di, dj);
+    realv b2 = TRI_AFFINE_V(T, T_B2, T_B2 + 1, T_B2 + 2, 0, di, dj);
+    realv b0 = (realv)1 - b1 - b2;
+    b0 = fmax(b0, (realv)0);
+    b1 = fmax(b1, (realv)0);
+    b2 = fmax(b2, (realv)0);
+    realv bsum = b0 + b1 + b2;
+    b0 = b0 / bsum;
+    b1 = b1 / bsum;
+    b2 = b2 / bsum;
+#if LIGHTING == LIGHTING_VERTEX
+    return b0 * T[T_VI] + b1 * T[T_VI + 1] + b2 * T[T_VI + 2];
+#else
+    /* texel lighting: Listing 6.1 per lane, scalar (its branches) */
+    real ec[3][SHADE_W], en[3][SHADE_W], out[SHADE_W];
+    for (int c = 0; c < 3; ++c) {
+        VSTOREV(TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, c, di, dj), 0, ec[c]);
+        VSTOREV(b0 * T[T_EN + c] + b1 * T[T_EN + 3 + c] + b2 * T[T_EN + 6 + c], 0, en[c]);
+    }
+    for (int k = 0; k < SHADE_W; ++k)
+        out[k] = light_intensity((real3)(ec[0][k], ec[1][k], ec[2][k]),
+                                 (real3)(en[0][k], en[1][k], en[2][k]), L);
+    return VLOADV(0, out);
+#endif
+#endif
+}
+
+/* The pattern weight of the run's lanes by the build's AA_MODE: the point
+ * sample as vectors; lanes whose footprint may cross an edge then get
+ * texel_weight's integral, scalar. */
+inline realv run_weight(__global const real *T, realv pcx, realv pcy, realv pcz,
+                        __constant real *P)
+{
+    realv w = pattern_point_v(pcx, pcy, pcz, P);
+#if AA_MODE == AA_ANALYTIC || AA_MODE == AA_ADAPTIVE
+    real3 qi = tri_vec(T, T_PI), qj = tri_vec(T, T_PJ);
+    real x[SHADE_W], y[SHADE_W], z[SHADE_W], ws[SHADE_W];
+    VSTOREV(pcx, 0, x);
+    VSTOREV(pcy, 0, y);
+    VSTOREV(pcz, 0, z);
+    VSTOREV(w, 0, ws);
+    for (int k = 0; k < SHADE_W; ++k) {
+        real3 mc = (real3)(x[k], y[k], z[k]);
+        if (pattern_may_cross(mc, qi, qj, P))
+            ws[k] = texel_weight(mc, T, P);
+    }
+    w = VLOADV(0, ws);
+#elif AA_MODE != AA_NONE
+#error "the vector path has AA none, analytic and adaptive only (shade_defines)"
+#endif
+    return w;
+}
+
+/* Shade the run of SHADE_W texels from (gx, gy) if it lies on one
+ * triangle; 0 (nothing written) if not. */
+inline int shade_run(int gx, int gy, __global const int *ext_id, const int image_h,
+                     const int x0, const int r0, const int tile_w,
+                     __global const real *tri, __global const int *anchor,
+                     const int n_tris, __constant real *L, __constant real *P,
+                     __global float *color)
+{
+    long texel = (long)gy * tile_w + gx;
+    int t;
+    floatv coverage;
+    if (!run_triangle(gx, texel, tile_w, ext_id, n_tris, &t, &coverage))
+        return 0;
+    __global const real *T = tri + (long)t * TRI_STRIDE;
+    int j = image_h - 1 - (r0 + gy);
+    realv di = CONVERT_REALV(LANE_INDEX + (intv)(x0 + gx - anchor[2 * t]));
+    realv dj = (realv)(real)(j - anchor[2 * t + 1]);
+    realv pcx = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 0, di, dj);
+    realv pcy = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 1, di, dj);
+    realv pcz = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 2, di, dj);
+    realv w = run_weight(T, pcx, pcy, pcz, P);
+    realv intensity = run_light(T, di, dj, L);
+    float r[SHADE_W], g[SHADE_W], b[SHADE_W], a[SHADE_W];
+    VSTOREF(CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 0) * intensity), 0, r);
+    VSTOREF(CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 1) * intensity), 0, g);
+    VSTOREF(CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 2) * intensity), 0, b);
+    VSTOREF(coverage, 0, a);
+    for (int k = 0; k < SHADE_W; ++k)
+        vstore4((float4)(r[k], g[k], b[k], a[k]), texel + k, color);
+    return 1;
+}
+#endif
+
+/* One work-item per SHADE_W consecutive texels of a tile row (-DSHADE_W,
+ * 1: one texel, no vector path).
+ *
+ * ext_id:   (tile_h, tile_w) int32; > 0 covered by triangle ext_id - 1,
+ *           < 0 gutter texel continuing triangle -ext_id - 1's plane,
+ *           0 = nothing to shade (left for the push-pull fill).
+ *           Every output texel is written: zeros where nothing is shaded.
+ * tri:      (F, TRI_STRIDE) real, layout in baker/abi.py; anchor: (F, 2)
+ *           int32 texel (i, j) that the per-triangle affine maps are relative to.
+ * L:        (L_COUNT,) real lighting vector; P: (P_COUNT,) the pattern's.
+ * color:    (tile_h, tile_w, 4) float32 display-referred RGB, A = coverage
+ *           (ext_id > 0).
+ * light:    (tile_h, tile_w) float32 LightIntensity      [OUT_LIGHT]
+ * position: (tile_h, tile_w, 3) float32 modeling position [OUT_POSITION]
+ * normal:   (tile_h, tile_w, 3) float32 modeling normal   [OUT_NORMAL]
+ */
+__kernel void shade(__global const int *ext_id,
+                    const int image_h,
+                    const int x0, const int r0,
+                    const int tile_w, const int tile_h,
+                    __global const real *tri,
+                    __global const int *anchor,
+                    const int n_tris,
+                    __constant real *L,
+                    __constant real *P,
+                    __global float *color,
+                    __global float *light,
+                    __global float *position,
+                    __global float *normal)
+{
+    int gx = get_global_id(0) * SHADE_W;
+    int gy = get_global_id(1);
+    if (gx >= tile_w || gy >= tile_h)
+        return;
+#if SHADE_W > 1
+    if (shade_run(gx, gy, ext_id, image_h, x0, r0, tile_w, tri, anchor, n_tris, L, P, color))
+        return;
+#endif
+    for (int k = 0; k < SHADE_W && gx + k < tile_w; ++k)
+        shade_texel(gx + k, gy, ext_id, image_h, x0, r0, tile_w, tri, anchor, n_tris, L, P,
+                    color, light, position, normal);
 }

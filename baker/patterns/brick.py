@@ -22,6 +22,9 @@ from ..param_table import Param, floats
 
 NAME = "brick"
 SOURCE = "brick.cl"
+# brick.cl has pattern_point_v: kernels/shade.cl may shade runs of texels
+# as vectors (baker/shade.py shade_width)
+VECTOR_POINT = True
 
 # BrickSize bounds: beyond them position / BrickSize over- or underflows
 # long before the pattern could mean anything (docs/numerical.md)

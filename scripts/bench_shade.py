@@ -1,0 +1,209 @@
+"""The shade kernel alone, this tree against another revision, runs interleaved.
+
+    python scripts/bench_shade.py [--against REV] [--resolution 4096] [--rounds 7]
+                                  [--variants none/none,vertex/analytic,...]
+
+scripts/bench_throughput.py --against runs the two trees one after the
+other, which on a shared machine compares two different loads.  Here each
+tree gets a worker process (its own ``baker`` on PYTHONPATH) that sets up
+the fill and every shade variant once (bench_throughput's time_fill and
+time_shade set-up: the bake's bands, ids on the device), then the parent
+asks the workers for one timed run at a time, alternating trees (and which
+goes first) within every round.  Best of --rounds per tree and variant, and
+each tree's colour output hashed per variant, so a kernel change that moves
+a bit at 4096^2 shows here too (compare_outputs.py covers the other options).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+VARIANTS = [f"{lit}/{aa}" for lit in ("none", "vertex", "texel") for aa in ("none", "analytic")]
+
+
+def _setup(res: int, work: str, device: str | None, variants: list[str]) -> dict:
+    """name -> (run(), colour digest()) for the fill and each shade variant."""
+    sys.path.insert(0, HERE)
+    import bench_throughput as bt  # this tree's copy: bands, geometry, set-up
+
+    from baker.device import get_device
+
+    dev = get_device(device)
+    uvmesh, ext = bt.geometry(res, os.path.join(work, "cache"), device)
+    jobs = {"fill": _fill_job(dev, res)}
+    for v in variants:
+        jobs[v] = _shade_job(dev, uvmesh, ext, res, *v.split("/"))
+    return jobs
+
+
+def _fill_job(dev, res: int):
+    n = res * res
+    buf = dev.cl.Buffer(dev.context, dev.cl.mem_flags.WRITE_ONLY, 16 * n)
+    k = dev.kernel("throughput.cl", "fill_float4")
+    value = np.array([0.5, 0.25, 0.125, 1.0], np.float32)
+
+    def run():
+        k(dev.queue, (n,), None, buf, value, np.int32(n))
+        dev.queue.finish()
+
+    return run, lambda: ""
+
+
+def _shade_job(dev, uvmesh, ext, res: int, lighting: str, aa: str):
+    from baker.bake import BAND_TEXELS, bands
+    from baker.params import make_params
+    from baker.shade import Shader
+
+    cl, mf = dev.cl, dev.cl.mem_flags
+    shader = Shader(dev, uvmesh, res, res, make_params(resolution=res, lighting=lighting, aa=aa),
+                    ())
+    tiles = []
+    for r0, rows in bands(res, res, BAND_TEXELS):
+        ids = np.ascontiguousarray(ext[r0 : r0 + rows])
+        id_buf = cl.Buffer(dev.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=ids)
+        color = cl.Buffer(dev.context, mf.READ_WRITE, 16 * ids.size)
+        tiles.append((r0, rows, id_buf, {"color": color}))
+
+    def run():
+        for r0, rows, id_buf, bufs in tiles:
+            shader.launch(id_buf, 0, r0, res, rows, bufs)
+        dev.queue.finish()
+
+    def digest():
+        h = hashlib.sha256()
+        for _, rows, _, bufs in tiles:
+            host = np.empty(rows * res * 4, np.float32)
+            cl.enqueue_copy(dev.queue, host, bufs["color"])
+            h.update(host.tobytes())
+        return h.hexdigest()[:16]
+
+    return run, digest
+
+
+def serve(args) -> int:
+    """Worker: set up, say 'ready', then answer 'time NAME' / 'digest NAME' lines."""
+    jobs = _setup(args.resolution, args.work, args.device, args.variants.split(","))
+    for run, _ in jobs.values():
+        run()  # warm-up: first touch of every buffer, kernels built
+    print("ready", flush=True)
+    for line in sys.stdin:
+        cmd, name = line.split()
+        run, digest = jobs[name]
+        if cmd == "time":
+            t0 = time.perf_counter()
+            run()
+            print(time.perf_counter() - t0, flush=True)
+        else:
+            run()
+            print(digest(), flush=True)
+    return 0
+
+
+class Worker:
+    def __init__(self, tree: str, args):
+        # this tree's copy serves both trees (the other's may predate it); the
+        # baker it times is the one on PYTHONPATH
+        cmd = [sys.executable, os.path.join(HERE, "bench_shade.py"), "--serve",
+               "--resolution", str(args.resolution), "--variants", args.variants,
+               "--work", os.path.join(args.work, os.path.basename(tree))]
+        if args.device:
+            cmd += ["--device", args.device]
+        self.p = subprocess.Popen(cmd, cwd=tree, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                  text=True, env=dict(os.environ, PYTHONPATH=tree))
+        if self.p.stdout.readline().strip() != "ready":
+            raise SystemExit(f"worker for {tree} failed")
+
+    def ask(self, cmd: str, name: str) -> str:
+        self.p.stdin.write(f"{cmd} {name}\n")
+        self.p.stdin.flush()
+        return self.p.stdout.readline().strip()
+
+    def close(self):
+        self.p.stdin.close()
+        self.p.wait()
+
+
+def compare(args, trees: dict[str, str]) -> dict:
+    workers = {label: Worker(tree, args) for label, tree in trees.items()}
+    names = ["fill"] + args.variants.split(",")
+    best = {label: {n: np.inf for n in names} for label in trees}
+    labels = list(trees)
+    for r in range(args.rounds):
+        for n in names:
+            order = labels if r % 2 == 0 else labels[::-1]
+            for label in order:
+                best[label][n] = min(best[label][n], float(workers[label].ask("time", n)))
+    digests = {label: {n: w.ask("digest", n) for n in names[1:]} for label, w in workers.items()}
+    for w in workers.values():
+        w.close()
+    return {"best": best, "digests": digests}
+
+
+def report(res: dict, args) -> str:
+    labels = list(res["best"])
+    lines = [f"{args.resolution}^2 torus, shade kernel alone, best of {args.rounds} interleaved"
+             " rounds (machine shared)",
+             f"{'ms':18s}" + "".join(f"{k:>14s}" for k in labels)
+             + "".join(f"{'x fill ' + k:>18s}" for k in labels)]
+    for n in res["best"][labels[0]]:
+        ms = "".join(f"{res['best'][k][n] * 1e3:14.1f}" for k in labels)
+        ratio = "".join(f"{res['best'][k][n] / res['best'][k]['fill']:18.2f}" for k in labels)
+        lines.append(f"{n:18s}{ms}{ratio}")
+    if len(labels) > 1:
+        a, b = labels
+        same = [n for n in res["digests"][a] if res["digests"][a][n] == res["digests"][b][n]]
+        lines.append(f"colour identical in {len(same)} of {len(res['digests'][a])} variants")
+        for n in res["digests"][a]:
+            if n not in same:
+                lines.append(f"  differs: {n}")
+    return "\n".join(lines)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--resolution", type=int, default=4096)
+    ap.add_argument("--rounds", type=int, default=7)
+    ap.add_argument("--device")
+    ap.add_argument("--variants", default=",".join(VARIANTS))
+    ap.add_argument("--against", help="git revision to interleave with this tree")
+    ap.add_argument("--work", default=os.path.join("bench-out", "shade"))
+    ap.add_argument("--json", help="also write the figures to this JSON file")
+    ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    args.work = os.path.abspath(args.work)
+    if args.serve:
+        return serve(args)
+    os.makedirs(args.work, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        trees = {"this tree": ROOT}
+        if args.against:
+            sys.path.insert(0, HERE)
+            from compare_outputs import checkout
+
+            trees = {args.against: checkout(args.against, os.path.join(tmp, "tree")), **trees}
+        try:
+            res = compare(args, trees)
+        finally:
+            if args.against:
+                subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force",
+                                trees[args.against]], check=False)
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(res, fh, indent=1)
+    print(report(res, args))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
