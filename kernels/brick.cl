@@ -239,6 +239,32 @@ inline realv pattern_point_v(realv x, realv y, realv z, __constant real *P)
     return bx * by;
 }
 
+/* pattern_may_cross for a run (crosses_edge's tests, lane by lane, as
+ * selects): the lanes that need the integral.  qi, qj: the triangle's. */
+inline intv pattern_may_cross_v(realv x, realv y, real3 qi, real3 qj, __constant real *P)
+{
+    real2 bs = (real2)(P[P_BRICK_SIZE], P[P_BRICK_SIZE + 1]);
+    realv cx = x / bs.x, cy = y / bs.y;
+    real2 a = qi.xy / bs, b = qj.xy / bs;
+    realv margin = (real)EDGE_MARGIN_ABS + (real)EDGE_MARGIN_REL * (fabs(cx) + fabs(cy));
+    realv hw = (real)0.5 * (fabs(a.x) + fabs(b.x)) + margin;
+    realv hh = (real)0.5 * (fabs(a.y) + fabs(b.y)) + margin;
+    realv y0 = cy - hh, y1 = cy + hh;
+    realv row = floor(y0);
+    intv rows = y1 >= row + (real)1;
+    real py = P[P_BRICK_PCT + 1];
+    intv mortar = y0 - row > (realv)py;
+    intv band = y1 - row >= (realv)py;
+    realv off = select((realv)0, (realv)0.5, (row - (real)2 * floor(row * (real)0.5)) > (real)0.5);
+    realv x0 = cx - hw + off, x1 = cx + hw + off;
+    realv col = floor(x0);
+    intv cols = x1 >= col + (real)1;
+    real px = P[P_BRICK_PCT];
+    intv brick = !((x1 - col < (realv)px) || (x0 - col > (realv)px));
+    return rows | (~mortar & (band | cols | brick));
+}
+#define PATTERN_MAY_CROSS_V 1
+
 /* pattern_albedo's channel c for a run */
 #define PATTERN_ALBEDO_V(w, P, c) \
     mix((realv)((P)[P_MORTAR_COLOR + (c)]), (realv)((P)[P_BRICK_COLOR + (c)]), (w))

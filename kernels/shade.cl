@@ -228,9 +228,10 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
  * work-item takes a run of texels itself; when the run lies on one
  * triangle (most runs do) its record is loaded once and every per-texel
  * value is a vector of the same operations, lane by lane, as shade_texel
- * does: the same bits.  The pattern opts in with PATTERN_POINT_V (its
- * pattern_point_v); runs that straddle triangles, cross a tile's edge or
- * meet an empty texel go through shade_texel.
+ * does: the same bits.  A run that meets several triangles takes one pass
+ * per triangle, each keeping its own lanes.  The pattern opts in with
+ * PATTERN_POINT_V (its pattern_point_v); only runs cut by a tile's edge go
+ * through shade_texel.
  * ---------------------------------------------------------------------- */
 #if SHADE_W > 1
 #if defined(BAKER_FP64) || defined(OUT_LIGHT) || defined(OUT_POSITION) || \
@@ -244,25 +245,22 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
 #define TRI_AFFINE_V(T, o0, oi, oj, c, di, dj) \
     ((realv)((T)[(o0) + (c)]) + (di) * (T)[(oi) + (c)] + (dj) * (T)[(oj) + (c)])
 
-/* The run's ids: 1 when all SHADE_W texels from gx are on one triangle
- * (covered or its gutter), that triangle in *t and A = coverage per lane. */
-inline int run_triangle(int gx, long texel, int tile_w, __global const int *ext_id,
-                        int n_tris, int *t, floatv *coverage)
+/* The first lane still to shade: its triangle + 1 (a = |ext id|). */
+inline int first_todo(intv a, intv todo)
 {
-    if (gx + SHADE_W > tile_w)
-        return 0;
-    intv id = VLOADV_INT(0, ext_id + texel);
-    intv a = select(-id, id, id > (intv)0);
-    int t0 = a.s0;
-    if (t0 == 0 || t0 > n_tris || any(a != (intv)t0))
-        return 0;
-    *t = t0 - 1;
-    *coverage = select((floatv)0.0f, (floatv)1.0f, id > (intv)0);
-    return 1;
+    int as[SHADE_W], ts[SHADE_W];
+    VSTOREV(a, 0, as);
+    VSTOREV(todo, 0, ts);
+    for (int k = 0; k < SHADE_W; ++k)
+        if (ts[k])
+            return as[k];
+    return 0;
 }
 
-/* Light for the run: barycentric lanes b0, b1, b2 and offsets di, dj. */
-inline realv run_light(__global const real *T, realv di, realv dj, __constant real *L)
+/* Light of the run's lanes on triangle T (offsets di, dj); `on`: the lanes
+ * that are on it (the others' values are discarded). */
+inline realv run_light(__global const real *T, realv di, realv dj, intv on,
+                       __constant real *L)
 {
 #if LIGHTING == LIGHTING_NONE
     return (realv)1;
@@ -282,35 +280,49 @@ inline realv run_light(__global const real *T, realv di, realv dj, __constant re
 #else
     /* texel lighting: Listing 6.1 per lane, scalar (its branches) */
     real ec[3][SHADE_W], en[3][SHADE_W], out[SHADE_W];
+    int ons[SHADE_W];
+    VSTOREV(on, 0, ons);
     for (int c = 0; c < 3; ++c) {
         VSTOREV(TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, c, di, dj), 0, ec[c]);
         VSTOREV(b0 * T[T_EN + c] + b1 * T[T_EN + 3 + c] + b2 * T[T_EN + 6 + c], 0, en[c]);
     }
     for (int k = 0; k < SHADE_W; ++k)
-        out[k] = light_intensity((real3)(ec[0][k], ec[1][k], ec[2][k]),
-                                 (real3)(en[0][k], en[1][k], en[2][k]), L);
+        out[k] = ons[k] ? light_intensity((real3)(ec[0][k], ec[1][k], ec[2][k]),
+                                          (real3)(en[0][k], en[1][k], en[2][k]), L)
+                        : (real)0;
     return VLOADV(0, out);
 #endif
 #endif
 }
 
-/* The pattern weight of the run's lanes by the build's AA_MODE: the point
- * sample as vectors; lanes whose footprint may cross an edge then get
- * texel_weight's integral, scalar. */
-inline realv run_weight(__global const real *T, realv pcx, realv pcy, realv pcz,
+/* The pattern weight of the run's lanes on triangle T by the build's
+ * AA_MODE: the point sample as vectors; the lanes of `on` whose footprint
+ * may cross an edge then get texel_weight's integral, scalar. */
+inline realv run_weight(__global const real *T, realv pcx, realv pcy, realv pcz, intv on,
                         __constant real *P)
 {
     realv w = pattern_point_v(pcx, pcy, pcz, P);
 #if AA_MODE == AA_ANALYTIC || AA_MODE == AA_ADAPTIVE
     real3 qi = tri_vec(T, T_PI), qj = tri_vec(T, T_PJ);
     real x[SHADE_W], y[SHADE_W], z[SHADE_W], ws[SHADE_W];
+    int ons[SHADE_W];
+#ifdef PATTERN_MAY_CROSS_V
+    on &= pattern_may_cross_v(pcx, pcy, qi, qj, P);
+    if (!any(on))
+        return w; /* the common case: the pattern is constant on every lane */
+#endif
+    VSTOREV(on, 0, ons);
     VSTOREV(pcx, 0, x);
     VSTOREV(pcy, 0, y);
     VSTOREV(pcz, 0, z);
     VSTOREV(w, 0, ws);
     for (int k = 0; k < SHADE_W; ++k) {
         real3 mc = (real3)(x[k], y[k], z[k]);
-        if (pattern_may_cross(mc, qi, qj, P))
+#ifdef PATTERN_MAY_CROSS_V
+        if (ons[k])
+#else
+        if (ons[k] && pattern_may_cross(mc, qi, qj, P))
+#endif
             ws[k] = texel_weight(mc, T, P);
     }
     w = VLOADV(0, ws);
@@ -320,35 +332,56 @@ inline realv run_weight(__global const real *T, realv pcx, realv pcy, realv pcz,
     return w;
 }
 
-/* Shade the run of SHADE_W texels from (gx, gy) if it lies on one
- * triangle; 0 (nothing written) if not. */
+/* The colour of the run's lanes of `on`, all on triangle t, into r, g, b
+ * (the other lanes keep theirs): shade_texel's arithmetic, as vectors. */
+inline void run_triangle(int t, int i, int j, intv on, __global const real *tri,
+                         __global const int *anchor, __constant real *L,
+                         __constant real *P, floatv *r, floatv *g, floatv *b)
+{
+    __global const real *T = tri + (long)t * TRI_STRIDE;
+    /* texel (i + lane, j) relative to the anchor: small exact integers */
+    realv di = CONVERT_REALV(LANE_INDEX + (intv)(i - anchor[2 * t]));
+    realv dj = (realv)(real)(j - anchor[2 * t + 1]);
+    realv pcx = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 0, di, dj);
+    realv pcy = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 1, di, dj);
+    realv pcz = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 2, di, dj);
+    realv w = run_weight(T, pcx, pcy, pcz, on, P);
+    realv intensity = run_light(T, di, dj, on, L);
+    *r = select(*r, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 0) * intensity), on);
+    *g = select(*g, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 1) * intensity), on);
+    *b = select(*b, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 2) * intensity), on);
+}
+
+/* Shade the run of SHADE_W texels from (gx, gy): one vector pass per
+ * triangle the run meets (most runs: one, or none), zeros where nothing is
+ * shaded; 0 (nothing written) for a run cut by the tile's edge. */
 inline int shade_run(int gx, int gy, __global const int *ext_id, const int image_h,
                      const int x0, const int r0, const int tile_w,
                      __global const real *tri, __global const int *anchor,
                      const int n_tris, __constant real *L, __constant real *P,
                      __global float *color)
 {
-    long texel = (long)gy * tile_w + gx;
-    int t;
-    floatv coverage;
-    if (!run_triangle(gx, texel, tile_w, ext_id, n_tris, &t, &coverage))
+    if (gx + SHADE_W > tile_w)
         return 0;
-    __global const real *T = tri + (long)t * TRI_STRIDE;
+    long texel = (long)gy * tile_w + gx;
+    intv id = VLOADV(0, ext_id + texel);
+    intv a = select(-id, id, id > (intv)0);
+    intv todo = a > (intv)0 && a <= (intv)n_tris;
     int j = image_h - 1 - (r0 + gy);
-    realv di = CONVERT_REALV(LANE_INDEX + (intv)(x0 + gx - anchor[2 * t]));
-    realv dj = (realv)(real)(j - anchor[2 * t + 1]);
-    realv pcx = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 0, di, dj);
-    realv pcy = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 1, di, dj);
-    realv pcz = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 2, di, dj);
-    realv w = run_weight(T, pcx, pcy, pcz, P);
-    realv intensity = run_light(T, di, dj, L);
-    float r[SHADE_W], g[SHADE_W], b[SHADE_W], a[SHADE_W];
-    VSTOREF(CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 0) * intensity), 0, r);
-    VSTOREF(CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 1) * intensity), 0, g);
-    VSTOREF(CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 2) * intensity), 0, b);
-    VSTOREF(coverage, 0, a);
+    floatv r = (floatv)0.0f, g = (floatv)0.0f, b = (floatv)0.0f;
+    while (any(todo)) {
+        int t = first_todo(a, todo);
+        intv on = todo & (a == (intv)t);
+        run_triangle(t - 1, x0 + gx, j, on, tri, anchor, L, P, &r, &g, &b);
+        todo &= ~on;
+    }
+    float rs[SHADE_W], gs[SHADE_W], bs[SHADE_W], as[SHADE_W];
+    VSTOREV(r, 0, rs);
+    VSTOREV(g, 0, gs);
+    VSTOREV(b, 0, bs);
+    VSTOREV(select((floatv)0.0f, (floatv)1.0f, id > (intv)0), 0, as);
     for (int k = 0; k < SHADE_W; ++k)
-        vstore4((float4)(r[k], g[k], b[k], a[k]), texel + k, color);
+        vstore4((float4)(rs[k], gs[k], bs[k], as[k]), texel + k, color);
     return 1;
 }
 #endif

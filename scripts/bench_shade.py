@@ -156,9 +156,11 @@ def report(res: dict, args) -> str:
              " rounds (machine shared)",
              f"{'ms':18s}" + "".join(f"{k:>14s}" for k in labels)
              + "".join(f"{'x fill ' + k:>18s}" for k in labels)]
+    # the fill kernel is the same in both trees: the ratios share its best time
+    fill = min(res["best"][k]["fill"] for k in labels)
     for n in res["best"][labels[0]]:
         ms = "".join(f"{res['best'][k][n] * 1e3:14.1f}" for k in labels)
-        ratio = "".join(f"{res['best'][k][n] / res['best'][k]['fill']:18.2f}" for k in labels)
+        ratio = "".join(f"{res['best'][k][n] / fill:18.2f}" for k in labels)
         lines.append(f"{n:18s}{ms}{ratio}")
     if len(labels) > 1:
         a, b = labels
