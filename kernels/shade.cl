@@ -257,10 +257,66 @@ inline int first_todo(intv a, intv todo)
     return 0;
 }
 
-/* Light of the run's lanes on triangle T (offsets di, dj); `on`: the lanes
- * that are on it (the others' values are discarded). */
-inline realv run_light(__global const real *T, realv di, realv dj, intv on,
-                       __constant real *L)
+/* safe_normalize (kernels/baker.h) of the lanes' vectors (x, y, z), in
+ * place: its tests as selects; dot's sums as PoCL's dot does them (no fma:
+ * separate statements, so nothing is contracted). */
+inline void safe_normalize_v(realv *x, realv *y, realv *z)
+{
+    realv big = fmax(fmax(fabs(*x), fabs(*y)), fabs(*z));
+    intv zero = !(big > (realv)0) || !isfinite(big);
+    realv vx = *x / big, vy = *y / big, vz = *z / big;
+    realv xx = vx * vx;
+    realv yy = vy * vy;
+    realv zz = vz * vz;
+    realv len2 = (xx + yy) + zz;
+    zero = zero || !(len2 >= (realv)1) || !isfinite(len2);
+    realv s = rsqrt(len2);
+    *x = select(vx * s, (realv)0, zero);
+    *y = select(vy * s, (realv)0, zero);
+    *z = select(vz * s, (realv)0, zero);
+}
+
+/* dot() of two lanes' vectors, as PoCL's float3 dot sums it */
+inline realv dot_v(realv ax, realv ay, realv az, realv bx, realv by, realv bz)
+{
+    realv xx = ax * bx;
+    realv yy = ay * by;
+    realv zz = az * bz;
+    return (xx + yy) + zz;
+}
+
+/* light_intensity (Listing 6.1, kernels/baker.h) of the lanes, with its
+ * branch as a select: the same operations per lane. */
+inline realv light_intensity_v(realv ex, realv ey, realv ez, realv nx, realv ny, realv nz,
+                               __constant real *L)
+{
+    safe_normalize_v(&nx, &ny, &nz);
+    realv lx = (realv)L[L_LIGHT_POSITION] - ex;
+    realv ly = (realv)L[L_LIGHT_POSITION + 1] - ey;
+    realv lz = (realv)L[L_LIGHT_POSITION + 2] - ez;
+    safe_normalize_v(&lx, &ly, &lz);
+    realv diffuse = fmax(dot_v(lx, ly, lz, nx, ny, nz), (realv)0);
+#ifdef NO_SPECULAR
+    return diffuse;
+#else
+    /* reflect3(-light_vec, tnorm): i - 2 dot(n, i) n */
+    realv ix = -lx, iy = -ly, iz = -lz;
+    realv d = dot_v(nx, ny, nz, ix, iy, iz);
+    realv rx = ix - (real)2 * d * nx;
+    realv ry = iy - (real)2 * d * ny;
+    realv rz = iz - (real)2 * d * nz;
+    realv vx = -ex, vy = -ey, vz = -ez;
+    safe_normalize_v(&vx, &vy, &vz);
+    realv spec = fmax(dot_v(rx, ry, rz, vx, vy, vz), (realv)0);
+    spec = select((realv)0, pow(spec, (realv)L[L_SHININESS]),
+                  diffuse > (realv)0 && spec > (realv)0);
+    return ((real)1 - L[L_SPECULAR]) * diffuse + L[L_SPECULAR] * spec;
+#endif
+}
+
+/* Light of the run's lanes on triangle T (offsets di, dj; the values of
+ * lanes not on T are discarded by the caller). */
+inline realv run_light(__global const real *T, realv di, realv dj, __constant real *L)
 {
 #if LIGHTING == LIGHTING_NONE
     return (realv)1;
@@ -278,19 +334,13 @@ inline realv run_light(__global const real *T, realv di, realv dj, intv on,
 #if LIGHTING == LIGHTING_VERTEX
     return b0 * T[T_VI] + b1 * T[T_VI + 1] + b2 * T[T_VI + 2];
 #else
-    /* texel lighting: Listing 6.1 per lane, scalar (its branches) */
-    real ec[3][SHADE_W], en[3][SHADE_W], out[SHADE_W];
-    int ons[SHADE_W];
-    VSTOREV(on, 0, ons);
-    for (int c = 0; c < 3; ++c) {
-        VSTOREV(TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, c, di, dj), 0, ec[c]);
-        VSTOREV(b0 * T[T_EN + c] + b1 * T[T_EN + 3 + c] + b2 * T[T_EN + 6 + c], 0, en[c]);
-    }
-    for (int k = 0; k < SHADE_W; ++k)
-        out[k] = ons[k] ? light_intensity((real3)(ec[0][k], ec[1][k], ec[2][k]),
-                                          (real3)(en[0][k], en[1][k], en[2][k]), L)
-                        : (real)0;
-    return VLOADV(0, out);
+    realv ex = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 0, di, dj);
+    realv ey = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 1, di, dj);
+    realv ez = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 2, di, dj);
+    realv nx = b0 * T[T_EN] + b1 * T[T_EN + 3] + b2 * T[T_EN + 6];
+    realv ny = b0 * T[T_EN + 1] + b1 * T[T_EN + 4] + b2 * T[T_EN + 7];
+    realv nz = b0 * T[T_EN + 2] + b1 * T[T_EN + 5] + b2 * T[T_EN + 8];
+    return light_intensity_v(ex, ey, ez, nx, ny, nz, L);
 #endif
 #endif
 }
@@ -346,7 +396,7 @@ inline void run_triangle(int t, int i, int j, intv on, __global const real *tri,
     realv pcy = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 1, di, dj);
     realv pcz = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 2, di, dj);
     realv w = run_weight(T, pcx, pcy, pcz, on, P);
-    realv intensity = run_light(T, di, dj, on, L);
+    realv intensity = run_light(T, di, dj, L);
     *r = select(*r, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 0) * intensity), on);
     *g = select(*g, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 1) * intensity), on);
     *b = select(*b, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 2) * intensity), on);
