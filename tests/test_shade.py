@@ -86,6 +86,39 @@ def test_shade_matches_reference_random_inputs(device, lighting):
         compare(device, wavy_grid(rng, offset=rng.uniform(-3, 3, 2)), params)
 
 
+@pytest.mark.parametrize("lighting", ["vertex", "texel", "none"])
+def test_vector_path_matches_reference(device, lighting):
+    """Colour only: kernels/shade.cl's vector path (SHADE_W texels a
+    work-item; the AOV outputs above take the scalar one), same tolerance."""
+    rng = np.random.default_rng({"vertex": 21, "texel": 22, "none": 23}[lighting])
+    params = make_params(lighting=lighting, brick_size=rng.uniform(0.05, 0.5, 2),
+                         light_position=rng.uniform(-3, 3, 3) + [0, 0, 4], margin=4)
+    mesh = wavy_grid(rng, offset=rng.uniform(-3, 3, 2))
+    assert Shader(device, mesh, 8, 8, params, ()).shade_w > 1
+    compare(device, mesh, params, res=(101, 77), outputs=())
+
+
+@pytest.mark.parametrize("aa", ["none", "analytic", "adaptive"])
+@pytest.mark.parametrize("lighting", ["vertex", "texel", "none"])
+def test_vector_path_bits_equal_scalar_path(device, monkeypatch, lighting, aa):
+    """The vector path gives the scalar path's bits: the same operations lane
+    by lane.  101 texels a row: runs cut by the tile's edge; runs over
+    several triangles, gutter and empty texels mixed, with small bricks so
+    that analytic lanes meet edges."""
+    import baker.shade as shade
+
+    rng = np.random.default_rng(31)
+    mesh = wavy_grid(rng, n=12, offset=(-0.7, 1.3))
+    params = make_params(lighting=lighting, aa=aa, brick_size=(0.07, 0.03), margin=3)
+    w, h = 101, 77
+    ext = gutter_ids(rasterize(device, mesh.uvs, mesh.faces, w, h), params.margin)
+    vector = Shader(device, mesh, w, h, params, ())
+    monkeypatch.setattr(shade, "SHADE_VECTOR_WIDTH", 1)
+    scalar = Shader(device, mesh, w, h, params, ())
+    assert vector.shade_w > 1 and scalar.shade_w == 1
+    np.testing.assert_array_equal(vector.tile(ext)["color"], scalar.tile(ext)["color"])
+
+
 @pytest.mark.parametrize("lighting", ["vertex", "texel"])
 def test_shade_without_specular_variant(device, lighting):
     rng = np.random.default_rng(7)
