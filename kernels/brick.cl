@@ -222,8 +222,9 @@ inline int pattern_may_cross(real3 mc, real3 qi, real3 qj, __constant real *P)
     return crosses_edge(mc.xy / bs, qi.xy / bs, qj.xy / bs, P);
 }
 
-#if defined(SHADE_W) && SHADE_W > 1
-/* pattern_point for a run of texels (kernels/shade.cl's vector path):
+#ifdef SHADE_VECTOR_TYPES
+/* pattern_point for a run of texels (kernels/shade.cl's vector path, which
+ * defines realv and intv; other includers, e.g. preview.cl, skip this):
  * brick_point's operations lane by lane, its branch a select. */
 #define PATTERN_POINT_V 1
 inline realv pattern_point_v(realv x, realv y, realv z, __constant real *P)

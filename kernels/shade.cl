@@ -41,6 +41,7 @@
 
 #if SHADE_W > 1
 /* the vector path's types (before the pattern, whose pattern_point_v uses them) */
+#define SHADE_VECTOR_TYPES 1
 #define BAKER_CAT(a, b) a##b
 #define BAKER_XCAT(a, b) BAKER_CAT(a, b)
 typedef BAKER_XCAT(float, SHADE_W) realv;
