@@ -222,6 +222,55 @@ inline int pattern_may_cross(real3 mc, real3 qi, real3 qj, __constant real *P)
     return crosses_edge(mc.xy / bs, qi.xy / bs, qj.xy / bs, P);
 }
 
+#ifdef SHADE_VECTOR_TYPES
+/* pattern_point for a run of texels (kernels/shade.cl's vector path, which
+ * defines realv and intv; other includers, e.g. preview.cl, skip this):
+ * brick_point's operations lane by lane, its branch a select. */
+#define PATTERN_POINT_V 1
+inline realv pattern_point_v(realv x, realv y, realv z, __constant real *P)
+{
+    realv px = x / P[P_BRICK_SIZE], py = y / P[P_BRICK_SIZE + 1];
+    realv half_y = py * (real)0.5;
+    px = select(px, px + (real)0.5,
+                fmin(half_y - floor(half_y), (realv)FRACT_MAX) > (realv)0.5);
+    px = fmin(px - floor(px), (realv)FRACT_MAX);
+    py = fmin(py - floor(py), (realv)FRACT_MAX);
+    realv bx = select((realv)1, (realv)0, (realv)P[P_BRICK_PCT] < px);
+    realv by = select((realv)1, (realv)0, (realv)P[P_BRICK_PCT + 1] < py);
+    return bx * by;
+}
+
+/* pattern_may_cross for a run (crosses_edge's tests, lane by lane, as
+ * selects): the lanes that need the integral.  qi, qj: the triangle's. */
+inline intv pattern_may_cross_v(realv x, realv y, real3 qi, real3 qj, __constant real *P)
+{
+    real2 bs = (real2)(P[P_BRICK_SIZE], P[P_BRICK_SIZE + 1]);
+    realv cx = x / bs.x, cy = y / bs.y;
+    real2 a = qi.xy / bs, b = qj.xy / bs;
+    realv margin = (real)EDGE_MARGIN_ABS + (real)EDGE_MARGIN_REL * (fabs(cx) + fabs(cy));
+    realv hw = (real)0.5 * (fabs(a.x) + fabs(b.x)) + margin;
+    realv hh = (real)0.5 * (fabs(a.y) + fabs(b.y)) + margin;
+    realv y0 = cy - hh, y1 = cy + hh;
+    realv row = floor(y0);
+    intv rows = y1 >= row + (real)1;
+    real py = P[P_BRICK_PCT + 1];
+    intv mortar = y0 - row > (realv)py;
+    intv band = y1 - row >= (realv)py;
+    realv off = select((realv)0, (realv)0.5, (row - (real)2 * floor(row * (real)0.5)) > (real)0.5);
+    realv x0 = cx - hw + off, x1 = cx + hw + off;
+    realv col = floor(x0);
+    intv cols = x1 >= col + (real)1;
+    real px = P[P_BRICK_PCT];
+    intv brick = !((x1 - col < (realv)px) || (x0 - col > (realv)px));
+    return rows | (~mortar & (band | cols | brick));
+}
+#define PATTERN_MAY_CROSS_V 1
+
+/* pattern_albedo's channel c for a run */
+#define PATTERN_ALBEDO_V(w, P, c) \
+    mix((realv)((P)[P_MORTAR_COLOR + (c)]), (realv)((P)[P_BRICK_COLOR + (c)]), (w))
+#endif
+
 /* Listing 6.2's mix(MortarColor, BrickColor, useBrick) */
 inline real3 pattern_albedo(real w, __constant real *P)
 {
