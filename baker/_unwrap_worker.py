@@ -134,6 +134,17 @@ def charts_main(src: str, outdir: str) -> int:
     return 0
 
 
+# How far above the other packer's density the seeded search starts: less
+# and xatlas 'wins' by noise; more and a real gain of a few % is missed.
+FLOOR_STEP = 1.03
+# The seeded search then steps up by this factor until a pack fails, and
+# bisects.  On the 100k-face skull (2048^2, margin 8, packed at 1024^2) the
+# rows reach 61.6 texels/unit and xatlas fits up to 64.5, not 65.0: a
+# bracket of 6 % closes within the 4 packs where bisecting from the floor up
+# to the charts-only density (91.4) spends them far too high.
+FLOOR_GROW = 1.06
+
+
 def _pack_once(data, opts: dict, texels_per_unit: float):
     import xatlas
 
@@ -170,27 +181,38 @@ def pack_main(src: str, dst: str) -> int:
     A square target is packed into fixed-size atlases (resolution = the
     side): it fits when one atlas holds every chart.  Otherwise xatlas sizes
     the atlas itself and it fits when both sides do.  The density can never
-    exceed `max_density` (the charts' area alone would fill the texture)."""
+    exceed `max_density` (the charts' area alone would fill the texture).
+
+    With `floor` (a density another packer already reached) the search
+    starts just above it and only has to beat it: when that first pack does
+    not fit, the answer is ``fits = 0`` after one pack, not a failure."""
     data = {k: v for k, v in np.load(src).items()}  # read once, packed several times
     opts = {k[4:]: data[k].item() for k in data if k.startswith("opt_")}
     width, height = int(opts["width"]), int(opts["height"])
     opts["resolution"] = width if width == height else 0
+    floor = float(opts.get("floor", 0.0))
     lo, hi = 0.0, float(opts["max_density"])
-    density = float(opts["texels_per_unit"])
-    best = None
+    density = min(FLOOR_STEP * floor, hi) if floor > 0 else float(opts["texels_per_unit"])
+    best, bracketed = None, floor <= 0
     for k in range(int(opts["tries"]) + 16):  # past `tries`, only until one fits
         atlas = _pack_once(data, opts, density)
         if atlas.atlas_count == 1 and atlas.width <= width and atlas.height <= height:
             lo, best = density, _snapshot(atlas, density, k + 1)
         else:
-            hi = density
+            hi, bracketed = density, True
+        if best is None and floor > 0:
+            np.savez(dst, fits=0, packs=k + 1)
+            return 0
         if best is not None and (k + 1 >= int(opts["tries"]) or hi < 1.01 * lo):
             break
-        density = float(np.sqrt(lo * hi)) if lo > 0 else density / 1.6
+        if lo <= 0:
+            density /= 1.6
+        else:
+            density = float(np.sqrt(lo * hi)) if bracketed else min(lo * FLOOR_GROW, hi)
     if best is None:
         print("no density tried fits the atlas", file=sys.stderr)
         return 3
-    np.savez(dst, **best)
+    np.savez(dst, fits=1, **best)
     return 0
 
 

@@ -22,11 +22,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from .charts import WORKER, Charts, _failure_text
+from .partition import SMALL_MESH_FACES
 
 # Alternatives tried in order when the pack crashes or answers garbage.
 PACK_ATTEMPTS = ({}, {"rotate": False}, {"block_align": True, "rotate": False})
-# Packs the density search may take (each one a full xatlas pack).
-PACK_TRIES = 6
+# Packs the density search may take (each one a full xatlas pack).  The
+# search starts just above the shelf packer's density (see pack_charts), so
+# it needs fewer than the 6 an unseeded bisection took.
+PACK_TRIES = 4
+UNSEEDED_TRIES = 6
 # Past this many charts xatlas' pack is not tried: its random placement
 # leaves most of the texture empty there (see pack_charts) and takes seconds.
 XATLAS_MAX_CHARTS = 2000
@@ -113,9 +117,11 @@ def _placed(charts: Charts, r: dict, wc: int, hc: int) -> np.ndarray | None:
     return np.clip(np.nan_to_num(out), 0.0, 1.0)
 
 
-def _xatlas_pack(charts: Charts, width: int, height: int, margin: int,
-                 timeout: float) -> tuple[Packed | None, list[str]]:
-    """The xatlas pack (PACK_ATTEMPTS in turn), or None if every one failed."""
+def _xatlas_pack(charts: Charts, width: int, height: int, margin: int, timeout: float,
+                 floor: float = 0.0) -> tuple[Packed | None, list[str]]:
+    """The xatlas pack (PACK_ATTEMPTS in turn), or None if every one failed
+    or (with `floor`, texels per unit at full resolution) it cannot beat
+    that density."""
     t0 = time.perf_counter()
     s = coarse_factor(charts, width, height, margin)
     wc, hc = width // s, height // s
@@ -124,7 +130,8 @@ def _xatlas_pack(charts: Charts, width: int, height: int, margin: int,
     # density; xatlas typically reaches 60-75 % of that area
     most = np.sqrt(wc * hc / max(float(area.sum()), 1e-300))
     base = {"width": wc, "height": hc, "padding": -(-margin // s), "max_density": most,
-            "texels_per_unit": 0.8 * most, "tries": PACK_TRIES}
+            "texels_per_unit": 0.8 * most, "tries": PACK_TRIES if floor > 0 else UNSEEDED_TRIES,
+            "floor": floor / s}
     notes = []
     for attempt in PACK_ATTEMPTS:
         try:
@@ -134,6 +141,8 @@ def _xatlas_pack(charts: Charts, width: int, height: int, margin: int,
                 exc, subprocess.TimeoutExpired) else str(exc)
             notes.append(f"xatlas pack {why} with {attempt or 'defaults'}")
             continue
+        if int(r.get("fits", 1)) == 0:
+            return None, notes  # below the floor: not a failure, nothing to retry
         uvs = _placed(charts, r, wc, hc)
         if uvs is not None:
             return Packed(uvs=uvs, texels_per_unit=float(r["texels_per_unit"]) * s,
@@ -155,9 +164,15 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     rows of chart boxes (``shelf_pack``).  Measured at 2048^2, margin 8: on
     the 102,400-triangle torus (76 charts) xatlas covers 51 % and the rows
     56 %; on chair_model.obj (5,787 charts) xatlas 2.4 % in 9 s, the rows
-    8.0 % in 0.8 s.  A crashing xatlas pack costs only its own process."""
+    8.0 % in 0.8 s.  A crashing xatlas pack costs only its own process.
+
+    The rows go first and their density seeds xatlas' search
+    (``_unwrap_worker.pack_main``): 1 pack where the rows win (the torus),
+    4 instead of 6 elsewhere; xatlas must then beat the rows by 3 %
+    (FLOOR_STEP).  Up to SMALL_MESH_FACES faces the unseeded search runs
+    too."""
     t0 = time.perf_counter()
-    best, notes = None, []
+    notes = []
     used = margin
     # each chart takes at least (2 * margin + 1)^2 texels with its gutter
     while used > 0 and charts.n_charts * (2 * used + 2) ** 2 > width * height:
@@ -165,14 +180,24 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     if used < margin:
         notes.append(f"the {charts.n_charts} charts cannot fit {width}x{height} with "
                      f"{margin}-texel gutters: packed with {used} (raise --resolution)")
-    if charts.n_charts <= XATLAS_MAX_CHARTS:
-        best, more = _xatlas_pack(charts, width, height, used, timeout)
-        notes += more
+    # the rows first (no native code, a fraction of a second): their density
+    # seeds xatlas' search, which then only has to beat it
     uvs, density = shelf_pack(charts, width, height, used)
-    if best is None or density > best.texels_per_unit:
-        filled = density ** 2 * float(chart_sides(charts)[1].sum()) / (width * height)
-        best = Packed(uvs=uvs, texels_per_unit=density, utilization=filled, coarse=1,
-                      packs=0, packer="shelf", seconds=0.0, notes=notes)
+    filled = density ** 2 * float(chart_sides(charts)[1].sum()) / (width * height)
+    best = Packed(uvs=uvs, texels_per_unit=density, utilization=filled, coarse=1,
+                  packs=0, packer="shelf", seconds=0.0, notes=notes)
+    if charts.n_charts <= XATLAS_MAX_CHARTS:
+        # a small mesh's packs are cheap, and xatlas' fit is not monotone in
+        # the density, so both searches run there and the denser wins: the
+        # seeded one alone loses teapot.stl 3.3 points, the unseeded one
+        # alone suzanne.ply 3.2
+        small = charts.faces.shape[0] <= SMALL_MESH_FACES
+        for floor in (0.0, density) if small else (density,):
+            got, more = _xatlas_pack(charts, width, height, used, timeout, floor)
+            notes += more
+            if got is not None and got.texels_per_unit > best.texels_per_unit:
+                got.notes = notes
+                best = got
     best.seconds = time.perf_counter() - t0
     return best
 

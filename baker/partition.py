@@ -19,8 +19,48 @@ from .errors import BakeInputError
 OUTLIER_EXTENTS = 1000.0
 
 
+def face_components(faces: np.ndarray, n_vertices: int) -> np.ndarray:
+    """(F,) int64 connected component of each face (faces sharing a vertex
+    are connected), numbered in order of each component's first face."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = faces.shape[0]
+    rows = np.repeat(np.arange(n, dtype=np.int64), 3)
+    cols = n + faces.reshape(-1).astype(np.int64)
+    size = n + n_vertices
+    graph = coo_matrix((np.ones(rows.size, np.int8), (rows, cols)), shape=(size, size))
+    _, label = connected_components(graph, directed=False)
+    # renumber by first face: csgraph's own numbering is not part of its contract
+    _, first, inv = np.unique(label[:n], return_index=True, return_inverse=True)
+    return np.argsort(np.argsort(first, kind="stable"), kind="stable")[inv].astype(np.int64)
+
+
+def _split_by_components(idx: np.ndarray, comp: np.ndarray,
+                         centroids: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Faces `idx` split in two without cutting a connected component: the
+    components ordered along the longest axis of their centroids, cut where
+    half the faces are passed.  None if `idx` is one component."""
+    labels, inv, counts = np.unique(comp[idx], return_inverse=True, return_counts=True)
+    if labels.size < 2:
+        return None
+    centre = np.stack([np.bincount(inv, centroids[idx, k], labels.size) for k in range(3)], 1)
+    centre /= counts[:, None]
+    axis = int(np.argmax(centre.max(axis=0) - centre.min(axis=0)))
+    order = np.lexsort((labels, centre[:, axis]))
+    k = int(np.searchsorted(np.cumsum(counts[order]), idx.size // 2))
+    low = np.zeros(labels.size, bool)
+    low[order[:min(max(k, 1), labels.size - 1)]] = True
+    return idx[low[inv]], idx[~low[inv]]
+
+
 def partition_faces(positions: np.ndarray, faces: np.ndarray, max_faces: int) -> list[np.ndarray]:
-    """Recursive bisection of face centroids at the median of the longest axis.
+    """Recursive bisection of face centroids, never cutting a connected
+    component that can stay whole: a set of several components is split
+    between components (``_split_by_components``), a single one at the
+    median of the longest axis.  Cutting a body leaves its long thin faces
+    without neighbours: cycloidal.ply (100 bodies) charts into 6,063 charts
+    cut by the median alone, 1,566 as one piece.
 
     positions (V, 3) float64, faces (F, 3) int64.  Returns the pieces in a
     fixed depth-first order, each an (n,) int64 array of face indices,
@@ -29,6 +69,7 @@ def partition_faces(positions: np.ndarray, faces: np.ndarray, max_faces: int) ->
     deterministic; ties on the median go by index order within the piece).
     """
     centroids = positions[faces].mean(axis=1)
+    comp = face_components(faces, positions.shape[0])
     pieces: list[np.ndarray] = []
     stack = [np.arange(faces.shape[0], dtype=np.int64)]
     while stack:
@@ -36,13 +77,16 @@ def partition_faces(positions: np.ndarray, faces: np.ndarray, max_faces: int) ->
         if idx.size <= max_faces:
             pieces.append(idx)
             continue
-        c = centroids[idx]
-        axis = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
-        half = idx.size // 2
-        order = np.argpartition(c[:, axis], half, kind="introselect")
+        split = _split_by_components(idx, comp, centroids)
+        if split is None:
+            c = centroids[idx]
+            axis = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
+            half = idx.size // 2
+            order = np.argpartition(c[:, axis], half, kind="introselect")
+            split = np.sort(idx[order[:half]]), np.sort(idx[order[half:]])
         # pushed high half first so the low half is split (and listed) first
-        stack.append(np.sort(idx[order[half:]]))
-        stack.append(np.sort(idx[order[:half]]))
+        stack.append(split[1])
+        stack.append(split[0])
     return pieces
 
 
@@ -78,6 +122,12 @@ def unwrap_budget(n_faces: int, limit: float) -> float:
     as a hang: 5 s plus 2 ms a face (a 100k-face whole-mesh unwrap takes
     about a minute on 2 cores), never more than `limit` (--unwrap-timeout)."""
     return float(min(limit, 5.0 + 2e-3 * n_faces))
+
+
+# Meshes of at most this many faces chart and pack thoroughly (see
+# unwrap.charts_for and pack.pack_charts): charting them costs ~1 s, so
+# speed matters less there than the atlas.
+SMALL_MESH_FACES = 10_000
 
 
 def piece_faces(n_faces: int, width: int, height: int, margin: int, base: int) -> int:

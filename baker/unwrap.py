@@ -309,6 +309,15 @@ def coverage_warning(utilization: float, charts: int, width: int, height: int,
             "--resolution for sharper bricks")
 
 
+# A small mesh (partition.SMALL_MESH_FACES) whose pieces gave about one
+# chart each is charted again as one piece, with xatlas' chart merging on
+# (its default max_iterations=1; big meshes skip it, charts.CHART_OPTIONS).
+# Not every small mesh: with the merging teapot.stl covers 53.9 % of 2048^2
+# instead of 61 %, though fandisk.obj and spot_triangulated.obj gain 2-5
+# points.
+SMALL_MESH_OPTIONS = {"max_iterations": 1}
+
+
 def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
                jobs: int | None, progress: Callable[[int, int], None] | None,
                charts_cache=None):
@@ -317,6 +326,7 @@ def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: fl
     `charts_cache` when it has them, else charted and stored there.
     Returns (charts.Charts, whether they came from the cache)."""
     from .charts import PIECE_FACES, chart_key, chart_mesh
+    from .partition import SMALL_MESH_FACES
 
     size = piece_faces(mesh.n_faces, width, height, margin, PIECE_FACES)
     key = None if charts_cache is None else chart_key(mesh, "partitioned", None, size)
@@ -327,6 +337,14 @@ def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: fl
                 progress(charts.pieces, charts.pieces)
             return charts, True
     charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress, piece_faces=size)
+    if (mesh.n_faces <= SMALL_MESH_FACES and 1 < charts.pieces
+            and 2 * charts.n_charts < 3 * charts.pieces):
+        # about one chart a piece: the cuts made the charts (capsule.obj:
+        # 8 bent strips, 35 % covered; whole-mesh 59 %).  As one piece 10
+        # charts cover 55 %, density spread 1.23 as whole's; without the
+        # chart merging 16 cover 61 %, but spread 1.49 (over 1.15x whole's)
+        charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress,
+                            piece_faces=mesh.n_faces, options=SMALL_MESH_OPTIONS)
     if key is not None:
         charts_cache.store(key, charts)
     return charts, False

@@ -72,6 +72,24 @@ def test_partition_is_bounded_complete_and_deterministic(ring):
     assert all(np.array_equal(a, b) for a, b in zip(pieces, again, strict=True))
 
 
+def test_partition_keeps_small_bodies_whole(ring):
+    """Several bodies: none that fits a piece is cut (cutting a body leaves
+    its faces without neighbours: cycloidal.ply charted into 4x the charts);
+    a body larger than a piece is still bisected."""
+    small_p, small_n, small_f = torus(16, 12)  # 384 faces a body
+    parts = [(small_p + (3.0 * k, 0.0, 0.0), small_f + k * len(small_p)) for k in range(5)]
+    big = (ring.positions + (0.0, 5.0, 0.0), ring.faces + 5 * len(small_p))
+    positions = np.concatenate([p for p, _ in parts] + [big[0]])
+    faces = np.concatenate([f for _, f in parts] + [big[1]])
+    body = np.repeat(np.arange(6), [len(small_f)] * 5 + [ring.n_faces])
+    pieces = partition_faces(positions, faces, PIECE)
+    assert all(p.size <= PIECE for p in pieces)
+    np.testing.assert_array_equal(np.sort(np.concatenate(pieces)), np.arange(len(faces)))
+    for k in range(5):
+        assert sum(np.isin(p, np.flatnonzero(body == k)).any() for p in pieces) == 1
+    assert sum(np.isin(p, np.flatnonzero(body == 5)).any() for p in pieces) > 1
+
+
 def test_uvs_are_byte_identical_whatever_the_worker_count(ring, ring_charts):
     one = chart_mesh(ring, piece_faces=PIECE, jobs=1)
     for a in ("uvs", "faces", "chart", "vmapping"):
