@@ -22,7 +22,7 @@ from baker.reference import (
     shade_reference,
     vertex_light_reference,
 )
-from baker.shade import Shader
+from baker.shade import Shader, light_vector
 from baker.unwrap import UVMesh
 
 COLOR_TOL = 2e-5
@@ -121,9 +121,29 @@ def test_vector_path_bits_equal_scalar_path(device, monkeypatch, lighting, aa):
 
 @pytest.mark.parametrize("lighting", ["vertex", "texel"])
 def test_shade_without_specular_variant(device, lighting):
+    """specular 0 builds the NO_SPECULAR variant, which matches the reference
+    and has no specular code at all: a specular contribution handed to its
+    kernel anyway changes no pixel, while the full variant's pixels do change
+    with it (so this fails if the variant is not built)."""
     rng = np.random.default_rng(7)
+    mesh = wavy_grid(rng)
     params = make_params(lighting=lighting, specular=0.0)
-    got, ref, ext = compare(device, wavy_grid(rng), params)
+    got, ref, ext = compare(device, mesh, params)
+    w, h = 96, 80
+    shader = Shader(device, mesh, w, h, params)
+    assert shader.defines.get("NO_SPECULAR")
+    plain = shader.tile(ext)["color"].copy()
+    lit = make_params(lighting=lighting, specular=0.5)
+    # the light vector the kernel reads, now with SpecularContribution 0.5
+    # (vertex lighting evaluated its light at construction: for it, the check
+    # that counts is the NO_SPECULAR define above)
+    cl = device.cl
+    hacked = light_vector(lit, shader.real)
+    shader.l_buf = cl.Buffer(device.context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
+                             hostbuf=hacked)
+    np.testing.assert_array_equal(shader.tile(ext)["color"], plain)
+    full = Shader(device, mesh, w, h, lit).tile(ext)["color"]
+    assert np.abs(full - plain).max() > 1e-3
 
 
 def test_texels_exactly_on_edges_and_row_boundaries(device):
