@@ -126,3 +126,19 @@ def edge_distance(mc_xy: np.ndarray, params) -> np.ndarray:
     # the row parity flips at fract(py / 2) = 0.5 too
     dr = np.abs(_fract(py * 0.5) - 0.5) * 2
     return np.minimum.reduce([dx, dy, dr])
+
+
+def render_obj(path: str, res: int, params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """An exported UV mesh (re-read with trimesh, not the baker's loader)
+    rendered by :func:`render_uv` at res x res: colour (H, W, 3) float64,
+    covered (H, W) bool, and (H, W) bool "centre farther than 1e-4 cell units
+    from a brick edge" (where float32 and float64 may disagree)."""
+    import trimesh
+
+    m = trimesh.load(path, process=False)
+    color, covered, mc = render_uv(
+        np.asarray(m.vertices, np.float64), np.asarray(m.vertex_normals, np.float64),
+        np.asarray(m.visual.uv, np.float64), np.asarray(m.faces), res, res, params)
+    far = np.zeros(covered.shape, bool)
+    far[covered] = edge_distance(mc[covered][:, :2], params) > 1e-4
+    return color, covered, far

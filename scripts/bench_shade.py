@@ -43,7 +43,7 @@ def _setup(res: int, work: str, device: str | None, variants: list[str]) -> dict
     uvmesh, ext = bt.geometry(res, os.path.join(work, "cache"), device)
     jobs = {"fill": _fill_job(dev, res)}
     for v in variants:
-        jobs[v] = _shade_job(dev, uvmesh, ext, res, *v.split("/"))
+        jobs[v] = _shade_job(bt, dev, uvmesh, ext, res, *v.split("/"))
     return jobs
 
 
@@ -60,25 +60,9 @@ def _fill_job(dev, res: int):
     return run, lambda: ""
 
 
-def _shade_job(dev, uvmesh, ext, res: int, lighting: str, aa: str):
-    from baker.bake import BAND_TEXELS, bands
-    from baker.params import make_params
-    from baker.shade import Shader
-
-    cl, mf = dev.cl, dev.cl.mem_flags
-    shader = Shader(dev, uvmesh, res, res, make_params(resolution=res, lighting=lighting, aa=aa),
-                    ())
-    tiles = []
-    for r0, rows in bands(res, res, BAND_TEXELS):
-        ids = np.ascontiguousarray(ext[r0 : r0 + rows])
-        id_buf = cl.Buffer(dev.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=ids)
-        color = cl.Buffer(dev.context, mf.READ_WRITE, 16 * ids.size)
-        tiles.append((r0, rows, id_buf, {"color": color}))
-
-    def run():
-        for r0, rows, id_buf, bufs in tiles:
-            shader.launch(id_buf, 0, r0, res, rows, bufs)
-        dev.queue.finish()
+def _shade_job(bt, dev, uvmesh, ext, res: int, lighting: str, aa: str):
+    run, tiles = bt.shade_run(dev, uvmesh, ext, res, lighting, aa)
+    cl = dev.cl
 
     def digest():
         h = hashlib.sha256()

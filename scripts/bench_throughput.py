@@ -91,9 +91,10 @@ def time_fill(dev, res: int, repeat: int) -> float:
     return best_of(run, repeat)
 
 
-def time_shade(dev, uvmesh, ext: np.ndarray, res: int, lighting: str, aa: str,
-               repeat: int) -> float:
-    """The shade kernel alone over the bake's bands (ids already on the device)."""
+def shade_run(dev, uvmesh, ext: np.ndarray, res: int, lighting: str, aa: str):
+    """(run, tiles): run() launches the shade kernel alone over the bake's
+    bands, ids already on the device; tiles are (r0, rows, id buffer,
+    {"color": buffer}), the colour readable for a digest (bench_shade.py)."""
     from baker.bake import BAND_TEXELS, bands
     from baker.params import make_params
     from baker.shade import Shader
@@ -106,7 +107,7 @@ def time_shade(dev, uvmesh, ext: np.ndarray, res: int, lighting: str, aa: str,
     for r0, rows in bands(res, res, BAND_TEXELS):
         ids = np.ascontiguousarray(ext[r0 : r0 + rows])
         id_buf = cl.Buffer(dev.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=ids)
-        color = cl.Buffer(dev.context, mf.WRITE_ONLY, 16 * ids.size)
+        color = cl.Buffer(dev.context, mf.READ_WRITE, 16 * ids.size)
         tiles.append((r0, rows, id_buf, {"color": color}))
 
     def run():
@@ -114,7 +115,13 @@ def time_shade(dev, uvmesh, ext: np.ndarray, res: int, lighting: str, aa: str,
             shader.launch(id_buf, 0, r0, res, rows, bufs)
         dev.queue.finish()
 
-    return best_of(run, repeat)
+    return run, tiles
+
+
+def time_shade(dev, uvmesh, ext: np.ndarray, res: int, lighting: str, aa: str,
+               repeat: int) -> float:
+    """The shade kernel alone over the bake's bands (ids already on the device)."""
+    return best_of(shade_run(dev, uvmesh, ext, res, lighting, aa)[0], repeat)
 
 
 def time_geometry(dev, uvmesh, res: int, margin: int, repeat: int) -> dict[str, float]:

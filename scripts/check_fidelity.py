@@ -17,25 +17,11 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 os.environ.setdefault("BAKER_NO_CACHE", "1")
 
 import OpenImageIO as oiio  # noqa: E402
-import trimesh  # noqa: E402
 
 from baker import book  # noqa: E402
 from baker.cli import main  # noqa: E402
 from baker.colour import linear_to_srgb  # noqa: E402
 from baker.params import make_params  # noqa: E402
-
-
-def book_render(obj: str, res: int, lighting: str):
-    """The exported mesh rendered by baker/book.py: colour (H, W, 3), covered
-    (H, W) bool, and (H, W) bool "farther than 1e-4 cells from a brick edge"."""
-    m = trimesh.load(obj, process=False)
-    p = make_params(lighting=lighting)
-    color, covered, mc = book.render_uv(
-        np.asarray(m.vertices, np.float64), np.asarray(m.vertex_normals, np.float64),
-        np.asarray(m.visual.uv, np.float64), np.asarray(m.faces), res, res, p)
-    far = np.zeros(covered.shape, bool)
-    far[covered] = book.edge_distance(mc[covered][:, :2], p) > 1e-4
-    return color, covered, far
 
 
 def run(res: int, tmp: str) -> None:
@@ -45,7 +31,7 @@ def run(res: int, tmp: str) -> None:
                      "--resolution", str(res), "--quiet"]) == 0
         obj = os.path.join(tmp, f"{name}.obj")
         for lighting in ("vertex", "texel"):
-            ref, covered_ref, far = book_render(obj, res, lighting)
+            ref, covered_ref, far = book.render_obj(obj, res, make_params(lighting=lighting))
             for ext in ("png", "exr"):
                 out = os.path.join(tmp, f"re_{name}_{lighting}.{ext}")
                 assert main([obj, "--out", out, "--uv", "keep", "--lighting", lighting,

@@ -37,14 +37,7 @@ def read_image(path):
 def independent_render(obj_path, res, **params):
     """(H, W, 3) float64 display RGB, (H, W) bool covered, (H, W) bool "centre
     farther than 1e-4 cell units from a brick edge", from baker/book.py."""
-    m = trimesh.load(obj_path, process=False)
-    p = make_params(**params)
-    color, covered, mc = book.render_uv(
-        np.asarray(m.vertices, np.float64), np.asarray(m.vertex_normals, np.float64),
-        np.asarray(m.visual.uv, np.float64), np.asarray(m.faces), res, res, p)
-    far = np.zeros(covered.shape, bool)
-    far[covered] = book.edge_distance(mc[covered][:, :2], p) > 1e-4
-    return color, covered, far
+    return book.render_obj(obj_path, res, make_params(**params))
 
 
 @pytest.fixture(scope="module")
