@@ -29,6 +29,7 @@ import time
 
 import numpy as np
 
+from .bench_cases import error_stats, load_bench_mesh, mesh_dir
 from .errors import BakeInputError
 from .files import atomic_write
 from .mesh import MeshData
@@ -40,57 +41,8 @@ LIGHTING_FULL = ("none", "vertex", "texel")
 RES_QUICK = (256,)
 RES_FULL = (256, 512, 1024)
 MESHES = ("plane", "sphere", "torus", "plane-rotated")
-ROTATED_DEG = 30.0
 STAGES = ("load", "unwrap", "raster", "shade", "gutter", "write")
 PATTERNS = ("brick", "brick3d")
-
-
-def mesh_dir() -> str:
-    """The checkout's meshes/ folder; an installed package falls back to
-    generating the same meshes (baker/samples.py) when it is absent."""
-    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    return os.path.join(here, "meshes")
-
-
-def load_bench_mesh(name: str, resolution: int, meshes: str) -> MeshData:
-    """MeshData with UVs for bench mesh `name` at `resolution` (unwrapped once)."""
-    from .mesh import load_mesh
-    from .unwrap import unwrap
-
-    base = "plane" if name == "plane-rotated" else name
-    path = os.path.join(meshes, f"{base}.obj")
-    if os.path.exists(path):
-        md = load_mesh(path)
-    else:  # an installed package without the checkout: the same meshes, generated
-        from .samples import sample_mesh
-
-        md = sample_mesh(base)
-    if name == "plane-rotated":
-        xy = md.positions[:, :2]
-        th = np.deg2rad(ROTATED_DEG)
-        rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
-        uv = (xy - xy.mean(axis=0)) @ rot.T
-        uv = uv / (np.abs(uv).max() * 2 / 0.94) + 0.5
-        return MeshData(positions=md.positions, faces=md.faces, normals=md.normals, uvs=uv,
-                        normals_from_file=True, source=name)
-    # unwrap splits vertices along seams: the bench mesh is the unwrapped one
-    um = unwrap(md, resolution, resolution, 8, 300.0, [])
-    return MeshData(positions=um.positions, faces=um.faces, normals=um.normals, uvs=um.uvs,
-                    normals_from_file=True, source=name)
-
-
-def error_stats(color: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> dict:
-    """Errors of color (H, W, >=3) against truth (H, W, 3) on mask (H, W) bool,
-    in 8-bit code values: max, p99.9 of per-texel max channel error, RMSE."""
-    e = np.abs(color[mask][:, :3].astype(np.float64) - truth[mask]) * 255.0
-    if e.size == 0:
-        return {"max": 0.0, "p99_9": 0.0, "rmse": 0.0}
-    per_texel = e.max(axis=1)
-    return {
-        "max": float(e.max()),
-        "p99_9": float(np.percentile(per_texel, 99.9)),
-        "rmse": float(np.sqrt(np.mean(e**2))),
-    }
 
 
 def run_sweep(methods, lightings, resolutions, meshes, runs: int, mesh_path: str,
@@ -197,11 +149,12 @@ def sampling_points(points: dict) -> dict:
     return {m: v for m, v in points.items() if m.startswith(("ssaa", "adaptive"))}
 
 
-def plot(rows: list[dict], path: str) -> None:
+def plot(rows: list[dict], path: str, vs: list[dict] | None = None) -> None:
     """Log-log shade time vs error, one marker per method; a panel per
     lighting (columns) and per error metric (RMSE, p99.9: rows); the Pareto
     front of each panel dashed, the front among the supersampling methods
-    alone (ssaa vs adaptive) dotted."""
+    alone (ssaa vs adaptive) dotted.  With `vs` (bench_blender.vs_rows), a
+    last column: whole processes of `bake` and Blender on the planes."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -213,12 +166,15 @@ def plot(rows: list[dict], path: str) -> None:
     markers = "osD^v<>phX*P8"
     style = {m: markers[i % len(markers)] for i, m in enumerate(methods)}
     colors = {m: plt.cm.tab20(i % 20) for i, m in enumerate(methods)}
-    fig, axes = plt.subplots(len(METRICS), len(lightings), squeeze=False,
-                             figsize=(5.6 * len(lightings), 4.6 * len(METRICS)))
+    columns = len(lightings) + (1 if vs else 0)
+    fig, axes = plt.subplots(len(METRICS), columns, squeeze=False,
+                             figsize=(5.6 * columns, 4.6 * len(METRICS)))
     floor = 1e-3  # smaller errors (exact results) are drawn on this floor
     for row_i, metric in enumerate(METRICS):
         summary = summarize(rows, metric)
-        for ax, lighting in zip(axes[row_i], lightings, strict=True):
+        if vs:
+            _vs_panel(axes[row_i][-1], vs, metric, floor)
+        for ax, lighting in zip(axes[row_i][: len(lightings)], lightings, strict=True):
             pts = summary[lighting]
             for m, (t, e, _) in pts.items():
                 ax.scatter([t], [max(e, floor)], marker=style[m], s=70, color=colors[m],
@@ -253,14 +209,46 @@ def plot(rows: list[dict], path: str) -> None:
     plt.close(fig)
 
 
+def _vs_panel(ax, vs: list[dict], metric: str, floor: float) -> None:
+    """The whole-process panel of `bake` against Blender (bench_blender)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    from .bench_blender import summarize as summarize_vs
+
+    pts = summarize_vs(vs, metric)
+    for m, (t, e, _) in pts.items():
+        blender = not m.startswith("bake ")
+        ax.scatter([t], [max(e, floor)], marker="s" if blender else "o", s=70,
+                   color="tab:orange" if blender else "tab:blue", zorder=3,
+                   edgecolors="k", linewidths=0.5)
+        ax.annotate(m, (t, max(e, floor)), textcoords="offset points", xytext=(6, 4),
+                    fontsize=8)
+    front = pareto(pts)
+    ax.plot([pts[m][0] for m in front], [max(pts[m][1], floor) for m in front], "--",
+            color="0.35", lw=1.2, zorder=2)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xlabel("whole-process seconds (sum over planes and resolutions)")
+    label = "RMSE" if metric == "rmse" else "99.9th percentile error"
+    ax.set_ylabel(f"{label} vs ground truth (8-bit codes; floor {floor:g})")
+    ax.set_title(f"planes, whole processes: bake (o) vs Blender (squares): {label}",
+                 fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+
+
 CSV_FIELDS = ("method", "pattern", "aa", "aa_samples", "lighting", "precision", "mesh",
               "resolution", "texels", "runs") + tuple(f"seconds_{s}" for s in STAGES) + (
     "seconds_total", "kernel_build_seconds", "error_max", "error_p99_9", "error_rmse",
     "truth_light_samples", "device")
 
 
-def write_outputs(rows: list[dict], out: str) -> list[str]:
-    """DIR/bench.json, DIR/bench.csv, DIR/bench.png; returns their paths."""
+def write_outputs(rows: list[dict], out: str, vs: list[dict] | None = None) -> list[str]:
+    """DIR/bench.json, DIR/bench.csv, DIR/bench.png; returns their paths.
+    `vs` (bench_blender.vs_rows) goes into bench.json as "vs_blender" and
+    into the plot."""
     os.makedirs(out, exist_ok=True)
     paths = [os.path.join(out, f) for f in ("bench.json", "bench.csv", "bench.png")]
     doc = {
@@ -272,6 +260,9 @@ def write_outputs(rows: list[dict], out: str) -> list[str]:
                             for metric in METRICS},
         "units": {"seconds": "median wall seconds", "error": "8-bit code values (x255)"},
     }
+    if vs:
+        doc["vs_blender"] = {"rows": vs, "units": {"seconds_process": "median wall seconds "
+                                                   "of whole processes"}}
     atomic_write(paths[0], json.dumps(doc, indent=1))
 
     def write_csv(tmp: str) -> None:
@@ -285,7 +276,7 @@ def write_outputs(rows: list[dict], out: str) -> list[str]:
                 w.writerow(flat)
 
     atomic_write(paths[1], write_csv)
-    plot(rows, paths[2])
+    plot(rows, paths[2], vs)
     return paths
 
 
@@ -321,8 +312,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--runs", type=int, help="timed runs per row, after a warm-up (median; 3)")
     p.add_argument("--light-samples", type=int,
                    help="lit ground truth: S x S light samples per texel (default 4)")
+    p.add_argument("--vs-blender", action="store_true",
+                   help="also bake the planes with Blender's Cycles (needs bpy), whole "
+                   "processes of both tools, in the same run")
+    p.add_argument("--blender-python", metavar="PATH",
+                   help="an interpreter where `import bpy` works (default "
+                   "$BAKER_BLENDER_PYTHON, else this one)")
+    p.add_argument("--blender-configs", metavar="KxS,...",
+                   help="Blender bakes: K times larger with S samples, K x K averaged "
+                   "(default 1x1,1x16,2x16,4x16)")
+    p.add_argument("--vs-runs", type=int, default=1,
+                   help="timed whole processes per --vs-blender row, after a warm-up (median)")
     p.add_argument("--quiet", action="store_true")
     return p
+
+
+def _vs_setup(args) -> tuple[str, list[tuple[int, int]]] | None:
+    """(Blender's interpreter, its configs) for --vs-blender, checked before
+    the sweep runs; None without the flag."""
+    if not args.vs_blender:
+        if args.blender_python or args.blender_configs:
+            raise BakeInputError("--blender-python and --blender-configs go with --vs-blender")
+        return None
+    from .bench_blender import blender_python, parse_configs
+
+    if args.vs_runs < 1:
+        raise BakeInputError("--vs-runs must be at least 1")
+    configs = parse_configs(args.blender_configs)
+    return blender_python(args.blender_python), configs
 
 
 def main(argv: list[str]) -> int:
@@ -365,11 +382,21 @@ def main(argv: list[str]) -> int:
         if not args.quiet:
             print(msg, file=sys.stderr)
 
+    vs_setup = _vs_setup(args)
     t0 = time.perf_counter()
     rows = run_sweep(methods, lightings, resolutions, meshes, runs, args.mesh_dir,
                      light_samples, log, patterns)
-    paths = write_outputs(rows, args.out)
+    vs = None
+    if vs_setup:
+        from .bench_blender import table as vs_table
+        from .bench_blender import vs_rows
+
+        vs = vs_rows(meshes, resolutions, methods, vs_setup[1], args.vs_runs, args.mesh_dir,
+                     vs_setup[0], log)
+    paths = write_outputs(rows, args.out, vs)
     for metric in METRICS:
         log(pareto_table(rows, metric))
+    if vs:
+        log(vs_table(vs))
     log(f"wrote {', '.join(paths)} in {time.perf_counter() - t0:.1f} s")
     return 0

@@ -1,0 +1,108 @@
+"""`bake bench --vs-blender`: Blender's side of the comparison.
+
+Blender (bpy) is not a dependency: the tests that run it skip unless
+$BAKER_BLENDER_PYTHON names an interpreter that imports bpy (the README
+says how to make one). What needs no Blender is tested always: the
+arguments, the refusal without bpy, and the worker's block average (the
+worker imported with a stand-in bpy module, since it imports bpy first).
+"""
+
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+import types
+
+import numpy as np
+import pytest
+
+from baker.bench_blender import WORKER, parse_configs
+from baker.cli import main
+from baker.errors import BakeInputError
+
+
+def _worker_module(monkeypatch):
+    # a stand-in bpy only while the worker is imported: block_mean needs none
+    monkeypatch.setitem(sys.modules, "bpy", types.ModuleType("bpy"))
+    spec = importlib.util.spec_from_file_location("_blender_worker_under_test", WORKER)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_block_mean_counts_only_baked_pixels(monkeypatch):
+    mod = _worker_module(monkeypatch)
+    k, n = 4, 3
+    rng = np.random.default_rng(1)
+    rgba = np.zeros((n * k, n * k, 4))
+    rgba[..., :3] = rng.random((n * k, n * k, 3))
+    rgba[..., 3] = rng.random((n * k, n * k)) > 0.3
+    rgba[:k, :k, 3] = 0  # texel (0, 0): nothing baked
+    out = mod.block_mean(rgba, k)
+    assert out.shape == (n, n, 4) and out.dtype == np.float32
+    for i in range(n):
+        for j in range(n):
+            block = rgba[i * k:(i + 1) * k, j * k:(j + 1) * k].reshape(-1, 4)
+            baked = block[block[:, 3] > 0.5]
+            assert out[i, j, 3] == pytest.approx(len(baked) / k**2)
+            want = baked[:, :3].mean(axis=0) if len(baked) else np.zeros(3)
+            np.testing.assert_allclose(out[i, j, :3], want, rtol=1e-6, atol=1e-7)
+    assert out[0, 0, 3] == 0
+
+
+def test_configs_parse_and_refuse():
+    assert parse_configs("1x1, 4x16") == [(1, 1), (4, 16)]
+    assert parse_configs(None)[0] == (1, 1)
+    for bad in ("4", "0x16", "4x0", "ax2", "17x1"):
+        with pytest.raises(BakeInputError):
+            parse_configs(bad)
+
+
+def test_vs_blender_without_bpy_is_exit_2_before_the_sweep(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("BAKER_BLENDER_PYTHON", raising=False)
+    if importlib.util.find_spec("bpy") is not None:
+        pytest.skip("bpy imports here")
+    out = tmp_path / "b"
+    assert main(["bench", "--out", str(out), "--quick", "--vs-blender"]) == 2
+    err = capsys.readouterr().err
+    assert "pip install bpy" in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()  # refused before anything ran
+    # an interpreter that lacks bpy is named as such
+    assert main(["bench", "--out", str(out), "--vs-blender", "--blender-python",
+                 sys.executable]) == 2
+    assert "cannot import bpy" in capsys.readouterr().err
+    assert main(["bench", "--out", str(out), "--blender-configs", "1x1"]) == 2
+
+
+BLENDER = os.environ.get("BAKER_BLENDER_PYTHON")
+needs_blender = pytest.mark.skipif(not BLENDER, reason="set BAKER_BLENDER_PYTHON to an "
+                                   "interpreter with bpy (pip install bpy)")
+
+
+@needs_blender
+def test_blender_recipe_is_the_books_brick(tmp_path):
+    """Blender's Brick Texture recipe at one sample a texel lands on the
+    same texels as `bake --aa none` (both point-sample the texel centre):
+    the recipe is the book's pattern, not a look-alike. Tolerance: 1 % of
+    the texels may differ (a point sample on a mortar edge can fall either
+    way in float32), and Blender leaves at most a few border texels unbaked."""
+    from baker.bench_blender import plane_case, read_exr_rgb
+    from baker.bench_cases import mesh_dir
+
+    case = plane_case("plane-rotated", 64, mesh_dir(), str(tmp_path))
+    npy = tmp_path / "b.npy"
+    proc = subprocess.run([BLENDER, WORKER, "bake", case["npz"], str(npy), "--resolution",
+                           "64", "--colors", case["colors"]], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.strip().splitlines()[-1])["seconds_op"] > 0
+    exr = tmp_path / "o.exr"
+    assert main([case["obj"], "--out", str(exr), "--resolution", "64", "--uv", "keep",
+                 "--lighting", "none", "--aa", "none", "--no-cache", "--no-mesh-out",
+                 "--float", "--raw", "--quiet"]) == 0
+    ours = read_exr_rgb(str(exr))
+    theirs = np.load(npy)
+    both = case["mask"] & (theirs[..., 3] > 0)
+    assert both.sum() >= case["mask"].sum() - 8
+    differ = np.abs(ours[both] - theirs[..., :3][both]).max(axis=1) > 1e-5
+    assert differ.mean() < 0.01
