@@ -27,7 +27,8 @@ the node emits, and the fraction of the block's pixels Blender baked (0:
 none, a texel Blender's rasterization left out).
 
 ``smart-uv``: Smart UV Project (UV > Smart UV Project, defaults: angle limit
-66 degrees, island margin 0) over the whole mesh, timed alone. OUT.npz:
+66 degrees; the island margin given as a fraction of the UV square) over
+the whole mesh, timed alone. OUT.npz:
 ``loop_uvs`` (F, 3, 2) float64 (corner c of face f), ``seconds`` ().
 
 Prints one JSON line: {"seconds_op": ..., "seconds_setup": ...}.
@@ -155,8 +156,10 @@ def smart_uv(args, data) -> dict:
     bpy.ops.object.mode_set(mode="EDIT")
     bpy.ops.mesh.select_all(action="SELECT")
     t1 = time.perf_counter()
+    # FRACTION: the margin is that fraction of the UV square, a fixed gap in
+    # texels at a given resolution (the default, SCALED, scales it per island)
     bpy.ops.uv.smart_project(angle_limit=math.radians(args.angle_limit),
-                             island_margin=args.island_margin)
+                             island_margin=args.island_margin, margin_method="FRACTION")
     t2 = time.perf_counter()
     bpy.ops.object.mode_set(mode="OBJECT")
     me = ob.data

@@ -170,8 +170,8 @@ def _row(tool: str, method: str, mesh: str, res: int, texels: int, runs: int, se
 
 def _line(r: dict) -> str:
     return (f"vs-blender {r['method']:14s} {r['mesh']:13s} {r['resolution']:5d}  process "
-            f"{r['seconds_process']:7.2f} s  rmse {r['error']['rmse']:7.3f}  "
-            f"max {r['error']['max']:7.2f}")
+            f"{r['seconds_process']:7.2f} s  rmse {r['error']['rmse']:9.3g}  "
+            f"max {r['error']['max']:9.3g}")
 
 
 def summarize(rows: list[dict], metric: str = "rmse") -> dict[str, tuple[float, float, float]]:
@@ -198,6 +198,6 @@ def table(rows: list[dict]) -> str:
     for r in rows:
         e = r["error"]
         lines.append(f"| {r['mesh']} | {r['resolution']} | {r['tool']} | {r['method']} | "
-                     f"{r['seconds_process']:.2f} | {e['rmse']:.3f} | {e['p99_9']:.3f} | "
-                     f"{e['max']:.2f} | {r.get('texels_unbaked', 0)} |")
+                     f"{r['seconds_process']:.2f} | {e['rmse']:.3g} | {e['p99_9']:.3g} | "
+                     f"{e['max']:.3g} | {r.get('texels_unbaked', 0)} |")
     return "\n".join(lines)
