@@ -62,6 +62,69 @@ def chart_options(opts: dict):
     return chart
 
 
+# The pieces' own pack (discarded: only the charts are kept) runs at this
+# resolution, with an explicit density so that xatlas scales a chart larger
+# than the atlas down instead of opening page after page (at 8^2 without
+# it, a skull piece never returns).  64^2 instead of 512^2 saves ~16 % of a
+# skull piece's charting; the per-axis stretch xatlas applies to every chart
+# at packing is undone afterwards (``unstretch``), so tiny charts keep their
+# shape at any resolution.
+PIECE_PACK_RESOLUTION = 64
+
+
+def unstretch(uvs: np.ndarray, faces: np.ndarray, chart: np.ndarray,
+              positions: np.ndarray) -> np.ndarray:
+    """Undo the per-axis stretch xatlas' pack gives each chart.
+
+    xatlas rounds a chart's extents up to whole texels by stretching it
+    along u and v apart (``width = ceil(extents.x)``; a 0.3-texel chart
+    becomes 1 texel wide), then places it (maybe turned by 90 degrees, which
+    keeps the stretch along the output axes).  A stretch (sx, sy) of a
+    conformal chart scales the columns of its UV -> 3D Jacobian by 1 / sx and
+    1 / sy, so sx / sy is recovered as the ratio of the columns' area-weighted
+    norms, kept within what the rounding can have done (a chart w texels
+    wide after rounding was more than w - 1 wide before: sx < w / (w - 1)).
+
+    uvs (N, 2) float64 texels, faces (F, 3) int64 into uvs, chart (F,) int64
+    (faces outside every chart: any value < 0), positions (N, 3) float64 per
+    uv vertex.  Returns (N, 2) float64, each chart scaled by (1/sqrt(r),
+    sqrt(r)) about its lower-left corner (its area kept; the caller rescales
+    areas anyway)."""
+    kept = chart >= 0
+    f, c = faces[kept], chart[kept]
+    if not c.size:
+        return uvs
+    n = int(c.max()) + 1
+    t, p = uvs[f], positions[f]
+    du, dv = t[:, 1:, 0] - t[:, :1, 0], t[:, 1:, 1] - t[:, :1, 1]  # (F, 2) each
+    det = du[:, 0] * dv[:, 1] - du[:, 1] * dv[:, 0]
+    ok = np.abs(det) > 0
+    inv = 1.0 / np.where(ok, det, 1.0)
+    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    # J = [e1 e2] @ inverse([[du1, du2], [dv1, dv2]]): its u and v columns
+    ju = (e1 * dv[:, 1:] - e2 * dv[:, :1]) * inv[:, None]
+    jv = (e2 * du[:, :1] - e1 * du[:, 1:]) * inv[:, None]
+    w = np.where(ok, 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1), 0.0)
+    su = np.bincount(c, w * (ju * ju).sum(axis=1), n)
+    sv = np.bincount(c, w * (jv * jv).sum(axis=1), n)
+    # r = sx / sy: |Ju| = 1 / sx and |Jv| = 1 / sy for a stretched isometry
+    r = np.sqrt(np.where((su > 0) & (sv > 0), sv / np.where(su > 0, su, 1.0), 1.0))
+    vchart = np.full(uvs.shape[0], -1, np.int64)
+    vchart[f.reshape(-1)] = np.repeat(c, 3)
+    lo, hi = np.full((n, 2), np.inf), np.full((n, 2), -np.inf)
+    sel = vchart >= 0
+    np.minimum.at(lo, vchart[sel], uvs[sel])
+    np.maximum.at(hi, vchart[sel], uvs[sel])
+    ext = np.rint(hi - lo)
+    most = np.where(ext >= 2, ext / np.maximum(ext - 1, 1), np.inf)  # (n, 2)
+    r = np.clip(r, 1.0 / most[:, 1], most[:, 0])
+    out = uvs.copy()
+    g = vchart[sel]
+    scale = np.stack([1.0 / np.sqrt(r), np.sqrt(r)], axis=1)
+    out[sel] = lo[g] + (uvs[sel] - lo[g]) * scale[g]
+    return out
+
+
 def chart_one(positions: np.ndarray, faces: np.ndarray, normals: np.ndarray,
               opts: dict) -> dict:
     """Chart one piece: xatlas' charts with their own UVs, unpacked.
@@ -79,11 +142,16 @@ def chart_one(positions: np.ndarray, faces: np.ndarray, normals: np.ndarray,
                    faces, normals=normals)
     pack = xatlas.PackOptions()
     # only the charts are kept (the real pack comes later, of every piece
-    # together), so this pack is cheap: no padding, a modest atlas.  Not
-    # smaller: xatlas stretches a chart under a texel or so to a texel in
-    # each direction, which distorts the tiny charts (CesiumMilkTruck.glb:
-    # mean anisotropy 1.14 at 64^2, 1.03 at 256^2, 1.02 at 512^2)
-    pack.resolution = 512
+    # together), so this pack is cheap: no padding, a small atlas
+    side = int(opts.get("piece_resolution", PIECE_PACK_RESOLUTION))
+    pack.resolution = side
+    tri = positions[faces.astype(np.int64)]
+    area = 0.5 * float(np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]),
+                                      axis=1).sum())
+    if area > 0:
+        # xatlas' own estimate for this side (75 % utilization), given
+        # explicitly so that it also caps each chart at the side
+        pack.texels_per_unit = float(np.sqrt(0.75 * side * side / area))
     pack.padding = 0
     pack.blockAlign = bool(opts.get("block_align", False))
     atlas.generate(chart_options(opts), pack)
@@ -98,14 +166,18 @@ def chart_one(positions: np.ndarray, faces: np.ndarray, normals: np.ndarray,
     kept = chart != UNASSIGNED
     pair = np.asarray(vatlas, np.int64)[indices[:, 0]] * (1 << 32) + chart
     chart[kept] = np.unique(pair[kept], return_inverse=True)[1]
+    if not opts.get("keep_stretch", False):
+        chart[~kept] = -1
+        uvs = unstretch(uvs, indices, chart, positions[vmapping])
     if left.size:
         # faces xatlas skipped (degenerate in float32, duplicates) still
-        # need texels: each becomes a chart of its own, laid flat
+        # need texels: each becomes a chart of their own, laid flat
         corners = vmapping[indices[left]]
         indices[left] = uvs.shape[0] + np.arange(3 * left.size).reshape(-1, 3)
         uvs = np.concatenate([uvs, isometric(positions, corners).reshape(-1, 2)])
         vmapping = np.concatenate([vmapping, corners.reshape(-1)])
         kept = chart[chart != UNASSIGNED]
+        kept = kept[kept >= 0]
         chart[left] = (int(kept.max()) + 1 if kept.size else 0) + np.arange(left.size)
     return {"uvs": uvs, "faces": indices, "vmapping": vmapping, "chart": chart}
 

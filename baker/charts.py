@@ -30,7 +30,7 @@ from .partition import partition_faces, unwrap_budget
 from .planar import planar_charts
 
 # Bumped whenever charting changes what it produces (invalidates cached charts).
-CHART_VERSION = 2
+CHART_VERSION = 3
 # Faces per piece: xatlas charts 400-face pieces of a 102,400-triangle torus
 # in 1.4 s in all, 1,600-face ones in 3.4 s, 6,400-face ones in 5.3 s; bigger
 # pieces give fewer seams (see docs/unwrap.md for the measurements).
