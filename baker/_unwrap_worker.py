@@ -5,11 +5,12 @@ here means a crash costs this process only.  Usage (internal):
 
 ``python -m baker._unwrap_worker IN.npz OUT.npz``
     one whole-mesh unwrap (chart + pack), see ``unwrap.unwrap``;
-``python -m baker._unwrap_worker --charts IN.npz OUTDIR``
-    chart each piece of IN (see ``charts.chart_pieces``) and write
-    ``OUTDIR/piece_<id>.npz`` as each one finishes, printing ``done <id> <s>``;
-    a piece that runs past its budget ends this process by SIGALRM, so the
-    parent knows which piece it was (the first one without an answer);
+``python -m baker._unwrap_worker --serve``
+    chart the pieces stdin names (``load IN.npz``, then one piece id a line,
+    see ``charts._serve``), writing ``piece_<id>.npz`` next to IN and
+    printing ``done <id> <s>`` for each; a piece that runs past its budget
+    ends this process by SIGALRM, so the parent knows which piece it was
+    (the one it asked for last);
 ``python -m baker._unwrap_worker --pack IN.npz OUT.npz``
     one xatlas pack of chart UVs (see ``pack.pack_charts``).
 """
@@ -182,27 +183,52 @@ def chart_one(positions: np.ndarray, faces: np.ndarray, normals: np.ndarray,
     return {"uvs": uvs, "faces": indices, "vmapping": vmapping, "chart": chart}
 
 
-def charts_main(src: str, outdir: str) -> int:
-    data = np.load(src)
-    opts = {k[4:]: data[k].item() for k in data.files if k.startswith("opt_")}
-    ids, voff, foff = data["piece_ids"], data["vert_offsets"], data["face_offsets"]
-    budgets = data["budgets"]
+def _load_pieces(src: str) -> dict:
+    """The pieces of IN.npz (see ``charts._write_input``) and their options."""
+    with np.load(src) as data:
+        d = {k: data[k] for k in data.files}
+    d["opts"] = {k[4:]: d[k].item() for k in list(d) if k.startswith("opt_")}
     # fault injection for tests: these pieces crash (as xatlas can)
-    crash = {int(p) for p in str(opts.pop("fail_pieces", "")).split(",") if p}
-    positions, faces, normals = data["positions"], data["faces"], data["normals"]
-    for k, pid in enumerate(ids):
-        v0, v1, f0, f1 = voff[k], voff[k + 1], foff[k], foff[k + 1]
-        t0 = time.monotonic()
-        # the default SIGALRM action ends the process even inside native code
-        signal.setitimer(signal.ITIMER_REAL, float(budgets[k]))
-        if int(pid) in crash:
-            os.kill(os.getpid(), signal.SIGSEGV)
-        result = chart_one(positions[v0:v1], faces[f0:f1], normals[v0:v1], opts)
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
-        tmp = os.path.join(outdir, f"piece_{pid}.tmp.npz")
-        np.savez(tmp, **result)
-        os.replace(tmp, os.path.join(outdir, f"piece_{pid}.npz"))
-        print(f"done {pid} {time.monotonic() - t0:.6f}", flush=True)
+    d["crash"] = {int(p) for p in str(d["opts"].pop("fail_pieces", "")).split(",") if p}
+    d["index"] = {int(p): k for k, p in enumerate(d["piece_ids"])}
+    return d
+
+
+def _chart_piece(d: dict, pid: int, outdir: str) -> float:
+    """Chart piece `pid` of loaded pieces `d` into outdir/piece_<pid>.npz;
+    returns the seconds it took."""
+    k = d["index"][pid]
+    v0, v1 = d["vert_offsets"][k], d["vert_offsets"][k + 1]
+    f0, f1 = d["face_offsets"][k], d["face_offsets"][k + 1]
+    t0 = time.monotonic()
+    # the default SIGALRM action ends the process even inside native code
+    signal.setitimer(signal.ITIMER_REAL, float(d["budgets"][k]))
+    if pid in d["crash"]:
+        os.kill(os.getpid(), signal.SIGSEGV)
+    result = chart_one(d["positions"][v0:v1], d["faces"][f0:f1], d["normals"][v0:v1], d["opts"])
+    signal.setitimer(signal.ITIMER_REAL, 0.0)
+    tmp = os.path.join(outdir, f"piece_{pid}.tmp.npz")
+    np.savez(tmp, **result)
+    os.replace(tmp, os.path.join(outdir, f"piece_{pid}.npz"))
+    return time.monotonic() - t0
+
+
+def serve_main() -> int:
+    """Chart pieces as stdin names them: ``load IN.npz`` (the pieces, see
+    ``charts._write_input``), then one piece id a line; answers
+    ``done <id> <seconds>`` on stdout after writing its charts next to IN.
+    Ends at the end of stdin."""
+    d, outdir = None, ""
+    for line in sys.stdin:
+        word = line.split()
+        if not word:
+            continue
+        if word[0] == "load":
+            d, outdir = _load_pieces(word[1]), os.path.dirname(word[1])
+            continue
+        pid = int(word[0])
+        seconds = _chart_piece(d, pid, outdir)
+        print(f"done {pid} {seconds:.6f}", flush=True)
     return 0
 
 
@@ -368,8 +394,8 @@ def _die_with_parent() -> None:
 
 def main(argv: list[str]) -> int:
     _die_with_parent()
-    if argv[0] == "--charts":
-        return charts_main(*argv[1:])
+    if argv[0] == "--serve":
+        return serve_main()
     if argv[0] == "--pack":
         return pack_main(*argv[1:])
     return whole_main(*argv)

@@ -134,45 +134,87 @@ def _failure_text(rc: int, stderr: bytes, budget: float) -> str:
     return f"failed (exit status {rc}" + (f": {tail[0][:160]})" if tail[0] else ")")
 
 
-def _launch(inputs: dict, pids: list[int], budgets: dict, opts: dict, tmp: str):
+def _spawn() -> subprocess.Popen:
+    """A charting worker, started before it has anything to chart: its
+    start-up (~0.2 s: Python, NumPy, xatlas) overlaps the parent's
+    partition.  It reads ``load IN.npz`` and piece ids on stdin and answers
+    ``done <id> <s>`` for each (see ``_unwrap_worker.serve_main``)."""
+    return subprocess.Popen([sys.executable, WORKER, "--serve"], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _write_input(inputs: dict, pids: list[int], budgets: dict, opts: dict, tmp: str) -> str:
+    """Every piece of `pids` in one .npz the workers load once; answers go
+    next to it (tmp/piece_<id>.npz)."""
     pos = [inputs[p]["positions"] for p in pids]
     fcs = [inputs[p]["faces"] for p in pids]
-    src = os.path.join(tmp, f"in_{pids[0]}.npz")
+    src = os.path.join(tmp, "in.npz")
     np.savez(src, positions=np.concatenate(pos), faces=np.concatenate(fcs),
              normals=np.concatenate([inputs[p]["normals"] for p in pids]),
              vert_offsets=np.cumsum([0] + [len(a) for a in pos]),
              face_offsets=np.cumsum([0] + [len(a) for a in fcs]),
              piece_ids=np.array(pids), budgets=np.array([budgets[p] for p in pids]),
              **{f"opt_{k}": v for k, v in opts.items()})
-    return subprocess.Popen([sys.executable, WORKER, "--charts", src, tmp],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    return src
 
 
-def _run_chunk(inputs: dict, pids: list[int], budgets: dict, opts: dict, tmp: str,
-               on_done: Callable[[int], None]) -> dict[int, str]:
-    """Chart pieces `pids` in worker processes, one after another; a piece
-    that kills its worker is recorded and the next worker takes the rest.
-    Returns {piece id: why it failed}; the others are in tmp/piece_<id>.npz."""
+class _Queue:
+    """Pieces left to chart, handed out one at a time to whichever worker
+    asks first (a worker slowed by the machine's other load takes fewer)."""
+
+    def __init__(self, pids: list[int]):
+        self._left, self._lock = list(reversed(pids)), threading.Lock()
+
+    def next(self) -> int | None:
+        with self._lock:
+            return self._left.pop() if self._left else None
+
+
+def _ask(proc: subprocess.Popen, lines: str, budget: float) -> str:
+    """Send `lines` to a worker and read its answer ('' if it died); a
+    backstop only: the worker ends itself when a piece overruns."""
+    killer = threading.Timer(budget + 30.0, proc.kill)
+    killer.start()
+    try:
+        proc.stdin.write(lines)
+        proc.stdin.flush()
+        return proc.stdout.readline()
+    except (BrokenPipeError, OSError):
+        return ""
+    finally:
+        killer.cancel()
+
+
+def _end(proc: subprocess.Popen) -> tuple[int, str]:
+    """Close a worker's input, wait for it; (exit status, its stderr)."""
+    try:
+        proc.stdin.close()
+    except (BrokenPipeError, OSError):
+        pass
+    rc = proc.wait()
+    return rc, proc.stderr.read()
+
+
+def _serve(proc: subprocess.Popen | None, queue: _Queue, src: str, budgets: dict,
+           on_done: Callable[[int], None]) -> dict[int, str]:
+    """Feed pieces from `queue` to one worker (started here if `proc` is
+    None) until none are left; a piece that kills its worker is recorded and
+    a new worker takes the next.  Returns {piece id: why it failed}."""
     failed: dict[int, str] = {}
-    remaining = list(pids)
-    while remaining:
-        proc = _launch(inputs, remaining, budgets, opts, tmp)
-        # a backstop only: the worker ends itself when a piece overruns
-        killer = threading.Timer(sum(budgets[p] for p in remaining) + 30.0, proc.kill)
-        killer.start()
-        try:
-            for line in proc.stdout:
-                on_done(int(line.split()[1]))
-            stderr = proc.stderr.read()
-            rc = proc.wait()
-        finally:
-            killer.cancel()
-        done = [p for p in remaining if os.path.exists(os.path.join(tmp, f"piece_{p}.npz"))]
-        if rc == 0 and len(done) == len(remaining):
-            break
-        bad = next(p for p in remaining if p not in done)
-        failed[bad] = _failure_text(rc, stderr, budgets[bad])
-        remaining = remaining[remaining.index(bad) + 1:]
+    loaded = False
+    while (pid := queue.next()) is not None:
+        proc = proc or _spawn()
+        line = _ask(proc, ("" if loaded else f"load {src}\n") + f"{pid}\n", budgets[pid])
+        if line.startswith("done "):
+            loaded = True
+            on_done(pid)
+            continue
+        proc.kill()
+        rc, stderr = _end(proc)
+        failed[pid] = _failure_text(rc, stderr.encode(), budgets[pid])
+        proc, loaded = None, False
+    if proc is not None:
+        _end(proc)
     return failed
 
 
@@ -234,19 +276,31 @@ def _load_piece(path: str, n_faces: int, n_verts: int) -> dict | None:
 
 
 def _chart_pass(inputs: dict, pids: list[int], budgets: dict, opts: dict, jobs: int,
-                on_done: Callable[[int], None]) -> tuple[dict, dict]:
-    """Chart pieces `pids` over `jobs` parallel workers.  Returns
-    ({piece: answer}, {piece: why it failed}).  Pieces go to workers in
-    contiguous runs, one per worker; what a piece gets never depends on which worker charted it."""
-    runs = max(1, min(len(pids), jobs))  # a worker start costs ~0.2 s
-    chunks = [list(c) for c in np.array_split(np.array(pids, np.int64), runs) if len(c)]
+                on_done: Callable[[int], None],
+                procs: list[subprocess.Popen] | None = None) -> tuple[dict, dict]:
+    """Chart pieces `pids` over `jobs` parallel workers (`procs`: workers
+    already started, used first).  Returns ({piece: answer}, {piece: why it
+    failed}).  The largest pieces go first, each to the first free worker,
+    so no worker is left with a big one at the end; what a piece gets never
+    depends on which worker charted it."""
+    procs = list(procs or [])
+    order = sorted(pids, key=lambda p: (-inputs[p]["faces"].shape[0], p))
     results, failed = {}, {}
     with tempfile.TemporaryDirectory(prefix="baker-charts-") as tmp:
-        with ThreadPoolExecutor(jobs) as pool:
-            futures = [pool.submit(_run_chunk, inputs, [int(p) for p in c], budgets, opts,
-                                   tmp, on_done) for c in chunks]
-            for f in futures:
-                failed.update(f.result())
+        src = _write_input(inputs, pids, budgets, opts, tmp)
+        queue = _Queue(order)
+        n = max(1, min(jobs, len(pids)))
+        procs += [None] * (n - len(procs))
+        try:
+            with ThreadPoolExecutor(len(procs)) as pool:
+                futures = [pool.submit(_serve, p, queue, src, budgets, on_done) for p in procs]
+                for f in futures:
+                    failed.update(f.result())
+        finally:
+            for p in procs:
+                if p is not None and p.poll() is None:
+                    p.kill()
+                    _end(p)
         for p in pids:
             if p in failed:
                 continue
@@ -304,14 +358,22 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
     import time
 
     t0 = time.perf_counter()
-    size = mesh.n_faces if method == "whole" else (piece_faces or PIECE_FACES)
-    pieces = partition_faces(mesh.positions, mesh.faces, max(1, size))
-    inputs = {pid: _piece_input(mesh, idx) for pid, idx in enumerate(pieces)}
-    budgets = {pid: unwrap_budget(idx.size, timeout) for pid, idx in enumerate(pieces)}
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(pieces)))
-    on_done = _progress_counter(len(pieces), progress)
-    opts = {**CHART_OPTIONS, **(options or {})}
-    results, failed = _chart_pass(inputs, list(inputs), budgets, opts, jobs, on_done)
+    size = max(1, mesh.n_faces if method == "whole" else (piece_faces or PIECE_FACES))
+    # at least this many pieces: start that many workers before partitioning
+    jobs = max(1, min(jobs or os.cpu_count() or 1, -(-mesh.n_faces // size)))
+    procs = [_spawn() for _ in range(jobs)]
+    try:
+        pieces = partition_faces(mesh.positions, mesh.faces, size)
+        inputs = {pid: _piece_input(mesh, idx) for pid, idx in enumerate(pieces)}
+        budgets = {pid: unwrap_budget(idx.size, timeout) for pid, idx in enumerate(pieces)}
+        on_done = _progress_counter(len(pieces), progress)
+        opts = {**CHART_OPTIONS, **(options or {})}
+    except BaseException:
+        for p in procs:
+            p.kill()
+            _end(p)
+        raise
+    results, failed = _chart_pass(inputs, list(inputs), budgets, opts, jobs, on_done, procs)
     opts.pop("fail_pieces", None)
     notes = []
     for pid in sorted(failed):
