@@ -1,5 +1,12 @@
 """Pack every chart (baker/charts.py) into one atlas for a resolution and
-margin: one xatlas pack of all charts together, in a worker process.
+margin: the densest of a NumPy skyline of chart boxes, NumPy rows of chart
+boxes, and one xatlas pack of all charts together, in a worker process.
+
+The skyline places boxes on whole texels, each chart centred in the texel
+columns and rows its box can cover, so two charts' covered texels are kept
+exactly 2 * margin + 1 apart (the gutter rule) and not a texel more: on
+meshes of thousands of tiny charts the gutters are most of the texture
+(chair_model.obj), and every texel of gap per chart counts.
 
 xatlas' packing cost grows with the atlas' area in texels, so charts that are
 large against a texel are packed on a coarser grid (a factor s: W/s x H/s,
@@ -48,7 +55,7 @@ class Packed:
     utilization: float  # chart area / texture area (xatlas: with its padding)
     coarse: int  # the factor s the pack ran at
     packs: int
-    packer: str  # "xatlas" or "shelf"
+    packer: str  # "xatlas", "skyline" or "shelf"
     seconds: float
     notes: list[str]
 
@@ -159,16 +166,18 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     2 * margin + 1 texels apart (chessboard distance between covered texels:
     each chart has its own `margin`-texel gutter).
 
-    Two packers run and the denser wins (the larger texels per unit): one
-    xatlas pack of every chart (skipped past XATLAS_MAX_CHARTS charts) and
-    rows of chart boxes (``shelf_pack``).  Measured at 2048^2, margin 8: on
-    the 102,400-triangle torus (76 charts) xatlas covers 51 % and the rows
-    56 %; on chair_model.obj (5,787 charts) xatlas 2.4 % in 9 s, the rows
-    8.0 % in 0.8 s.  A crashing xatlas pack costs only its own process.
+    Three packers run and the densest wins (the largest texels per unit):
+    a skyline of chart boxes (``skyline_pack``), rows of chart boxes
+    (``shelf_pack``) and one xatlas pack of every chart (skipped past
+    XATLAS_MAX_CHARTS charts).  Measured at 2048^2, margin 8: on the
+    102,400-triangle torus (76 charts) xatlas covers 51 % and the rows
+    56 %; on chair_model.obj (5,814 charts) xatlas 2.4 % in 9 s, the rows
+    4.2 %, the skyline 6.9 % in 1 s.  A crashing xatlas pack costs only its
+    own process.
 
-    The rows go first and their density seeds xatlas' search
-    (``_unwrap_worker.pack_main``): 1 pack where the rows win (the torus),
-    4 instead of 6 elsewhere; xatlas must then beat the rows by 3 %
+    The NumPy packers go first and their density seeds xatlas' search
+    (``_unwrap_worker.pack_main``): 1 pack where they win (the torus),
+    4 instead of 6 elsewhere; xatlas must then beat them by 3 %
     (FLOOR_STEP).  Up to SMALL_MESH_FACES faces the unseeded search runs
     too."""
     t0 = time.perf_counter()
@@ -180,12 +189,10 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     if used < margin:
         notes.append(f"the {charts.n_charts} charts cannot fit {width}x{height} with "
                      f"{margin}-texel gutters: packed with {used} (raise --resolution)")
-    # the rows first (no native code, a fraction of a second): their density
-    # seeds xatlas' search, which then only has to beat it
-    uvs, density = shelf_pack(charts, width, height, used)
-    filled = density ** 2 * float(chart_sides(charts)[1].sum()) / (width * height)
-    best = Packed(uvs=uvs, texels_per_unit=density, utilization=filled, coarse=1,
-                  packs=0, packer="shelf", seconds=0.0, notes=notes)
+    # the NumPy packers first (no native code, a fraction of a second): the
+    # denser one's density seeds xatlas' search, which then only has to beat it
+    best = _numpy_pack(charts, width, height, used, notes)
+    density = best.texels_per_unit
     if charts.n_charts <= XATLAS_MAX_CHARTS:
         # a small mesh's packs are cheap, and xatlas' fit is not monotone in
         # the density, so both searches run there and the denser wins: the
@@ -199,6 +206,23 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
                 got.notes = notes
                 best = got
     best.seconds = time.perf_counter() - t0
+    return best
+
+
+def _numpy_pack(charts: Charts, width: int, height: int, margin: int,
+                notes: list[str]) -> Packed:
+    """The denser of the skyline (``skyline_pack``) and the rows
+    (``shelf_pack``); the skyline wins on every shared mesh with more than
+    a few charts (chair_model.obj 470 texels per unit against 369), the
+    rows by a fraction of a percent on some with a few big charts."""
+    area = float(chart_sides(charts)[1].sum())
+    best = None
+    for name, packer in (("skyline", skyline_pack), ("shelf", shelf_pack)):
+        uvs, density = packer(charts, width, height, margin)
+        if best is None or density > best.texels_per_unit:
+            best = Packed(uvs=uvs, texels_per_unit=density,
+                          utilization=density ** 2 * area / (width * height), coarse=1,
+                          packs=0, packer=name, seconds=0.0, notes=notes)
     return best
 
 
@@ -241,6 +265,107 @@ def shelf_pack(charts: Charts, width: int, height: int, margin: int) -> tuple[np
     vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
     texel = at[vchart] + charts.uvs * lo
     return np.clip(texel / (width, height), 0.0, 1.0), lo
+
+
+# Sub-texel slack kept between a chart's box and the texel centres just
+# outside its cells: the raster snaps vertices to 1/256 texel (baker/texel.py).
+SNAP_SLACK = 1.0 / 64.0
+# The skyline's grid stays at most this many cells a side: past it a cell is
+# 2, 4, ... texels, so a layout costs the same at 16384^2 as at 4096^2.
+SKYLINE_CELLS = 4096
+
+
+def chart_cells(extent: np.ndarray) -> np.ndarray:
+    """(C,) int64 texel columns (or rows) whose centres a chart box of
+    `extent` (C,) float64 texels may cover, centred in them: at least 1, and
+    the box stays SNAP_SLACK / 2 short of the centres outside on either
+    side (an extent n + 1 - slack still fits n columns: n + 1 centres are
+    n texels apart)."""
+    return np.maximum(1, np.ceil(extent - 1.0 + SNAP_SLACK)).astype(np.int64)
+
+
+def skyline_layout(nx: np.ndarray, ny: np.ndarray, width: int, height: int,
+                   gap: int) -> np.ndarray | None:
+    """Bottom-left skyline placement of boxes of nx x ny texels (each (C,)
+    int64) into width x height, `gap` empty texels between two boxes (none
+    needed at the texture's edges): (C, 2) int64 lower-left texel of each
+    box, or None if they do not fit.
+
+    The skyline is one height per column of a grid of cells of s texels
+    (s a power of two keeping the grid within SKYLINE_CELLS, so the cost
+    does not grow with the resolution); a box takes ceil((n + gap) / s)
+    cells each way.  Tallest boxes first, each at the lowest, then leftmost,
+    place its cells fit: small boxes fill the steps the big ones leave."""
+    from scipy.ndimage import maximum_filter1d
+
+    s = 1
+    while (width + gap) / s > SKYLINE_CELLS:
+        s *= 2
+    fx, fy = -(-(nx + gap) // s), -(-(ny + gap) // s)
+    tops = np.zeros(-(-(width + gap) // s), np.int64)
+    at = np.zeros((nx.size, 2), np.int64)
+    for k in np.lexsort((np.arange(nx.size), -nx, -ny)).tolist():
+        w, last = int(fx[k]), (width - int(nx[k])) // s  # the last cell it may start at
+        if last < 0:
+            return None
+        # tops over [x, x + w) for every start x <= last (window max, in C)
+        under = maximum_filter1d(tops, w, origin=-(w // 2), mode="constant",
+                                 cval=np.iinfo(np.int64).max)[:last + 1]
+        x = int(np.argmin(under))
+        y = int(under[x])
+        if y * s + ny[k] > height:
+            return None
+        tops[x:x + w] = y + fy[k]
+        at[k] = (x * s, y * s)
+    return at
+
+
+def skyline_pack(charts: Charts, width: int, height: int,
+                 margin: int) -> tuple[np.ndarray, float]:
+    """Skyline packing of chart boxes (no native code): ((N, 2) float64 UVs
+    in [0, 1], texels per unit), the density bisected (log scale, to 0.2 %)
+    to the largest whose layout fits.  Each chart lies centred in the texel
+    cells its box can cover (``chart_cells``), and cells of two charts are
+    2 * margin texels apart: covered texels of two charts are at least
+    2 * margin + 1 apart (chessboard), the gutter rule of docs/unwrap.md."""
+    sides, area = chart_sides(charts)
+    gap = 2 * margin
+
+    def layout(d: float) -> np.ndarray | None:
+        return skyline_layout(chart_cells(sides[:, 0] * d), chart_cells(sides[:, 1] * d),
+                              width, height, gap)
+
+    # no density past the one at which the charts alone fill the texture or
+    # the largest passes a side
+    hi = min(min(width, height) / max(float(sides.max()), 1e-300),
+             float(np.sqrt(width * height / max(float(area.sum()), 1e-300)))) * 1.001
+    lo, best = 0.0, layout(0.0)  # every chart one texel: fits, or no density does
+    if best is None:  # more gutters than fit: the caller narrows them (pack_charts)
+        return np.zeros_like(charts.uvs), 0.0
+    d = 0.5 * hi
+    while (got := layout(d)) is None:  # down until one fits (one texel each does)
+        hi, d = d, 0.5 * d
+    lo, best = d, got
+    while hi > 1.002 * lo:
+        mid = float(np.sqrt(lo * hi))
+        got = layout(mid)
+        if got is None:
+            hi = mid
+        else:
+            lo, best = mid, got
+    return np.clip(place_boxes(charts, sides, best, lo) / (width, height), 0.0, 1.0), lo
+
+
+def place_boxes(charts: Charts, sides: np.ndarray, at: np.ndarray, density: float) -> np.ndarray:
+    """(N, 2) float64 texel positions of charts.uvs' vertices: each chart
+    scaled by `density` and centred in the cells (``chart_cells``) whose
+    lower-left texel is `at` (C, 2) int64; sides (C, 2) float64 chart sizes."""
+    box = sides * density
+    cells = np.stack([chart_cells(box[:, 0]), chart_cells(box[:, 1])], axis=1)
+    origin = at + 0.5 * (cells - box)
+    vchart = np.zeros(charts.uvs.shape[0], np.int64)
+    vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
+    return origin[vchart] + charts.uvs * density
 
 
 def shelf_pack_tiles(charts: Charts, density: float, width: int, height: int,

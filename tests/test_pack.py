@@ -1,0 +1,115 @@
+"""The chart packers of baker/pack.py: the skyline's layout, the gutter rule
+on the exact raster (covered texels of two charts >= 2 * margin + 1 apart,
+chessboard), determinism, and the coverage warning's fixes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_unwrap_partition import chart_labels, min_chart_gap
+
+from baker.charts import Charts
+from baker.pack import (
+    SKYLINE_CELLS,
+    chart_cells,
+    chart_sides,
+    pack_charts,
+    shelf_pack,
+    skyline_layout,
+    skyline_pack,
+)
+from baker.reference import raster_coverage_count
+
+
+def _separated(at, nx, ny, gap):
+    """Every two boxes gap texels apart in x or in y."""
+    x0, y0 = at[:, 0], at[:, 1]
+    x1, y1 = x0 + nx, y0 + ny
+    apart_x = (x0[:, None] >= x1[None, :] + gap) | (x0[None, :] >= x1[:, None] + gap)
+    apart_y = (y0[:, None] >= y1[None, :] + gap) | (y0[None, :] >= y1[:, None] + gap)
+    ok = apart_x | apart_y
+    np.fill_diagonal(ok, True)
+    return bool(ok.all())
+
+
+@pytest.mark.parametrize("width", [300, 2 * SKYLINE_CELLS + 100])
+def test_skyline_boxes_stay_inside_and_apart(width):
+    rng = np.random.default_rng(7)
+    nx, ny = rng.integers(1, 40, 150), rng.integers(1, 40, 150)
+    at = skyline_layout(nx, ny, width, 2000, 5)
+    assert at is not None
+    assert (at >= 0).all() and (at[:, 0] + nx <= width).all() and (at[:, 1] + ny <= 2000).all()
+    assert _separated(at, nx, ny, 5)
+    if width > SKYLINE_CELLS:  # cells of 2+ texels: placements on the cell grid
+        assert (at % 2 == 0).all()
+
+
+def test_skyline_says_when_boxes_do_not_fit():
+    nx = np.full(10, 30)
+    # 10 boxes of 30 + gap 4 cannot share 100 x 30 (3 a row at most, one row)
+    assert skyline_layout(nx, np.full(10, 30), 100, 30, 4) is None
+    assert skyline_layout(nx[:3], np.full(3, 30), 100, 30, 4) is not None
+    assert skyline_layout(np.array([101]), np.array([1]), 100, 30, 4) is None
+
+
+def test_chart_cells_cover_every_centre_a_box_can_reach():
+    ext = np.array([0.0, 0.3, 0.99, 1.0, 1.5, 6.4, 6.98, 7.0])
+    n = chart_cells(ext)
+    assert n.tolist() == [1, 1, 1, 1, 1, 6, 6, 7]
+    # centred in n columns, the box ends short of the centres outside them
+    # (at -0.5 and n + 0.5), so it can cover no centre there
+    lo = 0.5 * (n - ext)
+    assert (lo > -0.5).all() and (lo + ext < n + 0.5).all()
+
+
+def _slivers(count: int, seed: int) -> Charts:
+    """`count` one-triangle charts, thin and of mixed sizes (like the parts
+    of chair_model.obj: median 6 x 0.6 texels at its density)."""
+    rng = np.random.default_rng(seed)
+    w = rng.uniform(0.2, 3.0, count)
+    h = w * rng.uniform(0.02, 1.0, count)
+    tip = rng.uniform(0.0, 1.0, count) * w
+    uvs = np.stack([np.zeros(count), np.zeros(count), w, np.zeros(count), tip, h], 1)
+    uvs = uvs.reshape(-1, 2)
+    return Charts(uvs=uvs, faces=np.arange(3 * count).reshape(-1, 3),
+                  chart=np.arange(count), vmapping=np.arange(3 * count))
+
+
+@pytest.mark.parametrize("margin", [1, 3])
+def test_skyline_keeps_the_gutter_rule_on_the_exact_raster(margin):
+    charts = _slivers(400, margin)
+    res = 256
+    uvs, density = skyline_pack(charts, res, res, margin)
+    assert density > 0
+    assert raster_coverage_count(uvs, charts.faces, res, res).max() == 1
+    labels = chart_labels(uvs, charts.faces, charts.chart, res, res)
+    assert min_chart_gap(labels, 2 * margin + 1) >= 2 * margin + 1
+    # centred on a texel centre's row and column, nearly every chart covers
+    # one, however thin (a sliver triangle can still miss the centre its box holds)
+    assert np.unique(labels[labels > 0]).size >= 0.95 * charts.n_charts
+    # and it uses the texture: the charts (UV area = 3D area) fill a good
+    # part of what is left between the gutters of 400 charts
+    _, area = chart_sides(charts)
+    assert density ** 2 * area.sum() > 0.02 * res * res
+
+
+def test_the_skyline_beats_the_rows_on_many_small_charts():
+    charts = _slivers(600, 11)
+    assert skyline_pack(charts, 512, 512, 4)[1] > 1.1 * shelf_pack(charts, 512, 512, 4)[1]
+
+
+def test_pack_is_deterministic_and_picks_the_densest():
+    charts = _slivers(300, 5)
+    a = pack_charts(charts, 256, 256, 2)
+    b = pack_charts(_slivers(300, 5), 256, 256, 2)
+    assert a.uvs.tobytes() == b.uvs.tobytes() and a.packer == b.packer
+    assert a.texels_per_unit >= skyline_pack(charts, 256, 256, 2)[1]
+    assert a.texels_per_unit >= shelf_pack(charts, 256, 256, 2)[1]
+
+
+def test_too_many_charts_for_their_gutters_narrow_them_with_a_note():
+    charts = _slivers(3000, 2)
+    packed = pack_charts(charts, 128, 128, 8)
+    assert any("cannot fit 128x128" in n for n in packed.notes)
+    assert packed.texels_per_unit > 0
+    assert raster_coverage_count(packed.uvs, charts.faces, 128, 128).max() == 1
