@@ -310,8 +310,8 @@ def coverage_warning(utilization: float, charts: int, width: int, height: int,
     if not utilization < POOR_COVERAGE:
         return None
     return (f"the {charts} charts cover only {100 * utilization:.1f} % of the {width}x{height} "
-            f"texture (each keeps a {margin}-texel gutter): lower --margin or raise "
-            "--resolution for sharper bricks")
+            f"texture (each keeps a {margin}-texel gutter): lower --margin, raise "
+            "--resolution, or spill into UDIM tiles (--udim --texel-density T) for sharper bricks")
 
 
 # A small mesh (partition.SMALL_MESH_FACES) whose pieces gave about one

@@ -9,6 +9,7 @@ import pytest
 from test_unwrap_partition import chart_labels, min_chart_gap
 
 from baker.charts import Charts
+from baker.mesh import build_mesh
 from baker.pack import (
     SKYLINE_CELLS,
     chart_cells,
@@ -19,6 +20,7 @@ from baker.pack import (
     skyline_pack,
 )
 from baker.reference import raster_coverage_count
+from baker.unwrap import choose_uvs, coverage_warning
 
 
 def _separated(at, nx, ny, gap):
@@ -113,3 +115,19 @@ def test_too_many_charts_for_their_gutters_narrow_them_with_a_note():
     assert any("cannot fit 128x128" in n for n in packed.notes)
     assert packed.texels_per_unit > 0
     assert raster_coverage_count(packed.uvs, charts.faces, 128, 128).max() == 1
+
+
+def test_poor_coverage_warning_names_all_three_fixes():
+    """Many tiny separate parts, a wide margin: the warning (in the notes and
+    the report) says to lower --margin, raise --resolution or use --udim."""
+    tris = [[[x, y, 0.0], [x + 1, y, 0.0], [x, y + 1, 0.0]]
+            for x in range(0, 60, 3) for y in range(0, 45, 3)]
+    pos = np.array(tris, float).reshape(-1, 3)
+    mesh = build_mesh(pos, np.arange(pos.shape[0]).reshape(-1, 3))
+    notes: list[str] = []
+    uvm = choose_uvs(mesh, "unwrap", 256, 256, 4, 60.0, notes)
+    warning = uvm.report["warning"]
+    assert warning in notes
+    for fix in ("lower --margin", "raise --resolution", "--udim --texel-density"):
+        assert fix in warning
+    assert coverage_warning(0.5, 10, 256, 256, 4) is None
