@@ -284,6 +284,32 @@ def chart_cells(extent: np.ndarray) -> np.ndarray:
     return np.maximum(1, np.ceil(extent - 1.0 + SNAP_SLACK)).astype(np.int64)
 
 
+def _cell_size(width: int, gap: int) -> int:
+    """Texels per skyline cell: a power of two keeping the grid within
+    SKYLINE_CELLS (the layout's cost then does not grow with the resolution)."""
+    s = 1
+    while (width + gap) / s > SKYLINE_CELLS:
+        s *= 2
+    return s
+
+
+def _lowest(tops: np.ndarray, cells: int, last: int) -> tuple[int, int]:
+    """(x, y) cell where a box `cells` wide starting at x <= last sits
+    lowest on the skyline `tops` (leftmost of the lowest)."""
+    from scipy.ndimage import maximum_filter1d
+
+    # tops over [x, x + cells) for every start x (a window max, in C)
+    under = maximum_filter1d(tops, cells, origin=-(cells // 2), mode="constant",
+                             cval=np.iinfo(np.int64).max)[:last + 1]
+    x = int(np.argmin(under))
+    return x, int(under[x])
+
+
+def _skyline_order(nx: np.ndarray, ny: np.ndarray) -> list[int]:
+    """Tallest first, then widest, then by index (deterministic)."""
+    return np.lexsort((np.arange(nx.size), -nx, -ny)).tolist()
+
+
 def skyline_layout(nx: np.ndarray, ny: np.ndarray, width: int, height: int,
                    gap: int) -> np.ndarray | None:
     """Bottom-left skyline placement of boxes of nx x ny texels (each (C,)
@@ -292,30 +318,21 @@ def skyline_layout(nx: np.ndarray, ny: np.ndarray, width: int, height: int,
     box, or None if they do not fit.
 
     The skyline is one height per column of a grid of cells of s texels
-    (s a power of two keeping the grid within SKYLINE_CELLS, so the cost
-    does not grow with the resolution); a box takes ceil((n + gap) / s)
-    cells each way.  Tallest boxes first, each at the lowest, then leftmost,
-    place its cells fit: small boxes fill the steps the big ones leave."""
-    from scipy.ndimage import maximum_filter1d
-
-    s = 1
-    while (width + gap) / s > SKYLINE_CELLS:
-        s *= 2
+    (``_cell_size``); a box takes ceil((n + gap) / s) cells each way.
+    Tallest boxes first, each at the lowest, then leftmost, place its cells
+    fit: small boxes fill the steps the big ones leave."""
+    s = _cell_size(width, gap)
     fx, fy = -(-(nx + gap) // s), -(-(ny + gap) // s)
     tops = np.zeros(-(-(width + gap) // s), np.int64)
     at = np.zeros((nx.size, 2), np.int64)
-    for k in np.lexsort((np.arange(nx.size), -nx, -ny)).tolist():
-        w, last = int(fx[k]), (width - int(nx[k])) // s  # the last cell it may start at
+    for k in _skyline_order(nx, ny):
+        last = (width - int(nx[k])) // s  # the last cell it may start at
         if last < 0:
             return None
-        # tops over [x, x + w) for every start x <= last (window max, in C)
-        under = maximum_filter1d(tops, w, origin=-(w // 2), mode="constant",
-                                 cval=np.iinfo(np.int64).max)[:last + 1]
-        x = int(np.argmin(under))
-        y = int(under[x])
+        x, y = _lowest(tops, int(fx[k]), last)
         if y * s + ny[k] > height:
             return None
-        tops[x:x + w] = y + fy[k]
+        tops[x:x + fx[k]] = y + fy[k]
         at[k] = (x * s, y * s)
     return at
 
@@ -368,13 +385,20 @@ def place_boxes(charts: Charts, sides: np.ndarray, at: np.ndarray, density: floa
     return origin[vchart] + charts.uvs * density
 
 
-def shelf_pack_tiles(charts: Charts, density: float, width: int, height: int,
-                     margin: int) -> tuple[np.ndarray, np.ndarray, int]:
-    """Rows of chart boxes at a fixed `density` (texels per unit), tallest
-    first, spilling into a new width x height tile when a row would pass the
-    tile's top (UDIM, baker/udim.py).  A chart never crosses a tile: each
-    lies whole in the tile it starts in, its gutter too (boxes are
-    2 * margin + 2 texels apart, as in ``shelf_pack``).
+# A chart that does not fit the newest tile is tried in the few before it
+# (first fit): they keep steps that small charts fill, and the cost stays
+# bounded however many tiles there are.
+OPEN_TILES = 8
+
+
+def pack_tiles(charts: Charts, density: float, width: int, height: int,
+               margin: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """Skyline packing at a fixed `density` (texels per unit) into width x
+    height tiles (UDIM, baker/udim.py), as ``skyline_pack`` lays out one
+    texture: a chart goes to the lowest place in the first of the last
+    OPEN_TILES tiles where it fits, else starts a new tile.  A chart never
+    crosses a tile: each lies whole in its tile, its gutter too (covered
+    texels of two charts >= 2 * margin + 1 apart).
 
     Returns ((N, 2) float64 UVs in [0, 1) of the chart's own tile for
     charts.uvs' vertices, (C,) int64 tile index (0-based, in fill order) of
@@ -382,27 +406,28 @@ def shelf_pack_tiles(charts: Charts, density: float, width: int, height: int,
     chart if one does not fit a tile at this density."""
     sides, _ = chart_sides(charts)
     px = sides * density
-    big = int(np.argmax(np.maximum(px[:, 0] / width, px[:, 1] / height)))
-    if px[big, 0] > width or px[big, 1] > height:
+    nx, ny = chart_cells(px[:, 0]), chart_cells(px[:, 1])
+    big = int(np.argmax(np.maximum(nx / width, ny / height)))
+    if nx[big] > width or ny[big] > height:
         raise ValueError(f"chart {big} spans {px[big, 0]:.0f}x{px[big, 1]:.0f} texels at "
                          f"{density:g} texels per unit, more than a {width}x{height} tile")
-    order = np.lexsort((np.arange(sides.shape[0]), -sides[:, 1]))
-    gap = 2.0 * margin + 2.0
-    at = np.zeros((sides.shape[0], 2))
+    gap = 2 * margin
+    s = _cell_size(width, gap)
+    fx, fy = -(-(nx + gap) // s), -(-(ny + gap) // s)
+    tiles: list[np.ndarray] = []
+    at = np.zeros((sides.shape[0], 2), np.int64)
     tile = np.zeros(sides.shape[0], np.int64)
-    k, x, y, row = 0, 0.0, 0.0, 0.0
-    for c in order:
-        w, h = px[c]
-        if x > 0 and x + w > width:
-            x, y, row = 0.0, y + row + gap, 0.0
-        if y > 0 and y + h > height:  # the row does not fit this tile: the next one
-            k, x, y, row = k + 1, 0.0, 0.0, 0.0
-        at[c], tile[c] = (x, y), k
-        x += w + gap
-        row = max(row, h)
-    vchart = np.zeros(charts.uvs.shape[0], np.int64)
-    vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
-    texel = at[vchart] + charts.uvs * density
+    for k in _skyline_order(nx, ny):
+        last = (width - int(nx[k])) // s
+        for t in range(max(0, len(tiles) - OPEN_TILES), len(tiles) + 1):
+            if t == len(tiles):  # none of the open tiles has room: a new one
+                tiles.append(np.zeros(-(-(width + gap) // s), np.int64))
+            x, y = _lowest(tiles[t], int(fx[k]), last)
+            if y * s + ny[k] <= height:
+                break
+        tiles[t][x:x + fx[k]] = y + fy[k]
+        at[k], tile[k] = (x * s, y * s), t
+    texel = place_boxes(charts, sides, at, density)
     # inset from the tile's far edges so a chart's UVs stay in [0, 1) of its
     # tile (u = 1 is the next tile's first column); 1e-6 is 1/1000 texel at 1024
-    return np.clip(texel / (width, height), 0.0, 1.0 - 1e-6), tile, k + 1
+    return np.clip(texel / (width, height), 0.0, 1.0 - 1e-6), tile, len(tiles)

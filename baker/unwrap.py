@@ -441,14 +441,14 @@ def unwrap_udim(mesh: MeshData, density: float, width: int, height: int, margin:
                 progress: Callable[[int, int], None] | None = None,
                 charts_cache=None) -> UVMesh:
     """The partitioned unwrap at exactly `density` texels per unit, charts
-    in rows spilling into width x height UDIM tiles (pack.shelf_pack_tiles,
+    in a skyline spilling into width x height UDIM tiles (pack.pack_tiles,
     baker/udim.py).  UVs are UDIM UVs: tile k at u in [k % 10, k % 10 + 1),
     v in [k // 10, k // 10 + 1).  UVMesh.report adds ``tiles`` (their UDIM
     numbers), ``resolution`` (the tile's) and ``texel_density_requested``.
     More than udim.MAX_TILES tiles are refused: up front from the surface
     area, else after the pack; so is a chart larger than a tile."""
     from .density import surface_area
-    from .pack import Packed, chart_sides, shelf_pack_tiles
+    from .pack import Packed, chart_sides, pack_tiles
     from .udim import check_area, check_tile_count, place_in_tiles, tile_number
 
     check_area(surface_area(mesh.positions, mesh.faces), density, width, height)
@@ -456,7 +456,7 @@ def unwrap_udim(mesh: MeshData, density: float, width: int, height: int, margin:
                                 charts_cache)
     t0 = time.perf_counter()
     try:
-        uvs, tile, n = shelf_pack_tiles(charts, density, width, height, margin)
+        uvs, tile, n = pack_tiles(charts, density, width, height, margin)
     except ValueError as exc:
         raise BakeInputError(f"--udim: {exc}: raise --resolution or lower --texel-density"
                              ) from None
@@ -466,7 +466,7 @@ def unwrap_udim(mesh: MeshData, density: float, width: int, height: int, margin:
     vtile[charts.faces.reshape(-1)] = np.repeat(tile[charts.chart], 3)
     filled = density ** 2 * float(chart_sides(charts)[1].sum()) / (n * width * height)
     packed = Packed(uvs=place_in_tiles(uvs, vtile), texels_per_unit=density,
-                    utilization=filled, coarse=1, packs=0, packer="shelf",
+                    utilization=filled, coarse=1, packs=0, packer="skyline",
                     seconds=time.perf_counter() - t0, notes=[])
     # no coverage warning: the density is the user's, and only the last
     # tile is partly empty by construction

@@ -15,6 +15,7 @@ from baker.pack import (
     chart_cells,
     chart_sides,
     pack_charts,
+    pack_tiles,
     shelf_pack,
     skyline_layout,
     skyline_pack,
@@ -131,3 +132,20 @@ def test_poor_coverage_warning_names_all_three_fixes():
     for fix in ("lower --margin", "raise --resolution", "--udim --texel-density"):
         assert fix in warning
     assert coverage_warning(0.5, 10, 256, 256, 4) is None
+
+
+def test_tiles_keep_the_gutter_rule_in_each_tile_and_spill_in_order():
+    charts = _slivers(500, 3)
+    res, margin = 128, 2
+    _, area = chart_sides(charts)
+    density = float(np.sqrt(2.5 * res * res / area.sum()))  # charts alone: 2.5 tiles
+    uvs, tile, n = pack_tiles(charts, density, res, res, margin)
+    assert n >= 3 and set(tile.tolist()) == set(range(n))
+    assert (uvs >= 0).all() and (uvs < 1).all()
+    for k in range(n):
+        faces = charts.faces[tile[charts.chart] == k]
+        assert raster_coverage_count(uvs, faces, res, res).max() == 1
+        labels = chart_labels(uvs, faces, charts.chart[tile[charts.chart] == k], res, res)
+        assert min_chart_gap(labels, 2 * margin + 1) >= 2 * margin + 1
+    with pytest.raises(ValueError, match="more than a 128x128 tile"):
+        pack_tiles(charts, 200 * density, res, res, margin)
