@@ -65,6 +65,17 @@ def test_chart_cells_cover_every_centre_a_box_can_reach():
     assert (lo > -0.5).all() and (lo + ext < n + 0.5).all()
 
 
+def _moved_not_bent(charts, texels, density):
+    """Every chart placed as itself scaled by `density` and moved (none
+    clipped at the texture's edges): texels (N, 2) float64."""
+    vchart = np.zeros(charts.uvs.shape[0], np.int64)
+    vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
+    shift = texels - charts.uvs * density
+    first = np.zeros((charts.n_charts, 2))
+    first[vchart[::-1]] = shift[::-1]  # any one vertex's shift per chart
+    return bool(np.allclose(shift, first[vchart], atol=1e-6))
+
+
 def _slivers(count: int, seed: int) -> Charts:
     """`count` one-triangle charts, thin and of mixed sizes (like the parts
     of chair_model.obj: median 6 x 0.6 texels at its density)."""
@@ -87,6 +98,7 @@ def test_skyline_keeps_the_gutter_rule_on_the_exact_raster(margin):
     assert raster_coverage_count(uvs, charts.faces, res, res).max() == 1
     labels = chart_labels(uvs, charts.faces, charts.chart, res, res)
     assert min_chart_gap(labels, 2 * margin + 1) >= 2 * margin + 1
+    assert _moved_not_bent(charts, uvs * res, density)
     # centred on a texel centre's row and column, nearly every chart covers
     # one, however thin (a sliver triangle can still miss the centre its box holds)
     assert np.unique(labels[labels > 0]).size >= 0.95 * charts.n_charts
@@ -142,6 +154,7 @@ def test_tiles_keep_the_gutter_rule_in_each_tile_and_spill_in_order():
     uvs, tile, n = pack_tiles(charts, density, res, res, margin)
     assert n >= 3 and set(tile.tolist()) == set(range(n))
     assert (uvs >= 0).all() and (uvs < 1).all()
+    assert _moved_not_bent(charts, uvs * res, density)
     for k in range(n):
         faces = charts.faces[tile[charts.chart] == k]
         assert raster_coverage_count(uvs, faces, res, res).max() == 1
