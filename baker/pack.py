@@ -345,25 +345,28 @@ def skyline_pack(charts: Charts, width: int, height: int,
     cells its box can cover (``chart_cells``), and cells of two charts are
     2 * margin texels apart: covered texels of two charts are at least
     2 * margin + 1 apart (chessboard), the gutter rule of docs/unwrap.md."""
-    sides, area = chart_sides(charts)
-    gap = 2 * margin
-
-    e = _edge(width, height)
+    sides, _ = chart_sides(charts)
+    gap, e = 2 * margin, _edge(width, height)
+    w, h = width - 2 * e, height - 2 * e
 
     def layout(d: float) -> np.ndarray | None:
         return skyline_layout(chart_cells(sides[:, 0] * d), chart_cells(sides[:, 1] * d),
-                              width - 2 * e, height - 2 * e, gap)
+                              w, h, gap)
 
-    # no density past the one at which the charts alone fill the texture or
-    # the largest passes a side
-    hi = min(min(width, height) / max(float(sides.max()), 1e-300),
-             float(np.sqrt(width * height / max(float(area.sum()), 1e-300)))) * 1.001
-    lo, best = 0.0, layout(0.0)  # every chart one texel: fits, or no density does
-    if best is None:  # more gutters than fit: the caller narrows them (pack_charts)
-        return np.zeros_like(charts.uvs), 0.0
-    d = 0.5 * hi
-    while (got := layout(d)) is None:  # down until one fits (one texel each does)
-        hi, d = d, 0.5 * d
+    # boxes with their gaps cannot take more than the (w + gap) x (h + gap)
+    # they share (edges need no gap): that density bounds the search, and
+    # the skyline fits within a few % of it, so it steps down from there
+    lo, hi = 0.0, min(w, h) / max(float(sides.max()), 1e-300)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        need = ((chart_cells(sides[:, 0] * mid) + gap)
+                * (chart_cells(sides[:, 1] * mid) + gap)).sum()
+        lo, hi = (mid, hi) if need <= (w + gap) * (h + gap) else (lo, mid)
+    d, hi = 0.98 * lo, lo
+    while (got := layout(d)) is None:  # down until one fits
+        if d * float(sides.max()) < 1.0:  # every chart in one texel and still no fit:
+            return np.zeros_like(charts.uvs), 0.0  # the caller narrows the gutters
+        hi, d = d, 0.95 * d
     lo, best = d, got
     while hi > 1.002 * lo:
         mid = float(np.sqrt(lo * hi))
@@ -379,7 +382,7 @@ def _edge(width: int, height: int) -> int:
     """Texels kept free along the texture's edges: a chart's box overhangs
     its cells by up to half a texel (``chart_cells``), and one texel keeps
     it inside the texture instead of clipped (a clipped sliver is
-    stretched: chair_model.obj's mean anisotropy 1.64 instead of 1.02)."""
+    stretched: chair_model.obj's mean anisotropy 1.64 instead of 1.14)."""
     return 1 if min(width, height) > 2 else 0
 
 
