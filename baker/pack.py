@@ -191,28 +191,35 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
                      f"{margin}-texel gutters: packed with {used} (raise --resolution)")
     # the NumPy packers first (no native code, a fraction of a second): the
     # denser one's density seeds xatlas' search, which then only has to beat it
-    best = _numpy_pack(charts, width, height, used, notes)
-    density = best.texels_per_unit
+    best, rows = _numpy_pack(charts, width, height, used, notes)
     if charts.n_charts <= XATLAS_MAX_CHARTS:
         # a small mesh's packs are cheap, and xatlas' fit is not monotone in
         # the density, so both searches run there and the denser wins: the
         # seeded one alone loses teapot.stl 3.3 points, the unseeded one
         # alone suzanne.ply 3.2
         small = charts.faces.shape[0] <= SMALL_MESH_FACES
-        for floor in (0.0, density) if small else (density,):
+        floors = [0.0, best.texels_per_unit] if small else [best.texels_per_unit]
+        while floors:
+            floor = floors.pop(0)
             got, more = _xatlas_pack(charts, width, height, used, timeout, floor)
             notes += more
             if got is not None and got.texels_per_unit > best.texels_per_unit:
                 got.notes = notes
                 best = got
+            elif got is None and not more and 0 < rows < floor:
+                # xatlas' first pack above the skyline missed; from the rows'
+                # lower density it may still climb past it (skull.obj: from
+                # the skyline's 62.8 texels/unit its first pack misses, from
+                # the rows' 61.6 it reaches 64.5)
+                floors.append(rows)
     best.seconds = time.perf_counter() - t0
     return best
 
 
 def _numpy_pack(charts: Charts, width: int, height: int, margin: int,
-                notes: list[str]) -> Packed:
+                notes: list[str]) -> tuple[Packed, float]:
     """The denser of the skyline (``skyline_pack``) and the rows
-    (``shelf_pack``); the skyline wins on every shared mesh with more than
+    (``shelf_pack``), and the rows' density; the skyline wins on every shared mesh with more than
     a few charts (chair_model.obj 470 texels per unit against 369), the
     rows by a fraction of a percent on some with a few big charts."""
     area = float(chart_sides(charts)[1].sum())
@@ -223,7 +230,7 @@ def _numpy_pack(charts: Charts, width: int, height: int, margin: int,
             best = Packed(uvs=uvs, texels_per_unit=density,
                           utilization=density ** 2 * area / (width * height), coarse=1,
                           packs=0, packer=name, seconds=0.0, notes=notes)
-    return best
+    return best, density
 
 
 def _shelf_layout(sides: np.ndarray, order: np.ndarray, density: float, width: int,
