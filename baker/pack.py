@@ -198,20 +198,18 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
         # seeded one alone loses teapot.stl 3.3 points, the unseeded one
         # alone suzanne.ply 3.2
         small = charts.faces.shape[0] <= SMALL_MESH_FACES
-        floors = [0.0, best.texels_per_unit] if small else [best.texels_per_unit]
-        while floors:
-            floor = floors.pop(0)
+        # seeded from the skyline's density and from the rows' (the search
+        # before the skyline), since neither start wins everywhere: from the
+        # skyline's, nefertiti-lowres.obj reaches 2.41 texels/unit (2.39
+        # from the rows'), while skull.obj's first pack misses and
+        # demosthenes-low-res.obj stops at 447 (462 from the rows')
+        seeds = sorted({best.texels_per_unit, rows} - {0.0}, reverse=True)
+        for floor in [0.0, *seeds] if small else seeds:
             got, more = _xatlas_pack(charts, width, height, used, timeout, floor)
             notes += more
             if got is not None and got.texels_per_unit > best.texels_per_unit:
                 got.notes = notes
                 best = got
-            elif got is None and not more and 0 < rows < floor:
-                # xatlas' first pack above the skyline missed; from the rows'
-                # lower density it may still climb past it (skull.obj: from
-                # the skyline's 62.8 texels/unit its first pack misses, from
-                # the rows' 61.6 it reaches 64.5)
-                floors.append(rows)
     best.seconds = time.perf_counter() - t0
     return best
 
