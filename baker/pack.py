@@ -24,6 +24,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -204,8 +205,14 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
         # from the rows'), while skull.obj's first pack misses and
         # demosthenes-low-res.obj stops at 447 (462 from the rows')
         seeds = sorted({best.texels_per_unit, rows} - {0.0}, reverse=True)
-        for floor in [0.0, *seeds] if small else seeds:
-            got, more = _xatlas_pack(charts, width, height, used, timeout, floor)
+        floors = [0.0, *seeds] if small else seeds
+        # each search is its own worker process, so they run side by side
+        # (the answers do not depend on it: each search is deterministic,
+        # and they are compared in this fixed order)
+        with ThreadPoolExecutor(len(floors)) as pool:
+            answers = list(pool.map(
+                lambda f: _xatlas_pack(charts, width, height, used, timeout, f), floors))
+        for got, more in answers:
             notes += more
             if got is not None and got.texels_per_unit > best.texels_per_unit:
                 got.notes = notes
@@ -216,19 +223,23 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
 
 def _numpy_pack(charts: Charts, width: int, height: int, margin: int,
                 notes: list[str]) -> tuple[Packed, float]:
-    """The denser of the skyline (``skyline_pack``) and the rows
-    (``shelf_pack``), and the rows' density; the skyline wins on every shared mesh with more than
-    a few charts (chair_model.obj 470 texels per unit against 369), the
-    rows by a fraction of a percent on some with a few big charts."""
+    """The denser of the rows (``shelf_pack``) and the skyline
+    (``skyline_pack``), and the rows' density.  The skyline wins on every
+    shared mesh of more than a few charts (chair_model.obj 468 texels per
+    unit against 369); the rows by a fraction of a percent on some of a few."""
     area = float(chart_sides(charts)[1].sum())
-    best = None
-    for name, packer in (("skyline", skyline_pack), ("shelf", shelf_pack)):
+    best, rows = None, 0.0
+    for name, packer in (("shelf", shelf_pack), ("skyline", skyline_pack)):
         uvs, density = packer(charts, width, height, margin)
-        if best is None or density > best.texels_per_unit:
+        rows = density if name == "shelf" else rows
+        # the skyline must beat the rows by more than its search's 0.2 %
+        # precision: below that the two differ by texel rounding only
+        # (SimpleMeshes.gltf: 0.07 % denser, 0.05 points less covered)
+        if best is None or density > SKYLINE_STEP * best.texels_per_unit:
             best = Packed(uvs=uvs, texels_per_unit=density,
                           utilization=density ** 2 * area / (width * height), coarse=1,
                           packs=0, packer=name, seconds=0.0, notes=notes)
-    return best, density
+    return best, rows
 
 
 def _shelf_layout(sides: np.ndarray, order: np.ndarray, density: float, width: int,
@@ -278,6 +289,8 @@ SNAP_SLACK = 1.0 / 64.0
 # The skyline's grid stays at most this many cells a side: past it a cell is
 # 2, 4, ... texels, so a layout costs the same at 16384^2 as at 4096^2.
 SKYLINE_CELLS = 4096
+# The skyline's density search stops when its bracket is this narrow.
+SKYLINE_STEP = 1.002
 
 
 def chart_cells(extent: np.ndarray) -> np.ndarray:
@@ -373,7 +386,7 @@ def skyline_pack(charts: Charts, width: int, height: int,
             return np.zeros_like(charts.uvs), 0.0  # the caller narrows the gutters
         hi, d = d, 0.95 * d
     lo, best = d, got
-    while hi > 1.002 * lo:
+    while hi > SKYLINE_STEP * lo:
         mid = float(np.sqrt(lo * hi))
         got = layout(mid)
         if got is None:
