@@ -205,7 +205,7 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
         # from the rows'), while skull.obj's first pack misses and
         # demosthenes-low-res.obj stops at 447 (462 from the rows')
         seeds = sorted({best.texels_per_unit, rows} - {0.0}, reverse=True)
-        floors = [0.0, *seeds] if small else seeds
+        floors = [0.0, *seeds] if small else seeds or [0.0]  # 0: unseeded
         # each search is its own worker process, so they run side by side
         # (the answers do not depend on it: each search is deterministic,
         # and they are compared in this fixed order)

@@ -365,7 +365,7 @@ def unwrap_partitioned(mesh: MeshData, width: int, height: int, margin: int, tim
     `charts_cache` (a cache.ChartsCache: ``load(key, faces, vertices)``,
     ``store(key, charts)``), which a fresh charting is stored into.
 
-    UVMesh.report: method, pieces, charts, packer ("xatlas" or "shelf"),
+    UVMesh.report: method, pieces, charts, packer ("xatlas", "skyline", "shelf"),
     utilization (chart area / texture area), texel_density (texels per
     modeling unit, area-weighted), seconds_charting, seconds_packing,
     fallbacks (list of str), warning (str or None)."""
