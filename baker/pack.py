@@ -1,5 +1,12 @@
 """Pack every chart (baker/charts.py) into one atlas for a resolution and
-margin: one xatlas pack of all charts together, in a worker process.
+margin: the densest of a NumPy skyline of chart boxes, NumPy rows of chart
+boxes, and one xatlas pack of all charts together, in a worker process.
+
+The skyline places boxes on whole texels, each chart centred in the texel
+columns and rows its box can cover, so two charts' covered texels are kept
+exactly 2 * margin + 1 apart (the gutter rule) and not a texel more: on
+meshes of thousands of tiny charts the gutters are most of the texture
+(chair_model.obj), and every texel of gap per chart counts.
 
 xatlas' packing cost grows with the atlas' area in texels, so charts that are
 large against a texel are packed on a coarser grid (a factor s: W/s x H/s,
@@ -17,6 +24,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,7 +56,7 @@ class Packed:
     utilization: float  # chart area / texture area (xatlas: with its padding)
     coarse: int  # the factor s the pack ran at
     packs: int
-    packer: str  # "xatlas" or "shelf"
+    packer: str  # "xatlas", "skyline" or "shelf"
     seconds: float
     notes: list[str]
 
@@ -159,16 +167,18 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     2 * margin + 1 texels apart (chessboard distance between covered texels:
     each chart has its own `margin`-texel gutter).
 
-    Two packers run and the denser wins (the larger texels per unit): one
-    xatlas pack of every chart (skipped past XATLAS_MAX_CHARTS charts) and
-    rows of chart boxes (``shelf_pack``).  Measured at 2048^2, margin 8: on
-    the 102,400-triangle torus (76 charts) xatlas covers 51 % and the rows
-    56 %; on chair_model.obj (5,787 charts) xatlas 2.4 % in 9 s, the rows
-    8.0 % in 0.8 s.  A crashing xatlas pack costs only its own process.
+    Three packers run and the densest wins (the largest texels per unit):
+    a skyline of chart boxes (``skyline_pack``), rows of chart boxes
+    (``shelf_pack``) and one xatlas pack of every chart (skipped past
+    XATLAS_MAX_CHARTS charts).  Measured at 2048^2, margin 8: on the
+    102,400-triangle torus (76 charts) xatlas covers 51 % and the rows
+    56 %; on chair_model.obj (5,814 charts) xatlas 2.4 % in 9 s, the rows
+    4.2 %, the skyline 6.9 % in 1 s.  A crashing xatlas pack costs only its
+    own process.
 
-    The rows go first and their density seeds xatlas' search
-    (``_unwrap_worker.pack_main``): 1 pack where the rows win (the torus),
-    4 instead of 6 elsewhere; xatlas must then beat the rows by 3 %
+    The NumPy packers go first and their density seeds xatlas' search
+    (``_unwrap_worker.pack_main``): 1 pack where they win (the torus),
+    4 instead of 6 elsewhere; xatlas must then beat them by 3 %
     (FLOOR_STEP).  Up to SMALL_MESH_FACES faces the unseeded search runs
     too."""
     t0 = time.perf_counter()
@@ -180,26 +190,56 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     if used < margin:
         notes.append(f"the {charts.n_charts} charts cannot fit {width}x{height} with "
                      f"{margin}-texel gutters: packed with {used} (raise --resolution)")
-    # the rows first (no native code, a fraction of a second): their density
-    # seeds xatlas' search, which then only has to beat it
-    uvs, density = shelf_pack(charts, width, height, used)
-    filled = density ** 2 * float(chart_sides(charts)[1].sum()) / (width * height)
-    best = Packed(uvs=uvs, texels_per_unit=density, utilization=filled, coarse=1,
-                  packs=0, packer="shelf", seconds=0.0, notes=notes)
+    # the NumPy packers first (no native code, a fraction of a second): the
+    # denser one's density seeds xatlas' search, which then only has to beat it
+    best, rows = _numpy_pack(charts, width, height, used, notes)
     if charts.n_charts <= XATLAS_MAX_CHARTS:
         # a small mesh's packs are cheap, and xatlas' fit is not monotone in
         # the density, so both searches run there and the denser wins: the
         # seeded one alone loses teapot.stl 3.3 points, the unseeded one
         # alone suzanne.ply 3.2
         small = charts.faces.shape[0] <= SMALL_MESH_FACES
-        for floor in (0.0, density) if small else (density,):
-            got, more = _xatlas_pack(charts, width, height, used, timeout, floor)
+        # seeded from the skyline's density and from the rows' (the search
+        # before the skyline), since neither start wins everywhere: from the
+        # skyline's, nefertiti-lowres.obj reaches 2.41 texels/unit (2.39
+        # from the rows'), while skull.obj's first pack misses and
+        # demosthenes-low-res.obj stops at 447 (462 from the rows')
+        seeds = sorted({best.texels_per_unit, rows} - {0.0}, reverse=True)
+        floors = [0.0, *seeds] if small else seeds or [0.0]  # 0: unseeded
+        # each search is its own worker process, so they run side by side
+        # (the answers do not depend on it: each search is deterministic,
+        # and they are compared in this fixed order)
+        with ThreadPoolExecutor(len(floors)) as pool:
+            answers = list(pool.map(
+                lambda f: _xatlas_pack(charts, width, height, used, timeout, f), floors))
+        for got, more in answers:
             notes += more
             if got is not None and got.texels_per_unit > best.texels_per_unit:
                 got.notes = notes
                 best = got
     best.seconds = time.perf_counter() - t0
     return best
+
+
+def _numpy_pack(charts: Charts, width: int, height: int, margin: int,
+                notes: list[str]) -> tuple[Packed, float]:
+    """The denser of the rows (``shelf_pack``) and the skyline
+    (``skyline_pack``), and the rows' density.  The skyline wins on every
+    shared mesh of more than a few charts (chair_model.obj 468 texels per
+    unit against 369); the rows by a fraction of a percent on some of a few."""
+    area = float(chart_sides(charts)[1].sum())
+    best, rows = None, 0.0
+    for name, packer in (("shelf", shelf_pack), ("skyline", skyline_pack)):
+        uvs, density = packer(charts, width, height, margin)
+        rows = density if name == "shelf" else rows
+        # the skyline must beat the rows by more than its search's 0.2 %
+        # precision: below that the two differ by texel rounding only
+        # (SimpleMeshes.gltf: 0.07 % denser, 0.05 points less covered)
+        if best is None or density > SKYLINE_STEP * best.texels_per_unit:
+            best = Packed(uvs=uvs, texels_per_unit=density,
+                          utilization=density ** 2 * area / (width * height), coarse=1,
+                          packs=0, packer=name, seconds=0.0, notes=notes)
+    return best, rows
 
 
 def _shelf_layout(sides: np.ndarray, order: np.ndarray, density: float, width: int,
@@ -243,13 +283,153 @@ def shelf_pack(charts: Charts, width: int, height: int, margin: int) -> tuple[np
     return np.clip(texel / (width, height), 0.0, 1.0), lo
 
 
-def shelf_pack_tiles(charts: Charts, density: float, width: int, height: int,
-                     margin: int) -> tuple[np.ndarray, np.ndarray, int]:
-    """Rows of chart boxes at a fixed `density` (texels per unit), tallest
-    first, spilling into a new width x height tile when a row would pass the
-    tile's top (UDIM, baker/udim.py).  A chart never crosses a tile: each
-    lies whole in the tile it starts in, its gutter too (boxes are
-    2 * margin + 2 texels apart, as in ``shelf_pack``).
+# Sub-texel slack kept between a chart's box and the texel centres just
+# outside its cells: the raster snaps vertices to 1/256 texel (baker/texel.py).
+SNAP_SLACK = 1.0 / 64.0
+# The skyline's grid stays at most this many cells a side: past it a cell is
+# 2, 4, ... texels, so a layout costs the same at 16384^2 as at 4096^2.
+SKYLINE_CELLS = 4096
+# The skyline's density search stops when its bracket is this narrow.
+SKYLINE_STEP = 1.002
+
+
+def chart_cells(extent: np.ndarray) -> np.ndarray:
+    """(C,) int64 texel columns (or rows) whose centres a chart box of
+    `extent` (C,) float64 texels may cover, centred in them: at least 1, and
+    the box stays SNAP_SLACK / 2 short of the centres outside on either
+    side (an extent n + 1 - slack still fits n columns: n + 1 centres are
+    n texels apart)."""
+    return np.maximum(1, np.ceil(extent - 1.0 + SNAP_SLACK)).astype(np.int64)
+
+
+def _cell_size(width: int, gap: int) -> int:
+    """Texels per skyline cell: a power of two keeping the grid within
+    SKYLINE_CELLS (the layout's cost then does not grow with the resolution)."""
+    s = 1
+    while (width + gap) / s > SKYLINE_CELLS:
+        s *= 2
+    return s
+
+
+def _lowest(tops: np.ndarray, cells: int, last: int) -> tuple[int, int]:
+    """(x, y) cell where a box `cells` wide starting at x <= last sits
+    lowest on the skyline `tops` (leftmost of the lowest)."""
+    from scipy.ndimage import maximum_filter1d
+
+    # tops over [x, x + cells) for every start x (a window max, in C)
+    under = maximum_filter1d(tops, cells, origin=-(cells // 2), mode="constant",
+                             cval=np.iinfo(np.int64).max)[:last + 1]
+    x = int(np.argmin(under))
+    return x, int(under[x])
+
+
+def _skyline_order(nx: np.ndarray, ny: np.ndarray) -> list[int]:
+    """Tallest first, then widest, then by index (deterministic)."""
+    return np.lexsort((np.arange(nx.size), -nx, -ny)).tolist()
+
+
+def skyline_layout(nx: np.ndarray, ny: np.ndarray, width: int, height: int,
+                   gap: int) -> np.ndarray | None:
+    """Bottom-left skyline placement of boxes of nx x ny texels (each (C,)
+    int64) into width x height, `gap` empty texels between two boxes (none
+    needed at the texture's edges): (C, 2) int64 lower-left texel of each
+    box, or None if they do not fit.
+
+    The skyline is one height per column of a grid of cells of s texels
+    (``_cell_size``); a box takes ceil((n + gap) / s) cells each way.
+    Tallest boxes first, each at the lowest, then leftmost, place its cells
+    fit: small boxes fill the steps the big ones leave."""
+    s = _cell_size(width, gap)
+    fx, fy = -(-(nx + gap) // s), -(-(ny + gap) // s)
+    tops = np.zeros(-(-(width + gap) // s), np.int64)
+    at = np.zeros((nx.size, 2), np.int64)
+    for k in _skyline_order(nx, ny):
+        last = (width - int(nx[k])) // s  # the last cell it may start at
+        if last < 0:
+            return None
+        x, y = _lowest(tops, int(fx[k]), last)
+        if y * s + ny[k] > height:
+            return None
+        tops[x:x + fx[k]] = y + fy[k]
+        at[k] = (x * s, y * s)
+    return at
+
+
+def skyline_pack(charts: Charts, width: int, height: int,
+                 margin: int) -> tuple[np.ndarray, float]:
+    """Skyline packing of chart boxes (no native code): ((N, 2) float64 UVs
+    in [0, 1], texels per unit), the density bisected (log scale, to 0.2 %)
+    to the largest whose layout fits.  Each chart lies centred in the texel
+    cells its box can cover (``chart_cells``), and cells of two charts are
+    2 * margin texels apart: covered texels of two charts are at least
+    2 * margin + 1 apart (chessboard), the gutter rule of docs/unwrap.md."""
+    sides, _ = chart_sides(charts)
+    gap, e = 2 * margin, _edge(width, height)
+    w, h = width - 2 * e, height - 2 * e
+
+    def layout(d: float) -> np.ndarray | None:
+        return skyline_layout(chart_cells(sides[:, 0] * d), chart_cells(sides[:, 1] * d),
+                              w, h, gap)
+
+    # boxes with their gaps cannot take more than the (w + gap) x (h + gap)
+    # they share (edges need no gap): that density bounds the search, and
+    # the skyline fits within a few % of it, so it steps down from there
+    lo, hi = 0.0, min(w, h) / max(float(sides.max()), 1e-300)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        need = ((chart_cells(sides[:, 0] * mid) + gap)
+                * (chart_cells(sides[:, 1] * mid) + gap)).sum()
+        lo, hi = (mid, hi) if need <= (w + gap) * (h + gap) else (lo, mid)
+    d, hi = 0.98 * lo, lo
+    while (got := layout(d)) is None:  # down until one fits
+        if d * float(sides.max()) < 1.0:  # every chart in one texel and still no fit:
+            return np.zeros_like(charts.uvs), 0.0  # the caller narrows the gutters
+        hi, d = d, 0.95 * d
+    lo, best = d, got
+    while hi > SKYLINE_STEP * lo:
+        mid = float(np.sqrt(lo * hi))
+        got = layout(mid)
+        if got is None:
+            hi = mid
+        else:
+            lo, best = mid, got
+    return np.clip(place_boxes(charts, sides, best + e, lo) / (width, height), 0.0, 1.0), lo
+
+
+def _edge(width: int, height: int) -> int:
+    """Texels kept free along the texture's edges: a chart's box overhangs
+    its cells by up to half a texel (``chart_cells``), and one texel keeps
+    it inside the texture instead of clipped (a clipped sliver is
+    stretched: chair_model.obj's mean anisotropy 1.64 instead of 1.14)."""
+    return 1 if min(width, height) > 2 else 0
+
+
+def place_boxes(charts: Charts, sides: np.ndarray, at: np.ndarray, density: float) -> np.ndarray:
+    """(N, 2) float64 texel positions of charts.uvs' vertices: each chart
+    scaled by `density` and centred in the cells (``chart_cells``) whose
+    lower-left texel is `at` (C, 2) int64; sides (C, 2) float64 chart sizes."""
+    box = sides * density
+    cells = np.stack([chart_cells(box[:, 0]), chart_cells(box[:, 1])], axis=1)
+    origin = at + 0.5 * (cells - box)
+    vchart = np.zeros(charts.uvs.shape[0], np.int64)
+    vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
+    return origin[vchart] + charts.uvs * density
+
+
+# A chart that does not fit the newest tile is tried in the few before it
+# (first fit): they keep steps that small charts fill, and the cost stays
+# bounded however many tiles there are.
+OPEN_TILES = 8
+
+
+def pack_tiles(charts: Charts, density: float, width: int, height: int,
+               margin: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """Skyline packing at a fixed `density` (texels per unit) into width x
+    height tiles (UDIM, baker/udim.py), as ``skyline_pack`` lays out one
+    texture: a chart goes to the lowest place in the first of the last
+    OPEN_TILES tiles where it fits, else starts a new tile.  A chart never
+    crosses a tile: each lies whole in its tile, its gutter too (covered
+    texels of two charts >= 2 * margin + 1 apart).
 
     Returns ((N, 2) float64 UVs in [0, 1) of the chart's own tile for
     charts.uvs' vertices, (C,) int64 tile index (0-based, in fill order) of
@@ -257,27 +437,30 @@ def shelf_pack_tiles(charts: Charts, density: float, width: int, height: int,
     chart if one does not fit a tile at this density."""
     sides, _ = chart_sides(charts)
     px = sides * density
-    big = int(np.argmax(np.maximum(px[:, 0] / width, px[:, 1] / height)))
-    if px[big, 0] > width or px[big, 1] > height:
+    nx, ny = chart_cells(px[:, 0]), chart_cells(px[:, 1])
+    e, gap = _edge(width, height), 2 * margin
+    big = int(np.argmax(np.maximum(nx / width, ny / height)))
+    if nx[big] > width - 2 * e or ny[big] > height - 2 * e:
         raise ValueError(f"chart {big} spans {px[big, 0]:.0f}x{px[big, 1]:.0f} texels at "
                          f"{density:g} texels per unit, more than a {width}x{height} tile")
-    order = np.lexsort((np.arange(sides.shape[0]), -sides[:, 1]))
-    gap = 2.0 * margin + 2.0
-    at = np.zeros((sides.shape[0], 2))
+    width, height = width - 2 * e, height - 2 * e  # the part a box may take
+    s = _cell_size(width, gap)
+    fx, fy = -(-(nx + gap) // s), -(-(ny + gap) // s)
+    tiles: list[np.ndarray] = []
+    at = np.zeros((sides.shape[0], 2), np.int64)
     tile = np.zeros(sides.shape[0], np.int64)
-    k, x, y, row = 0, 0.0, 0.0, 0.0
-    for c in order:
-        w, h = px[c]
-        if x > 0 and x + w > width:
-            x, y, row = 0.0, y + row + gap, 0.0
-        if y > 0 and y + h > height:  # the row does not fit this tile: the next one
-            k, x, y, row = k + 1, 0.0, 0.0, 0.0
-        at[c], tile[c] = (x, y), k
-        x += w + gap
-        row = max(row, h)
-    vchart = np.zeros(charts.uvs.shape[0], np.int64)
-    vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
-    texel = at[vchart] + charts.uvs * density
+    for k in _skyline_order(nx, ny):
+        last = (width - int(nx[k])) // s
+        for t in range(max(0, len(tiles) - OPEN_TILES), len(tiles) + 1):
+            if t == len(tiles):  # none of the open tiles has room: a new one
+                tiles.append(np.zeros(-(-(width + gap) // s), np.int64))
+            x, y = _lowest(tiles[t], int(fx[k]), last)
+            if y * s + ny[k] <= height:
+                break
+        tiles[t][x:x + fx[k]] = y + fy[k]
+        at[k], tile[k] = (x * s, y * s), t
+    texel = place_boxes(charts, sides, at + e, density)
     # inset from the tile's far edges so a chart's UVs stay in [0, 1) of its
     # tile (u = 1 is the next tile's first column); 1e-6 is 1/1000 texel at 1024
-    return np.clip(texel / (width, height), 0.0, 1.0 - 1e-6), tile, k + 1
+    size = (width + 2 * e, height + 2 * e)
+    return np.clip(texel / size, 0.0, 1.0 - 1e-6), tile, len(tiles)
