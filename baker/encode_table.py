@@ -8,7 +8,10 @@ of x's float bits with ~8600 steps, so the device finds each step's first
 float once (``enc_thresholds``: bisection with the exact decode, ~10 ms)
 and the encode then reads the half off the table: the same bits as the
 decode by construction, wherever the decode is monotone, which
-tests/test_encode.py checks for every float in the range.
+tests/test_encode.py checks for every float in the range.  The table is
+one packed 32-bit entry per bucket of 2^ENC_SHIFT floats (the bucket's
+first half and where in it the half steps up), so a value costs one load
+that a vector of values can gather (~150 KB: it stays in cache).
 """
 
 from __future__ import annotations
@@ -18,33 +21,31 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# floats a bucket of the coarse index spans, and the thresholds one may hold:
-# consecutive thresholds are >= 2^10.8 floats apart (the decode's log-slope
-# is <= 2.4 / 1.055 and a half's relative step >= 2^-11), so a 2^10 bucket
-# holds at most one; the host checks the table it built against ENC_STEPS
+# floats a bucket spans: consecutive thresholds are >= 2^10.8 floats apart
+# (the decode's log-slope is <= 2.4 / 1.055 and a half's relative step
+# >= 2^-11), so a 2^10 bucket holds at most one; the host checks the table
+# it built for that
 ENC_SHIFT = 10
-ENC_STEPS = 2
+_NONE = 1 << ENC_SHIFT  # an entry's offset when its bucket holds no threshold
 _LO = np.float32(0.04045).view(np.uint32)  # the linear branch ends here (<= lo)
 _HI = np.float32(1.0).view(np.uint32)
-_SENTINEL = np.uint32(0xFFFFFFFF)
 
 
 @dataclass
 class EncodeTable:
-    """The table on the device: thr (n + ENC_STEPS,) uint32 thresholds then
-    sentinels, coarse (buckets,) uint16 thresholds <= each bucket's start;
-    lo, hi the float bits it covers ((lo, hi]); h0 the half bits at lo + 1."""
+    """The table on the device: ((hi - lo) >> ENC_SHIFT) + 1 uint32 entries,
+    entry j for the float bits b with (b - lo) >> ENC_SHIFT == j: the half
+    bits of the bucket's first float in its low 16 bits, and in its high 16
+    the offset in the bucket of the threshold where the half steps up by one
+    (1 << ENC_SHIFT: none); lo, hi the float bits it covers ((lo, hi])."""
 
-    thr_buf: object
-    coarse_buf: object
+    buf: object
     lo: int
     hi: int
-    h0: int
 
     def args(self) -> tuple:
         """The encode kernel's trailing arguments (-DENC_TABLE)."""
-        return (self.thr_buf, self.coarse_buf, np.uint32(self.lo), np.uint32(self.hi),
-                np.uint16(self.h0))
+        return (self.buf, np.uint32(self.lo), np.uint32(self.hi))
 
 
 _tables: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -66,7 +67,7 @@ def decoded_halves(device, base: int, n: int, table: EncodeTable | None = None) 
     out_buf = cl.Buffer(device.context, cl.mem_flags.WRITE_ONLY, max(out.nbytes, 2))
     defines = _program_defines()
     if table is not None:
-        defines.update(ENC_TABLE=True, ENC_SHIFT=ENC_SHIFT, ENC_STEPS=ENC_STEPS)
+        defines.update(ENC_TABLE=True, ENC_SHIFT=ENC_SHIFT)
     k = device.kernel("encode.cl", "enc_range", defines)
     args = () if table is None else table.args()
     k(device.queue, (max(n, 1),), None, np.uint32(base), np.int32(n), out_buf, *args)
@@ -91,22 +92,29 @@ def _program_defines() -> dict[str, object]:
     return {"ENC_CHUNK": 1, "ENC_HALF": True}
 
 
-def _build(device) -> EncodeTable:
+def packed_entries(thr: np.ndarray, lo: int, hi: int, h0: int) -> np.ndarray:
+    """The table's entries (see EncodeTable) from thr (n,) uint32 ascending
+    thresholds: the least float bits in (lo, hi] decoding to h0 + 1 + i."""
     from .errors import BakeInternalError
 
+    starts = lo + (np.arange(((hi - lo) >> ENC_SHIFT) + 1, dtype=np.int64) << ENC_SHIFT)
+    before = np.searchsorted(thr, starts, side="left")  # thresholds below each bucket
+    inside = np.searchsorted(thr, starts + _NONE, side="left") - before
+    if thr.size and (np.any(np.diff(thr.astype(np.int64)) <= 0) or inside.max() > 1):
+        # not monotone or denser than assumed: the table would be wrong
+        raise BakeInternalError("sRGB decode table: thresholds out of order or too dense")
+    offset = np.full(starts.size, _NONE, np.int64)
+    has = inside > 0
+    offset[has] = thr[before[has]].astype(np.int64) - starts[has]
+    return ((h0 + before) | (offset << 16)).astype(np.uint32)
+
+
+def _build(device) -> EncodeTable:
     lo, hi = int(_LO), int(_HI)
     h0, h_hi = int(decoded_halves(device, lo + 1, 1)[0]), int(decoded_halves(device, hi, 1)[0])
     thr = thresholds(device, lo + 1, hi, h0, h_hi - h0)
-    starts = lo + (np.arange(((hi - lo) >> ENC_SHIFT) + 1, dtype=np.int64) << ENC_SHIFT)
-    coarse = np.searchsorted(thr, starts, side="right")
-    per_bucket = np.diff(np.append(coarse, thr.size))
-    if thr.size and (np.any(np.diff(thr.astype(np.int64)) <= 0) or per_bucket.max() > ENC_STEPS):
-        # not monotone or denser than assumed: the table would be wrong
-        raise BakeInternalError("sRGB decode table: thresholds out of order or too dense")
+    entries = packed_entries(thr, lo, hi, h0)
     cl = device.cl
-    mf = cl.mem_flags
-    padded = np.concatenate([thr, np.full(ENC_STEPS, _SENTINEL, np.uint32)])
-    thr_buf = cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=padded)
-    coarse_buf = cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR,
-                           hostbuf=coarse.astype(np.uint16))
-    return EncodeTable(thr_buf, coarse_buf, lo, hi, h0)
+    buf = cl.Buffer(device.context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
+                    hostbuf=entries)
+    return EncodeTable(buf, lo, hi)

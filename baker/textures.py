@@ -119,9 +119,9 @@ class DeviceEncoding:
             if self.raw:
                 d["ENC_RAW"] = True
             elif self.table:
-                from .encode_table import ENC_SHIFT, ENC_STEPS
+                from .encode_table import ENC_SHIFT
 
-                d.update(ENC_TABLE=True, ENC_SHIFT=ENC_SHIFT, ENC_STEPS=ENC_STEPS)
+                d.update(ENC_TABLE=True, ENC_SHIFT=ENC_SHIFT)
         else:
             d["ENC_BITS"] = self.bits
             if self.alpha:

@@ -102,33 +102,32 @@ __kernel void enc_thresholds(const uint lo, const uint hi, const ushort h0, cons
 }
 
 #ifdef ENC_TABLE
-#if !defined(ENC_SHIFT) || !defined(ENC_STEPS)
-#error "ENC_TABLE needs ENC_SHIFT and ENC_STEPS (baker/encode_table.py)"
+#ifndef ENC_SHIFT
+#error "ENC_TABLE needs ENC_SHIFT (baker/encode_table.py)"
 #endif
 /* The table (baker/encode_table.py EncodeTable): for float bits b in
- * (lo, hi] (the decode's power branch up to 1), the half is h0 + the number
- * of thresholds <= b.  coarse[j] counts those <= lo + (j << ENC_SHIFT); a
- * bucket of 2^ENC_SHIFT floats holds at most ENC_STEPS thresholds (the
- * host checks), and thr ends in ENC_STEPS sentinels 0xffffffff. */
-struct enc_table {
-    __global const uint *thr;
-    __global const ushort *coarse;
-    uint lo, hi;
-    ushort h0;
-};
+ * (lo, hi] (the decode's power branch up to 1), d = b - lo falls in bucket
+ * d >> ENC_SHIFT, whose entry packs the half of the bucket's first float
+ * (low 16 bits) and the offset in the bucket of the one threshold it may
+ * hold (high 16 bits; 2^ENC_SHIFT for none: the host checks that no bucket
+ * holds two): the half steps up by one from there on. */
+#define ENC_MASK ((1u << ENC_SHIFT) - 1u)
+
+inline ushort table_entry_half(uint d, uint e)
+{
+    return (ushort)((e & 0xffffu) + ((d & ENC_MASK) >= (e >> 16)));
+}
 
 /* the exact decode's half bits of x: the linear branch and anything above
  * hi as srgb_decode computes them, the power branch from the table */
-inline ushort table_half(float x, struct enc_table tab)
+inline ushort table_half(float x, __global const uint *tab, uint lo, uint hi)
 {
     float v = fmax(x, 0.0f);
     uint b = as_uint(v);
-    if (v <= 0.04045f || b > tab.hi)
+    if (v <= 0.04045f || b > hi)
         return half_bits(srgb_decode(x));
-    int c = tab.coarse[(b - tab.lo) >> ENC_SHIFT];
-    for (int s = 0; s < ENC_STEPS; ++s)
-        c += tab.thr[c] <= b;
-    return (ushort)(tab.h0 + c);
+    uint d = b - lo;
+    return table_entry_half(d, tab[d >> ENC_SHIFT]);
 }
 #endif
 
@@ -137,8 +136,7 @@ inline ushort table_half(float x, struct enc_table tab)
  * ends with the first; the tests compare the two over every float) */
 __kernel void enc_range(const uint base, const int n, __global ushort *out
 #ifdef ENC_TABLE
-                        , __global const uint *thr, __global const ushort *coarse,
-                        const uint lo, const uint hi, const ushort h0
+                        , __global const uint *tab, const uint lo, const uint hi
 #endif
                         )
 {
@@ -146,11 +144,130 @@ __kernel void enc_range(const uint base, const int n, __global ushort *out
     if (i >= n)
         return;
 #ifdef ENC_TABLE
-    struct enc_table tab = {thr, coarse, lo, hi, h0};
-    out[i] = table_half(as_float(base + (uint)i), tab);
+    out[i] = table_half(as_float(base + (uint)i), tab, lo, hi);
 #else
     out[i] = decoded_half(base + (uint)i);
 #endif
+}
+#endif
+
+#ifdef ENC_HALF
+#define ENC_OUT __global half *
+#elif ENC_BITS == 8
+#define ENC_OUT __global uchar *
+#else
+#define ENC_OUT __global ushort *
+#endif
+#ifdef ENC_TABLE
+#define TABLE_ARGS , __global const uint *tab, const uint lo, const uint hi
+#define TABLE_PASS , tab, lo, hi
+#else
+#define TABLE_ARGS
+#define TABLE_PASS
+#endif
+
+/* covered, covered with no light (RGB all <= 0), non-finite, of texel c */
+inline int4 texel_stats(float4 c, int ext)
+{
+    int covered = ext > 0;
+    return (int4)(covered, covered && fmax(fmax(c.x, c.y), c.z) <= 0.0f,
+                  !(isfinite(c.x) && isfinite(c.y) && isfinite(c.z) && isfinite(c.w)), 0);
+}
+
+/* the file's pixel of texel t from its colour c (one texel: row tails and
+ * the table's rare lanes; encode4 gives the same values four at a time) */
+inline void encode_pixel(float4 c, long t, ENC_OUT out TABLE_ARGS)
+{
+#ifdef ENC_TABLE
+    vstore4((ushort4)(table_half(c.x, tab, lo, hi), table_half(c.y, tab, lo, hi),
+                      table_half(c.z, tab, lo, hi), half_bits(c.w)),
+            t, (__global ushort *)out);
+#elif defined(ENC_HALF)
+#ifndef ENC_RAW
+    c = (float4)(srgb_decode(c.x), srgb_decode(c.y), srgb_decode(c.z), c.w);
+#endif
+    vstore_half4_rte(c, t, out);
+#else
+    float4 q = rint(clamp(c, 0.0f, 1.0f) * (float)((1 << ENC_BITS) - 1));
+#ifdef ENC_ALPHA
+    vstore4(ENC_CONVERT4(q), t, out);
+#else
+    vstore3(ENC_CONVERT3(q.xyz), t, out);
+#endif
+#endif
+}
+
+/* texel_stats of four texels v (4 x RGBA) with ext ids e, as -1/0 lanes
+ * summed into *acc (.x covered, .y dark, .z non-finite; one lane a texel):
+ * explicit vectors, since PoCL vectorizes neither the loop nor across
+ * work-items here (the scalar body's && and isfinite branch) */
+inline void stats4(float16 v, int4 e, int4 *cov, int4 *dark, int4 *bad)
+{
+    float4 m = fmax(fmax(v.s048c, v.s159d), v.s26ae);
+    int4 c = e > 0;
+    /* non-finite: all exponent bits set, as isfinite tests */
+    int16 nf = (as_int16(v) & 0x7f800000) == 0x7f800000;
+    *cov += c;
+    *dark += c & (m <= 0.0f);
+    *bad += nf.s048c | nf.s159d | nf.s26ae | nf.s37bf;
+}
+
+/* the half bits of the 16 lanes of x (round to nearest even) */
+inline ushort16 half_bits16(float16 x)
+{
+    ushort16 h;
+    vstore_half16_rte(x, 0, (__private half *)&h);
+    return h;
+}
+
+#ifdef ENC_TABLE
+#define ENC_GATHER(k) tab[d.s##k >> ENC_SHIFT]
+/* table_half of the RGB lanes of four texels v, half_bits of their
+ * coverage lanes; returns 0 (nothing stored) when a lane lies above hi
+ * (the evaluated power: encode_pixel takes those texels) */
+inline int encode4(float16 v, long t, ENC_OUT out TABLE_ARGS)
+{
+    float16 v0 = fmax(v, 0.0f);
+    uint16 b = as_uint16(v0);
+    const int16 rgb = (int16)(-1, -1, -1, 0, -1, -1, -1, 0, -1, -1, -1, 0, -1, -1, -1, 0);
+    if (any(rgb & (b > hi)))
+        return 0;
+    /* lanes on the linear branch (b <= lo) read any valid bucket, unused */
+    uint16 d = min(b - lo, hi - lo);
+    uint16 e = (uint16)(ENC_GATHER(0), ENC_GATHER(1), ENC_GATHER(2), 0u, ENC_GATHER(4),
+                        ENC_GATHER(5), ENC_GATHER(6), 0u, ENC_GATHER(8), ENC_GATHER(9),
+                        ENC_GATHER(a), 0u, ENC_GATHER(c), ENC_GATHER(d), ENC_GATHER(e), 0u);
+    uint16 table = (e & 0xffffu) + (as_uint16((d & ENC_MASK) >= (e >> 16)) & 1u);
+    ushort16 h = convert_ushort16(table);
+    h = select(h, half_bits16(v0 / 12.92f), as_ushort16(convert_short16(b <= lo)));
+    h = select(h, half_bits16(v), as_ushort16(convert_short16(~rgb)));
+    vstore16(h, 0, (__global ushort *)out + 4 * t);
+    return 1;
+}
+#else
+/* encode_pixel of four texels v, four at a time; returns 1 */
+inline int encode4(float16 v, long t, ENC_OUT out TABLE_ARGS)
+{
+#ifdef ENC_HALF
+#ifndef ENC_RAW
+    return 0; /* the evaluated decode: one texel at a time */
+#endif
+    vstore_half16_rte(v, 0, out + 4 * t);
+#else
+    float16 q = rint(clamp(v, 0.0f, 1.0f) * (float)((1 << ENC_BITS) - 1));
+#if ENC_BITS == 8
+    uchar16 u = convert_uchar16(q);
+#else
+    ushort16 u = convert_ushort16(q);
+#endif
+#ifdef ENC_ALPHA
+    vstore16(u, 0, out + 4 * t);
+#else
+    vstore8(u.s01245689, 0, out + 3 * t);
+    vstore4(u.sacde, 0, out + 3 * t + 8);
+#endif
+#endif
+    return 1;
 }
 #endif
 
@@ -158,52 +275,32 @@ __kernel void enc_range(const uint base, const int n, __global ushort *out
  * ext ids (> 0 covered);  out: (rows, w, C) the file's pixels (ushort
  * holding halves, uchar or ushort code values); stats: (rows, n_chunks, 4)
  * int32 per work-item: covered texels, covered texels with no light (RGB
- * all <= 0), non-finite texels, 0 (summed on the host: no atomics). */
+ * all <= 0), non-finite texels, 0 (summed on the host: no atomics).
+ * A work-item takes ENC_CHUNK texels of a row, four at a time (encode4,
+ * stats4), the row's last few one at a time. */
 __kernel void encode(__global const float *color, __global const int *ext, const int w,
-#ifdef ENC_HALF
-                     __global half *out,
-#elif ENC_BITS == 8
-                     __global uchar *out,
-#else
-                     __global ushort *out,
-#endif
-                     __global int4 *stats
-#ifdef ENC_TABLE
-                     , __global const uint *thr, __global const ushort *coarse,
-                     const uint lo, const uint hi, const ushort h0
-#endif
-                     )
+                     ENC_OUT out, __global int4 *stats TABLE_ARGS)
 {
-#ifdef ENC_TABLE
-    struct enc_table tab = {thr, coarse, lo, hi, h0};
-    __global ushort *bits = (__global ushort *)out;
-#endif
     int chunk = get_global_id(0), y = get_global_id(1);
-    int x0 = chunk * ENC_CHUNK;
-    int4 s = (int4)(0, 0, 0, 0);
-    for (int x = x0; x < x0 + ENC_CHUNK && x < w; ++x) {
-        long t = (long)y * w + x;
+    int x = chunk * ENC_CHUNK, x1 = min(x + ENC_CHUNK, w);
+    long row = (long)y * w;
+    int4 cov = (int4)(0), dark = (int4)(0), bad = (int4)(0);
+    for (; x + 4 <= x1; x += 4) {
+        long t = row + x;
+        float16 v = vload16(0, color + 4 * t);
+        stats4(v, vload4(0, ext + t), &cov, &dark, &bad);
+        if (!encode4(v, t, out TABLE_PASS)) {
+            for (int k = 0; k < 4; ++k)
+                encode_pixel(vload4(t + k, color), t + k, out TABLE_PASS);
+        }
+    }
+    int4 s = -(int4)(cov.x + cov.y + cov.z + cov.w, dark.x + dark.y + dark.z + dark.w,
+                     bad.x + bad.y + bad.z + bad.w, 0);
+    for (; x < x1; ++x) {
+        long t = row + x;
         float4 c = vload4(t, color);
-        int covered = ext[t] > 0;
-        s.x += covered;
-        s.y += covered && fmax(fmax(c.x, c.y), c.z) <= 0.0f;
-        s.z += !(isfinite(c.x) && isfinite(c.y) && isfinite(c.z) && isfinite(c.w));
-#ifdef ENC_TABLE
-        vstore4((ushort4)(table_half(c.x, tab), table_half(c.y, tab), table_half(c.z, tab),
-                          half_bits(c.w)), t, bits);
-#elif defined(ENC_HALF)
-#ifndef ENC_RAW
-        c = (float4)(srgb_decode(c.x), srgb_decode(c.y), srgb_decode(c.z), c.w);
-#endif
-        vstore_half4_rte(c, t, out);
-#else
-        float4 q = rint(clamp(c, 0.0f, 1.0f) * (float)((1 << ENC_BITS) - 1));
-#ifdef ENC_ALPHA
-        vstore4(ENC_CONVERT4(q), t, out);
-#else
-        vstore3(ENC_CONVERT3(q.xyz), t, out);
-#endif
-#endif
+        s += texel_stats(c, ext[t]);
+        encode_pixel(c, t, out TABLE_PASS);
     }
     stats[(long)y * get_global_size(0) + chunk] = s;
 }
