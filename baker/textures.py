@@ -444,17 +444,23 @@ class TextureSink:
         if self.format.layered:
             self._write_layered(r0, color, aovs, encoded)
             return
+        # each file's encoder thread compresses the previous band while this
+        # one was shaded; wait for them, so at most one band is queued
+        # (bounded memory), then hand this band over (new arrays, not reused)
+        for _, f in self.files:
+            f.flush()
         if encoded is None:
             pix = color if self.params.alpha else color[..., :3]
             encoded = encode_display(pix, self.bits)
-        self.files[0][1].write_rows(r0, encoded)
+        self.files[0][1].write_rows(r0, encoded, wait=False)
         for name, f in self.files[1:]:
             a = aovs[name]
             if name == "position":
-                f.write_rows(r0, a.astype(np.float32))
+                f.write_rows(r0, a.astype(np.float32), wait=False)
                 continue
             a = a * 0.5 + 0.5 if name == "normal" else a
-            f.write_rows(r0, encode_display(a[..., None] if a.ndim == 2 else a, self.bits))
+            f.write_rows(r0, encode_display(a[..., None] if a.ndim == 2 else a, self.bits),
+                         wait=False)
 
     def _write_layered(self, r0: int, color: np.ndarray | None, aovs: dict,
                        encoded: np.ndarray | None) -> None:
