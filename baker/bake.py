@@ -10,8 +10,10 @@ import numpy as np
 
 from .cache import GeometryLookup, open_cache
 from .device import get_device
+from .encode_device import BandEncoder
 from .errors import BakeInputError, BakeInternalError
 from .files import Transaction
+from .fill import enqueue_push_pull
 from .geometry import CachedIds, RasterizedIds
 from .mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
 from .mesh_writers import MeshTexture, check_mesh_out, default_mesh_out, mesh_format
@@ -243,9 +245,9 @@ class CountedIds:
         self.source, self.covered = source, 0
         self.stages = source.stages
 
-    def band(self, r0: int, rows: int) -> tuple[np.ndarray, np.ndarray]:
+    def band(self, r0: int, rows: int) -> tuple[np.ndarray | None, np.ndarray]:
         ids, ext = self.source.band(r0, rows)
-        self.covered += int(np.count_nonzero(ids))
+        self.covered += int(np.count_nonzero(ext > 0 if ids is None else ids))
         return ids, ext
 
     def commit(self) -> None:
@@ -274,16 +276,26 @@ def shade_and_write(shader: Shader, source, out: str | None, mesh_out: str, uvme
     try:
         # the texture's pixels are encoded on the device when its format allows
         encoding = writer.device_encoding()
+        encoder = None
+        if encoding is not None and not (writer.needs_color or aov_names):
+            # nothing but the pixels needed on the host: handed over in blocks
+            encoder = BandEncoder(shader.device, encoding, params.width)
         for r0, rows in band_iter:
             ids, ext = source.band(r0, rows)
             with clock("shade"):
                 color, aovs, encoded = shade_band(shader, ids, ext, r0, aov_names, arrays,
-                                                  encoding, writer.needs_color, unlit)
+                                                  encoding, writer.needs_color, unlit, encoder)
             with clock("write"):
                 writer.write_band(r0, color, aovs, encoded)
+            if encoder is not None and arrays is not None:
+                with clock("shade"):  # the writer has the band's blocks: wait here
+                    read_color(shader, arrays.color[r0 : r0 + rows])
         source.commit()
         with clock("write"):
-            return writer.commit(None if arrays is None else arrays.color), unlit
+            outputs = writer.commit(None if arrays is None else arrays.color)
+        if encoder is not None:
+            unlit.add_counts(encoder.covered, encoder.dark)
+        return outputs, unlit
     except BaseException:
         writer.abort()
         raise
@@ -440,17 +452,26 @@ class ImageArrays:
         return views
 
 
-def shade_band(shader: Shader, ids: np.ndarray, ext: np.ndarray, r0: int,
+def shade_band(shader: Shader, ids: np.ndarray | None, ext: np.ndarray, r0: int,
                aov_names: tuple[str, ...], arrays: ImageArrays | None, encoding,
-               needs_color: bool, unlit: UnlitCount):
+               needs_color: bool, unlit: UnlitCount, encoder: BandEncoder | None = None):
     """Shade one band (and fill what lies beyond the gutter, on the device),
-    counting its unlit texels into `unlit`.
+    counting its unlit texels into `unlit` (with `encoder`, it counts them).
 
     Returns colour (rows, W, 4) float32 with A = coverage, the extra outputs
     by name (with ``arrays``, views of its rows), and the texture file's
     pixels when `encoding` (a textures.DeviceEncoding) has the device make
-    them, else None; the colour is then None unless something needs it."""
-    rows = ids.shape[0]
+    them, else None; the colour is then None unless something needs it.
+    With `encoder` the pixels are a list of encode_device.EncodedBlock
+    still being made (see shade_encoded) and the colour is None.  ids:
+    max(ext, 0), or None (made here when needed)."""
+    rows = ext.shape[0]
+    if arrays is not None:  # the ids are max(ext, 0) (geometry.py)
+        ids = np.maximum(ext, 0, out=arrays.ids[r0 : r0 + rows])
+    elif ids is None and encoder is None:
+        ids = np.maximum(ext, 0)
+    if encoder is not None:
+        return None, {}, shade_encoded(shader, ext, r0, encoder)
     dest = None if arrays is None else arrays.rows(r0, rows, shader.outputs)
     color_back = encoding is None or needs_color or bool(aov_names) or arrays is not None
     shaded = shader.tile(np.ascontiguousarray(ext), 0, r0, out=dest, fill=True,
@@ -459,7 +480,6 @@ def shade_band(shader: Shader, ids: np.ndarray, ext: np.ndarray, r0: int,
     color = shaded.get("color")
     aovs = {k: (ids > 0).astype(np.float32) if k == "mask" else shaded[k] for k in aov_names}
     if arrays is not None:
-        arrays.ids[r0 : r0 + rows] = ids
         if "mask" in aovs:
             arrays.aovs["mask"][r0 : r0 + rows] = aovs["mask"]
     if "stats" in shaded:
@@ -470,6 +490,33 @@ def shade_band(shader: Shader, ids: np.ndarray, ext: np.ndarray, r0: int,
     else:
         unlit.add(ids, color)
     return color, aovs, shaded.get("encoded")
+
+
+def shade_encoded(shader: Shader, ext: np.ndarray, r0: int, encoder: BandEncoder) -> list:
+    """Enqueue a band's shading, fill and encode, waiting for none of it:
+    the same kernels, buffers and order as Shader.tile(fill=True,
+    encode=...), so the same pixels.  ext (rows, W) int32 ext ids (kept
+    alive by the queue until copied); the filled colour stays on the device
+    (read_color)."""
+    device = shader.device
+    cl, q = device.cl, device.queue
+    rows, w = ext.shape
+    ext = np.ascontiguousarray(ext, np.int32)
+    id_buf = shader.pool.get("ext", ext.nbytes)
+    cl.enqueue_copy(q, id_buf, ext, is_blocking=False)
+    color_buf = shader.pool.get("color", rows * w * 16)
+    shader.launch(id_buf, 0, r0, w, rows, {"color": color_buf})
+    enqueue_push_pull(device, color_buf, id_buf, rows, w, shader.pool)
+    return encoder.enqueue(color_buf, id_buf, r0, rows, shader.pool)
+
+
+def read_color(shader: Shader, dest: np.ndarray) -> None:
+    """Copy the band shade_encoded left on the device, its filled colour,
+    into dest (rows, W, 4) float32 C-contiguous (rows of ImageArrays.color),
+    waiting for the device: PoCL makes even a non-blocking read of it wait,
+    so it comes after the band's blocks are handed to the writer."""
+    cl = shader.device.cl
+    cl.enqueue_copy(shader.device.queue, dest, shader.pool.get("color", dest.nbytes))
 
 
 class UnlitCount:

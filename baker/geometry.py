@@ -1,10 +1,12 @@
 """Where each texel's triangle comes from, band by band: rasterized with its
 gutter (and stored in the cache as it goes), or read back from the cache.
 
-Both sources hand the pipeline the same two arrays per band of rows:
-``ids`` (rows, W) int32, triangle id + 1, 0 = empty texel, and ``ext``
+Both sources hand the pipeline two arrays per band of rows: ``ext``
 (rows, W) int32 ext ids (> 0 covered by triangle ext - 1, < 0 a gutter texel
-continuing triangle -ext - 1, 0 empty; see kernels/brick.cl).
+continuing triangle -ext - 1, 0 empty; see kernels/brick.cl) and ``ids``
+(rows, W) int32, triangle id + 1, 0 = empty texel, which is always
+``max(ext, 0)``: a cache hit hands None for it (made where it is needed; a
+warm bake that only writes a texture needs none).
 """
 
 from __future__ import annotations
@@ -68,10 +70,10 @@ class CachedIds:
     def __init__(self, ext: np.ndarray, clock: StageClock):
         self.ext, self.clock = ext, clock
 
-    def band(self, r0: int, rows: int) -> tuple[np.ndarray, np.ndarray]:
-        with self.clock("cache"):
-            ext = np.array(self.ext[r0 : r0 + rows])
-            return np.maximum(ext, 0), ext
+    def band(self, r0: int, rows: int) -> tuple[None, np.ndarray]:
+        """(None, ext): ext the band's rows of the map itself, read-only and
+        C-contiguous (no copy: the device upload reads the page cache)."""
+        return None, self.ext[r0 : r0 + rows]
 
     def commit(self) -> None:
         pass

@@ -235,7 +235,9 @@ class _ImageFile:
             self.out = None
             raise BakeInternalError(f"opening {path} failed: {msg}")
 
-    def write_rows(self, r0: int, pixels: np.ndarray, wait: bool = True) -> None:
+    def write_rows(self, r0: int, pixels: np.ndarray, wait: bool = True,
+                   ready: Callable[[], None] | None = None,
+                   release: Callable[[], None] | None = None) -> None:
         """pixels: (rows, W, C) in the file's type (float32, or float16 for a
         half scanline file; float32 for a .tx), C-contiguous or not.
 
@@ -243,29 +245,38 @@ class _ImageFile:
         (OpenImageIO releases the GIL while it compresses, so the caller
         prepares the next rows meanwhile); the rows are written in order, the
         array must not change until close(), and a failure is raised by a
-        later write_rows or by close()."""
+        later write_rows or by close().  ready: called on the encoder
+        thread before the rows are read (an encode_device.EncodedBlock's:
+        it waits until the device has made them, and may refuse them);
+        release: called there once they are written, or refused."""
         if r0 != self.rows_written:
             raise BakeInternalError("bands must be written top to bottom, in order")
         n = pixels.shape[0]
         if self.tx:
             self.full[r0 : r0 + n] = pixels
         elif wait and not self.pending:
-            self._encode(r0, pixels)
+            self._encode(r0, pixels, ready, release)
         else:
             self._check_pending()
             if self.pool is None:
                 from concurrent.futures import ThreadPoolExecutor
 
                 self.pool = ThreadPoolExecutor(1, thread_name_prefix="baker-encode")
-            self.pending.append(self.pool.submit(self._encode, r0, pixels))
+            self.pending.append(self.pool.submit(self._encode, r0, pixels, ready, release))
             if wait:
                 self._drain()
         self.rows_written += n
 
-    def _encode(self, r0: int, pixels: np.ndarray) -> None:
-        if not self.out.write_scanlines(r0, r0 + pixels.shape[0], 0,
-                                        np.ascontiguousarray(pixels)):
-            raise BakeInternalError(f"writing {self.path} failed: {self.out.geterror()}")
+    def _encode(self, r0: int, pixels: np.ndarray, ready=None, release=None) -> None:
+        try:
+            if ready is not None:
+                ready()
+            if not self.out.write_scanlines(r0, r0 + pixels.shape[0], 0,
+                                            np.ascontiguousarray(pixels)):
+                raise BakeInternalError(f"writing {self.path} failed: {self.out.geterror()}")
+        finally:
+            if release is not None:
+                release()
 
     def _check_pending(self) -> None:
         """Raise the error of a finished encode, if any; forget finished ones."""
@@ -435,8 +446,9 @@ class TextureSink:
         """color (rows, W, 4) float32 display RGB + coverage; aovs name ->
         (rows, W) or (rows, W, 3) float32.  Never writes a non-finite value.
         encoded: the colour file's pixels made on the device (see
-        device_encoding; (rows, W, C) of its dtype, checked finite there),
-        written as they are; color is then not needed."""
+        device_encoding; (rows, W, C) of its dtype, checked finite there, or
+        a list of encode_device.EncodedBlock that check themselves), written
+        as they are; color is then not needed."""
         if encoded is None:
             _assert_finite("color", color)
         for k in self.aov_names:
@@ -452,7 +464,7 @@ class TextureSink:
         if encoded is None:
             pix = color if self.params.alpha else color[..., :3]
             encoded = encode_display(pix, self.bits)
-        self.files[0][1].write_rows(r0, encoded, wait=False)
+        _write_encoded(self.files[0][1], r0, encoded)
         for name, f in self.files[1:]:
             a = aovs[name]
             if name == "position":
@@ -468,8 +480,8 @@ class TextureSink:
         # the previous band's blocks were compressed while this band was
         # shaded; wait for them, so at most one band is queued (bounded memory)
         f.flush()
-        if encoded is not None:  # ready: the encoder thread takes the band whole
-            f.write_rows(r0, encoded, wait=False)
+        if encoded is not None:  # ready: the encoder thread takes the band as it is
+            _write_encoded(f, r0, encoded)
             return
         # blocks of rows: each is converted while the previous one is
         # compressed on the encoder thread (a whole number of EXR zip blocks)
@@ -511,6 +523,18 @@ class TextureSink:
                 f.close()
             except Exception:  # noqa: BLE001 - closing while unwinding another error
                 pass
+
+
+def _write_encoded(f: _ImageFile, r0: int, encoded) -> None:
+    """Hand rows made on the device to f's encoder thread: an array (rows,
+    W, C) of the file's type, or a list of encode_device.EncodedBlock, each
+    written once the device has made it."""
+    if isinstance(encoded, np.ndarray):
+        f.write_rows(r0, encoded, wait=False)
+        return
+    for block in encoded:
+        f.write_rows(block.r0, block.pixels, wait=False, ready=block.ready,
+                     release=block.release)
 
 
 def write_texture(txn: Transaction, path: str, color: np.ndarray, aovs: dict, params,
