@@ -41,8 +41,9 @@ def enqueue_push_pull(device, color_buf, ext_buf, h: int, w: int, pool=None) -> 
                                                   "pp_fill")}
     i32 = np.int32
     h1, w1 = shapes[0]
-    k["pp_reduce0"](q, (w1, h1), None, color_buf, ext_buf, i32(h), i32(w), i32(h1), i32(w1),
-                    levels[0])
+    # (pp_reduce0 makes four level-1 texels a work-item)
+    k["pp_reduce0"](q, (-(-w1 // 4), h1), None, color_buf, ext_buf, i32(h), i32(w), i32(h1),
+                    i32(w1), levels[0])
     for i in range(len(shapes) - 1):
         (a, b), (a2, b2) = shapes[i], shapes[i + 1]
         k["pp_reduce"](q, (b2, a2), None, levels[i], i32(a), i32(b), i32(a2), i32(b2),
@@ -54,7 +55,8 @@ def enqueue_push_pull(device, color_buf, ext_buf, h: int, w: int, pool=None) -> 
         wc = shapes[i + 1][1] if i < top else b
         k["pp_pull"](q, (b, a), None, levels[i], i32(a), i32(b), coarser, i32(wc),
                      i32(i == top))
-    k["pp_fill"](q, (w, h), None, color_buf, ext_buf, i32(h), i32(w), levels[0], i32(w1))
+    k["pp_fill"](q, (-(-w // 4), h), None, color_buf, ext_buf, i32(h), i32(w), levels[0],
+                 i32(w1))  # (four texels a work-item)
 
 
 def push_pull_device(device, color: np.ndarray, ext: np.ndarray) -> np.ndarray:

@@ -11,15 +11,12 @@
  * unknown texel of level 0.  Coverage (.w of level 0) is never touched.
  */
 
-/* level 0 -> level 1: the four texels added in the order (0,0), (1,0),
- * (0,1), (1,1) as (row, column) offsets, unknown or padded ones skipped */
-__kernel void pp_reduce0(__global const float *color, __global const int *ext,
-                         const int h, const int w, const int h2, const int w2,
-                         __global float4 *out)
+/* The block sum of level-1 texel (x, y): its four texels added in the order
+ * (0,0), (1,0), (0,1), (1,1) as (row, column) offsets, unknown or padded
+ * ones skipped. */
+inline float4 block_sum(__global const float *color, __global const int *ext, int h,
+                        int w, int x, int y)
 {
-    int x = get_global_id(0), y = get_global_id(1);
-    if (x >= w2 || y >= h2)
-        return;
     float3 c = (float3)(0.0f, 0.0f, 0.0f);
     float n = 0.0f;
     for (int k = 0; k < 4; ++k) {
@@ -32,7 +29,51 @@ __kernel void pp_reduce0(__global const float *color, __global const int *ext,
             }
         }
     }
-    out[(long)y * w2 + x] = (float4)(c, n);
+    return (float4)(c, n);
+}
+
+/* the lanes of the texels of `known` (one lane a texel, -1 or 0) in v, zero
+ * elsewhere: adding zero for an unknown texel is skipping it, since the
+ * running sum starts at +0 and is never -0 (x + -x is +0 when rounding to
+ * nearest), and s + 0 == s for every other s */
+inline float16 known_lanes(float16 v, int4 known)
+{
+    int16 m = (int16)(known.s0000, known.s1111, known.s2222, known.s3333);
+    return select((float16)(0.0f), v, m);
+}
+
+/* level 0 -> level 1: a work-item makes 4 level-1 texels (x0 = 4 x ..
+ * 4 x + 3) of row y, as block_sum does, from two rows of 8 texels in
+ * vectors (PoCL vectorizes neither its loop nor across work-items); those
+ * whose 8 x 2 texels leave the image take block_sum. */
+__kernel void pp_reduce0(__global const float *color, __global const int *ext,
+                         const int h, const int w, const int h2, const int w2,
+                         __global float4 *out)
+{
+    int x = 4 * get_global_id(0), y = get_global_id(1);
+    if (x >= w2 || y >= h2)
+        return;
+    if (2 * y + 1 >= h || 2 * x + 8 > w || x + 4 > w2) {
+        for (int j = x; j < min(x + 4, w2); ++j)
+            out[(long)y * w2 + j] = block_sum(color, ext, h, w, j, y);
+        return;
+    }
+    long t0 = (long)(2 * y) * w + 2 * x, t1 = t0 + w;
+    float16 a0 = vload16(0, color + 4 * t0), b0 = vload16(0, color + 4 * t0 + 16);
+    float16 a1 = vload16(0, color + 4 * t1), b1 = vload16(0, color + 4 * t1 + 16);
+    int8 k0 = vload8(0, ext + t0) != 0, k1 = vload8(0, ext + t1) != 0;
+    /* even and odd columns of each row: the (r, 0) and (r, 1) texels of the
+     * four blocks, RGBA each */
+    float16 e0 = (float16)(a0.s012389ab, b0.s012389ab), o0 = (float16)(a0.s4567cdef, b0.s4567cdef);
+    float16 e1 = (float16)(a1.s012389ab, b1.s012389ab), o1 = (float16)(a1.s4567cdef, b1.s4567cdef);
+    float16 s = (float16)(0.0f);
+    s += known_lanes(e0, k0.s0246);
+    s += known_lanes(e1, k1.s0246);
+    s += known_lanes(o0, k0.s1357);
+    s += known_lanes(o1, k1.s1357);
+    float4 n = convert_float4(-(k0.s0246 + k1.s0246 + k0.s1357 + k1.s1357));
+    s.s37bf = n;
+    vstore16(s, 0, (__global float *)(out + (long)y * w2 + x));
 }
 
 /* level k -> level k + 1 (k >= 1), same order, padded blocks skipped */
@@ -71,18 +112,42 @@ __kernel void pp_pull(__global float4 *level, const int h, const int w,
     }
 }
 
-/* every unknown texel of level 0 takes its block's fill from level 1 */
-__kernel void pp_fill(__global float *color, __global const int *ext, const int h,
-                      const int w, __global const float4 *level1, const int w1)
+/* unknown texel t = (x, y) of level 0 takes its block's fill from level 1 */
+inline void fill_texel(__global float *color, const long t, int x, int y,
+                       __global const float4 *level1, const int w1)
 {
-    int x = get_global_id(0), y = get_global_id(1);
-    if (x >= w || y >= h)
-        return;
-    long t = (long)y * w + x;
-    if (ext[t] != 0)
-        return;
     float3 f = level1[(long)(y >> 1) * w1 + (x >> 1)].xyz;
     color[4 * t] = f.x;
     color[4 * t + 1] = f.y;
     color[4 * t + 2] = f.z;
+}
+
+/* every unknown texel of level 0 takes its block's fill from level 1; a
+ * work-item takes 4 texels of a row (x = 4 i .. 4 i + 3), their ext ids
+ * read at once, and is done at once when all four are known */
+__kernel void pp_fill(__global float *color, __global const int *ext, const int h,
+                      const int w, __global const float4 *level1, const int w1)
+{
+    int x = 4 * get_global_id(0), y = get_global_id(1);
+    if (x >= w || y >= h)
+        return;
+    long t = (long)y * w + x;
+    if (x + 4 > w) {
+        for (int j = 0; j < w - x; ++j)
+            if (ext[t + j] == 0)
+                fill_texel(color, t + j, x + j, y, level1, w1);
+        return;
+    }
+    int4 unknown = vload4(0, ext + t) == 0;
+    if (!any(unknown))
+        return;
+    /* texels x, x + 1 lie in level-1 block x / 2, x + 2, x + 3 in the next
+     * (x is even); the four texels are rewritten at once, the known ones
+     * and every coverage lane with their own bits */
+    __global const float4 *f = level1 + (long)(y >> 1) * w1 + (x >> 1);
+    float4 f0 = f[0], f1 = f[1];
+    float16 fill = (float16)(f0, f0, f1, f1);
+    int16 m = (int16)(unknown.s000, 0, unknown.s111, 0, unknown.s222, 0, unknown.s333, 0);
+    float16 v = vload16(0, color + 4 * t);
+    vstore16(select(v, fill, m), 0, color + 4 * t);
 }
