@@ -393,3 +393,27 @@ def test_device_push_pull_matches_its_numpy_twin(device, shape):
         np.testing.assert_allclose(got, expect, rtol=1e-6, atol=0)
         np.testing.assert_array_equal(got[ext != 0], color[ext != 0])
         np.testing.assert_array_equal(got[..., 3], color[..., 3])
+
+
+@pytest.mark.parametrize("shape", [(64, 72), (33, 17), (2, 13), (130, 66)])
+def test_device_push_pull_is_its_twin_bit_for_bit_with_signed_zeros(device, shape):
+    """The fill's vector paths (kernels/fill.cl pp_reduce0, four level-1
+    texels from 8 x 2 texels; pp_fill, four texels rewritten at once) add
+    zero for an unknown texel instead of skipping it: the same sums, so on a
+    device whose float division is correctly rounded (PoCL) the fill is the
+    twin's bit for bit (tolerance 0), -0.0 colours and odd sizes included;
+    known texels and coverage keep their own bits."""
+    from baker.fill import push_pull_device
+    from baker.gutter import push_pull
+
+    if "Portable Computing Language" not in device.name:
+        pytest.skip("bit-exact division is PoCL's; other devices: the rtol test above")
+    rng = np.random.default_rng(sum(shape) + 1)
+    color = rng.standard_normal(shape + (4,)).astype(np.float32)
+    color.reshape(-1)[rng.integers(0, color.size, color.size // 8)] = -0.0
+    ext = np.where(rng.random(shape) < 0.5, rng.integers(-9, 10, shape), 0).astype(np.int32)
+    color[ext == 0, :3] = 0
+    expect = color.copy()
+    push_pull(expect[..., :3], ext != 0)
+    got = push_pull_device(device, color, ext)
+    np.testing.assert_array_equal(got.view(np.uint32), expect.view(np.uint32))
