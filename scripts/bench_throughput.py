@@ -15,7 +15,9 @@ One run measures, on the chosen OpenCL device, at N x N on the bundled torus
 - ``oiio exr`` / ``oiio png``: OpenImageIO writing the same, precomputed
   pixels alone (half RGBA zip EXR; 8-bit RGB PNG, as a bake writes them);
 - ``bake exr`` / ``bake png``: a warm bake (geometry cached, kernels built)
-  through the Python API, the stages it reports;
+  through the Python API, the stages it reports; ``... streamed``: the same
+  with ``keep_arrays=False`` (no whole-image arrays returned: what a bake
+  above 4096 x 4096 does by default);
 - ``process 256``: a whole ``bake`` process for a warm 256 x 256 bake
   (bytecode caches written, as an installed package has them).
 
@@ -48,6 +50,8 @@ RATIOS = [
     ("texel analytic / fill", "shade texel/analytic", "fill", 10.0),
     ("bake exr / oiio exr", "bake exr", "oiio exr", 1.3),
     ("bake png / oiio png", "bake png", "oiio png", 1.3),
+    ("streamed exr / oiio exr", "bake exr streamed", "oiio exr", 1.3),
+    ("streamed png / oiio png", "bake png streamed", "oiio png", 1.3),
 ]
 
 
@@ -183,17 +187,18 @@ def time_bakes(res: int, work: str, cache_dir: str, device: str | None,
 
     out: dict[str, float] = {}
     color = None
-    for ext in ("exr", "png"):
+    for ext, keep in (("exr", None), ("png", None), ("exr", False), ("png", False)):
         runs = []
         for _ in range(repeat + 1):
             r = bake(TORUS, os.path.join(work, f"bake.{ext}"), mesh_out="", cache_dir=cache_dir,
-                     resolution=res, aa="none", device=device)
+                     resolution=res, aa="none", device=device, keep_arrays=keep)
             runs.append(r.timings)
-            color = r.color
+            color = r.color if r.color is not None else color
         best = min(runs[1:], key=lambda t: t["total"])
-        out[f"bake {ext}"] = best["total"]
+        name = f"bake {ext}" + (" streamed" if keep is False else "")
+        out[name] = best["total"]
         for stage in ("shade", "write", "cache"):
-            out[f"bake {ext}: {stage}"] = best[stage]
+            out[f"{name}: {stage}"] = best[stage]
     return out, color
 
 
@@ -227,7 +232,9 @@ def measure(res: int, repeat: int, work: str, device: str | None) -> dict:
 
 
 def ratios(fig: dict[str, float]) -> dict[str, float]:
-    return {name: fig[a] / fig[b] for name, a, b, _ in RATIOS}
+    """The issue's ratios (nan where a run lacks a figure: an older tree's)."""
+    nan = float("nan")
+    return {name: fig.get(a, nan) / fig.get(b, nan) for name, a, b, _ in RATIOS}
 
 
 def report(runs: dict[str, dict]) -> str:
@@ -236,15 +243,16 @@ def report(runs: dict[str, dict]) -> str:
     first = runs[labels[0]]
     lines = [f"{first['device']}, {first['resolution']}^2 torus, best of {first['repeat']}"
              " (a shared machine: absolute times are noisy, ratios less so)",
-             f"{'seconds':28s}" + "".join(f"{k:>14s}" for k in labels)]
-    for key in first["seconds"]:
-        lines.append(f"{key:28s}" + "".join(
+             f"{'seconds':32s}" + "".join(f"{k:>14s}" for k in labels)]
+    keys = list(dict.fromkeys(k for r in runs.values() for k in r["seconds"]))
+    for key in keys:
+        lines.append(f"{key:32s}" + "".join(
             f"{runs[k]['seconds'].get(key, float('nan')):14.3f}" for k in labels))
-    lines.append(f"{'ratio (target)':28s}")
+    lines.append(f"{'ratio (target)':32s}")
     for name, _, _, target in RATIOS:
         vals = "".join(f"{ratios(runs[k]['seconds'])[name]:14.2f}" for k in labels)
-        lines.append(f"{name + f' (<= {target:g})':28s}{vals}")
-    lines.append(f"{'process 256 (<= 0.45 s)':28s}" + "".join(
+        lines.append(f"{name + f' (<= {target:g})':32s}{vals}")
+    lines.append(f"{'process 256 (<= 0.45 s)':32s}" + "".join(
         f"{runs[k]['seconds']['process 256']:14.3f}" for k in labels))
     return "\n".join(lines)
 
