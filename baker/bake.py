@@ -287,9 +287,9 @@ def shade_and_write(shader: Shader, source, out: str | None, mesh_out: str, uvme
                                                   encoding, writer.needs_color, unlit, encoder)
             with clock("write"):
                 writer.write_band(r0, color, aovs, encoded)
-            if encoder is not None and arrays is not None:
+            if encoder is not None:
                 with clock("shade"):  # the writer has the band's blocks: wait here
-                    read_color(shader, arrays.color[r0 : r0 + rows])
+                    finish_band(shader, None if arrays is None else arrays.color[r0 : r0 + rows])
         source.commit()
         with clock("write"):
             outputs = writer.commit(None if arrays is None else arrays.color)
@@ -497,7 +497,7 @@ def shade_encoded(shader: Shader, ext: np.ndarray, r0: int, encoder: BandEncoder
     the same kernels, buffers and order as Shader.tile(fill=True,
     encode=...), so the same pixels.  ext (rows, W) int32 ext ids (kept
     alive by the queue until copied); the filled colour stays on the device
-    (read_color)."""
+    (finish_band)."""
     device = shader.device
     cl, q = device.cl, device.queue
     rows, w = ext.shape
@@ -510,13 +510,18 @@ def shade_encoded(shader: Shader, ext: np.ndarray, r0: int, encoder: BandEncoder
     return encoder.enqueue(color_buf, id_buf, r0, rows, shader.pool)
 
 
-def read_color(shader: Shader, dest: np.ndarray) -> None:
-    """Copy the band shade_encoded left on the device, its filled colour,
-    into dest (rows, W, 4) float32 C-contiguous (rows of ImageArrays.color),
-    waiting for the device: PoCL makes even a non-blocking read of it wait,
-    so it comes after the band's blocks are handed to the writer."""
-    cl = shader.device.cl
-    cl.enqueue_copy(shader.device.queue, dest, shader.pool.get("color", dest.nbytes))
+def finish_band(shader: Shader, dest: np.ndarray | None) -> None:
+    """Wait for the band shade_encoded enqueued, once its blocks are the
+    writer's: the next band's raster (a cold bake) would wait for it anyway
+    in the in-order queue, and the stage clocks then say which stage the
+    device's time was.  dest: rows (rows, W, 4) float32 of ImageArrays.color
+    to copy the band's filled colour into (PoCL makes even a non-blocking
+    read of it wait), or None."""
+    q = shader.device.queue
+    if dest is None:
+        q.finish()
+    else:
+        shader.device.cl.enqueue_copy(q, dest, shader.pool.get("color", dest.nbytes))
 
 
 class UnlitCount:
