@@ -195,6 +195,8 @@ def shade_defines(params, outputs) -> dict:
         d["AA_N"] = int(params.aa_samples)
     if params.specular == 0:
         d["NO_SPECULAR"] = True
+    elif spec_pow_n(params.shininess):
+        d["SPEC_POW_N"] = spec_pow_n(params.shininess)
     if params.precision == "fp64":
         d["BAKER_FP64"] = True
     for name in ("light", "position", "normal"):
@@ -202,6 +204,19 @@ def shade_defines(params, outputs) -> dict:
             d[f"OUT_{name.upper()}"] = True
     d["SHADE_W"] = shade_width(params, outputs)
     return d
+
+
+# Whole specular exponents up to this are x^n by squarings in the kernel
+# (kernels/baker.h spec_pow): relative error <= (n - 1) 2^-24, under 1e-6
+# for 16 (the default); a larger n would round more, and stays pow.
+SPEC_POW_MAX = 16
+
+
+def spec_pow_n(shininess: float) -> int:
+    """The whole exponent n in [1, SPEC_POW_MAX] that shininess is, else 0
+    (kernels/shade.cl -DSPEC_POW_N; 0: the kernel keeps pow)."""
+    s = float(shininess)
+    return int(s) if s.is_integer() and 1 <= s <= SPEC_POW_MAX else 0
 
 
 # Texels per work-item of kernels/shade.cl's vector path: 8 floats, a

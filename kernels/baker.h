@@ -80,6 +80,54 @@ inline real3 reflect3(real3 i, real3 n)
     return i - (real)2 * dot(n, i) * n;
 }
 
+/* pow(x, Shininess) for the specular term.  With -DSPEC_POW_N=n (baker/shade.py
+ * shade_defines: the exponent is a whole number 1 <= n <= 16, e.g. the default
+ * 16) it is x^n by repeated squaring, unrolled at build time (4 multiplies for
+ * 16) instead of PoCL's pow (a call to an extended-precision log and exp: a
+ * third of a texel-lit texel's time).  The chain runs in double where the
+ * device has it (SPEC_POW_WIDE), then rounds once to real: any multiplication
+ * chain for x^n rounds n - 1 times, (n - 1) 2^-53 relative in double, so the
+ * result is within 2^-24 + n 2^-53 of x^n relative (correctly rounded but for
+ * near-ties; 2^-150 absolute where it is subnormal in float).  Without double
+ * the chain is in real: (n - 1) u (1 + u)^n, u = 2^-24 (15 u < 9e-7 for 16).
+ * tests/test_shade.py checks the bound on the device (kernel spec_power).
+ * SPEC_POW_BODY is the one sequence of operations, so the vector path
+ * (kernels/shade.cl spec_pow_v) gives the scalar path's bits. */
+#ifdef SPEC_POW_N
+#if SPEC_POW_N < 1 || SPEC_POW_N > 16
+#error "SPEC_POW_N: a whole exponent in [1, 16]"
+#endif
+#if defined(cl_khr_fp64) && !defined(BAKER_FP64)
+#pragma OPENCL EXTENSION cl_khr_fp64 : enable
+#define SPEC_POW_WIDE 1
+#endif
+/* x^SPEC_POW_N of x (type T) in type W (T or its double counterpart);
+ * CONV(v, type): T -> W and back (a cast, or __builtin_convertvector) */
+#define SPEC_POW_BODY(T, W, CONV, x)                          \
+    W r = (W)1, b = CONV(x, W);                               \
+    for (int n = SPEC_POW_N; n > 0; n >>= 1) {                \
+        if (n & 1)                                            \
+            r = r * b;                                        \
+        if (n > 1)                                            \
+            b = b * b;                                        \
+    }                                                         \
+    return CONV(r, T);
+#define SPEC_POW_CAST(v, type) ((type)(v))
+inline real spec_pow(real x, __constant real *L)
+{
+#ifdef SPEC_POW_WIDE
+    SPEC_POW_BODY(real, double, SPEC_POW_CAST, x)
+#else
+    SPEC_POW_BODY(real, real, SPEC_POW_CAST, x)
+#endif
+}
+#else
+inline real spec_pow(real x, __constant real *L)
+{
+    return pow(x, L[L_SHININESS]);
+}
+#endif
+
 /* Listing 6.1, from ecPosition and the (unnormalized) eye-space normal. */
 inline real light_intensity(real3 ec_position, real3 ec_normal, __constant real *L)
 {
@@ -97,7 +145,7 @@ inline real light_intensity(real3 ec_position, real3 ec_normal, __constant real 
         spec = fmax(dot(reflect_vec, view_vec), (real)0);
         /* GLSL leaves pow(0, 0) undefined: no highlight where the reflection
          * faces away (also for exponent 0, or one that rounds to 0 in float) */
-        spec = spec > (real)0 ? pow(spec, L[L_SHININESS]) : (real)0;
+        spec = spec > (real)0 ? spec_pow(spec, L) : (real)0;
     }
     return ((real)1 - L[L_SPECULAR]) * diffuse + L[L_SPECULAR] * spec;
 #endif

@@ -8,6 +8,8 @@
  *   -DLIGHTING=code    none | vertex (Listing 6.1 at the vertices,
  *                      interpolated) | texel (per-texel position & normal)
  *   -DNO_SPECULAR      SpecularContribution == 0: no specular code at all
+ *   -DSPEC_POW_N=n     Shininess is the whole number n in [1, 16]: x^n by
+ *                      squarings instead of pow (kernels/baker.h spec_pow)
  *   -DOUT_LIGHT / -DOUT_POSITION / -DOUT_NORMAL   extra outputs
  *   -DBAKER_FP64       everything in double
  *   -DAA_MODE=code     antialiasing of the pattern over the texel's
@@ -79,6 +81,17 @@ __kernel void vertex_light(__global const real *ec_position,
     real3 p = vload3(v, ec_position);
     real3 n = vload3(v, ec_normal);
     intensity[v] = light_intensity(p, n, L);
+}
+
+/* spec_pow (kernels/baker.h: pow(x, Shininess), or x^SPEC_POW_N by
+ * squarings) of n values, for its test (tests/test_shade.py, against
+ * float64 x**n).  x, y: (n,) real. */
+__kernel void spec_power(__global const real *x, const int n, __constant real *L,
+                         __global real *y)
+{
+    int k = get_global_id(0);
+    if (k < n)
+        y[k] = spec_pow(x[k], L);
 }
 
 inline real3 tri_vec(__global const real *t, int offset)
@@ -286,6 +299,18 @@ inline realv dot_v(realv ax, realv ay, realv az, realv bx, realv by, realv bz)
     return (xx + yy) + zz;
 }
 
+/* spec_pow (kernels/baker.h) of the lanes: the same operations */
+inline realv spec_pow_v(realv x, __constant real *L)
+{
+#if defined(SPEC_POW_N) && defined(SPEC_POW_WIDE)
+    SPEC_POW_BODY(realv, BAKER_XCAT(double, SHADE_W), __builtin_convertvector, x)
+#elif defined(SPEC_POW_N)
+    SPEC_POW_BODY(realv, realv, SPEC_POW_CAST, x)
+#else
+    return pow(x, (realv)L[L_SHININESS]);
+#endif
+}
+
 /* light_intensity (Listing 6.1, kernels/baker.h) of the lanes, with its
  * branch as a select: the same operations per lane. */
 inline realv light_intensity_v(realv ex, realv ey, realv ez, realv nx, realv ny, realv nz,
@@ -309,7 +334,7 @@ inline realv light_intensity_v(realv ex, realv ey, realv ez, realv nx, realv ny,
     realv vx = -ex, vy = -ey, vz = -ez;
     safe_normalize_v(&vx, &vy, &vz);
     realv spec = fmax(dot_v(rx, ry, rz, vx, vy, vz), (realv)0);
-    spec = select((realv)0, pow(spec, (realv)L[L_SHININESS]),
+    spec = select((realv)0, spec_pow_v(spec, L),
                   diffuse > (realv)0 && spec > (realv)0);
     return ((real)1 - L[L_SPECULAR]) * diffuse + L[L_SPECULAR] * spec;
 #endif

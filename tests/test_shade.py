@@ -195,3 +195,68 @@ def test_vertex_light_kernel_matches_reference(device):
     assert np.all(np.isfinite(got))
     np.testing.assert_allclose(got, ref, atol=COLOR_TOL)
     assert got[0] == 0 and got[1] == 0  # no direction to the light / no normal: no light
+
+
+def _spec_power(device, params, x):
+    """spec_pow of x (float32) in the build that params select."""
+    from baker.shade import shade_defines
+
+    cl = device.cl
+    mf = cl.mem_flags
+    defines = shade_defines(params, ())
+    k = device.kernel("shade.cl", "spec_power", defines)
+    x = np.ascontiguousarray(x, np.float32)
+    y = np.empty_like(x)
+    x_buf = cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=x)
+    l_buf = cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR,
+                      hostbuf=light_vector(params, np.float32))
+    y_buf = cl.Buffer(device.context, mf.WRITE_ONLY, y.nbytes)
+    k(device.queue, (x.size,), None, x_buf, np.int32(x.size), l_buf, y_buf)
+    cl.enqueue_copy(device.queue, y, y_buf)
+    return y, defines
+
+
+@pytest.mark.parametrize("n", [16, 1, 2, 5, 7, 13])
+def test_whole_shininess_is_squarings_within_the_bound(device, n):
+    """A whole shininess n <= 16 builds -DSPEC_POW_N: x^n by squarings, not
+    pow (kernels/baker.h spec_pow), against float64 x**n.  The chain's n - 1
+    products each round once: in double (a device with fp64) that is n 2^-53
+    relative, then one rounding to float, 2^-24 relative (2^-150 absolute
+    where the result is subnormal); in float (no fp64) (n - 1) 2^-24
+    (1 + 2^-24)^n relative plus n 2^-149 absolute.  A wrong chain (one
+    squaring too few or too many, a lost odd factor) is off by a factor x,
+    far more than either bound."""
+    from baker.shade import spec_pow_n
+
+    rng = np.random.default_rng(n)
+    # dense near 1 (the highlight), spread over (0, 1) on a log scale, and a
+    # few exact values
+    x = np.concatenate([1 - rng.uniform(0, 0.05, 200_000), 2.0 ** -rng.uniform(0, 12, 200_000),
+                        [1.0, 0.5, 2.0 ** -10, 2.0 ** -100, np.nextafter(1, 0)]])
+    x = x.astype(np.float32)
+    params = make_params(lighting="texel", shininess=float(n))
+    assert spec_pow_n(params.shininess) == n
+    y, defines = _spec_power(device, params, x)
+    assert defines["SPEC_POW_N"] == n
+    exact = x.astype(np.float64) ** n
+    u = 2.0 ** -24
+    if device.has_fp64:
+        bound = (u + n * 2.0 ** -53) * exact + 2.0 ** -150
+    else:
+        bound = (n - 1) * u * (1 + u) ** n * exact + n * 2.0 ** -149
+    err = np.abs(y - exact)
+    assert (err <= bound).all(), f"max excess {np.max(err - bound):.3g}"
+    if n > 1:
+        assert err.max() > 0  # not vacuous: the results are rounded
+
+
+@pytest.mark.parametrize("shininess", [40.0, 16.5, 0.0])
+def test_other_shininess_keeps_pow(device, shininess):
+    """Exponents outside the whole [1, 16] keep pow (no SPEC_POW_N): within
+    OpenCL's 16 ulp of float64 x**s."""
+    x = np.linspace(0.01, 1, 10_001).astype(np.float32)
+    params = make_params(lighting="texel", shininess=shininess)
+    y, defines = _spec_power(device, params, x)
+    assert "SPEC_POW_N" not in defines
+    exact = x.astype(np.float64) ** shininess
+    np.testing.assert_allclose(y, exact, rtol=16 * 2.0 ** -23, atol=2.0 ** -149)
