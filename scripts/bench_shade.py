@@ -11,7 +11,10 @@ time_shade set-up: the bake's bands, ids on the device), then the parent
 asks the workers for one timed run at a time, alternating trees (and which
 goes first) within every round.  Best of --rounds per tree and variant, and
 each tree's colour output hashed per variant, so a kernel change that moves
-a bit at 4096^2 shows here too (compare_outputs.py covers the other options).
+a bit at 4096^2 shows here too (compare_outputs.py covers the other options);
+where the hashes differ, both colours are dumped and compared: how many
+texels differ, by how much in display and in linear (sRGB-decoded) values,
+and in the files' code values (half for EXR, 8 and 16 bits for PNG/TIFF).
 """
 
 from __future__ import annotations
@@ -57,7 +60,7 @@ def _fill_job(dev, res: int):
         k(dev.queue, (n,), None, buf, value, np.int32(n))
         dev.queue.finish()
 
-    return run, lambda: ""
+    return run, lambda: "", None
 
 
 def _shade_job(bt, dev, uvmesh, ext, res: int, lighting: str, aa: str):
@@ -72,25 +75,35 @@ def _shade_job(bt, dev, uvmesh, ext, res: int, lighting: str, aa: str):
             h.update(host.tobytes())
         return h.hexdigest()[:16]
 
-    return run, digest
+    def dump(path):
+        """The colour, (res, res, 4) float32, into a .npy file at path."""
+        out = np.lib.format.open_memmap(path, "w+", np.float32, (res, res, 4))
+        for r0, rows, _, bufs in tiles:
+            host = np.empty((rows, res, 4), np.float32)
+            cl.enqueue_copy(dev.queue, host, bufs["color"])
+            out[r0:r0 + rows] = host
+        out.flush()
+        return path
+
+    return run, digest, dump
 
 
 def serve(args) -> int:
     """Worker: set up, say 'ready', then answer 'time NAME' / 'digest NAME' lines."""
     jobs = _setup(args.resolution, args.work, args.device, args.variants.split(","))
-    for run, _ in jobs.values():
+    for run, *_ in jobs.values():
         run()  # warm-up: first touch of every buffer, kernels built
     print("ready", flush=True)
     for line in sys.stdin:
-        cmd, name = line.split()
-        run, digest = jobs[name]
+        cmd, name, *path = line.split()
+        run, digest, dump = jobs[name]
         if cmd == "time":
             t0 = time.perf_counter()
             run()
             print(time.perf_counter() - t0, flush=True)
         else:
             run()
-            print(digest(), flush=True)
+            print(digest() if cmd == "digest" else dump(*path), flush=True)
     return 0
 
 
@@ -108,8 +121,8 @@ class Worker:
         if self.p.stdout.readline().strip() != "ready":
             raise SystemExit(f"worker for {tree} failed")
 
-    def ask(self, cmd: str, name: str) -> str:
-        self.p.stdin.write(f"{cmd} {name}\n")
+    def ask(self, cmd: str, name: str, *rest: str) -> str:
+        self.p.stdin.write(" ".join((cmd, name) + rest) + "\n")
         self.p.stdin.flush()
         return self.p.stdout.readline().strip()
 
@@ -129,9 +142,52 @@ def compare(args, trees: dict[str, str]) -> dict:
             for label in order:
                 best[label][n] = min(best[label][n], float(workers[label].ask("time", n)))
     digests = {label: {n: w.ask("digest", n) for n in names[1:]} for label, w in workers.items()}
+    diffs = {}
+    if len(labels) == 2:
+        for n in names[1:]:
+            if digests[labels[0]][n] != digests[labels[1]][n]:
+                paths = [w.ask("dump", n, os.path.join(args.work, f"colour-{i}.npy"))
+                         for i, w in enumerate(workers.values())]
+                diffs[n] = colour_diff(*paths)
+                for path in paths:
+                    os.remove(path)
     for w in workers.values():
         w.close()
-    return {"best": best, "digests": digests}
+    return {"best": best, "digests": digests, "diffs": diffs}
+
+
+def colour_diff(path_a: str, path_b: str, chunk: int = 256) -> dict:
+    """How two (H, W, 4) float32 colour dumps differ, in their RGB: texels
+    that differ (and how many of them are covered, A = 1), the largest
+    difference in display and in linear (sRGB-decoded, float64) values, and
+    in the files' code values: texels whose half (EXR) of the linear value,
+    or 8/16-bit sRGB code (PNG, TIFF) of the display value, differ, and by
+    at most how many steps."""
+    from baker.colour import encode_display, srgb_to_linear
+
+    a, b = np.load(path_a, mmap_mode="r"), np.load(path_b, mmap_mode="r")
+    d = dict.fromkeys(("texels", "covered", "display", "linear", "half", "half_steps",
+                       "code8", "code8_steps", "code16", "code16_steps"), 0)
+    d["display"] = d["linear"] = 0.0
+    for r in range(0, a.shape[0], chunk):
+        ca, cb = np.asarray(a[r:r + chunk]), np.asarray(b[r:r + chunk])
+        x, y = ca[..., :3], cb[..., :3]
+        texel = (x != y).any(-1)
+        d["texels"] += int(texel.sum())
+        d["covered"] += int((texel & (ca[..., 3] > 0)).sum())
+        d["display"] = max(d["display"], float(np.abs(x.astype(np.float64) - y).max()))
+        la, lb = srgb_to_linear(x.astype(np.float64)), srgb_to_linear(y.astype(np.float64))
+        d["linear"] = max(d["linear"], float(np.abs(la - lb).max()))
+        # EXR: half of the float32 linear value, as the encoder makes it
+        steps = np.abs(srgb_to_linear(x).astype(np.float16).view(np.int16).astype(np.int32)
+                       - srgb_to_linear(y).astype(np.float16).view(np.int16))
+        d["half"] += int((steps > 0).any(-1).sum())
+        d["half_steps"] = max(d["half_steps"], int(steps.max()))
+        for bits in (8, 16):
+            steps = np.abs(encode_display(x, bits).astype(np.int32) - encode_display(y, bits))
+            d[f"code{bits}"] += int((steps > 0).any(-1).sum())
+            d[f"code{bits}_steps"] = max(d[f"code{bits}_steps"], int(steps.max()))
+    return d
 
 
 def report(res: dict, args) -> str:
@@ -152,8 +208,17 @@ def report(res: dict, args) -> str:
         lines.append(f"colour identical in {len(same)} of {len(res['digests'][a])} variants")
         for n in res["digests"][a]:
             if n not in same:
-                lines.append(f"  differs: {n}")
+                lines.append(f"  differs: {n}" + _diff_line(res["diffs"].get(n)))
     return "\n".join(lines)
+
+
+def _diff_line(d: dict | None) -> str:
+    if not d:
+        return ""
+    return (f": {d['texels']} texels ({d['covered']} covered), max |d| display"
+            f" {d['display']:.3g}, linear {d['linear']:.3g}; codes differ: half"
+            f" {d['half']} texels (<= {d['half_steps']} steps), 8-bit {d['code8']}"
+            f" (<= {d['code8_steps']}), 16-bit {d['code16']} (<= {d['code16_steps']})")
 
 
 def main() -> int:
