@@ -231,12 +231,12 @@ inline realv pattern_point_v(realv x, realv y, realv z, __constant real *P)
 {
     realv px = x / P[P_BRICK_SIZE], py = y / P[P_BRICK_SIZE + 1];
     realv half_y = py * (real)0.5;
-    px = select(px, px + (real)0.5,
-                fmin(half_y - floor(half_y), (realv)FRACT_MAX) > (realv)0.5);
-    px = fmin(px - floor(px), (realv)FRACT_MAX);
-    py = fmin(py - floor(py), (realv)FRACT_MAX);
-    realv bx = select((realv)1, (realv)0, (realv)P[P_BRICK_PCT] < px);
-    realv by = select((realv)1, (realv)0, (realv)P[P_BRICK_PCT + 1] < py);
+    px = VSEL(px, px + (real)0.5,
+                vmin(half_y - vfloor(half_y), (realv)FRACT_MAX) > (realv)0.5);
+    px = vmin(px - vfloor(px), (realv)FRACT_MAX);
+    py = vmin(py - vfloor(py), (realv)FRACT_MAX);
+    realv bx = VSEL((realv)1, (realv)0, (realv)P[P_BRICK_PCT] < px);
+    realv by = VSEL((realv)1, (realv)0, (realv)P[P_BRICK_PCT + 1] < py);
     return bx * by;
 }
 
@@ -247,18 +247,18 @@ inline intv pattern_may_cross_v(realv x, realv y, real3 qi, real3 qj, __constant
     real2 bs = (real2)(P[P_BRICK_SIZE], P[P_BRICK_SIZE + 1]);
     realv cx = x / bs.x, cy = y / bs.y;
     real2 a = qi.xy / bs, b = qj.xy / bs;
-    realv margin = (real)EDGE_MARGIN_ABS + (real)EDGE_MARGIN_REL * (fabs(cx) + fabs(cy));
+    realv margin = (real)EDGE_MARGIN_ABS + (real)EDGE_MARGIN_REL * (vabs(cx) + vabs(cy));
     realv hw = (real)0.5 * (fabs(a.x) + fabs(b.x)) + margin;
     realv hh = (real)0.5 * (fabs(a.y) + fabs(b.y)) + margin;
     realv y0 = cy - hh, y1 = cy + hh;
-    realv row = floor(y0);
+    realv row = vfloor(y0);
     intv rows = y1 >= row + (real)1;
     real py = P[P_BRICK_PCT + 1];
     intv mortar = y0 - row > (realv)py;
     intv band = y1 - row >= (realv)py;
-    realv off = select((realv)0, (realv)0.5, (row - (real)2 * floor(row * (real)0.5)) > (real)0.5);
+    realv off = VSEL((realv)0, (realv)0.5, (row - (real)2 * vfloor(row * (real)0.5)) > (real)0.5);
     realv x0 = cx - hw + off, x1 = cx + hw + off;
-    realv col = floor(x0);
+    realv col = vfloor(x0);
     intv cols = x1 >= col + (real)1;
     real px = P[P_BRICK_PCT];
     intv brick = !((x1 - col < (realv)px) || (x0 - col > (realv)px));
@@ -266,9 +266,18 @@ inline intv pattern_may_cross_v(realv x, realv y, real3 qi, real3 qj, __constant
 }
 #define PATTERN_MAY_CROSS_V 1
 
+/* mix(a, b, t) as PoCL's: a + (b - a) * t, rounded at each step (separate
+ * statements: nothing contracted to an fma) */
+inline realv mix_v(realv a, realv b, realv t)
+{
+    realv d = b - a;
+    d = d * t;
+    return a + d;
+}
+
 /* pattern_albedo's channel c for a run */
 #define PATTERN_ALBEDO_V(w, P, c) \
-    mix((realv)((P)[P_MORTAR_COLOR + (c)]), (realv)((P)[P_BRICK_COLOR + (c)]), (w))
+    mix_v((realv)((P)[P_MORTAR_COLOR + (c)]), (realv)((P)[P_BRICK_COLOR + (c)]), (w))
 #endif
 
 /* Listing 6.2's mix(MortarColor, BrickColor, useBrick) */

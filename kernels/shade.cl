@@ -49,11 +49,6 @@
 typedef BAKER_XCAT(float, SHADE_W) realv;
 typedef BAKER_XCAT(float, SHADE_W) floatv;
 typedef BAKER_XCAT(int, SHADE_W) intv;
-#define VLOADV BAKER_XCAT(vload, SHADE_W)
-#define VLOADV_INT VLOADV
-#define VSTOREV BAKER_XCAT(vstore, SHADE_W)
-#define VSTOREF VSTOREV
-#define CONVERT_REALV BAKER_XCAT(convert_float, SHADE_W)
 #define CONVERT_FLOATV(x) (x)
 #if SHADE_W == 8
 #define LANE_INDEX ((intv)(0, 1, 2, 3, 4, 5, 6, 7))
@@ -62,6 +57,53 @@ typedef BAKER_XCAT(int, SHADE_W) intv;
 #else
 #error "SHADE_W: 1, 8 or 16"
 #endif
+/* an intv / floatv in global memory at 4-byte alignment (vload's contract,
+ * as a plain load: clang's unaligned vector types) */
+typedef intv intv_u __attribute__((aligned(4)));
+
+/* The vector path's builtins, inline.  PoCL's kernel library is built for
+ * another CPU model than the one it compiles kernels for (skylake-avx512
+ * against rocketlake here), so LLVM inlines none of its functions: every
+ * select, fmax or floor was a call, with the live vectors spilled around
+ * it (a fifth of a texel-lit run's time in their bodies alone).  These are
+ * the same functions, bit for bit, as PoCL's (whose code they mirror):
+ * the one-texel path keeps the library's, and tests/test_shade.py checks
+ * the two paths' bits equal. */
+/* select(a, b, c): b where c's lanes are set (-1; OpenCL's ?: on a vector
+ * condition is select, by the sign bit) */
+#define VSEL(a, b, c) ((c) ? (b) : (a))
+/* fmax / fmin: the other operand where b is NaN, else the larger / smaller,
+ * b on ties (PoCL's, from LLVM's maxnum / minnum on x86) */
+inline realv vmax(realv a, realv b)
+{
+    return VSEL(b, a, (a > b) | (b != b));
+}
+inline realv vmin(realv a, realv b)
+{
+    return VSEL(b, a, (a < b) | (b != b));
+}
+inline realv vabs(realv x)
+{
+    return BAKER_XCAT(as_float, SHADE_W)(BAKER_XCAT(as_int, SHADE_W)(x) & (intv)0x7fffffff);
+}
+/* isfinite: -1 on finite lanes (NaN compares false) */
+inline intv vfinite(realv x)
+{
+    return vabs(x) < (realv)INFINITY;
+}
+/* floor is exact: any correct one gives the same bits (llvm.floor inline) */
+inline realv vfloor(realv x)
+{
+    return __builtin_elementwise_floor(x);
+}
+/* any(): whether some lane's sign bit is set */
+inline int vany(intv c)
+{
+    int m = 0;
+    for (int k = 0; k < SHADE_W; ++k)
+        m |= c[k];
+    return m < 0;
+}
 #endif
 
 #include BAKER_XSTR(PATTERN_SOURCE)
@@ -262,12 +304,9 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
 /* The first lane still to shade: its triangle + 1 (a = |ext id|). */
 inline int first_todo(intv a, intv todo)
 {
-    int as[SHADE_W], ts[SHADE_W];
-    VSTOREV(a, 0, as);
-    VSTOREV(todo, 0, ts);
     for (int k = 0; k < SHADE_W; ++k)
-        if (ts[k])
-            return as[k];
+        if (todo[k])
+            return a[k];
     return 0;
 }
 
@@ -276,18 +315,18 @@ inline int first_todo(intv a, intv todo)
  * separate statements, so nothing is contracted). */
 inline void safe_normalize_v(realv *x, realv *y, realv *z)
 {
-    realv big = fmax(fmax(fabs(*x), fabs(*y)), fabs(*z));
-    intv zero = !(big > (realv)0) || !isfinite(big);
+    realv big = vmax(vmax(vabs(*x), vabs(*y)), vabs(*z));
+    intv zero = !(big > (realv)0) || !vfinite(big);
     realv vx = *x / big, vy = *y / big, vz = *z / big;
     realv xx = vx * vx;
     realv yy = vy * vy;
     realv zz = vz * vz;
     realv len2 = (xx + yy) + zz;
-    zero = zero || !(len2 >= (realv)1) || !isfinite(len2);
+    zero = zero || !(len2 >= (realv)1) || !vfinite(len2);
     realv s = rsqrt(len2);
-    *x = select(vx * s, (realv)0, zero);
-    *y = select(vy * s, (realv)0, zero);
-    *z = select(vz * s, (realv)0, zero);
+    *x = VSEL(vx * s, (realv)0, zero);
+    *y = VSEL(vy * s, (realv)0, zero);
+    *z = VSEL(vz * s, (realv)0, zero);
 }
 
 /* dot() of two lanes' vectors, as PoCL's float3 dot sums it */
@@ -321,7 +360,7 @@ inline realv light_intensity_v(realv ex, realv ey, realv ez, realv nx, realv ny,
     realv ly = (realv)L[L_LIGHT_POSITION + 1] - ey;
     realv lz = (realv)L[L_LIGHT_POSITION + 2] - ez;
     safe_normalize_v(&lx, &ly, &lz);
-    realv diffuse = fmax(dot_v(lx, ly, lz, nx, ny, nz), (realv)0);
+    realv diffuse = vmax(dot_v(lx, ly, lz, nx, ny, nz), (realv)0);
 #ifdef NO_SPECULAR
     return diffuse;
 #else
@@ -333,9 +372,8 @@ inline realv light_intensity_v(realv ex, realv ey, realv ez, realv nx, realv ny,
     realv rz = iz - (real)2 * d * nz;
     realv vx = -ex, vy = -ey, vz = -ez;
     safe_normalize_v(&vx, &vy, &vz);
-    realv spec = fmax(dot_v(rx, ry, rz, vx, vy, vz), (realv)0);
-    spec = select((realv)0, spec_pow_v(spec, L),
-                  diffuse > (realv)0 && spec > (realv)0);
+    realv spec = vmax(dot_v(rx, ry, rz, vx, vy, vz), (realv)0);
+    spec = VSEL((realv)0, spec_pow_v(spec, L), diffuse > (realv)0 && spec > (realv)0);
     return ((real)1 - L[L_SPECULAR]) * diffuse + L[L_SPECULAR] * spec;
 #endif
 }
@@ -350,9 +388,9 @@ inline realv run_light(__global const real *T, realv di, realv dj, __constant re
     realv b1 = TRI_AFFINE_V(T, T_B1, T_B1 + 1, T_B1 + 2, 0, di, dj);
     realv b2 = TRI_AFFINE_V(T, T_B2, T_B2 + 1, T_B2 + 2, 0, di, dj);
     realv b0 = (realv)1 - b1 - b2;
-    b0 = fmax(b0, (realv)0);
-    b1 = fmax(b1, (realv)0);
-    b2 = fmax(b2, (realv)0);
+    b0 = vmax(b0, (realv)0);
+    b1 = vmax(b1, (realv)0);
+    b2 = vmax(b2, (realv)0);
     realv bsum = b0 + b1 + b2;
     b0 = b0 / bsum;
     b1 = b1 / bsum;
@@ -380,28 +418,20 @@ inline realv run_weight(__global const real *T, realv pcx, realv pcy, realv pcz,
     realv w = pattern_point_v(pcx, pcy, pcz, P);
 #if AA_MODE == AA_ANALYTIC || AA_MODE == AA_ADAPTIVE
     real3 qi = tri_vec(T, T_PI), qj = tri_vec(T, T_PJ);
-    real x[SHADE_W], y[SHADE_W], z[SHADE_W], ws[SHADE_W];
-    int ons[SHADE_W];
 #ifdef PATTERN_MAY_CROSS_V
     on &= pattern_may_cross_v(pcx, pcy, qi, qj, P);
-    if (!any(on))
+    if (!vany(on))
         return w; /* the common case: the pattern is constant on every lane */
 #endif
-    VSTOREV(on, 0, ons);
-    VSTOREV(pcx, 0, x);
-    VSTOREV(pcy, 0, y);
-    VSTOREV(pcz, 0, z);
-    VSTOREV(w, 0, ws);
     for (int k = 0; k < SHADE_W; ++k) {
-        real3 mc = (real3)(x[k], y[k], z[k]);
+        real3 mc = (real3)(pcx[k], pcy[k], pcz[k]);
 #ifdef PATTERN_MAY_CROSS_V
-        if (ons[k])
+        if (on[k])
 #else
-        if (ons[k] && pattern_may_cross(mc, qi, qj, P))
+        if (on[k] && pattern_may_cross(mc, qi, qj, P))
 #endif
-            ws[k] = texel_weight(mc, T, P);
+            w[k] = texel_weight(mc, T, P);
     }
-    w = VLOADV(0, ws);
 #elif AA_MODE != AA_NONE
 #error "the vector path has AA none, analytic and adaptive only (shade_defines)"
 #endif
@@ -416,16 +446,16 @@ inline void run_triangle(int t, int i, int j, intv on, __global const real *tri,
 {
     __global const real *T = tri + (long)t * TRI_STRIDE;
     /* texel (i + lane, j) relative to the anchor: small exact integers */
-    realv di = CONVERT_REALV(LANE_INDEX + (intv)(i - anchor[2 * t]));
+    realv di = __builtin_convertvector(LANE_INDEX + (intv)(i - anchor[2 * t]), realv);
     realv dj = (realv)(real)(j - anchor[2 * t + 1]);
     realv pcx = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 0, di, dj);
     realv pcy = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 1, di, dj);
     realv pcz = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 2, di, dj);
     realv w = run_weight(T, pcx, pcy, pcz, on, P);
     realv intensity = run_light(T, di, dj, L);
-    *r = select(*r, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 0) * intensity), on);
-    *g = select(*g, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 1) * intensity), on);
-    *b = select(*b, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 2) * intensity), on);
+    *r = VSEL(*r, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 0) * intensity), on);
+    *g = VSEL(*g, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 1) * intensity), on);
+    *b = VSEL(*b, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 2) * intensity), on);
 }
 
 /* Shade the run of SHADE_W texels from (gx, gy): one vector pass per
@@ -440,24 +470,22 @@ inline int shade_run(int gx, int gy, __global const int *ext_id, const int image
     if (gx + SHADE_W > tile_w)
         return 0;
     long texel = (long)gy * tile_w + gx;
-    intv id = VLOADV(0, ext_id + texel);
-    intv a = select(-id, id, id > (intv)0);
+    intv id = *(__global const intv_u *)(ext_id + texel);
+    intv a = VSEL(-id, id, id > (intv)0);
     intv todo = a > (intv)0 && a <= (intv)n_tris;
     int j = image_h - 1 - (r0 + gy);
     floatv r = (floatv)0.0f, g = (floatv)0.0f, b = (floatv)0.0f;
-    while (any(todo)) {
+    while (vany(todo)) {
         int t = first_todo(a, todo);
         intv on = todo & (a == (intv)t);
         run_triangle(t - 1, x0 + gx, j, on, tri, anchor, L, P, &r, &g, &b);
         todo &= ~on;
     }
-    float rs[SHADE_W], gs[SHADE_W], bs[SHADE_W], as[SHADE_W];
-    VSTOREV(r, 0, rs);
-    VSTOREV(g, 0, gs);
-    VSTOREV(b, 0, bs);
-    VSTOREV(select((floatv)0.0f, (floatv)1.0f, id > (intv)0), 0, as);
+    floatv cover = VSEL((floatv)0.0f, (floatv)1.0f, id > (intv)0);
+    /* float4 texels are 16-byte aligned: plain stores (vstore4 was a call) */
+    __global float4 *out = (__global float4 *)color + texel;
     for (int k = 0; k < SHADE_W; ++k)
-        vstore4((float4)(rs[k], gs[k], bs[k], as[k]), texel + k, color);
+        out[k] = (float4)(r[k], g[k], b[k], cover[k]);
     return 1;
 }
 #endif
