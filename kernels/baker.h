@@ -46,10 +46,19 @@ typedef float3 real3;
 #error "lighting vector layout missing: build with baker/shade.py shade_defines"
 #endif
 
+/* floor(), inline: PoCL's kernel library is built for another CPU model
+ * than the kernels (skylake-avx512 against rocketlake here), so LLVM
+ * inlines none of its functions and each floor was a call.  floor is exact
+ * (the integer, -0 kept), so any correct one gives the library's bits. */
+inline real floor1(real x)
+{
+    return __builtin_elementwise_floor(x);
+}
+
 /* OpenCL's fract(): x - floor(x) clamped below 1 (NumPy twin: reference.fract). */
 inline real fract1(real x)
 {
-    return fmin(x - floor(x), (real)FRACT_MAX);
+    return fmin(x - floor1(x), (real)FRACT_MAX);
 }
 
 /* GLSL step(edge, x) = x < edge ? 0 : 1 */

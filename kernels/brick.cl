@@ -66,7 +66,7 @@ inline real box_coverage(real x0, real x1, real y0, real y1, __constant real *P)
 inline real pulse_integral_mean(real u, real v, real p)
 {
     real lo = fmin(u, v), hi = fmax(u, v);
-    real n = floor(lo);
+    real n = floor1(lo);
     lo -= n;
     hi -= n; /* lo in [0, 1) */
     real d = hi - lo;
@@ -74,7 +74,7 @@ inline real pulse_integral_mean(real u, real v, real p)
     real mean;
     if (d > (real)1) {
         /* wide: closed-form second integral, differenced (d >= 1: no cancellation) */
-        real nh = floor(hi), rh = hi - nh, rl = lo;
+        real nh = floor1(hi), rh = hi - nh, rl = lo;
         real f2h = p * nh * (nh - (real)1) * (real)0.5 + nh * (p - (real)0.5 * p * p) +
                    nh * p * rh + (rh < p ? (real)0.5 * rh * rh : p * (rh - (real)0.5 * p));
         real f2l = rl < p ? (real)0.5 * rl * rl : p * (rl - (real)0.5 * p);
@@ -117,14 +117,14 @@ inline real chain_x(real e, real2 first, real2 second)
  * area) and ones taller than AA_MAX_ROWS rows use their bounding box. */
 inline real analytic_coverage(real2 c, real2 a, real2 b, __constant real *P)
 {
-    c -= (real2)(floor(c.x), (real)2 * floor(c.y * (real)0.5)); /* small numbers, same parity */
+    c -= (real2)(floor1(c.x), (real)2 * floor1(c.y * (real)0.5)); /* small numbers, same parity */
     real ax = fabs(a.x), ay = fabs(a.y), bx = fabs(b.x), by = fabs(b.y);
     real W = ax + bx, H = ay + by;
     real adet = fabs(a.x * b.y - a.y * b.x);
     real eps = (real)1e-6;
     int aligned = (ay <= eps * H && bx <= eps * W) || (ax <= eps * W && by <= eps * H);
     if (aligned || !(adet > (real)1e-4 * W * H) ||
-        floor(c.y + (real)0.5 * H) - floor(c.y - (real)0.5 * H) >= (real)AA_MAX_ROWS)
+        floor1(c.y + (real)0.5 * H) - floor1(c.y - (real)0.5 * H) >= (real)AA_MAX_ROWS)
         return box_coverage(c.x - (real)0.5 * W, c.x + (real)0.5 * W,
                             c.y - (real)0.5 * H, c.y + (real)0.5 * H, P);
     real px = P[P_BRICK_PCT], py = P[P_BRICK_PCT + 1];
@@ -135,9 +135,9 @@ inline real analytic_coverage(real2 c, real2 a, real2 b, __constant real *P)
     real h1 = fmin(A.y, B.y), h2 = fmax(A.y, B.y);
     real ys[4] = {(real)0, h1, h2, H}; /* vertex heights above lo.y */
     real total = 0;
-    real row = floor(lo.y);
+    real row = floor1(lo.y);
     for (int r = 0; r < AA_MAX_ROWS && row <= lo.y + H; ++r, row += (real)1) {
-        real off = (row - (real)2 * floor(row * (real)0.5)) > (real)0.5 ? (real)0.5 : (real)0;
+        real off = (row - (real)2 * floor1(row * (real)0.5)) > (real)0.5 ? (real)0.5 : (real)0;
         real x0 = lo.x + off;
         for (int s = 0; s < 3; ++s) {
             real e0 = fmax(row - lo.y, ys[s]), e1 = fmin(row + py - lo.y, ys[s + 1]);
@@ -178,7 +178,7 @@ inline int crosses_edge(real2 c, real2 a, real2 b, __constant real *P)
     real hw = (real)0.5 * (fabs(a.x) + fabs(b.x)) + margin;
     real hh = (real)0.5 * (fabs(a.y) + fabs(b.y)) + margin;
     real y0 = c.y - hh, y1 = c.y + hh;
-    real row = floor(y0);
+    real row = floor1(y0);
     if (y1 >= row + (real)1)
         return 1;
     real py = P[P_BRICK_PCT + 1];
@@ -186,9 +186,9 @@ inline int crosses_edge(real2 c, real2 a, real2 b, __constant real *P)
         return 0; /* all in the mortar band */
     if (y1 - row >= py)
         return 1;
-    real off = (row - (real)2 * floor(row * (real)0.5)) > (real)0.5 ? (real)0.5 : (real)0;
+    real off = (row - (real)2 * floor1(row * (real)0.5)) > (real)0.5 ? (real)0.5 : (real)0;
     real x0 = c.x - hw + off, x1 = c.x + hw + off;
-    real col = floor(x0);
+    real col = floor1(x0);
     if (x1 >= col + (real)1)
         return 1;
     real px = P[P_BRICK_PCT];

@@ -96,6 +96,16 @@ inline realv vfloor(realv x)
 {
     return __builtin_elementwise_floor(x);
 }
+/* rsqrt: PoCL's is 1 / sqrt, both correctly rounded; sqrt by the x86
+ * builtin where the vector is one AVX register (else the library's call) */
+inline realv vrsqrt(realv x)
+{
+#if SHADE_W == 8 && defined(__AVX__)
+    return (realv)1 / __builtin_ia32_sqrtps256(x);
+#else
+    return rsqrt(x);
+#endif
+}
 /* any(): whether some lane's sign bit is set */
 inline int vany(intv c)
 {
@@ -323,7 +333,7 @@ inline void safe_normalize_v(realv *x, realv *y, realv *z)
     realv zz = vz * vz;
     realv len2 = (xx + yy) + zz;
     zero = zero || !(len2 >= (realv)1) || !vfinite(len2);
-    realv s = rsqrt(len2);
+    realv s = vrsqrt(len2);
     *x = VSEL(vx * s, (realv)0, zero);
     *y = VSEL(vy * s, (realv)0, zero);
     *z = VSEL(vz * s, (realv)0, zero);
