@@ -111,15 +111,21 @@ inline real3 reflect3(real3 i, real3 n)
 #define SPEC_POW_WIDE 1
 #endif
 /* x^SPEC_POW_N of x (type T) in type W (T or its double counterpart);
- * CONV(v, type): T -> W and back (a cast, or __builtin_convertvector) */
+ * CONV(v, type): T -> W and back (a cast, or __builtin_convertvector).
+ * Binary powering from the low bit, spelled out (LLVM does not unroll a
+ * loop over n >>= 1): b runs through x^(2^k), r gathers the bits of n
+ * (its first product is 1 * b, exact). */
+#define SPEC_POW_BIT(k)                                       \
+    if (SPEC_POW_N >= (1 << (k))) {                           \
+        if ((k) > 0)                                          \
+            b = b * b;                                        \
+        if (SPEC_POW_N & (1 << (k)))                          \
+            r = r * b;                                        \
+    }
 #define SPEC_POW_BODY(T, W, CONV, x)                          \
     W r = (W)1, b = CONV(x, W);                               \
-    for (int n = SPEC_POW_N; n > 0; n >>= 1) {                \
-        if (n & 1)                                            \
-            r = r * b;                                        \
-        if (n > 1)                                            \
-            b = b * b;                                        \
-    }                                                         \
+    SPEC_POW_BIT(0) SPEC_POW_BIT(1) SPEC_POW_BIT(2)           \
+    SPEC_POW_BIT(3) SPEC_POW_BIT(4)                           \
     return CONV(r, T);
 #define SPEC_POW_CAST(v, type) ((type)(v))
 inline real spec_pow(real x, __constant real *L)
