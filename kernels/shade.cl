@@ -106,13 +106,18 @@ inline realv vrsqrt(realv x)
     return rsqrt(x);
 #endif
 }
-/* any(): whether some lane's sign bit is set */
+/* any(): whether some lane's sign bit is set (halves or'd together:
+ * a lane loop went through the stack) */
 inline int vany(intv c)
 {
-    int m = 0;
-    for (int k = 0; k < SHADE_W; ++k)
-        m |= c[k];
-    return m < 0;
+#if SHADE_W == 16
+    int8 c8 = c.lo | c.hi;
+#else
+    int8 c8 = c;
+#endif
+    int4 c4 = c8.lo | c8.hi;
+    int2 c2 = c4.lo | c4.hi;
+    return (c2.x | c2.y) < 0;
 }
 #endif
 
@@ -468,6 +473,29 @@ inline void run_triangle(int t, int i, int j, intv on, __global const real *tri,
     *b = VSEL(*b, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 2) * intensity), on);
 }
 
+/* The run's RGBA texels, interleaved, at out (16-byte aligned: float4
+ * texels).  For 8 lanes a 4 x 8 transpose in registers and four 32-byte
+ * stores; else one float4 store a texel (vstore4 was a call). */
+inline void store_rgba(floatv r, floatv g, floatv b, floatv a, __global float *out)
+{
+#if SHADE_W == 8
+    typedef float8 float8_a16 __attribute__((aligned(16)));
+    __global float8_a16 *o = (__global float8_a16 *)out;
+    float8 rg0 = __builtin_shufflevector(r, g, 0, 8, 1, 9, 2, 10, 3, 11);
+    float8 rg1 = __builtin_shufflevector(r, g, 4, 12, 5, 13, 6, 14, 7, 15);
+    float8 ba0 = __builtin_shufflevector(b, a, 0, 8, 1, 9, 2, 10, 3, 11);
+    float8 ba1 = __builtin_shufflevector(b, a, 4, 12, 5, 13, 6, 14, 7, 15);
+    o[0] = __builtin_shufflevector(rg0, ba0, 0, 1, 8, 9, 2, 3, 10, 11);
+    o[1] = __builtin_shufflevector(rg0, ba0, 4, 5, 12, 13, 6, 7, 14, 15);
+    o[2] = __builtin_shufflevector(rg1, ba1, 0, 1, 8, 9, 2, 3, 10, 11);
+    o[3] = __builtin_shufflevector(rg1, ba1, 4, 5, 12, 13, 6, 7, 14, 15);
+#else
+    __global float4 *o = (__global float4 *)out;
+    for (int k = 0; k < SHADE_W; ++k)
+        o[k] = (float4)(r[k], g[k], b[k], a[k]);
+#endif
+}
+
 /* Shade the run of SHADE_W texels from (gx, gy): one vector pass per
  * triangle the run meets (most runs: one, or none), zeros where nothing is
  * shaded; 0 (nothing written) for a run cut by the tile's edge. */
@@ -492,10 +520,7 @@ inline int shade_run(int gx, int gy, __global const int *ext_id, const int image
         todo &= ~on;
     }
     floatv cover = VSEL((floatv)0.0f, (floatv)1.0f, id > (intv)0);
-    /* float4 texels are 16-byte aligned: plain stores (vstore4 was a call) */
-    __global float4 *out = (__global float4 *)color + texel;
-    for (int k = 0; k < SHADE_W; ++k)
-        out[k] = (float4)(r[k], g[k], b[k], cover[k]);
+    store_rgba(r, g, b, cover, color + 4 * texel);
     return 1;
 }
 #endif
