@@ -46,19 +46,39 @@ typedef float3 real3;
 #error "lighting vector layout missing: build with baker/shade.py shade_defines"
 #endif
 
-/* floor(), inline: PoCL's kernel library is built for another CPU model
- * than the kernels (skylake-avx512 against rocketlake here), so LLVM
- * inlines none of its functions and each floor was a call.  floor is exact
- * (the integer, -0 kept), so any correct one gives the library's bits. */
+/* floor, fabs, fmin, fmax and clamp, inline, for the hot scalar code (the
+ * patterns' integrals, fract1).  PoCL's kernel library is built for another
+ * CPU model than the kernels (skylake-avx512 against rocketlake here), so
+ * LLVM inlines none of its functions and each of these was a call.  They
+ * are the library's functions, bit for bit: floor and fabs are exact (any
+ * correct one gives the same bits, -0 kept), and fmin / fmax are what its
+ * code does: the other operand where b is NaN, else the smaller / larger,
+ * b on ties; clamp(x, lo, hi) = fmin(fmax(x, lo), hi). */
 inline real floor1(real x)
 {
     return __builtin_elementwise_floor(x);
+}
+inline real fabs1(real x)
+{
+    return __builtin_elementwise_abs(x);
+}
+inline real fmin1(real a, real b)
+{
+    return (a < b || b != b) ? a : b;
+}
+inline real fmax1(real a, real b)
+{
+    return (a > b || b != b) ? a : b;
+}
+inline real clamp1(real x, real lo, real hi)
+{
+    return fmin1(fmax1(x, lo), hi);
 }
 
 /* OpenCL's fract(): x - floor(x) clamped below 1 (NumPy twin: reference.fract). */
 inline real fract1(real x)
 {
-    return fmin(x - floor1(x), (real)FRACT_MAX);
+    return fmin1(x - floor1(x), (real)FRACT_MAX);
 }
 
 /* GLSL step(edge, x) = x < edge ? 0 : 1 */

@@ -65,7 +65,7 @@ inline real box_coverage(real x0, real x1, real y0, real y1, __constant real *P)
  * ds = -1 at n+p, +1 at n+1), which has no cancellation in float. */
 inline real pulse_integral_mean(real u, real v, real p)
 {
-    real lo = fmin(u, v), hi = fmax(u, v);
+    real lo = fmin1(u, v), hi = fmax1(u, v);
     real n = floor1(lo);
     lo -= n;
     hi -= n; /* lo in [0, 1) */
@@ -84,11 +84,11 @@ inline real pulse_integral_mean(real u, real v, real p)
         if (d > (real)BOX_MIN_WIDTH) {
             real k1 = p, k2 = (real)1, k3 = (real)1 + p; /* hi < 2 */
             if (k1 >= lo && k1 <= hi)
-                mean -= (hi - k1) * (hi - k1) / ((real)2 * d) - fmax(mid - k1, (real)0);
+                mean -= (hi - k1) * (hi - k1) / ((real)2 * d) - fmax1(mid - k1, (real)0);
             if (k2 >= lo && k2 <= hi)
-                mean += (hi - k2) * (hi - k2) / ((real)2 * d) - fmax(mid - k2, (real)0);
+                mean += (hi - k2) * (hi - k2) / ((real)2 * d) - fmax1(mid - k2, (real)0);
             if (k3 >= lo && k3 <= hi)
-                mean -= (hi - k3) * (hi - k3) / ((real)2 * d) - fmax(mid - k3, (real)0);
+                mean -= (hi - k3) * (hi - k3) / ((real)2 * d) - fmax1(mid - k3, (real)0);
         }
     }
     return n * p + mean;
@@ -102,7 +102,7 @@ inline real chain_x(real e, real2 first, real2 second)
     if (e < first.y)
         return first.x * (e / first.y);
     real t = second.y > (real)0 ? (e - first.y) / second.y : (real)0;
-    return first.x + second.x * fmin(t, (real)1);
+    return first.x + second.x * fmin1(t, (real)1);
 }
 
 /* --aa analytic: the brick fraction of the footprint parallelogram
@@ -118,9 +118,9 @@ inline real chain_x(real e, real2 first, real2 second)
 inline real analytic_coverage(real2 c, real2 a, real2 b, __constant real *P)
 {
     c -= (real2)(floor1(c.x), (real)2 * floor1(c.y * (real)0.5)); /* small numbers, same parity */
-    real ax = fabs(a.x), ay = fabs(a.y), bx = fabs(b.x), by = fabs(b.y);
+    real ax = fabs1(a.x), ay = fabs1(a.y), bx = fabs1(b.x), by = fabs1(b.y);
     real W = ax + bx, H = ay + by;
-    real adet = fabs(a.x * b.y - a.y * b.x);
+    real adet = fabs1(a.x * b.y - a.y * b.x);
     real eps = (real)1e-6;
     int aligned = (ay <= eps * H && bx <= eps * W) || (ax <= eps * W && by <= eps * H);
     if (aligned || !(adet > (real)1e-4 * W * H) ||
@@ -132,7 +132,7 @@ inline real analytic_coverage(real2 c, real2 a, real2 b, __constant real *P)
      * the two chains lo -> lo+A -> top and lo -> lo+B -> top bound it */
     real2 A = a.y < (real)0 ? -a : a, B = b.y < (real)0 ? -b : b;
     real2 lo = c - (real)0.5 * (A + B);
-    real h1 = fmin(A.y, B.y), h2 = fmax(A.y, B.y);
+    real h1 = fmin1(A.y, B.y), h2 = fmax1(A.y, B.y);
     real ys[4] = {(real)0, h1, h2, H}; /* vertex heights above lo.y */
     real total = 0;
     real row = floor1(lo.y);
@@ -140,7 +140,7 @@ inline real analytic_coverage(real2 c, real2 a, real2 b, __constant real *P)
         real off = (row - (real)2 * floor1(row * (real)0.5)) > (real)0.5 ? (real)0.5 : (real)0;
         real x0 = lo.x + off;
         for (int s = 0; s < 3; ++s) {
-            real e0 = fmax(row - lo.y, ys[s]), e1 = fmin(row + py - lo.y, ys[s + 1]);
+            real e0 = fmax1(row - lo.y, ys[s]), e1 = fmin1(row + py - lo.y, ys[s + 1]);
             if (!(e1 > e0))
                 continue;
             /* the chains at heights e0, e1 (linear in between) */
@@ -152,7 +152,7 @@ inline real analytic_coverage(real2 c, real2 a, real2 b, __constant real *P)
                                         pulse_integral_mean(x0 + ub0, x0 + ub1, px));
         }
     }
-    return clamp(total / adet, (real)0, (real)1);
+    return clamp1(total / adet, (real)0, (real)1);
 }
 
 /* --aa smooth: the book's suggestion; smoothstep over the footprint's
@@ -162,7 +162,7 @@ inline real smooth_coverage(real2 c, real2 a, real2 b, __constant real *P)
     real2 q = c;
     if (fract1(q.y * (real)0.5) > (real)0.5)
         q.x += (real)0.5;
-    real wx = fabs(a.x) + fabs(b.x), wy = fabs(a.y) + fabs(b.y);
+    real wx = fabs1(a.x) + fabs1(b.x), wy = fabs1(a.y) + fabs1(b.y);
     return smooth_pulse(fract1(q.x), wx, P[P_BRICK_PCT]) *
            smooth_pulse(fract1(q.y), wy, P[P_BRICK_PCT + 1]);
 }
@@ -174,9 +174,9 @@ inline real smooth_coverage(real2 c, real2 a, real2 b, __constant real *P)
  * row, band and brick intervals. */
 inline int crosses_edge(real2 c, real2 a, real2 b, __constant real *P)
 {
-    real margin = (real)EDGE_MARGIN_ABS + (real)EDGE_MARGIN_REL * (fabs(c.x) + fabs(c.y));
-    real hw = (real)0.5 * (fabs(a.x) + fabs(b.x)) + margin;
-    real hh = (real)0.5 * (fabs(a.y) + fabs(b.y)) + margin;
+    real margin = (real)EDGE_MARGIN_ABS + (real)EDGE_MARGIN_REL * (fabs1(c.x) + fabs1(c.y));
+    real hw = (real)0.5 * (fabs1(a.x) + fabs1(b.x)) + margin;
+    real hh = (real)0.5 * (fabs1(a.y) + fabs1(b.y)) + margin;
     real y0 = c.y - hh, y1 = c.y + hh;
     real row = floor1(y0);
     if (y1 >= row + (real)1)
@@ -248,8 +248,8 @@ inline intv pattern_may_cross_v(realv x, realv y, real3 qi, real3 qj, __constant
     realv cx = x / bs.x, cy = y / bs.y;
     real2 a = qi.xy / bs, b = qj.xy / bs;
     realv margin = (real)EDGE_MARGIN_ABS + (real)EDGE_MARGIN_REL * (vabs(cx) + vabs(cy));
-    realv hw = (real)0.5 * (fabs(a.x) + fabs(b.x)) + margin;
-    realv hh = (real)0.5 * (fabs(a.y) + fabs(b.y)) + margin;
+    realv hw = (real)0.5 * (fabs1(a.x) + fabs1(b.x)) + margin;
+    realv hh = (real)0.5 * (fabs1(a.y) + fabs1(b.y)) + margin;
     realv y0 = cy - hh, y1 = cy + hh;
     realv row = vfloor(y0);
     intv rows = y1 >= row + (real)1;

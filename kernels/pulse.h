@@ -22,8 +22,8 @@
  * (the book's section 14.4.5 integral of the brick step). */
 inline real pulse_integral(real x, real p)
 {
-    real n = floor(x);
-    return n * p + fmin(x - n, p);
+    real n = floor1(x);
+    return n * p + fmin1(x - n, p);
 }
 
 /* Integral over [0, y] of the brick bands [k, k + p) of even rows (.x) and
@@ -31,9 +31,9 @@ inline real pulse_integral(real x, real p)
  * two parities apart (period 2 in y). */
 inline real2 band_integral(real y, real p)
 {
-    real n = floor(y * (real)0.5);
+    real n = floor1(y * (real)0.5);
     real r = y - (real)2 * n; /* in [0, 2] */
-    return (real2)(n * p + fmin(r, p), n * p + clamp(r - (real)1, (real)0, p));
+    return (real2)(n * p + fmin1(r, p), n * p + clamp1(r - (real)1, (real)0, p));
 }
 
 /* Mean over x in [x0, x1] of the pulse train shifted by off. */

@@ -199,6 +199,18 @@ inline real texel_weight(real3 mc, __global const real *T, __constant real *P)
 #endif
 }
 
+#if AA_MODE == AA_ANALYTIC || AA_MODE == AA_ADAPTIVE
+/* texel_weight of a texel whose footprint (qi, qj) may cross an edge */
+inline real texel_weight_crossing(real3 mc, real3 qi, real3 qj, __constant real *P)
+{
+#if AA_MODE == AA_ANALYTIC
+    return pattern_analytic(mc, qi, qj, P);
+#else
+    return supersample(mc, qi, qj, P);
+#endif
+}
+#endif
+
 /* Barycentrics, clamped to the triangle for everything but the pattern:
  * a no-op on covered texels, and a gutter texel then gets the light of the
  * nearest edge instead of an extrapolated (possibly negative) one. */
@@ -309,6 +321,42 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
     defined(OUT_NORMAL) || !defined(PATTERN_POINT_V)
 #error "SHADE_W > 1: float, colour only, a pattern with pattern_point_v (shade_defines)"
 #endif
+
+/* The inline builtins (the vector path's above, baker.h's scalar ones, the
+ * pattern's mix_v) against the library's, for their test
+ * (tests/test_shade.py): a, b (n,) float, n a multiple of SHADE_W; out
+ * (BUILTIN_CHECKS, n) int, ours xor the library's bits (0: the same). */
+#define BUILTIN_CHECKS 15
+__kernel void builtins_check(__global const float *a, __global const float *b, const int n,
+                             __global int *out)
+{
+    int k = get_global_id(0);
+    if ((k + 1) * SHADE_W > n)
+        return;
+    realv x = BAKER_XCAT(vload, SHADE_W)(k, a), y = BAKER_XCAT(vload, SHADE_W)(k, b);
+    intv m = BAKER_XCAT(as_int, SHADE_W)(y);
+#define AS_I(v) BAKER_XCAT(as_int, SHADE_W)(v)
+    intv d[BUILTIN_CHECKS] = {
+        AS_I(vmax(x, y)) ^ AS_I(fmax(x, y)), AS_I(vmin(x, y)) ^ AS_I(fmin(x, y)),
+        AS_I(vabs(x)) ^ AS_I(fabs(x)), vfinite(x) ^ isfinite(x),
+        AS_I(vfloor(x)) ^ AS_I(floor(x)), AS_I(vrsqrt(x)) ^ AS_I(rsqrt(x)),
+        AS_I(VSEL(x, y, m)) ^ AS_I(select(x, y, m)),
+        AS_I(mix_v(x, y, (realv)0.3f)) ^ AS_I(mix(x, y, (realv)0.3f)),
+        (intv)(vany(m) ^ any(m)),
+    };
+    for (int l = 0; l < SHADE_W; ++l) {
+        float p = x[l], q = y[l];
+        d[9][l] = as_int(fmin1(p, q)) ^ as_int(fmin(p, q));
+        d[10][l] = as_int(fmax1(p, q)) ^ as_int(fmax(p, q));
+        d[11][l] = as_int(fabs1(p)) ^ as_int(fabs(p));
+        d[12][l] = as_int(floor1(p)) ^ as_int(floor(p));
+        d[13][l] = as_int(clamp1(p, q, (float)0.5f)) ^ as_int(clamp(p, q, (float)0.5f));
+        d[14][l] = as_int(fract1(p)) ^ as_int(fmin(p - floor(p), (float)FRACT_MAX));
+    }
+#undef AS_I
+    for (int c = 0; c < BUILTIN_CHECKS; ++c)
+        BAKER_XCAT(vstore, SHADE_W)(d[c], k, out + (long)c * n);
+}
 
 /* Component c of T[o0..] + di * T[oi..] + dj * T[oj..]: an affine map of
  * the record, in tri_vec's arithmetic.  ((realv)(T)[..] would parse as a
@@ -441,11 +489,14 @@ inline realv run_weight(__global const real *T, realv pcx, realv pcy, realv pcz,
     for (int k = 0; k < SHADE_W; ++k) {
         real3 mc = (real3)(pcx[k], pcy[k], pcz[k]);
 #ifdef PATTERN_MAY_CROSS_V
+        /* pattern_may_cross_v is pattern_may_cross lane by lane: texel_weight
+         * would test these lanes again */
         if (on[k])
+            w[k] = texel_weight_crossing(mc, qi, qj, P);
 #else
         if (on[k] && pattern_may_cross(mc, qi, qj, P))
+            w[k] = texel_weight_crossing(mc, qi, qj, P);
 #endif
-            w[k] = texel_weight(mc, T, P);
     }
 #elif AA_MODE != AA_NONE
 #error "the vector path has AA none, analytic and adaptive only (shade_defines)"

@@ -260,3 +260,40 @@ def test_other_shininess_keeps_pow(device, shininess):
     assert "SPEC_POW_N" not in defines
     exact = x.astype(np.float64) ** shininess
     np.testing.assert_allclose(y, exact, rtol=16 * 2.0 ** -23, atol=2.0 ** -149)
+
+
+def test_inline_builtins_are_the_librarys(device):
+    """The kernels' inline select/fmax/fmin/fabs/isfinite/floor/rsqrt/any/
+    mix (kernels/shade.cl's vector path, baker.h's floor1 ... clamp1, the
+    brick's mix_v) replace PoCL's calls: they must be the same functions,
+    bit for bit, on every pair of special values (signed zeros, ties, NaN,
+    infinities, subnormals, integers at 2^23 and 2^24, halves) and on
+    random ones; kernel builtins_check xors our bits with the library's."""
+    from baker.shade import shade_defines
+
+    special = np.array([0.0, -0.0, 1.0, -1.0, 0.5, -0.5, 1.5, -2.5, 0.49999997, 2.0 ** 23,
+                        -(2.0 ** 23) - 1, 2.0 ** 24 + 2, 1e9, -1e-30, 1e-45, -1e-40,
+                        3.4e38, -3.4e38, np.inf, -np.inf, np.nan, 0.3, -0.7, 7.25],
+                       np.float32)
+    a, b = (g.ravel() for g in np.meshgrid(special, special))
+    rng = np.random.default_rng(41)
+    a = np.concatenate([a, rng.standard_normal(4000).astype(np.float32) * 10])
+    b = np.concatenate([b, rng.standard_normal(4000).astype(np.float32) * 10])
+    params = make_params(lighting="texel", aa="analytic")
+    defines = shade_defines(params, ())
+    w = defines["SHADE_W"]
+    n = -(-a.size // w) * w
+    a, b = (np.resize(v, n).astype(np.float32) for v in (a, b))
+    cl = device.cl
+    mf = cl.mem_flags
+    bufs = [cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=v) for v in (a, b)]
+    checks = 15
+    out = np.full((checks, n), -1, np.int32)
+    out_buf = cl.Buffer(device.context, mf.WRITE_ONLY, out.nbytes)
+    k = device.kernel("shade.cl", "builtins_check", defines)
+    k(device.queue, (n // w,), None, *bufs, np.int32(n), out_buf)
+    cl.enqueue_copy(device.queue, out, out_buf)
+    names = ["vmax", "vmin", "vabs", "vfinite", "vfloor", "vrsqrt", "VSEL", "mix_v", "vany",
+             "fmin1", "fmax1", "fabs1", "floor1", "clamp1", "fract1"]
+    bad = {names[c]: int((out[c] != 0).sum()) for c in range(checks) if (out[c] != 0).any()}
+    assert not bad, f"differ from the library on {bad} of {n} pairs"
