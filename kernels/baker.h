@@ -54,13 +54,30 @@ typedef float3 real3;
  * correct one gives the same bits, -0 kept), and fmin / fmax are what its
  * code does: the other operand where b is NaN, else the smaller / larger,
  * b on ties; clamp(x, lo, hi) = fmin(fmax(x, lo), hi). */
+/* clang's element-wise and vector builtins, where the compiler has them
+ * (PoCL's does); else, or with -DBAKER_NO_CLANG_BUILTINS (its test), the
+ * OpenCL builtins, which give the same bits. */
+#if defined(__has_builtin) && !defined(BAKER_NO_CLANG_BUILTINS)
+#if __has_builtin(__builtin_elementwise_floor) && __has_builtin(__builtin_elementwise_abs) && \
+    __has_builtin(__builtin_convertvector) && __has_builtin(__builtin_shufflevector)
+#define BAKER_CLANG_BUILTINS 1
+#endif
+#endif
 inline real floor1(real x)
 {
+#ifdef BAKER_CLANG_BUILTINS
     return __builtin_elementwise_floor(x);
+#else
+    return floor(x);
+#endif
 }
 inline real fabs1(real x)
 {
+#ifdef BAKER_CLANG_BUILTINS
     return __builtin_elementwise_abs(x);
+#else
+    return fabs(x);
+#endif
 }
 inline real fmin1(real a, real b)
 {
@@ -131,7 +148,7 @@ inline real3 reflect3(real3 i, real3 n)
 #define SPEC_POW_WIDE 1
 #endif
 /* x^SPEC_POW_N of x (type T) in type W (T or its double counterpart);
- * CONV(v, type): T -> W and back (a cast, or __builtin_convertvector).
+ * CONV(v, type): T -> W and back (a cast, or a vector conversion).
  * Binary powering from the low bit, spelled out (LLVM does not unroll a
  * loop over n >>= 1): b runs through x^(2^k), r gathers the bits of n
  * (its first product is 1 * b, exact). */

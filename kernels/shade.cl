@@ -57,9 +57,18 @@ typedef BAKER_XCAT(int, SHADE_W) intv;
 #else
 #error "SHADE_W: 1, 8 or 16"
 #endif
-/* an intv / floatv in global memory at 4-byte alignment (vload's contract,
- * as a plain load: clang's unaligned vector types) */
+/* an intv in global memory at 4-byte alignment (vload's contract, as a
+ * plain load: clang's unaligned vector types); int -> real conversion */
+#ifdef BAKER_CLANG_BUILTINS
 typedef intv intv_u __attribute__((aligned(4)));
+#define LOAD_INTV(p) (*(__global const intv_u *)(p))
+#define CONVERT_REALV(v) __builtin_convertvector((v), realv)
+#define CONVERT_V(v, type) __builtin_convertvector((v), type)
+#else
+#define LOAD_INTV(p) BAKER_XCAT(vload, SHADE_W)(0, (p))
+#define CONVERT_REALV(v) BAKER_XCAT(convert_float, SHADE_W)(v)
+#define CONVERT_V(v, type) BAKER_XCAT(convert_, type)(v)
+#endif
 
 /* The vector path's builtins, inline.  PoCL's kernel library is built for
  * another CPU model than the one it compiles kernels for (skylake-avx512
@@ -94,13 +103,17 @@ inline intv vfinite(realv x)
 /* floor is exact: any correct one gives the same bits (llvm.floor inline) */
 inline realv vfloor(realv x)
 {
+#ifdef BAKER_CLANG_BUILTINS
     return __builtin_elementwise_floor(x);
+#else
+    return floor(x);
+#endif
 }
 /* rsqrt: PoCL's is 1 / sqrt, both correctly rounded; sqrt by the x86
  * builtin where the vector is one AVX register (else the library's call) */
 inline realv vrsqrt(realv x)
 {
-#if SHADE_W == 8 && defined(__AVX__)
+#if SHADE_W == 8 && defined(__AVX__) && defined(BAKER_CLANG_BUILTINS)
     return (realv)1 / __builtin_ia32_sqrtps256(x);
 #else
     return rsqrt(x);
@@ -405,7 +418,7 @@ inline realv dot_v(realv ax, realv ay, realv az, realv bx, realv by, realv bz)
 inline realv spec_pow_v(realv x, __constant real *L)
 {
 #if defined(SPEC_POW_N) && defined(SPEC_POW_WIDE)
-    SPEC_POW_BODY(realv, BAKER_XCAT(double, SHADE_W), __builtin_convertvector, x)
+    SPEC_POW_BODY(BAKER_XCAT(float, SHADE_W), BAKER_XCAT(double, SHADE_W), CONVERT_V, x)
 #elif defined(SPEC_POW_N)
     SPEC_POW_BODY(realv, realv, SPEC_POW_CAST, x)
 #else
@@ -512,7 +525,7 @@ inline void run_triangle(int t, int i, int j, intv on, __global const real *tri,
 {
     __global const real *T = tri + (long)t * TRI_STRIDE;
     /* texel (i + lane, j) relative to the anchor: small exact integers */
-    realv di = __builtin_convertvector(LANE_INDEX + (intv)(i - anchor[2 * t]), realv);
+    realv di = CONVERT_REALV(LANE_INDEX + (intv)(i - anchor[2 * t]));
     realv dj = (realv)(real)(j - anchor[2 * t + 1]);
     realv pcx = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 0, di, dj);
     realv pcy = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 1, di, dj);
@@ -529,7 +542,7 @@ inline void run_triangle(int t, int i, int j, intv on, __global const real *tri,
  * stores; else one float4 store a texel (vstore4 was a call). */
 inline void store_rgba(floatv r, floatv g, floatv b, floatv a, __global float *out)
 {
-#if SHADE_W == 8
+#if SHADE_W == 8 && defined(BAKER_CLANG_BUILTINS)
     typedef float8 float8_a16 __attribute__((aligned(16)));
     __global float8_a16 *o = (__global float8_a16 *)out;
     float8 rg0 = __builtin_shufflevector(r, g, 0, 8, 1, 9, 2, 10, 3, 11);
@@ -559,7 +572,7 @@ inline int shade_run(int gx, int gy, __global const int *ext_id, const int image
     if (gx + SHADE_W > tile_w)
         return 0;
     long texel = (long)gy * tile_w + gx;
-    intv id = *(__global const intv_u *)(ext_id + texel);
+    intv id = LOAD_INTV(ext_id + texel);
     intv a = VSEL(-id, id, id > (intv)0);
     intv todo = a > (intv)0 && a <= (intv)n_tris;
     int j = image_h - 1 - (r0 + gy);

@@ -297,3 +297,25 @@ def test_inline_builtins_are_the_librarys(device):
              "fmin1", "fmax1", "fabs1", "floor1", "clamp1", "fract1"]
     bad = {names[c]: int((out[c] != 0).sum()) for c in range(checks) if (out[c] != 0).any()}
     assert not bad, f"differ from the library on {bad} of {n} pairs"
+
+
+@pytest.mark.parametrize("lighting", ["vertex", "texel"])
+def test_without_clang_builtins_same_bits(device, monkeypatch, lighting):
+    """A compiler without clang's element-wise and vector builtins gets the
+    OpenCL builtins instead (kernels/baker.h BAKER_CLANG_BUILTINS): the same
+    bits, vector and one-texel paths, here forced by -DBAKER_NO_CLANG_BUILTINS
+    (analytic AA: the brick integrals' floor1 and fabs1 too)."""
+    import baker.shade as shade
+
+    rng = np.random.default_rng(51)
+    mesh = wavy_grid(rng, n=12, offset=(-0.7, 1.3))
+    params = make_params(lighting=lighting, aa="analytic", brick_size=(0.07, 0.03), margin=3)
+    w, h = 101, 77
+    ext = gutter_ids(rasterize(device, mesh.uvs, mesh.faces, w, h), params.margin)
+    plain = Shader(device, mesh, w, h, params, ())
+    real_defines = shade.shade_defines
+    monkeypatch.setattr(shade, "shade_defines",
+                        lambda *a: {**real_defines(*a), "BAKER_NO_CLANG_BUILTINS": True})
+    fallback = Shader(device, mesh, w, h, params, ())
+    assert fallback.defines["BAKER_NO_CLANG_BUILTINS"] and fallback.shade_w == plain.shade_w > 1
+    np.testing.assert_array_equal(fallback.tile(ext)["color"], plain.tile(ext)["color"])
