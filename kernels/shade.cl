@@ -75,9 +75,10 @@ typedef intv intv_u __attribute__((aligned(4)));
  * against rocketlake here), so LLVM inlines none of its functions: every
  * select, fmax or floor was a call, with the live vectors spilled around
  * it (a fifth of a texel-lit run's time in their bodies alone).  These are
- * the same functions, bit for bit, as PoCL's (whose code they mirror):
- * the one-texel path keeps the library's, and tests/test_shade.py checks
- * the two paths' bits equal. */
+ * the same functions, bit for bit, as PoCL's (whose code they mirror; the
+ * one-texel path keeps the library's, but for baker.h's floor1 ... clamp1
+ * in the brick integrals): tests/test_shade.py checks them against the
+ * library (kernel builtins_check) and the two paths' bits equal. */
 /* select(a, b, c): b where c's lanes are set (-1; OpenCL's ?: on a vector
  * condition is select, by the sign bit) */
 #define VSEL(a, b, c) ((c) ? (b) : (a))
