@@ -46,10 +46,56 @@ typedef float3 real3;
 #error "lighting vector layout missing: build with baker/shade.py shade_defines"
 #endif
 
+/* floor, fabs, fmin, fmax and clamp, inline, for the hot scalar code (the
+ * patterns' integrals, fract1).  PoCL's kernel library is built for another
+ * CPU model than the kernels (skylake-avx512 against rocketlake here), so
+ * LLVM inlines none of its functions and each of these was a call.  They
+ * are the library's functions, bit for bit: floor and fabs are exact (any
+ * correct one gives the same bits, -0 kept), and fmin / fmax are what its
+ * code does: the other operand where b is NaN, else the smaller / larger,
+ * b on ties; clamp(x, lo, hi) = fmin(fmax(x, lo), hi). */
+/* clang's element-wise and vector builtins, where the compiler has them
+ * (PoCL's does); else, or with -DBAKER_NO_CLANG_BUILTINS (its test), the
+ * OpenCL builtins, which give the same bits. */
+#if defined(__has_builtin) && !defined(BAKER_NO_CLANG_BUILTINS)
+#if __has_builtin(__builtin_elementwise_floor) && __has_builtin(__builtin_elementwise_abs) && \
+    __has_builtin(__builtin_convertvector) && __has_builtin(__builtin_shufflevector)
+#define BAKER_CLANG_BUILTINS 1
+#endif
+#endif
+inline real floor1(real x)
+{
+#ifdef BAKER_CLANG_BUILTINS
+    return __builtin_elementwise_floor(x);
+#else
+    return floor(x);
+#endif
+}
+inline real fabs1(real x)
+{
+#ifdef BAKER_CLANG_BUILTINS
+    return __builtin_elementwise_abs(x);
+#else
+    return fabs(x);
+#endif
+}
+inline real fmin1(real a, real b)
+{
+    return (a < b || b != b) ? a : b;
+}
+inline real fmax1(real a, real b)
+{
+    return (a > b || b != b) ? a : b;
+}
+inline real clamp1(real x, real lo, real hi)
+{
+    return fmin1(fmax1(x, lo), hi);
+}
+
 /* OpenCL's fract(): x - floor(x) clamped below 1 (NumPy twin: reference.fract). */
 inline real fract1(real x)
 {
-    return fmin(x - floor(x), (real)FRACT_MAX);
+    return fmin1(x - floor1(x), (real)FRACT_MAX);
 }
 
 /* GLSL step(edge, x) = x < edge ? 0 : 1 */
@@ -80,6 +126,60 @@ inline real3 reflect3(real3 i, real3 n)
     return i - (real)2 * dot(n, i) * n;
 }
 
+/* pow(x, Shininess) for the specular term.  With -DSPEC_POW_N=n (baker/shade.py
+ * shade_defines: the exponent is a whole number 1 <= n <= 16, e.g. the default
+ * 16) it is x^n by repeated squaring, unrolled at build time (4 multiplies for
+ * 16) instead of PoCL's pow (a call to an extended-precision log and exp: a
+ * third of a texel-lit texel's time).  The chain runs in double where the
+ * device has it (SPEC_POW_WIDE), then rounds once to real: any multiplication
+ * chain for x^n rounds n - 1 times, (n - 1) 2^-53 relative in double, so the
+ * result is within 2^-24 + n 2^-53 of x^n relative (correctly rounded but for
+ * near-ties; 2^-150 absolute where it is subnormal in float).  Without double
+ * the chain is in real: (n - 1) u (1 + u)^n, u = 2^-24 (15 u < 9e-7 for 16).
+ * tests/test_shade.py checks the bound on the device (kernel spec_power).
+ * SPEC_POW_BODY is the one sequence of operations, so the vector path
+ * (kernels/shade.cl spec_pow_v) gives the scalar path's bits. */
+#ifdef SPEC_POW_N
+#if SPEC_POW_N < 1 || SPEC_POW_N > 16
+#error "SPEC_POW_N: a whole exponent in [1, 16]"
+#endif
+#if defined(cl_khr_fp64) && !defined(BAKER_FP64)
+#pragma OPENCL EXTENSION cl_khr_fp64 : enable
+#define SPEC_POW_WIDE 1
+#endif
+/* x^SPEC_POW_N of x (type T) in type W (T or its double counterpart);
+ * CONV(v, type): T -> W and back (a cast, or a vector conversion).
+ * Binary powering from the low bit, spelled out (LLVM does not unroll a
+ * loop over n >>= 1): b runs through x^(2^k), r gathers the bits of n
+ * (its first product is 1 * b, exact). */
+#define SPEC_POW_BIT(k)                                       \
+    if (SPEC_POW_N >= (1 << (k))) {                           \
+        if ((k) > 0)                                          \
+            b = b * b;                                        \
+        if (SPEC_POW_N & (1 << (k)))                          \
+            r = r * b;                                        \
+    }
+#define SPEC_POW_BODY(T, W, CONV, x)                          \
+    W r = (W)1, b = CONV(x, W);                               \
+    SPEC_POW_BIT(0) SPEC_POW_BIT(1) SPEC_POW_BIT(2)           \
+    SPEC_POW_BIT(3) SPEC_POW_BIT(4)                           \
+    return CONV(r, T);
+#define SPEC_POW_CAST(v, type) ((type)(v))
+inline real spec_pow(real x, __constant real *L)
+{
+#ifdef SPEC_POW_WIDE
+    SPEC_POW_BODY(real, double, SPEC_POW_CAST, x)
+#else
+    SPEC_POW_BODY(real, real, SPEC_POW_CAST, x)
+#endif
+}
+#else
+inline real spec_pow(real x, __constant real *L)
+{
+    return pow(x, L[L_SHININESS]);
+}
+#endif
+
 /* Listing 6.1, from ecPosition and the (unnormalized) eye-space normal. */
 inline real light_intensity(real3 ec_position, real3 ec_normal, __constant real *L)
 {
@@ -97,7 +197,7 @@ inline real light_intensity(real3 ec_position, real3 ec_normal, __constant real 
         spec = fmax(dot(reflect_vec, view_vec), (real)0);
         /* GLSL leaves pow(0, 0) undefined: no highlight where the reflection
          * faces away (also for exponent 0, or one that rounds to 0 in float) */
-        spec = spec > (real)0 ? pow(spec, L[L_SHININESS]) : (real)0;
+        spec = spec > (real)0 ? spec_pow(spec, L) : (real)0;
     }
     return ((real)1 - L[L_SPECULAR]) * diffuse + L[L_SPECULAR] * spec;
 #endif

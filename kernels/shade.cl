@@ -8,6 +8,8 @@
  *   -DLIGHTING=code    none | vertex (Listing 6.1 at the vertices,
  *                      interpolated) | texel (per-texel position & normal)
  *   -DNO_SPECULAR      SpecularContribution == 0: no specular code at all
+ *   -DSPEC_POW_N=n     Shininess is the whole number n in [1, 16]: x^n by
+ *                      squarings instead of pow (kernels/baker.h spec_pow)
  *   -DOUT_LIGHT / -DOUT_POSITION / -DOUT_NORMAL   extra outputs
  *   -DBAKER_FP64       everything in double
  *   -DAA_MODE=code     antialiasing of the pattern over the texel's
@@ -47,11 +49,6 @@
 typedef BAKER_XCAT(float, SHADE_W) realv;
 typedef BAKER_XCAT(float, SHADE_W) floatv;
 typedef BAKER_XCAT(int, SHADE_W) intv;
-#define VLOADV BAKER_XCAT(vload, SHADE_W)
-#define VLOADV_INT VLOADV
-#define VSTOREV BAKER_XCAT(vstore, SHADE_W)
-#define VSTOREF VSTOREV
-#define CONVERT_REALV BAKER_XCAT(convert_float, SHADE_W)
 #define CONVERT_FLOATV(x) (x)
 #if SHADE_W == 8
 #define LANE_INDEX ((intv)(0, 1, 2, 3, 4, 5, 6, 7))
@@ -60,6 +57,82 @@ typedef BAKER_XCAT(int, SHADE_W) intv;
 #else
 #error "SHADE_W: 1, 8 or 16"
 #endif
+/* an intv in global memory at 4-byte alignment (vload's contract, as a
+ * plain load: clang's unaligned vector types); int -> real conversion */
+#ifdef BAKER_CLANG_BUILTINS
+typedef intv intv_u __attribute__((aligned(4)));
+#define LOAD_INTV(p) (*(__global const intv_u *)(p))
+#define CONVERT_REALV(v) __builtin_convertvector((v), realv)
+#define CONVERT_V(v, type) __builtin_convertvector((v), type)
+#else
+#define LOAD_INTV(p) BAKER_XCAT(vload, SHADE_W)(0, (p))
+#define CONVERT_REALV(v) BAKER_XCAT(convert_float, SHADE_W)(v)
+#define CONVERT_V(v, type) BAKER_XCAT(convert_, type)(v)
+#endif
+
+/* The vector path's builtins, inline.  PoCL's kernel library is built for
+ * another CPU model than the one it compiles kernels for (skylake-avx512
+ * against rocketlake here), so LLVM inlines none of its functions: every
+ * select, fmax or floor was a call, with the live vectors spilled around
+ * it (a fifth of a texel-lit run's time in their bodies alone).  These are
+ * the same functions, bit for bit, as PoCL's (whose code they mirror; the
+ * one-texel path keeps the library's, but for baker.h's floor1 ... clamp1
+ * in the brick integrals): tests/test_shade.py checks them against the
+ * library (kernel builtins_check) and the two paths' bits equal. */
+/* select(a, b, c): b where c's lanes are set (-1; OpenCL's ?: on a vector
+ * condition is select, by the sign bit) */
+#define VSEL(a, b, c) ((c) ? (b) : (a))
+/* fmax / fmin: the other operand where b is NaN, else the larger / smaller,
+ * b on ties (PoCL's, from LLVM's maxnum / minnum on x86) */
+inline realv vmax(realv a, realv b)
+{
+    return VSEL(b, a, (a > b) | (b != b));
+}
+inline realv vmin(realv a, realv b)
+{
+    return VSEL(b, a, (a < b) | (b != b));
+}
+inline realv vabs(realv x)
+{
+    return BAKER_XCAT(as_float, SHADE_W)(BAKER_XCAT(as_int, SHADE_W)(x) & (intv)0x7fffffff);
+}
+/* isfinite: -1 on finite lanes (NaN compares false) */
+inline intv vfinite(realv x)
+{
+    return vabs(x) < (realv)INFINITY;
+}
+/* floor is exact: any correct one gives the same bits (llvm.floor inline) */
+inline realv vfloor(realv x)
+{
+#ifdef BAKER_CLANG_BUILTINS
+    return __builtin_elementwise_floor(x);
+#else
+    return floor(x);
+#endif
+}
+/* rsqrt: PoCL's is 1 / sqrt, both correctly rounded; sqrt by the x86
+ * builtin where the vector is one AVX register (else the library's call) */
+inline realv vrsqrt(realv x)
+{
+#if SHADE_W == 8 && defined(__AVX__) && defined(BAKER_CLANG_BUILTINS)
+    return (realv)1 / __builtin_ia32_sqrtps256(x);
+#else
+    return rsqrt(x);
+#endif
+}
+/* any(): whether some lane's sign bit is set (halves or'd together:
+ * a lane loop went through the stack) */
+inline int vany(intv c)
+{
+#if SHADE_W == 16
+    int8 c8 = c.lo | c.hi;
+#else
+    int8 c8 = c;
+#endif
+    int4 c4 = c8.lo | c8.hi;
+    int2 c2 = c4.lo | c4.hi;
+    return (c2.x | c2.y) < 0;
+}
 #endif
 
 #include BAKER_XSTR(PATTERN_SOURCE)
@@ -79,6 +152,17 @@ __kernel void vertex_light(__global const real *ec_position,
     real3 p = vload3(v, ec_position);
     real3 n = vload3(v, ec_normal);
     intensity[v] = light_intensity(p, n, L);
+}
+
+/* spec_pow (kernels/baker.h: pow(x, Shininess), or x^SPEC_POW_N by
+ * squarings) of n values, for its test (tests/test_shade.py, against
+ * float64 x**n).  x, y: (n,) real. */
+__kernel void spec_power(__global const real *x, const int n, __constant real *L,
+                         __global real *y)
+{
+    int k = get_global_id(0);
+    if (k < n)
+        y[k] = spec_pow(x[k], L);
 }
 
 inline real3 tri_vec(__global const real *t, int offset)
@@ -128,6 +212,18 @@ inline real texel_weight(real3 mc, __global const real *T, __constant real *P)
 #endif
 #endif
 }
+
+#if AA_MODE == AA_ANALYTIC || AA_MODE == AA_ADAPTIVE
+/* texel_weight of a texel whose footprint (qi, qj) may cross an edge */
+inline real texel_weight_crossing(real3 mc, real3 qi, real3 qj, __constant real *P)
+{
+#if AA_MODE == AA_ANALYTIC
+    return pattern_analytic(mc, qi, qj, P);
+#else
+    return supersample(mc, qi, qj, P);
+#endif
+}
+#endif
 
 /* Barycentrics, clamped to the triangle for everything but the pattern:
  * a no-op on covered texels, and a gutter texel then gets the light of the
@@ -240,6 +336,42 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
 #error "SHADE_W > 1: float, colour only, a pattern with pattern_point_v (shade_defines)"
 #endif
 
+/* The inline builtins (the vector path's above, baker.h's scalar ones, the
+ * pattern's mix_v) against the library's, for their test
+ * (tests/test_shade.py): a, b (n,) float, n a multiple of SHADE_W; out
+ * (BUILTIN_CHECKS, n) int, ours xor the library's bits (0: the same). */
+#define BUILTIN_CHECKS 15
+__kernel void builtins_check(__global const float *a, __global const float *b, const int n,
+                             __global int *out)
+{
+    int k = get_global_id(0);
+    if ((k + 1) * SHADE_W > n)
+        return;
+    realv x = BAKER_XCAT(vload, SHADE_W)(k, a), y = BAKER_XCAT(vload, SHADE_W)(k, b);
+    intv m = BAKER_XCAT(as_int, SHADE_W)(y);
+#define AS_I(v) BAKER_XCAT(as_int, SHADE_W)(v)
+    intv d[BUILTIN_CHECKS] = {
+        AS_I(vmax(x, y)) ^ AS_I(fmax(x, y)), AS_I(vmin(x, y)) ^ AS_I(fmin(x, y)),
+        AS_I(vabs(x)) ^ AS_I(fabs(x)), vfinite(x) ^ isfinite(x),
+        AS_I(vfloor(x)) ^ AS_I(floor(x)), AS_I(vrsqrt(x)) ^ AS_I(rsqrt(x)),
+        AS_I(VSEL(x, y, m)) ^ AS_I(select(x, y, m)),
+        AS_I(mix_v(x, y, (realv)0.3f)) ^ AS_I(mix(x, y, (realv)0.3f)),
+        (intv)(vany(m) ^ any(m)),
+    };
+    for (int l = 0; l < SHADE_W; ++l) {
+        float p = x[l], q = y[l];
+        d[9][l] = as_int(fmin1(p, q)) ^ as_int(fmin(p, q));
+        d[10][l] = as_int(fmax1(p, q)) ^ as_int(fmax(p, q));
+        d[11][l] = as_int(fabs1(p)) ^ as_int(fabs(p));
+        d[12][l] = as_int(floor1(p)) ^ as_int(floor(p));
+        d[13][l] = as_int(clamp1(p, q, (float)0.5f)) ^ as_int(clamp(p, q, (float)0.5f));
+        d[14][l] = as_int(fract1(p)) ^ as_int(fmin(p - floor(p), (float)FRACT_MAX));
+    }
+#undef AS_I
+    for (int c = 0; c < BUILTIN_CHECKS; ++c)
+        BAKER_XCAT(vstore, SHADE_W)(d[c], k, out + (long)c * n);
+}
+
 /* Component c of T[o0..] + di * T[oi..] + dj * T[oj..]: an affine map of
  * the record, in tri_vec's arithmetic.  ((realv)(T)[..] would parse as a
  * vector literal of the pointer.) */
@@ -249,12 +381,9 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
 /* The first lane still to shade: its triangle + 1 (a = |ext id|). */
 inline int first_todo(intv a, intv todo)
 {
-    int as[SHADE_W], ts[SHADE_W];
-    VSTOREV(a, 0, as);
-    VSTOREV(todo, 0, ts);
     for (int k = 0; k < SHADE_W; ++k)
-        if (ts[k])
-            return as[k];
+        if (todo[k])
+            return a[k];
     return 0;
 }
 
@@ -263,18 +392,18 @@ inline int first_todo(intv a, intv todo)
  * separate statements, so nothing is contracted). */
 inline void safe_normalize_v(realv *x, realv *y, realv *z)
 {
-    realv big = fmax(fmax(fabs(*x), fabs(*y)), fabs(*z));
-    intv zero = !(big > (realv)0) || !isfinite(big);
+    realv big = vmax(vmax(vabs(*x), vabs(*y)), vabs(*z));
+    intv zero = !(big > (realv)0) || !vfinite(big);
     realv vx = *x / big, vy = *y / big, vz = *z / big;
     realv xx = vx * vx;
     realv yy = vy * vy;
     realv zz = vz * vz;
     realv len2 = (xx + yy) + zz;
-    zero = zero || !(len2 >= (realv)1) || !isfinite(len2);
-    realv s = rsqrt(len2);
-    *x = select(vx * s, (realv)0, zero);
-    *y = select(vy * s, (realv)0, zero);
-    *z = select(vz * s, (realv)0, zero);
+    zero = zero || !(len2 >= (realv)1) || !vfinite(len2);
+    realv s = vrsqrt(len2);
+    *x = VSEL(vx * s, (realv)0, zero);
+    *y = VSEL(vy * s, (realv)0, zero);
+    *z = VSEL(vz * s, (realv)0, zero);
 }
 
 /* dot() of two lanes' vectors, as PoCL's float3 dot sums it */
@@ -284,6 +413,18 @@ inline realv dot_v(realv ax, realv ay, realv az, realv bx, realv by, realv bz)
     realv yy = ay * by;
     realv zz = az * bz;
     return (xx + yy) + zz;
+}
+
+/* spec_pow (kernels/baker.h) of the lanes: the same operations */
+inline realv spec_pow_v(realv x, __constant real *L)
+{
+#if defined(SPEC_POW_N) && defined(SPEC_POW_WIDE)
+    SPEC_POW_BODY(BAKER_XCAT(float, SHADE_W), BAKER_XCAT(double, SHADE_W), CONVERT_V, x)
+#elif defined(SPEC_POW_N)
+    SPEC_POW_BODY(realv, realv, SPEC_POW_CAST, x)
+#else
+    return pow(x, (realv)L[L_SHININESS]);
+#endif
 }
 
 /* light_intensity (Listing 6.1, kernels/baker.h) of the lanes, with its
@@ -296,7 +437,7 @@ inline realv light_intensity_v(realv ex, realv ey, realv ez, realv nx, realv ny,
     realv ly = (realv)L[L_LIGHT_POSITION + 1] - ey;
     realv lz = (realv)L[L_LIGHT_POSITION + 2] - ez;
     safe_normalize_v(&lx, &ly, &lz);
-    realv diffuse = fmax(dot_v(lx, ly, lz, nx, ny, nz), (realv)0);
+    realv diffuse = vmax(dot_v(lx, ly, lz, nx, ny, nz), (realv)0);
 #ifdef NO_SPECULAR
     return diffuse;
 #else
@@ -308,9 +449,8 @@ inline realv light_intensity_v(realv ex, realv ey, realv ez, realv nx, realv ny,
     realv rz = iz - (real)2 * d * nz;
     realv vx = -ex, vy = -ey, vz = -ez;
     safe_normalize_v(&vx, &vy, &vz);
-    realv spec = fmax(dot_v(rx, ry, rz, vx, vy, vz), (realv)0);
-    spec = select((realv)0, pow(spec, (realv)L[L_SHININESS]),
-                  diffuse > (realv)0 && spec > (realv)0);
+    realv spec = vmax(dot_v(rx, ry, rz, vx, vy, vz), (realv)0);
+    spec = VSEL((realv)0, spec_pow_v(spec, L), diffuse > (realv)0 && spec > (realv)0);
     return ((real)1 - L[L_SPECULAR]) * diffuse + L[L_SPECULAR] * spec;
 #endif
 }
@@ -325,9 +465,9 @@ inline realv run_light(__global const real *T, realv di, realv dj, __constant re
     realv b1 = TRI_AFFINE_V(T, T_B1, T_B1 + 1, T_B1 + 2, 0, di, dj);
     realv b2 = TRI_AFFINE_V(T, T_B2, T_B2 + 1, T_B2 + 2, 0, di, dj);
     realv b0 = (realv)1 - b1 - b2;
-    b0 = fmax(b0, (realv)0);
-    b1 = fmax(b1, (realv)0);
-    b2 = fmax(b2, (realv)0);
+    b0 = vmax(b0, (realv)0);
+    b1 = vmax(b1, (realv)0);
+    b2 = vmax(b2, (realv)0);
     realv bsum = b0 + b1 + b2;
     b0 = b0 / bsum;
     b1 = b1 / bsum;
@@ -355,28 +495,23 @@ inline realv run_weight(__global const real *T, realv pcx, realv pcy, realv pcz,
     realv w = pattern_point_v(pcx, pcy, pcz, P);
 #if AA_MODE == AA_ANALYTIC || AA_MODE == AA_ADAPTIVE
     real3 qi = tri_vec(T, T_PI), qj = tri_vec(T, T_PJ);
-    real x[SHADE_W], y[SHADE_W], z[SHADE_W], ws[SHADE_W];
-    int ons[SHADE_W];
 #ifdef PATTERN_MAY_CROSS_V
     on &= pattern_may_cross_v(pcx, pcy, qi, qj, P);
-    if (!any(on))
+    if (!vany(on))
         return w; /* the common case: the pattern is constant on every lane */
 #endif
-    VSTOREV(on, 0, ons);
-    VSTOREV(pcx, 0, x);
-    VSTOREV(pcy, 0, y);
-    VSTOREV(pcz, 0, z);
-    VSTOREV(w, 0, ws);
     for (int k = 0; k < SHADE_W; ++k) {
-        real3 mc = (real3)(x[k], y[k], z[k]);
+        real3 mc = (real3)(pcx[k], pcy[k], pcz[k]);
 #ifdef PATTERN_MAY_CROSS_V
-        if (ons[k])
+        /* pattern_may_cross_v is pattern_may_cross lane by lane: texel_weight
+         * would test these lanes again */
+        if (on[k])
+            w[k] = texel_weight_crossing(mc, qi, qj, P);
 #else
-        if (ons[k] && pattern_may_cross(mc, qi, qj, P))
+        if (on[k] && pattern_may_cross(mc, qi, qj, P))
+            w[k] = texel_weight_crossing(mc, qi, qj, P);
 #endif
-            ws[k] = texel_weight(mc, T, P);
     }
-    w = VLOADV(0, ws);
 #elif AA_MODE != AA_NONE
 #error "the vector path has AA none, analytic and adaptive only (shade_defines)"
 #endif
@@ -398,9 +533,32 @@ inline void run_triangle(int t, int i, int j, intv on, __global const real *tri,
     realv pcz = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 2, di, dj);
     realv w = run_weight(T, pcx, pcy, pcz, on, P);
     realv intensity = run_light(T, di, dj, L);
-    *r = select(*r, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 0) * intensity), on);
-    *g = select(*g, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 1) * intensity), on);
-    *b = select(*b, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 2) * intensity), on);
+    *r = VSEL(*r, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 0) * intensity), on);
+    *g = VSEL(*g, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 1) * intensity), on);
+    *b = VSEL(*b, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 2) * intensity), on);
+}
+
+/* The run's RGBA texels, interleaved, at out (16-byte aligned: float4
+ * texels).  For 8 lanes a 4 x 8 transpose in registers and four 32-byte
+ * stores; else one float4 store a texel (vstore4 was a call). */
+inline void store_rgba(floatv r, floatv g, floatv b, floatv a, __global float *out)
+{
+#if SHADE_W == 8 && defined(BAKER_CLANG_BUILTINS)
+    typedef float8 float8_a16 __attribute__((aligned(16)));
+    __global float8_a16 *o = (__global float8_a16 *)out;
+    float8 rg0 = __builtin_shufflevector(r, g, 0, 8, 1, 9, 2, 10, 3, 11);
+    float8 rg1 = __builtin_shufflevector(r, g, 4, 12, 5, 13, 6, 14, 7, 15);
+    float8 ba0 = __builtin_shufflevector(b, a, 0, 8, 1, 9, 2, 10, 3, 11);
+    float8 ba1 = __builtin_shufflevector(b, a, 4, 12, 5, 13, 6, 14, 7, 15);
+    o[0] = __builtin_shufflevector(rg0, ba0, 0, 1, 8, 9, 2, 3, 10, 11);
+    o[1] = __builtin_shufflevector(rg0, ba0, 4, 5, 12, 13, 6, 7, 14, 15);
+    o[2] = __builtin_shufflevector(rg1, ba1, 0, 1, 8, 9, 2, 3, 10, 11);
+    o[3] = __builtin_shufflevector(rg1, ba1, 4, 5, 12, 13, 6, 7, 14, 15);
+#else
+    __global float4 *o = (__global float4 *)out;
+    for (int k = 0; k < SHADE_W; ++k)
+        o[k] = (float4)(r[k], g[k], b[k], a[k]);
+#endif
 }
 
 /* Shade the run of SHADE_W texels from (gx, gy): one vector pass per
@@ -415,24 +573,19 @@ inline int shade_run(int gx, int gy, __global const int *ext_id, const int image
     if (gx + SHADE_W > tile_w)
         return 0;
     long texel = (long)gy * tile_w + gx;
-    intv id = VLOADV(0, ext_id + texel);
-    intv a = select(-id, id, id > (intv)0);
+    intv id = LOAD_INTV(ext_id + texel);
+    intv a = VSEL(-id, id, id > (intv)0);
     intv todo = a > (intv)0 && a <= (intv)n_tris;
     int j = image_h - 1 - (r0 + gy);
     floatv r = (floatv)0.0f, g = (floatv)0.0f, b = (floatv)0.0f;
-    while (any(todo)) {
+    while (vany(todo)) {
         int t = first_todo(a, todo);
         intv on = todo & (a == (intv)t);
         run_triangle(t - 1, x0 + gx, j, on, tri, anchor, L, P, &r, &g, &b);
         todo &= ~on;
     }
-    float rs[SHADE_W], gs[SHADE_W], bs[SHADE_W], as[SHADE_W];
-    VSTOREV(r, 0, rs);
-    VSTOREV(g, 0, gs);
-    VSTOREV(b, 0, bs);
-    VSTOREV(select((floatv)0.0f, (floatv)1.0f, id > (intv)0), 0, as);
-    for (int k = 0; k < SHADE_W; ++k)
-        vstore4((float4)(rs[k], gs[k], bs[k], as[k]), texel + k, color);
+    floatv cover = VSEL((floatv)0.0f, (floatv)1.0f, id > (intv)0);
+    store_rgba(r, g, b, cover, color + 4 * texel);
     return 1;
 }
 #endif
