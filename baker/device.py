@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import threading
 import time
 
@@ -33,8 +34,42 @@ _NO_OPENCL_HELP = (
 
 
 def kernel_source(name: str) -> str:
+    """The text of kernels/NAME as it is on disk."""
     with open(os.path.join(kernel_dir(), name), encoding="utf-8") as fh:
         return fh.read()
+
+
+_INCLUDE = re.compile(r"^[ \t]*#[ \t]*include[ \t]+(?:<([\w.]+)>|BAKER_ANGLE\((\w+)\))[ \t]*$",
+                      re.MULTILINE)
+
+
+def program_source(name: str, defines: dict[str, object] | None = None, depth: int = 0) -> str:
+    """kernels/NAME with every ``#include <file>`` of kernels/ written in
+    place (``BAKER_ANGLE(MACRO)``: the file the -D option MACRO names), each
+    behind a ``#line`` so errors still name the file and line.
+
+    The program is built from this self-contained text because PoCL looks
+    up an include in the process' working directory before any -I folder:
+    a user's own baker.h or brick.cl beside their mesh would be compiled in
+    (seen: a segfaulting build). Guards in the headers keep a header
+    included twice from defining anything twice. It also makes the text
+    pyopencl's binary cache keys on cover every file the program reads."""
+    if depth > 8:
+        raise RuntimeError(f"kernels/{name}: includes nested too deep")
+    text = kernel_source(name)
+
+    def inline(match: re.Match) -> str:
+        target = match.group(1) or str((defines or {}).get(match.group(2), ""))
+        if not target:  # a branch that needs the define; an error only if it is taken
+            return f'#error "build with -D{match.group(2)}"'
+        if not re.fullmatch(r"[\w.]+", target) or not os.path.isfile(
+                os.path.join(kernel_dir(), target)):
+            raise RuntimeError(f"kernels/{name}: no kernels/{target!r} to include")
+        line = text.count("\n", 0, match.end()) + 2
+        return (f'#line 1 "{target}"\n{program_source(target, defines, depth + 1)}\n'
+                f'#line {line} "{name}"')
+
+    return _INCLUDE.sub(inline, text)
 
 
 def list_devices() -> list[tuple[str, str, object]]:
@@ -138,7 +173,8 @@ class Device:
                 t0 = time.perf_counter()
                 with build_lock() as binary_dir:
                     try:
-                        prog = self.cl.Program(self.context, kernel_source(filename)).build(
+                        source = program_source(filename, defines)
+                        prog = self.cl.Program(self.context, source).build(
                             options=options, cache_dir=binary_dir
                         )
                     except self.cl.RuntimeError as exc:

@@ -210,8 +210,10 @@ inline real smoothstep1(real e0, real e1, real x)
     return t * t * ((real)3 - (real)2 * t);
 }
 
-/* #include of a file named by a -D option (kernels/shade.cl's pattern) */
-#define BAKER_STR(x) #x
-#define BAKER_XSTR(x) BAKER_STR(x)
+/* #include of a file named by a -D option (kernels/shade.cl's pattern), in
+ * angle brackets like every include here: a quoted include of the program's
+ * own source is looked up in the process' working directory first, where
+ * any file of the same name (a user's brick.cl) would be built instead. */
+#define BAKER_ANGLE(x) <x>
 
 #endif

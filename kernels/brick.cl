@@ -9,8 +9,8 @@
 #ifndef BRICK_CL
 #define BRICK_CL
 
-#include "baker.h"
-#include "pulse.h"
+#include <baker.h>
+#include <pulse.h>
 
 #if !defined(P_BRICK_COLOR) || !defined(P_MORTAR_COLOR) || !defined(P_BRICK_SIZE) || \
     !defined(P_BRICK_PCT) || !defined(AA_MAX_ROWS)

@@ -16,8 +16,8 @@
 #ifndef BRICK3D_CL
 #define BRICK3D_CL
 
-#include "baker.h"
-#include "pulse.h"
+#include <baker.h>
+#include <pulse.h>
 
 #if !defined(P_BRICK_COLOR) || !defined(P_MORTAR_COLOR) || !defined(P_BRICK_SIZE) || \
     !defined(P_BRICK_PCT) || !defined(AA_MAX_ROWS) || !defined(AA_MAX_BANDS) ||     \

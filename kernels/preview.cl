@@ -22,15 +22,15 @@
 #error "build with baker/preview_device.py defines (SUBPIXEL, SS)"
 #endif
 
-#include "edge.h"
+#include <edge.h>
 
 /* no fused multiply-adds: the depth keys are then the float32 values the
  * NumPy twin computes, and both pick the same triangle per sample */
 #pragma OPENCL FP_CONTRACT OFF
 
 #ifdef PREVIEW_BOOK
-#include "baker.h"
-#include BAKER_XSTR(PATTERN_SOURCE)
+#include <baker.h>
+#include BAKER_ANGLE(PATTERN_SOURCE)
 #endif
 
 /* Window depth at a sample: linear in screen space (OpenGL's rule), from

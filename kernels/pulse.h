@@ -6,7 +6,7 @@
 #ifndef PULSE_H
 #define PULSE_H
 
-#include "baker.h"
+#include <baker.h>
 
 #ifdef BAKER_FP64
 #define BOX_MIN_WIDTH 1e-12    /* narrower boxes are point-sampled per axis */

@@ -20,7 +20,7 @@
 #error "SUBPIXEL missing: build with baker/abi.py BUILD_DEFINES"
 #endif
 
-#include "edge.h"
+#include <edge.h>
 
 /* tri_fx:   (F, 6) int64, counter-clockwise fixed-point texel coords
  *           x0 y0 x1 y1 x2 y2 (x = u*W*SUBPIXEL, y = v*H*SUBPIXEL, y up)

@@ -28,7 +28,7 @@
  *
  * NumPy twin: baker/reference.py (shade_reference, vertex_light_reference).
  */
-#include "baker.h"
+#include <baker.h>
 
 #if !defined(LIGHTING) || !defined(AA_MODE) || !defined(PATTERN_SOURCE)
 #error "build with baker/shade.py shade_defines (LIGHTING, AA_MODE, PATTERN_SOURCE)"
@@ -135,7 +135,7 @@ inline int vany(intv c)
 }
 #endif
 
-#include BAKER_XSTR(PATTERN_SOURCE)
+#include BAKER_ANGLE(PATTERN_SOURCE)
 
 /* Listing 6.1 per vertex: the book's vertex shader.
  * ec_position, ec_normal: (V, 3) real, eye space (modelview applied on the
