@@ -27,7 +27,6 @@ import numpy as np
 
 from .mesh import MeshData
 from .partition import partition_faces, unwrap_budget
-from .planar import planar_charts
 
 # Bumped whenever charting changes what it produces (invalidates cached charts).
 CHART_VERSION = 3
@@ -334,6 +333,8 @@ def _fallback(inputs: dict, pid: int, why: str, budgets: dict, opts: dict,
         if pid in got:
             return got[pid], f"{'; '.join(tries)}; charted with {shown}"
         tries.append(f"{bad[pid]} with {shown}")
+    from .planar import planar_charts  # scipy.sparse: only for a piece xatlas failed
+
     p = inputs[pid]
     on_done(pid)
     return (planar_charts(p["positions"], p["faces"].astype(np.int64)),
