@@ -7,6 +7,7 @@ prints every file whose bytes differ (exit 1 if any).
 
     python scripts/compare_outputs.py                   # hashes of this tree, as JSON
     python scripts/compare_outputs.py --against HEAD~3  # this tree against HEAD~3
+    python scripts/compare_outputs.py --against HEAD~3 --flags "--unwrap-method whole"
 
 Every bake goes through the command line (``python -m baker.cli``), so flags
 and exit codes are compared too. The geometry cache is used in one warm
@@ -20,6 +21,7 @@ import argparse
 import hashlib
 import json
 import os
+import shlex
 import subprocess
 import sys
 import tempfile
@@ -82,8 +84,9 @@ def sha(path: str) -> str:
     return h.hexdigest()
 
 
-def bake_all(tree: str, work: str) -> dict[str, str]:
-    """Run every case with the baker of `tree`; {case/file: sha256 or exit status}."""
+def bake_all(tree: str, work: str, extra: list[str] | None = None) -> dict[str, str]:
+    """Run every case with the baker of `tree`, `extra` flags added to each;
+    {case/file: sha256 or exit status}."""
     env = dict(os.environ, PYTHONPATH=tree, BAKER_CACHE_DIR=os.path.join(work, "cache"))
     env.pop("BAKER_NO_CACHE", None)
     hashes: dict[str, str] = {}
@@ -93,7 +96,7 @@ def bake_all(tree: str, work: str) -> dict[str, str]:
             os.makedirs(d, exist_ok=True)
             args = [a.replace("{dir}", d) for a in flags]
             cmd = [sys.executable, "-m", "baker.cli", os.path.join(ROOT, "meshes", mesh + ".obj"),
-                   "--out", os.path.join(d, tex), "--quiet", *args]
+                   "--out", os.path.join(d, tex), "--quiet", *args, *(extra or [])]
             if not warm:
                 cmd.append("--no-cache")
             rc = subprocess.run(cmd, cwd=tree, env=env).returncode
@@ -117,15 +120,19 @@ def checkout(rev: str, dest: str) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--against", help="git revision to compare this tree with")
+    ap.add_argument("--flags", default="", help="bake flags added to every case, one string "
+                    "(e.g. \"--unwrap-method whole\": the partitioned unwrap's UVs may change "
+                    "by design, the whole-mesh unwrap's may not)")
     args = ap.parse_args()
+    extra = shlex.split(args.flags)
     with tempfile.TemporaryDirectory() as tmp:
-        here = bake_all(ROOT, os.path.join(tmp, "here"))
+        here = bake_all(ROOT, os.path.join(tmp, "here"), extra)
         if not args.against:
             print(json.dumps(here, indent=1))
             return 0
         other_tree = checkout(args.against, os.path.join(tmp, "tree"))
         try:
-            there = bake_all(other_tree, os.path.join(tmp, "there"))
+            there = bake_all(other_tree, os.path.join(tmp, "there"), extra)
         finally:
             subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", other_tree],
                            check=False)
