@@ -298,7 +298,14 @@ def _list(text: str) -> list[str]:
 
 def build_parser() -> argparse.ArgumentParser:
     """`bake bench`'s own arguments."""
-    p = argparse.ArgumentParser(prog="bake bench", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        prog="bake bench", description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+        "  bake bench --quick --out bench-quick\n"
+        "  bake bench --out vs --methods none,analytic --lighting none --resolutions 256,1024 \\\n"
+        "      --meshes plane,plane-rotated --patterns brick --vs-blender \\\n"
+        "      --blender-python ~/bpy/bin/python     # a venv with `pip install bpy`")
     p.add_argument("--out", required=True, help="output folder for bench.json/.csv/.png")
     p.add_argument("--quick", action="store_true",
                    help="a small sweep (under a minute on 2 cores)")
