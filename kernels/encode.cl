@@ -166,6 +166,43 @@ __kernel void enc_range(const uint base, const int n, __global ushort *out
 #define TABLE_PASS
 #endif
 
+/* The four-texel path's builtins, inline (as kernels/shade.cl's vector
+ * path: PoCL's kernel library is built for another CPU model, so LLVM
+ * inlines none of it, and vload16, vstore16, select, any, fmax and min
+ * were calls with their vectors spilled around them: a third of this
+ * kernel's samples). The same results: loads and stores are plain
+ * unaligned vector accesses, the selects below are OpenCL's ?: on vector
+ * conditions (select by each lane's sign bit, as select), fmax(v, 0) is v
+ * where v > 0 (0 for NaN and both zeros, as the library's), min exact. */
+#if defined(__has_builtin) && !defined(BAKER_NO_CLANG_BUILTINS)
+#if __has_builtin(__builtin_convertvector) /* clang: unaligned vector types too */
+#define ENC_CLANG 1
+#endif
+#endif
+#ifdef ENC_CLANG
+typedef float16 enc_float16_u __attribute__((aligned(4)));
+typedef int4 enc_int4_u __attribute__((aligned(4)));
+typedef ushort16 enc_ushort16_u __attribute__((aligned(2)));
+#define ENC_LOAD16(p) (*(__global const enc_float16_u *)(p))
+#define ENC_LOAD_I4(p) (*(__global const enc_int4_u *)(p))
+#define ENC_STORE_US16(v, p) (*(__global enc_ushort16_u *)(p) = (v))
+#else
+#define ENC_LOAD16(p) vload16(0, (p))
+#define ENC_LOAD_I4(p) vload4(0, (p))
+#define ENC_STORE_US16(v, p) vstore16((v), 0, (p))
+#endif
+inline float16 enc_max0(float16 v)
+{
+    return (v > 0.0f) ? v : (float16)(0.0f);
+}
+inline int enc_any16(int16 c)
+{
+    int8 c8 = c.lo | c.hi;
+    int4 c4 = c8.lo | c8.hi;
+    int2 c2 = c4.lo | c4.hi;
+    return (c2.x | c2.y) < 0;
+}
+
 /* covered, covered with no light (RGB all <= 0), non-finite, of texel c */
 inline int4 texel_stats(float4 c, int ext)
 {
@@ -227,21 +264,23 @@ inline ushort16 half_bits16(float16 x)
  * (the evaluated power: encode_pixel takes those texels) */
 inline int encode4(float16 v, long t, ENC_OUT out TABLE_ARGS)
 {
-    float16 v0 = fmax(v, 0.0f);
+    float16 v0 = enc_max0(v);
     uint16 b = as_uint16(v0);
     const int16 rgb = (int16)(-1, -1, -1, 0, -1, -1, -1, 0, -1, -1, -1, 0, -1, -1, -1, 0);
-    if (any(rgb & (b > hi)))
+    if (enc_any16(rgb & (b > hi)))
         return 0;
     /* lanes on the linear branch (b <= lo) read any valid bucket, unused */
-    uint16 d = min(b - lo, hi - lo);
+    uint16 span = (uint16)(hi - lo), off = b - lo;
+    uint16 d = (off < span) ? off : span;
     uint16 e = (uint16)(ENC_GATHER(0), ENC_GATHER(1), ENC_GATHER(2), 0u, ENC_GATHER(4),
                         ENC_GATHER(5), ENC_GATHER(6), 0u, ENC_GATHER(8), ENC_GATHER(9),
                         ENC_GATHER(a), 0u, ENC_GATHER(c), ENC_GATHER(d), ENC_GATHER(e), 0u);
     uint16 table = (e & 0xffffu) + (as_uint16((d & ENC_MASK) >= (e >> 16)) & 1u);
     ushort16 h = convert_ushort16(table);
-    h = select(h, half_bits16(v0 / 12.92f), as_ushort16(convert_short16(b <= lo)));
-    h = select(h, half_bits16(v), as_ushort16(convert_short16(~rgb)));
-    vstore16(h, 0, (__global ushort *)out + 4 * t);
+    short16 linear = convert_short16(b <= lo), alpha = convert_short16(~rgb);
+    h = linear ? half_bits16(v0 / 12.92f) : h;
+    h = alpha ? half_bits16(v) : h;
+    ENC_STORE_US16(h, (__global ushort *)out + 4 * t);
     return 1;
 }
 #else
@@ -287,8 +326,8 @@ __kernel void encode(__global const float *color, __global const int *ext, const
     int4 cov = (int4)(0), dark = (int4)(0), bad = (int4)(0);
     for (; x + 4 <= x1; x += 4) {
         long t = row + x;
-        float16 v = vload16(0, color + 4 * t);
-        stats4(v, vload4(0, ext + t), &cov, &dark, &bad);
+        float16 v = ENC_LOAD16(color + 4 * t);
+        stats4(v, ENC_LOAD_I4(ext + t), &cov, &dark, &bad);
         if (!encode4(v, t, out TABLE_PASS)) {
             for (int k = 0; k < 4; ++k)
                 encode_pixel(vload4(t + k, color), t + k, out TABLE_PASS);

@@ -120,3 +120,28 @@ def test_linear_halves_table_and_decode_agree(device):
     b = run(device, color, ext, DeviceEncoding(half=True, table=False))
     assert np.array_equal(a["encoded"].view(np.uint16), b["encoded"].view(np.uint16))
     assert a["stats"] == b["stats"]
+
+
+def test_four_texel_path_on_special_values(device):
+    """The table's four-texel path (encode4, inline builtins) against the
+    one-texel path (the evaluated decode) on values where a select, fmax or
+    min could go wrong: signed zeros, subnormals, NaN, infinities, the
+    branch points. Non-finite lanes send their group to the one-texel path,
+    so they are compared there too."""
+    rng = np.random.default_rng(11)
+    color, ext = sample(rng)
+    special = np.array([-0.0, 0.0, 1e-45, -1e-45, 1e-38, np.nan, np.inf, -np.inf, 0.04045,
+                        np.nextafter(np.float32(0.04045), np.float32(1)), 1.0,
+                        np.nextafter(np.float32(1), np.float32(2)), -1.0, 65504.0, 7e4],
+                       np.float32)
+    flat = color.reshape(-1)
+    flat[rng.integers(0, flat.size, 3000)] = special[rng.integers(0, special.size, 3000)]
+    a = run(device, color, ext, DeviceEncoding(half=True))
+    b = run(device, color, ext, DeviceEncoding(half=True, table=False))
+    ha, hb = a["encoded"].view(np.uint16), b["encoded"].view(np.uint16)
+    # NaN lanes aside: the two paths write different NaN payloads (0x7fff,
+    # 0x7e00), and a bake refuses a texture with a non-finite texel anyway
+    # (the stats, compared below, count them)
+    nan = np.isnan(color)
+    assert np.array_equal(ha[~nan], hb[~nan])
+    assert a["stats"] == b["stats"]
