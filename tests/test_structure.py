@@ -123,4 +123,3 @@ def test_numpy_twins_never_import_opencl(name):
     for m in _reach(name) | {name}:
         assert "pyopencl" not in EXTERNAL[m], f"{name} reaches pyopencl through {m}"
         assert m != "baker.device", f"{name} reaches the OpenCL device module"
-
