@@ -12,17 +12,12 @@ wherever the object sits.
 
 from __future__ import annotations
 
-import functools
-import hashlib
-import os
-
 import numpy as np
 
 from .abi import AA_MODES, AA_SAMPLED, LIGHTING_MODES, TRI_FIELDS, TRI_OFFSETS, TRI_STRIDE
-from .device import BufferPool, kernel_source
+from .device import BufferPool
 from .param_table import pack_vector, vector_layout
 from .params import LIGHT_PARAMS
-from .paths import kernel_dir
 from .pattern_coords import is_identity, to_pattern_points, to_pattern_vectors
 from .patterns import get_pattern, kernel_defines, kernel_vector
 from .texel import texel_coords
@@ -185,9 +180,6 @@ def shade_defines(params, outputs) -> dict:
     the pattern, the lighting vector's layout and the variant."""
     pattern = get_pattern(params.pattern)
     d: dict[str, object] = kernel_defines(pattern, params)
-    # the pattern's source reaches the program by a macro #include, which
-    # pyopencl's binary cache cannot see: its digest in the options keys it
-    d["PATTERN_DIGEST"] = _source_digest(pattern.SOURCE)
     d.update(vector_layout(LIGHT_PARAMS, LIGHT_PREFIX))
     d["LIGHTING"] = LIGHTING_MODES[params.lighting]
     d["AA_MODE"] = AA_MODES[params.aa]
@@ -231,16 +223,6 @@ def shade_width(params, outputs) -> int:
               and params.precision != "fp64" and params.aa in ("none", "analytic", "adaptive")
               and not set(outputs) & {"light", "position", "normal"})
     return SHADE_VECTOR_WIDTH if vector else 1
-
-
-@functools.cache
-def _source_digest(filename: str) -> str:
-    """Digest of the pattern's source and of every kernels/ header (the
-    headers it includes are as invisible to pyopencl's cache as it is)."""
-    h = hashlib.sha256(kernel_source(filename).encode())
-    for name in sorted(f for f in os.listdir(kernel_dir()) if f.endswith(".h")):
-        h.update(kernel_source(name).encode())
-    return h.hexdigest()[:16]
 
 
 def encode_tile(device, encoding, color_buf, id_buf, th: int, tw: int, pool=None) -> dict:
