@@ -27,9 +27,7 @@ import statistics
 import sys
 import time
 
-import numpy as np
-
-from .bench_cases import error_stats, load_bench_mesh, mesh_dir
+from .bench_cases import error_stats, load_bench_mesh, mesh_dir, pooled_point
 from .errors import BakeInputError
 from .files import atomic_write
 from .mesh import MeshData
@@ -120,14 +118,7 @@ def summarize(rows: list[dict], metric: str = "rmse") -> dict:
         out[lighting] = {}
         for method in dict.fromkeys(r["method"] for r in sel):
             rs = [r for r in sel if r["method"] == method]
-            secs = sum(r["seconds"]["shade"] for r in rs)
-            n = max(sum(r["texels"] for r in rs), 1)
-            if metric == "rmse":
-                err = float(np.sqrt(sum(r["error"]["rmse"] ** 2 * r["texels"] for r in rs) / n))
-            else:
-                err = sum(r["error"][metric] * r["texels"] for r in rs) / n
-            mx = max(r["error"]["max"] for r in rs)
-            out[lighting][method] = (secs, err, mx)
+            out[lighting][method] = pooled_point(rs, metric, lambda r: r["seconds"]["shade"])
     return out
 
 
@@ -159,7 +150,6 @@ def plot(rows: list[dict], path: str, vs: list[dict] | None = None) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     methods = list(dict.fromkeys(r["method"] for r in rows))
     lightings = list(dict.fromkeys(panel(r) for r in rows))
@@ -188,17 +178,8 @@ def plot(rows: list[dict], path: str, vs: list[dict] | None = None) -> None:
             ax.plot([pts[m][0] for m in sampling], [max(pts[m][1], floor) for m in sampling],
                     ":", color="tab:purple", lw=1.2, zorder=2,
                     label="front among ssaa/adaptive")
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-            ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
-            ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-            ax.xaxis.set_minor_formatter(NullFormatter())
-            ax.set_xlabel("shade stage seconds (sum of medians over the sweep)")
-            label = "RMSE" if metric == "rmse" else "99.9th percentile error"
-            ax.set_ylabel(f"{label} vs ground truth (8-bit codes; floor {floor:g})")
-            ax.set_title(f"{'' if ',' in lighting else 'brick, '}{lighting}: {label}",
-                         fontsize=10)
-            ax.grid(True, which="both", alpha=0.3)
+            _log_axes(ax, metric, floor, "shade stage seconds (sum of medians over the sweep)",
+                      f"{'' if ',' in lighting else 'brick, '}{lighting}", 10)
     axes[0][0].legend(fontsize=7, loc="lower right")
     res = sorted({r["resolution"] for r in rows})
     meshes = list(dict.fromkeys(r["mesh"] for r in rows))
@@ -211,8 +192,6 @@ def plot(rows: list[dict], path: str, vs: list[dict] | None = None) -> None:
 
 def _vs_panel(ax, vs: list[dict], metric: str, floor: float) -> None:
     """The whole-process panel of `bake` against Blender (bench_blender)."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-
     from .bench_blender import summarize as summarize_vs
 
     pts = summarize_vs(vs, metric)
@@ -226,16 +205,23 @@ def _vs_panel(ax, vs: list[dict], metric: str, floor: float) -> None:
     front = pareto(pts)
     ax.plot([pts[m][0] for m in front], [max(pts[m][1], floor) for m in front], "--",
             color="0.35", lw=1.2, zorder=2)
+    _log_axes(ax, metric, floor, "whole-process seconds (sum over planes and resolutions)",
+              "planes, whole processes: bake (o) vs Blender (squares)", 9)
+
+
+def _log_axes(ax, metric: str, floor: float, xlabel: str, title: str, fontsize: int) -> None:
+    """Log-log time against error axes of a panel, titled "<title>: <metric>"."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
     ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax.xaxis.set_minor_formatter(NullFormatter())
-    ax.set_xlabel("whole-process seconds (sum over planes and resolutions)")
+    ax.set_xlabel(xlabel)
     label = "RMSE" if metric == "rmse" else "99.9th percentile error"
     ax.set_ylabel(f"{label} vs ground truth (8-bit codes; floor {floor:g})")
-    ax.set_title(f"planes, whole processes: bake (o) vs Blender (squares): {label}",
-                 fontsize=9)
+    ax.set_title(f"{title}: {label}", fontsize=fontsize)
     ax.grid(True, which="both", alpha=0.3)
 
 

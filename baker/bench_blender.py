@@ -176,18 +176,14 @@ def _line(r: dict) -> str:
 
 def summarize(rows: list[dict], metric: str = "rmse") -> dict[str, tuple[float, float, float]]:
     """Per method ("bake M" / "cycles KxS"): summed process seconds over the
-    planes and resolutions, pooled error (as bench.summarize), largest max."""
+    planes and resolutions, pooled error, largest max (bench_cases.pooled_point)."""
+    from .bench_cases import pooled_point
+
     out = {}
     for method in dict.fromkeys(r["method"] for r in rows):
         rs = [r for r in rows if r["method"] == method]
-        n = max(sum(r["texels"] for r in rs), 1)
-        if metric == "rmse":
-            err = float(np.sqrt(sum(r["error"]["rmse"] ** 2 * r["texels"] for r in rs) / n))
-        else:
-            err = sum(r["error"][metric] * r["texels"] for r in rs) / n
         label = method if rs[0]["tool"] == "blender" else f"bake {method}"
-        out[label] = (sum(r["seconds_process"] for r in rs), err,
-                      max(r["error"]["max"] for r in rs))
+        out[label] = pooled_point(rs, metric, lambda r: r["seconds_process"])
     return out
 
 

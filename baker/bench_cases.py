@@ -58,3 +58,15 @@ def error_stats(color: np.ndarray, truth: np.ndarray, mask: np.ndarray) -> dict:
         "p99_9": float(np.percentile(per_texel, 99.9)),
         "rmse": float(np.sqrt(np.mean(e**2))),
     }
+
+
+def pooled_point(rows: list[dict], metric: str, seconds) -> tuple[float, float, float]:
+    """(summed seconds(row), pooled error, largest max) of rows of one method:
+    pooled RMSE is texel-weighted over the rows, a pooled percentile
+    (metric "p99_9") the texel-weighted mean of the rows'."""
+    n = max(sum(r["texels"] for r in rows), 1)
+    if metric == "rmse":
+        err = float(np.sqrt(sum(r["error"]["rmse"] ** 2 * r["texels"] for r in rows) / n))
+    else:
+        err = sum(r["error"][metric] * r["texels"] for r in rows) / n
+    return (sum(seconds(r) for r in rows), err, max(r["error"]["max"] for r in rows))
