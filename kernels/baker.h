@@ -54,15 +54,7 @@ typedef float3 real3;
  * correct one gives the same bits, -0 kept), and fmin / fmax are what its
  * code does: the other operand where b is NaN, else the smaller / larger,
  * b on ties; clamp(x, lo, hi) = fmin(fmax(x, lo), hi). */
-/* clang's element-wise and vector builtins, where the compiler has them
- * (PoCL's does); else, or with -DBAKER_NO_CLANG_BUILTINS (its test), the
- * OpenCL builtins, which give the same bits. */
-#if defined(__has_builtin) && !defined(BAKER_NO_CLANG_BUILTINS)
-#if __has_builtin(__builtin_elementwise_floor) && __has_builtin(__builtin_elementwise_abs) && \
-    __has_builtin(__builtin_convertvector) && __has_builtin(__builtin_shufflevector)
-#define BAKER_CLANG_BUILTINS 1
-#endif
-#endif
+#include <builtins.h>
 inline real floor1(real x)
 {
 #ifdef BAKER_CLANG_BUILTINS

@@ -19,6 +19,8 @@
  * it, so the linear values agree to 1 float ulp, and the half values
  * wherever that ulp does not straddle a half rounding boundary.
  */
+#include <builtins.h>
+
 #if !defined(ENC_CHUNK) || (!defined(ENC_HALF) && !defined(ENC_BITS))
 #error "build with baker/textures.py DeviceEncoding.defines"
 #endif
@@ -174,12 +176,7 @@ __kernel void enc_range(const uint base, const int n, __global ushort *out
  * unaligned vector accesses, the selects below are OpenCL's ?: on vector
  * conditions (select by each lane's sign bit, as select), fmax(v, 0) is v
  * where v > 0 (0 for NaN and both zeros, as the library's), min exact. */
-#if defined(__has_builtin) && !defined(BAKER_NO_CLANG_BUILTINS)
-#if __has_builtin(__builtin_convertvector) /* clang: unaligned vector types too */
-#define ENC_CLANG 1
-#endif
-#endif
-#ifdef ENC_CLANG
+#ifdef BAKER_CLANG_BUILTINS
 typedef float16 enc_float16_u __attribute__((aligned(4)));
 typedef int4 enc_int4_u __attribute__((aligned(4)));
 typedef ushort16 enc_ushort16_u __attribute__((aligned(2)));
