@@ -12,7 +12,12 @@ here means a crash costs this process only.  Usage (internal):
     ends this process by SIGALRM, so the parent knows which piece it was
     (the one it asked for last);
 ``python -m baker._unwrap_worker --pack IN.npz OUT.npz``
-    one xatlas pack of chart UVs (see ``pack.pack_charts``).
+    one xatlas pack of chart UVs (see ``pack.pack_charts``);
+``python -m baker._unwrap_worker --pack-serve``
+    packs at the densities stdin names (``pack._joint_search``).
+
+``--cpu K`` first keeps the process (and xatlas' threads) to CPU K
+(``charts.worker_cpus``).
 """
 
 import os
@@ -272,6 +277,44 @@ def _snapshot(atlas, density: float, packs: int) -> dict:
             "packs": packs}
 
 
+def _load_pack_input(src: str) -> tuple[dict, dict]:
+    """The charts and options of a pack input (see ``pack._run_pack``)."""
+    data = {k: v for k, v in np.load(src).items()}  # read once, packed several times
+    opts = {k[4:]: data[k].item() for k in data if k.startswith("opt_")}
+    width, height = int(opts["width"]), int(opts["height"])
+    opts["resolution"] = width if width == height else 0
+    return data, opts
+
+
+def _fits(atlas, opts: dict) -> bool:
+    """One atlas holding every chart within width x height."""
+    return (atlas.atlas_count == 1 and atlas.width <= int(opts["width"])
+            and atlas.height <= int(opts["height"]))
+
+
+def pack_serve_main() -> int:
+    """Pack as stdin asks: ``load IN.npz`` (charts and options, as for
+    --pack), then ``<density> <OUT.npz>`` a line: one pack at that density,
+    answered ``fit 1`` after the atlas is saved to OUT when it fits, else
+    ``fit 0`` (see ``pack._joint_search``).  Ends at the end of stdin."""
+    data, opts, packs = {}, {}, 0
+    for line in sys.stdin:
+        word = line.split()
+        if not word:
+            continue
+        if word[0] == "load":
+            data, opts = _load_pack_input(word[1])
+            continue
+        density, dst = float(word[0]), word[1]
+        atlas = _pack_once(data, opts, density)
+        packs += 1
+        fits = _fits(atlas, opts)
+        if fits:
+            np.savez(dst, fits=1, **_snapshot(atlas, density, packs))
+        print(f"fit {int(fits)}", flush=True)
+    return 0
+
+
 def pack_main(src: str, dst: str) -> int:
     """Bisect (log scale, `tries` packs) for the largest density whose one
     atlas fits width x height, and save that atlas.
@@ -284,17 +327,14 @@ def pack_main(src: str, dst: str) -> int:
     With `floor` (a density another packer already reached) the search
     starts just above it and only has to beat it: when that first pack does
     not fit, the answer is ``fits = 0`` after one pack, not a failure."""
-    data = {k: v for k, v in np.load(src).items()}  # read once, packed several times
-    opts = {k[4:]: data[k].item() for k in data if k.startswith("opt_")}
-    width, height = int(opts["width"]), int(opts["height"])
-    opts["resolution"] = width if width == height else 0
+    data, opts = _load_pack_input(src)
     floor = float(opts.get("floor", 0.0))
     lo, hi = 0.0, float(opts["max_density"])
     density = min(FLOOR_STEP * floor, hi) if floor > 0 else float(opts["texels_per_unit"])
     best, bracketed = None, floor <= 0
     for k in range(int(opts["tries"]) + 16):  # past `tries`, only until one fits
         atlas = _pack_once(data, opts, density)
-        if atlas.atlas_count == 1 and atlas.width <= width and atlas.height <= height:
+        if _fits(atlas, opts):
             lo, best = density, _snapshot(atlas, density, k + 1)
         else:
             hi, bracketed = density, True
@@ -394,10 +434,16 @@ def _die_with_parent() -> None:
 
 def main(argv: list[str]) -> int:
     _die_with_parent()
+    if argv[0] == "--cpu":
+        # before xatlas starts its threads: they inherit it (charts.worker_cpus)
+        os.sched_setaffinity(0, {int(argv[1])})
+        argv = argv[2:]
     if argv[0] == "--serve":
         return serve_main()
     if argv[0] == "--pack":
         return pack_main(*argv[1:])
+    if argv[0] == "--pack-serve":
+        return pack_serve_main()
     return whole_main(*argv)
 
 

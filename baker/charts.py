@@ -11,6 +11,7 @@ resolution only re-packs (baker/pack.py).
 from __future__ import annotations
 
 import hashlib
+import importlib
 import io
 import json
 import os
@@ -133,13 +134,44 @@ def _failure_text(rc: int, stderr: bytes, budget: float) -> str:
     return f"failed (exit status {rc}" + (f": {tail[0][:160]})" if tail[0] else ")")
 
 
-def _spawn() -> subprocess.Popen:
+def worker_cpus(count: int) -> list[int | None]:
+    """The CPU each of `count` concurrent xatlas worker processes keeps to
+    (``--cpu``), or None for each when they do not fill the CPUs this
+    process may use.
+
+    xatlas starts a thread per further CPU in every atlas, and its main
+    thread waits for them by spinning (``std::this_thread::yield``), so
+    workers that already fill the CPUs only lose to their own threads: the
+    skull's 64 pieces take 4.1 CPU-s for 3.2 s of one core unpinned, 3.3 for
+    3.3 s pinned to one.  With CPUs to spare, xatlas keeps its threads."""
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    if count < 2 or len(cpus) < 2 or count < len(cpus):
+        return [None] * count
+    return [cpus[k % len(cpus)] for k in range(count)]
+
+
+def worker_command(mode: list[str], cpu: int | None) -> list[str]:
+    """The command line of an xatlas worker (baker/_unwrap_worker.py) kept
+    to `cpu` (None: any)."""
+    return [sys.executable, WORKER, *([] if cpu is None else ["--cpu", str(cpu)]), *mode]
+
+
+def worker_env() -> dict[str, str]:
+    """The environment of an xatlas worker: NumPy's BLAS on one thread (a
+    worker does no linear algebra, and OpenBLAS' thread pool costs 0.08
+    CPU-s at every start: import numpy and xatlas 0.06 CPU-s instead of
+    0.14)."""
+    return {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+
+
+def _spawn(cpu: int | None = None) -> subprocess.Popen:
     """A charting worker, started before it has anything to chart: its
     start-up (~0.2 s: Python, NumPy, xatlas) overlaps the parent's
     partition.  It reads ``load IN.npz`` and piece ids on stdin and answers
     ``done <id> <s>`` for each (see ``_unwrap_worker.serve_main``)."""
-    return subprocess.Popen([sys.executable, WORKER, "--serve"], stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(worker_command(["--serve"], cpu), env=worker_env(),
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
 
 
 def _write_input(inputs: dict, pids: list[int], budgets: dict, opts: dict, tmp: str) -> str:
@@ -195,14 +227,15 @@ def _end(proc: subprocess.Popen) -> tuple[int, str]:
 
 
 def _serve(proc: subprocess.Popen | None, queue: _Queue, src: str, budgets: dict,
-           on_done: Callable[[int], None]) -> dict[int, str]:
-    """Feed pieces from `queue` to one worker (started here if `proc` is
-    None) until none are left; a piece that kills its worker is recorded and
-    a new worker takes the next.  Returns {piece id: why it failed}."""
+           on_done: Callable[[int], None], cpu: int | None = None) -> dict[int, str]:
+    """Feed pieces from `queue` to one worker (started here, kept to `cpu`,
+    if `proc` is None) until none are left; a piece that kills its worker is
+    recorded and a new worker takes the next.  Returns {piece id: why it
+    failed}."""
     failed: dict[int, str] = {}
     loaded = False
     while (pid := queue.next()) is not None:
-        proc = proc or _spawn()
+        proc = proc or _spawn(cpu)
         line = _ask(proc, ("" if loaded else f"load {src}\n") + f"{pid}\n", budgets[pid])
         if line.startswith("done "):
             loaded = True
@@ -290,9 +323,11 @@ def _chart_pass(inputs: dict, pids: list[int], budgets: dict, opts: dict, jobs: 
         queue = _Queue(order)
         n = max(1, min(jobs, len(pids)))
         procs += [None] * (n - len(procs))
+        cpus = worker_cpus(len(procs))
         try:
             with ThreadPoolExecutor(len(procs)) as pool:
-                futures = [pool.submit(_serve, p, queue, src, budgets, on_done) for p in procs]
+                futures = [pool.submit(_serve, p, queue, src, budgets, on_done, cpu)
+                           for p, cpu in zip(procs, cpus, strict=True)]
                 for f in futures:
                     failed.update(f.result())
         finally:
@@ -362,7 +397,7 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
     size = max(1, mesh.n_faces if method == "whole" else (piece_faces or PIECE_FACES))
     # at least this many pieces: start that many workers before partitioning
     jobs = max(1, min(jobs or os.cpu_count() or 1, -(-mesh.n_faces // size)))
-    procs = [_spawn() for _ in range(jobs)]
+    procs = [_spawn(cpu) for cpu in worker_cpus(jobs)]
     try:
         pieces = partition_faces(mesh.positions, mesh.faces, size)
         inputs = {pid: _piece_input(mesh, idx) for pid, idx in enumerate(pieces)}
@@ -374,6 +409,10 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
             p.kill()
             _end(p)
         raise
+    # the pack that follows needs scipy.ndimage (pack._lowest), ~0.2 s to
+    # import: done meanwhile, while this process only waits for the workers
+    threading.Thread(target=importlib.import_module, args=("scipy.ndimage",),
+                     daemon=True).start()
     results, failed = _chart_pass(inputs, list(inputs), budgets, opts, jobs, on_done, procs)
     opts.pop("fail_pieces", None)
     notes = []

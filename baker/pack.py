@@ -19,17 +19,19 @@ fits, so meshes of thousands of small charts still fill the texture.
 
 from __future__ import annotations
 
+import copy
 import os
 import subprocess
-import sys
 import tempfile
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
-from .charts import WORKER, Charts, _failure_text
+from ._unwrap_worker import FLOOR_GROW, FLOOR_STEP
+from .charts import Charts, _failure_text, worker_command, worker_cpus, worker_env
 from .partition import SMALL_MESH_FACES
 
 # Alternatives tried in order when the pack crashes or answers garbage.
@@ -93,13 +95,16 @@ def coarse_factor(charts: Charts, width: int, height: int, margin: int) -> int:
     return s
 
 
-def _run_pack(charts: Charts, opts: dict, timeout: float) -> dict:
+def _write_pack_input(charts: Charts, opts: dict, path: str) -> None:
+    np.savez(path, uvs=charts.uvs.astype(np.float32), faces=charts.faces.astype(np.uint32),
+             chart=charts.chart.astype(np.uint32), **{f"opt_{k}": v for k, v in opts.items()})
+
+
+def _run_pack(charts: Charts, opts: dict, timeout: float, cpu: int | None = None) -> dict:
     with tempfile.TemporaryDirectory(prefix="baker-pack-") as tmp:
         src, dst = os.path.join(tmp, "in.npz"), os.path.join(tmp, "out.npz")
-        np.savez(src, uvs=charts.uvs.astype(np.float32), faces=charts.faces.astype(np.uint32),
-                 chart=charts.chart.astype(np.uint32),
-                 **{f"opt_{k}": v for k, v in opts.items()})
-        proc = subprocess.run([sys.executable, WORKER, "--pack", src, dst],
+        _write_pack_input(charts, opts, src)
+        proc = subprocess.run(worker_command(["--pack", src, dst], cpu), env=worker_env(),
                               capture_output=True, timeout=timeout)
         if proc.returncode != 0:
             raise RuntimeError(_failure_text(proc.returncode, proc.stderr, timeout))
@@ -125,25 +130,33 @@ def _placed(charts: Charts, r: dict, wc: int, hc: int) -> np.ndarray | None:
     return np.clip(np.nan_to_num(out), 0.0, 1.0)
 
 
-def _xatlas_pack(charts: Charts, width: int, height: int, margin: int, timeout: float,
-                 floor: float = 0.0) -> tuple[Packed | None, list[str]]:
-    """The xatlas pack (PACK_ATTEMPTS in turn), or None if every one failed
-    or (with `floor`, texels per unit at full resolution) it cannot beat
-    that density."""
-    t0 = time.perf_counter()
+def _pack_options(charts: Charts, width: int, height: int, margin: int) -> tuple[int, dict]:
+    """(s, the options of an xatlas pack of `charts` on the grid coarser by
+    s): atlas size, padding and the density the charts alone would fill it
+    at (``max_density``)."""
     s = coarse_factor(charts, width, height, margin)
     wc, hc = width // s, height // s
     _, area = chart_sides(charts)
     # the charts alone (no padding, no gaps) would fill the texture at this
     # density; xatlas typically reaches 60-75 % of that area
     most = np.sqrt(wc * hc / max(float(area.sum()), 1e-300))
-    base = {"width": wc, "height": hc, "padding": -(-margin // s), "max_density": most,
-            "texels_per_unit": 0.8 * most, "tries": PACK_TRIES if floor > 0 else UNSEEDED_TRIES,
-            "floor": floor / s}
+    return s, {"width": wc, "height": hc, "padding": -(-margin // s), "max_density": most}
+
+
+def _xatlas_pack(charts: Charts, width: int, height: int, margin: int, timeout: float,
+                 floor: float = 0.0, cpu: int | None = None) -> tuple[Packed | None, list[str]]:
+    """The xatlas pack (PACK_ATTEMPTS in turn, its worker kept to `cpu`), or
+    None if every one failed or (with `floor`, texels per unit at full
+    resolution) it cannot beat that density."""
+    t0 = time.perf_counter()
+    s, base = _pack_options(charts, width, height, margin)
+    wc, hc = base["width"], base["height"]
+    base.update(texels_per_unit=0.8 * base["max_density"],
+                tries=PACK_TRIES if floor > 0 else UNSEEDED_TRIES, floor=floor / s)
     notes = []
     for attempt in PACK_ATTEMPTS:
         try:
-            r = _run_pack(charts, {**base, **attempt}, timeout)
+            r = _run_pack(charts, {**base, **attempt}, timeout, cpu)
         except (RuntimeError, subprocess.TimeoutExpired) as exc:
             why = f"timed out after {timeout:g} s" if isinstance(
                 exc, subprocess.TimeoutExpired) else str(exc)
@@ -159,6 +172,154 @@ def _xatlas_pack(charts: Charts, width: int, height: int, margin: int, timeout: 
                           seconds=time.perf_counter() - t0, notes=notes), notes
         notes.append(f"xatlas pack returned garbage with {attempt or 'defaults'}")
     return None, notes
+
+
+class _SeedSearch:
+    """One seeded density search, step by step: the densities and the
+    answer of ``_unwrap_worker.pack_main`` with a `floor` (3 % above it,
+    then FLOOR_GROW up until a pack fails, then bisection; at most
+    PACK_TRIES packs; over when the first pack fails or the bracket is
+    within 1 %).  Densities are on the coarse grid."""
+
+    def __init__(self, floor: float, most: float):
+        self.lo, self.hi, self.most = 0.0, most, most
+        self.density: float | None = min(FLOOR_STEP * floor, most)
+        self.bracketed, self.best, self.packs = False, "", 0
+
+    def record(self, fits: bool, path: str) -> None:
+        """The pack at self.density fit (its atlas in `path`) or not."""
+        self.packs += 1
+        if fits:
+            self.lo, self.best = self.density, path
+        else:
+            self.hi, self.bracketed = self.density, True
+        if not self.best or self.packs >= PACK_TRIES or self.hi < 1.01 * self.lo:
+            self.density = None
+        elif self.bracketed:
+            self.density = float(np.sqrt(self.lo * self.hi))
+        else:
+            self.density = min(self.lo * FLOOR_GROW, self.hi)
+
+    def after(self, fits: bool) -> float | None:
+        """The density after this one, were its pack to fit (or not)."""
+        if self.density is None:
+            return None
+        ahead = copy.copy(self)
+        ahead.record(fits, "?")
+        return ahead.density
+
+
+class _JointSearch:
+    """xatlas' searches seeded from both NumPy packers' densities, on two
+    pack workers (``_unwrap_worker.pack_serve_main``) that pack side by
+    side: each round packs every search's next density and, on a worker
+    left free (a search already over: the skull's from the skyline ends
+    after one pack), a density a search will want next whichever way its
+    current pack goes.  The answers are those of the searches run one
+    pack after another (``_SeedSearch``): a guessed pack only saves a
+    round when the guess is right.
+
+    The workers start (Python, NumPy, xatlas: ~0.15 s) and load the charts
+    while the NumPy packers run.  Any worker failure ends the search
+    (``run`` returns None with a note) and the caller falls back to the
+    per-seed searches, which retry with PACK_ATTEMPTS."""
+
+    def __init__(self, charts: Charts, width: int, height: int, margin: int, timeout: float):
+        self.charts, self.width, self.height, self.timeout = charts, width, height, timeout
+        self.s, self.opts = _pack_options(charts, width, height, margin)
+        self.tmp = tempfile.TemporaryDirectory(prefix="baker-pack-")
+        self.src = os.path.join(self.tmp.name, "in.npz")
+        _write_pack_input(charts, self.opts, self.src)
+        # stderr is not kept: a failure here only sends the caller to the
+        # per-seed searches, whose notes say what went wrong
+        self.procs = [subprocess.Popen(worker_command(["--pack-serve"], cpu), env=worker_env(),
+                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                       stderr=subprocess.DEVNULL, text=True)
+                      for cpu in worker_cpus(2)]
+        self.loaded, self.packs = False, 0
+
+    def _send_all(self, lines: list[str]) -> None:
+        if not self.loaded:
+            lines = [f"load {self.src}\n{line}" for line in lines]
+            for proc in self.procs[len(lines):]:
+                proc.stdin.write(f"load {self.src}\n")
+            self.loaded = True
+        for proc, line in zip(self.procs, lines, strict=False):
+            proc.stdin.write(line)
+            proc.stdin.flush()
+
+    def _round(self, densities: list[float]) -> dict[float, tuple[bool, str]]:
+        """Pack at each density (at most one per worker) side by side:
+        {density: (whether it fit, the path of its atlas)}."""
+        paths = [os.path.join(self.tmp.name, f"{self.packs + k}.npz")
+                 for k in range(len(densities))]
+        self.packs += len(densities)
+        self._send_all([f"{d!r} {p}\n" for d, p in zip(densities, paths, strict=True)])
+        killers = [threading.Timer(self.timeout, p.kill) for p in self.procs]
+        for k in killers:
+            k.start()
+        try:
+            answers = [p.stdout.readline().split() for p in self.procs[:len(densities)]]
+        finally:
+            for k in killers:
+                k.cancel()
+        if any(a[:1] != ["fit"] or len(a) != 2 for a in answers):
+            raise RuntimeError("a pack worker died")
+        return {d: (a[1] == "1", p) for d, a, p in zip(densities, answers, paths, strict=True)}
+
+    def run(self, seeds: list[float]) -> tuple[Packed | None, list[str]]:
+        """The first densest answer of the searches from `seeds` (texels per
+        unit at full resolution, in this order), or None if none fits."""
+        t0 = time.perf_counter()
+        s = self.s
+        searches = [_SeedSearch(f / s, float(self.opts["max_density"])) for f in seeds]
+        done: dict[float, tuple[bool, str]] = {}
+        try:
+            while True:
+                for search in searches:  # the answers already packed
+                    while search.density is not None and search.density in done:
+                        search.record(*done[search.density])
+                wanted = list(dict.fromkeys(x.density for x in searches if x.density is not None))
+                if not wanted:
+                    break
+                # a free worker packs a density a search may want next
+                guesses = [x.after(fits) for x in searches for fits in (False, True)]
+                for d in guesses:
+                    if len(wanted) < len(self.procs) and d is not None and d not in done \
+                            and d not in wanted:
+                        wanted.append(d)
+                done.update(self._round(wanted))
+        except (RuntimeError, OSError, ValueError) as exc:
+            return None, [f"xatlas joint pack search: {exc}; searched per seed instead"]
+        best = None
+        for search in searches:
+            if search.best and (best is None or search.lo > best.lo):
+                best = search
+        if best is None:
+            return None, []
+        with np.load(best.best) as z:
+            r = {k: z[k] for k in z.files}
+        uvs = _placed(self.charts, r, int(self.opts["width"]), int(self.opts["height"]))
+        if uvs is None:
+            return None, ["xatlas joint pack search returned garbage; searched per seed instead"]
+        return Packed(uvs=uvs, texels_per_unit=best.lo * s, utilization=float(r["utilization"]),
+                      coarse=s, packs=self.packs, packer="xatlas",
+                      seconds=time.perf_counter() - t0, notes=[]), []
+
+    def close(self) -> None:
+        for p in self.procs:
+            try:
+                p.stdin.close()
+            except OSError:
+                pass
+        for p in self.procs:
+            try:
+                p.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+            p.stdout.close()
+        self.tmp.cleanup()
 
 
 def pack_charts(charts: Charts, width: int, height: int, margin: int,
@@ -190,28 +351,44 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     if used < margin:
         notes.append(f"the {charts.n_charts} charts cannot fit {width}x{height} with "
                      f"{margin}-texel gutters: packed with {used} (raise --resolution)")
-    # the NumPy packers first (no native code, a fraction of a second): the
-    # denser one's density seeds xatlas' search, which then only has to beat it
-    best, rows = _numpy_pack(charts, width, height, used, notes)
-    if charts.n_charts <= XATLAS_MAX_CHARTS:
-        # a small mesh's packs are cheap, and xatlas' fit is not monotone in
-        # the density, so both searches run there and the denser wins: the
-        # seeded one alone loses teapot.stl 3.3 points, the unseeded one
-        # alone suzanne.ply 3.2
-        small = charts.faces.shape[0] <= SMALL_MESH_FACES
+    xatlas = charts.n_charts <= XATLAS_MAX_CHARTS
+    # a small mesh's packs are cheap, and xatlas' fit is not monotone in
+    # the density, so both searches run there and the denser wins: the
+    # seeded one alone loses teapot.stl 3.3 points, the unseeded one
+    # alone suzanne.ply 3.2
+    small = charts.faces.shape[0] <= SMALL_MESH_FACES
+    # larger meshes: one search from both seeds on two workers, which start
+    # while the NumPy packers run
+    joint = _JointSearch(charts, width, height, used, timeout) if xatlas and not small else None
+    try:
+        # the NumPy packers first (no native code, a fraction of a second): the
+        # denser one's density seeds xatlas' search, which then only has to beat it
+        best, rows = _numpy_pack(charts, width, height, used, notes)
         # seeded from the skyline's density and from the rows' (the search
         # before the skyline), since neither start wins everywhere: from the
         # skyline's, nefertiti-lowres.obj reaches 2.41 texels/unit (2.39
         # from the rows'), while skull.obj's first pack misses and
         # demosthenes-low-res.obj stops at 447 (462 from the rows')
         seeds = sorted({best.texels_per_unit, rows} - {0.0}, reverse=True)
+        if joint is not None and seeds:
+            got, more = joint.run(seeds)
+            notes += more
+            if got is not None and got.texels_per_unit > best.texels_per_unit:
+                got.notes = notes
+                best = got
+            xatlas = bool(more)  # the joint search failed: per seed instead
+    finally:
+        if joint is not None:
+            joint.close()
+    if xatlas:
         floors = [0.0, *seeds] if small else seeds or [0.0]  # 0: unseeded
         # each search is its own worker process, so they run side by side
         # (the answers do not depend on it: each search is deterministic,
         # and they are compared in this fixed order)
         with ThreadPoolExecutor(len(floors)) as pool:
             answers = list(pool.map(
-                lambda f: _xatlas_pack(charts, width, height, used, timeout, f), floors))
+                lambda f, cpu: _xatlas_pack(charts, width, height, used, timeout, f, cpu),
+                floors, worker_cpus(len(floors))))
         for got, more in answers:
             notes += more
             if got is not None and got.texels_per_unit > best.texels_per_unit:
