@@ -134,6 +134,14 @@ def _failure_text(rc: int, stderr: bytes, budget: float) -> str:
     return f"failed (exit status {rc}" + (f": {tail[0][:160]})" if tail[0] else ")")
 
 
+def usable_cpus() -> list[int]:
+    """The CPUs this process may run on (its affinity: `taskset`, a
+    container's cpuset), or range(os.cpu_count()) where that is unknown."""
+    if hasattr(os, "sched_getaffinity"):
+        return sorted(os.sched_getaffinity(0))
+    return list(range(os.cpu_count() or 1))
+
+
 def worker_cpus(count: int) -> list[int | None]:
     """The CPU each of `count` concurrent xatlas worker processes keeps to
     (``--cpu``), or None for each when they do not fill the CPUs this
@@ -144,7 +152,7 @@ def worker_cpus(count: int) -> list[int | None]:
     workers that already fill the CPUs only lose to their own threads: the
     skull's 64 pieces take 4.1 CPU-s for 3.2 s of one core unpinned, 3.3 for
     3.3 s pinned to one.  With CPUs to spare, xatlas keeps its threads."""
-    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    cpus = usable_cpus() if hasattr(os, "sched_getaffinity") else []
     if count < 2 or len(cpus) < 2 or count < len(cpus):
         return [None] * count
     return [cpus[k % len(cpus)] for k in range(count)]
@@ -381,7 +389,8 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
                options: dict | None = None, piece_faces: int | None = None) -> Charts:
     """Chart `mesh`: one piece (method "whole") or pieces of at most
     `piece_faces` faces ("partitioned"), `jobs` worker processes at a time
-    (default: the CPU count; the result is the same for any count).
+    (default: the CPUs this process may use, ``usable_cpus``; the result is
+    the same for any count).
 
     Each piece has a budget of ``unwrap_budget(its faces, timeout)`` seconds.
     A piece whose worker crashes is retried alone with PIECE_RETRIES; one
@@ -396,7 +405,7 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
     t0 = time.perf_counter()
     size = max(1, mesh.n_faces if method == "whole" else (piece_faces or PIECE_FACES))
     # at least this many pieces: start that many workers before partitioning
-    jobs = max(1, min(jobs or os.cpu_count() or 1, -(-mesh.n_faces // size)))
+    jobs = max(1, min(jobs or len(usable_cpus()), -(-mesh.n_faces // size)))
     procs = [_spawn(cpu) for cpu in worker_cpus(jobs)]
     try:
         pieces = partition_faces(mesh.positions, mesh.faces, size)

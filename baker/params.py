@@ -280,7 +280,7 @@ _TAIL = (
           " | ".join(UNWRAP_METHODS) + "; partitioned charts pieces in parallel, then packs "
           "every chart at once (docs/unwrap.md)", type=str, keyed_at_default=False),
     Param("unwrap_jobs", None, parse_jobs, "worker processes charting the pieces",
-          type=int | None, default_text="the CPU count", output=False),
+          type=int | None, default_text="the CPUs it may use", output=False),
 )
 
 

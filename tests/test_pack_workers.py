@@ -14,7 +14,7 @@ import pytest
 from test_unwrap_partition import PIECE, RES, chart_labels, min_chart_gap
 
 import baker.pack as pack_mod
-from baker.charts import chart_mesh, worker_command, worker_cpus
+from baker.charts import chart_mesh, usable_cpus, worker_command, worker_cpus
 from baker.mesh import build_mesh
 from baker.pack import PACK_TRIES, pack_charts
 from baker.reference import raster_coverage_count
@@ -35,6 +35,7 @@ def test_workers_keep_to_one_cpu_each_only_when_they_fill_them(monkeypatch):
     assert worker_cpus(1) == [None]  # one worker: xatlas' threads may use the other CPU
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2, 3})
     assert worker_cpus(2) == [None, None]  # CPUs to spare: not pinned
+    assert usable_cpus() == [0, 1, 2, 3]  # the affinity, not os.cpu_count()
     assert worker_command(["--serve"], None)[2:] == ["--serve"]
     assert worker_command(["--serve"], 5)[2:] == ["--cpu", "5", "--serve"]
 
