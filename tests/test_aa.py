@@ -294,6 +294,48 @@ def test_analytic_on_rotated_and_sheared_planes(device, case):
     assert rmse4 > rmse
 
 
+def riemann_error(c, a, b, pct, n):
+    """(N,) float64 bound on how far ``dense_coverage(c, a, b, pct, n)`` can
+    be from the exact brick fraction of each footprint: 1 / (2n) per pattern
+    edge line crossing it.  A straight edge cuts each of the n sample rows
+    (or columns, whichever it is not parallel to) of the footprint's
+    midpoint rule at one place, where the rule errs by at most half a
+    sample's share; the lines are y = k and k + pct_y (row edges), x = k,
+    k + pct_x, k + 1/2 and k + 1/2 + pct_x (joints, both row parities), in
+    the pattern space of ``_pattern_samples`` (unit bricks).  Thin bricks
+    put several in one texel (0.02 held for one or two)."""
+    half = 0.5 * (np.abs(a) + np.abs(b))  # the footprint's half extent per axis
+    lo, hi = c - half, c + half
+
+    def lines(axis, offsets):
+        return sum(np.maximum(0, np.floor(hi[:, axis] - o) - np.ceil(lo[:, axis] - o) + 1)
+                   for o in offsets)
+
+    px, py = pct[0], pct[1]
+    crossing = lines(0, (0.0, px, 0.5, 0.5 + px)) + lines(1, (0.0, py))
+    return crossing / (2.0 * n)
+
+
+def test_riemann_error_bounds_the_dense_sum():
+    """The bound holds against exact coverage on random footprints, small
+    and large against a brick (thin bricks), and is not vacuous: some
+    footprint's error comes within a factor 2 of it."""
+    rng = np.random.default_rng(7)
+    pct = (0.8, 0.35)
+    for size in (0.1, 0.6):
+        c = rng.uniform(-3, 3, (2000, 2))
+        a, b = rng.normal(0, size, (2000, 2)), rng.normal(0, size, (2000, 2))
+        err = np.abs(dense_coverage(c, a, b, pct, 16) - exact_coverage(c, a, b, pct))
+        bound = riemann_error(c, a, b, pct, 16)
+        assert (err <= bound + 1e-9).all()  # + 1e-9: exact_coverage's rounding
+    small = rng.normal(0, 0.05, (2000, 2))
+    c = rng.uniform(-3, 3, (2000, 2))
+    err = np.abs(dense_coverage(c, small, small[::-1], pct, 16)
+                 - exact_coverage(c, small, small[::-1], pct))
+    bound = riemann_error(c, small, small[::-1], pct, 16)
+    assert (err / np.where(bound > 0, bound, np.inf)).max() > 0.5
+
+
 @settings(max_examples=12, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
@@ -305,8 +347,9 @@ def test_analytic_kernel_vs_dense_truth_property(device, deg, shear, scale, tilt
                                                  py):
     """Kernel analytic on random planes (rotation, shear, scale of the UVs,
     tilt of the geometry) and random brick parameters, against a dense
-    (48 x 48 per texel) supersampled box filter: within 0.02 (the dense
-    sum's own error) per texel, and RMSE within 0.25/255 of the exact truth."""
+    (48 x 48 per texel) supersampled box filter: within the dense sum's own
+    error per texel (``riemann_error``), and RMSE within 0.25/255 of the
+    exact truth."""
     mesh = plane(rotation_uv(deg, scale, shear), tilt=tilt_matrix(tilt))
     params = make_params(aa="analytic", lighting="none", brick_size=(sx, sy),
                          brick_pct=(px, py))
@@ -316,7 +359,9 @@ def test_analytic_kernel_vs_dense_truth_property(device, deg, shear, scale, tilt
     brick, mortar = np.array(params.brick_color), np.array(params.mortar_color)
     col = mortar + (brick - mortar) * dense[:, None]
     kern = got[fp["rows"], fp["cols"], :3]
-    assert np.abs(kern - col).max() <= 0.02
+    bound = riemann_error(fp["c"], fp["a"], fp["b"], params.brick_pct, 48)
+    # + 1e-5: the kernel's float32 colour
+    assert (np.abs(kern - col) <= bound[:, None] * np.abs(brick - mortar) + 1e-5).all()
     exact = truth_color(mesh, ids, params)[fp["rows"], fp["cols"]]
     assert np.sqrt(((kern - exact) ** 2).mean()) * 255 <= 0.25
 
