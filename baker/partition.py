@@ -130,13 +130,35 @@ def unwrap_budget(n_faces: int, limit: float) -> float:
 SMALL_MESH_FACES = 10_000
 
 
-def piece_faces(n_faces: int, width: int, height: int, margin: int, base: int) -> int:
+def piece_faces(n_faces: int, width: int, height: int, margin: int, base: int,
+                room: int = 16) -> int:
     """Faces per piece: `base`, unless the texture is too small for that
     many pieces.  Every piece adds chart borders, each with its gutter, so a
-    piece should get at least (16 * margin)^2 texels of the half of the
+    piece should get at least (room * margin)^2 texels of the half of the
     texture charts typically fill; at 192^2, margin 8, a 9,216-face torus is
-    then one piece (cut in 8 it covers 13 % of the texture instead of 30 %)."""
+    then one piece (cut in 8 it covers 13 % of the texture instead of 30 %).
+    Crowded textures (``gutter_share``) chart with room = CROWDED_ROOM."""
     if margin <= 0:
         return base
-    most = max(1, int(0.5 * width * height / (16 * margin) ** 2))
+    most = max(1, int(0.5 * width * height / (room * margin) ** 2))
     return max(base, -(-n_faces // most))
+
+
+# When the charts' gutters alone would take more than this share of the
+# texture (``gutter_share``), it is crowded: the mesh is charted again into
+# fewer, larger charts (xatlas' chart merging on, pieces given
+# CROWDED_ROOM; ~1.6x the charting CPU), and unwrap.charts_for keeps the
+# set that packs denser.  Measured at margin 8 (the pieces' own charting, then
+# the pack; whole-mesh coverage in brackets): nefertiti-lowres.obj, 725
+# charts, covers 50.8 % at 2048^2 (51.9; share 5.0 %) but 47.8 % at 1850^2
+# (51.5; 6.1 %), 46.2 % at 1700^2 (52.9), 39.7 % at 1448^2 (52.0) and
+# 32.9 % at 1024^2 (46.4); skull.obj, 520 charts, 50.4 % at 2048^2 (51.4;
+# 3.6 %) but 43.4 % at 1448^2 (47.5; 7.2 %).  Charted for a crowded
+# texture: nefertiti 52.2 % at 1448^2, 48.9 % at 1024^2; the skull 48.1 %
+# and 40.9 % (42.1).
+CROWDED_SHARE = 0.055
+CROWDED_ROOM = 24
+def gutter_share(n_charts: float, width: int, height: int, margin: int) -> float:
+    """The share of a width x height texture that `n_charts` charts' gutters
+    would take were each chart a point: (2 * margin + 1)^2 texels each."""
+    return n_charts * (2 * margin + 1) ** 2 / max(width * height, 1)

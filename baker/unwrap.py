@@ -321,27 +321,61 @@ def coverage_warning(utilization: float, charts: int, width: int, height: int,
 # instead of 61 %, though fandisk.obj and spot_triangulated.obj gain 2-5
 # points.
 SMALL_MESH_OPTIONS = {"max_iterations": 1}
+# The charting of a crowded texture (see charts_for): the chart merging on.
+CROWDED_OPTIONS = {"max_iterations": 1}
 
 
 def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
                jobs: int | None, progress: Callable[[int, int], None] | None,
-               charts_cache=None):
-    """The mesh's charts for this texture's piece size (``piece_faces``: it
-    depends on the resolution and margin only for small textures), from
-    `charts_cache` when it has them, else charted and stored there.
-    Returns (charts.Charts, whether they came from the cache)."""
-    from .charts import PIECE_FACES, chart_key, chart_mesh
-    from .partition import SMALL_MESH_FACES
+               charts_cache=None, crowding: bool = True):
+    """The mesh's charts for this texture, from `charts_cache` when it has
+    them, else charted and stored there.  The piece size (``piece_faces``)
+    depends on the resolution and margin only for small textures.  When the
+    charts would crowd the texture (`crowding`, ``partition.gutter_share``
+    over CROWDED_SHARE), the mesh is also charted into fewer, larger charts
+    (xatlas' chart merging on, CROWDED_OPTIONS, and pieces of CROWDED_ROOM)
+    and the set the skyline packs denser is kept: fewer charts fill a
+    crowded texture better on scans (nefertiti-lowres.obj at 1024^2: 48.9 %
+    covered instead of 32.9 %), not everywhere (stanford-bunny.obj: 30.8 %
+    instead of 36.2 %).  Returns (charts.Charts, whether they came from the
+    cache)."""
+    from .charts import PIECE_FACES
+    from .pack import skyline_pack
+    from .partition import CROWDED_ROOM, CROWDED_SHARE, SMALL_MESH_FACES, gutter_share
 
     size = piece_faces(mesh.n_faces, width, height, margin, PIECE_FACES)
-    key = None if charts_cache is None else chart_key(mesh, "partitioned", None, size)
+    charts, cached = _charted(mesh, size, None, timeout, jobs, progress, charts_cache)
+    if (not crowding or mesh.n_faces <= SMALL_MESH_FACES
+            or gutter_share(charts.n_charts, width, height, margin) <= CROWDED_SHARE):
+        return charts, cached
+    size = piece_faces(mesh.n_faces, width, height, margin, PIECE_FACES, CROWDED_ROOM)
+    fewer, fewer_cached = _charted(mesh, size, CROWDED_OPTIONS, timeout, jobs, progress,
+                                   charts_cache)
+    spent = (0.0 if cached else charts.seconds) + (0.0 if fewer_cached else fewer.seconds)
+    if skyline_pack(fewer, width, height, margin)[1] > skyline_pack(charts, width, height,
+                                                                    margin)[1]:
+        charts = fewer
+    # the report's charting seconds: both chartings (a cached one took none)
+    charts.seconds = spent
+    return charts, cached and fewer_cached
+
+
+def _charted(mesh: MeshData, size: int, options: dict | None, timeout: float,
+             jobs: int | None, progress: Callable[[int, int], None] | None, charts_cache):
+    """(charts of pieces of `size` faces with chart `options`, from the
+    cache?): charts_cache's, else charted and stored."""
+    from .charts import chart_key, chart_mesh
+    from .partition import SMALL_MESH_FACES
+
+    key = None if charts_cache is None else chart_key(mesh, "partitioned", options, size)
     if key is not None:
         charts = charts_cache.load(key, mesh.n_faces, mesh.positions.shape[0])
         if charts is not None:
             if progress is not None:
                 progress(charts.pieces, charts.pieces)
             return charts, True
-    charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress, piece_faces=size)
+    charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress, piece_faces=size,
+                        options=options)
     if (mesh.n_faces <= SMALL_MESH_FACES and 1 < charts.pieces
             and 2 * charts.n_charts < 3 * charts.pieces):
         # about one chart a piece: the cuts made the charts (capsule.obj:
@@ -452,8 +486,9 @@ def unwrap_udim(mesh: MeshData, density: float, width: int, height: int, margin:
     from .udim import check_area, check_tile_count, place_in_tiles, tile_number
 
     check_area(surface_area(mesh.positions, mesh.faces), density, width, height)
+    # the charts spill into as many tiles as they need: no tile is crowded
     charts, cached = charts_for(mesh, width, height, margin, timeout, jobs, progress,
-                                charts_cache)
+                                charts_cache, crowding=False)
     t0 = time.perf_counter()
     try:
         uvs, tile, n = pack_tiles(charts, density, width, height, margin)

@@ -1,6 +1,7 @@
 """Chart options and piece sizes against charting CPU and the pack they give.
 
-    python scripts/bench_chart_options.py [--mesh PATH] [--drop-tiny] [CONFIG ...]
+    python scripts/bench_chart_options.py [--mesh PATH] [--drop-tiny]
+        [--resolution 2048] [--margin 8] [CONFIG ...]
 
 Each CONFIG is a JSON object: xatlas ChartOptions fields (``max_cost``,
 ``max_chart_area_rel`` = max_chart_area as a multiple of the mesh's mean
@@ -11,7 +12,8 @@ charting.  The mesh (default ../shared/meshes/skull.obj) is cut as the
 bake cuts it, every piece charted in this process on one CPU (so CPU
 seconds are not the machine's load; the pack's workers inherit that CPU,
 so pack seconds are one CPU's too), then packed by ``pack.pack_charts``
-at 2048², margin 8, and measured.  ``--drop-tiny`` removes the charts of at
+at --resolution (2048) squared, --margin (8), and measured.  ``--drop-tiny``
+removes the charts of at
 most 2 faces before packing: how much could merging them into their
 neighbours gain?
 
@@ -60,6 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("configs", nargs="*", default=["{}"])
     ap.add_argument("--mesh", default=SKULL)
     ap.add_argument("--drop-tiny", action="store_true")
+    ap.add_argument("--resolution", type=int, default=2048)
+    ap.add_argument("--margin", type=int, default=8)
     a = ap.parse_args(argv)
     if not os.path.exists(a.mesh):
         print(f"no mesh at {a.mesh}", file=sys.stderr)
@@ -111,17 +115,18 @@ def main(argv: list[str] | None = None) -> int:
                                        chart=(np.cumsum(counts > 2) - 1)[charts.chart[keep]],
                                        vmapping=charts.vmapping, pieces=charts.pieces)
         t0 = time.perf_counter()
-        packed = pack_charts(charts, 2048, 2048, 8)
+        res, margin = a.resolution, a.margin
+        packed = pack_charts(charts, res, res, margin)
         seconds = time.perf_counter() - t0
         pos = mesh.positions[charts.vmapping]
         print(json.dumps({
             "piece": size, "smooth": passes, **cfg, "cpu": round(cpu, 2),
             "pieces": len(pieces), "charts": charts.n_charts, "le2": tiny,
             "packer": packed.packer, "tpu": round(packed.texels_per_unit, 2),
-            "sky_tpu": round(skyline_pack(charts, 2048, 2048, 8)[1], 2),
+            "sky_tpu": round(skyline_pack(charts, res, res, margin)[1], 2),
             "pack_s": round(seconds, 2),
-            "covered": round(covered_fraction(packed.uvs, charts.faces, 2048, 2048), 4),
-            "spread": round(density_spread(packed.uvs, charts.faces, pos, 2048, 2048), 3),
+            "covered": round(covered_fraction(packed.uvs, charts.faces, res, res), 4),
+            "spread": round(density_spread(packed.uvs, charts.faces, pos, res, res), 3),
             "aniso": round(mean_anisotropy(packed.uvs, charts.faces, pos), 4)}), flush=True)
     return 0
 

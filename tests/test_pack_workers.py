@@ -10,22 +10,32 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 from test_unwrap_partition import PIECE, RES, chart_labels, min_chart_gap
 
 import baker.pack as pack_mod
+import baker.unwrap as unwrap_mod
+from baker.cache import ChartsCache
 from baker.charts import chart_mesh, usable_cpus, worker_command, worker_cpus
 from baker.mesh import build_mesh
-from baker.pack import PACK_TRIES, pack_charts
+from baker.pack import PACK_TRIES, pack_charts, skyline_pack
+from baker.partition import CROWDED_SHARE, gutter_share
 from baker.reference import raster_coverage_count
 from baker.samples import torus
 
 
 @pytest.fixture(scope="module")
-def charts():
-    """The charts of a 4,608-face torus cut in 8 pieces (44 charts)."""
+def ring_mesh():
+    """A 4,608-face torus."""
     p, n, f = torus(64, 36)
-    return chart_mesh(build_mesh(p, f, n), piece_faces=PIECE, jobs=2)
+    return build_mesh(p, f, n)
+
+
+@pytest.fixture(scope="module")
+def charts(ring_mesh):
+    """Its charts, cut in 8 pieces (44 charts)."""
+    return chart_mesh(ring_mesh, piece_faces=PIECE, jobs=2)
 
 
 def test_workers_keep_to_one_cpu_each_only_when_they_fill_them(monkeypatch):
@@ -101,3 +111,53 @@ def test_a_failing_joint_search_falls_back_to_the_per_seed_searches(charts, monk
     assert any("searched per seed instead" in n for n in packed.notes)
     assert packed.packer == "xatlas"  # the per-seed searches still ran
     assert _valid(packed, charts, 2)
+
+
+def test_gutter_share_counts_a_point_charts_gutter():
+    assert gutter_share(100, 1000, 1000, 8) == pytest.approx(100 * 17 ** 2 / 1e6)
+    assert gutter_share(0, 64, 64, 4) == 0.0
+
+
+@pytest.fixture
+def charted(monkeypatch):
+    """The (piece faces, chart options) of every charting charts_for does,
+    on meshes this small as on meshes past SMALL_MESH_FACES."""
+    import baker.partition as partition_mod
+
+    monkeypatch.setattr(partition_mod, "SMALL_MESH_FACES", 0)
+    calls = []
+    real = unwrap_mod._charted
+
+    def spy(mesh, size, options, *a):
+        calls.append((size, options))
+        return real(mesh, size, options, *a)
+
+    monkeypatch.setattr(unwrap_mod, "_charted", spy)
+    return calls
+
+
+def test_a_crowded_texture_also_gets_fewer_larger_charts_and_keeps_the_denser(
+        ring_mesh, charted, tmp_path):
+    res, margin = 160, 4  # the torus in 20 charts: their gutters take 6.3 % of 160^2
+    cache = ChartsCache(str(tmp_path), "salt")
+    got, cached = unwrap_mod.charts_for(ring_mesh, res, res, margin, 300.0, 2, None, cache)
+    assert [o for _, o in charted] == [None, unwrap_mod.CROWDED_OPTIONS]
+    assert charted[1][0] >= charted[0][0]  # pieces at least as large
+    both = [unwrap_mod._charted(ring_mesh, s, o, 300.0, 2, None, cache)[0]
+            for s, o in list(charted)]
+    assert gutter_share(both[0].n_charts, res, res, margin) > CROWDED_SHARE
+    densities = [skyline_pack(c, res, res, margin)[1] for c in both]
+    kept = both[int(np.argmax(densities))]
+    assert got.faces.tobytes() == kept.faces.tobytes() and got.uvs.tobytes() == kept.uvs.tobytes()
+    assert not cached
+    charted.clear()  # a re-bake finds both sets in the cache
+    again, cached = unwrap_mod.charts_for(ring_mesh, res, res, margin, 300.0, 2, None, cache)
+    assert cached and again.uvs.tobytes() == got.uvs.tobytes()
+
+
+def test_an_uncrowded_texture_is_charted_once(ring_mesh, charted):
+    unwrap_mod.charts_for(ring_mesh, 1024, 1024, 2, 300.0, 2, None, None)
+    assert charted == [(charted[0][0], None)]
+    charted.clear()  # UDIM tiles are never crowded: the charts spill into more
+    unwrap_mod.charts_for(ring_mesh, 160, 160, 2, 300.0, 2, None, None, crowding=False)
+    assert [o for _, o in charted] == [None]
