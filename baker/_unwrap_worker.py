@@ -14,7 +14,7 @@ here means a crash costs this process only.  Usage (internal):
 ``python -m baker._unwrap_worker --pack IN.npz OUT.npz``
     one xatlas pack of chart UVs (see ``pack.pack_charts``);
 ``python -m baker._unwrap_worker --pack-serve``
-    packs at the densities stdin names (``pack._joint_search``).
+    packs at the densities stdin names (``pack._JointSearch``).
 
 ``--cpu K`` first keeps the process (and xatlas' threads) to CPU K
 (``charts.worker_cpus``).
@@ -296,7 +296,7 @@ def pack_serve_main() -> int:
     """Pack as stdin asks: ``load IN.npz`` (charts and options, as for
     --pack), then ``<density> <OUT.npz>`` a line: one pack at that density,
     answered ``fit 1`` after the atlas is saved to OUT when it fits, else
-    ``fit 0`` (see ``pack._joint_search``).  Ends at the end of stdin."""
+    ``fit 0`` (see ``pack._JointSearch``).  Ends at the end of stdin."""
     data, opts, packs = {}, {}, 0
     for line in sys.stdin:
         word = line.split()

@@ -150,8 +150,9 @@ def worker_cpus(count: int) -> list[int | None]:
     xatlas starts a thread per further CPU in every atlas, and its main
     thread waits for them by spinning (``std::this_thread::yield``), so
     workers that already fill the CPUs only lose to their own threads: the
-    skull's 64 pieces take 4.1 CPU-s for 3.2 s of one core unpinned, 3.3 for
-    3.3 s pinned to one.  With CPUs to spare, xatlas keeps its threads."""
+    skull's 64 pieces charted in one process take 4.1 CPU-s in 3.2 s
+    unpinned, 3.3 CPU-s in 3.3 s kept to one CPU.  With CPUs to spare,
+    xatlas keeps its threads."""
     cpus = usable_cpus() if hasattr(os, "sched_getaffinity") else []
     if count < 2 or len(cpus) < 2 or count < len(cpus):
         return [None] * count

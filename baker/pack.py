@@ -232,17 +232,24 @@ class _JointSearch:
         _write_pack_input(charts, self.opts, self.src)
         # stderr is not kept: a failure here only sends the caller to the
         # per-seed searches, whose notes say what went wrong
-        self.procs = [subprocess.Popen(worker_command(["--pack-serve"], cpu), env=worker_env(),
-                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                       stderr=subprocess.DEVNULL, text=True)
-                      for cpu in worker_cpus(2)]
+        self.procs: list[subprocess.Popen] = []
         self.loaded, self.packs = False, 0
+        try:
+            for cpu in worker_cpus(2):
+                self.procs.append(subprocess.Popen(
+                    worker_command(["--pack-serve"], cpu), env=worker_env(),
+                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                    text=True))
+        except BaseException:
+            self.close()
+            raise
 
     def _send_all(self, lines: list[str]) -> None:
         if not self.loaded:
             lines = [f"load {self.src}\n{line}" for line in lines]
-            for proc in self.procs[len(lines):]:
+            for proc in self.procs[len(lines):]:  # idle this round: loads meanwhile
                 proc.stdin.write(f"load {self.src}\n")
+                proc.stdin.flush()
             self.loaded = True
         for proc, line in zip(self.procs, lines, strict=False):
             proc.stdin.write(line)
@@ -359,7 +366,12 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     small = charts.faces.shape[0] <= SMALL_MESH_FACES
     # larger meshes: one search from both seeds on two workers, which start
     # while the NumPy packers run
-    joint = _JointSearch(charts, width, height, used, timeout) if xatlas and not small else None
+    joint = None
+    if xatlas and not small:
+        try:
+            joint = _JointSearch(charts, width, height, used, timeout)
+        except OSError as exc:  # no process to start: the per-seed searches try again
+            notes.append(f"xatlas joint pack search: {exc}; searched per seed instead")
     try:
         # the NumPy packers first (no native code, a fraction of a second): the
         # denser one's density seeds xatlas' search, which then only has to beat it
