@@ -153,6 +153,10 @@ def test_a_crowded_texture_also_gets_fewer_larger_charts_and_keeps_the_denser(
     charted.clear()  # a re-bake finds both sets in the cache
     again, cached = unwrap_mod.charts_for(ring_mesh, res, res, margin, 300.0, 2, None, cache)
     assert cached and again.uvs.tobytes() == got.uvs.tobytes()
+    # one worker, no cache: the same charts (deterministic whatever --unwrap-jobs)
+    alone, _ = unwrap_mod.charts_for(ring_mesh, res, res, margin, 300.0, 1, None, None)
+    assert alone.uvs.tobytes() == got.uvs.tobytes()
+    assert alone.faces.tobytes() == got.faces.tobytes()
 
 
 def test_an_uncrowded_texture_is_charted_once(ring_mesh, charted):
