@@ -147,7 +147,7 @@ def piece_faces(n_faces: int, width: int, height: int, margin: int, base: int,
 # When the charts' gutters alone would take more than this share of the
 # texture (``gutter_share``), it is crowded: the mesh is charted again into
 # fewer, larger charts (xatlas' chart merging on, pieces given
-# CROWDED_ROOM; 1.6-2.7x the first charting's CPU), and unwrap.charts_for keeps the
+# CROWDED_ROOM; 1.9-2.2x the first charting's CPU), and unwrap.charts_for keeps the
 # set that packs denser.  Measured at margin 8 (the pieces' own charting, then
 # the pack; whole-mesh coverage in brackets): nefertiti-lowres.obj, 725
 # charts, covers 50.8 % at 2048^2 (51.9; share 5.0 %) but 47.8 % at 1850^2
