@@ -20,6 +20,7 @@ here means a crash costs this process only.  Usage (internal):
 (``charts.worker_cpus``).
 """
 
+import copy
 import os
 import signal
 import sys
@@ -315,42 +316,82 @@ def pack_serve_main() -> int:
     return 0
 
 
+class DensitySearch:
+    """The density search of one xatlas pack series, step by step: the
+    density to pack next (None once over), told after each pack whether it
+    fit.  Log-scale bisection of the largest density whose one atlas fits,
+    at most `tries` packs once one fits; never above `most` (the charts'
+    area alone would fill the texture).
+
+    Unseeded, it starts at `start`, divides by 1.6 while nothing fits (up to
+    16 packs past `tries`), then bisects.  Seeded with `floor` (a density
+    another packer already reached), it starts FLOOR_STEP above it, is over
+    when that first pack does not fit, and steps up by FLOOR_GROW until a
+    pack fails, then bisects.  ``pack_main`` runs one in a worker; the
+    parent's ``pack._JointSearch`` runs several over its workers."""
+
+    def __init__(self, most: float, floor: float = 0.0, start: float = 0.0, tries: int = 4):
+        self.seeded, self.tries = floor > 0, tries
+        self.lo, self.hi = 0.0, most
+        self.density: float | None = min(FLOOR_STEP * floor, most) if self.seeded else start
+        self.bracketed, self.best, self.packs = not self.seeded, None, 0
+
+    def record(self, fits: bool, best=None) -> None:
+        """The pack at self.density fit (`best`: what to keep of it) or not."""
+        self.packs += 1
+        if fits:
+            self.lo, self.best = self.density, best
+        else:
+            self.hi, self.bracketed = self.density, True
+        if self.best is None:
+            over = self.seeded or self.packs >= self.tries + 16
+        else:
+            over = self.packs >= self.tries or self.hi < 1.01 * self.lo
+        if over:
+            self.density = None
+        elif self.lo <= 0:
+            self.density /= 1.6
+        elif self.bracketed:
+            self.density = float(np.sqrt(self.lo * self.hi))
+        else:
+            self.density = min(self.lo * FLOOR_GROW, self.hi)
+
+    def after(self, fits: bool) -> float | None:
+        """The density after this one, were its pack to fit (or not)."""
+        if self.density is None:
+            return None
+        ahead = copy.copy(self)
+        ahead.record(fits, "?")
+        return ahead.density
+
+
 def pack_main(src: str, dst: str) -> int:
-    """Bisect (log scale, `tries` packs) for the largest density whose one
-    atlas fits width x height, and save that atlas.
+    """Search (``DensitySearch``, `tries` packs) for the largest density
+    whose one atlas fits width x height, and save that atlas.
 
     A square target is packed into fixed-size atlases (resolution = the
     side): it fits when one atlas holds every chart.  Otherwise xatlas sizes
-    the atlas itself and it fits when both sides do.  The density can never
-    exceed `max_density` (the charts' area alone would fill the texture).
+    the atlas itself and it fits when both sides do.
 
     With `floor` (a density another packer already reached) the search
     starts just above it and only has to beat it: when that first pack does
     not fit, the answer is ``fits = 0`` after one pack, not a failure."""
     data, opts = _load_pack_input(src)
     floor = float(opts.get("floor", 0.0))
-    lo, hi = 0.0, float(opts["max_density"])
-    density = min(FLOOR_STEP * floor, hi) if floor > 0 else float(opts["texels_per_unit"])
-    best, bracketed = None, floor <= 0
-    for k in range(int(opts["tries"]) + 16):  # past `tries`, only until one fits
+    search = DensitySearch(float(opts["max_density"]), floor, float(opts["texels_per_unit"]),
+                           int(opts["tries"]))
+    while search.density is not None:
+        density = search.density
         atlas = _pack_once(data, opts, density)
-        if _fits(atlas, opts):
-            lo, best = density, _snapshot(atlas, density, k + 1)
-        else:
-            hi, bracketed = density, True
-        if best is None and floor > 0:
-            np.savez(dst, fits=0, packs=k + 1)
-            return 0
-        if best is not None and (k + 1 >= int(opts["tries"]) or hi < 1.01 * lo):
-            break
-        if lo <= 0:
-            density /= 1.6
-        else:
-            density = float(np.sqrt(lo * hi)) if bracketed else min(lo * FLOOR_GROW, hi)
-    if best is None:
+        fits = _fits(atlas, opts)
+        search.record(fits, _snapshot(atlas, density, search.packs + 1) if fits else None)
+    if search.best is None and floor > 0:
+        np.savez(dst, fits=0, packs=search.packs)
+        return 0
+    if search.best is None:
         print("no density tried fits the atlas", file=sys.stderr)
         return 3
-    np.savez(dst, fits=1, **best)
+    np.savez(dst, fits=1, **search.best)
     return 0
 
 

@@ -19,7 +19,6 @@ fits, so meshes of thousands of small charts still fill the texture.
 
 from __future__ import annotations
 
-import copy
 import os
 import subprocess
 import tempfile
@@ -30,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._unwrap_worker import FLOOR_GROW, FLOOR_STEP
+from ._unwrap_worker import DensitySearch
 from .charts import Charts, _failure_text, worker_command, worker_cpus, worker_env
 from .partition import SMALL_MESH_FACES
 
@@ -174,41 +173,6 @@ def _xatlas_pack(charts: Charts, width: int, height: int, margin: int, timeout: 
     return None, notes
 
 
-class _SeedSearch:
-    """One seeded density search, step by step: the densities and the
-    answer of ``_unwrap_worker.pack_main`` with a `floor` (3 % above it,
-    then FLOOR_GROW up until a pack fails, then bisection; at most
-    PACK_TRIES packs; over when the first pack fails or the bracket is
-    within 1 %).  Densities are on the coarse grid."""
-
-    def __init__(self, floor: float, most: float):
-        self.lo, self.hi, self.most = 0.0, most, most
-        self.density: float | None = min(FLOOR_STEP * floor, most)
-        self.bracketed, self.best, self.packs = False, "", 0
-
-    def record(self, fits: bool, path: str) -> None:
-        """The pack at self.density fit (its atlas in `path`) or not."""
-        self.packs += 1
-        if fits:
-            self.lo, self.best = self.density, path
-        else:
-            self.hi, self.bracketed = self.density, True
-        if not self.best or self.packs >= PACK_TRIES or self.hi < 1.01 * self.lo:
-            self.density = None
-        elif self.bracketed:
-            self.density = float(np.sqrt(self.lo * self.hi))
-        else:
-            self.density = min(self.lo * FLOOR_GROW, self.hi)
-
-    def after(self, fits: bool) -> float | None:
-        """The density after this one, were its pack to fit (or not)."""
-        if self.density is None:
-            return None
-        ahead = copy.copy(self)
-        ahead.record(fits, "?")
-        return ahead.density
-
-
 class _JointSearch:
     """xatlas' searches seeded from both NumPy packers' densities, on two
     pack workers (``_unwrap_worker.pack_serve_main``) that pack side by
@@ -216,8 +180,9 @@ class _JointSearch:
     left free (a search already over: the skull's from the skyline ends
     after one pack), a density a search will want next whichever way its
     current pack goes.  The answers are those of the searches run one
-    pack after another (``_SeedSearch``): a guessed pack only saves a
-    round when the guess is right.
+    pack after another: each is the ``DensitySearch`` a --pack worker runs
+    with that floor, and a guessed pack only saves a round when the guess
+    is right.
 
     The workers start (Python, NumPy, xatlas: ~0.15 s) and load the charts
     while the NumPy packers run.  Any worker failure ends the search
@@ -279,7 +244,8 @@ class _JointSearch:
         unit at full resolution, in this order), or None if none fits."""
         t0 = time.perf_counter()
         s = self.s
-        searches = [_SeedSearch(f / s, float(self.opts["max_density"])) for f in seeds]
+        searches = [DensitySearch(float(self.opts["max_density"]), f / s, tries=PACK_TRIES)
+                    for f in seeds]
         done: dict[float, tuple[bool, str]] = {}
         try:
             while True:
