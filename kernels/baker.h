@@ -57,19 +57,11 @@ typedef float3 real3;
 #include <builtins.h>
 inline real floor1(real x)
 {
-#ifdef BAKER_CLANG_BUILTINS
-    return __builtin_elementwise_floor(x);
-#else
-    return floor(x);
-#endif
+    return BAKER_FLOOR(x);
 }
 inline real fabs1(real x)
 {
-#ifdef BAKER_CLANG_BUILTINS
-    return __builtin_elementwise_abs(x);
-#else
-    return fabs(x);
-#endif
+    return BAKER_FABS(x);
 }
 inline real fmin1(real a, real b)
 {

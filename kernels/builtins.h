@@ -12,4 +12,14 @@
 #endif
 #endif
 
+/* floor and fabs of a real of any width: clang's inline builtins where it
+ * has them, else the OpenCL library's calls (exact both, so the same bits) */
+#ifdef BAKER_CLANG_BUILTINS
+#define BAKER_FLOOR(x) __builtin_elementwise_floor(x)
+#define BAKER_FABS(x) __builtin_elementwise_abs(x)
+#else
+#define BAKER_FLOOR(x) floor(x)
+#define BAKER_FABS(x) fabs(x)
+#endif
+
 #endif

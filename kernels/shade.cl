@@ -104,11 +104,7 @@ inline intv vfinite(realv x)
 /* floor is exact: any correct one gives the same bits (llvm.floor inline) */
 inline realv vfloor(realv x)
 {
-#ifdef BAKER_CLANG_BUILTINS
-    return __builtin_elementwise_floor(x);
-#else
-    return floor(x);
-#endif
+    return BAKER_FLOOR(x);
 }
 /* rsqrt: PoCL's is 1 / sqrt, both correctly rounded; sqrt by the x86
  * builtin where the vector is one AVX register (else the library's call) */
