@@ -52,6 +52,27 @@ def _private_bake_cache(_session_bake_cache, tmp_path_factory, monkeypatch):
     monkeypatch.setenv("BAKER_CACHE_DIR", str(tmp_path_factory.mktemp("baker-cache")))
 
 
+RING_PIECE = 600  # faces per piece of ring_charts: the 4,608-face ring -> 8 pieces
+
+
+@pytest.fixture(scope="module")
+def ring():
+    """A 4,608-face torus (the unwrap's and the pack's tests)."""
+    from baker.mesh import build_mesh
+    from baker.samples import torus
+
+    p, n, f = torus(64, 36)
+    return build_mesh(p, f, n)
+
+
+@pytest.fixture(scope="module")
+def ring_charts(ring):
+    """The ring's charts, in pieces of RING_PIECE faces (44 charts)."""
+    from baker.charts import chart_mesh
+
+    return chart_mesh(ring, piece_faces=RING_PIECE, jobs=2)
+
+
 @pytest.fixture(scope="session")
 def device():
     from baker.device import get_device

@@ -12,30 +12,15 @@ import time
 
 import numpy as np
 import pytest
-from test_unwrap_partition import PIECE, RES, chart_labels, min_chart_gap
+from test_unwrap_partition import RES, chart_labels, min_chart_gap
 
 import baker.pack as pack_mod
 import baker.unwrap as unwrap_mod
 from baker.cache import ChartsCache
-from baker.charts import chart_mesh, usable_cpus, worker_command, worker_cpus
-from baker.mesh import build_mesh
+from baker.charts import usable_cpus, worker_command, worker_cpus
 from baker.pack import PACK_TRIES, pack_charts, skyline_pack
 from baker.partition import CROWDED_SHARE, gutter_share
 from baker.reference import raster_coverage_count
-from baker.samples import torus
-
-
-@pytest.fixture(scope="module")
-def ring_mesh():
-    """A 4,608-face torus."""
-    p, n, f = torus(64, 36)
-    return build_mesh(p, f, n)
-
-
-@pytest.fixture(scope="module")
-def charts(ring_mesh):
-    """Its charts, cut in 8 pieces (44 charts)."""
-    return chart_mesh(ring_mesh, piece_faces=PIECE, jobs=2)
 
 
 def test_workers_keep_to_one_cpu_each_only_when_they_fill_them(monkeypatch):
@@ -77,27 +62,27 @@ def _valid(packed, charts, margin):
 
 
 @pytest.mark.parametrize("margin", [2, 4])
-def test_the_joint_search_answers_as_the_per_seed_searches(charts, margin, monkeypatch):
+def test_the_joint_search_answers_as_the_per_seed_searches(ring_charts, margin, monkeypatch):
     # meshes past SMALL_MESH_FACES take the joint search; this one is small
     monkeypatch.setattr(pack_mod, "SMALL_MESH_FACES", 0)
-    numpy_best, rows = pack_mod._numpy_pack(charts, RES, RES, margin, [])
+    numpy_best, rows = pack_mod._numpy_pack(ring_charts, RES, RES, margin, [])
     seeds = sorted({numpy_best.texels_per_unit, rows}, reverse=True)
     expected = numpy_best
     for f in seeds:  # one after another, each in its own process, as before
-        got, notes = pack_mod._xatlas_pack(charts, RES, RES, margin, 300.0, f)
+        got, notes = pack_mod._xatlas_pack(ring_charts, RES, RES, margin, 300.0, f)
         assert not notes
         if got is not None and got.texels_per_unit > expected.texels_per_unit:
             expected = got
     assert expected.packer == "xatlas"  # on this torus xatlas beats the boxes
-    a = pack_charts(charts, RES, RES, margin)
+    a = pack_charts(ring_charts, RES, RES, margin)
     assert (a.packer, a.texels_per_unit) == (expected.packer, expected.texels_per_unit)
     assert a.uvs.tobytes() == expected.uvs.tobytes()
     assert not a.notes
     assert 1 <= a.packs <= len(seeds) * PACK_TRIES
-    assert _valid(a, charts, margin)
+    assert _valid(a, ring_charts, margin)
 
 
-def test_a_failing_joint_search_falls_back_to_the_per_seed_searches(charts, monkeypatch):
+def test_a_failing_joint_search_falls_back_to_the_per_seed_searches(ring_charts, monkeypatch):
     monkeypatch.setattr(pack_mod, "SMALL_MESH_FACES", 0)
     real = pack_mod.worker_command
 
@@ -107,10 +92,10 @@ def test_a_failing_joint_search_falls_back_to_the_per_seed_searches(charts, monk
         return real(mode, cpu)
 
     monkeypatch.setattr(pack_mod, "worker_command", broken)
-    packed = pack_charts(charts, RES, RES, 2)
+    packed = pack_charts(ring_charts, RES, RES, 2)
     assert any("searched per seed instead" in n for n in packed.notes)
     assert packed.packer == "xatlas"  # the per-seed searches still ran
-    assert _valid(packed, charts, 2)
+    assert _valid(packed, ring_charts, 2)
 
 
 def test_gutter_share_counts_a_point_charts_gutter():
@@ -137,13 +122,13 @@ def charted(monkeypatch):
 
 
 def test_a_crowded_texture_also_gets_fewer_larger_charts_and_keeps_the_denser(
-        ring_mesh, charted, tmp_path):
+        ring, charted, tmp_path):
     res, margin = 160, 4  # the torus in 20 charts: their gutters take 6.3 % of 160^2
     cache = ChartsCache(str(tmp_path), "salt")
-    got, cached = unwrap_mod.charts_for(ring_mesh, res, res, margin, 300.0, 2, None, cache)
+    got, cached = unwrap_mod.charts_for(ring, res, res, margin, 300.0, 2, None, cache)
     assert [o for _, o in charted] == [None, unwrap_mod.CROWDED_OPTIONS]
     assert charted[1][0] >= charted[0][0]  # pieces at least as large
-    both = [unwrap_mod._charted(ring_mesh, s, o, 300.0, 2, None, cache)[0]
+    both = [unwrap_mod._charted(ring, s, o, 300.0, 2, None, cache)[0]
             for s, o in list(charted)]
     assert gutter_share(both[0].n_charts, res, res, margin) > CROWDED_SHARE
     densities = [skyline_pack(c, res, res, margin)[1] for c in both]
@@ -151,17 +136,17 @@ def test_a_crowded_texture_also_gets_fewer_larger_charts_and_keeps_the_denser(
     assert got.faces.tobytes() == kept.faces.tobytes() and got.uvs.tobytes() == kept.uvs.tobytes()
     assert not cached
     charted.clear()  # a re-bake finds both sets in the cache
-    again, cached = unwrap_mod.charts_for(ring_mesh, res, res, margin, 300.0, 2, None, cache)
+    again, cached = unwrap_mod.charts_for(ring, res, res, margin, 300.0, 2, None, cache)
     assert cached and again.uvs.tobytes() == got.uvs.tobytes()
     # one worker, no cache: the same charts (deterministic whatever --unwrap-jobs)
-    alone, _ = unwrap_mod.charts_for(ring_mesh, res, res, margin, 300.0, 1, None, None)
+    alone, _ = unwrap_mod.charts_for(ring, res, res, margin, 300.0, 1, None, None)
     assert alone.uvs.tobytes() == got.uvs.tobytes()
     assert alone.faces.tobytes() == got.faces.tobytes()
 
 
-def test_an_uncrowded_texture_is_charted_once(ring_mesh, charted):
-    unwrap_mod.charts_for(ring_mesh, 1024, 1024, 2, 300.0, 2, None, None)
+def test_an_uncrowded_texture_is_charted_once(ring, charted):
+    unwrap_mod.charts_for(ring, 1024, 1024, 2, 300.0, 2, None, None)
     assert charted == [(charted[0][0], None)]
     charted.clear()  # UDIM tiles are never crowded: the charts spill into more
-    unwrap_mod.charts_for(ring_mesh, 160, 160, 2, 300.0, 2, None, None, crowding=False)
+    unwrap_mod.charts_for(ring, 160, 160, 2, 300.0, 2, None, None, crowding=False)
     assert [o for _, o in charted] == [None]

@@ -13,6 +13,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import RING_PIECE
 
 import baker.charts as charts_mod
 from baker.charts import chart_key, chart_mesh, charts_from_bytes, charts_to_bytes
@@ -26,19 +27,7 @@ from baker.unwrap import choose_uvs, unwrap_partitioned
 from baker.uvquality import covered_fraction, density_spread, mean_anisotropy
 
 RES = 512
-PIECE = 600  # faces per piece in these tests: 4,608 faces -> 8 pieces
-
-
-@pytest.fixture(scope="module")
-def ring():
-    """A 4,608-face torus."""
-    p, n, f = torus(64, 36)
-    return build_mesh(p, f, n)
-
-
-@pytest.fixture(scope="module")
-def ring_charts(ring):
-    return chart_mesh(ring, piece_faces=PIECE, jobs=2)
+PIECE = RING_PIECE  # the ring and ring_charts fixtures (conftest.py): 8 pieces
 
 
 def chart_labels(uvs, faces, chart, width, height):
