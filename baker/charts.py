@@ -59,6 +59,10 @@ class Charts:
     faces:    (F, 3) int64 indices into uvs, in the mesh's face order
     chart:    (F,) int64 chart of each face, 0 .. n_charts - 1
     vmapping: (N,) int64 mesh vertex of each chart vertex
+    skyline:  pack.skyline_pack's last answer for these charts, with its
+              (width, height, margin), so a texture's skyline is searched
+              once (unwrap.charts_for searches it to choose a charting,
+              then pack.pack_charts packs the winner); in memory only
     """
 
     uvs: np.ndarray
@@ -68,6 +72,7 @@ class Charts:
     pieces: int = 1
     fallbacks: list[str] = field(default_factory=list)
     seconds: float = 0.0
+    skyline: tuple | None = field(default=None, repr=False, compare=False)
 
     @property
     def n_charts(self) -> int:

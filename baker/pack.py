@@ -517,7 +517,20 @@ def skyline_pack(charts: Charts, width: int, height: int,
     to the largest whose layout fits.  Each chart lies centred in the texel
     cells its box can cover (``chart_cells``), and cells of two charts are
     2 * margin texels apart: covered texels of two charts are at least
-    2 * margin + 1 apart (chessboard), the gutter rule of docs/unwrap.md."""
+    2 * margin + 1 apart (chessboard), the gutter rule of docs/unwrap.md.
+    Asked again for the same (width, height, margin), it answers from
+    charts.skyline (chair_model.obj at 2048^2: 0.45 s a search); each call
+    gets its own copy of the UVs."""
+    key = (width, height, margin)
+    if charts.skyline is None or charts.skyline[0] != key:
+        charts.skyline = (key, *_skyline_search(charts, width, height, margin))
+    _, uvs, density = charts.skyline
+    return uvs.copy(), density
+
+
+def _skyline_search(charts: Charts, width: int, height: int,
+                    margin: int) -> tuple[np.ndarray, float]:
+    """skyline_pack's search, uncached."""
     sides, _ = chart_sides(charts)
     gap, e = 2 * margin, _edge(width, height)
     w, h = width - 2 * e, height - 2 * e

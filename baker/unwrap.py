@@ -352,11 +352,14 @@ def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: fl
     fewer, fewer_cached = _charted(mesh, size, CROWDED_OPTIONS, timeout, jobs, progress,
                                    charts_cache)
     spent = (0.0 if cached else charts.seconds) + (0.0 if fewer_cached else fewer.seconds)
+    t0 = time.perf_counter()
+    # (the winner keeps its skyline search for pack_charts: Charts.skyline)
     if skyline_pack(fewer, width, height, margin)[1] > skyline_pack(charts, width, height,
                                                                     margin)[1]:
         charts = fewer
     # the report's charting seconds: both chartings (a cached one took none)
-    charts.seconds = spent
+    # and the choice between them
+    charts.seconds = spent + time.perf_counter() - t0
     return charts, cached and fewer_cached
 
 

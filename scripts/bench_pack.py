@@ -38,6 +38,7 @@ from baker.pack import pack_charts
 mesh = load_mesh(sys.argv[1])
 charts, _ = charts_for(mesh, 2048, 2048, int(sys.argv[2]), 300.0, None, None)
 for res in map(int, sys.argv[3:]):
+    charts.skyline = None  # each resolution's whole pack: no search kept from charts_for
     t0 = time.perf_counter()
     p = pack_charts(charts, res, res, int(sys.argv[2]))
     print(res, charts.n_charts, p.packer, p.texels_per_unit, time.perf_counter() - t0)

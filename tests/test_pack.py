@@ -124,6 +124,29 @@ def test_pack_is_deterministic_and_picks_the_densest():
     assert a.texels_per_unit >= shelf_pack(charts, 256, 256, 2)[1]
 
 
+def test_the_skyline_is_searched_once_per_texture(monkeypatch):
+    """charts_for searches the skyline to choose a charting, then pack_charts
+    packs the winner: the second ask is answered from charts.skyline, with
+    the same pixels as a fresh search, and a new texture searches again."""
+    import baker.pack as pack_mod
+
+    searches = []
+    real = pack_mod._skyline_search
+    monkeypatch.setattr(pack_mod, "_skyline_search",
+                        lambda *a: searches.append(a[1:]) or real(*a))
+    charts = _slivers(200, 3)
+    uvs, density = skyline_pack(charts, 256, 256, 2)
+    uvs[:] = -1.0  # each answer is the caller's own copy
+    again, again_density = skyline_pack(charts, 256, 256, 2)
+    fresh = real(_slivers(200, 3), 256, 256, 2)
+    assert again.tobytes() == fresh[0].tobytes() and again_density == density == fresh[1]
+    pack_charts(charts, 256, 256, 2)
+    assert searches == [(256, 256, 2)]
+    skyline_pack(charts, 256, 256, 3)
+    skyline_pack(charts, 320, 256, 2)
+    assert searches == [(256, 256, 2), (256, 256, 3), (320, 256, 2)]
+
+
 def test_too_many_charts_for_their_gutters_narrow_them_with_a_note():
     charts = _slivers(3000, 2)
     packed = pack_charts(charts, 128, 128, 8)
