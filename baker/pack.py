@@ -317,10 +317,7 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     too."""
     t0 = time.perf_counter()
     notes = []
-    used = margin
-    # each chart takes at least (2 * margin + 1)^2 texels with its gutter
-    while used > 0 and charts.n_charts * (2 * used + 2) ** 2 > width * height:
-        used //= 2
+    used = gutter_for(charts.n_charts, width, height, margin)
     if used < margin:
         notes.append(f"the {charts.n_charts} charts cannot fit {width}x{height} with "
                      f"{margin}-texel gutters: packed with {used} (raise --resolution)")
@@ -374,6 +371,16 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
                 best = got
     best.seconds = time.perf_counter() - t0
     return best
+
+
+def gutter_for(n_charts: int, width: int, height: int, margin: int) -> int:
+    """The gutter pack_charts packs `n_charts` charts with: `margin`, halved
+    until every chart's (2 * gutter + 2)^2 texels fit width x height (each
+    chart takes at least (2 * gutter + 1)^2 texels with its gutter)."""
+    used = margin
+    while used > 0 and n_charts * (2 * used + 2) ** 2 > width * height:
+        used //= 2
+    return used
 
 
 def _numpy_pack(charts: Charts, width: int, height: int, margin: int,

@@ -130,6 +130,16 @@ def unwrap_budget(n_faces: int, limit: float) -> float:
 SMALL_MESH_FACES = 10_000
 
 
+# No piece is larger than a small mesh, however small the texture
+# (piece_faces): xatlas' time a face grows with the piece.  skull.obj
+# (100,002 faces) at 256^2, margin 8, charted in one process on one CPU
+# (scripts/bench_chart_options.py): as one piece 17.0 CPU-s (16.8 with the
+# chart merging), in 8 pieces of 12,500 faces 10.5 (11.3), in 16 of 6,250
+# 6.2 (8.9).  As one piece, its cold unwrap took 26.2 s (whole-mesh xatlas
+# 113 s).
+MAX_PIECE_FACES = SMALL_MESH_FACES
+
+
 def piece_faces(n_faces: int, width: int, height: int, margin: int, base: int,
                 room: int = 16) -> int:
     """Faces per piece: `base`, unless the texture is too small for that
@@ -137,11 +147,12 @@ def piece_faces(n_faces: int, width: int, height: int, margin: int, base: int,
     piece should get at least (room * margin)^2 texels of the half of the
     texture charts typically fill; at 192^2, margin 8, a 9,216-face torus is
     then one piece (cut in 8 it covers 13 % of the texture instead of 30 %).
-    Crowded textures (``gutter_share``) chart with room = CROWDED_ROOM."""
+    Crowded textures (``gutter_share``) chart with room = CROWDED_ROOM.
+    Never more than MAX_PIECE_FACES (or `base`, if larger)."""
     if margin <= 0:
         return base
     most = max(1, int(0.5 * width * height / (room * margin) ** 2))
-    return max(base, -(-n_faces // most))
+    return max(base, min(-(-n_faces // most), MAX_PIECE_FACES))
 
 
 # When the charts' gutters alone would take more than this share of the

@@ -334,13 +334,15 @@ def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: fl
     charts would crowd the texture (`crowding`, ``partition.gutter_share``
     over CROWDED_SHARE), the mesh is also charted into fewer, larger charts
     (xatlas' chart merging on, CROWDED_OPTIONS, and pieces of CROWDED_ROOM)
-    and the set the skyline packs denser is kept: fewer charts fill a
+    and the set the skyline packs denser, each at the gutter the pack will
+    give it (a set of too many charts gets a narrower one,
+    ``pack.gutter_for``), is kept: fewer charts fill a
     crowded texture better on scans (nefertiti-lowres.obj at 1024^2: 48.9 %
     covered instead of 32.9 %), not everywhere (stanford-bunny.obj: 30.8 %
     instead of 36.2 %).  Returns (charts.Charts, whether they came from the
     cache)."""
     from .charts import PIECE_FACES
-    from .pack import skyline_pack
+    from .pack import gutter_for, skyline_pack
     from .partition import CROWDED_ROOM, CROWDED_SHARE, SMALL_MESH_FACES, gutter_share
 
     size = piece_faces(mesh.n_faces, width, height, margin, PIECE_FACES)
@@ -353,9 +355,13 @@ def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: fl
                                    charts_cache)
     spent = (0.0 if cached else charts.seconds) + (0.0 if fewer_cached else fewer.seconds)
     t0 = time.perf_counter()
-    # (the winner keeps its skyline search for pack_charts: Charts.skyline)
-    if skyline_pack(fewer, width, height, margin)[1] > skyline_pack(charts, width, height,
-                                                                    margin)[1]:
+    # each set at the gutter pack_charts will give it: narrower than the
+    # margin for a set of too many charts (pack.gutter_for).  The winner
+    # keeps its skyline search for pack_charts (Charts.skyline)
+    def density(c) -> float:
+        return skyline_pack(c, width, height, gutter_for(c.n_charts, width, height, margin))[1]
+
+    if density(fewer) > density(charts):
         charts = fewer
     # the report's charting seconds: both chartings (a cached one took none)
     # and the choice between them
@@ -420,9 +426,13 @@ def packed_uvmesh(mesh: MeshData, charts, packed, cached: bool, width: int, heig
                   margin: int, notes: list[str]) -> UVMesh:
     """The UVMesh of charts placed by a pack (pack.Packed), with its report
     (see unwrap_partitioned); the notes get the fallbacks and warnings."""
+    from .pack import gutter_for
+
     notes += [f"xatlas needed a fallback after: {f}" for f in charts.fallbacks]
     notes += packed.notes
-    warning = coverage_warning(packed.utilization, charts.n_charts, width, height, margin)
+    # (the gutter the charts got: narrower than the margin when they were too many)
+    warning = coverage_warning(packed.utilization, charts.n_charts, width, height,
+                               gutter_for(charts.n_charts, width, height, margin))
     if warning:
         notes.append(warning)
     vmap = charts.vmapping

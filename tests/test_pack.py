@@ -169,6 +169,12 @@ def test_poor_coverage_warning_names_all_three_fixes():
     for fix in ("lower --margin", "raise --resolution", "--udim --texel-density"):
         assert fix in warning
     assert coverage_warning(0.5, 10, 256, 256, 4) is None
+    # too many charts for 12-texel gutters: the pack narrows them, and the
+    # warning names the gutter they got
+    narrowed: list[str] = []
+    uvm = choose_uvs(mesh, "unwrap", 256, 256, 12, 60.0, narrowed)
+    assert any("packed with 6 (raise --resolution)" in n for n in narrowed)
+    assert "each keeps a 6-texel gutter" in uvm.report["warning"]
 
 
 def test_tiles_keep_the_gutter_rule_in_each_tile_and_spill_in_order():

@@ -150,3 +150,50 @@ def test_an_uncrowded_texture_is_charted_once(ring, charted):
     charted.clear()  # UDIM tiles are never crowded: the charts spill into more
     unwrap_mod.charts_for(ring, 160, 160, 2, 300.0, 2, None, None, crowding=False)
     assert [o for _, o in charted] == [None]
+
+
+@pytest.mark.parametrize("few_count, scale, gutters", [
+    (200, 0.5, (2, 2)),  # both narrowed alike
+    (100, 0.3, (2, 4)),  # narrowed less
+])
+def test_the_crowded_choice_ranks_sets_at_the_gutter_the_pack_gives_them(
+        ring, monkeypatch, few_count, scale, gutters):
+    """Sets with too many charts for the margin are packed with a narrower
+    gutter (pack.gutter_for).  At the margin asked for both fit nothing
+    (density 0), so ranking them there kept the first set whatever the pack
+    would make of them; each is ranked at its own gutter, and the denser
+    there wins."""
+    from test_pack import _slivers
+
+    import baker.partition as partition_mod
+    from baker.pack import gutter_for
+
+    res, margin = 128, 8
+    many, few = _slivers(300, 7), _slivers(few_count, 8)
+    few.uvs *= scale
+    monkeypatch.setattr(partition_mod, "SMALL_MESH_FACES", 0)
+    monkeypatch.setattr(unwrap_mod, "_charted",
+                        lambda mesh, size, options, *a: (many if options is None else few, False))
+    assert (gutter_for(many.n_charts, res, res, margin),
+            gutter_for(few.n_charts, res, res, margin)) == gutters
+    assert skyline_pack(many, res, res, margin)[1] == skyline_pack(few, res, res, margin)[1] == 0
+    assert skyline_pack(few, res, res, gutters[1])[1] > skyline_pack(many, res, res, gutters[0])[1]
+    got, _ = unwrap_mod.charts_for(ring, res, res, margin, 300.0, 2, None, None)
+    assert got is few
+    assert pack_charts(got, res, res, margin).notes[0].endswith(
+        f"packed with {gutters[1]} (raise --resolution)")
+    # and the other way round: the denser at its own gutter is kept
+    many.skyline = few.skyline = None
+    many.uvs *= 0.01
+    got, _ = unwrap_mod.charts_for(ring, res, res, margin, 300.0, 2, None, None)
+    assert got is many
+
+
+def test_no_piece_is_larger_than_the_cap_however_small_the_texture():
+    from baker.partition import MAX_PIECE_FACES, piece_faces
+
+    assert piece_faces(9_216, 192, 192, 8, 2000) == 9_216  # one piece: the torus at 192^2
+    assert piece_faces(100_002, 256, 256, 8, 2000) == MAX_PIECE_FACES == 10_000  # not one piece
+    assert piece_faces(100_002, 4096, 4096, 8, 2000) == 2000
+    assert piece_faces(100_002, 1024, 1024, 8, 2000) == -(-100_002 // 32)  # the room rule
+    assert piece_faces(100_002, 64, 64, 8, 50_000) == 50_000  # a larger base stands
