@@ -1,0 +1,181 @@
+"""The documentation's command lines against the parsers: a renamed, removed
+or newly required flag fails here, not in a user's first try."""
+
+from __future__ import annotations
+
+import glob
+import os
+import re
+import shlex
+
+import pytest
+
+from baker import bench, cli
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DOCS = [os.path.join(ROOT, "README.md"), *sorted(glob.glob(os.path.join(ROOT, "docs", "*.md")))]
+# a command as written in a shell block: `bake ...`, `$ bake ...`, `.venv/bin/bake ...`,
+# or after `&&` (the README's install-and-bake line)
+COMMAND = re.compile(r"(?:^|&&\s*)(?:\$\s+)?(?:\.venv/bin/)?bake\s+(.*)$")
+# synopsis notation, not a command: [optional], {a,b}, ..., WxH alternatives
+SYNOPSIS = re.compile(r"[\[\]{}]|\.\.\.")
+
+
+def _parsers() -> dict:
+    """{subcommand: its argparse parser}, bench's own included."""
+    top = cli.build_parser()
+    sub = next(a for a in top._actions if isinstance(getattr(a, "choices", None), dict))
+    parsers = dict(sub.choices)
+    parsers["bench"] = bench.build_parser()
+    return parsers
+
+
+def _flags(parser) -> set[str]:
+    return {o for a in parser._actions for o in a.option_strings if o.startswith("--")}
+
+
+def _fenced_lines(path: str) -> list[str]:
+    """The lines of every fenced code block of a Markdown file, backslash
+    continuations joined."""
+    text = open(path, encoding="utf-8").read()
+    lines = []
+    for block in re.findall(r"^```[^\n]*\n(.*?)^```", text, re.S | re.M):
+        lines += block.replace("\\\n", " ").splitlines()
+    return lines
+
+
+def _epilog_lines(parser) -> list[str]:
+    return (parser.epilog or "").replace("\\\n", " ").splitlines()
+
+
+def documented_commands() -> list[tuple[str, str]]:
+    """(where, the argument text after `bake`) of every complete command in
+    the docs' code blocks and the --help examples."""
+    sources = [(os.path.relpath(p, ROOT), _fenced_lines(p)) for p in DOCS]
+    sources += [("bake --help", _epilog_lines(cli.build_parser())),
+                ("bake bench --help", _epilog_lines(bench.build_parser()))]
+    found = []
+    for where, lines in sources:
+        for line in lines:
+            m = COMMAND.search(line.strip())
+            if m and not SYNOPSIS.search(m.group(1)):
+                found.append((where, m.group(1).split("|")[0]))
+    return found
+
+
+def test_the_docs_show_commands_to_check():
+    # the README's first command, the Development block's and --help's examples
+    wheres = {w for w, _ in documented_commands()}
+    assert {"README.md", "bake --help", "bake bench --help"} <= wheres
+    assert len(documented_commands()) >= 15
+
+
+@pytest.mark.parametrize("where,command", documented_commands())
+def test_every_documented_command_parses(where, command):
+    argv = shlex.split(command, comments=True)
+    try:
+        args, rest = cli.parse_args(argv)
+        if args.command == "bench":
+            bench.build_parser().parse_args(rest)
+    except SystemExit as exc:  # bench's parser exits on an error
+        pytest.fail(f"{where}: `bake {command}` does not parse (exit {exc.code})")
+    except Exception as exc:  # noqa: BLE001 - the CLI's parser raises BakeInputError
+        pytest.fail(f"{where}: `bake {command}` does not parse: {exc}")
+
+
+def _synopsis() -> dict[str, str]:
+    """{subcommand: its synopsis in README's Command line section, optional
+    parts removed}: the first code block there, one entry per `bake` line
+    and its indented continuations."""
+    text = open(DOCS[0], encoding="utf-8").read()
+    section = text.split("\n## Command line\n", 1)[1]
+    block = re.search(r"^```[^\n]*\n(.*?)^```", section, re.S | re.M).group(1)
+    entries: dict[str, str] = {}
+    name = None
+    for line in block.splitlines():
+        if line.startswith("bake "):
+            word = line.split()[1]
+            name = word if word in cli.COMMANDS else "bake"
+            entries[name] = line
+        elif name is not None:
+            entries[name] += " " + line.strip()
+    for name, entry in entries.items():
+        while True:  # innermost brackets first, so nested ones go too
+            shorter = re.sub(r"\[[^\[\]]*\]", "", entry)
+            if shorter == entry:
+                break
+            entry = shorter
+        entries[name] = entry
+    return entries
+
+
+def test_the_synopsis_names_every_required_flag_outside_brackets():
+    synopsis = _synopsis()
+    parsers = _parsers()
+    assert set(synopsis) == set(parsers)
+    for name, parser in parsers.items():
+        required = {o for a in parser._actions if a.required
+                    for o in a.option_strings if o.startswith("--")}
+        missing = {f for f in required if not re.search(rf"{re.escape(f)}(?![\w-])",
+                                                          synopsis[name])}
+        assert not missing, f"README's synopsis of `{name}` shows {missing} as optional or not"
+
+
+def test_every_flag_is_documented_and_every_flag_the_readme_names_exists():
+    parsers = _parsers()
+    docs = "".join(open(p, encoding="utf-8").read() for p in DOCS)
+    named = set(re.findall(r"(?<![\w-])--[a-z0-9][a-z0-9-]*", docs))
+    for name, parser in parsers.items():
+        undocumented = _flags(parser) - named - {"--help", "--version"}
+        assert not undocumented, f"`{name}` flags in no doc: {sorted(undocumented)}"
+    # the README's Command line section names only flags some parser has
+    # (the rest of the docs also name the scripts' own flags)
+    section = open(DOCS[0], encoding="utf-8").read().split("\n## Command line\n", 1)[1]
+    section = section.split("\n## ", 1)[0]
+    known = set().union(*(_flags(p) for p in parsers.values()))
+    unknown = set(re.findall(r"(?<![\w-])--[a-z0-9][a-z0-9-]*", section)) - known
+    assert not unknown, f"README's Command line names flags no parser has: {sorted(unknown)}"
+
+
+def _toml_blocks() -> list[tuple[str, str]]:
+    found = []
+    for path in DOCS:
+        text = open(path, encoding="utf-8").read()
+        for block in re.findall(r"^```toml\n(.*?)^```", text, re.S | re.M):
+            found.append((os.path.relpath(path, ROOT), block))
+    return found
+
+
+def _stand_in(pattern: str) -> str:
+    """A path a job's `mesh` (a file, or a glob of the docs' kind) names."""
+    return pattern.replace("**/", "props/").replace("*", "crate")
+
+
+def test_the_docs_show_manifests_to_check():
+    assert {w for w, _ in _toml_blocks()} >= {"README.md", "docs/pipelines.md"}
+
+
+@pytest.mark.parametrize("where,manifest", _toml_blocks())
+def test_every_documented_manifest_is_valid(where, manifest, tmp_path, capsys):
+    # the manifest as the docs show it, beside stand-ins for the meshes it
+    # names; a dry run checks its structure and every job's values
+    import json
+
+    import trimesh
+
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+
+    torus = trimesh.load(os.path.join(ROOT, "meshes", "torus.obj"), force="mesh")
+    for job in tomllib.loads(manifest)["job"]:
+        mesh = tmp_path / _stand_in(job["mesh"])
+        mesh.parent.mkdir(parents=True, exist_ok=True)
+        torus.export(mesh)
+    path = tmp_path / "jobs.toml"
+    path.write_text(manifest)
+    code = cli.main(["batch", str(path), "--dry-run", "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert code == 0, f"{where}: {report}"
+    assert report["fail"] == 0 and report["bake"] == len(report["jobs"]) >= 3, f"{where}: {report}"
