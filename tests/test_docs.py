@@ -179,3 +179,27 @@ def test_every_documented_manifest_is_valid(where, manifest, tmp_path, capsys):
     report = json.loads(capsys.readouterr().out)
     assert code == 0, f"{where}: {report}"
     assert report["fail"] == 0 and report["bake"] == len(report["jobs"]) >= 3, f"{where}: {report}"
+
+
+def _python_blocks() -> list[tuple[str, str]]:
+    found = []
+    for path in DOCS:
+        text = open(path, encoding="utf-8").read()
+        for block in re.findall(r"^```python\n(.*?)^```", text, re.S | re.M):
+            found.append((os.path.relpath(path, ROOT), block))
+    return found
+
+
+def test_the_readme_python_example_runs_as_written(tmp_path, monkeypatch):
+    # run from a folder holding the project's meshes/, as a user in a checkout
+    blocks = [b for w, b in _python_blocks() if w == "README.md"]
+    assert blocks, "README.md shows no Python example"
+    os.symlink(os.path.join(ROOT, "meshes"), tmp_path / "meshes")
+    monkeypatch.chdir(tmp_path)
+    for block in blocks:
+        scope: dict = {}
+        exec(compile(block, "README.md", "exec"), scope)  # noqa: S102 - our own docs
+    r = scope["r"]
+    assert r.color.shape == (512, 512, 4) and r.color.dtype.name == "float32"
+    for name in ("brick.png", "brick.obj", "look.png"):
+        assert (tmp_path / "out" / name).stat().st_size > 0
