@@ -190,6 +190,8 @@ def preview_request(path: str | None, args: argparse.Namespace):
 def print_preview(report: dict, quiet: bool) -> None:
     if quiet:
         return
+    if "warning" in report:
+        print(f"bake: warning: {report['warning']}", file=sys.stderr)
     print(f"wrote preview {report['path']} in {report['seconds']:.2f} s", file=sys.stderr)
     if "within_2_255" in report:
         print(f"preview: {100 * report['within_2_255']:.2f} % of {report['object_pixels']} "

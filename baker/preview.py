@@ -20,9 +20,12 @@ import numpy as np
 from .colour import encode_display, linear_to_srgb
 from .errors import BakeInputError
 from .files import atomic_write, check_writable
-from .screen import DEFAULT_SIZE, screen_triangles
+from .screen import DEFAULT_SIZE, outside_share, screen_triangles
 
 AGREE = 2.0 / 255.0  # --preview-compare reports the share of pixels within this
+# a preview warns when more of the surface than this lies outside its view
+# (a big object at the book's modelview, translate(0, 0, -5), is cut off)
+CROPPED = 0.01
 DIFF_GAIN = 8.0  # the difference panel shows |texture view - book view| x DIFF_GAIN
 
 
@@ -55,8 +58,13 @@ def render_views(device, mesh, params, size: tuple[int, int], modes: tuple[str, 
 
     mesh: anything with positions, normals (V, 3), uvs (V, 2), faces (F, 3);
     texture: (TH, TW, >=3) float display RGB, row 0 = largest v (mode texture)."""
+    from .pattern_coords import fit_params
     from .preview_device import PreviewRenderer
 
+    # a UV mesh and texture from files come with the bake's options as
+    # given: --frame auto and --bricks-across are fitted to this mesh, as
+    # the bake fitted them (a BakeResult's params are fitted already)
+    params = fit_params(params, mesh.positions)
     tris = screen_triangles(mesh.positions, mesh.normals, mesh.uvs, mesh.faces, params, size)
     renderer = PreviewRenderer(device, tris, params)
     return {m: renderer.render(m, texture) for m in modes}
@@ -109,11 +117,20 @@ def write_png(path: str, pixels: np.ndarray) -> str:
 
 def draw(device, mesh, params, request: PreviewRequest, texture: np.ndarray | None) -> dict:
     """Render and write `request`; a JSON-able report (path, size, seconds,
-    and for compare the share of object pixels within 2/255)."""
+    for compare the share of object pixels within 2/255, and a warning when
+    the view cuts the object off: view_cropped = share of its surface
+    outside, see screen.outside_share)."""
+    from .pattern_coords import fit_params
+
     t0 = time.perf_counter()
-    views = render_views(device, mesh, params, request.size, request.modes, texture)
+    fitted = fit_params(params, mesh.positions)
+    views = render_views(device, mesh, fitted, request.size, request.modes, texture)
     report: dict = {"path": request.path, "size": list(request.size),
                     "view": "compare" if request.compare else request.modes[0]}
+    cropped = outside_share(mesh.positions, mesh.faces, fitted, request.size)
+    if cropped > CROPPED:
+        report["view_cropped"] = round(cropped, 4)
+        report["warning"] = crop_warning(cropped, params)
     if request.compare:
         share, n = agreement(views["texture"], views["book"])
         report.update(within_2_255=round(share, 6), object_pixels=n)
@@ -123,6 +140,16 @@ def draw(device, mesh, params, request: PreviewRequest, texture: np.ndarray | No
     write_png(request.path, image)
     report["seconds"] = round(time.perf_counter() - t0, 4)
     return report
+
+
+def crop_warning(share: float, params) -> str:
+    """The one line saying how much of the object a preview cuts off, and the fix."""
+    what = ("the object lies outside the preview's view" if share >= 0.995
+            else f"about {100 * share:.0f} % of the object's surface lies outside the "
+            "preview's view")
+    fix = ("--frame auto fits the object in the view (and lights it from there)"
+           if params.frame != "auto" else "a wider --preview-size shows more of it")
+    return f"{what}: {fix}"
 
 
 def preview_bake(result, request: PreviewRequest, device=None) -> dict:

@@ -178,6 +178,32 @@ def screen_triangles(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray
     return snap(verts, src, origin[src], w, h)
 
 
+def outside_share(positions: np.ndarray, faces: np.ndarray, params,
+                  size: tuple[int, int]) -> float:
+    """About how much of the surface (by 3D area) lies outside the view of a
+    (W, H) preview: beyond the frame's edges, behind the near plane or past
+    the far one.  Each triangle counts by its corners, edge midpoints and
+    centroid (a seventh of its area each).  positions (V, 3) float64, faces
+    (F, 3) int64; params: BakeParams (its modelview, fits applied).  0 for a
+    mesh with no area."""
+    w, h = size
+    positions = np.asarray(positions, np.float64)
+    faces = np.asarray(faces, np.int64).reshape(-1, 3)
+    mvp = perspective(FOVY, w / h, NEAR, FAR) @ params.modelview_matrix
+    total = cut = 0.0
+    for f0 in range(0, faces.shape[0], 1 << 16):  # ~30 MB of points at a time
+        t = positions[faces[f0 : f0 + (1 << 16)]]
+        area = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+        points = np.concatenate([t, 0.5 * (t + t[:, [1, 2, 0]]),
+                                 t.mean(axis=1, keepdims=True)], axis=1)  # (f, 7, 3)
+        clip = points @ mvp[:, :3].T + mvp[:, 3]  # (f, 7, 4)
+        cw = clip[..., 3:]
+        outside = ~((np.abs(clip[..., :3]) <= cw).all(axis=-1) & (cw[..., 0] > 0))
+        total += float(area.sum())
+        cut += float((area * outside.mean(axis=1)).sum())
+    return cut / total if total > 0 else 0.0
+
+
 def snap(verts: np.ndarray, src: np.ndarray, origin: np.ndarray, w: int, h: int):
     """Clipped corners (F, 3, 10) -> ScreenTriangles, counter-clockwise."""
     cw_, ch_ = w * SS, h * SS

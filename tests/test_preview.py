@@ -284,3 +284,83 @@ def test_clipped_views_match_twin(device, case):
         assert (alpha == 0).all()
     else:
         assert 0 < alpha.mean() < 1 and np.isfinite(got).all()
+
+
+def test_outside_share_counts_the_surface_beyond_the_view():
+    # NumPy only: two equal triangles, one in front of the eye (default
+    # modelview: the origin 5 units ahead) and one far to the side
+    from baker.params import make_params
+    from baker.screen import outside_share
+
+    params = make_params()
+    tri = np.array([[-0.3, -0.3, 0.0], [0.3, -0.3, 0.0], [0.0, 0.3, 0.0]])
+    faces = np.array([[0, 1, 2]])
+    assert outside_share(tri, faces, params, (64, 64)) == 0.0
+    assert outside_share(tri + [20.0, 0, 0], faces, params, (64, 64)) == 1.0
+    assert outside_share(tri + [0, 0, 10.0], faces, params, (64, 64)) == 1.0  # behind the eye
+    both = np.r_[tri, tri + [20.0, 0, 0]]
+    two = np.array([[0, 1, 2], [3, 4, 5]])
+    assert outside_share(both, two, params, (64, 64)) == pytest.approx(0.5)
+    # straddling the frame's right edge: counted in part, by its sample points
+    edge = tri * 4 + [2.0, 0, 0]
+    assert 0.0 < outside_share(edge, faces, params, (64, 64)) < 1.0
+    # a narrower frame cuts more of it off
+    assert outside_share(edge, faces, params, (32, 64)) > outside_share(edge, faces, params,
+                                                                        (64, 64))
+
+
+def _big_plane(tmp_path):
+    """The bundled plane scaled 5x: at the book's modelview it overfills the view."""
+    import trimesh
+
+    mesh = trimesh.load(f"{MESHES}/plane.obj", force="mesh")
+    mesh.apply_scale(5.0)
+    path = tmp_path / "big.obj"
+    mesh.export(path)
+    return str(path)
+
+
+def test_a_cropped_preview_says_so_and_frame_auto_fits_files_as_the_bake_did(tmp_path):
+    big = _big_plane(tmp_path)
+    out, pv = tmp_path / "b.png", tmp_path / "pv.png"
+    r = _cli(big, "--out", str(out), "--resolution", "256", "--lighting", "none",
+             "--preview", str(pv), "--preview-size", "64x48")
+    assert r.returncode == 0, r.stderr
+    assert "of the object's surface lies outside the preview's view: --frame auto" in r.stderr
+    r = _cli(big, "--out", str(out), "--resolution", "256", "--lighting", "none",
+             "--frame", "auto", "--preview", str(pv), "--preview-size", "64x48")
+    assert r.returncode == 0, r.stderr
+    assert "outside the preview's view" not in r.stderr
+    # the files drawn with --frame auto: fitted to the UV mesh as the bake
+    # fitted it (the texture read back from 8-bit PNG: within 2/255)
+    again = tmp_path / "again.png"
+    r = _cli("preview", str(tmp_path / "b.obj"), str(out), "--out", str(again),
+             "--preview-size", "64x48", "--frame", "auto", "--lighting", "none")
+    assert r.returncode == 0, r.stderr
+    assert "outside the preview's view" not in r.stderr
+    a, b = _read(pv), _read(again)
+    assert (a[..., 3] > 0).mean() > 0.1  # the plane, face on, whole in the middle
+    np.testing.assert_array_equal(a[..., 3], b[..., 3])
+    share, _ = agreement(a, b)
+    assert share >= 0.99
+
+
+def test_contact_sheet_fits_a_jobs_frame(tmp_path, device):
+    from baker.batch.manifest import load_manifest
+    from baker.batch.sheet import job_views
+
+    big = _big_plane(tmp_path)
+    (tmp_path / "jobs.toml").write_text(
+        f'[[job]]\nmesh = "{big}"\nout = "a.png"\nresolution = 128\nframe = "auto"\n')
+    pv = tmp_path / "pv.png"
+    r = _cli("batch", str(tmp_path / "jobs.toml"), "--quiet")
+    assert r.returncode == 0, r.stderr
+    r = _cli(big, "--out", str(tmp_path / "solo.png"), "--resolution", "128", "--frame", "auto",
+             "--preview", str(pv), "--preview-size", "48x40")
+    assert r.returncode == 0, r.stderr
+    jobs = load_manifest(tmp_path / "jobs.toml")
+    [(_, tile, note)] = job_views(jobs, [{"status": "baked"}], (48, 40), device)
+    assert note == ""
+    solo = _read(pv)  # 8-bit: coverage within half a code value
+    np.testing.assert_allclose(tile[..., 3], solo[..., 3], atol=0.5 / 255 + 1e-6)
+    assert agreement(tile, solo)[0] >= 0.99
