@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .lifeline import child_env
 from .mesh import MeshData
 from .partition import partition_faces, unwrap_budget
 
@@ -171,11 +172,13 @@ def worker_command(mode: list[str], cpu: int | None) -> list[str]:
 
 
 def worker_env() -> dict[str, str]:
-    """The environment of an xatlas worker: NumPy's BLAS on one thread (a
-    worker does no linear algebra, and OpenBLAS' thread pool costs 0.08
-    CPU-s at every start: import numpy and xatlas 0.06 CPU-s instead of
-    0.14)."""
-    return {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    """The environment of an xatlas worker: this process as the parent it
+    dies with (lifeline.child_env: a batch worker's own environment names
+    the batch, and a worker that finds another parent than the one named
+    exits at once), and NumPy's BLAS on one thread (a worker does no linear
+    algebra, and OpenBLAS' thread pool costs 0.08 CPU-s at every start:
+    import numpy and xatlas 0.06 CPU-s instead of 0.14)."""
+    return {**child_env(), "OPENBLAS_NUM_THREADS": "1"}
 
 
 def _spawn(cpu: int | None = None) -> subprocess.Popen:

@@ -312,3 +312,16 @@ def test_sweep_removes_only_dead_writers_temporaries(scene):
         (root / "out" / name).write_text("partial")
     assert sweep_stale_temps(job) == 4
     assert {n: (root / "out" / n).exists() for n in names} == names
+
+
+def test_jobs_that_unwrap_chart_and_pack_with_xatlas_in_the_workers(scene, capsys):
+    # a batch worker's environment names the batch as the parent it dies
+    # with; its xatlas workers must be told theirs, or each one exits at
+    # start and every piece falls back to planar charts (it did)
+    root, _ = scene
+    manifest = make_manifest(root, [{"mesh": "meshes/m2.obj", "out": "out/u.png",
+                                     "uv": "unwrap"}])
+    assert cli_main(["batch", manifest, "--jobs", "1", "--json"]) == 0
+    [job] = json.loads(capsys.readouterr().out)["jobs"]
+    assert job["status"] == "baked", job
+    assert not [w for w in job["warnings"] if "xatlas" in w or "fallback" in w], job["warnings"]

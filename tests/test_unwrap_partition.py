@@ -259,3 +259,20 @@ def test_many_small_parts_fill_more_than_today_and_warn():
     uvm = choose_uvs(mesh, "unwrap", 2048, 2048, 8, 300.0, notes)
     assert covered_fraction(uvm.uvs, uvm.faces, 2048, 2048) > 0.03
     assert uvm.report["warning"] in notes and "lower --margin" in uvm.report["warning"]
+
+
+def test_workers_chart_under_a_parent_named_by_an_outer_batch(ring, monkeypatch):
+    # as inside a batch worker: the environment names this process' parent
+    # (the batch) as the one to die with; the xatlas workers started here
+    # must still run (each exited at start, and every piece got planar charts)
+    import os
+
+    from baker.charts import chart_mesh
+    from baker.lifeline import PARENT_ENV
+    from baker.pack import pack_charts
+
+    monkeypatch.setenv(PARENT_ENV, str(os.getppid()))
+    charts = chart_mesh(ring, piece_faces=1200, jobs=2)
+    assert charts.fallbacks == []
+    packed = pack_charts(charts, 256, 256, 2)
+    assert not [n for n in packed.notes if "failed" in n], packed.notes
