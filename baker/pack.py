@@ -370,6 +370,8 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
                 got.notes = notes
                 best = got
     best.seconds = time.perf_counter() - t0
+    # each search retries the same options: a failure they all met is said once
+    best.notes = list(dict.fromkeys(best.notes))
     return best
 
 

@@ -193,3 +193,18 @@ def test_tiles_keep_the_gutter_rule_in_each_tile_and_spill_in_order():
         assert min_chart_gap(labels, 2 * margin + 1) >= 2 * margin + 1
     with pytest.raises(ValueError, match="more than a 128x128 tile"):
         pack_tiles(charts, 200 * density, res, res, margin)
+
+
+def test_a_pack_failure_every_search_meets_is_said_once(ring_charts, monkeypatch):
+    # a small mesh runs three xatlas searches (unseeded and from both
+    # seeds), each through the same PACK_ATTEMPTS: one note per option set
+    from baker import pack
+
+    def crash(*args, **kwargs):
+        raise RuntimeError("failed (exit status 1)")
+
+    monkeypatch.setattr(pack, "_run_pack", crash)
+    got = pack.pack_charts(ring_charts, 256, 256, 2)
+    assert got.packer in ("skyline", "shelf")
+    failed = [n for n in got.notes if n.startswith("xatlas pack failed")]
+    assert len(failed) == len(pack.PACK_ATTEMPTS) == len(set(failed)), got.notes
