@@ -325,3 +325,30 @@ def test_jobs_that_unwrap_chart_and_pack_with_xatlas_in_the_workers(scene, capsy
     [job] = json.loads(capsys.readouterr().out)["jobs"]
     assert job["status"] == "baked", job
     assert not [w for w in job["warnings"] if "xatlas" in w or "fallback" in w], job["warnings"]
+
+
+def test_a_jobs_own_choice_drops_the_defaults_side_it_cannot_go_with(tmp_path, capsys):
+    # [defaults] resolution with one job by texel_density (and frame auto
+    # against a default modelview): the job's choice wins, as any option's
+    # does; with udim the resolution is the tile's and stays
+    write_grid_obj(tmp_path / "m.obj", n=3)
+    view = [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, -6, 0, 0, 0, 1]
+    manifest = make_manifest(tmp_path, [
+        {"mesh": "m.obj", "out": "a.png", "texel_density": 40},
+        {"mesh": "m.obj", "out": "b.png", "texel_density": 40, "udim": True},
+        {"mesh": "m.obj", "out": "c.png", "frame": "auto"},
+        {"mesh": "m.obj", "out": "d.png"},
+    ], defaults={"modelview": view})
+    a, b, c, d = load_manifest(manifest)
+    assert "resolution" not in a.options and a.options["texel_density"] == 40
+    assert b.options["resolution"] == RES and b.options["udim"] is True
+    assert "modelview" not in c.options and c.options["frame"] == "auto"
+    assert d.options["resolution"] == RES and d.options["modelview"] == view
+    assert cli_main(["batch", manifest, "--dry-run", "--json"]) == 0
+    assert [j["status"] for j in json.loads(capsys.readouterr().out)["jobs"]] == ["bake"] * 4
+    # both sides in one job are still that job's error
+    manifest = make_manifest(tmp_path, [{"mesh": "m.obj", "out": "e.png", "texel_density": 40,
+                                         "resolution": 128}], name="both.toml")
+    cli_main(["batch", manifest, "--dry-run", "--json"])
+    [e] = json.loads(capsys.readouterr().out)["jobs"]
+    assert e["status"] == "fail" and "not both" in e["error"]

@@ -145,7 +145,7 @@ def _entry_jobs(i: int, entry: object, where: str, defaults: dict, base: str,
             raise BakeInputError(f"{where}: needs {k} = \"PATH\"")
     pattern, out = entry.pop("mesh"), entry.pop("out")
     meshes, expanded = expand_meshes(pattern, base, where)
-    opts = {**defaults, **entry}
+    opts = _own_choices_win(entry, defaults)
     no_mesh = bool(opts.pop("no_mesh_out", False))
     mesh_out = opts.pop("mesh_out", None)
     timeout, retries = _run_options(where, opts.pop("timeout", None), opts.pop("retries", 0))
@@ -160,6 +160,31 @@ def _entry_jobs(i: int, entry: object, where: str, defaults: dict, base: str,
         seen[job.out] = job
         jobs.append(job)
     return jobs
+
+
+def _own_choices_win(entry: dict, defaults: dict) -> dict:
+    """The job's options: [defaults] under its own, where a job's own choice
+    also drops the defaults' side of a pair that cannot go together (the
+    bake refuses both): texel_density or resolution (unless udim, where the
+    resolution is the tile's), frame = "auto" or a modelview.  So [defaults]
+    resolution = 2048 and one job's texel_density = 300 bake that job by
+    density.  Both sides in the job itself are still refused."""
+    opts = {**defaults, **entry}
+
+    def drop(key: str) -> None:  # the defaults' value, unless the job gives its own
+        if key in defaults and key not in entry:
+            del opts[key]
+
+    if not bool(opts.get("udim", False)):
+        if "texel_density" in entry:
+            drop("resolution")
+        if "resolution" in entry:
+            drop("texel_density")
+    if entry.get("frame") == "auto":
+        drop("modelview")
+    if "modelview" in entry and defaults.get("frame") == "auto":
+        drop("frame")
+    return opts
 
 
 def _taken(where: str, job: Job, other: Job) -> BakeInputError:
