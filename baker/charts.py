@@ -217,6 +217,11 @@ class _Queue:
         with self._lock:
             return self._left.pop() if self._left else None
 
+    def stop(self) -> None:
+        """Hand out no more pieces (the charting is abandoned)."""
+        with self._lock:
+            self._left.clear()
+
 
 def _ask(proc: subprocess.Popen, lines: str, budget: float) -> str:
     """Send `lines` to a worker and read its answer ('' if it died); a
@@ -244,15 +249,20 @@ def _end(proc: subprocess.Popen) -> tuple[int, str]:
 
 
 def _serve(proc: subprocess.Popen | None, queue: _Queue, src: str, budgets: dict,
-           on_done: Callable[[int], None], cpu: int | None = None) -> dict[int, str]:
+           on_done: Callable[[int], None], cpu: int | None = None,
+           live: list[subprocess.Popen] | None = None) -> dict[int, str]:
     """Feed pieces from `queue` to one worker (started here, kept to `cpu`,
     if `proc` is None) until none are left; a piece that kills its worker is
-    recorded and a new worker takes the next.  Returns {piece id: why it
+    recorded and a new worker takes the next.  Each worker started here is
+    added to `live` (so the caller can kill it).  Returns {piece id: why it
     failed}."""
     failed: dict[int, str] = {}
     loaded = False
     while (pid := queue.next()) is not None:
-        proc = proc or _spawn(cpu)
+        if proc is None:
+            proc = _spawn(cpu)
+            if live is not None:
+                live.append(proc)
         line = _ask(proc, ("" if loaded else f"load {src}\n") + f"{pid}\n", budgets[pid])
         if line.startswith("done "):
             loaded = True
@@ -341,17 +351,27 @@ def _chart_pass(inputs: dict, pids: list[int], budgets: dict, opts: dict, jobs: 
         n = max(1, min(jobs, len(pids)))
         procs += [None] * (n - len(procs))
         cpus = worker_cpus(len(procs))
+        live = [p for p in procs if p is not None]  # every worker, to kill on the way out
         try:
             with ThreadPoolExecutor(len(procs)) as pool:
-                futures = [pool.submit(_serve, p, queue, src, budgets, on_done, cpu)
+                futures = [pool.submit(_serve, p, queue, src, budgets, on_done, cpu, live)
                            for p, cpu in zip(procs, cpus, strict=True)]
-                for f in futures:
-                    failed.update(f.result())
+                try:
+                    for f in futures:
+                        failed.update(f.result())
+                except BaseException:
+                    # interrupted (Ctrl-C) or failed here: no more pieces, and the
+                    # workers killed now, so the serving threads end at once
+                    # instead of charting what is left before the pool lets go
+                    queue.stop()
+                    for p in list(live):
+                        p.kill()
+                    raise
         finally:
-            for p in procs:
-                if p is not None and p.poll() is None:
+            for p in list(live):
+                if p.poll() is None:
                     p.kill()
-                    _end(p)
+                _end(p)
         for p in pids:
             if p in failed:
                 continue

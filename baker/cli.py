@@ -341,8 +341,49 @@ def run(argv: list[str]) -> int:
     return run_bake(args)
 
 
+class _Interrupts:
+    """Counts Ctrl-C (SIGINT) while a command runs.  An interrupt that lands
+    inside an import (a background one runs while pieces chart) can surface
+    as another exception, e.g. a NameError from a half-initialized module;
+    the command was still interrupted, and says so (exit 130)."""
+
+    def __init__(self):
+        self.count = 0
+
+    def __call__(self, signum, frame):
+        self.count += 1
+        raise KeyboardInterrupt
+
+
+def _watch_interrupts() -> tuple[_Interrupts, object]:
+    """Install the counting SIGINT handler where SIGINT is Python's default
+    (the main thread; not where it is ignored, as in a batch worker)."""
+    import signal
+    import threading
+
+    watch = _Interrupts()
+    if threading.current_thread() is not threading.main_thread():
+        return watch, None
+    previous = signal.getsignal(signal.SIGINT)
+    if previous is not signal.default_int_handler:
+        return watch, None
+    signal.signal(signal.SIGINT, watch)
+    return watch, previous
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    watch, previous = _watch_interrupts()
+    try:
+        return _main(argv, watch)
+    finally:
+        if previous is not None:
+            import signal
+
+            signal.signal(signal.SIGINT, previous)
+
+
+def _main(argv: list[str], watch: _Interrupts) -> int:
     try:
         return run(argv)
     except BakeInputError as exc:
@@ -358,6 +399,8 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version
         return int(exc.code or 0)
     except Exception as exc:  # noqa: BLE001 - the contract is one line, exit 1
+        if watch.count:
+            return fail(argv, "bake: interrupted", "interrupted", EXIT_INTERRUPTED)
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
         text = f"internal error: {type(exc).__name__}: {msg[:300]}"
         code = fail(argv, f"bake: {text} (please report it; set BAKER_DEBUG=1 for a traceback)",

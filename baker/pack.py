@@ -99,14 +99,45 @@ def _write_pack_input(charts: Charts, opts: dict, path: str) -> None:
              chart=charts.chart.astype(np.uint32), **{f"opt_{k}": v for k, v in opts.items()})
 
 
-def _run_pack(charts: Charts, opts: dict, timeout: float, cpu: int | None = None) -> dict:
+class _Running:
+    """The --pack workers of the per-seed searches, so that an interrupted
+    pack (Ctrl-C) kills them at once and starts no more."""
+
+    def __init__(self):
+        self.procs: list[subprocess.Popen] = []
+        self.stopped = False
+        self.lock = threading.Lock()
+
+    def start(self, command: list[str]) -> subprocess.Popen:
+        with self.lock:
+            if self.stopped:
+                raise RuntimeError("stopped")
+            proc = subprocess.Popen(command, env=worker_env(), stdout=subprocess.PIPE,
+                                    stderr=subprocess.PIPE)
+            self.procs.append(proc)
+            return proc
+
+    def stop(self) -> None:
+        with self.lock:
+            self.stopped = True
+            for proc in self.procs:
+                proc.kill()
+
+
+def _run_pack(charts: Charts, opts: dict, timeout: float, cpu: int | None = None,
+              running: _Running | None = None) -> dict:
     with tempfile.TemporaryDirectory(prefix="baker-pack-") as tmp:
         src, dst = os.path.join(tmp, "in.npz"), os.path.join(tmp, "out.npz")
         _write_pack_input(charts, opts, src)
-        proc = subprocess.run(worker_command(["--pack", src, dst], cpu), env=worker_env(),
-                              capture_output=True, timeout=timeout)
+        proc = (running or _Running()).start(worker_command(["--pack", src, dst], cpu))
+        try:
+            _, stderr = proc.communicate(timeout=timeout)
+        except BaseException:  # timed out, or interrupted
+            proc.kill()
+            proc.communicate()
+            raise
         if proc.returncode != 0:
-            raise RuntimeError(_failure_text(proc.returncode, proc.stderr, timeout))
+            raise RuntimeError(_failure_text(proc.returncode, stderr, timeout))
         with np.load(dst) as z:
             return {k: z[k] for k in z.files}
 
@@ -143,10 +174,12 @@ def _pack_options(charts: Charts, width: int, height: int, margin: int) -> tuple
 
 
 def _xatlas_pack(charts: Charts, width: int, height: int, margin: int, timeout: float,
-                 floor: float = 0.0, cpu: int | None = None) -> tuple[Packed | None, list[str]]:
-    """The xatlas pack (PACK_ATTEMPTS in turn, its worker kept to `cpu`), or
-    None if every one failed or (with `floor`, texels per unit at full
-    resolution) it cannot beat that density."""
+                 floor: float = 0.0, cpu: int | None = None,
+                 running: _Running | None = None) -> tuple[Packed | None, list[str]]:
+    """The xatlas pack (PACK_ATTEMPTS in turn, its worker kept to `cpu` and
+    started through `running`), or None if every one failed or (with
+    `floor`, texels per unit at full resolution) it cannot beat that
+    density."""
     t0 = time.perf_counter()
     s, base = _pack_options(charts, width, height, margin)
     wc, hc = base["width"], base["height"]
@@ -155,7 +188,7 @@ def _xatlas_pack(charts: Charts, width: int, height: int, margin: int, timeout: 
     notes = []
     for attempt in PACK_ATTEMPTS:
         try:
-            r = _run_pack(charts, {**base, **attempt}, timeout, cpu)
+            r = _run_pack(charts, {**base, **attempt}, timeout, cpu, running)
         except (RuntimeError, subprocess.TimeoutExpired) as exc:
             why = f"timed out after {timeout:g} s" if isinstance(
                 exc, subprocess.TimeoutExpired) else str(exc)
@@ -279,8 +312,12 @@ class _JointSearch:
                       coarse=s, packs=self.packs, packer="xatlas",
                       seconds=time.perf_counter() - t0, notes=[]), []
 
-    def close(self) -> None:
+    def close(self, kill: bool = False) -> None:
+        """End the workers: at the end of their input, or at once (`kill`:
+        the search was interrupted)."""
         for p in self.procs:
+            if kill:
+                p.kill()
             try:
                 p.stdin.close()
             except OSError:
@@ -352,6 +389,11 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
                 got.notes = notes
                 best = got
             xatlas = bool(more)  # the joint search failed: per seed instead
+    except BaseException:
+        if joint is not None:  # interrupted (Ctrl-C): no pack is waited for
+            joint.close(kill=True)
+            joint = None
+        raise
     finally:
         if joint is not None:
             joint.close()
@@ -360,10 +402,16 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
         # each search is its own worker process, so they run side by side
         # (the answers do not depend on it: each search is deterministic,
         # and they are compared in this fixed order)
+        running = _Running()
         with ThreadPoolExecutor(len(floors)) as pool:
-            answers = list(pool.map(
-                lambda f, cpu: _xatlas_pack(charts, width, height, used, timeout, f, cpu),
-                floors, worker_cpus(len(floors))))
+            futures = [pool.submit(_xatlas_pack, charts, width, height, used, timeout, f, cpu,
+                                   running)
+                       for f, cpu in zip(floors, worker_cpus(len(floors)), strict=True)]
+            try:
+                answers = [f.result() for f in futures]
+            except BaseException:  # interrupted: the searches' workers killed, none started
+                running.stop()
+                raise
         for got, more in answers:
             notes += more
             if got is not None and got.texels_per_unit > best.texels_per_unit:

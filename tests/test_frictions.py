@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import time
 
 from conftest import MESHES
 
@@ -211,3 +212,29 @@ def test_changing_the_device_does_not_rebake_a_batch(tmp_path):
     manifest.write_text('[defaults]\ndevice = "0:0"\n' + job)
     report = run_batch(manifest)
     assert report["skipped"] == 1 and report["baked"] == 0
+
+
+def test_ctrl_c_is_exit_130_whatever_exception_it_surfaces_as(monkeypatch, capsys):
+    # an interrupt inside an import can leave a half-initialized module and
+    # surface as, e.g., a NameError: still "interrupted", not an internal error
+    import signal
+    import threading
+
+    from baker import cli
+
+    def interrupted_import(argv):
+        try:
+            signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+            time.sleep(5)
+        except KeyboardInterrupt:
+            raise NameError("name '_ndimage_api' is not defined") from None
+
+    monkeypatch.setattr(cli, "run", interrupted_import)
+    before = signal.getsignal(signal.SIGINT)
+    assert main(["mesh.obj", "--out", "x.png"]) == 130
+    assert capsys.readouterr().err.strip() == "bake: interrupted"
+    assert signal.getsignal(signal.SIGINT) is before  # the handler is put back
+    # a real internal error, with no interrupt, stays one
+    monkeypatch.setattr(cli, "run", lambda argv: 1 / 0)
+    assert main(["mesh.obj", "--out", "x.png"]) == 1
+    assert "internal error: ZeroDivisionError" in capsys.readouterr().err

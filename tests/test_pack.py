@@ -208,3 +208,27 @@ def test_a_pack_failure_every_search_meets_is_said_once(ring_charts, monkeypatch
     assert got.packer in ("skyline", "shelf")
     failed = [n for n in got.notes if n.startswith("xatlas pack failed")]
     assert len(failed) == len(pack.PACK_ATTEMPTS) == len(set(failed)), got.notes
+
+
+def test_an_interrupted_pack_kills_its_searches(ring_charts, monkeypatch):
+    # Ctrl-C while the per-seed xatlas searches run (a small mesh's): their
+    # workers are killed at once, not waited for
+    import signal
+    import threading
+
+    from baker import pack
+
+    started = []
+    start = pack._Running.start
+
+    def start_and_interrupt(self, command):
+        proc = start(self, command)
+        started.append(proc)
+        if len(started) == 1:
+            signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+        return proc
+
+    monkeypatch.setattr(pack._Running, "start", start_and_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        pack.pack_charts(ring_charts, 256, 256, 2)
+    assert started and all(p.wait(timeout=30) == -signal.SIGKILL for p in started)

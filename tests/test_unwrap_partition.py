@@ -276,3 +276,26 @@ def test_workers_chart_under_a_parent_named_by_an_outer_batch(ring, monkeypatch)
     assert charts.fallbacks == []
     packed = pack_charts(charts, 256, 256, 2)
     assert not [n for n in packed.notes if "failed" in n], packed.notes
+
+
+def test_an_interrupted_charting_stops_at_once(ring):
+    # Ctrl-C while pieces chart: no further piece is charted (the serving
+    # threads charted every piece left before the interrupt got through)
+    import signal
+    import threading
+
+    from baker.charts import chart_mesh
+
+    done = []
+    lock = threading.Lock()
+
+    def progress(n, total):
+        with lock:
+            done.append(n)
+            if len(done) == 1:  # a real SIGINT to the main thread wakes its wait
+                signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+
+    with pytest.raises(KeyboardInterrupt):
+        chart_mesh(ring, piece_faces=600, jobs=1, progress=progress)
+    total = -(-ring.n_faces // 600)
+    assert max(done) < total - 2, done
