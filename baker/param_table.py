@@ -165,6 +165,18 @@ def choice(label: str, allowed: Iterable[str]) -> Callable[[Any], str]:
     return functools.partial(parse_choice, label, tuple(allowed))
 
 
+def did_you_mean(names: list[str], known) -> str:
+    """'; did you mean X?' for the first of `names` close to a `known` one
+    (difflib), else ''."""
+    import difflib
+
+    for name in names:
+        close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.75)
+        if close:
+            return f"; did you mean {close[0]}?"
+    return ""
+
+
 def flag(value: Any) -> bool:
     """Parser of an on/off value."""
     return bool(value)
@@ -218,7 +230,8 @@ class ParamTable:
         """Loose keyword values (None = not given) -> {field: parsed value}."""
         unknown = set(kwargs) - self.keywords()
         if unknown:
-            raise BakeInputError(f"unknown bake parameter(s): {', '.join(sorted(unknown))}")
+            raise BakeInputError(f"unknown bake parameter(s): {', '.join(sorted(unknown))}"
+                                 + did_you_mean(sorted(unknown), self.keywords()))
         given = {k: v for k, v in kwargs.items() if v is not None}
         out: dict[str, Any] = {}
         for p in self.params:

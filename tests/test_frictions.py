@@ -6,6 +6,7 @@ import os
 import shutil
 import time
 
+import pytest
 from conftest import MESHES
 
 from baker.cli import main
@@ -238,3 +239,22 @@ def test_ctrl_c_is_exit_130_whatever_exception_it_surfaces_as(monkeypatch, capsy
     monkeypatch.setattr(cli, "run", lambda argv: 1 / 0)
     assert main(["mesh.obj", "--out", "x.png"]) == 1
     assert "internal error: ZeroDivisionError" in capsys.readouterr().err
+
+
+def test_a_misspelt_option_gets_the_one_it_resembles(tmp_path):
+    import baker
+    from baker.batch import load_manifest
+    from baker.errors import BakeInputError
+
+    with pytest.raises(BakeInputError, match=r"brick_colour; did you mean brick_color\?"):
+        baker.bake(f"{MESHES}/torus.obj", None, brick_colour=(1, 0, 0))
+    with pytest.raises(BakeInputError, match=r"unknown bake parameter\(s\): zzz$"):
+        baker.bake(f"{MESHES}/torus.obj", None, zzz=1)
+    (tmp_path / "jobs.toml").write_text('[defaults]\nmargni = 4\n[[job]]\nmesh = "m.obj"\n'
+                                        'out = "a.png"\n')
+    with pytest.raises(BakeInputError, match=r"unknown option 'margni'; did you mean margin\?"):
+        load_manifest(tmp_path / "jobs.toml")
+    # nothing close: the list of every option instead
+    (tmp_path / "jobs.toml").write_text('[[job]]\nmesh = "m.obj"\nout = "a.png"\nzzz = 1\n')
+    with pytest.raises(BakeInputError, match=r"'zzz'; use bake options with _ for - \(aa, "):
+        load_manifest(tmp_path / "jobs.toml")

@@ -13,6 +13,7 @@ from typing import Any
 
 from ..errors import BakeInputError
 from ..mesh import SUPPORTED
+from ..param_table import did_you_mean
 from ..params import MANIFEST_ALIASES, MANIFEST_KEYS
 
 try:
@@ -80,9 +81,10 @@ def _check_keys(table: dict, where: str, allowed: set[str]) -> dict:
     for k, v in table.items():
         nk = _norm_key(k)
         if nk not in allowed:
+            hint = did_you_mean([nk], allowed)
             raise BakeInputError(
-                f"{where}: unknown option {k!r}; use bake options with _ for - "
-                f"({', '.join(sorted(PARAM_KEYS | PATH_KEYS | RUN_KEYS))})"
+                f"{where}: unknown option {k!r}" + (hint or "; use bake options with _ for - "
+                f"({', '.join(sorted(PARAM_KEYS | PATH_KEYS | RUN_KEYS))})")
             )
         out[nk] = v
     return out
