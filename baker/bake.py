@@ -17,7 +17,7 @@ from .fill import enqueue_push_pull
 from .geometry import CachedIds, RasterizedIds
 from .mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
 from .mesh_writers import MeshTexture, check_mesh_out, default_mesh_out, mesh_format
-from .params import SCALAR_OUTPUTS, BakeParams, make_params
+from .params import SCALAR_OUTPUTS, BakeParams, default_modelview, make_params
 from .pattern_coords import fit_params, fit_report, pattern_transform
 from .shade import Shader
 from .textures import check_texture_out, ignored_options, sibling
@@ -217,7 +217,7 @@ def shade_tiles(job: ShadeJob, uvmesh) -> tuple[list[str], UnlitCount, list[dict
     unlit count over all tiles and per tile {"tile", "outputs",
     "covered_texels", "coverage"} (covered fraction of the tile)."""
     p, outer = job.params, Transaction()
-    unlit, outputs, tiles = UnlitCount(p), [], []
+    unlit, outputs, tiles = UnlitCount(p, uvmesh.positions), [], []
     try:
         for t in split_tiles(uvmesh):
             source = CountedIds(RasterizedIds(job.device, t.uvmesh, p.width, p.height,
@@ -268,7 +268,7 @@ def shade_and_write(shader: Shader, source, out: str | None, mesh_out: str, uvme
     written and the count of unlit texels; `units`: what a USD mesh declares;
     `outer`, `siblings`: see write.OutputWriter (a UDIM tile's)."""
     aov_names = tuple(o for o in params.outputs if o != "color")
-    unlit = UnlitCount(params)
+    unlit = UnlitCount(params, uvmesh.positions)
     with clock("write"):
         writer = OutputWriter(out, mesh_out, uvmesh, params, aov_names, header,
                               keeps_color=arrays is not None, units=units, outer=outer,
@@ -529,12 +529,19 @@ class UnlitCount:
     are most of the texture: the book's light sits at eye (0, 0, 4), and on
     many real meshes most surfaces face away from it and come out black."""
 
-    def __init__(self, params: BakeParams):
+    def __init__(self, params: BakeParams, positions: np.ndarray | None = None):
+        """positions: (V, 3) float64 of the baked mesh, or None."""
         # black means "no light" only when neither colour is black itself
         self.active = params.lighting != "none" and min(
             max(params.brick_color), max(params.mortar_color)) > 0
         self.covered = self.dark = 0
         self.light = tuple(params.light_position)
+        # at the book's modelview an object unlike the book's (about unit
+        # size, at the origin) is lit from wherever that puts the light:
+        # --frame auto frames and lights it as the book does its objects
+        self.reframe = (positions is not None and len(positions) > 0
+                        and tuple(params.modelview) == default_modelview()
+                        and not book_sized(positions))
 
     def add(self, ids: np.ndarray, color: np.ndarray) -> None:
         """ids (rows, W) int32 triangle id + 1; color (rows, W, 4) float32."""
@@ -552,6 +559,16 @@ class UnlitCount:
     def note(self) -> str | None:
         if not self.covered or self.dark * 2 <= self.covered:
             return None
+        frame = ", --frame auto to light it as the book lights its objects" if self.reframe else ""
         return (f"{100 * self.dark / self.covered:.0f} % of the covered texels get no light "
                 f"(they face away from the light at eye {self.light}): use --lighting none "
-                "for albedo, or move the light with --light-position")
+                f"for albedo{frame}, or move the light with --light-position")
+
+
+def book_sized(positions: np.ndarray) -> bool:
+    """Whether (V, 3) positions are roughly one of the book's objects at its
+    modelview: a bounding box of half-diagonal r in [0.25, 4] whose centre
+    lies within r of the origin."""
+    lo, hi = positions.min(axis=0), positions.max(axis=0)
+    r = 0.5 * float(np.linalg.norm(hi - lo))
+    return 0.25 <= r <= 4.0 and float(np.linalg.norm(0.5 * (lo + hi))) <= r

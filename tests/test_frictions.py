@@ -258,3 +258,31 @@ def test_a_misspelt_option_gets_the_one_it_resembles(tmp_path):
     (tmp_path / "jobs.toml").write_text('[[job]]\nmesh = "m.obj"\nout = "a.png"\nzzz = 1\n')
     with pytest.raises(BakeInputError, match=r"'zzz'; use bake options with _ for - \(aa, "):
         load_manifest(tmp_path / "jobs.toml")
+
+
+def test_the_unlit_note_names_frame_auto_for_an_object_unlike_the_books(tmp_path, capsys):
+    # faces away from the light in both; only the one 20x the book's size,
+    # off the origin, is framed differently by --frame auto
+    import numpy as np
+    import trimesh
+
+    plane = trimesh.load(os.path.join(MESHES, "plane.obj"), force="mesh")
+    plane.apply_transform(trimesh.transformations.rotation_matrix(np.pi, [0, 1, 0]))
+    plane.export(tmp_path / "away.obj")
+    plane.apply_scale(20.0)
+    plane.apply_translation([30.0, 0, 0])
+    plane.export(tmp_path / "big.obj")
+    assert main([str(tmp_path / "away.obj"), "--out", str(tmp_path / "a.png"),
+                 "--resolution", "32"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("get no light") == 1 and "--frame auto" not in err
+    assert main([str(tmp_path / "big.obj"), "--out", str(tmp_path / "b.png"),
+                 "--resolution", "32"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("get no light") == 1 and "--frame auto to light it" in err
+    # a modelview of one's own: the view was chosen, no --frame hint
+    view = "1,0,0,-30,0,1,0,0,0,0,1,-60,0,0,0,1"
+    assert main([str(tmp_path / "big.obj"), "--out", str(tmp_path / "c.png"),
+                 "--resolution", "32", f"--modelview={view}"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("get no light") == 1 and "--frame auto" not in err
