@@ -110,7 +110,8 @@ def add_preview_parser(sub: argparse._SubParsersAction) -> None:
                        "texture from the eye", description="Draw a UV mesh that a bake wrote "
                        "with its colour texture, from the eye (the bake's camera).")
     p.add_argument("mesh", help="the UV mesh a bake wrote (.obj .glb ...)")
-    p.add_argument("texture", help="its colour texture (.png .exr .tif .tx)")
+    p.add_argument("texture", help="its colour texture (.png .exr .tif .tx), or a UDIM "
+                   "bake's tile pattern as its MTL names it, e.g. 't.<UDIM>.png'")
     p.add_argument("--out", required=True, help="preview .png")
     add_preview_arguments(p)
     add_bake_arguments(p)  # the camera, light and pattern of the book's view
@@ -211,6 +212,14 @@ def run_preview(args: argparse.Namespace) -> int:
     return 0
 
 
+def _names_a_tile(path: str, out: str) -> bool:
+    """Whether `path` is one of the UDIM tiles of texture `out`."""
+    from .udim import PATTERN, tile_path, tile_regex
+
+    return bool(tile_regex(os.path.abspath(tile_path(out, PATTERN))).fullmatch(
+        os.path.abspath(path)))
+
+
 def run_bake(args: argparse.Namespace) -> int:
     """`bake MESH ...`: exit 0 on success."""
     from .bake import bake
@@ -218,12 +227,9 @@ def run_bake(args: argparse.Namespace) -> int:
 
     params = keywords_from_args(args)
     request = preview_request(args.preview, args)
-    if request is not None and args.udim:
-        # the preview samples one texture; the tiles are not read back yet
-        raise BakeInputError("--preview draws one texture: not with --udim's tiles "
-                             "(open the OBJ in Blender, or bake without --udim)")
-    if request is not None and os.path.abspath(request.path) in {
-            os.path.abspath(p) for p in (args.out, args.mesh_out or args.out)}:
+    if request is not None and (os.path.abspath(request.path) in {
+            os.path.abspath(p) for p in (args.out, args.mesh_out or args.out)}
+            or args.udim and _names_a_tile(request.path, args.out)):
         raise BakeInputError(f"--preview {request.path} would overwrite an output of the "
                              "bake: choose another preview path")
     mesh_out = "" if args.no_mesh_out else args.mesh_out

@@ -152,29 +152,105 @@ def crop_warning(share: float, params) -> str:
     return f"{what}: {fix}"
 
 
+# a UDIM preview reads its tiles into one texture of at most this many
+# texels, every tile subsampled alike (by a whole stride) beyond it
+UDIM_TEXELS = 1 << 24
+
+
+@dataclass
+class _DrawnMesh:
+    """What render_views reads of a mesh: positions, normals (V, 3) float64,
+    uvs (V, 2) float64, faces (F, 3) int64."""
+
+    positions: np.ndarray
+    normals: np.ndarray
+    uvs: np.ndarray
+    faces: np.ndarray
+
+
+def udim_view(mesh, pattern: str, texels: int = UDIM_TEXELS):
+    """(mesh with its UDIM UVs mapped onto one texture, that texture (TH, TW,
+    3) float32 display RGB): the tiles of `pattern` (a path holding
+    udim.PATTERN) that the mesh's faces lie in, side by side as UDIM lays
+    them out (tile 1001 + u + 10 v at column u, row v from the bottom).  A
+    tile the faces use but no file holds is refused (BakeInputError)."""
+    from .udim import FIRST_TILE, PATTERN, TILES_PER_ROW, face_tiles
+
+    uvs = np.asarray(mesh.uvs, np.float64)
+    faces = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
+    used = np.unique(face_tiles(uvs, faces)) if len(faces) else np.zeros(1, np.int64)
+    if used.min() < 0 or used.max() >= 100:
+        raise BakeInputError("the UV mesh's UVs lie outside UDIM tiles 1001-1100")
+    cols = int((used % TILES_PER_ROW).max()) + 1
+    rows = int((used // TILES_PER_ROW).max()) + 1
+    tiles = {}
+    for k in used.tolist():
+        path = pattern.replace(PATTERN, str(FIRST_TILE + k))
+        tiles[k] = read_texture(path)
+    h, w = next(iter(tiles.values())).shape[:2]
+    if any(t.shape[:2] != (h, w) for t in tiles.values()):
+        raise BakeInputError(f"the UDIM tiles of {pattern} differ in size")
+    stride = 1
+    while rows * cols * -(-h // stride) * -(-w // stride) > texels:
+        stride += 1
+    th, tw = -(-h // stride), -(-w // stride)
+    texture = np.zeros((rows * th, cols * tw, 3), np.float32)
+    for k, tile in tiles.items():
+        c, r = k % TILES_PER_ROW, k // TILES_PER_ROW  # row 0 of an image is its top
+        texture[(rows - 1 - r) * th:(rows - r) * th, c * tw:(c + 1) * tw] = tile[::stride,
+                                                                                 ::stride]
+    drawn = _DrawnMesh(np.asarray(mesh.positions, np.float64),
+                       np.asarray(mesh.normals, np.float64), uvs / (cols, rows), faces)
+    return drawn, texture
+
+
+def udim_pattern(paths: list[str]) -> str | None:
+    """The UDIM pattern of a bake's first output (``<stem>.1001.<ext>`` ->
+    ``<stem>.<UDIM>.<ext>``), or None if it names no tile."""
+    import re
+
+    from .udim import PATTERN
+
+    if not paths:
+        return None
+    m = re.fullmatch(r"(.*)\.\d{4}(\.[^./\\]+)", paths[0])
+    return f"{m.group(1)}.{PATTERN}{m.group(2)}" if m else None
+
+
 def preview_bake(result, request: PreviewRequest, device=None) -> dict:
-    """Draw a BakeResult (its UV mesh, texture and parameters); see draw()."""
+    """Draw a BakeResult (its UV mesh, texture and parameters); see draw().
+    A UDIM bake's tiles are read back (udim_view)."""
     from .device import get_device
 
-    texture = result.color
-    if texture is None and "texture" in request.modes:  # a streamed bake: read it back
+    mesh, texture = result.uvmesh, result.color
+    if result.params.udim and "texture" in request.modes:
+        pattern = udim_pattern(result.outputs)
+        if pattern is None:
+            raise BakeInputError("a UDIM bake's preview reads its tiles: bake to a file")
+        mesh, texture = udim_view(mesh, pattern)
+    elif texture is None and "texture" in request.modes:  # a streamed bake: read it back
         texture = read_texture(result.outputs[0])
     device = device or get_device(result.params.device)
-    return draw(device, result.uvmesh, result.params, request, texture)
+    return draw(device, mesh, result.params, request, texture)
 
 
 def preview_files(mesh_path: str, texture_path: str, request: PreviewRequest, params) -> dict:
     """Draw a UV mesh and its colour texture from files (``bake preview``)."""
     from .device import get_device
     from .mesh import check_mesh_path, load_mesh
+    from .udim import PATTERN
 
     check_mesh_path(mesh_path)
     request.check()
-    texture = read_texture(texture_path) if "texture" in request.modes else None
+    udim = PATTERN in texture_path
+    texture = (read_texture(texture_path) if "texture" in request.modes and not udim
+               else None)
     mesh = load_mesh(mesh_path)
     if mesh.uvs is None:
         raise BakeInputError(f"{mesh_path} has no UVs: pass the UV mesh a bake wrote "
                              "(its --mesh-out, by default <out stem>.obj)")
+    if udim and "texture" in request.modes:
+        mesh, texture = udim_view(mesh, texture_path)
     return draw(get_device(params.device), mesh, params, request, texture)
 
 

@@ -364,3 +364,68 @@ def test_contact_sheet_fits_a_jobs_frame(tmp_path, device):
     solo = _read(pv)  # 8-bit: coverage within half a code value
     np.testing.assert_allclose(tile[..., 3], solo[..., 3], atol=0.5 / 255 + 1e-6)
     assert agreement(tile, solo)[0] >= 0.99
+
+
+def test_udim_tiles_are_laid_side_by_side_for_the_preview(tmp_path):
+    # tile 1001 red, 1012 (u in [1, 2], v in [1, 2]) blue: a 2 x 2 layout,
+    # 1012 top right; the UVs scaled onto it
+    import OpenImageIO as oiio
+
+    from baker.preview import _DrawnMesh, udim_view
+
+    for tile, rgb in ((1001, (1, 0, 0)), (1012, (0, 0, 1))):
+        oiio.ImageBuf(np.tile(np.array(rgb, np.float32), (4, 4, 1))).write(
+            str(tmp_path / f"t.{tile}.png"))
+    uvs = np.array([[0.1, 0.1], [0.9, 0.1], [0.5, 0.9], [1.1, 1.1], [1.9, 1.1], [1.5, 1.9]])
+    mesh = _DrawnMesh(np.zeros((6, 3)), np.zeros((6, 3)), uvs, np.array([[0, 1, 2], [3, 4, 5]]))
+    drawn, texture = udim_view(mesh, str(tmp_path / "t.<UDIM>.png"))
+    assert texture.shape == (8, 8, 3)
+    np.testing.assert_array_equal(texture[:4, 4:], np.tile([0, 0, 1], (4, 4, 1)))  # top right
+    np.testing.assert_array_equal(texture[4:, :4], np.tile([1, 0, 0], (4, 4, 1)))  # bottom left
+    assert not texture[:4, :4].any() and not texture[4:, 4:].any()
+    np.testing.assert_allclose(drawn.uvs, uvs / 2)
+    # past the texel budget every tile is subsampled alike
+    assert udim_view(mesh, str(tmp_path / "t.<UDIM>.png"), texels=16)[1].shape == (4, 4, 3)
+    (tmp_path / "t.1012.png").unlink()
+    with pytest.raises(Exception, match="texture not found"):
+        udim_view(mesh, str(tmp_path / "t.<UDIM>.png"))
+
+
+def _within(stderr: str) -> float:
+    import re
+
+    return float(re.search(r"preview: ([0-9.]+) % of", stderr).group(1))
+
+
+def test_a_udim_bake_previews_like_one_texture_at_its_density(tmp_path):
+    # the torus at 60 texels per unit in three 256^2 tiles, and in one
+    # texture at the same density: both views agree with the book's view
+    # alike (tiles misplaced, the texture view would not)
+    common = ["--texel-density", "60", "--aa", "analytic", "--preview-size", "128x96",
+              "--preview-compare"]
+    r = _cli(f"{MESHES}/torus.obj", "--out", str(tmp_path / "u.png"), "--udim",
+             "--resolution", "256", "--preview", str(tmp_path / "pu.png"), *common)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "u.1002.png").exists()
+    udim = _within(r.stderr)
+    r = _cli(f"{MESHES}/torus.obj", "--out", str(tmp_path / "one.png"),
+             "--preview", str(tmp_path / "p1.png"), *common)
+    assert r.returncode == 0, r.stderr
+    assert abs(udim - _within(r.stderr)) < 5 and udim > 30
+    # the files: the UV mesh and the texture pattern its MTL names
+    r = _cli("preview", str(tmp_path / "u.obj"), str(tmp_path / "u.<UDIM>.png"), "--out",
+             str(tmp_path / "again.png"), "--preview-size", "128x96", "--preview-compare")
+    assert r.returncode == 0, r.stderr
+    assert _within(r.stderr) == udim
+
+
+def test_contact_sheet_draws_a_udim_job_from_its_tiles(tmp_path):
+    (tmp_path / "jobs.toml").write_text(
+        f'[[job]]\nmesh = "{MESHES}/torus.obj"\nout = "t.png"\nudim = true\n'
+        f'texel_density = 30\nresolution = 128\n')
+    r = _cli("batch", str(tmp_path / "jobs.toml"), "--contact-sheet", str(tmp_path / "s.png"),
+             "--preview-size", "64x48", "--json")
+    assert r.returncode == 0, r.stderr
+    sheet = json.loads(r.stdout)["contact_sheet"]
+    assert sheet["jobs"] == 1 and not sheet.get("missing"), sheet
+    assert (tmp_path / "t.1002.png").exists()

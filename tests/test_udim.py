@@ -147,9 +147,10 @@ def test_glb_refused_and_density_beyond_a_texture_allowed(tmp_path):
     p = cli(mesh, "--out", "t.png", "--udim", "--texel-density", "20000",
             "--resolution", "8192", cwd=tmp_path)
     assert p.returncode == 2 and "8192x8192 tile" in p.stderr and "32768" not in p.stderr
-    p = cli(mesh, "--out", "t.png", "--udim", "--preview", "p.png", cwd=tmp_path)
+    # a preview is drawn from the tiles (test_preview.py), but not over one of them
+    p = cli(mesh, "--out", "t.png", "--udim", "--preview", "t.1002.png", cwd=tmp_path)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
-    assert "--preview" in p.stderr and "--udim" in p.stderr
+    assert "would overwrite an output" in p.stderr
     p = cli(mesh, "--out", "t.png", "--texel-density", "20000", cwd=tmp_path)
     assert p.returncode == 2 and "32768" in p.stderr
     assert os.listdir(tmp_path) == []

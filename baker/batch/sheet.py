@@ -25,7 +25,8 @@ BACKGROUND = (0.18, 0.18, 0.18, 1.0)
 
 def job_views(jobs: list[Job], reports: list[dict], size: tuple[int, int], device):
     """[(name, (H, W, 4) float32 preview or None, note)] in manifest order."""
-    from ..preview import read_texture, render_views
+    from ..preview import read_texture, render_views, udim_view
+    from ..udim import PATTERN, tile_path
 
     out = []
     for job, report in zip(jobs, reports, strict=True):
@@ -38,8 +39,12 @@ def job_views(jobs: list[Job], reports: list[dict], size: tuple[int, int], devic
             from ..mesh import load_mesh
 
             mesh = load_mesh(mesh_path)
-            views = render_views(device, mesh, job_params(job), size, ("texture",),
-                                 read_texture(job.out))
+            params = job_params(job)
+            if params.udim:  # its tiles, side by side as one texture
+                mesh, texture = udim_view(mesh, tile_path(job.out, PATTERN))
+            else:
+                texture = read_texture(job.out)
+            views = render_views(device, mesh, params, size, ("texture",), texture)
             out.append((name, views["texture"], ""))
         except (BakeInputError, OSError) as exc:
             out.append((name, None, str(exc).splitlines()[0][:40]))
@@ -65,6 +70,9 @@ def compose(views: list, size: tuple[int, int], columns: int | None = None):
             iba.premult(tile, tile)
             iba.paste(sheet, x, y, 0, 0, iba.over(tile, iba.fill(BACKGROUND, tile.roi)))
         label = f"{name} ({note})" if note else name
+        most = max(8, w // 8)  # characters of the 14-pixel font that fit the tile
+        if len(label) > most:
+            label = label[:most - 3] + "..."
         iba.render_text(sheet, x + 6, y + h + LABEL_H - 7, label, 14, "", (1, 1, 1, 1))
     return sheet
 
