@@ -77,10 +77,12 @@ def add_bake_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--version", action="version", version=f"bake (brick-baker) {__version__}")
-    p.add_argument("mesh", help="mesh file: .obj .ply .stl .off .glb .gltf")
+    p.add_argument("mesh", help="mesh file: .obj .ply .stl .off .glb .gltf, or USD "
+                   ".usd .usda .usdc .usdz (needs usd-core)")
     p.add_argument("--out", required=True, help="texture: .exr .png .tif .tx")
     add_bake_arguments(p)
-    p.add_argument("--mesh-out", help="UV mesh .obj or .glb (default <out stem>.obj)")
+    p.add_argument("--mesh-out", help="UV mesh .obj .glb .usda .usdc .usdz "
+                   "(default <out stem>.obj)")
     p.add_argument("--no-mesh-out", action="store_true", help="write no UV mesh")
     p.add_argument("--preview", metavar="PATH.png",
                    help="also draw the baked mesh wearing its texture from the eye "

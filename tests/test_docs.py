@@ -203,3 +203,20 @@ def test_the_readme_python_example_runs_as_written(tmp_path, monkeypatch):
     assert r.color.shape == (512, 512, 4) and r.color.dtype.name == "float32"
     for name in ("brick.png", "brick.obj", "look.png"):
         assert (tmp_path / "out" / name).stat().st_size > 0
+
+
+def test_the_help_lists_every_mesh_format_read_and_written():
+    # the help strings are literal (the CLI imports no mesh code to build
+    # its parser); they must name what baker.mesh and baker.mesh_writers take
+    import re as _re
+
+    from baker.mesh import SUPPORTED
+    from baker.mesh_writers import MESH_EXTS
+
+    actions = {a.dest: a for a in _parsers()["bake"]._actions}
+
+    def exts(text: str) -> set[str]:
+        return set(_re.findall(r"\.[a-z]{3,4}\b", text))
+
+    assert exts(actions["mesh"].help) == set(SUPPORTED)
+    assert exts(actions["mesh_out"].help) == set(MESH_EXTS)
