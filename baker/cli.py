@@ -112,8 +112,10 @@ def add_preview_parser(sub: argparse._SubParsersAction) -> None:
                        "texture from the eye", description="Draw a UV mesh that a bake wrote "
                        "with its colour texture, from the eye (the bake's camera).")
     p.add_argument("mesh", help="the UV mesh a bake wrote (.obj .glb ...)")
-    p.add_argument("texture", help="its colour texture (.png .exr .tif .tx), or a UDIM "
-                   "bake's tile pattern as its MTL names it, e.g. 't.<UDIM>.png'")
+    p.add_argument("texture", nargs="?",
+                   help="its colour texture (.png .exr .tif .tx), or a UDIM bake's tile "
+                   "pattern, e.g. 't.<UDIM>.png' (default: the one the mesh names: an "
+                   "OBJ's MTL map_Kd, a USD layer's texture file, a GLB's embedded image)")
     p.add_argument("--out", required=True, help="preview .png")
     add_preview_arguments(p)
     add_bake_arguments(p)  # the camera, light and pattern of the book's view

@@ -234,21 +234,102 @@ def preview_bake(result, request: PreviewRequest, device=None) -> dict:
     return draw(device, mesh, result.params, request, texture)
 
 
-def preview_files(mesh_path: str, texture_path: str, request: PreviewRequest, params) -> dict:
-    """Draw a UV mesh and its colour texture from files (``bake preview``)."""
+def mesh_texture(mesh_path: str):
+    """The colour texture a UV mesh file names: for an OBJ its MTL's
+    ``map_Kd`` and for a USD layer (.usda, .usdc) its UsdUVTexture's file,
+    either a path (a UDIM pattern too) relative to that file; for a GLB its
+    embedded base colour (an 8-bit PNG: code values / 255) and for a .usdz
+    the texture it packages, as a (TH, TW, 3) float32 display RGB array.
+    BakeInputError when it names none."""
+    import re
+
+    ext = os.path.splitext(mesh_path)[1].lower()
+    folder = os.path.dirname(os.path.abspath(mesh_path))
+    found = None
+    if ext == ".obj":
+        with open(mesh_path, encoding="utf-8", errors="replace") as fh:
+            libs = [line.split(None, 1)[1].strip() for line in fh
+                    if line.startswith("mtllib ") and len(line.split(None, 1)) == 2]
+        for lib in libs:
+            lib_path = os.path.join(folder, lib)
+            if os.path.isfile(lib_path):
+                with open(lib_path, encoding="utf-8", errors="replace") as fh:
+                    maps = [m.group(1).strip() for m in
+                            (re.match(r"\s*map_Kd\s+(.+)", line) for line in fh) if m]
+                if maps:
+                    found = os.path.join(os.path.dirname(lib_path), maps[-1])
+                    break
+    elif ext in (".usda", ".usdc", ".usd", ".usdz"):
+        from pxr import Usd, UsdShade  # usd-core: it read the mesh already
+
+        stage = Usd.Stage.Open(mesh_path)  # kept: its prims expire with it
+        for prim in stage.Traverse():
+            shader = UsdShade.Shader(prim)
+            file_input = shader.GetInput("file") if shader else None
+            asset = file_input.Get() if file_input else None
+            if asset is not None and asset.path:
+                found = asset.path
+                break
+        if found is not None and ext == ".usdz":  # packaged: read from the zip
+            return _packaged_texture(mesh_path, found)
+        if found is not None:
+            found = os.path.join(folder, found)
+    elif ext == ".glb":
+        import trimesh
+
+        image = getattr(getattr(getattr(trimesh.load(mesh_path, force="mesh"), "visual", None),
+                                "material", None), "baseColorTexture", None)
+        if image is not None:
+            return np.asarray(image.convert("RGB"), np.float32) / 255.0
+    if found is None:
+        raise BakeInputError(f"{mesh_path} names no colour texture: give TEXTURE "
+                             "(bake preview UVMESH TEXTURE --out PATH.png)")
+    return os.path.normpath(found)
+
+
+def _packaged_texture(package: str, member: str) -> np.ndarray:
+    """A texture inside a .usdz package (a zip) read as read_texture reads
+    files: (TH, TW, 3) float32 display RGB."""
+    import tempfile
+    import zipfile
+
+    name = os.path.normpath(member.lstrip("./")).replace(os.sep, "/")
+    with zipfile.ZipFile(package) as z, tempfile.TemporaryDirectory(prefix="baker-") as tmp:
+        if name not in z.namelist():
+            raise BakeInputError(f"{package} names texture {member!r}, which it does not hold")
+        path = os.path.join(tmp, os.path.basename(name))
+        with open(path, "wb") as fh:
+            fh.write(z.read(name))
+        return read_texture(path)
+
+
+def preview_files(mesh_path: str, texture_path: str | None, request: PreviewRequest,
+                  params) -> dict:
+    """Draw a UV mesh and its colour texture from files (``bake preview``);
+    with no `texture_path`, the texture the mesh file names (mesh_texture)."""
     from .device import get_device
     from .mesh import check_mesh_path, load_mesh
     from .udim import PATTERN
 
     check_mesh_path(mesh_path)
     request.check()
-    udim = PATTERN in texture_path
-    texture = (read_texture(texture_path) if "texture" in request.modes and not udim
-               else None)
+    texture = None
+    if texture_path is None and "texture" in request.modes:
+        named = mesh_texture(mesh_path)
+        if isinstance(named, str):
+            texture_path = named
+        else:
+            texture, texture_path = named, ""
+    udim = texture_path is not None and PATTERN in texture_path
+    if texture is None and texture_path and "texture" in request.modes and not udim:
+        texture = read_texture(texture_path)
     mesh = load_mesh(mesh_path)
-    if mesh.uvs is None:
+    if mesh.uvs is None and "texture" in request.modes:
         raise BakeInputError(f"{mesh_path} has no UVs: pass the UV mesh a bake wrote "
                              "(its --mesh-out, by default <out stem>.obj)")
+    if mesh.uvs is None:  # the book's view: any mesh, it reads no UVs
+        mesh = _DrawnMesh(mesh.positions, mesh.normals, np.zeros((len(mesh.positions), 2)),
+                          mesh.faces)
     if udim and "texture" in request.modes:
         mesh, texture = udim_view(mesh, texture_path)
     return draw(get_device(params.device), mesh, params, request, texture)

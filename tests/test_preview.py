@@ -429,3 +429,33 @@ def test_contact_sheet_draws_a_udim_job_from_its_tiles(tmp_path):
     sheet = json.loads(r.stdout)["contact_sheet"]
     assert sheet["jobs"] == 1 and not sheet.get("missing"), sheet
     assert (tmp_path / "t.1002.png").exists()
+
+
+@pytest.mark.parametrize("mesh_out", ["s.obj", "s.glb", "s.usda", "s.usdz"])
+def test_bake_preview_finds_the_texture_the_uv_mesh_names(tmp_path, mesh_out):
+    # no TEXTURE: the OBJ's MTL map_Kd, the GLB's embedded image, the USD
+    # layer's texture file, the texture a .usdz packages; drawn as the
+    # bake's own preview drew it (GLB: its 8-bit PNG copy)
+    if mesh_out.startswith("s.usd"):
+        pytest.importorskip("pxr")
+    own = tmp_path / "own.png"
+    r = _cli(f"{MESHES}/sphere.obj", "--out", str(tmp_path / "s.exr"), "--resolution", "128",
+             "--mesh-out", str(tmp_path / mesh_out), "--preview", str(own),
+             "--preview-size", "64x48")
+    assert r.returncode == 0, r.stderr
+    again = tmp_path / "again.png"
+    r = _cli("preview", str(tmp_path / mesh_out), "--out", str(again), "--preview-size", "64x48")
+    assert r.returncode == 0, r.stderr
+    a, b = _read(own), _read(again)
+    np.testing.assert_array_equal(a[..., 3], b[..., 3])
+    assert agreement(a, b)[0] >= 0.99
+
+
+def test_bake_preview_without_a_texture_to_find(tmp_path):
+    # a mesh naming none: one line, exit 2, nothing written; the book's view needs none
+    out = tmp_path / "p.png"
+    r = _cli("preview", f"{MESHES}/sphere.obj", "--out", str(out))
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "names no colour texture: give TEXTURE" in r.stderr and not out.exists()
+    r = _cli("preview", f"{MESHES}/sphere.obj", "--out", str(out), "--preview-book")
+    assert r.returncode == 0, r.stderr
