@@ -417,3 +417,18 @@ def test_device_push_pull_is_its_twin_bit_for_bit_with_signed_zeros(device, shap
     push_pull(expect[..., :3], ext != 0)
     got = push_pull_device(device, color, ext)
     np.testing.assert_array_equal(got.view(np.uint32), expect.view(np.uint32))
+
+
+def test_a_cache_folder_that_cannot_be_made_only_warns(grid, tmp_path, capsys):
+    # under a regular file: no folder can be made there; the bake goes on
+    # without its cache and says so (it was an internal error, exit 1)
+    (tmp_path / "file").write_text("")
+    out = str(tmp_path / "t.png")
+    args = [grid, "--out", out, "--resolution", str(RES), "--json",
+            "--cache-dir", str(tmp_path / "file" / "cache")]
+    for uv in ("keep", "unwrap"):  # the geometry entry; the charts entry too
+        assert cli_main([*args, "--uv", uv]) == 0
+        rep = json.loads(capsys.readouterr().out)
+        assert rep["cache"]["stored"] is False
+        assert any("could not write the geometry cache" in w for w in rep["warnings"])
+        assert os.path.getsize(out) > 0

@@ -151,9 +151,9 @@ class GeometryWriter:
         self.error: str | None = None
         # staged in this order, so the .npz, the entry's commit record, is renamed last
         self.txn = Transaction()
-        self.tmp_ext = self.txn.stage(cache.ext_path(key))
-        self.tmp_npz = self.txn.stage(cache.path(key))
-        try:
+        try:  # staging makes the folder: a cache path that cannot be one fails here
+            self.tmp_ext = self.txn.stage(cache.ext_path(key))
+            self.tmp_npz = self.txn.stage(cache.path(key))
             os.makedirs(cache.folder, exist_ok=True)
             sweep_dead_temps(cache.folder)
             self.ext = np.lib.format.open_memmap(self.tmp_ext, mode="w+", dtype=np.int32,
