@@ -293,7 +293,7 @@ def _packaged_texture(package: str, member: str) -> np.ndarray:
     import tempfile
     import zipfile
 
-    name = os.path.normpath(member.lstrip("./")).replace(os.sep, "/")
+    name = os.path.normpath(member).replace(os.sep, "/")  # "./t.png" -> "t.png"
     with zipfile.ZipFile(package) as z, tempfile.TemporaryDirectory(prefix="baker-") as tmp:
         if name not in z.namelist():
             raise BakeInputError(f"{package} names texture {member!r}, which it does not hold")
