@@ -28,7 +28,7 @@ import numpy as np
 
 from .lifeline import child_env
 from .mesh import MeshData
-from .partition import partition_faces, unwrap_budget
+from .partition import partition_faces, unwrap_budget, xatlas_scale
 
 # Bumped whenever charting changes what it produces (invalidates cached charts).
 CHART_VERSION = 3
@@ -118,12 +118,16 @@ def charts_from_bytes(data: bytes) -> Charts:
 def _piece_input(mesh: MeshData, idx: np.ndarray) -> dict:
     """One piece as the worker takes it: used (n,) int64 mesh vertices;
     positions (n, 3) float64 centred (xatlas works in float32, so each piece
-    keeps its own precision); faces (f, 3) uint32 local; normals (n, 3) float32."""
+    keeps its own precision), scaled by partition.xatlas_scale; faces (f, 3)
+    uint32 local; normals (n, 3) float32."""
     f = mesh.faces[idx]
     used, local = np.unique(f, return_inverse=True)
     p = mesh.positions[used]
     lo, hi = p.min(axis=0), p.max(axis=0)
-    return {"used": used, "positions": p - (lo + hi) * 0.5,
+    # near unit scale for xatlas' epsilons (partition.xatlas_scale); the
+    # charts are scaled to their 3D area afterwards (_normalized)
+    scale = xatlas_scale(float((hi - lo).max()))
+    return {"used": used, "positions": (p - (lo + hi) * 0.5) * scale,
             "faces": local.reshape(-1, 3).astype(np.uint32),
             "normals": mesh.normals[used].astype(np.float32)}
 

@@ -19,6 +19,7 @@ fits, so meshes of thousands of small charts still fill the texture.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import subprocess
 import tempfile
@@ -31,7 +32,7 @@ import numpy as np
 
 from ._unwrap_worker import DensitySearch
 from .charts import Charts, _failure_text, worker_command, worker_cpus, worker_env
-from .partition import SMALL_MESH_FACES
+from .partition import SMALL_MESH_FACES, xatlas_scale
 
 # Alternatives tried in order when the pack crashes or answers garbage.
 PACK_ATTEMPTS = ({}, {"rotate": False}, {"block_align": True, "rotate": False})
@@ -351,7 +352,16 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     (``_unwrap_worker.pack_main``): 1 pack where they win (the torus),
     4 instead of 6 elsewhere; xatlas must then beat them by 3 %
     (FLOOR_STEP).  Up to SMALL_MESH_FACES faces the unseeded search runs
-    too."""
+    too.  Charts far from unit scale are packed scaled by a power of two
+    (partition.xatlas_scale: exact, so the NumPy packers' answers do not
+    change, and xatlas' epsilons hold) and their density scaled back."""
+    _, area = chart_sides(charts)
+    scale = xatlas_scale(float(np.sqrt(area.sum())))
+    if scale != 1.0:
+        packed = pack_charts(dataclasses.replace(charts, uvs=charts.uvs * scale, skyline=None),
+                             width, height, margin, timeout)
+        packed.texels_per_unit *= scale
+        return packed
     t0 = time.perf_counter()
     notes = []
     used = gutter_for(charts.n_charts, width, height, margin)

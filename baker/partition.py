@@ -117,6 +117,29 @@ def check_outliers(positions: np.ndarray, faces: np.ndarray, source: str = "the 
         )
 
 
+# xatlas works in float32 with absolute epsilons (a face of UV area under
+# FLT_EPSILON is degenerate, vertices within FLT_EPSILON are one), so it
+# charts a mesh well only near unit scale: the bundled torus scaled by 0.01
+# (its pieces 0.013-0.028 across) charts into 2,212 charts instead of 44 and
+# covers 10.6 % of 512^2 instead of 43.5 %; by 0.003 every piece crashes
+# and gets planar charts; by 1e10, 384 charts.  What xatlas sees (a piece,
+# a whole mesh, the charts it packs) is therefore scaled by a power of two
+# (exact, so nothing else changes) into [1, 2) across when it lies outside
+# [XATLAS_SMALLEST, XATLAS_LARGEST]: every shared mesh lies inside (the
+# bunny's smallest piece is 0.025 across) and keeps its charts bit for bit.
+XATLAS_SMALLEST = 2.0 ** -6
+XATLAS_LARGEST = 2.0 ** 24
+
+
+def xatlas_scale(extent: float) -> float:
+    """The power of two to multiply coordinates `extent` across by before
+    xatlas sees them: 1 inside [XATLAS_SMALLEST, XATLAS_LARGEST] (or for no
+    extent), else the one that brings the extent into [1, 2)."""
+    if not (np.isfinite(extent) and extent > 0) or XATLAS_SMALLEST <= extent <= XATLAS_LARGEST:
+        return 1.0
+    return float(2.0 ** -np.floor(np.log2(extent)))
+
+
 def unwrap_budget(n_faces: int, limit: float) -> float:
     """Seconds one xatlas run over `n_faces` faces may take before it counts
     as a hang: 5 s plus 2 ms a face (a 100k-face whole-mesh unwrap takes

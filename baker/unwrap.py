@@ -26,7 +26,7 @@ import numpy as np
 from .errors import BakeInputError
 from .lifeline import child_env
 from .mesh import MeshData
-from .partition import check_outliers, piece_faces, unwrap_budget
+from .partition import check_outliers, piece_faces, unwrap_budget, xatlas_scale
 from .uvquality import texel_density
 
 
@@ -245,8 +245,8 @@ def unwrap(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
     # xatlas works in float32: centre the mesh in float64 first so an object
     # far from the origin keeps its precision (unwrapping is translation-free)
     lo, hi = mesh.positions.min(axis=0), mesh.positions.max(axis=0)
-    arrays = {
-        "positions": mesh.positions - (lo + hi) * 0.5,
+    arrays = {  # and near unit scale for xatlas' epsilons (the UVs come back normalized)
+        "positions": (mesh.positions - (lo + hi) * 0.5) * xatlas_scale(float((hi - lo).max())),
         "faces": mesh.faces.astype(np.uint32),
         "normals": mesh.normals.astype(np.float32),
     }

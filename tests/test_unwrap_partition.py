@@ -299,3 +299,38 @@ def test_an_interrupted_charting_stops_at_once(ring):
         chart_mesh(ring, piece_faces=600, jobs=1, progress=progress)
     total = -(-ring.n_faces // 600)
     assert max(done) < total - 2, done
+
+
+def test_xatlas_sees_coordinates_near_unit_scale():
+    from baker.partition import XATLAS_LARGEST, XATLAS_SMALLEST, xatlas_scale
+
+    for extent in (XATLAS_SMALLEST, 0.025, 1.0, 500.0, XATLAS_LARGEST, 0.0, float("nan")):
+        assert xatlas_scale(extent) == 1.0
+    for extent in (1e-30, 1e-3, 0.01, 3e7, 1e12, 1e30):
+        s = xatlas_scale(extent)
+        assert 1.0 <= extent * s < 2.0 and np.log2(s) == int(np.log2(s))  # a power of two
+
+
+@pytest.mark.parametrize("method", ["partitioned", "whole"])
+@pytest.mark.parametrize("scale", [2.0 ** -10, 2.0 ** -20, 2.0 ** 30])
+def test_a_mesh_far_from_unit_scale_unwraps_as_at_unit_scale(ring, method, scale):
+    # xatlas' absolute epsilons: at 1e-3 every piece crashed (planar charts)
+    # and the whole-mesh unwrap failed; at 2^30 thousands of charts
+    from baker.mesh import build_mesh
+    from baker.unwrap import choose_uvs
+    from baker.uvquality import covered_fraction
+
+    def unwrapped(mesh):
+        notes: list[str] = []
+        uvm = choose_uvs(mesh, "unwrap", 256, 256, 4, 300.0, notes, method=method)
+        return uvm, notes
+
+    base, _ = unwrapped(ring)
+    uvm, notes = unwrapped(build_mesh(ring.positions * scale, ring.faces, ring.normals))
+    assert not notes and not uvm.report.get("fallbacks"), notes
+    assert 0.75 * base.charts <= uvm.charts <= 1.25 * base.charts
+    covered = covered_fraction(uvm.uvs, uvm.faces, 256, 256)
+    assert covered >= covered_fraction(base.uvs, base.faces, 256, 256) - 0.03
+    # the density is per modeling unit of the mesh as given
+    ratio = uvm.report["texel_density"] * scale / base.report["texel_density"]
+    assert 0.9 < ratio < 1.1
