@@ -213,3 +213,22 @@ def test_aa_and_float_outputs_per_tile(donut, tmp_path):
         assert t["outputs"] == [str(tmp_path / f"t.{n}.png"),
                                 str(tmp_path / f"t_position.{n}.exr")]
         assert all(os.path.exists(f) for f in t["outputs"])
+
+
+def test_tiles_the_gutters_mostly_fill_are_warned_of(tiled):
+    # the donut's tiles are well filled: no warning; 400 separate small
+    # triangles (each its own chart, each with its gutter) are not
+    _, r = tiled
+    assert r.summary()["unwrap"]["warning"] is None
+    assert not any("UDIM tiles" in w for w in r.summary()["warnings"])
+    rng = np.random.default_rng(1)
+    centres = rng.uniform(0.0, 4.0, (400, 3)) * (1, 1, 0)
+    tri = np.array([[0.0, 0, 0], [0.05, 0, 0], [0, 0.05, 0]])
+    pos = (centres[:, None, :] + tri).reshape(-1, 3)
+    bits = build_mesh(pos, np.arange(len(pos)).reshape(-1, 3), np.tile([0.0, 0, 1], (len(pos), 1)))
+    r = baker.bake(bits, None, texel_density=DENSITY * 10, resolution=TILE, margin=MARGIN,
+                   uv="unwrap", udim=True, cache=False)
+    warning = r.summary()["unwrap"]["warning"]
+    assert len(r.tiles) > 2 and warning is not None
+    assert "full 64x64 UDIM tiles" in warning and "lower --margin" in warning
+    assert warning in r.summary()["warnings"]
