@@ -126,6 +126,9 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
                                                                    device, clock, progress)
     notes += stage_notes
     params, header = fitted_params(params, uvmesh, source)
+    fine = too_fine_note(params, uvmesh)
+    if fine:
+        notes.append(fine)
     if keep_arrays is None:  # (a UDIM bake returns none: one image per tile)
         keep_arrays = params.width * params.height <= KEEP_ARRAYS_TEXELS and not params.udim
     aov_names = tuple(o for o in params.outputs if o != "color")
@@ -151,6 +154,35 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
         resolution=(params.width, params.height),
         build_seconds=device.build_seconds - build0, cache=lookup.report(), tiles=tiles,
     )
+
+
+# A brick row (BrickSize.y, the pattern's smallest period) spanning fewer
+# texels than this cannot be seen in the texture: --aa none aliases it into
+# noise, --aa analytic averages it into one colour.  nefertiti-lowres.obj
+# (500 units tall) at 1024^2: 1.19 texels per unit, a row 0.18 texels.
+MIN_ROW_TEXELS = 2.0
+
+
+def too_fine_note(params: BakeParams, uvmesh) -> str | None:
+    """The note for bricks too small for the texture to show, with the
+    fixes, or None.  params: fitted (--bricks-across folded into the
+    pattern scale); uvmesh: as baked (UDIM UVs in tile units)."""
+    from .pattern_coords import pattern_transform
+    from .uvquality import texel_density
+
+    density = texel_density(uvmesh.uvs, uvmesh.faces, uvmesh.positions, params.width,
+                            params.height)
+    # pattern units per modeling unit: the pattern transform's mean scale
+    scale = abs(float(np.linalg.det(pattern_transform(params)[:3, :3]))) ** (1.0 / 3.0)
+    if not (density > 0 and scale > 0):
+        return None
+    row = float(min(params.brick_size)) / scale  # modeling units
+    texels = density * row
+    if texels >= MIN_ROW_TEXELS:
+        return None
+    return (f"a brick row spans {texels:.2g} texels ({row:.3g} units at {density:.3g} texels "
+            "per unit): too fine for the texture to show; --bricks-across N sizes the bricks "
+            "to the object (or --pattern-scale, --brick-size), or raise --resolution")
 
 
 def fitted_params(requested: BakeParams, uvmesh, source) -> tuple[BakeParams, dict]:

@@ -286,3 +286,23 @@ def test_the_unlit_note_names_frame_auto_for_an_object_unlike_the_books(tmp_path
                  "--resolution", "32", f"--modelview={view}"]) == 0
     err = capsys.readouterr().err
     assert err.count("get no light") == 1 and "--frame auto" not in err
+
+
+def test_bricks_too_fine_for_the_texture_are_said_once_with_the_fixes(tmp_path, capsys):
+    # the bundled plane (2 units) at 64^2: a brick row is ~4.5 texels; scaled
+    # 100x it is 0.05 texels, which no texture shows; --bricks-across fits them
+    import trimesh
+
+    plane = os.path.join(MESHES, "plane.obj")
+    assert main([plane, "--out", str(tmp_path / "a.png"), "--resolution", "64"]) == 0
+    assert "brick row" not in capsys.readouterr().err
+    big = trimesh.load(plane, force="mesh")
+    big.apply_scale(100.0)
+    big.export(tmp_path / "big.obj")
+    assert main([str(tmp_path / "big.obj"), "--out", str(tmp_path / "b.png"),
+                 "--resolution", "64"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("brick row spans") == 1 and "--bricks-across N" in err
+    assert main([str(tmp_path / "big.obj"), "--out", str(tmp_path / "c.png"),
+                 "--resolution", "64", "--bricks-across", "8"]) == 0
+    assert "brick row" not in capsys.readouterr().err
