@@ -170,8 +170,14 @@ def too_fine_note(params: BakeParams, uvmesh) -> str | None:
     from .pattern_coords import pattern_transform
     from .uvquality import texel_density
 
-    density = texel_density(uvmesh.uvs, uvmesh.faces, uvmesh.positions, params.width,
-                            params.height)
+    # the unwrap's own figure, else (file UVs, a cache hit) an estimate from
+    # at most ~65k faces: the full sum costs ~1.5 s on 1M faces, and only
+    # which side of MIN_ROW_TEXELS it falls matters
+    density = uvmesh.report.get("texel_density")
+    if density is None:
+        faces = uvmesh.faces[::max(1, len(uvmesh.faces) >> 16)]
+        density = texel_density(uvmesh.uvs, faces, uvmesh.positions, params.width,
+                                params.height)
     # pattern units per modeling unit: the pattern transform's mean scale
     scale = abs(float(np.linalg.det(pattern_transform(params)[:3, :3]))) ** (1.0 / 3.0)
     if not (density > 0 and scale > 0):
