@@ -562,10 +562,17 @@ def finish_band(shader: Shader, dest: np.ndarray | None) -> None:
         shader.device.cl.enqueue_copy(q, dest, shader.pool.get("color", dest.nbytes))
 
 
+# A closed object lit by the book's point light always has about half its
+# surface facing away (the bundled torus 52 % of its covered texels, the
+# sphere and CesiumMilkTruck.glb 55 %): the unlit note is for more than this.
+UNLIT_SHARE = 0.6
+
+
 class UnlitCount:
     """Counts covered texels that get no light at all, for one note when they
-    are most of the texture: the book's light sits at eye (0, 0, 4), and on
-    many real meshes most surfaces face away from it and come out black."""
+    are most of the texture (over UNLIT_SHARE): the book's light sits at eye
+    (0, 0, 4), and on many real meshes most surfaces face away from it and
+    come out black (nefertiti-lowres.obj 89 %, wallhole.obj 78 %)."""
 
     def __init__(self, params: BakeParams, positions: np.ndarray | None = None):
         """positions: (V, 3) float64 of the baked mesh, or None."""
@@ -595,7 +602,7 @@ class UnlitCount:
             self.dark += dark
 
     def note(self) -> str | None:
-        if not self.covered or self.dark * 2 <= self.covered:
+        if not self.covered or self.dark <= UNLIT_SHARE * self.covered:
             return None
         frame = ", --frame auto to light it as the book lights its objects" if self.reframe else ""
         return (f"{100 * self.dark / self.covered:.0f} % of the covered texels get no light "

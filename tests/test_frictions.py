@@ -65,6 +65,10 @@ def test_a_mostly_unlit_bake_says_so_once(tmp_path, capsys):
     plane = os.path.join(MESHES, "plane.obj")
     assert main([plane, "--out", str(tmp_path / "lit.png"), "--resolution", "32"]) == 0
     assert "no light" not in capsys.readouterr().err
+    # a closed object: about half faces away from any point light, which is no news
+    torus = os.path.join(MESHES, "torus.obj")
+    assert main([torus, "--out", str(tmp_path / "torus.png"), "--resolution", "64"]) == 0
+    assert "no light" not in capsys.readouterr().err
     # turned 180 degrees about y: the plane faces away from the light
     away = "-1,0,0,0,0,1,0,0,0,0,-1,-5,0,0,0,1"
     assert main([plane, "--out", str(tmp_path / "dark.png"), "--resolution", "32",
