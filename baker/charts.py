@@ -243,13 +243,17 @@ def _ask(proc: subprocess.Popen, lines: str, budget: float) -> str:
 
 
 def _end(proc: subprocess.Popen) -> tuple[int, str]:
-    """Close a worker's input, wait for it; (exit status, its stderr)."""
+    """Close a worker's input, wait for it, close its pipes; (exit status,
+    its stderr; "" when already ended)."""
     try:
         proc.stdin.close()
     except (BrokenPipeError, OSError):
         pass
     rc = proc.wait()
-    return rc, proc.stderr.read()
+    err = "" if proc.stderr.closed else proc.stderr.read()
+    for pipe in (proc.stdout, proc.stderr):
+        pipe.close()
+    return rc, err
 
 
 def _serve(proc: subprocess.Popen | None, queue: _Queue, src: str, budgets: dict,

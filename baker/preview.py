@@ -152,8 +152,8 @@ def crop_warning(share: float, params) -> str:
     return f"{what}: {fix}"
 
 
-# a UDIM preview reads its tiles into one texture of at most this many
-# texels, every tile subsampled alike (by a whole stride) beyond it
+# a UDIM preview reads its tiles into one texture of at most about this many
+# texels, every tile box-filtered alike as it is read (read_texture) beyond it
 UDIM_TEXELS = 1 << 24
 
 
@@ -184,9 +184,10 @@ def udim_view(mesh, pattern: str, texels: int = UDIM_TEXELS):
     cols = int((used % TILES_PER_ROW).max()) + 1
     rows = int((used // TILES_PER_ROW).max()) + 1
     tiles = {}
-    for k in used.tolist():
+    side = max(1, min(TEXTURE_SIDE, int(np.sqrt(texels / (rows * cols)))))
+    for k in used.tolist():  # each read box-filtered to fit the budget (read_texture)
         path = pattern.replace(PATTERN, str(FIRST_TILE + k))
-        tiles[k] = read_texture(path)
+        tiles[k] = read_texture(path, side)
     h, w = next(iter(tiles.values())).shape[:2]
     if any(t.shape[:2] != (h, w) for t in tiles.values()):
         raise BakeInputError(f"the UDIM tiles of {pattern} differ in size")
@@ -335,25 +336,110 @@ def preview_files(mesh_path: str, texture_path: str | None, request: PreviewRequ
     return draw(get_device(params.device), mesh, params, request, texture)
 
 
-def read_texture(path: str) -> np.ndarray:
+# A preview reads a texture of at most this many texels a side: a larger one
+# is box-filtered down as it is read, band by band (a 512^2 preview resolves
+# far less, and a 16384^2 EXR read whole as float took 24 GB with its copies)
+TEXTURE_SIDE = 4096
+
+
+def read_texture(path: str, side: int = TEXTURE_SIDE) -> np.ndarray:
     """(TH, TW, 3) float32 display RGB of a colour texture, row 0 = top:
     float files (EXR, .tx) hold scene-linear values unless tagged sRGB and
-    are encoded back; integer files hold display code values."""
+    are encoded back; integer files hold display code values.  A texture
+    more than `side` texels a side is read in bands and box-filtered by the
+    smallest whole factor that fits (in linear light; edge texels repeated
+    to fill the last block), so memory stays ~its output's."""
     import OpenImageIO as oiio
 
     if not os.path.isfile(path):
         raise BakeInputError(f"texture not found: {path}")
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)  # keep gutter colour under alpha 0
-    buf = oiio.ImageBuf(path, 0, 0, config)
-    if buf.has_error or buf.spec().nchannels < 1:
-        raise BakeInputError(f"cannot read texture {path}: {buf.geterror().splitlines()[0]}")
-    spec = buf.spec()
-    px = buf.get_pixels(oiio.FLOAT)
-    rgb = px[..., :3] if spec.nchannels >= 3 else np.repeat(px[..., :1], 3, axis=-1)
-    space = str(spec.getattribute("oiio:ColorSpace") or "").lower()
-    if spec.format.basetype in (oiio.FLOAT, oiio.HALF) and not space.startswith("srgb"):
-        rgb = linear_to_srgb(rgb)
-    if not np.all(np.isfinite(rgb)):
+    inp = oiio.ImageInput.open(path, config)
+    if inp is None:
+        raise BakeInputError(f"cannot read texture {path}: {oiio.geterror().splitlines()[0]}")
+    try:
+        spec = inp.spec()
+        factor = -(-max(spec.width, spec.height) // max(1, side))
+        if spec.nchannels < 1:
+            raise BakeInputError(f"cannot read texture {path}: it has no channels")
+        linear = (spec.format.basetype in (oiio.FLOAT, oiio.HALF)
+                  and not str(spec.getattribute("oiio:ColorSpace") or "").lower()
+                  .startswith("srgb"))
+        level = _mip_level(inp, side) if factor > 1 else 0
+        if level:  # a MIP-mapped file (.tx): its first level that fits, box-filtered already
+            spec = inp.spec(0, level)
+            factor = 1
+        if factor <= 1:
+            px = inp.read_image(0, level, 0, min(3, spec.nchannels), oiio.FLOAT)
+            rgb = _rgb(px, spec.height, spec.width)
+            rgb = linear_to_srgb(rgb) if linear else rgb
+        else:
+            rgb = _box_read(inp, spec, factor, linear)
+    finally:
+        inp.close()
+    if rgb is None or not np.all(np.isfinite(rgb)):
         raise BakeInputError(f"texture {path} holds non-finite values")
     return np.ascontiguousarray(rgb, np.float32)
+
+
+def _rgb(px, height: int, width: int) -> np.ndarray:
+    """(rows, W, 3) float32 from what ImageInput read (1 to 3 channels)."""
+    if px is None:
+        raise BakeInputError("cannot read the texture's pixels")
+    px = np.asarray(px, np.float32).reshape(height, width, -1)
+    return px[..., :3] if px.shape[2] >= 3 else np.repeat(px[..., :1], 3, axis=-1)
+
+
+def _mip_level(inp, side: int) -> int:
+    """The first MIP level of subimage 0 at most `side` texels a side, or 0."""
+    level = 1
+    while inp.seek_subimage(0, level):
+        spec = inp.spec(0, level)
+        if max(spec.width, spec.height) <= side:
+            return level
+        level += 1
+    inp.seek_subimage(0, 0)
+    return 0
+
+
+def _box_read(inp, spec, factor: int, linear: bool) -> np.ndarray:
+    """(ceil(H / f), ceil(W / f), 3) float32 display RGB: the texture's f x f
+    block means in linear light, read some rows of blocks at a time (whole
+    tiles' rows for a tiled file)."""
+    import math
+
+    from .colour import srgb_to_linear
+
+    h, w, f = spec.height, spec.width, factor
+    oh, ow = -(-h // f), -(-w // f)
+    out = np.empty((oh, ow, 3), np.float32)
+    # output rows per band: ~16M texels read at once; a tiled file's bands
+    # start on tile rows (tile_height divides step * f)
+    step = max(1, (1 << 22) // (w * f))
+    th = spec.tile_height
+    if spec.tile_width > 0 and th > 0:
+        unit = th // math.gcd(th, f)
+        step = max(unit, step // unit * unit)
+    nch = min(3, spec.nchannels)
+    for r0 in range(0, oh, step):
+        r1 = min(oh, r0 + step)
+        y0, y1 = r0 * f, min(h, r1 * f)
+        if spec.tile_width > 0:
+            px = inp.read_tiles(0, 0, 0, w, y0, y1, 0, 1, 0, nch, "float")
+        else:
+            px = inp.read_scanlines(0, 0, y0, y1, 0, 0, nch, "float")
+        band = _rgb(px, y1 - y0, w)
+        band = band if linear else srgb_to_linear(band)
+        if (y1 - y0, w) != ((r1 - r0) * f, ow * f):  # the last blocks: edge texels repeated
+            band = np.pad(band, ((0, (r1 - r0) * f - (y1 - y0)), (0, ow * f - w), (0, 0)),
+                          mode="edge")
+        # f strided adds down, then across (far faster than a 5-D mean)
+        rows = band[0::f].copy()
+        for k in range(1, f):
+            rows += band[k::f]
+        block = rows[:, 0::f].copy()
+        for k in range(1, f):
+            block += rows[:, k::f]
+        out[r0:r1] = linear_to_srgb(block * (1.0 / (f * f)))  # per band: no float64 image
+    return out

@@ -459,3 +459,48 @@ def test_bake_preview_without_a_texture_to_find(tmp_path):
     assert "names no colour texture: give TEXTURE" in r.stderr and not out.exists()
     r = _cli("preview", f"{MESHES}/sphere.obj", "--out", str(out), "--preview-book")
     assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.parametrize("kind", ["exr", "png", "tiled-exr"])
+def test_a_texture_beyond_the_preview_side_is_box_filtered_as_read(tmp_path, kind):
+    # read in bands and box-filtered in linear light by the smallest whole
+    # factor that fits: the same as filtering the whole read (float32
+    # rounding: 1e-6); edge texels repeated to fill the last blocks
+    import OpenImageIO as oiio
+
+    from baker.colour import linear_to_srgb, srgb_to_linear
+    from baker.preview import read_texture
+
+    rng = np.random.default_rng(3)
+    h, w, side = 150, 203, 40  # factor 6: 25 x 34 blocks, the last ones partial
+    linear = rng.uniform(0.0, 1.0, (h, w, 4)).astype(np.float32)
+    path = str(tmp_path / ("t.png" if kind == "png" else "t.exr"))
+    spec = oiio.ImageSpec(w, h, 4, oiio.UINT8 if kind == "png" else oiio.HALF)
+    if kind == "tiled-exr":
+        spec.tile_width = spec.tile_height = 32
+    buf = oiio.ImageBuf(spec)
+    buf.set_pixels(oiio.ROI(), linear_to_srgb(linear) if kind == "png" else linear)
+    assert buf.write(path), buf.geterror()
+    full = read_texture(path)
+    small = read_texture(path, side=side)
+    f = -(-max(h, w) // side)
+    oh, ow = -(-h // f), -(-w // f)
+    lin = np.pad(srgb_to_linear(full.astype(np.float64)),
+                 ((0, oh * f - h), (0, ow * f - w), (0, 0)), mode="edge")
+    ref = linear_to_srgb(lin.reshape(oh, f, ow, f, 3).mean(axis=(1, 3)))
+    assert small.shape == (oh, ow, 3)
+    np.testing.assert_allclose(small, ref, atol=1e-5)
+
+
+def test_a_mip_mapped_texture_is_read_at_its_first_level_that_fits(tmp_path):
+    import OpenImageIO as oiio
+
+    from baker.preview import read_texture
+
+    r = _cli(f"{MESHES}/torus.obj", "--out", str(tmp_path / "t.tx"), "--resolution", "256")
+    assert r.returncode == 0, r.stderr
+    assert read_texture(str(tmp_path / "t.tx")).shape == (256, 256, 3)
+    assert read_texture(str(tmp_path / "t.tx"), side=100).shape == (64, 64, 3)
+    inp = oiio.ImageInput.open(str(tmp_path / "t.tx"))
+    assert inp.seek_subimage(0, 2)  # a MIP level, so the 64^2 above is level 2
+    inp.close()
