@@ -137,13 +137,18 @@ def test_every_flag_is_documented_and_every_flag_the_readme_names_exists():
     assert not unknown, f"README's Command line names flags no parser has: {sorted(unknown)}"
 
 
-def _toml_blocks() -> list[tuple[str, str]]:
+def _blocks(language: str) -> list[tuple[str, str]]:
+    """(doc, text) of every fenced code block of `language` in the docs."""
     found = []
     for path in DOCS:
         text = open(path, encoding="utf-8").read()
-        for block in re.findall(r"^```toml\n(.*?)^```", text, re.S | re.M):
+        for block in re.findall(rf"^```{language}\n(.*?)^```", text, re.S | re.M):
             found.append((os.path.relpath(path, ROOT), block))
     return found
+
+
+def _toml_blocks() -> list[tuple[str, str]]:
+    return _blocks("toml")
 
 
 def _stand_in(pattern: str) -> str:
@@ -182,12 +187,7 @@ def test_every_documented_manifest_is_valid(where, manifest, tmp_path, capsys):
 
 
 def _python_blocks() -> list[tuple[str, str]]:
-    found = []
-    for path in DOCS:
-        text = open(path, encoding="utf-8").read()
-        for block in re.findall(r"^```python\n(.*?)^```", text, re.S | re.M):
-            found.append((os.path.relpath(path, ROOT), block))
-    return found
+    return _blocks("python")
 
 
 def test_the_readme_python_example_runs_as_written(tmp_path, monkeypatch):
