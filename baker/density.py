@@ -15,7 +15,7 @@ import numpy as np
 
 from .charts import Charts
 from .errors import BakeInputError
-from .pack import Packed, chart_sides, pack_charts
+from .pack import Packed, pack_charts
 
 SIDE_STEP = 4
 MAX_SIDE = 32768
@@ -82,8 +82,3 @@ def pack_at_density(charts: Charts, density: float, margin: int, side: int,
         if best is not None and (side >= best[0] or side <= short):
             break
     return best
-
-
-def charts_area(charts: Charts) -> float:
-    """Sum of chart areas in square modeling units (a chart's UV area is its 3D area)."""
-    return float(chart_sides(charts)[1].sum())

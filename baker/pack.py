@@ -77,6 +77,11 @@ def chart_sides(charts: Charts) -> tuple[np.ndarray, np.ndarray]:
     return hi, np.bincount(charts.chart, a, n)
 
 
+def charts_area(charts: Charts) -> float:
+    """Sum of chart areas in square modeling units (a chart's UV area is its 3D area)."""
+    return float(chart_sides(charts)[1].sum())
+
+
 def coarse_factor(charts: Charts, width: int, height: int, margin: int) -> int:
     """The grid factor s (a power of two) to pack at: the coarse atlas stays
     >= 1024 a side and its padding >= 1 texel, and the area-weighted median
@@ -355,8 +360,7 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     too.  Charts far from unit scale are packed scaled by a power of two
     (partition.xatlas_scale: exact, so the NumPy packers' answers do not
     change, and xatlas' epsilons hold) and their density scaled back."""
-    _, area = chart_sides(charts)
-    scale = xatlas_scale(float(np.sqrt(area.sum())))
+    scale = xatlas_scale(np.sqrt(charts_area(charts)))
     if scale != 1.0:
         packed = pack_charts(dataclasses.replace(charts, uvs=charts.uvs * scale, skyline=None),
                              width, height, margin, timeout)
@@ -449,7 +453,7 @@ def _numpy_pack(charts: Charts, width: int, height: int, margin: int,
     (``skyline_pack``), and the rows' density.  The skyline wins on every
     shared mesh of more than a few charts (chair_model.obj 468 texels per
     unit against 369); the rows by a fraction of a percent on some of a few."""
-    area = float(chart_sides(charts)[1].sum())
+    area = charts_area(charts)
     best, rows = None, 0.0
     for name, packer in (("shelf", shelf_pack), ("skyline", skyline_pack)):
         uvs, density = packer(charts, width, height, margin)

@@ -192,6 +192,8 @@ def piece_faces(n_faces: int, width: int, height: int, margin: int, base: int,
 # and 40.9 % (42.1).
 CROWDED_SHARE = 0.055
 CROWDED_ROOM = 24
+
+
 def gutter_share(n_charts: float, width: int, height: int, margin: int) -> float:
     """The share of a width x height texture that `n_charts` charts' gutters
     would take were each chart a point: (2 * margin + 1)^2 texels each."""

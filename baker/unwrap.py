@@ -512,7 +512,8 @@ def unwrap_udim(mesh: MeshData, density: float, width: int, height: int, margin:
                      f"unit into {width}x{height} tiles")
     vtile = np.zeros(uvs.shape[0], np.int64)
     vtile[charts.faces.reshape(-1)] = np.repeat(tile[charts.chart], 3)
-    filled = density ** 2 * float(chart_sides(charts)[1].sum()) / (n * width * height)
+    area = chart_sides(charts)[1]  # (C,) each chart's, square modeling units
+    filled = density ** 2 * float(area.sum()) / (n * width * height)
     packed = Packed(uvs=place_in_tiles(uvs, vtile), texels_per_unit=density,
                     utilization=filled, coarse=1, packs=0, packer="skyline",
                     seconds=time.perf_counter() - t0, notes=[])
@@ -521,7 +522,7 @@ def unwrap_udim(mesh: MeshData, density: float, width: int, height: int, margin:
     # the density is the user's and the last tile is partly empty by
     # construction, so the coverage warning looks at the full tiles only:
     # there it means the gutters take most of each tile
-    warning = tiles_warning(charts, tile, n, density, width, height, margin)
+    warning = tiles_warning(charts.n_charts, area, tile, n, density, width, height, margin)
     if warning:
         notes.append(warning)
     uvm.report.update(tiles=[tile_number(k) for k in range(n)], resolution=[width, height],
@@ -529,20 +530,19 @@ def unwrap_udim(mesh: MeshData, density: float, width: int, height: int, margin:
     return uvm
 
 
-def tiles_warning(charts, tile: np.ndarray, n: int, density: float, width: int, height: int,
-                  margin: int) -> str | None:
+def tiles_warning(n_charts: int, area: np.ndarray, tile: np.ndarray, n: int, density: float,
+                  width: int, height: int, margin: int) -> str | None:
     """The warning for UDIM tiles that the charts' gutters mostly fill, with
     the fixes, or None: the charts' area on the full tiles (all but the
-    last), at `density`, under POOR_COVERAGE of them.  tile: (C,) int64 the
-    tile index (0-based) of each chart; n tiles."""
-    from .pack import chart_sides
-
+    last), at `density`, under POOR_COVERAGE of them.  area: (C,) float64
+    each chart's area, square modeling units; tile: (C,) int64 its tile
+    index (0-based); n tiles."""
     if n < 2:
         return None
-    area = np.bincount(tile, chart_sides(charts)[1], n)
-    filled = density ** 2 * float(area[:n - 1].sum()) / ((n - 1) * width * height)
+    on_tile = np.bincount(tile, area, n)
+    filled = density ** 2 * float(on_tile[:n - 1].sum()) / ((n - 1) * width * height)
     if not filled < POOR_COVERAGE:
         return None
-    return (f"the {charts.n_charts} charts cover only {100 * filled:.1f} % of the {n - 1} full "
+    return (f"the {n_charts} charts cover only {100 * filled:.1f} % of the {n - 1} full "
             f"{width}x{height} UDIM tiles (each keeps a {margin}-texel gutter): lower --margin, "
             "or raise --texel-density for larger charts against the same gutters")
