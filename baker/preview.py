@@ -183,49 +183,32 @@ def udim_view(mesh, pattern: str, texels: int = UDIM_TEXELS):
         raise BakeInputError("the UV mesh's UVs lie outside UDIM tiles 1001-1100")
     cols = int((used % TILES_PER_ROW).max()) + 1
     rows = int((used // TILES_PER_ROW).max()) + 1
-    tiles = {}
+    # each tile read at most `side` a side (box-filtered by read_texture), so
+    # the rows x cols of them stay within `texels`
     side = max(1, min(TEXTURE_SIDE, int(np.sqrt(texels / (rows * cols)))))
-    for k in used.tolist():  # each read box-filtered to fit the budget (read_texture)
-        path = pattern.replace(PATTERN, str(FIRST_TILE + k))
-        tiles[k] = read_texture(path, side)
-    h, w = next(iter(tiles.values())).shape[:2]
-    if any(t.shape[:2] != (h, w) for t in tiles.values()):
+    tiles = {k: read_texture(pattern.replace(PATTERN, str(FIRST_TILE + k)), side)
+             for k in used.tolist()}
+    th, tw = next(iter(tiles.values())).shape[:2]
+    if any(t.shape[:2] != (th, tw) for t in tiles.values()):
         raise BakeInputError(f"the UDIM tiles of {pattern} differ in size")
-    stride = 1
-    while rows * cols * -(-h // stride) * -(-w // stride) > texels:
-        stride += 1
-    th, tw = -(-h // stride), -(-w // stride)
     texture = np.zeros((rows * th, cols * tw, 3), np.float32)
     for k, tile in tiles.items():
         c, r = k % TILES_PER_ROW, k // TILES_PER_ROW  # row 0 of an image is its top
-        texture[(rows - 1 - r) * th:(rows - r) * th, c * tw:(c + 1) * tw] = tile[::stride,
-                                                                                 ::stride]
+        texture[(rows - 1 - r) * th:(rows - r) * th, c * tw:(c + 1) * tw] = tile
     drawn = _DrawnMesh(np.asarray(mesh.positions, np.float64),
                        np.asarray(mesh.normals, np.float64), uvs / (cols, rows), faces)
     return drawn, texture
-
-
-def udim_pattern(paths: list[str]) -> str | None:
-    """The UDIM pattern of a bake's first output (``<stem>.1001.<ext>`` ->
-    ``<stem>.<UDIM>.<ext>``), or None if it names no tile."""
-    import re
-
-    from .udim import PATTERN
-
-    if not paths:
-        return None
-    m = re.fullmatch(r"(.*)\.\d{4}(\.[^./\\]+)", paths[0])
-    return f"{m.group(1)}.{PATTERN}{m.group(2)}" if m else None
 
 
 def preview_bake(result, request: PreviewRequest, device=None) -> dict:
     """Draw a BakeResult (its UV mesh, texture and parameters); see draw().
     A UDIM bake's tiles are read back (udim_view)."""
     from .device import get_device
+    from .udim import tile_pattern
 
     mesh, texture = result.uvmesh, result.color
     if result.params.udim and "texture" in request.modes:
-        pattern = udim_pattern(result.outputs)
+        pattern = tile_pattern(result.outputs[0]) if result.outputs else None
         if pattern is None:
             raise BakeInputError("a UDIM bake's preview reads its tiles: bake to a file")
         mesh, texture = udim_view(mesh, pattern)
@@ -314,25 +297,23 @@ def preview_files(mesh_path: str, texture_path: str | None, request: PreviewRequ
 
     check_mesh_path(mesh_path)
     request.check()
-    texture = None
-    if texture_path is None and "texture" in request.modes:
-        named = mesh_texture(mesh_path)
-        if isinstance(named, str):
-            texture_path = named
-        else:
-            texture, texture_path = named, ""
-    udim = texture_path is not None and PATTERN in texture_path
-    if texture is None and texture_path and "texture" in request.modes and not udim:
-        texture = read_texture(texture_path)
+    textured = "texture" in request.modes
+    source = None  # a path, a UDIM pattern (read with the mesh, below) or pixels
+    if textured:
+        source = texture_path if texture_path is not None else mesh_texture(mesh_path)
+    udim = isinstance(source, str) and PATTERN in source
+    texture = source if isinstance(source, np.ndarray) else None
+    if isinstance(source, str) and not udim:
+        texture = read_texture(source)
     mesh = load_mesh(mesh_path)
-    if mesh.uvs is None and "texture" in request.modes:
+    if mesh.uvs is None and textured:
         raise BakeInputError(f"{mesh_path} has no UVs: pass the UV mesh a bake wrote "
                              "(its --mesh-out, by default <out stem>.obj)")
     if mesh.uvs is None:  # the book's view: any mesh, it reads no UVs
         mesh = _DrawnMesh(mesh.positions, mesh.normals, np.zeros((len(mesh.positions), 2)),
                           mesh.faces)
-    if udim and "texture" in request.modes:
-        mesh, texture = udim_view(mesh, texture_path)
+    if udim:
+        mesh, texture = udim_view(mesh, source)
     return draw(get_device(params.device), mesh, params, request, texture)
 
 

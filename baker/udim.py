@@ -42,6 +42,14 @@ def tile_path(path: str, tile: int | str) -> str:
     return f"{stem}.{tile}{ext}"
 
 
+def tile_pattern(path: str) -> str | None:
+    """``<stem>.<UDIM><ext>`` for tile file ``<stem>.<tile><ext>`` (what
+    tile_path made it from), or None if `path` names no tile."""
+    rest, ext = os.path.splitext(path)
+    stem, tile = os.path.splitext(rest)
+    return tile_path(stem + ext, PATTERN) if re.fullmatch(r"\.\d{4}", tile) else None
+
+
 def tile_sibling(path: str, suffix: str, ext: str | None = None) -> str:
     """The extra output `suffix` of tile file ``<stem>.<tile><ext>``:
     ``<stem>_<suffix>.<tile><ext>``, so each extra output is a tile set too."""
