@@ -10,23 +10,23 @@ import numpy as np
 
 from .cache import GeometryLookup, open_cache
 from .device import get_device
-from .encode_device import BandEncoder
+from .encode import BandEncoder
 from .errors import BakeInputError, BakeInternalError
-from .files import Transaction
 from .fill import enqueue_push_pull
 from .geometry import CachedIds, RasterizedIds
-from .mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
-from .mesh_writers import MeshTexture, check_mesh_out, default_mesh_out, mesh_format
+from .io.files import Transaction
+from .io.mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
+from .io.mesh_writers import MeshTexture, check_mesh_out, default_mesh_out, mesh_format
+from .io.textures import check_texture_out, ignored_options, sibling
+from .io.usd import GLTF_UNITS, SceneUnits, is_usd, stage_units
+from .io.write import OutputWriter
 from .params import SCALAR_OUTPUTS, BakeParams, default_modelview, make_params
 from .pattern_coords import fit_params, fit_report, pattern_transform
 from .shade import Shader
-from .textures import check_texture_out, ignored_options, sibling
 from .timing import StageClock
-from .udim import PATTERN, split_tiles, tile_path, tile_sibling
-from .unwrap import UVMesh, choose_uvs
-from .usd_io import GLTF_UNITS, SceneUnits, is_usd, stage_units
+from .unwrap.atlas import UVMesh, choose_uvs
+from .unwrap.udim import PATTERN, split_tiles, tile_path, tile_sibling
 from .version import __version__
-from .write import OutputWriter
 
 STAGES = ("load", "unwrap", "raster", "shade", "gutter", "write")
 # extra outputs the shade kernel computes (the mask is the coverage itself)
@@ -168,7 +168,7 @@ def too_fine_note(params: BakeParams, uvmesh) -> str | None:
     fixes, or None.  params: fitted (--bricks-across folded into the
     pattern scale); uvmesh: as baked (UDIM UVs in tile units)."""
     from .pattern_coords import pattern_transform
-    from .uvquality import texel_density
+    from .unwrap.quality import texel_density
 
     # the unwrap's own figure, else (file UVs, a cache hit) an estimate from
     # at most ~65k faces: the full sum costs ~1.5 s on 1M faces, and only
@@ -248,7 +248,7 @@ def shade_one(job: ShadeJob, source, uvmesh, arrays: ImageArrays | None,
 
 
 def shade_tiles(job: ShadeJob, uvmesh) -> tuple[list[str], UnlitCount, list[dict]]:
-    """A UDIM bake (baker/udim.py): each tile's faces rasterized, given
+    """A UDIM bake (baker/unwrap/udim.py): each tile's faces rasterized, given
     their gutter, shaded and written as ``<stem>.<tile>.<ext>`` by the
     single-texture pipeline, the UV mesh naming ``<stem>.<UDIM>.<ext>``;
     every file is committed together, or none.  Returns the paths, the

@@ -1,4 +1,4 @@
-"""Command line: a thin layer over baker.bake(), baker.batch and baker.bench;
+"""Command line: a thin layer over baker.bake(), baker.batch and baker.bench.sweep;
 main(argv) -> exit code.
 
 Subcommands: ``bake [bake] MESH ...`` (the default: any first argument that
@@ -178,8 +178,8 @@ def parse_args(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
 def preview_request(path: str | None, args: argparse.Namespace):
     """The PreviewRequest asked for (checked: writable .png, a valid size), or
     None; preview options without a preview are an error."""
-    from .preview import PreviewRequest
-    from .screen import DEFAULT_SIZE, parse_size
+    from .preview.draw import PreviewRequest
+    from .preview.screen import DEFAULT_SIZE, parse_size
 
     if path is None:
         if args.preview_size or args.preview_book or args.preview_compare:
@@ -207,7 +207,7 @@ def run_preview(args: argparse.Namespace) -> int:
     """`bake preview MESH TEXTURE --out PATH.png`: exit 0 on success."""
     params = make_params(**keywords_from_args(args))
     request = preview_request(args.out, args)
-    from .preview import preview_files
+    from .preview.draw import preview_files
 
     report = preview_files(args.mesh, args.texture, request, params)
     if args.json:
@@ -218,7 +218,7 @@ def run_preview(args: argparse.Namespace) -> int:
 
 def _names_a_tile(path: str, out: str) -> bool:
     """Whether `path` is one of the UDIM tiles of texture `out`."""
-    from .udim import PATTERN, tile_path, tile_regex
+    from .unwrap.udim import PATTERN, tile_path, tile_regex
 
     return bool(tile_regex(os.path.abspath(tile_path(out, PATTERN))).fullmatch(
         os.path.abspath(path)))
@@ -227,7 +227,7 @@ def _names_a_tile(path: str, out: str) -> bool:
 def run_bake(args: argparse.Namespace) -> int:
     """`bake MESH ...`: exit 0 on success."""
     from .bake import bake
-    from .preview import preview_bake
+    from .preview.draw import preview_bake
 
     params = keywords_from_args(args)
     request = preview_request(args.preview, args)
@@ -291,8 +291,8 @@ def _batch(args: argparse.Namespace) -> dict:
         raise BakeInputError("--preview-size needs --contact-sheet SHEET.png")
     from .batch import BatchEvents, run_batch
     from .batch.sheet import TILE
-    from .preview import PreviewRequest
-    from .screen import parse_size
+    from .preview.draw import PreviewRequest
+    from .preview.screen import parse_size
 
     tile = parse_size(args.preview_size) if args.preview_size else TILE
     if args.contact_sheet:
@@ -341,7 +341,7 @@ def run(argv: list[str]) -> int:
     """Parse and run one command; raises what main() maps to exit codes."""
     args, rest = parse_args(argv)
     if args.command == "bench":
-        from . import bench
+        from .bench import sweep as bench
 
         return bench.main(rest)
     if args.command == "batch":

@@ -1,6 +1,6 @@
 """Push-pull fill on the OpenCL device (kernels/fill.cl).
 
-The same fill as :func:`baker.gutter.push_pull` (its NumPy twin), run on
+The same fill as :func:`baker.reference.gutter.push_pull` (its NumPy twin), run on
 the shaded colour while it is still in device memory: a bake then needs no
 host pass over the image for it.  The sums are the twin's, in its order;
 only the division may round differently on a device whose float division

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .gutter_device import DeviceGutter
+from .gutter import DeviceGutter
 from .raster import Rasterizer
 from .timing import StageClock
 

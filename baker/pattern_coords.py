@@ -64,6 +64,16 @@ def to_pattern_vectors(v: np.ndarray, params: Any) -> np.ndarray:
     return np.einsum("ij,nj->ni", pattern_transform(params)[:3, :3], v)
 
 
+def cell_origins(points: np.ndarray, period: np.ndarray) -> np.ndarray:
+    """(N, 3) float64 whole-period pattern origins near (N, 3) points;
+    period (3,) float64, 0 where the pattern has none (origin 0 there)."""
+    o = np.zeros_like(points)
+    for axis in range(3):
+        if period[axis] > 0:
+            o[:, axis] = np.round(points[:, axis] / period[axis]) * period[axis]
+    return o
+
+
 def bounding_sphere(positions: np.ndarray) -> tuple[np.ndarray, float]:
     """The smallest sphere around (V, 3) float64 positions: centre (3,), radius."""
     from trimesh import nsphere

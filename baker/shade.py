@@ -18,7 +18,7 @@ from .abi import AA_MODES, AA_SAMPLED, LIGHTING_MODES, TRI_FIELDS, TRI_OFFSETS, 
 from .device import BufferPool
 from .param_table import pack_vector, vector_layout
 from .params import LIGHT_PARAMS
-from .pattern_coords import is_identity, to_pattern_points, to_pattern_vectors
+from .pattern_coords import cell_origins, is_identity, to_pattern_points, to_pattern_vectors
 from .patterns import get_pattern, kernel_defines, kernel_vector
 from .texel import texel_coords
 
@@ -37,16 +37,6 @@ def apply3(matrix: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     einsum rather than ``vectors @ matrix.T``: for tall (N, 3) operands the
     BLAS call costs ~20x more here (35 ms against 1.7 ms for 100k rows)."""
     return np.einsum("ij,...j->...i", matrix, vectors)
-
-
-def cell_origins(points: np.ndarray, period: np.ndarray) -> np.ndarray:
-    """(N, 3) float64 whole-period pattern origins near (N, 3) points;
-    period (3,) float64, 0 where the pattern has none (origin 0 there)."""
-    o = np.zeros_like(points)
-    for axis in range(3):
-        if period[axis] > 0:
-            o[:, axis] = np.round(points[:, axis] / period[axis]) * period[axis]
-    return o
 
 
 def _put(tri: np.ndarray, name: str, values: np.ndarray) -> None:

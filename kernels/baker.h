@@ -4,7 +4,7 @@
  * Everything precision-dependent goes through `real`: float by default,
  * double when the program is built with -DBAKER_FP64 (--precision fp64).
  * GLSL semantics are reproduced exactly where the book relies on them
- * (step, fract, mix, reflect); see baker/reference.py for the NumPy twin.
+ * (step, fract, mix, reflect); see baker/reference/kernels.py for the NumPy twin.
  */
 #ifndef BAKER_H
 #define BAKER_H

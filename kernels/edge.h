@@ -7,7 +7,7 @@
  * inside a counter-clockwise triangle when every edge function is > 0, or
  * == 0 on an edge that passes the tie rule a sample nudged by (eps^2, eps)
  * would give: a point on a shared edge or vertex goes to exactly one triangle.
- * NumPy twin: baker/reference.py (_candidates).
+ * NumPy twin: baker/reference/kernels.py (_candidates).
  */
 #ifndef EDGE_H
 #define EDGE_H

@@ -1,6 +1,6 @@
 /* The texture file's pixels from the shaded, filled colour, on the device
  * (baker/shade.py Shader.tile, encode=...): the host hands them to
- * OpenImageIO as they are.  Variants (-D, from baker/textures.py
+ * OpenImageIO as they are.  Variants (-D, from baker/io/textures.py
  * DeviceEncoding.defines):
  *
  *   -DENC_HALF        EXR half RGBA (round to nearest even, as NumPy's
@@ -13,7 +13,7 @@
  *                     instead of evaluated: the same bits, ~10x cheaper
  *
  * NumPy twins: baker/colour.py srgb_to_linear and encode_display, and
- * baker/textures.py TextureSink._layered_pixels.  The sRGB decode's power is
+ * baker/io/textures.py TextureSink._layered_pixels.  The sRGB decode's power is
  * evaluated in double and rounded once to float (correctly rounded but
  * within ~1e-14 of a tie); NumPy's float32 power is within about 1 ulp of
  * it, so the linear values agree to 1 float ulp, and the half values
@@ -22,7 +22,7 @@
 #include <builtins.h>
 
 #if !defined(ENC_CHUNK) || (!defined(ENC_HALF) && !defined(ENC_BITS))
-#error "build with baker/textures.py DeviceEncoding.defines"
+#error "build with baker/io/textures.py DeviceEncoding.defines"
 #endif
 #ifdef ENC_HALF
 #pragma OPENCL EXTENSION cl_khr_fp64 : enable

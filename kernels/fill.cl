@@ -1,5 +1,5 @@
 /* Push-pull fill beyond the gutter, on the device (baker/fill.py).
- * NumPy twin: baker/gutter.py push_pull (float32, the same sums in the same
+ * NumPy twin: baker/reference/gutter.py push_pull (float32, the same sums in the same
  * order, so results agree to the rounding of the division).
  *
  * Level 0 is the shaded colour, (h, w, 4) float32 RGB + coverage, with its

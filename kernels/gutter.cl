@@ -1,7 +1,7 @@
 /* Gutter ids on the device: the nearest covered texel (chessboard distance,
  * within MARGIN texels) of every empty texel, with exactly the tie rule of
  * scipy.ndimage.distance_transform_cdt(metric="chessboard",
- * return_indices=True), which baker/gutter.py gutter_ids uses on the host.
+ * return_indices=True), which baker/reference/gutter.py gutter_ids uses on the host.
  *
  * That rule is the one of a two-pass sequential chamfer scan, so it is not a
  * property of the candidates alone: it depends on the path the scan takes.

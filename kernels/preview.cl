@@ -1,6 +1,6 @@
 /* The preview: the baked mesh drawn from the eye (SPEC §3b), depth-tested,
- * SS x SS supersampled and box filtered (baker/preview.py has the camera,
- * clipping and snapping; NumPy twin: baker/preview_reference.py).
+ * SS x SS supersampled and box filtered (baker/preview/draw.py has the camera,
+ * clipping and snapping; NumPy twin: baker/reference/preview.py).
  *
  * Three kernels over one band of the sample grid:
  *   preview_depth  one work-item per triangle: the nearest window depth per
@@ -19,7 +19,7 @@
  * sample, with the pattern included by -DPATTERN_SOURCE (as shade.cl does).
  */
 #if !defined(SUBPIXEL) || !defined(SS)
-#error "build with baker/preview_device.py defines (SUBPIXEL, SS)"
+#error "build with baker/preview/render.py defines (SUBPIXEL, SS)"
 #endif
 
 #include <edge.h>

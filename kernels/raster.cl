@@ -3,7 +3,7 @@
  * One work-item per triangle.  Vertices arrive in fixed point (SUBPIXEL
  * steps per texel, snapped on the host) so the edge functions are exact
  * 64-bit integers: the coverage decision is bit-identical to the NumPy
- * reference (baker/reference.py, raster_reference) and the tie rule is
+ * reference (baker/reference/kernels.py, raster_reference) and the tie rule is
  * watertight.  A texel centre p is inside a counter-clockwise triangle when
  * every edge function E = (b - a) x (p - a) is > 0, or == 0 on an edge that
  * passes the tie rule below.  The tie rule is the one a sample point nudged

@@ -26,7 +26,7 @@
  * Light is evaluated once, at the texel centre, and multiplies the filtered
  * albedo (see docs/accuracy.md for what that means for the filter).
  *
- * NumPy twin: baker/reference.py (shade_reference, vertex_light_reference).
+ * NumPy twin: baker/reference/kernels.py (shade_reference, vertex_light_reference).
  */
 #include <baker.h>
 

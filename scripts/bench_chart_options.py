@@ -20,7 +20,7 @@ neighbours gain?
 Prints one JSON line per config: CPU seconds of charting, pieces, charts
 (``le2``: of at most 2 faces), the winning packer and its texels per unit
 (``sky_tpu``: the skyline's alone), pack seconds, covered texels, density
-spread and mean anisotropy (baker.uvquality).  docs/unwrap.md "Open" has a
+spread and mean anisotropy (baker.unwrap.quality).  docs/unwrap.md "Open" has a
 run on the skull.
 """
 
@@ -72,12 +72,12 @@ def main(argv: list[str] | None = None) -> int:
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     import xatlas
 
-    import baker._unwrap_worker as worker
-    from baker import charts as charts_mod
-    from baker.mesh import load_mesh
-    from baker.pack import pack_charts, skyline_pack
-    from baker.partition import partition_faces
-    from baker.uvquality import covered_fraction, density_spread, mean_anisotropy
+    import baker.unwrap.worker as worker
+    from baker.io.mesh import load_mesh
+    from baker.unwrap import charts as charts_mod
+    from baker.unwrap.pack import pack_charts, skyline_pack
+    from baker.unwrap.partition import partition_faces
+    from baker.unwrap.quality import covered_fraction, density_spread, mean_anisotropy
 
     def chart_options(opts: dict):
         c = xatlas.ChartOptions()

@@ -18,11 +18,11 @@ import numpy as np
 
 from baker.bake import BAND_TEXELS, bands
 from baker.device import get_device
-from baker.gutter import gutter_ids
-from baker.gutter_device import DeviceGutter
-from baker.mesh import load_mesh
+from baker.gutter import DeviceGutter
+from baker.io.mesh import load_mesh
 from baker.raster import Rasterizer, tile_triangles
-from baker.unwrap import unwrap
+from baker.reference.gutter import gutter_ids
+from baker.unwrap.atlas import unwrap
 
 MARGIN = 8
 

@@ -32,9 +32,9 @@ RESOLUTIONS = (2048, 4096, 8192, 16384)
 
 PACK_TIMES = r"""
 import sys, time
-from baker.mesh import load_mesh
-from baker.unwrap import charts_for
-from baker.pack import pack_charts
+from baker.io.mesh import load_mesh
+from baker.unwrap.atlas import charts_for
+from baker.unwrap.pack import pack_charts
 mesh = load_mesh(sys.argv[1])
 charts, _ = charts_for(mesh, 2048, 2048, int(sys.argv[2]), 300.0, None, None)
 for res in map(int, sys.argv[3:]):

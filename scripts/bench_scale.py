@@ -5,7 +5,7 @@
 
 xatlas works in float32 with absolute epsilons; what it sees is scaled by a
 power of two into [1, 2) across when it lies outside [2^-6, 2^24]
-(baker.partition.xatlas_scale).  Each row unwraps the mesh (default: the
+(baker.unwrap.partition.xatlas_scale).  Each row unwraps the mesh (default: the
 bundled torus) with its positions multiplied by SCALE, cold, in this
 process, margin 8: charts, covered fraction of the texture, texels per unit
 times SCALE (the same at every scale when the unwrap is scale-free),
@@ -26,9 +26,9 @@ SCALES = (1.0, 0.03, 0.01, 0.003, 1e-3, 1e-6, 1e-9, 1e8, 1e9, 1e10, 1e12)
 
 
 def main(argv: list[str]) -> int:
-    from baker.mesh import build_mesh, load_mesh
-    from baker.unwrap import choose_uvs
-    from baker.uvquality import covered_fraction
+    from baker.io.mesh import build_mesh, load_mesh
+    from baker.unwrap.atlas import choose_uvs
+    from baker.unwrap.quality import covered_fraction
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("scales", nargs="*", type=float, default=list(SCALES))

@@ -4,7 +4,7 @@
         [--margin 8] [--no-whole] [--json OUT.json]
 
 What users pick instead of xatlas (issue 9): Smart UV Project, run by
-baker/_blender_worker.py in Blender's own interpreter (one where ``import
+baker/bench/blender_worker.py in Blender's own interpreter (one where ``import
 bpy`` works: ``pip install bpy`` gives Blender 5.x as a module; default
 $BAKER_BLENDER_PYTHON). Its defaults (angle limit 66 degrees), twice:
 island margin 0 (its default, no gutter) and (2 * margin + 1) / resolution
@@ -15,7 +15,7 @@ Per mesh: the seconds of Smart UV Project's operator alone and of its whole
 process; the baker's unwrap (partitioned, and with --no-whole left out, the
 whole-mesh xatlas), each a cold ``bake --uv unwrap --no-cache`` process, its
 unwrap stage as the process reports it (``timings.unwrap``). The atlases
-are measured the same way (baker/uvquality.py): covered texel centres at
+are measured the same way (baker/unwrap/quality.py): covered texel centres at
 resolution², density spread (90th / 10th area-weighted percentile of
 texels per unit area), area-weighted mean anisotropy.
 
@@ -38,7 +38,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHARED = os.path.join(os.path.dirname(HERE), "shared", "meshes")
-WORKER = os.path.join(HERE, "baker", "_blender_worker.py")
+WORKER = os.path.join(HERE, "baker", "bench", "blender_worker.py")
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 
 
@@ -62,7 +62,7 @@ def mesh_files(tmp: str, shared: bool) -> list[tuple[str, str]]:
 
 
 def quality(uvs: np.ndarray, faces: np.ndarray, positions: np.ndarray, res: int) -> dict:
-    from baker.uvquality import covered_fraction, density_spread, mean_anisotropy
+    from baker.unwrap.quality import covered_fraction, density_spread, mean_anisotropy
 
     return {"covered": covered_fraction(uvs, faces, res, res),
             "spread": density_spread(uvs, faces, positions, res, res),
@@ -71,7 +71,7 @@ def quality(uvs: np.ndarray, faces: np.ndarray, positions: np.ndarray, res: int)
 
 def smart_uv(python: str, path: str, res: int, margin: float, tmp: str) -> dict:
     """Smart UV Project with an island margin of `margin` texels at `res`."""
-    from baker.mesh import load_mesh
+    from baker.io.mesh import load_mesh
 
     md = load_mesh(path)
     npz, out = os.path.join(tmp, "in.npz"), os.path.join(tmp, "uv.npz")
@@ -91,7 +91,7 @@ def smart_uv(python: str, path: str, res: int, margin: float, tmp: str) -> dict:
 
 
 def baker_unwrap(method: str, path: str, res: int, margin: int, tmp: str) -> dict:
-    from baker.mesh import load_mesh
+    from baker.io.mesh import load_mesh
 
     obj = os.path.join(tmp, "uv.obj")
     cmd = [sys.executable, "-m", "baker.cli", path, "--out", os.path.join(tmp, "t.png"),

@@ -15,7 +15,7 @@ with --uv unwrap), then the atlas measured:
   the default options and its retry times out after 300 s: issue 9)
 
 Columns: seconds of the unwrap; covered: fraction of texel centres inside a
-UV triangle (at 16384^2 the UV area, see baker.uvquality.covered_fraction);
+UV triangle (at 16384^2 the UV area, see baker.unwrap.quality.covered_fraction);
 spread: 90th / 10th area-weighted percentile of per-triangle texels per unit
 area; aniso: area-weighted mean ratio of the singular values of each
 triangle's UV -> 3D Jacobian; rss: peak resident memory of the largest
@@ -47,7 +47,7 @@ TARGETS = (  # name, resolution, methods
 
 def load(name: str):
     """The named benchmark mesh as a MeshData."""
-    from baker.mesh import build_mesh, load_mesh
+    from baker.io.mesh import build_mesh, load_mesh
     from baker.samples import torus
 
     if name == "torus-102k":
@@ -65,8 +65,8 @@ def load(name: str):
 
 def run_one(name: str, method: str, res: int, margin: int, jobs: int | None) -> dict:
     """In this (fresh) process: unwrap, time it, measure the atlas."""
-    from baker.unwrap import choose_uvs
-    from baker.uvquality import covered_fraction, density_spread, mean_anisotropy
+    from baker.unwrap.atlas import choose_uvs
+    from baker.unwrap.quality import covered_fraction, density_spread, mean_anisotropy
 
     mesh = load(name)
     notes: list[str] = []

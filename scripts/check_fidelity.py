@@ -2,7 +2,7 @@
 sphere and torus (xatlas), re-bake their exported OBJs with --uv keep
 --aa none, and compare PNG and linear EXR (in display values) with an
 independent float64 render of the book's formulas in UV space
-(baker/book.py, which shares no code with the baker).  Prints the fraction within 1/255.
+(baker/reference/book.py, which shares no code with the baker).  Prints the fraction within 1/255.
 
     python scripts/check_fidelity.py [RESOLUTION]
 """
@@ -18,10 +18,10 @@ os.environ.setdefault("BAKER_NO_CACHE", "1")
 
 import OpenImageIO as oiio  # noqa: E402
 
-from baker import book  # noqa: E402
 from baker.cli import main  # noqa: E402
 from baker.colour import linear_to_srgb  # noqa: E402
 from baker.params import make_params  # noqa: E402
+from baker.reference import book  # noqa: E402
 
 
 def run(res: int, tmp: str) -> None:

@@ -23,7 +23,7 @@ import OpenImageIO as oiio  # noqa: E402
 
 from baker import bake  # noqa: E402
 from baker.colour import encode_display  # noqa: E402
-from baker.mesh import build_mesh  # noqa: E402
+from baker.io.mesh import build_mesh  # noqa: E402
 from baker.samples import uv_cube  # noqa: E402
 
 

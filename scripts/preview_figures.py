@@ -23,7 +23,7 @@ os.environ.setdefault("BAKER_NO_CACHE", "1")
 
 import baker  # noqa: E402
 from baker.device import get_device  # noqa: E402
-from baker.preview import PreviewRequest, agreement, draw, render_views  # noqa: E402
+from baker.preview.draw import PreviewRequest, agreement, draw, render_views  # noqa: E402
 
 
 def far_from(mask: np.ndarray, px: int = 2) -> np.ndarray:

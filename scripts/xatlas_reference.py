@@ -8,7 +8,7 @@ Atlas over the whole mesh, ``ChartOptions()`` defaults,
 bilinear on), and ``texels_per_unit`` bisected (log scale) for the largest
 value whose charts fit one atlas.  Prints that density, the UV area
 (fraction of the unit square inside UV triangles) and the covered fraction
-of texel centres (baker.uvquality.covered_fraction, as bench_unwrap.py
+of texel centres (baker.unwrap.quality.covered_fraction, as bench_unwrap.py
 measures ours).  Every try re-charts (xatlas' generate), so this takes a
 while: it is a measurement, not part of the bake.
 """
@@ -43,8 +43,8 @@ def one_pack(mesh, res: int, margin: int, tpu: float):
 
 def reference(path: str, res: int, margin: int, steps: int) -> dict:
     """Bisect texels_per_unit; measure the densest one-atlas pack."""
-    from baker.mesh import load_mesh
-    from baker.uvquality import covered_fraction
+    from baker.io.mesh import load_mesh
+    from baker.unwrap.quality import covered_fraction
 
     mesh = load_mesh(path)
     t0 = time.perf_counter()

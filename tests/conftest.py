@@ -58,7 +58,7 @@ RING_PIECE = 600  # faces per piece of ring_charts: the 4,608-face ring -> 8 pie
 @pytest.fixture(scope="module")
 def ring():
     """A 4,608-face torus (the unwrap's and the pack's tests)."""
-    from baker.mesh import build_mesh
+    from baker.io.mesh import build_mesh
     from baker.samples import torus
 
     p, n, f = torus(64, 36)
@@ -68,7 +68,7 @@ def ring():
 @pytest.fixture(scope="module")
 def ring_charts(ring):
     """The ring's charts, in pieces of RING_PIECE faces (44 charts)."""
-    from baker.charts import chart_mesh
+    from baker.unwrap.charts import chart_mesh
 
     return chart_mesh(ring, piece_faces=RING_PIECE, jobs=2)
 

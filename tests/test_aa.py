@@ -1,5 +1,5 @@
 """Antialiasing: kernels vs their float64 NumPy twins, and everything vs the
-ground truth (baker/truth.py, the box filter over each texel's footprint).
+ground truth (baker/reference/truth.py, the box filter over each texel's footprint).
 
 Tolerances (the reason for each is in the test's docstring) are stated in
 display values; 1/255 is one 8-bit code value.
@@ -12,14 +12,14 @@ from hypothesis import strategies as st
 from scripts_meshes import grid_faces
 from test_shade import edge_distance, wavy_grid
 
-from baker.gutter import gutter_ids
 from baker.params import make_params
 from baker.patterns.brick import coverage_analytic, crosses_edge, dense_coverage, exact_coverage
 from baker.raster import rasterize
-from baker.reference import barycentrics, shade_reference, texel_footprint
+from baker.reference.gutter import gutter_ids
+from baker.reference.kernels import barycentrics, shade_reference, texel_footprint
+from baker.reference.truth import texel_footprints, truth_color
 from baker.shade import Shader
-from baker.truth import texel_footprints, truth_color
-from baker.unwrap import UVMesh
+from baker.unwrap.atlas import UVMesh
 
 CODE = 1.0 / 255.0
 PCT = (0.9, 0.85)
@@ -252,7 +252,7 @@ def test_lit_truth_converges():
     (second order), and the centre-only light (S = 1) is far off there."""
     rng = np.random.default_rng(2)
     mesh = wavy_grid(rng)
-    from baker.reference import raster_reference
+    from baker.reference.kernels import raster_reference
 
     ids = raster_reference(mesh.uvs, mesh.faces, 48, 48)
     for lighting in ("vertex", "texel"):

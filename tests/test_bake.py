@@ -2,7 +2,7 @@
 
 The independent render re-reads the exported mesh with trimesh (not the
 baker's loader) and evaluates the book's listings as transcribed in
-baker/book.py, which shares no code with the baker (its own float64
+baker/reference/book.py, which shares no code with the baker (its own float64
 point-in-triangle coverage, its own GLSL built-ins): what the book's GLSL
 produces when rasterized in UV space.  Compared with the shared image rule (conftest):
 >= 99.9 % of covered texels within 1/255, excluding texels whose centre lies
@@ -20,11 +20,11 @@ import trimesh
 from conftest import MESHES, assert_images_close
 from scipy import ndimage
 
-from baker import book
-from baker.book import edge_distance
 from baker.cli import main
 from baker.colour import linear_to_srgb
 from baker.params import make_params
+from baker.reference import book
+from baker.reference.book import edge_distance
 
 RES = 192
 
@@ -36,7 +36,7 @@ def read_image(path):
 
 def independent_render(obj_path, res, **params):
     """(H, W, 3) float64 display RGB, (H, W) bool covered, (H, W) bool "centre
-    farther than 1e-4 cell units from a brick edge", from baker/book.py."""
+    farther than 1e-4 cell units from a brick edge", from baker/reference/book.py."""
     return book.render_obj(obj_path, res, make_params(**params))
 
 
@@ -101,7 +101,7 @@ def test_exported_obj_texture_agrees_at_vertices(tmp_path):
     s = (pixels[y0, x0] * (1 - fx) * (1 - fy) + pixels[y0, x0 + 1] * fx * (1 - fy)
          + pixels[y0 + 1, x0] * (1 - fx) * fy + pixels[y0 + 1, x0 + 1] * fx * fy)
     from baker.patterns.brick import brick_mask
-    from baker.reference import vertex_light_reference
+    from baker.reference.kernels import vertex_light_reference
 
     p = make_params()
     pos = np.asarray(m.vertices)

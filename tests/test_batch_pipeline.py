@@ -67,7 +67,7 @@ def test_sigkill_of_the_batch_stops_workers_and_unwraps_within_a_second(tmp_path
                             start_new_session=True)
     try:
         deadline = time.monotonic() + 120
-        while not any("_unwrap_worker" in c for _, c in group_processes(proc.pid)):
+        while not any("unwrap/worker.py" in c for _, c in group_processes(proc.pid)):
             assert proc.poll() is None, "the batch ended before it could be killed"
             assert time.monotonic() < deadline
             time.sleep(0.01)

@@ -17,7 +17,7 @@ import types
 import numpy as np
 import pytest
 
-from baker.bench_blender import WORKER, parse_configs
+from baker.bench.blender import WORKER, parse_configs
 from baker.cli import main
 from baker.errors import BakeInputError
 
@@ -87,8 +87,8 @@ def test_blender_recipe_is_the_books_brick(tmp_path):
     the recipe is the book's pattern, not a look-alike. Tolerance: 1 % of
     the texels may differ (a point sample on a mortar edge can fall either
     way in float32), and Blender leaves at most a few border texels unbaked."""
-    from baker.bench_blender import plane_case, read_exr_rgb
-    from baker.bench_cases import mesh_dir
+    from baker.bench.blender import plane_case, read_exr_rgb
+    from baker.bench.cases import mesh_dir
 
     case = plane_case("plane-rotated", 64, mesh_dir(), str(tmp_path))
     npy = tmp_path / "b.npy"

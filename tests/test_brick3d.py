@@ -25,10 +25,10 @@ from baker.patterns.brick3d import (
     dense_coverage3,
     exact_coverage3,
 )
-from baker.reference import shade_reference
+from baker.reference.kernels import shade_reference
+from baker.reference.truth import texel_footprints, truth_color
 from baker.samples import uv_cube
-from baker.truth import texel_footprints, truth_color
-from baker.unwrap import UVMesh
+from baker.unwrap.atlas import UVMesh
 
 CODE = 1.0 / 255.0
 PCT3 = (0.9, 0.85, 0.85)
@@ -48,9 +48,9 @@ def face_distance(mesh, ext, params, n):
     """Per texel of ext != 0: the smallest distance (cell units) of its n x n
     sample points (its centre for n = 1) to a brick face or a row boundary,
     in brick3d's pattern space: where float32 and float64 may disagree."""
-    from baker.glsl import fract
     from baker.pattern_coords import to_pattern_points, to_pattern_vectors
-    from baker.reference import barycentrics, texel_footprint
+    from baker.reference.glsl import fract
+    from baker.reference.kernels import barycentrics, texel_footprint
 
     h, w = ext.shape
     rows, cols = np.nonzero(ext)

@@ -236,11 +236,11 @@ def test_only_covered_and_gutter_texels_are_shaded(grid, device):
     there): empty atlas space is left to the push-pull fill.  Shading into
     given arrays (``out=``, as a bake keeping its arrays does) gives the same,
     whatever they held."""
-    from baker.gutter import gutter_ids
-    from baker.mesh import load_mesh
+    from baker.io.mesh import load_mesh
     from baker.raster import rasterize
+    from baker.reference.gutter import gutter_ids
     from baker.shade import Shader
-    from baker.unwrap import keep_uvs
+    from baker.unwrap.atlas import keep_uvs
 
     params = make_params(resolution=RES, uv="keep", margin=2, lighting="none")
     uvm = keep_uvs(load_mesh(grid))
@@ -268,8 +268,8 @@ def test_fast_warm_path_helpers_match_the_plain_ones():
     the straightforward code (np.savetxt; a full-resolution select), bit for bit."""
     import io
 
-    from baker.gutter import push_pull
-    from baker.mesh_writers import _ROWS_PER_CALL, _rows
+    from baker.io.mesh_writers import _ROWS_PER_CALL, _rows
+    from baker.reference.gutter import push_pull
 
     rng = np.random.default_rng(5)
     for fmt, arr in (("v %.17g %.17g %.17g", rng.normal(size=(50, 3)) * 1e5),
@@ -312,7 +312,7 @@ def test_fast_warm_path_helpers_match_the_plain_ones():
 def _plain_push_pull(color, known):
     """push_pull as first written: a masked full-resolution product, strided
     2x2 sums, and a gather/scatter of the unknown texels (the reference for
-    the chunked, view-based one in baker/gutter.py).  color (H, W, C) float32."""
+    the chunked, view-based one in baker/reference/gutter.py).  color (H, W, C) float32."""
     w = known.astype(np.float32)
     c = color * w[..., None]
     sums = []
@@ -345,8 +345,8 @@ def test_exr_blocks_on_the_encoder_thread_match_one_write(tmp_path, half):
     import OpenImageIO as oiio
 
     from baker.colour import srgb_to_linear
-    from baker.files import Transaction
-    from baker.textures import EXR_BLOCK_ROWS, write_texture
+    from baker.io.files import Transaction
+    from baker.io.textures import EXR_BLOCK_ROWS, write_texture
 
     h, w = 2 * EXR_BLOCK_ROWS + 37, 19
     rng = np.random.default_rng(3)
@@ -378,7 +378,7 @@ def test_device_push_pull_matches_its_numpy_twin(device, shape):
     (stated tolerance: rtol 1e-6; PoCL's is exact); coverage and known texels
     are untouched; also with no known texel, or all of them."""
     from baker.fill import push_pull_device
-    from baker.gutter import push_pull
+    from baker.reference.gutter import push_pull
 
     rng = np.random.default_rng(sum(shape))
     for frac in (0.0, 0.03, 0.5, 1.0):
@@ -404,7 +404,7 @@ def test_device_push_pull_is_its_twin_bit_for_bit_with_signed_zeros(device, shap
     twin's bit for bit (tolerance 0), -0.0 colours and odd sizes included;
     known texels and coverage keep their own bits."""
     from baker.fill import push_pull_device
-    from baker.gutter import push_pull
+    from baker.reference.gutter import push_pull
 
     if "Portable Computing Language" not in device.name:
         pytest.skip("bit-exact division is PoCL's; other devices: the rtol test above")

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 import baker
-import baker.charts as charts_mod
+import baker.unwrap.charts as charts_mod
 from baker.cache import ChartsCache
-from baker.mesh import build_mesh
+from baker.io.mesh import build_mesh
 from baker.samples import torus
-from baker.unwrap import choose_uvs
+from baker.unwrap.atlas import choose_uvs
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +27,7 @@ def donut():
 
 @pytest.fixture
 def chart_calls(monkeypatch):
-    """Counts chart_mesh calls (the unwrap imports it from baker.charts at call time)."""
+    """Counts chart_mesh calls (the unwrap imports it from baker.unwrap.charts at call time)."""
     calls = []
     real = charts_mod.chart_mesh
 

@@ -10,7 +10,8 @@ import shlex
 
 import pytest
 
-from baker import bench, cli
+from baker import cli
+from baker.bench import sweep as bench
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DOCS = [os.path.join(ROOT, "README.md"), *sorted(glob.glob(os.path.join(ROOT, "docs", "*.md")))]
@@ -207,11 +208,11 @@ def test_the_readme_python_example_runs_as_written(tmp_path, monkeypatch):
 
 def test_the_help_lists_every_mesh_format_read_and_written():
     # the help strings are literal (the CLI imports no mesh code to build
-    # its parser); they must name what baker.mesh and baker.mesh_writers take
+    # its parser); they must name what baker.io.mesh and baker.io.mesh_writers take
     import re as _re
 
-    from baker.mesh import SUPPORTED
-    from baker.mesh_writers import MESH_EXTS
+    from baker.io.mesh import SUPPORTED
+    from baker.io.mesh_writers import MESH_EXTS
 
     actions = {a.dest: a for a in _parsers()["bake"]._actions}
 

@@ -1,5 +1,5 @@
 """kernels/encode.cl (the texture file's pixels, made on the device) against
-its NumPy twin, the host path of baker/textures.py.
+its NumPy twin, the host path of baker/io/textures.py.
 
 Tolerances: integer code values (PNG/TIFF, 8 and 16-bit) and raw half
 values are bit-identical (the same float32 operations, then round to
@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 from baker.colour import encode_display, srgb_to_linear
+from baker.io.textures import DeviceEncoding
 from baker.shade import encode_tile
-from baker.textures import DeviceEncoding
 
 
 def run(device, color: np.ndarray, ext: np.ndarray, encoding: DeviceEncoding) -> dict:

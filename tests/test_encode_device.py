@@ -1,4 +1,4 @@
-"""baker/encode_device.py (a band's pixels encoded block by block behind its
+"""baker/encode.py (a band's pixels encoded block by block behind its
 shading, mapped for the writer) against the whole-tile encode
 (shade.encode_tile, whose NumPy twin tests/test_encode.py checks): the same
 kernel on the same colour, so the same bits (tolerance 0), the counts
@@ -13,10 +13,10 @@ from conftest import MESHES
 
 import baker
 from baker.device import BufferPool
-from baker.encode_device import BLOCK_ROWS, BandEncoder
+from baker.encode import BLOCK_ROWS, BandEncoder
 from baker.errors import BakeInternalError
+from baker.io.textures import DeviceEncoding
 from baker.shade import encode_tile
-from baker.textures import DeviceEncoding
 
 
 def buffers(device, color: np.ndarray, ext: np.ndarray):

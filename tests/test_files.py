@@ -7,9 +7,9 @@ import sys
 import pytest
 
 from baker.errors import BakeInputError
-from baker.files import Transaction, atomic_write, sweep_dead_temps, temp_path
-from baker.mesh_writers import mesh_format
-from baker.textures import texture_format
+from baker.io.files import Transaction, atomic_write, sweep_dead_temps, temp_path
+from baker.io.mesh_writers import mesh_format
+from baker.io.textures import texture_format
 
 
 def test_temp_path_is_hidden_beside_its_file_and_keeps_the_extension(tmp_path):

@@ -10,7 +10,7 @@ import pytest
 from conftest import MESHES
 
 from baker.cli import main
-from baker.mesh import build_mesh
+from baker.io.mesh import build_mesh
 
 TRI = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"
 
@@ -137,7 +137,7 @@ def test_a_missing_output_folder_is_made_and_the_mesh_is_reported_first(tmp_path
 
 
 def test_an_aborted_write_removes_the_folders_it_made(tmp_path):
-    from baker.files import Transaction
+    from baker.io.files import Transaction
 
     txn = Transaction()
     tmp = txn.stage(str(tmp_path / "a" / "b" / "f.txt"))

@@ -1,4 +1,4 @@
-"""kernels/gutter.cl against baker/gutter.py gutter_ids (scipy's chessboard
+"""kernels/gutter.cl against baker/reference/gutter.py gutter_ids (scipy's chessboard
 distance transform): identical ext ids, ties included.
 
 Blocky random masks (k x k blocks of a few ids) put many empty texels at the
@@ -9,9 +9,9 @@ exercised; small strip widths put strip edges (and their aprons) everywhere.
 import numpy as np
 import pytest
 
-from baker.gutter import gutter_ids
-from baker.gutter_device import DeviceGutter, strip_width
+from baker.gutter import DeviceGutter, strip_width
 from baker.raster import Rasterizer
+from baker.reference.gutter import gutter_ids
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ import trimesh
 from conftest import SHARED_MESHES
 
 from baker.errors import BakeInputError
-from baker.mesh import build_mesh, load_mesh
+from baker.io.mesh import build_mesh, load_mesh
 
 CUBE_OBJ = """\
 v -1 -1 -1

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 import trimesh
 
-import baker.unwrap as unwrap_mod
+import baker.unwrap.atlas as unwrap_mod
 from baker import bake
 from baker.errors import BakeInputError
-from baker.mesh import build_mesh, load_mesh, merge_duplicates, mesh_from_trimesh
+from baker.io.mesh import build_mesh, load_mesh, merge_duplicates, mesh_from_trimesh
 
 SHARED = "/work/shared/meshes"
 
@@ -152,7 +152,7 @@ def test_unwrap_of_a_mesh_at_1e7_is_still_a_good_atlas():
     xatlas may break its ties differently, but the atlas stays as good (in
     float32 without centring it collapses: ~7x the charts, a quarter of the
     coverage)."""
-    from baker.reference import raster_reference
+    from baker.reference.kernels import raster_reference
 
     m, far, _ = _sphere_and_translated(1e7)
     a = unwrap_mod.unwrap(m, 128, 128, 2, 120.0, [])

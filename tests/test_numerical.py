@@ -16,16 +16,16 @@ from scripts_meshes import grid_faces
 from test_shade import edge_distance, wavy_grid
 
 from baker import bake
-from baker.glsl import FRACT_MAX64, fract
-from baker.gutter import gutter_ids
-from baker.mesh import build_mesh, load_mesh
-from baker.mesh_writers import obj_text
+from baker.io.mesh import build_mesh, load_mesh
+from baker.io.mesh_writers import obj_text
 from baker.params import make_params
 from baker.patterns.brick import brick_mask
 from baker.raster import rasterize
-from baker.reference import barycentrics, shade_reference, vertex_light_reference
+from baker.reference.glsl import FRACT_MAX64, fract
+from baker.reference.gutter import gutter_ids
+from baker.reference.kernels import barycentrics, shade_reference, vertex_light_reference
 from baker.shade import Shader
-from baker.unwrap import UVMesh
+from baker.unwrap.atlas import UVMesh
 
 COLOR_TOL = 2e-5  # float32 kernel against float64 reference (see tests/test_shade.py)
 EDGE_EPS = 1e-5  # brick/mortar decisions closer than this to an edge may differ
@@ -369,8 +369,8 @@ def test_negative_coordinates_fract_clamps_like_opencl(device):
 
 def test_non_finite_values_are_never_written(tmp_path):
     from baker.errors import BakeInternalError
-    from baker.files import Transaction
-    from baker.textures import write_texture
+    from baker.io.files import Transaction
+    from baker.io.textures import write_texture
 
     color = np.zeros((4, 4, 4), np.float32)
     color[1, 2, 0] = np.nan

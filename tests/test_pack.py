@@ -1,4 +1,4 @@
-"""The chart packers of baker/pack.py: the skyline's layout, the gutter rule
+"""The chart packers of baker/unwrap/pack.py: the skyline's layout, the gutter rule
 on the exact raster (covered texels of two charts >= 2 * margin + 1 apart,
 chessboard), determinism, and the coverage warning's fixes."""
 
@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 from test_unwrap_partition import chart_labels, min_chart_gap
 
-from baker.charts import Charts
-from baker.mesh import build_mesh
-from baker.pack import (
+from baker.io.mesh import build_mesh
+from baker.reference.kernels import raster_coverage_count
+from baker.unwrap.atlas import choose_uvs, coverage_warning
+from baker.unwrap.charts import Charts
+from baker.unwrap.pack import (
     SKYLINE_CELLS,
     SKYLINE_STEP,
     chart_cells,
@@ -21,8 +23,6 @@ from baker.pack import (
     skyline_layout,
     skyline_pack,
 )
-from baker.reference import raster_coverage_count
-from baker.unwrap import choose_uvs, coverage_warning
 
 
 def _separated(at, nx, ny, gap):
@@ -128,7 +128,7 @@ def test_the_skyline_is_searched_once_per_texture(monkeypatch):
     """charts_for searches the skyline to choose a charting, then pack_charts
     packs the winner: the second ask is answered from charts.skyline, with
     the same pixels as a fresh search, and a new texture searches again."""
-    import baker.pack as pack_mod
+    import baker.unwrap.pack as pack_mod
 
     searches = []
     real = pack_mod._skyline_search
@@ -198,7 +198,7 @@ def test_tiles_keep_the_gutter_rule_in_each_tile_and_spill_in_order():
 def test_a_pack_failure_every_search_meets_is_said_once(ring_charts, monkeypatch):
     # a small mesh runs three xatlas searches (unseeded and from both
     # seeds), each through the same PACK_ATTEMPTS: one note per option set
-    from baker import pack
+    from baker.unwrap import pack
 
     def crash(*args, **kwargs):
         raise RuntimeError("failed (exit status 1)")
@@ -216,7 +216,7 @@ def test_an_interrupted_pack_kills_its_searches(ring_charts, monkeypatch):
     import signal
     import threading
 
-    from baker import pack
+    from baker.unwrap import pack
 
     started = []
     start = pack._Running.start

@@ -1,6 +1,6 @@
 """xatlas' worker processes for charting and packing: which CPU each keeps
-to (baker.charts.worker_cpus), and the joint density search of
-baker.pack._JointSearch (two pack workers side by side, seeded from both
+to (baker.unwrap.charts.worker_cpus), and the joint density search of
+baker.unwrap.pack._JointSearch (two pack workers side by side, seeded from both
 NumPy packers), with its fall-back to the per-seed searches."""
 
 from __future__ import annotations
@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 from test_unwrap_partition import RES, chart_labels, min_chart_gap
 
-import baker.pack as pack_mod
-import baker.unwrap as unwrap_mod
+import baker.unwrap.atlas as unwrap_mod
+import baker.unwrap.pack as pack_mod
 from baker.cache import ChartsCache
-from baker.charts import usable_cpus, worker_command, worker_cpus
-from baker.pack import PACK_TRIES, pack_charts, skyline_pack
-from baker.partition import CROWDED_SHARE, gutter_share
-from baker.reference import raster_coverage_count
+from baker.reference.kernels import raster_coverage_count
+from baker.unwrap.charts import usable_cpus, worker_command, worker_cpus
+from baker.unwrap.pack import PACK_TRIES, pack_charts, skyline_pack
+from baker.unwrap.partition import CROWDED_SHARE, gutter_share
 
 
 def test_workers_keep_to_one_cpu_each_only_when_they_fill_them(monkeypatch):
@@ -107,7 +107,7 @@ def test_gutter_share_counts_a_point_charts_gutter():
 def charted(monkeypatch):
     """The (piece faces, chart options) of every charting charts_for does,
     on meshes this small as on meshes past SMALL_MESH_FACES."""
-    import baker.partition as partition_mod
+    import baker.unwrap.partition as partition_mod
 
     monkeypatch.setattr(partition_mod, "SMALL_MESH_FACES", 0)
     calls = []
@@ -165,8 +165,8 @@ def test_the_crowded_choice_ranks_sets_at_the_gutter_the_pack_gives_them(
     there wins."""
     from test_pack import _slivers
 
-    import baker.partition as partition_mod
-    from baker.pack import gutter_for
+    import baker.unwrap.partition as partition_mod
+    from baker.unwrap.pack import gutter_for
 
     res, margin = 128, 8
     many, few = _slivers(300, 7), _slivers(few_count, 8)
@@ -190,7 +190,7 @@ def test_the_crowded_choice_ranks_sets_at_the_gutter_the_pack_gives_them(
 
 
 def test_no_piece_is_larger_than_the_cap_however_small_the_texture():
-    from baker.partition import MAX_PIECE_FACES, piece_faces
+    from baker.unwrap.partition import MAX_PIECE_FACES, piece_faces
 
     assert piece_faces(9_216, 192, 192, 8, 2000) == 9_216  # one piece: the torus at 192^2
     assert piece_faces(100_002, 256, 256, 8, 2000) == MAX_PIECE_FACES == 10_000  # not one piece

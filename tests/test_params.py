@@ -228,7 +228,8 @@ def test_a_build_without_the_shared_constants_fails(device):
 
 
 def test_reference_and_truth_never_import_opencl():
-    code = ("import sys, baker.reference, baker.truth, baker.patterns, baker.params; "
+    code = ("import sys, baker.reference.kernels, baker.reference.truth, baker.patterns, "
+            "baker.params; "
             "sys.exit('pyopencl' in sys.modules)")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
 
@@ -238,7 +239,7 @@ def test_start_up_imports_neither_scipy_nor_trimesh():
     modules the command line and the pipeline import at start-up must not
     pull in scipy (0.1-0.2 s) or trimesh (0.2 s): start-up is issue 12's
     0.45 s target (a charting fallback's scipy import once undid it)."""
-    code = ("import sys, baker.cli, baker.bake, baker.cache, baker.geometry, baker.write; "
+    code = ("import sys, baker.cli, baker.bake, baker.cache, baker.geometry, baker.io.write; "
             "bad = [m for m in ('scipy', 'trimesh', 'xatlas') if m in sys.modules]; "
             "sys.exit(', '.join(bad) or None)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

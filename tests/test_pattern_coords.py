@@ -15,18 +15,13 @@ from test_brick3d import face_distance, moved
 from test_numerical import torus_patch
 
 from baker import bake
-from baker.book import edge_distance
 from baker.cli import main
-from baker.mesh import build_mesh
+from baker.io.mesh import build_mesh
 from baker.params import default_modelview, make_params
-from baker.pattern_coords import (
-    auto_modelview,
-    fit_params,
-    pattern_transform,
-    to_pattern_points,
-)
-from baker.reference import barycentrics, shade_reference
-from baker.truth import truth_color
+from baker.pattern_coords import auto_modelview, fit_params, pattern_transform, to_pattern_points
+from baker.reference.book import edge_distance
+from baker.reference.kernels import barycentrics, shade_reference
+from baker.reference.truth import truth_color
 
 MATRIX = (0.8, -0.6, 0.0, 0.37, 0.5, 0.64, 0.48, -1.1, -0.3, -0.4, 0.8, 0.25, 0, 0, 0, 1)
 
@@ -141,8 +136,8 @@ def test_frame_auto_lights_a_big_object_like_the_book(tmp_path):
     assert np.abs(fitted.aovs["light"] - small.aovs["light"])[cov].max() <= 1e-5
     assert book.aovs["light"][cov].mean() < 0.5 * fitted.aovs["light"][cov].mean()
     obj = tmp_path / "big.obj"
-    from baker.mesh_writers import obj_text
-    from baker.unwrap import UVMesh
+    from baker.io.mesh_writers import obj_text
+    from baker.unwrap.atlas import UVMesh
 
     obj.write_text(obj_text(UVMesh(pos * 40 + [100.0, -50.0, 30.0], nrm, uv, faces,
                                    np.arange(len(pos)), "t"), None))
@@ -160,8 +155,8 @@ def test_frame_auto_lights_a_big_object_like_the_book(tmp_path):
 
 def test_frame_auto_json_reports_the_modelview(tmp_path, capsys):
     pos, nrm, faces, uv = torus_patch()
-    from baker.mesh_writers import obj_text
-    from baker.unwrap import UVMesh
+    from baker.io.mesh_writers import obj_text
+    from baker.unwrap.atlas import UVMesh
 
     obj = tmp_path / "p.obj"
     obj.write_text(obj_text(UVMesh(pos * 3, nrm, uv, faces, np.arange(len(pos)), "t"), None))

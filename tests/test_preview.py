@@ -1,13 +1,14 @@
-"""The preview (kernels/preview.cl, baker/preview*.py, baker/screen.py).
+"""The preview (kernels/preview.cl, baker/preview/, baker/reference/preview.py).
 
 Tolerances, stated once:
 - kernel vs NumPy twin: the sample -> triangle map is identical (exact edge
   functions, float32 depth keys built without contraction); colours agree
   within 0.5/255 (float32 against float64 barycentrics and lookups).
 - preview vs an independent per-pixel evaluation (rays through the pixel
-  centres, Moller-Trumbore in float64, the book's shaders from baker/book.py): within 4/255 on
-  >= 99 % of the object pixels at least 2 pixels from a brick edge and from
-  the silhouette; the silhouette itself within one pixel.
+  centres, Moller-Trumbore in float64, the book's shaders from
+  baker/reference/book.py): within 4/255 on >= 99 % of the object pixels at
+  least 2 pixels from a brick edge and from the silhouette; the silhouette
+  itself within one pixel.
 - preview vs the book's view, --aa analytic bake at 2048^2: the same rule
   (SPEC's issue 13: texture resampling differs only near edges).
 """
@@ -22,9 +23,9 @@ import numpy as np
 import pytest
 from conftest import MESHES
 
-from baker import book
-from baker.preview import PreviewRequest, agreement, render_views
-from baker.screen import FOVY, SS, screen_triangles
+from baker.preview.draw import PreviewRequest, agreement, render_views
+from baker.preview.screen import FOVY, SS, screen_triangles
+from baker.reference import book
 
 SIZE = (96, 72)  # the twin test: small and not square, so aspect bugs show
 LOOK = (256, 192)  # the sphere ~108 px tall: bricks ~8 px, room 2 px from their edges
@@ -38,8 +39,8 @@ def sphere_bake():
 
 
 def test_kernel_matches_numpy_twin(device, sphere_bake):
-    from baker.preview_device import PreviewRenderer
-    from baker.preview_reference import render_reference, sample_ids
+    from baker.preview.render import PreviewRenderer
+    from baker.reference.preview import render_reference, sample_ids
 
     m, params = sphere_bake.uvmesh, sphere_bake.params
     tris = screen_triangles(m.positions, m.normals, m.uvs, m.faces, params, SIZE)
@@ -84,7 +85,7 @@ def _pairs(mesh, params, size):
 def ray_cast(mesh, params, size):
     """Independent per-pixel evaluation: a ray through each pixel centre
     (Moller-Trumbore, float64, nearest hit), the book's Listings 6.1/6.2
-    (baker/book.py) at the hit.  Returns colour (H, W, 3), hit (H, W) bool
+    (baker/reference/book.py) at the hit.  Returns colour (H, W, 3), hit (H, W) bool
     and brick (H, W) bool (Listing 6.2's useBrick at the hit)."""
     w, h = size
     tri, pix, origin, dirs = _pairs(mesh, params, size)
@@ -256,8 +257,8 @@ def test_clipped_views_match_twin(device, case):
 
     from conftest import plane_mesh
 
-    from baker.preview_device import PreviewRenderer
-    from baker.preview_reference import render_reference
+    from baker.preview.render import PreviewRenderer
+    from baker.reference.preview import render_reference
 
     pos, nrm, faces, uv = plane_mesh(8, size=2.0)
     mv = np.eye(4)
@@ -290,7 +291,7 @@ def test_outside_share_counts_the_surface_beyond_the_view():
     # NumPy only: two equal triangles, one in front of the eye (default
     # modelview: the origin 5 units ahead) and one far to the side
     from baker.params import make_params
-    from baker.screen import outside_share
+    from baker.preview.screen import outside_share
 
     params = make_params()
     tri = np.array([[-0.3, -0.3, 0.0], [0.3, -0.3, 0.0], [0.0, 0.3, 0.0]])
@@ -371,7 +372,7 @@ def test_udim_tiles_are_laid_side_by_side_for_the_preview(tmp_path):
     # 1012 top right; the UVs scaled onto it
     import OpenImageIO as oiio
 
-    from baker.preview import _DrawnMesh, udim_view
+    from baker.preview.draw import _DrawnMesh, udim_view
 
     for tile, rgb in ((1001, (1, 0, 0)), (1012, (0, 0, 1))):
         oiio.ImageBuf(np.tile(np.array(rgb, np.float32), (4, 4, 1))).write(
@@ -469,7 +470,7 @@ def test_a_texture_beyond_the_preview_side_is_box_filtered_as_read(tmp_path, kin
     import OpenImageIO as oiio
 
     from baker.colour import linear_to_srgb, srgb_to_linear
-    from baker.preview import read_texture
+    from baker.preview.draw import read_texture
 
     rng = np.random.default_rng(3)
     h, w, side = 150, 203, 40  # factor 6: 25 x 34 blocks, the last ones partial
@@ -495,7 +496,7 @@ def test_a_texture_beyond_the_preview_side_is_box_filtered_as_read(tmp_path, kin
 def test_a_mip_mapped_texture_is_read_at_its_first_level_that_fits(tmp_path):
     import OpenImageIO as oiio
 
-    from baker.preview import read_texture
+    from baker.preview.draw import read_texture
 
     r = _cli(f"{MESHES}/torus.obj", "--out", str(tmp_path / "t.tx"), "--resolution", "256")
     assert r.returncode == 0, r.stderr

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scripts_meshes import grid_faces, torus
 
-from baker.mesh import build_mesh
+from baker.io.mesh import build_mesh
 from baker.raster import Rasterizer, rasterize
-from baker.reference import raster_coverage_count, raster_reference
-from baker.unwrap import unwrap
+from baker.reference.kernels import raster_coverage_count, raster_reference
+from baker.unwrap.atlas import unwrap
 
 
 @pytest.fixture(scope="module")

@@ -13,17 +13,13 @@ import numpy as np
 import pytest
 from scripts_meshes import grid_faces
 
-from baker.book import edge_distance
-from baker.gutter import gutter_ids
 from baker.params import make_params
 from baker.raster import rasterize
-from baker.reference import (
-    barycentrics,
-    shade_reference,
-    vertex_light_reference,
-)
+from baker.reference.book import edge_distance
+from baker.reference.gutter import gutter_ids
+from baker.reference.kernels import barycentrics, shade_reference, vertex_light_reference
 from baker.shade import Shader, light_vector
-from baker.unwrap import UVMesh
+from baker.unwrap.atlas import UVMesh
 
 COLOR_TOL = 2e-5
 EDGE_EPS = 1e-5

@@ -16,9 +16,9 @@ import pytest
 PKG = Path(__file__).resolve().parent.parent / "baker"
 
 # the pipeline's stages and the modules they use: none may reach the CLI or batch
-STAGES = ("baker.mesh", "baker.unwrap", "baker.raster", "baker.shade", "baker.gutter",
-          "baker.fill", "baker.texel", "baker.textures", "baker.mesh_writers",
-          "baker.colour", "baker.files", "baker.paths", "baker.device", "baker.params",
+STAGES = ("baker.io.mesh", "baker.unwrap", "baker.raster", "baker.shade", "baker.gutter",
+          "baker.fill", "baker.texel", "baker.io.textures", "baker.io.mesh_writers",
+          "baker.colour", "baker.io.files", "baker.paths", "baker.device", "baker.params",
           "baker.cache", "baker.bake")
 CLI_LAYER = ("baker.cli", "baker.batch")
 
@@ -91,7 +91,7 @@ def _reach(name: str) -> set[str]:
 
 
 def test_the_graph_sees_function_level_imports():
-    assert "OpenImageIO" in EXTERNAL["baker.textures"]  # imported inside functions only
+    assert "OpenImageIO" in EXTERNAL["baker.io.textures"]  # imported inside functions only
     assert "pyopencl" in EXTERNAL["baker.device"]
     assert "baker.cache.entry" in GRAPH["baker.cache.lookup"]
 
@@ -118,7 +118,15 @@ def test_only_the_cli_uses_batch_and_nothing_imports_the_cli():
         assert not {d for d in GRAPH[m] if d.startswith("baker.batch")}, m
 
 
-@pytest.mark.parametrize("name", ["baker.reference", "baker.truth"])
+REFERENCES = sorted(m for m in MODULES if m.startswith("baker.reference"))
+
+
+def test_the_reference_folder_holds_the_twins():
+    assert {"baker.reference.kernels", "baker.reference.truth", "baker.reference.book",
+            "baker.reference.gutter", "baker.reference.preview"} <= set(REFERENCES)
+
+
+@pytest.mark.parametrize("name", REFERENCES)
 def test_numpy_twins_never_import_opencl(name):
     for m in _reach(name) | {name}:
         assert "pyopencl" not in EXTERNAL[m], f"{name} reaches pyopencl through {m}"

@@ -1,4 +1,4 @@
-"""--texel-density (baker/density.py): the square side follows from the
+"""--texel-density (baker/unwrap/density.py): the square side follows from the
 packed charts (a multiple of 4), the density reached is reported and
 recorded in the EXR header; too dense is refused up front.  A 1,152-face
 torus, margin 2, sides of ~100 texels."""
@@ -13,11 +13,11 @@ import sys
 import pytest
 
 import baker
-from baker.density import MAX_SIDE, SIDE_STEP, round_side
 from baker.errors import BakeInputError
-from baker.mesh import build_mesh
+from baker.io.mesh import build_mesh
 from baker.params import make_params
 from baker.samples import torus
+from baker.unwrap.density import MAX_SIDE, SIDE_STEP, round_side
 
 MESHES = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "meshes")
 

@@ -7,7 +7,7 @@ import OpenImageIO as oiio
 from conftest import MESHES
 
 import baker
-from baker.gutter import gutter_ids
+from baker.reference.gutter import gutter_ids
 
 
 def test_bands_match_single_band_on_charts_and_gutter(tmp_path):

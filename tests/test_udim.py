@@ -1,4 +1,4 @@
-"""--udim (baker/udim.py): charts at --texel-density spill into UDIM tiles of
+"""--udim (baker/unwrap/udim.py): charts at --texel-density spill into UDIM tiles of
 --resolution.  A 1,152-face torus, margin 2, 64^2 tiles: at 20 texels per
 unit its charts need 4 tiles."""
 
@@ -15,9 +15,9 @@ from scipy import ndimage
 
 import baker
 from baker.errors import BakeInputError
-from baker.mesh import build_mesh, load_mesh
+from baker.io.mesh import build_mesh, load_mesh
 from baker.samples import torus
-from baker.udim import MAX_TILES, tile_number, tile_sibling
+from baker.unwrap.udim import MAX_TILES, tile_number, tile_sibling
 
 TILE, MARGIN, DENSITY = 64, 2, 20
 BRICK, MORTAR = (255, 76, 51), (217, 219, 214)  # the book's colours as 8-bit sRGB
@@ -173,8 +173,8 @@ def test_batch_collides_with_a_tile(tmp_path, capsys):
 
 
 def test_past_32768_a_side_is_tiles_not_a_refusal():
-    from baker.density import first_side
-    from baker.udim import check_area
+    from baker.unwrap.density import first_side
+    from baker.unwrap.udim import check_area
 
     area, density = 1.0, 40000.0  # 40000 texels a side with every texel covered
     with pytest.raises(BakeInputError, match="32768"):

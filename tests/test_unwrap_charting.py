@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from baker._unwrap_worker import chart_one, unstretch
-from baker.charts import _piece_input
-from baker.mesh import build_mesh
-from baker.partition import partition_faces
+from baker.io.mesh import build_mesh
 from baker.samples import torus
-from baker.uvquality import anisotropy
+from baker.unwrap.charts import _piece_input
+from baker.unwrap.partition import partition_faces
+from baker.unwrap.quality import anisotropy
+from baker.unwrap.worker import chart_one, unstretch
 
 
 def grid_patch(n: int, offset: float) -> tuple[np.ndarray, np.ndarray]:

@@ -15,16 +15,16 @@ import numpy as np
 import pytest
 from conftest import RING_PIECE
 
-import baker.charts as charts_mod
-from baker.charts import chart_key, chart_mesh, charts_from_bytes, charts_to_bytes
+import baker.unwrap.charts as charts_mod
 from baker.errors import BakeInputError
-from baker.mesh import build_mesh
-from baker.pack import pack_charts, shelf_pack
-from baker.partition import partition_faces, unwrap_budget
-from baker.reference import raster_coverage_count, raster_reference
+from baker.io.mesh import build_mesh
+from baker.reference.kernels import raster_coverage_count, raster_reference
 from baker.samples import sphere, torus
-from baker.unwrap import choose_uvs, unwrap_partitioned
-from baker.uvquality import covered_fraction, density_spread, mean_anisotropy
+from baker.unwrap.atlas import choose_uvs, unwrap_partitioned
+from baker.unwrap.charts import chart_key, chart_mesh, charts_from_bytes, charts_to_bytes
+from baker.unwrap.pack import pack_charts, shelf_pack
+from baker.unwrap.partition import partition_faces, unwrap_budget
+from baker.unwrap.quality import covered_fraction, density_spread, mean_anisotropy
 
 RES = 512
 PIECE = RING_PIECE  # the ring and ring_charts fixtures (conftest.py): 8 pieces
@@ -252,7 +252,7 @@ def test_many_small_parts_fill_more_than_today_and_warn():
     """chair_model.obj: 6,840 parts; today's unwrap covers 2.3 % of a 2048^2
     texture at margin 8 (issue 9); the rows of charts cover more, and the
     bake warns with the fix."""
-    from baker.mesh import load_mesh
+    from baker.io.mesh import load_mesh
 
     mesh = load_mesh("/work/shared/meshes/chair_model.obj")
     notes: list[str] = []
@@ -267,9 +267,9 @@ def test_workers_chart_under_a_parent_named_by_an_outer_batch(ring, monkeypatch)
     # must still run (each exited at start, and every piece got planar charts)
     import os
 
-    from baker.charts import chart_mesh
     from baker.lifeline import PARENT_ENV
-    from baker.pack import pack_charts
+    from baker.unwrap.charts import chart_mesh
+    from baker.unwrap.pack import pack_charts
 
     monkeypatch.setenv(PARENT_ENV, str(os.getppid()))
     charts = chart_mesh(ring, piece_faces=1200, jobs=2)
@@ -284,7 +284,7 @@ def test_an_interrupted_charting_stops_at_once(ring):
     import signal
     import threading
 
-    from baker.charts import chart_mesh
+    from baker.unwrap.charts import chart_mesh
 
     done = []
     lock = threading.Lock()
@@ -302,7 +302,7 @@ def test_an_interrupted_charting_stops_at_once(ring):
 
 
 def test_xatlas_sees_coordinates_near_unit_scale():
-    from baker.partition import XATLAS_LARGEST, XATLAS_SMALLEST, xatlas_scale
+    from baker.unwrap.partition import XATLAS_LARGEST, XATLAS_SMALLEST, xatlas_scale
 
     for extent in (XATLAS_SMALLEST, 0.025, 1.0, 500.0, XATLAS_LARGEST, 0.0, float("nan")):
         assert xatlas_scale(extent) == 1.0
@@ -316,9 +316,9 @@ def test_xatlas_sees_coordinates_near_unit_scale():
 def test_a_mesh_far_from_unit_scale_unwraps_as_at_unit_scale(ring, method, scale):
     # xatlas' absolute epsilons: at 1e-3 every piece crashed (planar charts)
     # and the whole-mesh unwrap failed; at 2^30 thousands of charts
-    from baker.mesh import build_mesh
-    from baker.unwrap import choose_uvs
-    from baker.uvquality import covered_fraction
+    from baker.io.mesh import build_mesh
+    from baker.unwrap.atlas import choose_uvs
+    from baker.unwrap.quality import covered_fraction
 
     def unwrapped(mesh):
         notes: list[str] = []

@@ -16,8 +16,8 @@ from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade  # noqa: E402
 import baker  # noqa: E402
 from baker.cache.keys import file_digest  # noqa: E402
 from baker.cli import main  # noqa: E402
-from baker.mesh import load_mesh  # noqa: E402
-from baker.usd_io import validation_errors  # noqa: E402
+from baker.io.mesh import load_mesh  # noqa: E402
+from baker.io.usd import validation_errors  # noqa: E402
 
 RES = 64
 # (texture, UV mesh): every USD writer, and each way a .usdz gets its texture
@@ -207,7 +207,7 @@ def test_a_batch_globs_usd_stages_and_writes_usdz(tmp_path):
 
 
 def test_usd_mesh_formats_say_what_they_write():
-    from baker.mesh_writers import mesh_format
+    from baker.io.mesh_writers import mesh_format
 
     for ext in (".usda", ".usdc"):
         fmt = mesh_format("m" + ext)

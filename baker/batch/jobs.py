@@ -13,12 +13,12 @@ from typing import Any
 from ..bake import bake
 from ..cache.keys import file_digest
 from ..errors import BakeInputError
-from ..files import sweep_temps_of
-from ..mesh import check_mesh_path
-from ..mesh_writers import default_mesh_out, mesh_format
+from ..io.files import sweep_temps_of
+from ..io.mesh import check_mesh_path
+from ..io.mesh_writers import default_mesh_out, mesh_format
+from ..io.textures import texture_format, texture_outputs
 from ..params import BakeParams
-from ..textures import texture_format, texture_outputs
-from ..udim import PATTERN, tile_path, tile_regex, tile_sibling
+from ..unwrap.udim import PATTERN, tile_path, tile_regex, tile_sibling
 from .keys import job_key, job_params
 from .manifest import Job
 from .sidecar import check_outputs, remove_sidecar, sidecar_path, write_sidecar

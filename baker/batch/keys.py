@@ -6,7 +6,7 @@ import hashlib
 import json
 
 from ..cache.keys import sources_digest
-from ..mesh_writers import default_mesh_out
+from ..io.mesh_writers import default_mesh_out
 from ..params import make_params
 from ..version import __version__
 from .manifest import Job

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import BakeInputError
-from ..mesh import SUPPORTED
+from ..io.mesh import SUPPORTED
 from ..param_table import did_you_mean
 from ..params import MANIFEST_ALIASES, MANIFEST_KEYS
 

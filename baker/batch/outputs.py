@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import os
 
-from ..files import atomic_write
+from ..io.files import atomic_write
 from ..version import __version__
 from .manifest import Job
 from .sidecar import read_sidecar

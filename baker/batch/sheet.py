@@ -2,7 +2,7 @@
 every baked (or up-to-date) job's preview in a grid, each with its name.
 
 Each job is drawn from the files it wrote (its UV mesh and colour texture),
-with its own camera and parameters (baker/preview.py), so skipped jobs
+with its own camera and parameters (baker/preview/draw.py), so skipped jobs
 appear too.  The sheet is composed with OpenImageIO's ImageBufAlgo (over a
 neutral grey, labels by render_text) and written atomically as an 8-bit
 sRGB PNG.
@@ -14,7 +14,7 @@ import math
 import os
 
 from ..errors import BakeInputError
-from ..mesh_writers import default_mesh_out
+from ..io.mesh_writers import default_mesh_out
 from .keys import job_params
 from .manifest import Job
 
@@ -25,8 +25,8 @@ BACKGROUND = (0.18, 0.18, 0.18, 1.0)
 
 def job_views(jobs: list[Job], reports: list[dict], size: tuple[int, int], device):
     """[(name, (H, W, 4) float32 preview or None, note)] in manifest order."""
-    from ..preview import read_texture, render_views, udim_view
-    from ..udim import PATTERN, tile_path
+    from ..preview.draw import read_texture, render_views, udim_view
+    from ..unwrap.udim import PATTERN, tile_path
 
     out = []
     for job, report in zip(jobs, reports, strict=True):
@@ -36,7 +36,7 @@ def job_views(jobs: list[Job], reports: list[dict], size: tuple[int, int], devic
             out.append((name, None, "failed" if report["status"] == "failed" else "no UV mesh"))
             continue
         try:
-            from ..mesh import load_mesh
+            from ..io.mesh import load_mesh
 
             mesh = load_mesh(mesh_path)
             params = job_params(job)
@@ -83,7 +83,7 @@ def write_contact_sheet(path: str, jobs: list[Job], reports: list[dict],
     import OpenImageIO as oiio
 
     from ..device import get_device
-    from ..preview import write_png
+    from ..preview.draw import write_png
 
     views = job_views(jobs, reports, size, device or get_device(None))
     write_png(path, compose(views, size).get_pixels(oiio.FLOAT))

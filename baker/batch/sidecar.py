@@ -16,7 +16,7 @@ import hashlib
 import json
 import os
 
-from ..files import atomic_write
+from ..io.files import atomic_write
 from .keys import tool_fingerprint
 
 SIDECAR_SUFFIX = ".bake-key.json"

@@ -40,7 +40,7 @@ def _serve(inbox: Connection, outbox: Connection) -> None:
 
 
 def main(argv: list[str]) -> int:
-    from baker.lifeline import die_with_parent
+    from ..lifeline import die_with_parent
 
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C

@@ -5,7 +5,7 @@ Charts depend only on the geometry and the chart options
 a re-bake that changes those re-packs from this entry instead of charting
 again (docs/unwrap.md).  One file per entry, ``<key>.charts.npz`` in the
 geometry folder (so the folder's sweep of dead temporaries covers it),
-written atomically (baker/files.py).  A file that fails to read, or whose
+written atomically (baker/io/files.py).  A file that fails to read, or whose
 arrays do not fit the mesh it is asked for, is ignored (the bake charts
 afresh and the new entry replaces it); writes never raise for a full or
 read-only disk.
@@ -21,8 +21,8 @@ import zipfile
 
 import numpy as np
 
-from ..charts import Charts, charts_from_bytes, charts_to_bytes
-from ..files import atomic_write
+from ..io.files import atomic_write
+from ..unwrap.charts import Charts, charts_from_bytes, charts_to_bytes
 
 # Bumped whenever the entry's layout changes.
 CHARTS_FORMAT = 1

@@ -1,7 +1,7 @@
 """The geometry cache's entry format: reading and writing one entry.
 
 An entry is two files, written under temporary names in the cache folder and
-renamed into place (baker/files.py), the record last, so concurrent writers
+renamed into place (baker/io/files.py), the record last, so concurrent writers
 of one key cannot interleave and a reader sees a whole entry or none.  An
 entry that fails to read (truncated, corrupt, wrong key, wrong shapes, a
 checksum that does not match) is ignored, and the bake's rebuild replaces it.
@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..files import Transaction, sweep_dead_temps
+from ..io.files import Transaction, sweep_dead_temps
 from ..paths import default_cache_dir
-from ..unwrap import UVMesh
+from ..unwrap.atlas import UVMesh
 from ..version import __version__
 
 FORMAT = 1

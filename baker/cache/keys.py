@@ -18,10 +18,10 @@ from urllib.parse import unquote
 
 import numpy as np
 
+from ..io.usd import is_usd, layer_files
 from ..paths import kernel_dir, package_dir
 from ..texel import SUBPIXEL
-from ..unwrap import ATTEMPTS
-from ..usd_io import is_usd, layer_files
+from ..unwrap.atlas import ATTEMPTS
 from ..version import __version__
 from .entry import FORMAT
 
@@ -29,13 +29,13 @@ _CHUNK = 1 << 20
 
 # the sources whose code decides a cached geometry (besides the version),
 # relative to the package (.py) or the kernels folder (.cl, .h)
-GEOMETRY_SOURCES = ("mesh.py", "unwrap.py", "_unwrap_worker.py", "partition.py", "charts.py",
-                    "pack.py", "planar.py", "raster.py", "texel.py",
-                    "gutter.py", "cache/keys.py", "cache/entry.py", "usd_io.py", "raster.cl",
-                    "baker.h")
+GEOMETRY_SOURCES = ("io/mesh.py", "unwrap/atlas.py", "unwrap/worker.py", "unwrap/partition.py",
+                    "unwrap/charts.py", "unwrap/pack.py", "unwrap/planar.py", "raster.py",
+                    "texel.py", "reference/gutter.py", "cache/keys.py", "cache/entry.py",
+                    "io/usd.py", "raster.cl", "baker.h")
 # the sources whose code decides cached charts (cache/charts_entry.py)
-CHART_SOURCES = ("charts.py", "_unwrap_worker.py", "partition.py", "planar.py",
-                 "cache/charts_entry.py")
+CHART_SOURCES = ("unwrap/charts.py", "unwrap/worker.py", "unwrap/partition.py",
+                 "unwrap/planar.py", "cache/charts_entry.py")
 
 
 def _hash_file(h, path: str) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from ..mesh import MeshData, mesh_from_trimesh
+from ..io.mesh import MeshData, mesh_from_trimesh
 from .charts_entry import ChartsCache
 from .entry import Geometry, GeometryCache, GeometryWriter
 from .keys import charts_salt, file_digest, geometry_key, mesh_digest

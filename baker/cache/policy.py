@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 from collections.abc import Iterable
 
-from ..files import sweep_dead_temps
+from ..io.files import sweep_dead_temps
 from ..paths import ENV_DIR, default_cache_dir
 from .entry import GeometryCache
 

@@ -34,7 +34,7 @@ imported, so adding one is all a new pattern takes.  A module provides:
     the NumPy twin of the source's functions (below), in pattern space.
 ``exact(c, a, b, params)``
     ground truth: the exact box filter of the pattern's weight over each
-    footprint (baker/truth.py), sharing no code with the twin.
+    footprint (baker/reference/truth.py), sharing no code with the twin.
 
 Its OpenCL source defines, for kernels/shade.cl (which includes it by
 ``-DPATTERN_SOURCE``), with mc, qi, qj the texel centre and footprint edges

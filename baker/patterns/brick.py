@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import BakeInputError
-from ..glsl import fract, step
 from ..param_table import Param, floats
+from ..reference.glsl import fract, step
 
 NAME = "brick"
 SOURCE = "brick.cl"

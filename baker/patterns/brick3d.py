@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import BakeInputError
-from ..glsl import fract, step
+from ..reference.glsl import fract, step
 from .brick import (
     BRICK_COLOR,
     BRICK_PCT,

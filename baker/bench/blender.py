@@ -4,7 +4,7 @@ by `bake`, as whole processes, in the same run, against the same truth.
 Blender runs in its own interpreter (``import bpy`` there; ``pip install
 bpy`` gives Blender 5.x as a module, which pins its own NumPy): the one
 ``--blender-python`` names, else ``$BAKER_BLENDER_PYTHON``, else this one if
-bpy is importable here. It runs baker/_blender_worker.py: the book's brick
+bpy is importable here. It runs baker/bench/blender_worker.py: the book's brick
 from Blender's Brick Texture node, an EMIT bake of K*N texels with S
 samples, the mean of each K x K block (see that file).
 
@@ -12,7 +12,7 @@ For each bench plane (``plane``, ``plane-rotated``) and resolution N, the
 bench mesh with its UVs is written as an OBJ; `bake` reads that OBJ
 (``--uv keep --lighting none --no-cache --float --raw``: 32-bit display
 values, the numbers the truth is in) and Blender the same loaded arrays.
-The truth (baker/truth.py, the 1-texel box filter) is computed once per
+The truth (baker/reference/truth.py, the 1-texel box filter) is computed once per
 plane and resolution from the OBJ as `bake` loads it. Errors are over the
 covered texels, in 8-bit code values, as the sweep's; for Blender over the
 covered texels it baked (its rasterization leaves a few border texels out:
@@ -34,12 +34,12 @@ import time
 
 import numpy as np
 
-from .errors import BakeInputError
+from ..errors import BakeInputError
 
 PLANES = ("plane", "plane-rotated")
 # K x S: bake K times larger with S samples, average K x K blocks
 CONFIGS_DEFAULT = ((1, 1), (1, 16), (2, 16), (4, 16))
-WORKER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "_blender_worker.py")
+WORKER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "blender_worker.py")
 
 
 def blender_python(explicit: str | None) -> str:
@@ -93,11 +93,11 @@ def timed_process(cmd: list[str], runs: int) -> tuple[float, str]:
 def plane_case(name: str, res: int, meshes: str, tmp: str) -> dict:
     """The OBJ of bench plane `name` at `res`, the arrays `bake` loads from
     it (as an .npz for Blender), its covered texels and their truth."""
-    from .bake import bake
-    from .bench_cases import load_bench_mesh
-    from .mesh import load_mesh
-    from .mesh_writers import obj_text
-    from .truth import truth_color
+    from ..bake import bake
+    from ..io.mesh import load_mesh
+    from ..io.mesh_writers import obj_text
+    from ..reference.truth import truth_color
+    from .cases import load_bench_mesh
 
     obj = os.path.join(tmp, f"{name}-{res}.obj")
     with open(obj, "w", encoding="utf-8") as fh:
@@ -125,7 +125,7 @@ def vs_rows(meshes: list[str], resolutions: list[int], methods: list[str],
             configs: list[tuple[int, int]], runs: int, mesh_dir: str, python: str,
             log=print) -> list[dict]:
     """One row per (plane, resolution, tool and method): see the module docstring."""
-    from .bench_cases import error_stats
+    from .cases import error_stats
 
     planes = [m for m in meshes if m in PLANES] or list(PLANES)
     rows = []
@@ -177,7 +177,7 @@ def _line(r: dict) -> str:
 def summarize(rows: list[dict], metric: str = "rmse") -> dict[str, tuple[float, float, float]]:
     """Per method ("bake M" / "cycles KxS"): summed process seconds over the
     planes and resolutions, pooled error, largest max (bench_cases.pooled_point)."""
-    from .bench_cases import pooled_point
+    from .cases import pooled_point
 
     out = {}
     for method in dict.fromkeys(r["method"] for r in rows):

@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
+from ..errors import BakeInputError
 from .charts import Charts
-from .errors import BakeInputError
 from .pack import Packed, pack_charts
 
 SIDE_STEP = 4

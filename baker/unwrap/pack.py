@@ -1,4 +1,4 @@
-"""Pack every chart (baker/charts.py) into one atlas for a resolution and
+"""Pack every chart (baker/unwrap/charts.py) into one atlas for a resolution and
 margin: the densest of a NumPy skyline of chart boxes, NumPy rows of chart
 boxes, and one xatlas pack of all charts together, in a worker process.
 
@@ -30,9 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._unwrap_worker import DensitySearch
 from .charts import Charts, _failure_text, worker_command, worker_cpus, worker_env
 from .partition import SMALL_MESH_FACES, xatlas_scale
+from .worker import DensitySearch
 
 # Alternatives tried in order when the pack crashes or answers garbage.
 PACK_ATTEMPTS = ({}, {"rotate": False}, {"block_align": True, "rotate": False})
@@ -214,7 +214,7 @@ def _xatlas_pack(charts: Charts, width: int, height: int, margin: int, timeout: 
 
 class _JointSearch:
     """xatlas' searches seeded from both NumPy packers' densities, on two
-    pack workers (``_unwrap_worker.pack_serve_main``) that pack side by
+    pack workers (``worker.pack_serve_main``) that pack side by
     side: each round packs every search's next density and, on a worker
     left free (a search already over: the skull's from the skyline ends
     after one pack), a density a search will want next whichever way its
@@ -354,7 +354,7 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     own process.
 
     The NumPy packers go first and their density seeds xatlas' search
-    (``_unwrap_worker.pack_main``): 1 pack where they win (the torus),
+    (``worker.pack_main``): 1 pack where they win (the torus),
     4 instead of 6 elsewhere; xatlas must then beat them by 3 %
     (FLOOR_STEP).  Up to SMALL_MESH_FACES faces the unseeded search runs
     too.  Charts far from unit scale are packed scaled by a power of two
@@ -664,7 +664,7 @@ OPEN_TILES = 8
 def pack_tiles(charts: Charts, density: float, width: int, height: int,
                margin: int) -> tuple[np.ndarray, np.ndarray, int]:
     """Skyline packing at a fixed `density` (texels per unit) into width x
-    height tiles (UDIM, baker/udim.py), as ``skyline_pack`` lays out one
+    height tiles (UDIM, baker/unwrap/udim.py), as ``skyline_pack`` lays out one
     texture: a chart goes to the lowest place in the first of the last
     OPEN_TILES tiles where it fits, else starts a new tile.  A chart never
     crosses a tile: each lies whole in its tile, its gutter too (covered

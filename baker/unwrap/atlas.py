@@ -1,8 +1,8 @@
 """UV atlas: keep the file's UVs or unwrap with xatlas (in subprocesses).
 
 Two unwraps: ``method="partitioned"`` (the default) charts pieces of the
-mesh in parallel workers (baker/charts.py) and packs every chart at once
-(baker/pack.py); ``method="whole"`` is one xatlas run over the whole mesh
+mesh in parallel workers (baker/unwrap/charts.py) and packs every chart at once
+(baker/unwrap/pack.py); ``method="whole"`` is one xatlas run over the whole mesh
 (``unwrap``), kept for comparison.  See docs/unwrap.md.
 
 xatlas-python normalizes u by the atlas width and v by its height, so a
@@ -23,11 +23,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import BakeInputError
-from .lifeline import child_env
-from .mesh import MeshData
+from ..errors import BakeInputError
+from ..io.mesh import MeshData
+from ..lifeline import child_env
 from .partition import check_outliers, piece_faces, unwrap_budget, xatlas_scale
-from .uvquality import texel_density
+from .quality import texel_density
 
 
 @dataclass
@@ -57,7 +57,7 @@ def uv_problem(uvs: np.ndarray, faces: np.ndarray, width: int, height: int) -> s
     uvs (V, 2) float64, faces (F, 3) int64.  Checked: inside [0, 1], some UV
     area, and no two triangles covering one texel centre (at up to 1024^2).
     """
-    from .reference import raster_coverage_count
+    from ..reference.kernels import raster_coverage_count
 
     used = uvs[np.unique(faces)]
     eps = 1e-6
@@ -195,10 +195,10 @@ def _run_worker(arrays: dict, options: dict, timeout: float) -> dict:
         src, dst = os.path.join(tmp, "in.npz"), os.path.join(tmp, "out.npz")
         np.savez(src, **arrays, **{f"opt_{k}": v for k, v in options.items()})
         env = child_env()
-        pkg_root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        pkg_root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
         env["PYTHONPATH"] = pkg_root + os.pathsep + env.get("PYTHONPATH", "")
         proc = subprocess.run(
-            [sys.executable, "-m", "baker._unwrap_worker", src, dst],
+            [sys.executable, "-m", "baker.unwrap.worker", src, dst],
             capture_output=True,
             timeout=timeout,
             env=env,
@@ -455,7 +455,7 @@ def unwrap_at_density(mesh: MeshData, density: float, margin: int, timeout: floa
                       charts_cache=None) -> UVMesh:
     """The partitioned unwrap packed into the smallest square (side a
     multiple of density.SIDE_STEP) that gives every chart >= `density`
-    texels per unit (baker/density.py).  UVMesh.report adds ``resolution``
+    texels per unit (baker/unwrap/density.py).  UVMesh.report adds ``resolution``
     [side, side] and ``texel_density_requested``; its ``texel_density`` is
     the density reached."""
     from .density import first_side, pack_at_density, surface_area
@@ -489,7 +489,7 @@ def unwrap_udim(mesh: MeshData, density: float, width: int, height: int, margin:
                 charts_cache=None) -> UVMesh:
     """The partitioned unwrap at exactly `density` texels per unit, charts
     in a skyline spilling into width x height UDIM tiles (pack.pack_tiles,
-    baker/udim.py).  UVs are UDIM UVs: tile k at u in [k % 10, k % 10 + 1),
+    baker/unwrap/udim.py).  UVs are UDIM UVs: tile k at u in [k % 10, k % 10 + 1),
     v in [k // 10, k // 10 + 1).  UVMesh.report adds ``tiles`` (their UDIM
     numbers), ``resolution`` (the tile's) and ``texel_density_requested``.
     More than udim.MAX_TILES tiles are refused: up front from the surface

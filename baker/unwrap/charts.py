@@ -1,11 +1,11 @@
 """Charts apart from packing: each piece of a mesh charted by xatlas in
-worker processes (baker/_unwrap_worker.py), a piece that crashes or runs past
+worker processes (baker/unwrap/worker.py), a piece that crashes or runs past
 its budget retried alone and, failing that, projected onto planes.
 
 Charts depend only on the geometry and the chart options (``chart_key``),
 never on the resolution or margin, so a cache can keep them
 (``charts_to_bytes`` / ``charts_from_bytes``) and a re-bake at another
-resolution only re-packs (baker/pack.py).
+resolution only re-packs (baker/unwrap/pack.py).
 """
 
 from __future__ import annotations
@@ -26,8 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .lifeline import child_env
-from .mesh import MeshData
+from ..io.mesh import MeshData
+from ..lifeline import child_env
 from .partition import partition_faces, unwrap_budget, xatlas_scale
 
 # Bumped whenever charting changes what it produces (invalidates cached charts).
@@ -46,7 +46,7 @@ CHART_OPTIONS = {"max_iterations": 0}
 # work, so a piece that timed out goes straight to the planar fallback).
 PIECE_RETRIES = ({"jitter": 1e-4}, {"jitter": 1e-3, "block_align": True})
 
-WORKER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "_unwrap_worker.py")
+WORKER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "worker.py")
 
 Progress = Callable[[int, int], None]
 
@@ -170,7 +170,7 @@ def worker_cpus(count: int) -> list[int | None]:
 
 
 def worker_command(mode: list[str], cpu: int | None) -> list[str]:
-    """The command line of an xatlas worker (baker/_unwrap_worker.py) kept
+    """The command line of an xatlas worker (baker/unwrap/worker.py) kept
     to `cpu` (None: any)."""
     return [sys.executable, WORKER, *([] if cpu is None else ["--cpu", str(cpu)]), *mode]
 
@@ -189,7 +189,7 @@ def _spawn(cpu: int | None = None) -> subprocess.Popen:
     """A charting worker, started before it has anything to chart: its
     start-up (~0.2 s: Python, NumPy, xatlas) overlaps the parent's
     partition.  It reads ``load IN.npz`` and piece ids on stdin and answers
-    ``done <id> <s>`` for each (see ``_unwrap_worker.serve_main``)."""
+    ``done <id> <s>`` for each (see ``worker.serve_main``)."""
     return subprocess.Popen(worker_command(["--serve"], cpu), env=worker_env(),
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
@@ -431,7 +431,7 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
 
     Each piece has a budget of ``unwrap_budget(its faces, timeout)`` seconds.
     A piece whose worker crashes is retried alone with PIECE_RETRIES; one
-    that still fails, or timed out, gets planar charts (baker/planar.py),
+    that still fails, or timed out, gets planar charts (baker/unwrap/planar.py),
     and Charts.fallbacks says which and why.  `options` are xatlas chart
     options over CHART_OPTIONS (max_iterations, max_cost,
     normal_deviation_weight) and, for

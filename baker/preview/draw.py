@@ -3,8 +3,8 @@
 
 ``preview_bake(result, path)`` draws a BakeResult; ``preview_files(mesh,
 texture, path, params)`` draws a UV mesh and texture a bake wrote (``bake
-preview``).  Rendering: baker/screen.py (camera, clipping), kernels/preview.cl
-via baker/preview_device.py.  Files are 8-bit sRGB PNGs with an unassociated
+preview``).  Rendering: baker/preview/screen.py (camera, clipping), kernels/preview.cl
+via baker/preview/render.py.  Files are 8-bit sRGB PNGs with an unassociated
 alpha (0 on the background, the covered fraction on the silhouette), written
 atomically with OpenImageIO.
 """
@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .colour import encode_display, linear_to_srgb
-from .errors import BakeInputError
-from .files import atomic_write, check_writable
+from ..colour import encode_display, linear_to_srgb
+from ..errors import BakeInputError
+from ..io.files import atomic_write, check_writable
 from .screen import DEFAULT_SIZE, outside_share, screen_triangles
 
 AGREE = 2.0 / 255.0  # --preview-compare reports the share of pixels within this
@@ -58,8 +58,8 @@ def render_views(device, mesh, params, size: tuple[int, int], modes: tuple[str, 
 
     mesh: anything with positions, normals (V, 3), uvs (V, 2), faces (F, 3);
     texture: (TH, TW, >=3) float display RGB, row 0 = largest v (mode texture)."""
-    from .pattern_coords import fit_params
-    from .preview_device import PreviewRenderer
+    from ..pattern_coords import fit_params
+    from .render import PreviewRenderer
 
     # a UV mesh and texture from files come with the bake's options as
     # given: --frame auto and --bricks-across are fitted to this mesh, as
@@ -120,7 +120,7 @@ def draw(device, mesh, params, request: PreviewRequest, texture: np.ndarray | No
     for compare the share of object pixels within 2/255, and a warning when
     the view cuts the object off: view_cropped = share of its surface
     outside, see screen.outside_share)."""
-    from .pattern_coords import fit_params
+    from ..pattern_coords import fit_params
 
     t0 = time.perf_counter()
     fitted = fit_params(params, mesh.positions)
@@ -174,7 +174,7 @@ def udim_view(mesh, pattern: str, texels: int = UDIM_TEXELS):
     udim.PATTERN) that the mesh's faces lie in, side by side as UDIM lays
     them out (tile 1001 + u + 10 v at column u, row v from the bottom).  A
     tile the faces use but no file holds is refused (BakeInputError)."""
-    from .udim import FIRST_TILE, PATTERN, TILES_PER_ROW, face_tiles
+    from ..unwrap.udim import FIRST_TILE, PATTERN, TILES_PER_ROW, face_tiles
 
     uvs = np.asarray(mesh.uvs, np.float64)
     faces = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
@@ -203,8 +203,8 @@ def udim_view(mesh, pattern: str, texels: int = UDIM_TEXELS):
 def preview_bake(result, request: PreviewRequest, device=None) -> dict:
     """Draw a BakeResult (its UV mesh, texture and parameters); see draw().
     A UDIM bake's tiles are read back (udim_view)."""
-    from .device import get_device
-    from .udim import tile_pattern
+    from ..device import get_device
+    from ..unwrap.udim import tile_pattern
 
     mesh, texture = result.uvmesh, result.color
     if result.params.udim and "texture" in request.modes:
@@ -291,9 +291,9 @@ def preview_files(mesh_path: str, texture_path: str | None, request: PreviewRequ
                   params) -> dict:
     """Draw a UV mesh and its colour texture from files (``bake preview``);
     with no `texture_path`, the texture the mesh file names (mesh_texture)."""
-    from .device import get_device
-    from .mesh import check_mesh_path, load_mesh
-    from .udim import PATTERN
+    from ..device import get_device
+    from ..io.mesh import check_mesh_path, load_mesh
+    from ..unwrap.udim import PATTERN
 
     check_mesh_path(mesh_path)
     request.check()
@@ -390,7 +390,7 @@ def _box_read(inp, spec, factor: int, linear: bool) -> np.ndarray:
     tiles' rows for a tiled file)."""
     import math
 
-    from .colour import srgb_to_linear
+    from ..colour import srgb_to_linear
 
     h, w, f = spec.height, spec.width, factor
     oh, ow = -(-h // f), -(-w // f)

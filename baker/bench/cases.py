@@ -1,5 +1,5 @@
-"""The bench's meshes and error measure, shared by `bake bench` (baker/bench.py)
-and its comparison with Blender (baker/bench_blender.py)."""
+"""The bench's meshes and error measure, shared by `bake bench` (baker/bench/sweep.py)
+and its comparison with Blender (baker/bench/blender.py)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import os
 
 import numpy as np
 
-from .mesh import MeshData
+from ..io.mesh import MeshData
 
 ROTATED_DEG = 30.0
 
@@ -15,21 +15,21 @@ ROTATED_DEG = 30.0
 def mesh_dir() -> str:
     """The checkout's meshes/ folder; an installed package falls back to
     generating the same meshes (baker/samples.py) when it is absent."""
-    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    here = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     return os.path.join(here, "meshes")
 
 
 def load_bench_mesh(name: str, resolution: int, meshes: str) -> MeshData:
     """MeshData with UVs for bench mesh `name` at `resolution` (unwrapped once)."""
-    from .mesh import load_mesh
-    from .unwrap import unwrap
+    from ..io.mesh import load_mesh
+    from ..unwrap.atlas import unwrap
 
     base = "plane" if name == "plane-rotated" else name
     path = os.path.join(meshes, f"{base}.obj")
     if os.path.exists(path):
         md = load_mesh(path)
     else:  # an installed package without the checkout: the same meshes, generated
-        from .samples import sample_mesh
+        from ..samples import sample_mesh
 
         md = sample_mesh(base)
     if name == "plane-rotated":

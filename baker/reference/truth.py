@@ -33,9 +33,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .pattern_coords import to_pattern_points, to_pattern_vectors
-from .patterns import get_pattern
-from .reference import (
+from ..pattern_coords import to_pattern_points, to_pattern_vectors
+from ..patterns import get_pattern
+from .kernels import (
     barycentrics,
     clamp_barycentrics,
     eye_space,

@@ -12,7 +12,7 @@ coverage uses the UV raster's exact edge functions and tie rule
 filter of its SS x SS samples: colour = mean over the covered samples
 (unassociated), alpha = covered fraction (0 on the background).
 
-Two ways to colour a sample (kernels/preview.cl, baker/preview_device.py):
+Two ways to colour a sample (kernels/preview.cl, baker/preview/render.py):
 
 - ``texture``: the baked colour texture at the perspective-correct UV,
   bilinear, clamp to edge (texel centres at ((i + 1/2)/W, (j + 1/2)/H)).
@@ -21,8 +21,8 @@ Two ways to colour a sample (kernels/preview.cl, baker/preview_device.py):
   perspective-correctly (as a GPU interpolates a varying), the pattern at
   the interpolated MCposition.
 
-Kernel host: baker/preview_device.py; NumPy twin: baker/preview_reference.py;
-the API and files: baker/preview.py.  This module never imports pyopencl.
+Kernel host: baker/preview/render.py; NumPy twin: baker/reference/preview.py;
+the API and files: baker/preview/draw.py.  This module never imports pyopencl.
 """
 
 from __future__ import annotations
@@ -32,10 +32,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import BakeInputError
-from .reference import vertex_light_reference
-from .shade import cell_origins
-from .texel import SUBPIXEL, fixed_triangles, texel_coords
+from ..errors import BakeInputError
+from ..pattern_coords import cell_origins
+from ..reference.kernels import vertex_light_reference
+from ..texel import SUBPIXEL, fixed_triangles, texel_coords
 
 SS = 4  # samples per pixel axis (4 x 4 supersampling, box filtered)
 FOVY, NEAR, FAR = 40.0, 0.1, 1000.0  # SPEC §3b
@@ -160,7 +160,7 @@ def screen_triangles(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray
     positions, normals (V, 3) float64 modeling coordinates; uvs (V, 2)
     float64 (OBJ convention); faces (F, 3) int64; params: BakeParams
     (modelview, light, pattern)."""
-    from .patterns import get_pattern
+    from ..patterns import get_pattern
 
     w, h = size
     positions = np.asarray(positions, np.float64)

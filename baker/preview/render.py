@@ -2,18 +2,18 @@
 
 The sample grid is processed in bands of whole pixel rows (at most
 BAND_SAMPLES samples each, ~8 bytes a sample on the device), so memory stays
-bounded at any preview size.  Geometry comes from baker/preview.py
-(``screen_triangles``); the NumPy twin is baker/preview_reference.py.
+bounded at any preview size.  Geometry comes from baker/preview/draw.py
+(``screen_triangles``); the NumPy twin is baker/reference/preview.py.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .raster import tile_triangles
+from ..raster import tile_triangles
+from ..shade import shade_defines
+from ..texel import triangle_texel_bounds
 from .screen import SS, ScreenTriangles
-from .shade import shade_defines
-from .texel import triangle_texel_bounds
 
 BAND_SAMPLES = 1 << 22
 EMPTY_DEPTH = np.uint32(0xFFFFFFFF)
@@ -110,7 +110,7 @@ class PreviewRenderer:
         cl, ctx = self.device.cl, self.device.context
         mf = cl.mem_flags
         if mode == "book":
-            from .patterns import get_pattern, kernel_vector
+            from ..patterns import get_pattern, kernel_vector
 
             pvec = kernel_vector(get_pattern(self.params.pattern), self.params)
             p_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import BakeInputError
+from ..errors import BakeInputError
 
 # A vertex this many robust extents from the median of the mesh is treated
 # as corruption (a flipped exponent byte), not geometry: it would make

@@ -17,10 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .colour import encode_display, srgb_to_linear
-from .errors import BakeInputError, BakeInternalError
+from ..colour import encode_display, srgb_to_linear
+from ..errors import BakeInputError, BakeInternalError
+from ..params import SCALAR_OUTPUTS
 from .files import Transaction, check_writable, format_for
-from .params import SCALAR_OUTPUTS
 
 # rows per block handed to the EXR encoder thread (zip compresses 16 at a time)
 EXR_BLOCK_ROWS = 128
@@ -119,7 +119,7 @@ class DeviceEncoding:
             if self.raw:
                 d["ENC_RAW"] = True
             elif self.table:
-                from .encode_table import ENC_SHIFT
+                from ..encode_table import ENC_SHIFT
 
                 d.update(ENC_TABLE=True, ENC_SHIFT=ENC_SHIFT)
         else:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import BakeInputError
+from ..errors import BakeInputError
 
 FIRST_TILE = 1001
 TILES_PER_ROW = 10

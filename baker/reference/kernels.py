@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from .pattern_coords import to_pattern_points, to_pattern_vectors
-from .patterns import get_pattern
-from .texel import SUBPIXEL, fixed_triangles, texel_coords, triangle_texel_bounds
+from ..pattern_coords import to_pattern_points, to_pattern_vectors
+from ..patterns import get_pattern
+from ..texel import SUBPIXEL, fixed_triangles, texel_coords, triangle_texel_bounds
 
 # UV triangles thinner than this (height / longest edge) are slivers: see
 # docs/numerical.md (the kernels' host code applies the same rule)

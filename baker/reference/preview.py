@@ -1,6 +1,6 @@
 """NumPy twin of kernels/preview.cl (float64 colour, float32 depth keys).
 
-Coverage is the UV raster's reference (baker/reference.py ``_candidates``:
+Coverage is the UV raster's reference (baker/reference/kernels.py ``_candidates``:
 the same exact edge functions and tie rule) on the preview's sample grid;
 the depth key is computed in float32 in the kernel's order (preview.cl is
 built without contraction), so both pick the same triangle per sample.
@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .reference import _candidates
-from .screen import SS, ScreenTriangles, resolve_samples
-from .texel import SUBPIXEL
+from ..preview.screen import SS, ScreenTriangles, resolve_samples
+from ..texel import SUBPIXEL
+from .kernels import _candidates
 
 
 def _edges(fx: np.ndarray, t: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
@@ -85,7 +85,7 @@ def bilinear(texture: np.ndarray, uv: np.ndarray) -> np.ndarray:
 
 def book_colors(tris: ScreenTriangles, t: np.ndarray, b: np.ndarray, params) -> np.ndarray:
     """(N, 3) float64 Listings 6.1/6.2 at samples with weights b (N, 3) in triangles t."""
-    from .patterns import get_pattern
+    from ..patterns import get_pattern
 
     pattern = get_pattern(params.pattern)
     mc = np.einsum("nk,nki->ni", b, tris.mc[t]) + tris.origin[t]

@@ -1,19 +1,19 @@
-"""Runs one xatlas unwrap in its own process (see baker/unwrap.py).
+"""Runs one xatlas unwrap in its own process (see baker/unwrap/atlas.py).
 
 xatlas is native code that can abort or crash on some inputs; running it
 here means a crash costs this process only.  Usage (internal):
 
-``python -m baker._unwrap_worker IN.npz OUT.npz``
+``python -m baker.unwrap.worker IN.npz OUT.npz``
     one whole-mesh unwrap (chart + pack), see ``unwrap.unwrap``;
-``python -m baker._unwrap_worker --serve``
+``python -m baker.unwrap.worker --serve``
     chart the pieces stdin names (``load IN.npz``, then one piece id a line,
     see ``charts._serve``), writing ``piece_<id>.npz`` next to IN and
     printing ``done <id> <s>`` for each; a piece that runs past its budget
     ends this process by SIGALRM, so the parent knows which piece it was
     (the one it asked for last);
-``python -m baker._unwrap_worker --pack IN.npz OUT.npz``
+``python -m baker.unwrap.worker --pack IN.npz OUT.npz``
     one xatlas pack of chart UVs (see ``pack.pack_charts``);
-``python -m baker._unwrap_worker --pack-serve``
+``python -m baker.unwrap.worker --pack-serve``
     packs at the densities stdin names (``pack._JointSearch``).
 
 ``--cpu K`` first keeps the process (and xatlas' threads) to CPU K
@@ -463,13 +463,21 @@ def whole_main(src: str, dst: str) -> int:
 
 
 def _die_with_parent() -> None:
-    """A killed bake (or batch worker) takes its unwrap with it. Run by path,
-    baker/ is sys.path[0] and lifeline.py (no package imports) loads alone;
-    run with -m, it is the package's."""
-    try:
-        from lifeline import die_with_parent
-    except ImportError:
-        from baker.lifeline import die_with_parent
+    """A killed bake (or batch worker) takes its unwrap with it. Run with -m,
+    baker.lifeline is the package's; run by path, lifeline.py (it imports no
+    package module) is loaded alone from its file, so the worker starts without
+    the package's __init__ and the pipeline it imports."""
+    if __package__:
+        from ..lifeline import die_with_parent
+    else:
+        import importlib.util
+
+        path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                            "lifeline.py")
+        spec = importlib.util.spec_from_file_location("lifeline", path)
+        lifeline = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(lifeline)
+        die_with_parent = lifeline.die_with_parent
     die_with_parent()
 
 

@@ -8,7 +8,7 @@ Each row is one (method, pattern, lighting, mesh, resolution): the median over
 ``--runs`` bakes (after one warm-up bake that also builds the kernel, whose
 build time is reported apart) of every stage's seconds and of the whole
 bake, and the error of the baked colour against the ground truth
-(baker/truth.py) over the covered texels, in 8-bit code values: max (over
+(baker/reference/truth.py) over the covered texels, in 8-bit code values: max (over
 texels and channels), p99.9 (99.9th percentile of each texel's largest
 channel error) and RMSE (over texels and channels).
 
@@ -27,10 +27,10 @@ import statistics
 import sys
 import time
 
-from .bench_cases import error_stats, load_bench_mesh, mesh_dir, pooled_point
-from .errors import BakeInputError
-from .files import atomic_write
-from .mesh import MeshData
+from ..errors import BakeInputError
+from ..io.files import atomic_write
+from ..io.mesh import MeshData
+from .cases import error_stats, load_bench_mesh, mesh_dir, pooled_point
 
 METHODS_QUICK = ("none", "smooth", "analytic", "ssaa:2", "ssaa:4", "adaptive:2", "adaptive:4")
 METHODS_FULL = METHODS_QUICK + ("ssaa:8", "adaptive:8")
@@ -61,8 +61,8 @@ def _method_rows(md: MeshData, name: str, res: int, pattern: str, lighting: str,
                  runs: int, light_samples: int, log) -> list[dict]:
     """The rows of every method for one mesh, resolution, pattern and lighting
     (one ground truth for them all)."""
-    from .bake import bake
-    from .truth import truth_color
+    from ..bake import bake
+    from ..reference.truth import truth_color
 
     rows, truth = [], None
     for method in methods:
@@ -192,7 +192,7 @@ def plot(rows: list[dict], path: str, vs: list[dict] | None = None) -> None:
 
 def _vs_panel(ax, vs: list[dict], metric: str, floor: float) -> None:
     """The whole-process panel of `bake` against Blender (bench_blender)."""
-    from .bench_blender import summarize as summarize_vs
+    from .blender import summarize as summarize_vs
 
     pts = summarize_vs(vs, metric)
     for m, (t, e, _) in pts.items():
@@ -327,7 +327,7 @@ def _vs_setup(args) -> tuple[str, list[tuple[int, int]]] | None:
         if args.blender_python or args.blender_configs:
             raise BakeInputError("--blender-python and --blender-configs go with --vs-blender")
         return None
-    from .bench_blender import blender_python, parse_configs
+    from .blender import blender_python, parse_configs
 
     if args.vs_runs < 1:
         raise BakeInputError("--vs-runs must be at least 1")
@@ -357,7 +357,7 @@ def main(argv: list[str]) -> int:
     bad = [m for m in meshes if m not in MESHES]
     if bad:
         raise BakeInputError(f"unknown bench mesh(es) {', '.join(bad)}: use {', '.join(MESHES)}")
-    from .params import make_params
+    from ..params import make_params
 
     for m in methods:  # validate up front
         make_params(aa=m)
@@ -381,8 +381,8 @@ def main(argv: list[str]) -> int:
                      light_samples, log, patterns)
     vs = None
     if vs_setup:
-        from .bench_blender import table as vs_table
-        from .bench_blender import vs_rows
+        from .blender import table as vs_table
+        from .blender import vs_rows
 
         vs = vs_rows(meshes, resolutions, methods, vs_setup[1], args.vs_runs, args.mesh_dir,
                      vs_setup[0], log)

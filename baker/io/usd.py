@@ -26,7 +26,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .errors import BakeInputError
+from ..errors import BakeInputError
 
 USD_EXTS = (".usd", ".usda", ".usdc", ".usdz")
 # the texture files a .usdz may hold (OpenUSD's FileExtensionValidator)
@@ -108,7 +108,7 @@ def layer_files(path: str) -> list[str]:
 
 def read_usd(path: str) -> list[tuple[np.ndarray, ...]]:
     """The meshes of a USD file as parts (positions, faces, normals or None,
-    uvs or None, transform), in the layout of baker.mesh: positions (V, 3)
+    uvs or None, transform), in the layout of baker.io.mesh: positions (V, 3)
     float64 object space, faces (F, 3) int64 counter-clockwise, normals
     (V, 3) float64, uvs (V, 2) float64 (v up, as USD's st), transform (4, 4)
     float64 object-to-world (column vectors).  Polygons are triangulated as
@@ -258,7 +258,7 @@ def uv_mesh_stage(uvmesh, texture_asset: str, color_space: str, units: SceneUnit
     """An in-memory stage: the UV mesh under the default prim ``/baked``,
     bound to a UsdPreviewSurface whose diffuse colour is the baked texture.
 
-    uvmesh: baker.unwrap.UVMesh (positions (V, 3), normals (V, 3), uvs (V, 2)
+    uvmesh: baker.unwrap.atlas.UVMesh (positions (V, 3), normals (V, 3), uvs (V, 2)
     float64, faces (F, 3) int64; stored as USD's float32 types).
     texture_asset: the texture's path relative to the written layer;
     color_space: UsdUVTexture's sourceColorSpace ("sRGB" or "raw")."""

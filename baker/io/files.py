@@ -21,7 +21,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import TypeVar
 
-from .errors import BakeInputError
+from ..errors import BakeInputError
 
 TEMP_MARK = ".tmp-"
 F = TypeVar("F")

@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import BakeInputError
-from .usd_io import USD_EXTS, is_usd, pxr_modules, read_usd
+from ..errors import BakeInputError
+from .usd import USD_EXTS, is_usd, pxr_modules, read_usd
 
 SUPPORTED = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf", *USD_EXTS)
 

@@ -32,7 +32,7 @@ def covered_fraction(uvs: np.ndarray, faces: np.ndarray, width: int, height: int
     raster up to 4096^2; beyond, the UV area, which it matches when no two
     triangles overlap, to within the charts' boundary texels)."""
     if width * height <= 4096 * 4096:
-        from .reference import raster_reference
+        from ..reference.kernels import raster_reference
 
         return float((raster_reference(uvs, faces, width, height) > 0).mean())
     t = uvs[faces]

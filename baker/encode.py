@@ -4,7 +4,7 @@ baker/shade.py encode_tile, which the kernel tests use).
 
 Nothing here waits for the device: each block of rows is encoded and copied
 to the host by commands enqueued behind the band's shading and fill, and
-its ``ready()`` (called on the encoder thread, baker/textures.py) waits for
+its ``ready()`` (called on the encoder thread, baker/io/textures.py) waits for
 that block alone.  So OpenImageIO starts compressing a band's first rows
 while the device still encodes its last ones, and the device shades the
 next band while OpenImageIO compresses this one.

@@ -4,7 +4,7 @@ An .obj comes with an .mtl beside it whose map_Kd names the texture; a .glb
 embeds an opaque 8-bit sRGB PNG of the colour instead, so it needs the
 colour in memory (the pipeline keeps an 8-bit copy when it streams bands).
 A .usda or .usdc refers to the texture from a UsdPreviewSurface material
-(baker/usd_io.py); a .usdz packages the texture file itself when the format
+(baker/io/usd.py); a .usdz packages the texture file itself when the format
 allows it (PNG, EXR), else an 8-bit sRGB PNG copy as the GLB does.
 """
 
@@ -17,10 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import BakeInternalError
+from ..errors import BakeInternalError
 from .files import Transaction, check_not_input, check_writable, format_for, temp_path
 from .textures import TEXTURE_FORMATS
-from .usd_io import GLTF_UNITS, USDZ_TEXTURES, SceneUnits, pxr_modules
+from .usd import GLTF_UNITS, USDZ_TEXTURES, SceneUnits, pxr_modules
 
 
 @dataclass(frozen=True)
@@ -230,7 +230,7 @@ def _asset_path(target: str, layer: str) -> str:
 def write_usd(txn: Transaction, path: str, uvmesh, texture: MeshTexture) -> list[str]:
     """Stage a .usda or .usdc (by `path`'s extension, which the temporary
     name keeps) whose material reads the texture file beside it."""
-    from .usd_io import export_layer, uv_mesh_stage
+    from .usd import export_layer, uv_mesh_stage
 
     stage = uv_mesh_stage(uvmesh, _asset_path(texture.path, path),
                           texture_color_space(texture.path, texture.raw), texture.units)
@@ -244,8 +244,8 @@ def write_usdz(txn: Transaction, path: str, uvmesh, texture: MeshTexture) -> lis
     `texture.rgb` (as the GLB embeds)."""
     from PIL import Image
 
-    from .usd_io import uv_mesh_stage
-    from .usd_io import write_usdz as package
+    from .usd import uv_mesh_stage
+    from .usd import write_usdz as package
 
     stem = os.path.splitext(os.path.basename(path))[0]
     layer_tmp = temp_path(os.path.splitext(path)[0] + ".usdc")

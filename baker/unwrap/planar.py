@@ -14,7 +14,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ._unwrap_worker import isometric
+from .worker import isometric
 
 # The two in-plane axes for each dominant direction, ordered so a face that
 # faces that direction stays counter-clockwise in UV.
@@ -42,7 +42,7 @@ def _patches(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.n
 def _folds(uv: np.ndarray) -> bool:
     """Whether projected triangles (f, 3, 2) cover a texel centre twice
     (checked at up to 256 texels across the patch)."""
-    from .reference import raster_coverage_count
+    from ..reference.kernels import raster_coverage_count
 
     lo, hi = uv.reshape(-1, 2).min(axis=0), uv.reshape(-1, 2).max(axis=0)
     span = float((hi - lo).max()) or 1.0

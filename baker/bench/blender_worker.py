@@ -6,9 +6,9 @@ bpy`` gives Blender 5.x as a module; it pins its own NumPy, so it usually
 lives in a virtual environment of its own). Imports only bpy and NumPy,
 never the baker: this process is what a Blender user would run.
 
-    python _blender_worker.py bake IN.npz OUT.npy --resolution N --scale K --samples S
+    python blender_worker.py bake IN.npz OUT.npy --resolution N --scale K --samples S
         --colors BR,BG,BB,MR,MG,MB
-    python _blender_worker.py smart-uv IN.npz OUT.npz [--angle-limit DEG] [--island-margin M]
+    python blender_worker.py smart-uv IN.npz OUT.npz [--angle-limit DEG] [--island-margin M]
 
 IN.npz holds ``positions`` (V, 3) float64, ``faces`` (F, 3) int64 and, for
 ``bake``, ``uvs`` (V, 2) float64 (one UV per vertex, v up).

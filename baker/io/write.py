@@ -8,11 +8,11 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from .colour import encode_display
+from ..colour import encode_display
 from .files import Transaction
 from .mesh_writers import MeshTexture, mesh_format
 from .textures import TextureSink, sibling
-from .usd_io import GLTF_UNITS, SceneUnits
+from .usd import GLTF_UNITS, SceneUnits
 
 
 class OutputWriter:

@@ -1,0 +1,1 @@
+"""`bake bench`: run time against error, and the comparison with Blender."""

@@ -1,0 +1,1 @@
+"""Previews: the baked mesh wearing its texture beside the book's view."""
