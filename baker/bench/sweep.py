@@ -30,6 +30,7 @@ import time
 from ..errors import BakeInputError
 from ..io.files import atomic_write
 from ..io.mesh import MeshData
+from ..patterns import PATTERNS as registered_patterns
 from .cases import error_stats, load_bench_mesh, mesh_dir, pooled_point
 
 METHODS_QUICK = ("none", "smooth", "analytic", "ssaa:2", "ssaa:4", "adaptive:2", "adaptive:4")
@@ -40,7 +41,7 @@ RES_QUICK = (256,)
 RES_FULL = (256, 512, 1024)
 MESHES = ("plane", "sphere", "torus", "plane-rotated")
 STAGES = ("load", "unwrap", "raster", "shade", "gutter", "write")
-PATTERNS = ("brick", "brick3d")
+PATTERNS = tuple(registered_patterns)
 
 
 def run_sweep(methods, lightings, resolutions, meshes, runs: int, mesh_path: str,

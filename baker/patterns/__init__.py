@@ -32,6 +32,14 @@ imported, so adding one is all a new pattern takes.  A module provides:
 ``point(q, params)``, ``smooth(c, a, b, params)``, ``analytic(...)``,
 ``may_cross(...)`` -> (N,) bool, ``albedo(w, params)`` -> (N, 3)
     the NumPy twin of the source's functions (below), in pattern space.
+``feature_size(params)`` -> float
+    the smallest feature a texture must resolve to show the pattern, in
+    pattern-coordinate units (the too-fine note compares it with the texel
+    density).
+``albedo_range(params)`` -> (float, float)
+    darkest and brightest of the albedo's brightest channel over the
+    pattern's colours (the unlit note: black texels mean "no light" only
+    when no colour of the pattern is black).
 ``exact(c, a, b, params)``
     ground truth: the exact box filter of the pattern's weight over each
     footprint (baker/reference/truth.py), sharing no code with the twin.
@@ -64,7 +72,8 @@ from ..param_table import Param, pack_vector, vector_layout
 
 DEFAULT = "brick"
 REQUIRED = ("NAME", "SOURCE", "PARAMS", "defines", "period", "pattern_space", "point",
-            "smooth", "analytic", "may_cross", "albedo", "exact")
+            "smooth", "analytic", "may_cross", "albedo", "exact", "feature_size",
+            "albedo_range")
 VECTOR_PREFIX = "P_"
 
 

@@ -123,6 +123,21 @@ def albedo(w: np.ndarray, params: Any) -> np.ndarray:
     return mortar + (brick - mortar) * w[:, None]
 
 
+def feature_size(params: Any) -> float:
+    """The smallest feature a texture must resolve to show the pattern, in
+    pattern-coordinate units (before the pattern transform): a brick row or
+    a brick's width, whichever is smaller (the bake's too-fine note)."""
+    return float(min(params.brick_size))
+
+
+def albedo_range(params: Any) -> tuple[float, float]:
+    """(darkest, brightest) of the albedo's brightest channel over the
+    pattern's colours: a darkest of 0 means black is a colour of the pattern,
+    not only the absence of light (the bake's unlit note)."""
+    peaks = (max(params.brick_color), max(params.mortar_color))
+    return float(min(peaks)), float(max(peaks))
+
+
 def point(q: np.ndarray, params: Any) -> np.ndarray:
     """Twin of brick.cl pattern_point, in pattern space (--aa none)."""
     return pattern_mask(q, params.brick_pct)

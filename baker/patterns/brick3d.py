@@ -34,7 +34,9 @@ from .brick import (
     MORTAR_COLOR,
     _pulse_mean,
     _smooth_pulse,
-    albedo,  # noqa: F401  (the same mix as the brick's: part of this module's contract)
+    albedo,  # noqa: F401  (the same mix and hooks as the brick's: this module's contract)
+    albedo_range,  # noqa: F401
+    feature_size,  # noqa: F401
 )
 
 NAME = "brick3d"
