@@ -75,7 +75,8 @@ def main(argv: list[str] | None = None) -> int:
     import baker.unwrap.worker as worker
     from baker.io.mesh import load_mesh
     from baker.unwrap import charts as charts_mod
-    from baker.unwrap.pack import pack_charts, skyline_pack
+    from baker.unwrap.layouts import skyline_pack
+    from baker.unwrap.pack import pack_charts
     from baker.unwrap.partition import partition_faces
     from baker.unwrap.quality import covered_fraction, density_spread, mean_anisotropy
 

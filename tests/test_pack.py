@@ -1,4 +1,4 @@
-"""The chart packers of baker/unwrap/pack.py: the skyline's layout, the gutter rule
+"""The chart packers of baker/unwrap/pack.py and layouts.py: the skyline's layout, the gutter rule
 on the exact raster (covered texels of two charts >= 2 * margin + 1 apart,
 chessboard), determinism, and the coverage warning's fixes."""
 
@@ -12,17 +12,17 @@ from baker.io.mesh import build_mesh
 from baker.reference.kernels import raster_coverage_count
 from baker.unwrap.atlas import choose_uvs, coverage_warning
 from baker.unwrap.charts import Charts
-from baker.unwrap.pack import (
+from baker.unwrap.layouts import (
     SKYLINE_CELLS,
     SKYLINE_STEP,
     chart_cells,
     chart_sides,
-    pack_charts,
     pack_tiles,
     shelf_pack,
     skyline_layout,
     skyline_pack,
 )
+from baker.unwrap.pack import pack_charts
 
 
 def _separated(at, nx, ny, gap):
@@ -128,7 +128,7 @@ def test_the_skyline_is_searched_once_per_texture(monkeypatch):
     """charts_for searches the skyline to choose a charting, then pack_charts
     packs the winner: the second ask is answered from charts.skyline, with
     the same pixels as a fresh search, and a new texture searches again."""
-    import baker.unwrap.pack as pack_mod
+    import baker.unwrap.layouts as pack_mod
 
     searches = []
     real = pack_mod._skyline_search

@@ -19,7 +19,8 @@ import baker.unwrap.pack as pack_mod
 from baker.cache import ChartsCache
 from baker.reference.kernels import raster_coverage_count
 from baker.unwrap.charts import usable_cpus, worker_command, worker_cpus
-from baker.unwrap.pack import PACK_TRIES, pack_charts, skyline_pack
+from baker.unwrap.layouts import skyline_pack
+from baker.unwrap.pack import PACK_TRIES, pack_charts
 from baker.unwrap.partition import CROWDED_SHARE, gutter_share
 
 

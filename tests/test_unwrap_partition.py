@@ -22,7 +22,8 @@ from baker.reference.kernels import raster_coverage_count, raster_reference
 from baker.samples import sphere, torus
 from baker.unwrap.atlas import choose_uvs, unwrap_partitioned
 from baker.unwrap.charts import chart_key, chart_mesh, charts_from_bytes, charts_to_bytes
-from baker.unwrap.pack import pack_charts, shelf_pack
+from baker.unwrap.layouts import shelf_pack
+from baker.unwrap.pack import pack_charts
 from baker.unwrap.partition import partition_faces, unwrap_budget
 from baker.unwrap.quality import covered_fraction, density_spread, mean_anisotropy
 

@@ -30,7 +30,8 @@ _CHUNK = 1 << 20
 # the sources whose code decides a cached geometry (besides the version),
 # relative to the package (.py) or the kernels folder (.cl, .h)
 GEOMETRY_SOURCES = ("io/mesh.py", "unwrap/atlas.py", "unwrap/worker.py", "unwrap/partition.py",
-                    "unwrap/charts.py", "unwrap/pack.py", "unwrap/planar.py", "raster.py",
+                    "unwrap/charts.py", "unwrap/pack.py", "unwrap/layouts.py", "unwrap/planar.py",
+                    "raster.py",
                     "texel.py", "reference/gutter.py", "cache/keys.py", "cache/entry.py",
                     "io/usd.py", "raster.cl", "baker.h")
 # the sources whose code decides cached charts (cache/charts_entry.py)

@@ -342,7 +342,8 @@ def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: fl
     instead of 36.2 %).  Returns (charts.Charts, whether they came from the
     cache)."""
     from .charts import PIECE_FACES
-    from .pack import gutter_for, skyline_pack
+    from .layouts import skyline_pack
+    from .pack import gutter_for
     from .partition import CROWDED_ROOM, CROWDED_SHARE, SMALL_MESH_FACES, gutter_share
 
     size = piece_faces(mesh.n_faces, width, height, margin, PIECE_FACES)
@@ -488,14 +489,15 @@ def unwrap_udim(mesh: MeshData, density: float, width: int, height: int, margin:
                 progress: Callable[[int, int], None] | None = None,
                 charts_cache=None) -> UVMesh:
     """The partitioned unwrap at exactly `density` texels per unit, charts
-    in a skyline spilling into width x height UDIM tiles (pack.pack_tiles,
+    in a skyline spilling into width x height UDIM tiles (layouts.pack_tiles,
     baker/unwrap/udim.py).  UVs are UDIM UVs: tile k at u in [k % 10, k % 10 + 1),
     v in [k // 10, k // 10 + 1).  UVMesh.report adds ``tiles`` (their UDIM
     numbers), ``resolution`` (the tile's) and ``texel_density_requested``.
     More than udim.MAX_TILES tiles are refused: up front from the surface
     area, else after the pack; so is a chart larger than a tile."""
     from .density import surface_area
-    from .pack import Packed, chart_sides, pack_tiles
+    from .layouts import chart_sides, pack_tiles
+    from .pack import Packed
     from .udim import check_area, check_tile_count, place_in_tiles, tile_number
 
     check_area(surface_area(mesh.positions, mesh.faces), density, width, height)

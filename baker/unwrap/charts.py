@@ -60,7 +60,7 @@ class Charts:
     faces:    (F, 3) int64 indices into uvs, in the mesh's face order
     chart:    (F,) int64 chart of each face, 0 .. n_charts - 1
     vmapping: (N,) int64 mesh vertex of each chart vertex
-    skyline:  pack.skyline_pack's last answer for these charts, with its
+    skyline:  layouts.skyline_pack's last answer for these charts, with its
               (width, height, margin), so a texture's skyline is searched
               once (unwrap.charts_for searches it to choose a charting,
               then pack.pack_charts packs the winner); in memory only

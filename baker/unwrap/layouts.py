@@ -1,0 +1,273 @@
+"""NumPy layouts of chart boxes (no native code): rows (``shelf_pack``),
+a skyline (``skyline_pack``) for one texture and the same skyline spilling
+into UDIM tiles (``pack_tiles``).  baker/unwrap/pack.py chooses between
+these and xatlas' own pack.
+
+The skyline places boxes on whole texels, each chart centred in the texel
+columns and rows its box can cover, so two charts' covered texels are kept
+exactly 2 * margin + 1 apart (the gutter rule of docs/unwrap.md) and not a
+texel more: on meshes of thousands of tiny charts the gutters are most of
+the texture, and every texel of gap per chart counts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .charts import Charts
+
+
+def chart_sides(charts: Charts) -> tuple[np.ndarray, np.ndarray]:
+    """(C, 2) float64 bounding size of each chart, modeling units; (C,)
+    float64 UV area of each chart (= its 3D area)."""
+    n = charts.n_charts
+    vchart = np.zeros(charts.uvs.shape[0], np.int64)
+    vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
+    hi = np.zeros((n, 2))
+    np.maximum.at(hi, vchart, charts.uvs)
+    t = charts.uvs[charts.faces]
+    a = 0.5 * np.abs((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
+                     - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
+    return hi, np.bincount(charts.chart, a, n)
+
+
+def charts_area(charts: Charts) -> float:
+    """Sum of chart areas in square modeling units (a chart's UV area is its 3D area)."""
+    return float(chart_sides(charts)[1].sum())
+
+
+def _shelf_layout(sides: np.ndarray, order: np.ndarray, density: float, width: int,
+                  gap: float) -> tuple[np.ndarray, float]:
+    """Rows of chart boxes, tallest first: ((C, 2) float64 texel offsets,
+    the height used)."""
+    at = np.zeros((sides.shape[0], 2))
+    x = y = row = 0.0
+    for c in order:
+        w, h = sides[c] * density
+        if x > 0 and x + w > width:
+            x, y, row = 0.0, y + row + gap, 0.0
+        at[c] = (x, y)
+        x += w + gap
+        row = max(row, h)
+    return at, y + row
+
+
+def shelf_pack(charts: Charts, width: int, height: int, margin: int) -> tuple[np.ndarray, float]:
+    """Deterministic row packing (no native code): ((N, 2) float64 UVs in
+    [0, 1], texels per unit).  The density is bisected to the largest that
+    fits; boxes are 2 * margin + 2 texels apart (at worst a chart is
+    shrunk to nothing: the caller keeps the count of gutters within the
+    texture)."""
+    sides, _ = chart_sides(charts)
+    order = np.lexsort((np.arange(sides.shape[0]), -sides[:, 1]))
+    gap = 2.0 * margin + 2.0
+
+    def fits(d: float) -> bool:
+        return ((sides[:, 0] * d).max() <= width
+                and _shelf_layout(sides, order, d, width, gap)[1] <= height)
+
+    lo, hi = 0.0, min(width, height) / max(float(sides.max()), 1e-300)
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    at, _ = _shelf_layout(sides, order, lo, width, gap)
+    vchart = np.zeros(charts.uvs.shape[0], np.int64)
+    vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
+    texel = at[vchart] + charts.uvs * lo
+    return np.clip(texel / (width, height), 0.0, 1.0), lo
+
+
+# Sub-texel slack kept between a chart's box and the texel centres just
+# outside its cells: the raster snaps vertices to 1/256 texel (baker/texel.py).
+SNAP_SLACK = 1.0 / 64.0
+# The skyline's grid stays at most this many cells a side: past it a cell is
+# 2, 4, ... texels, so a layout costs the same at 16384^2 as at 4096^2.
+SKYLINE_CELLS = 4096
+# The skyline's density search stops when its bracket is this narrow.
+SKYLINE_STEP = 1.002
+
+
+def chart_cells(extent: np.ndarray) -> np.ndarray:
+    """(C,) int64 texel columns (or rows) whose centres a chart box of
+    `extent` (C,) float64 texels may cover, centred in them: at least 1, and
+    the box stays SNAP_SLACK / 2 short of the centres outside on either
+    side (an extent n + 1 - slack still fits n columns: n + 1 centres are
+    n texels apart)."""
+    return np.maximum(1, np.ceil(extent - 1.0 + SNAP_SLACK)).astype(np.int64)
+
+
+def _cell_size(width: int, gap: int) -> int:
+    """Texels per skyline cell: a power of two keeping the grid within
+    SKYLINE_CELLS (the layout's cost then does not grow with the resolution)."""
+    s = 1
+    while (width + gap) / s > SKYLINE_CELLS:
+        s *= 2
+    return s
+
+
+def _lowest(tops: np.ndarray, cells: int, last: int) -> tuple[int, int]:
+    """(x, y) cell where a box `cells` wide starting at x <= last sits
+    lowest on the skyline `tops` (leftmost of the lowest)."""
+    from scipy.ndimage import maximum_filter1d
+
+    # tops over [x, x + cells) for every start x (a window max, in C)
+    under = maximum_filter1d(tops, cells, origin=-(cells // 2), mode="constant",
+                             cval=np.iinfo(np.int64).max)[:last + 1]
+    x = int(np.argmin(under))
+    return x, int(under[x])
+
+
+def _skyline_order(nx: np.ndarray, ny: np.ndarray) -> list[int]:
+    """Tallest first, then widest, then by index (deterministic)."""
+    return np.lexsort((np.arange(nx.size), -nx, -ny)).tolist()
+
+
+def skyline_layout(nx: np.ndarray, ny: np.ndarray, width: int, height: int,
+                   gap: int) -> np.ndarray | None:
+    """Bottom-left skyline placement of boxes of nx x ny texels (each (C,)
+    int64) into width x height, `gap` empty texels between two boxes (none
+    needed at the texture's edges): (C, 2) int64 lower-left texel of each
+    box, or None if they do not fit.
+
+    The skyline is one height per column of a grid of cells of s texels
+    (``_cell_size``); a box takes ceil((n + gap) / s) cells each way.
+    Tallest boxes first, each at the lowest, then leftmost, place its cells
+    fit: small boxes fill the steps the big ones leave."""
+    s = _cell_size(width, gap)
+    fx, fy = -(-(nx + gap) // s), -(-(ny + gap) // s)
+    tops = np.zeros(-(-(width + gap) // s), np.int64)
+    at = np.zeros((nx.size, 2), np.int64)
+    for k in _skyline_order(nx, ny):
+        last = (width - int(nx[k])) // s  # the last cell it may start at
+        if last < 0:
+            return None
+        x, y = _lowest(tops, int(fx[k]), last)
+        if y * s + ny[k] > height:
+            return None
+        tops[x:x + fx[k]] = y + fy[k]
+        at[k] = (x * s, y * s)
+    return at
+
+
+def skyline_pack(charts: Charts, width: int, height: int,
+                 margin: int) -> tuple[np.ndarray, float]:
+    """Skyline packing of chart boxes (no native code): ((N, 2) float64 UVs
+    in [0, 1], texels per unit), the density bisected (log scale, to 0.2 %)
+    to the largest whose layout fits.  Each chart lies centred in the texel
+    cells its box can cover (``chart_cells``), and cells of two charts are
+    2 * margin texels apart: covered texels of two charts are at least
+    2 * margin + 1 apart (chessboard), the gutter rule of docs/unwrap.md.
+    Asked again for the same (width, height, margin), it answers from
+    charts.skyline (chair_model.obj at 2048^2: 0.45 s a search); each call
+    gets its own copy of the UVs."""
+    key = (width, height, margin)
+    if charts.skyline is None or charts.skyline[0] != key:
+        charts.skyline = (key, *_skyline_search(charts, width, height, margin))
+    _, uvs, density = charts.skyline
+    return uvs.copy(), density
+
+
+def _skyline_search(charts: Charts, width: int, height: int,
+                    margin: int) -> tuple[np.ndarray, float]:
+    """skyline_pack's search, uncached."""
+    sides, _ = chart_sides(charts)
+    gap, e = 2 * margin, _edge(width, height)
+    w, h = width - 2 * e, height - 2 * e
+
+    def layout(d: float) -> np.ndarray | None:
+        return skyline_layout(chart_cells(sides[:, 0] * d), chart_cells(sides[:, 1] * d),
+                              w, h, gap)
+
+    # boxes with their gaps cannot take more than the (w + gap) x (h + gap)
+    # they share (edges need no gap): that density bounds the search, and
+    # the skyline fits within a few % of it, so it steps down from there
+    lo, hi = 0.0, min(w, h) / max(float(sides.max()), 1e-300)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        need = ((chart_cells(sides[:, 0] * mid) + gap)
+                * (chart_cells(sides[:, 1] * mid) + gap)).sum()
+        lo, hi = (mid, hi) if need <= (w + gap) * (h + gap) else (lo, mid)
+    d, hi = 0.98 * lo, lo
+    while (got := layout(d)) is None:  # down until one fits
+        if d * float(sides.max()) < 1.0:  # every chart in one texel and still no fit:
+            return np.zeros_like(charts.uvs), 0.0  # the caller narrows the gutters
+        hi, d = d, 0.95 * d
+    lo, best = d, got
+    while hi > SKYLINE_STEP * lo:
+        mid = float(np.sqrt(lo * hi))
+        got = layout(mid)
+        if got is None:
+            hi = mid
+        else:
+            lo, best = mid, got
+    return np.clip(place_boxes(charts, sides, best + e, lo) / (width, height), 0.0, 1.0), lo
+
+
+def _edge(width: int, height: int) -> int:
+    """Texels kept free along the texture's edges: a chart's box overhangs
+    its cells by up to half a texel (``chart_cells``), and one texel keeps
+    it inside the texture instead of clipped (a clipped sliver is
+    stretched: chair_model.obj's mean anisotropy 1.64 instead of 1.14)."""
+    return 1 if min(width, height) > 2 else 0
+
+
+def place_boxes(charts: Charts, sides: np.ndarray, at: np.ndarray, density: float) -> np.ndarray:
+    """(N, 2) float64 texel positions of charts.uvs' vertices: each chart
+    scaled by `density` and centred in the cells (``chart_cells``) whose
+    lower-left texel is `at` (C, 2) int64; sides (C, 2) float64 chart sizes."""
+    box = sides * density
+    cells = np.stack([chart_cells(box[:, 0]), chart_cells(box[:, 1])], axis=1)
+    origin = at + 0.5 * (cells - box)
+    vchart = np.zeros(charts.uvs.shape[0], np.int64)
+    vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
+    return origin[vchart] + charts.uvs * density
+
+
+# A chart that does not fit the newest tile is tried in the few before it
+# (first fit): they keep steps that small charts fill, and the cost stays
+# bounded however many tiles there are.
+OPEN_TILES = 8
+
+
+def pack_tiles(charts: Charts, density: float, width: int, height: int,
+               margin: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """Skyline packing at a fixed `density` (texels per unit) into width x
+    height tiles (UDIM, baker/unwrap/udim.py), as ``skyline_pack`` lays out one
+    texture: a chart goes to the lowest place in the first of the last
+    OPEN_TILES tiles where it fits, else starts a new tile.  A chart never
+    crosses a tile: each lies whole in its tile, its gutter too (covered
+    texels of two charts >= 2 * margin + 1 apart).
+
+    Returns ((N, 2) float64 UVs in [0, 1) of the chart's own tile for
+    charts.uvs' vertices, (C,) int64 tile index (0-based, in fill order) of
+    each chart, the number of tiles).  Raises ValueError naming the largest
+    chart if one does not fit a tile at this density."""
+    sides, _ = chart_sides(charts)
+    px = sides * density
+    nx, ny = chart_cells(px[:, 0]), chart_cells(px[:, 1])
+    e, gap = _edge(width, height), 2 * margin
+    big = int(np.argmax(np.maximum(nx / width, ny / height)))
+    if nx[big] > width - 2 * e or ny[big] > height - 2 * e:
+        raise ValueError(f"chart {big} spans {px[big, 0]:.0f}x{px[big, 1]:.0f} texels at "
+                         f"{density:g} texels per unit, more than a {width}x{height} tile")
+    width, height = width - 2 * e, height - 2 * e  # the part a box may take
+    s = _cell_size(width, gap)
+    fx, fy = -(-(nx + gap) // s), -(-(ny + gap) // s)
+    tiles: list[np.ndarray] = []
+    at = np.zeros((sides.shape[0], 2), np.int64)
+    tile = np.zeros(sides.shape[0], np.int64)
+    for k in _skyline_order(nx, ny):
+        last = (width - int(nx[k])) // s
+        for t in range(max(0, len(tiles) - OPEN_TILES), len(tiles) + 1):
+            if t == len(tiles):  # none of the open tiles has room: a new one
+                tiles.append(np.zeros(-(-(width + gap) // s), np.int64))
+            x, y = _lowest(tiles[t], int(fx[k]), last)
+            if y * s + ny[k] <= height:
+                break
+        tiles[t][x:x + fx[k]] = y + fy[k]
+        at[k], tile[k] = (x * s, y * s), t
+    texel = place_boxes(charts, sides, at + e, density)
+    # inset from the tile's far edges so a chart's UVs stay in [0, 1) of its
+    # tile (u = 1 is the next tile's first column); 1e-6 is 1/1000 texel at 1024
+    size = (width + 2 * e, height + 2 * e)
+    return np.clip(texel / size, 0.0, 1.0 - 1e-6), tile, len(tiles)
