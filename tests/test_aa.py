@@ -138,6 +138,57 @@ def test_fp64_kernels_match_reference(device, aa):
     assert (err <= 1e-6).mean() >= (1.0 if aa == "analytic" else 0.999), err.max()
 
 
+# (UV affine, tilt) per footprint shape.  The near-aligned footprints are off
+# an axis by ~5e-3 (0.3 degrees) and ~5e-5 (0.003 degrees): above the one-box
+# shortcut's 1e-6 test, so they take the general path, and close enough to an
+# axis that a shortcut looser than 1e-4 would take them to the bounding box.
+GENERAL_FOOTPRINTS = {
+    "rotated": (rotation_uv(23), None),
+    "sheared": (rotation_uv(-31, shear=0.6), None),
+    "tilted": (rotation_uv(11, shear=0.2), tilt_matrix(65)),
+    "near-aligned": (rotation_uv(0.3), None),
+    "near-aligned-tilted": (rotation_uv(90.2, shear=0.002), tilt_matrix(1)),
+    "barely-rotated": (rotation_uv(0.003), None),
+}
+
+
+@pytest.mark.parametrize("case", list(GENERAL_FOOTPRINTS))
+@pytest.mark.parametrize("aa", ["analytic", "smooth"])
+def test_aa_kernel_matches_reference_on_general_footprints(device, aa, case):
+    """Kernel (float32) vs its float64 twin on rotated, sheared, tilted and
+    nearly axis-aligned footprints, so the general analytic integrator (the
+    parallelogram split into rows and vertex intervals, its chains and the
+    pulse integral's kink and wide forms) meets its twin in float32, not only
+    in the fp64 test.  Brick colour 1, mortar 0, unlit: colour = coverage.
+    Footprints under one cell (the kink form, two brick fractions, so each
+    kink meets a range) and over one (the wide form).
+
+    Tolerance 1e-5 in coverage: float32 footprints carry ~1e-7 relative
+    error and these footprints' area is at least a tenth of their bounding
+    box, so the division by the area keeps the error near 3e-6 (the most
+    seen on PoCL); 1e-5 leaves room for another device's float32 and stays
+    5x under a 0.1 % change of one kink term (>= 5e-5 here) and 4x under
+    the bounding box that a shortcut looser than 1e-4 would take (4e-5 on
+    the barely-rotated case, 2e-3 on the near-aligned ones)."""
+    uv, tilt = GENERAL_FOOTPRINTS[case]
+    mesh = plane(uv, tilt=tilt)
+    for size, pct in ((0.05, (0.8, 0.7)), (0.05, (0.35, 0.6)), (0.02, (0.8, 0.7))):
+        params = make_params(aa=aa, lighting="none", brick_size=(size, 0.6 * size),
+                             brick_pct=pct, brick_color=(1, 1, 1),
+                             mortar_color=(0, 0, 0))
+        ids, _, got = bake_tile(device, mesh, params, 64)
+        ref = shade_reference(mesh, ids, params)["color"]
+        m = ids > 0
+        err = np.abs(got[m][:, :3] - ref[m][:, :3]).max(axis=1)
+        # smooth decides the row offset at the texel centre: not where that
+        # centre is within rounding of a row edge
+        near = sample_edge_distance(mesh, ids, params, 1) < 1e-5 if aa == "smooth" else False
+        bad = (err > 1e-5) & ~near
+        assert not bad.any(), f"{size}: {bad.sum()} texels off by up to {err[bad].max():.3g}"
+        # most footprints straddle an edge: the integrator is compared, not constants
+        assert ((ref[m][:, 0] > 0.01) & (ref[m][:, 0] < 0.99)).mean() > 0.5
+
+
 def test_adaptive_equals_ssaa_and_skips_interior(device):
     """adaptive:N is ssaa:N: on texels the (reference) edge test calls
     interior every sample agrees with the centre, so the kernel's one sample
