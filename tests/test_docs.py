@@ -221,3 +221,92 @@ def test_the_help_lists_every_mesh_format_read_and_written():
 
     assert exts(actions["mesh"].help) == set(SUPPORTED)
     assert exts(actions["mesh_out"].help) == set(MESH_EXTS)
+
+
+# -- lists that mirror the code: generated from it, or checked against it
+
+def test_cli_md_is_what_the_script_generates():
+    # docs/cli.md is scripts/make_cli_docs.py's output for today's parsers:
+    # a flag added, renamed or re-worded without regenerating it fails here
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "make_cli_docs", os.path.join(ROOT, "scripts", "make_cli_docs.py"))
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    with open(os.path.join(ROOT, "docs", "cli.md"), encoding="utf-8") as fh:
+        written = fh.read()
+    assert written == script.page(), "docs/cli.md is stale: run python scripts/make_cli_docs.py"
+
+
+def test_cli_md_lists_every_flag_of_every_subcommand():
+    text = open(os.path.join(ROOT, "docs", "cli.md"), encoding="utf-8").read()
+    sections = dict(re.findall(r"^## (bake[^\n]*)\n(.*?)(?=^## |\Z)", text, re.S | re.M))
+    titles = {"bake": "bake", "preview": "bake preview", "batch": "bake batch",
+              "bench": "bake bench"}
+    for name, parser in _parsers().items():
+        rows = set(re.findall(r"^\| `([^`]*)`", sections[titles[name]], re.M))
+        shown = {o for row in rows for o in re.findall(r"--[a-z0-9][a-z0-9-]*", row)}
+        assert _flags(parser) <= shown, f"docs/cli.md `{titles[name]}` lacks " \
+            f"{sorted(_flags(parser) - shown)}"
+
+
+def _marked(path: str, start: str, end: str) -> str:
+    text = open(os.path.join(ROOT, path), encoding="utf-8").read()
+    return text.split(start, 1)[1].split(end, 1)[0]
+
+
+def test_pipelines_md_lists_exactly_the_manifest_options():
+    from baker.batch import manifest
+
+    section = _marked("docs/pipelines.md", "<!-- manifest options", "<!-- end manifest options")
+    listed = set(re.findall(r"`([a-z0-9_]+)`", section))
+    accepted = (manifest.PARAM_KEYS | manifest.PATH_KEYS | manifest.RUN_KEYS
+                | manifest.JOB_ONLY | set(manifest.ALIASES))
+    assert listed == accepted, (f"docs/pipelines.md's manifest options: missing "
+                                f"{sorted(accepted - listed)}, unknown {sorted(listed - accepted)}")
+
+
+def _readme_formats(label: str) -> set[str]:
+    line = next(ln for ln in open(DOCS[0], encoding="utf-8").read().splitlines()
+                if ln.startswith(f"- **{label}**"))
+    return set(re.findall(r"`(\.[a-z]+)`", line))
+
+
+def test_the_readme_lists_every_format_read_and_written():
+    from baker.io.mesh import SUPPORTED
+    from baker.io.mesh_writers import MESH_EXTS
+    from baker.io.textures import TEXTURE_FORMATS
+
+    assert _readme_formats("Meshes read") == set(SUPPORTED)
+    assert _readme_formats("UV meshes written") == set(MESH_EXTS)
+    assert _readme_formats("Textures written") == set(TEXTURE_FORMATS)
+
+
+def test_the_batch_globs_take_the_formats_read():
+    # docs/pipelines.md names the extensions a folder or glob expands to
+    from baker.io.mesh import SUPPORTED
+
+    text = open(os.path.join(ROOT, "docs", "pipelines.md"), encoding="utf-8").read()
+    m = re.search(r"files of a supported\s+extension \(`([^`]*)`\)", text)
+    assert m and set(m.group(1).split()) == set(SUPPORTED)
+
+
+# -- the docs describe the product, not how it was made
+
+HISTORY = [
+    (r"\bissue\s+#?\d+", "an issue number"),
+    (r"\bs-[a-z]+\d*\b", "a branch name"),
+    (r"(?<![\w/.#-])[0-9a-f]{7,40}(?![\w-])", "a commit hash"),
+    (r"\bthis session\b|\blast session\b", "a work session"),
+    (r"\b20\d\d-\d\d-\d\d\b", "a date"),
+]
+
+
+@pytest.mark.parametrize("path", [os.path.relpath(p, ROOT) for p in DOCS])
+def test_no_development_history_in_the_docs(path):
+    text = open(os.path.join(ROOT, path), encoding="utf-8").read()
+    text = re.sub(r"\(PoCL issues #\d+ and #\d+\)", "", text)  # upstream bugs, cited
+    found = [(what, m.group(0)) for pattern, what in HISTORY
+             for m in re.finditer(pattern, text, re.I)]
+    assert not found, f"{path} tells history: {found[:8]}"
