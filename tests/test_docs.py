@@ -297,7 +297,9 @@ def test_the_batch_globs_take_the_formats_read():
 HISTORY = [
     (r"\bissue\s+#?\d+", "an issue number"),
     (r"\bs-[a-z]+\d*\b", "a branch name"),
-    (r"(?<![\w/.#-])[0-9a-f]{7,40}(?![\w-])", "a commit hash"),
+    # 7-40 hex digits with both a letter and a digit (not a word, not a number)
+    (r"(?<![\w/.#-])(?=[0-9a-f]*[a-f])(?=[0-9a-f]*\d)[0-9a-f]{7,40}(?![\w-])",
+     "a commit hash"),
     (r"\bthis session\b|\blast session\b", "a work session"),
     (r"\b20\d\d-\d\d-\d\d\b", "a date"),
 ]
