@@ -1,4 +1,8 @@
-"""bake(): load -> unwrap -> raster -> shade -> gutter -> write, with timings."""
+"""bake(): load -> unwrap -> raster -> shade -> gutter -> write, with timings.
+
+The stages in order: the geometry (loaded and unwrapped, or from the cache),
+the fits that need the mesh, then one texture (or a UDIM tile's each) shaded
+band by band (baker/bands.py), and the notes (baker/notes.py)."""
 
 from __future__ import annotations
 
@@ -8,19 +12,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .bands import BAND_TEXELS, CountedIds, ImageArrays, bands, shade_and_write
 from .cache import GeometryLookup, open_cache
 from .device import get_device
-from .encode import BandEncoder
-from .errors import BakeInputError, BakeInternalError
-from .fill import enqueue_push_pull
+from .errors import BakeInputError
 from .geometry import CachedIds, RasterizedIds
 from .io.files import Transaction
 from .io.mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
 from .io.mesh_writers import MeshTexture, check_mesh_out, default_mesh_out, mesh_format
 from .io.textures import check_texture_out, ignored_options, sibling
 from .io.usd import GLTF_UNITS, SceneUnits, is_usd, stage_units
-from .io.write import OutputWriter
-from .params import SCALAR_OUTPUTS, BakeParams, default_modelview, make_params
+from .notes import UnlitCount, too_fine_note
+from .params import BakeParams, make_params
 from .pattern_coords import fit_params, fit_report, pattern_transform
 from .shade import Shader
 from .timing import StageClock
@@ -31,10 +34,8 @@ from .version import __version__
 STAGES = ("load", "unwrap", "raster", "shade", "gutter", "write")
 # extra outputs the shade kernel computes (the mask is the coverage itself)
 SHADED_OUTPUTS = ("light", "position", "normal")
-# Images are processed in bands of at most this many texels (~60 bytes each
-# of working memory), and only bakes up to KEEP_ARRAYS_TEXELS keep the whole
-# image in memory for the Python API by default.
-BAND_TEXELS = 1 << 23
+# Only bakes up to KEEP_ARRAYS_TEXELS keep the whole image in memory for the
+# Python API by default (larger ones stream bands: baker/bands.py).
 KEEP_ARRAYS_TEXELS = 4096 * 4096
 
 
@@ -156,41 +157,6 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     )
 
 
-# A brick row (BrickSize.y, the pattern's smallest period) spanning fewer
-# texels than this cannot be seen in the texture: --aa none aliases it into
-# noise, --aa analytic averages it into one colour.  nefertiti-lowres.obj
-# (500 units tall) at 1024^2: 1.19 texels per unit, a row 0.18 texels.
-MIN_ROW_TEXELS = 2.0
-
-
-def too_fine_note(params: BakeParams, uvmesh) -> str | None:
-    """The note for bricks too small for the texture to show, with the
-    fixes, or None.  params: fitted (--bricks-across folded into the
-    pattern scale); uvmesh: as baked (UDIM UVs in tile units)."""
-    from .pattern_coords import pattern_transform
-    from .unwrap.quality import texel_density
-
-    # the unwrap's own figure, else (file UVs, a cache hit) an estimate from
-    # at most ~65k faces: the full sum costs ~1.5 s on 1M faces, and only
-    # which side of MIN_ROW_TEXELS it falls matters
-    density = uvmesh.report.get("texel_density")
-    if density is None:
-        faces = uvmesh.faces[::max(1, len(uvmesh.faces) >> 16)]
-        density = texel_density(uvmesh.uvs, faces, uvmesh.positions, params.width,
-                                params.height)
-    # pattern units per modeling unit: the pattern transform's mean scale
-    scale = abs(float(np.linalg.det(pattern_transform(params)[:3, :3]))) ** (1.0 / 3.0)
-    if not (density > 0 and scale > 0):
-        return None
-    row = float(min(params.brick_size)) / scale  # modeling units
-    texels = density * row
-    if texels >= MIN_ROW_TEXELS:
-        return None
-    return (f"a brick row spans {texels:.2g} texels ({row:.3g} units at {density:.3g} texels "
-            "per unit): too fine for the texture to show; --bricks-across N sizes the bricks "
-            "to the object (or --pattern-scale, --brick-size), or raise --resolution")
-
-
 def fitted_params(requested: BakeParams, uvmesh, source) -> tuple[BakeParams, dict]:
     """The fits that need the mesh (--frame auto, --bricks-across) applied,
     and the output files' header: the requested output key with what the
@@ -274,69 +240,6 @@ def shade_tiles(job: ShadeJob, uvmesh) -> tuple[list[str], UnlitCount, list[dict
         outer.abort()
         raise
     return outputs, unlit, tiles
-
-
-class CountedIds:
-    """A texel-id source (geometry.py) that counts the covered texels it hands out."""
-
-    def __init__(self, source):
-        self.source, self.covered = source, 0
-        self.stages = source.stages
-
-    def band(self, r0: int, rows: int) -> tuple[np.ndarray | None, np.ndarray]:
-        ids, ext = self.source.band(r0, rows)
-        self.covered += int(np.count_nonzero(ext > 0 if ids is None else ids))
-        return ids, ext
-
-    def commit(self) -> None:
-        self.source.commit()
-
-    def abort(self) -> None:
-        self.source.abort()
-
-
-def shade_and_write(shader: Shader, source, out: str | None, mesh_out: str, uvmesh,
-                    params: BakeParams, header: dict, arrays: ImageArrays | None, band_iter,
-                    clock: StageClock, units: SceneUnits = GLTF_UNITS,
-                    outer: Transaction | None = None, siblings=sibling,
-                    ) -> tuple[list[str], UnlitCount]:
-    """Shade every band of texel ids from `source`, write it (with `header`:
-    version and the output key, the fits' choices included), and commit the
-    files together (or remove them all on any failure). Returns the paths
-    written and the count of unlit texels; `units`: what a USD mesh declares;
-    `outer`, `siblings`: see write.OutputWriter (a UDIM tile's)."""
-    aov_names = tuple(o for o in params.outputs if o != "color")
-    unlit = UnlitCount(params, uvmesh.positions)
-    with clock("write"):
-        writer = OutputWriter(out, mesh_out, uvmesh, params, aov_names, header,
-                              keeps_color=arrays is not None, units=units, outer=outer,
-                              siblings=siblings)
-    try:
-        # the texture's pixels are encoded on the device when its format allows
-        encoding = writer.device_encoding()
-        encoder = None
-        if encoding is not None and not (writer.needs_color or aov_names):
-            # nothing but the pixels needed on the host: handed over in blocks
-            encoder = BandEncoder(shader.device, encoding, params.width)
-        for r0, rows in band_iter:
-            ids, ext = source.band(r0, rows)
-            with clock("shade"):
-                color, aovs, encoded = shade_band(shader, ids, ext, r0, aov_names, arrays,
-                                                  encoding, writer.needs_color, unlit, encoder)
-            with clock("write"):
-                writer.write_band(r0, color, aovs, encoded)
-            if encoder is not None:
-                with clock("shade"):  # the writer has the band's blocks: wait here
-                    finish_band(shader, None if arrays is None else arrays.color[r0 : r0 + rows])
-        source.commit()
-        with clock("write"):
-            outputs = writer.commit(None if arrays is None else arrays.color)
-        if encoder is not None:
-            unlit.add_counts(encoder.covered, encoder.dark)
-        return outputs, unlit
-    except BaseException:
-        writer.abort()
-        raise
 
 
 def mesh_units(mesh, mesh_out: str | None) -> SceneUnits:
@@ -452,168 +355,3 @@ def load_input(mesh) -> MeshData:
     return mesh_from_trimesh(mesh)
 
 
-def bands(height: int, width: int, band_texels: int, progress=None):
-    """(first row, rows) of each band, top to bottom, through `progress` if given."""
-    band = max(1, min(height, band_texels // max(width, 1)))
-    starts = range(0, height, band)
-    if progress:
-        starts = progress(starts)
-    for r0 in starts:
-        yield r0, min(band, height - r0)
-
-
-class ImageArrays:
-    """The whole-image arrays a bake returns (the Python API); bands shade
-    straight into their rows.
-
-    color (H, W, 4) float32 display RGB + coverage; ids (H, W) int32 triangle
-    id + 1, 0 = empty; aovs name -> (H, W) or (H, W, 3) float32."""
-
-    def __init__(self, width: int, height: int, aov_names: tuple[str, ...]):
-        self.color = np.zeros((height, width, 4), np.float32)
-        self.ids = np.zeros((height, width), np.int32)
-        self.aovs = {k: np.zeros((height, width) if k in SCALAR_OUTPUTS else (height, width, 3),
-                                 np.float32) for k in aov_names}
-
-    @staticmethod
-    def result_fields(arrays: ImageArrays | None) -> dict:
-        """BakeResult's array fields (None for a streamed bake)."""
-        if arrays is None:
-            return {"color": None, "mask": None, "aovs": {}, "ids": None}
-        return {"color": arrays.color, "mask": arrays.color[..., 3].copy(),
-                "aovs": arrays.aovs, "ids": arrays.ids}
-
-    def rows(self, r0: int, rows: int, names: tuple[str, ...]) -> dict:
-        """Views of rows r0:r0+rows of the colour and of the named outputs."""
-        views = {"color": self.color[r0 : r0 + rows]}
-        views.update({k: self.aovs[k][r0 : r0 + rows] for k in names})
-        return views
-
-
-def shade_band(shader: Shader, ids: np.ndarray | None, ext: np.ndarray, r0: int,
-               aov_names: tuple[str, ...], arrays: ImageArrays | None, encoding,
-               needs_color: bool, unlit: UnlitCount, encoder: BandEncoder | None = None):
-    """Shade one band (and fill what lies beyond the gutter, on the device),
-    counting its unlit texels into `unlit` (with `encoder`, it counts them).
-
-    Returns colour (rows, W, 4) float32 with A = coverage, the extra outputs
-    by name (with ``arrays``, views of its rows), and the texture file's
-    pixels when `encoding` (a textures.DeviceEncoding) has the device make
-    them, else None; the colour is then None unless something needs it.
-    With `encoder` the pixels are a list of encode_device.EncodedBlock
-    still being made (see shade_encoded) and the colour is None.  ids:
-    max(ext, 0), or None (made here when needed)."""
-    rows = ext.shape[0]
-    if arrays is not None:  # the ids are max(ext, 0) (geometry.py)
-        ids = np.maximum(ext, 0, out=arrays.ids[r0 : r0 + rows])
-    elif ids is None and encoder is None:
-        ids = np.maximum(ext, 0)
-    if encoder is not None:
-        return None, {}, shade_encoded(shader, ext, r0, encoder)
-    dest = None if arrays is None else arrays.rows(r0, rows, shader.outputs)
-    color_back = encoding is None or needs_color or bool(aov_names) or arrays is not None
-    shaded = shader.tile(np.ascontiguousarray(ext), 0, r0, out=dest, fill=True,
-                         encode=encoding, color_back=color_back)
-    # the kernel's coverage (A), ext > 0, is ids > 0: both sources give ids = max(ext, 0)
-    color = shaded.get("color")
-    aovs = {k: (ids > 0).astype(np.float32) if k == "mask" else shaded[k] for k in aov_names}
-    if arrays is not None:
-        if "mask" in aovs:
-            arrays.aovs["mask"][r0 : r0 + rows] = aovs["mask"]
-    if "stats" in shaded:
-        covered, dark, bad = shaded["stats"]
-        if bad:
-            raise BakeInternalError("refusing to write non-finite values in color")
-        unlit.add_counts(covered, dark)
-    else:
-        unlit.add(ids, color)
-    return color, aovs, shaded.get("encoded")
-
-
-def shade_encoded(shader: Shader, ext: np.ndarray, r0: int, encoder: BandEncoder) -> list:
-    """Enqueue a band's shading, fill and encode, waiting for none of it:
-    the same kernels, buffers and order as Shader.tile(fill=True,
-    encode=...), so the same pixels.  ext (rows, W) int32 ext ids (kept
-    alive by the queue until copied); the filled colour stays on the device
-    (finish_band)."""
-    device = shader.device
-    cl, q = device.cl, device.queue
-    rows, w = ext.shape
-    ext = np.ascontiguousarray(ext, np.int32)
-    id_buf = shader.pool.get("ext", ext.nbytes)
-    cl.enqueue_copy(q, id_buf, ext, is_blocking=False)
-    color_buf = shader.pool.get("color", rows * w * 16)
-    shader.launch(id_buf, 0, r0, w, rows, {"color": color_buf})
-    enqueue_push_pull(device, color_buf, id_buf, rows, w, shader.pool)
-    return encoder.enqueue(color_buf, id_buf, r0, rows, shader.pool)
-
-
-def finish_band(shader: Shader, dest: np.ndarray | None) -> None:
-    """Wait for the band shade_encoded enqueued, once its blocks are the
-    writer's: the next band's raster (a cold bake) would wait for it anyway
-    in the in-order queue, and the stage clocks then say which stage the
-    device's time was.  dest: rows (rows, W, 4) float32 of ImageArrays.color
-    to copy the band's filled colour into (PoCL makes even a non-blocking
-    read of it wait), or None."""
-    q = shader.device.queue
-    if dest is None:
-        q.finish()
-    else:
-        shader.device.cl.enqueue_copy(q, dest, shader.pool.get("color", dest.nbytes))
-
-
-# A closed object lit by the book's point light always has about half its
-# surface facing away (the bundled torus 52 % of its covered texels, the
-# sphere and CesiumMilkTruck.glb 55 %): the unlit note is for more than this.
-UNLIT_SHARE = 0.6
-
-
-class UnlitCount:
-    """Counts covered texels that get no light at all, for one note when they
-    are most of the texture (over UNLIT_SHARE): the book's light sits at eye
-    (0, 0, 4), and on many real meshes most surfaces face away from it and
-    come out black (nefertiti-lowres.obj 89 %, wallhole.obj 78 %)."""
-
-    def __init__(self, params: BakeParams, positions: np.ndarray | None = None):
-        """positions: (V, 3) float64 of the baked mesh, or None."""
-        # black means "no light" only when neither colour is black itself
-        self.active = params.lighting != "none" and min(
-            max(params.brick_color), max(params.mortar_color)) > 0
-        self.covered = self.dark = 0
-        self.light = tuple(params.light_position)
-        # at the book's modelview an object unlike the book's (about unit
-        # size, at the origin) is lit from wherever that puts the light:
-        # --frame auto frames and lights it as the book does its objects
-        self.reframe = (positions is not None and len(positions) > 0
-                        and tuple(params.modelview) == default_modelview()
-                        and not book_sized(positions))
-
-    def add(self, ids: np.ndarray, color: np.ndarray) -> None:
-        """ids (rows, W) int32 triangle id + 1; color (rows, W, 4) float32."""
-        if self.active:
-            covered = ids > 0
-            self.covered += int(covered.sum())
-            self.dark += int((covered & (color[..., :3].max(axis=-1) <= 0)).sum())
-
-    def add_counts(self, covered: int, dark: int) -> None:
-        """The counts of a band, made on the device (kernels/encode.cl)."""
-        if self.active:
-            self.covered += covered
-            self.dark += dark
-
-    def note(self) -> str | None:
-        if not self.covered or self.dark <= UNLIT_SHARE * self.covered:
-            return None
-        frame = ", --frame auto to light it as the book lights its objects" if self.reframe else ""
-        return (f"{100 * self.dark / self.covered:.0f} % of the covered texels get no light "
-                f"(they face away from the light at eye {self.light}): use --lighting none "
-                f"for albedo{frame}, or move the light with --light-position")
-
-
-def book_sized(positions: np.ndarray) -> bool:
-    """Whether (V, 3) positions are roughly one of the book's objects at its
-    modelview: a bounding box of half-diagonal r in [0.25, 4] whose centre
-    lies within r of the origin."""
-    lo, hi = positions.min(axis=0), positions.max(axis=0)
-    r = 0.5 * float(np.linalg.norm(hi - lo))
-    return 0.25 <= r <= 4.0 and float(np.linalg.norm(0.5 * (lo + hi))) <= r

@@ -46,7 +46,7 @@ class BandEncoder:
     texels with no light).
 
     encoding: a textures.DeviceEncoding; width: the image's.  The first
-    band sizes the buffers: later bands may not have more rows (bake.bands)."""
+    band sizes the buffers: later bands may not have more rows (bands.bands)."""
 
     def __init__(self, device, encoding, width: int):
         self.device, self.encoding, self.width = device, encoding, width

@@ -249,7 +249,9 @@ def encode_tile(device, encoding, color_buf, id_buf, th: int, tw: int, pool=None
 
 
 class Shader:
-    """Per-atlas shading state on the device; shades tiles of an ext-id buffer."""
+    """Per-atlas shading state on the device; shades tiles of an ext-id
+    buffer on the device's queue (tile() waits for its results,
+    enqueue_band() and finish_band() let a band's encode overlap the write)."""
 
     def __init__(self, device, uvmesh, width: int, height: int, params, outputs=("color",)):
         cl = device.cl
@@ -355,6 +357,38 @@ class Shader:
             if k in bufs:
                 cl.enqueue_copy(q, host[k], bufs[k])
         return result
+
+    def enqueue_band(self, ext: np.ndarray, r0: int, encoder) -> list:
+        """Enqueue a band's shading, fill and encode, waiting for none of it:
+        the same kernels, buffers and order as tile(fill=True, encode=...),
+        so the same pixels.  ext (rows, W) int32 ext ids (kept alive by the
+        queue until copied); encoder: an encode.BandEncoder.  Returns its
+        blocks still being made (encode.EncodedBlock); the filled colour
+        stays on the device (finish_band)."""
+        from .fill import enqueue_push_pull
+
+        cl, q = self.device.cl, self.device.queue
+        rows, w = ext.shape
+        ext = np.ascontiguousarray(ext, np.int32)
+        id_buf = self.pool.get("ext", ext.nbytes)
+        cl.enqueue_copy(q, id_buf, ext, is_blocking=False)
+        color_buf = self.pool.get("color", rows * w * 16)
+        self.launch(id_buf, 0, r0, w, rows, {"color": color_buf})
+        enqueue_push_pull(self.device, color_buf, id_buf, rows, w, self.pool)
+        return encoder.enqueue(color_buf, id_buf, r0, rows, self.pool)
+
+    def finish_band(self, dest: np.ndarray | None) -> None:
+        """Wait for the band enqueue_band enqueued, once its blocks are the
+        writer's: the next band's raster (a cold bake) would wait for it
+        anyway in the in-order queue, and the stage clocks then say which
+        stage the device's time was.  dest: rows (rows, W, 4) float32 of
+        the whole image's colour to copy the band's filled colour into (PoCL
+        makes even a non-blocking read of it wait), or None."""
+        q = self.device.queue
+        if dest is None:
+            q.finish()
+        else:
+            self.device.cl.enqueue_copy(q, dest, self.pool.get("color", dest.nbytes))
 
     def launch(self, id_buf, x0: int, r0: int, tw: int, th: int, bufs: dict) -> None:
         """Enqueue the shade kernel on a (th, tw) tile already on the device.

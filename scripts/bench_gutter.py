@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from baker.bake import BAND_TEXELS, bands
+from baker.bands import BAND_TEXELS, bands
 from baker.device import get_device
 from baker.gutter import DeviceGutter
 from baker.io.mesh import load_mesh

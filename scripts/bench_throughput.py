@@ -99,7 +99,7 @@ def shade_run(dev, uvmesh, ext: np.ndarray, res: int, lighting: str, aa: str):
     """(run, tiles): run() launches the shade kernel alone over the bake's
     bands, ids already on the device; tiles are (r0, rows, id buffer,
     {"color": buffer}), the colour readable for a digest (bench_shade.py)."""
-    from baker.bake import BAND_TEXELS, bands
+    from baker.bands import BAND_TEXELS, bands
     from baker.params import make_params
     from baker.shade import Shader
 
@@ -130,7 +130,7 @@ def time_shade(dev, uvmesh, ext: np.ndarray, res: int, lighting: str, aa: str,
 
 def time_geometry(dev, uvmesh, res: int, margin: int, repeat: int) -> dict[str, float]:
     """Best raster and gutter seconds of a cold bake's band loop."""
-    from baker.bake import BAND_TEXELS, bands
+    from baker.bands import BAND_TEXELS, bands
     from baker.geometry import RasterizedIds
     from baker.timing import StageClock
 

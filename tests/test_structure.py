@@ -19,7 +19,7 @@ PKG = Path(__file__).resolve().parent.parent / "baker"
 STAGES = ("baker.io.mesh", "baker.unwrap", "baker.raster", "baker.shade", "baker.gutter",
           "baker.fill", "baker.texel", "baker.io.textures", "baker.io.mesh_writers",
           "baker.colour", "baker.io.files", "baker.paths", "baker.device", "baker.params",
-          "baker.cache", "baker.bake")
+          "baker.cache", "baker.bake", "baker.bands", "baker.notes")
 CLI_LAYER = ("baker.cli", "baker.batch")
 
 

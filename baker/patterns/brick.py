@@ -22,6 +22,9 @@ from ..reference.glsl import fract, step
 
 NAME = "brick"
 SOURCE = "brick.cl"
+# what the too-fine note (baker/notes.py) calls feature_size, and the flags that change it
+FEATURE = "a brick row"
+SIZE_FLAGS = ("--brick-size",)
 # brick.cl has pattern_point_v: kernels/shade.cl may shade runs of texels
 # as vectors (baker/shade.py shade_width)
 VECTOR_POINT = True

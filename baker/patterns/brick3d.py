@@ -31,7 +31,9 @@ from .brick import (
     BRICK_SIZE,
     EDGE_MARGIN_ABS32,
     EDGE_MARGIN_REL32,
+    FEATURE,  # noqa: F401
     MORTAR_COLOR,
+    SIZE_FLAGS,  # noqa: F401
     _pulse_mean,
     _smooth_pulse,
     albedo,  # noqa: F401  (the same mix and hooks as the brick's: this module's contract)

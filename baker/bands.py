@@ -1,0 +1,163 @@
+"""The band loop: a texture's texel ids, band by band, shaded on the device
+(baker/shade.py's Shader), handed to the writer (baker/io/write.py) and
+committed with the UV mesh, so a bake's memory is a band's, not the image's."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .encode import BandEncoder
+from .errors import BakeInternalError
+from .io.files import Transaction
+from .io.textures import sibling
+from .io.usd import GLTF_UNITS, SceneUnits
+from .io.write import OutputWriter
+from .notes import UnlitCount
+from .params import SCALAR_OUTPUTS, BakeParams
+from .shade import Shader
+from .timing import StageClock
+
+# Images are processed in bands of at most this many texels (~60 bytes each
+# of working memory).
+BAND_TEXELS = 1 << 23
+
+
+def bands(height: int, width: int, band_texels: int, progress=None):
+    """(first row, rows) of each band, top to bottom, through `progress` if given."""
+    band = max(1, min(height, band_texels // max(width, 1)))
+    starts = range(0, height, band)
+    if progress:
+        starts = progress(starts)
+    for r0 in starts:
+        yield r0, min(band, height - r0)
+
+
+class ImageArrays:
+    """The whole-image arrays a bake returns (the Python API); bands shade
+    straight into their rows.
+
+    color (H, W, 4) float32 display RGB + coverage; ids (H, W) int32 triangle
+    id + 1, 0 = empty; aovs name -> (H, W) or (H, W, 3) float32."""
+
+    def __init__(self, width: int, height: int, aov_names: tuple[str, ...]):
+        self.color = np.zeros((height, width, 4), np.float32)
+        self.ids = np.zeros((height, width), np.int32)
+        self.aovs = {k: np.zeros((height, width) if k in SCALAR_OUTPUTS else (height, width, 3),
+                                 np.float32) for k in aov_names}
+
+    @staticmethod
+    def result_fields(arrays: ImageArrays | None) -> dict:
+        """BakeResult's array fields (None for a streamed bake)."""
+        if arrays is None:
+            return {"color": None, "mask": None, "aovs": {}, "ids": None}
+        return {"color": arrays.color, "mask": arrays.color[..., 3].copy(),
+                "aovs": arrays.aovs, "ids": arrays.ids}
+
+    def rows(self, r0: int, rows: int, names: tuple[str, ...]) -> dict:
+        """Views of rows r0:r0+rows of the colour and of the named outputs."""
+        views = {"color": self.color[r0 : r0 + rows]}
+        views.update({k: self.aovs[k][r0 : r0 + rows] for k in names})
+        return views
+
+
+class CountedIds:
+    """A texel-id source (geometry.py) that counts the covered texels it hands out."""
+
+    def __init__(self, source):
+        self.source, self.covered = source, 0
+        self.stages = source.stages
+
+    def band(self, r0: int, rows: int) -> tuple[np.ndarray | None, np.ndarray]:
+        ids, ext = self.source.band(r0, rows)
+        self.covered += int(np.count_nonzero(ext > 0 if ids is None else ids))
+        return ids, ext
+
+    def commit(self) -> None:
+        self.source.commit()
+
+    def abort(self) -> None:
+        self.source.abort()
+
+
+def shade_and_write(shader: Shader, source, out: str | None, mesh_out: str, uvmesh,
+                    params: BakeParams, header: dict, arrays: ImageArrays | None, band_iter,
+                    clock: StageClock, units: SceneUnits = GLTF_UNITS,
+                    outer: Transaction | None = None, siblings=sibling,
+                    ) -> tuple[list[str], UnlitCount]:
+    """Shade every band of texel ids from `source`, write it (with `header`:
+    version and the output key, the fits' choices included), and commit the
+    files together (or remove them all on any failure). Returns the paths
+    written and the count of unlit texels; `units`: what a USD mesh declares;
+    `outer`, `siblings`: see write.OutputWriter (a UDIM tile's)."""
+    aov_names = tuple(o for o in params.outputs if o != "color")
+    unlit = UnlitCount(params, uvmesh.positions)
+    with clock("write"):
+        writer = OutputWriter(out, mesh_out, uvmesh, params, aov_names, header,
+                              keeps_color=arrays is not None, units=units, outer=outer,
+                              siblings=siblings)
+    try:
+        # the texture's pixels are encoded on the device when its format allows
+        encoding = writer.device_encoding()
+        encoder = None
+        if encoding is not None and not (writer.needs_color or aov_names):
+            # nothing but the pixels needed on the host: handed over in blocks
+            encoder = BandEncoder(shader.device, encoding, params.width)
+        for r0, rows in band_iter:
+            ids, ext = source.band(r0, rows)
+            with clock("shade"):
+                color, aovs, encoded = shade_band(shader, ids, ext, r0, aov_names, arrays,
+                                                  encoding, writer.needs_color, unlit, encoder)
+            with clock("write"):
+                writer.write_band(r0, color, aovs, encoded)
+            if encoder is not None:
+                with clock("shade"):  # the writer has the band's blocks: wait here
+                    shader.finish_band(None if arrays is None else arrays.color[r0 : r0 + rows])
+        source.commit()
+        with clock("write"):
+            outputs = writer.commit(None if arrays is None else arrays.color)
+        if encoder is not None:
+            unlit.add_counts(encoder.covered, encoder.dark)
+        return outputs, unlit
+    except BaseException:
+        writer.abort()
+        raise
+
+
+def shade_band(shader: Shader, ids: np.ndarray | None, ext: np.ndarray, r0: int,
+               aov_names: tuple[str, ...], arrays: ImageArrays | None, encoding,
+               needs_color: bool, unlit: UnlitCount, encoder: BandEncoder | None = None):
+    """Shade one band (and fill what lies beyond the gutter, on the device),
+    counting its unlit texels into `unlit` (with `encoder`, it counts them).
+
+    Returns colour (rows, W, 4) float32 with A = coverage, the extra outputs
+    by name (with ``arrays``, views of its rows), and the texture file's
+    pixels when `encoding` (a textures.DeviceEncoding) has the device make
+    them, else None; the colour is then None unless something needs it.
+    With `encoder` the pixels are a list of encode_device.EncodedBlock
+    still being made (see Shader.enqueue_band) and the colour is None.  ids:
+    max(ext, 0), or None (made here when needed)."""
+    rows = ext.shape[0]
+    if arrays is not None:  # the ids are max(ext, 0) (geometry.py)
+        ids = np.maximum(ext, 0, out=arrays.ids[r0 : r0 + rows])
+    elif ids is None and encoder is None:
+        ids = np.maximum(ext, 0)
+    if encoder is not None:
+        return None, {}, shader.enqueue_band(ext, r0, encoder)
+    dest = None if arrays is None else arrays.rows(r0, rows, shader.outputs)
+    color_back = encoding is None or needs_color or bool(aov_names) or arrays is not None
+    shaded = shader.tile(np.ascontiguousarray(ext), 0, r0, out=dest, fill=True,
+                         encode=encoding, color_back=color_back)
+    # the kernel's coverage (A), ext > 0, is ids > 0: both sources give ids = max(ext, 0)
+    color = shaded.get("color")
+    aovs = {k: (ids > 0).astype(np.float32) if k == "mask" else shaded[k] for k in aov_names}
+    if arrays is not None:
+        if "mask" in aovs:
+            arrays.aovs["mask"][r0 : r0 + rows] = aovs["mask"]
+    if "stats" in shaded:
+        covered, dark, bad = shaded["stats"]
+        if bad:
+            raise BakeInternalError("refusing to write non-finite values in color")
+        unlit.add_counts(covered, dark)
+    else:
+        unlit.add(ids, color)
+    return color, aovs, shaded.get("encoded")
