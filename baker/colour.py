@@ -1,4 +1,4 @@
-"""Colour conventions (SPEC §3): sRGB encode/decode and display quantization.
+"""Colour conventions (docs/conventions.md "Colour"): sRGB encode/decode and display quantization.
 
 The shader's values are display values (the book's framebuffer, no colour
 management).  Integer files store them as sRGB-encoded code values; EXR

@@ -9,8 +9,9 @@ keys and EXR headers hold (:meth:`BakeParams.output_key`) and the kernels'
 argument vectors (:data:`LIGHT_PARAMS`, the patterns' ``PARAMS``).
 
 Defaults are the book's application values (OpenGL Shading Language §7.11);
-see SPEC §2.  Every public entry point (CLI, ``baker.bake``, batch manifests)
-goes through :func:`make_params`, so validation lives in the table only.
+see docs/conventions.md ("The brick", "The light").  Every public entry
+point (CLI, ``baker.bake``, batch manifests) goes through :func:`make_params`,
+so validation lives in the table only.
 """
 
 from __future__ import annotations

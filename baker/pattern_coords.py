@@ -3,8 +3,9 @@ from its parameters and, for the fits, from the mesh.  No OpenCL here: the
 kernels' host code (baker/shade.py), the reference and the ground truth all
 use it.
 
-Pattern coordinates (SPEC §2, the book's section 6.4 "uniform variable ...
-to scale the modeling coordinates") are what the pattern reads:
+Pattern coordinates (docs/conventions.md "Pattern coordinates"; the book's
+section 6.4 "uniform variable ... to scale the modeling coordinates") are
+what the pattern reads:
     P = pattern_scale * (pattern_matrix . x),   x the modeling position,
 an affine map (4 x 4, row-major, last row 0 0 0 1).  Lighting stays in
 modeling / eye coordinates.  ``--bricks-across N`` folds one more uniform

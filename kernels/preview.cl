@@ -1,4 +1,4 @@
-/* The preview: the baked mesh drawn from the eye (SPEC §3b), depth-tested,
+/* The preview: the baked mesh drawn from the eye (docs/conventions.md "The preview camera"), depth-tested,
  * SS x SS supersampled and box filtered (baker/preview/draw.py has the camera,
  * clipping and snapping; NumPy twin: baker/reference/preview.py).
  *

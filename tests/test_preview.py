@@ -10,7 +10,7 @@ Tolerances, stated once:
   least 2 pixels from a brick edge and from the silhouette; the silhouette
   itself within one pixel.
 - preview vs the book's view, --aa analytic bake at 2048^2: the same rule
-  (SPEC's issue 13: texture resampling differs only near edges).
+  (texture resampling differs only near edges).
 """
 
 from __future__ import annotations
@@ -136,7 +136,7 @@ def test_sphere_matches_independent_evaluation(device, sphere_bake):
     alpha = pix[..., 3]
     # silhouette: full coverage -> the centre ray hits, none -> it misses
     assert hit[alpha == 1].all() and not hit[alpha == 0].any()
-    assert abs(hit.any(axis=1).mean() - 0.56) < 0.03  # ~0.56 of the height (SPEC §3b)
+    assert abs(hit.any(axis=1).mean() - 0.56) < 0.03  # ~0.56 of the height: docs/conventions.md
     inner = far_from(alpha == 1) & (alpha == 1) & far_from(brick)
     assert inner.sum() > 0.2 * hit.sum()
     err = np.abs(pix[..., :3] - color).max(-1)[inner]

@@ -1,7 +1,7 @@
 """Texture files with OpenImageIO: what each extension implies, and the
 band-by-band writer with its encoder thread.
 
-Colour conventions (SPEC §3, baker/colour.py): PNG and TIFF store display
+Colour conventions (docs/conventions.md "Colour", baker/colour.py): PNG and TIFF store display
 values as sRGB-encoded integers; EXR (and .tx) store scene-linear values
 (sRGB decoded) unless ``raw`` is set, with the colour space in the header.
 """

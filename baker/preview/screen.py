@@ -1,4 +1,5 @@
-"""The preview's screen space: camera (SPEC §3b), clipping, snapping to the sample grid.
+"""The preview's screen space: camera (docs/conventions.md "The preview
+camera"), clipping, snapping to the sample grid.
 
 The camera is the bake's modelview followed by gluPerspective(40, aspect,
 0.1, 1000).  Triangles are clipped in clip space on the host (float64): at
@@ -38,7 +39,7 @@ from ..reference.kernels import vertex_light_reference
 from ..texel import SUBPIXEL, fixed_triangles, texel_coords
 
 SS = 4  # samples per pixel axis (4 x 4 supersampling, box filtered)
-FOVY, NEAR, FAR = 40.0, 0.1, 1000.0  # SPEC §3b
+FOVY, NEAR, FAR = 40.0, 0.1, 1000.0  # docs/conventions.md "The preview camera"
 GUARD = 2.0  # side clip planes at |x|, |y| <= GUARD * w: screen coords stay < 2^24
 MAX_SIDE = 4096
 DEFAULT_SIZE = (512, 512)
