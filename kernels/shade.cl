@@ -129,6 +129,15 @@ inline int vany(intv c)
     int2 c2 = c4.lo | c4.hi;
     return (c2.x | c2.y) < 0;
 }
+
+/* mix(a, b, t) as PoCL's: a + (b - a) * t, rounded at each step (separate
+ * statements: nothing contracted to an fma); for a pattern's PATTERN_ALBEDO_V */
+inline realv mix_v(realv a, realv b, realv t)
+{
+    realv d = b - a;
+    d = d * t;
+    return a + d;
+}
 #endif
 
 #include BAKER_ANGLE(PATTERN_SOURCE)
@@ -333,7 +342,7 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
 #endif
 
 /* The inline builtins (the vector path's above, baker.h's scalar ones, the
- * pattern's mix_v) against the library's, for their test
+ * mix_v) against the library's, for their test
  * (tests/test_shade.py): a, b (n,) float, n a multiple of SHADE_W; out
  * (BUILTIN_CHECKS, n) int, ours xor the library's bits (0: the same). */
 #define BUILTIN_CHECKS 15

@@ -13,7 +13,8 @@ import sys
 from baker.device import kernel_source, program_source
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-KERNEL_FILES = ("baker.h", "builtins.h", "edge.h", "pulse.h", "brick.cl", "brick3d.cl", "shade.cl",
+KERNEL_FILES = ("baker.h", "builtins.h", "edge.h", "pulse.h", "pulse2.h", "pulse3.h", "brick.cl",
+                "brick3d.cl", "shade.cl",
                 "raster.cl", "preview.cl", "gutter.cl", "encode.cl", "fill.cl")
 
 
