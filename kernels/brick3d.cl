@@ -1,5 +1,6 @@
-/* The 3D brick (docs: the book's section 6.4 exercise): z decides brick or
- * mortar in depth too, and odd rows shift by half a brick in x and z.
+/* The 3D brick (docs/conventions.md "The 3D brick", the book's section 6.4
+ * exercise): z decides brick or mortar in depth too, and odd rows shift by
+ * half a brick in x and z.
  * kernels/shade.cl includes it (-DPATTERN_SOURCE=brick3d.cl) and calls the
  * pattern contract below (baker/patterns/__init__.py); the filters are
  * kernels/pulse3.h's with BrickPct.xyz as the fractions and half a brick as

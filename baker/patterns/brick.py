@@ -5,8 +5,10 @@ Its OpenCL source is kernels/brick.cl (the pattern contract is in
 baker/patterns/__init__.py).  Pattern space is q = MCposition.xy / BrickSize:
 one brick cell is the unit square, rows are y in [k, k+1), odd rows
 (fract(y/2) > 1/2) shifted by +1/2 in x.  A texel's footprint there is the
-parallelogram c + s*a + t*b, s, t in [-1/2, 1/2].  Arrays: c, a, b (N, 2)
-float64 -> (N,) float64, unless a docstring says otherwise.
+parallelogram c + s*a + t*b, s, t in [-1/2, 1/2].  Its filters are the
+2D pulse train's (baker/patterns/_pulse.py, kernels/pulse2.h) with BrickPct
+as the fractions and a row shift of 1/2.  Arrays: c, a, b (N, 2) float64 ->
+(N,) float64, unless a docstring says otherwise.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import numpy as np
 
 from ..errors import BakeInputError
 from ..param_table import Param, floats
-from ..reference.glsl import fract, step
+from . import _pulse
 
 NAME = "brick"
 SOURCE = "brick.cl"
@@ -32,11 +34,7 @@ VECTOR_POINT = True
 # BrickSize bounds: beyond them position / BrickSize over- or underflows
 # long before the pattern could mean anything (docs/numerical.md)
 MIN_BRICK, MAX_BRICK = 1e-9, 1e9
-# footprints taller than this many brick rows: bounding box (minified far);
-# passed to kernels/brick.cl as -DAA_MAX_ROWS
-AA_MAX_ROWS = 16
-EDGE_MARGIN_ABS32 = 1e-4  # the float32 kernel's margins (see kernels/brick.cl)
-EDGE_MARGIN_REL32 = 1e-5
+SHIFT = 0.5  # odd rows shift by half a brick (the pulse train's row shift)
 
 
 # ---------------------------------------------------------- parameters ---
@@ -102,8 +100,8 @@ def resolve(params: Any) -> Any:
 
 
 def defines(params: Any) -> dict[str, object]:
-    """-D options of kernels/brick.cl beyond its vector offsets."""
-    return {"AA_MAX_ROWS": AA_MAX_ROWS}
+    """-D options of kernels/brick.cl beyond its vector offsets (pulse2.h's)."""
+    return _pulse.defines2()
 
 
 def period(params: Any) -> np.ndarray:
@@ -143,22 +141,22 @@ def albedo_range(params: Any) -> tuple[float, float]:
 
 def point(q: np.ndarray, params: Any) -> np.ndarray:
     """Twin of brick.cl pattern_point, in pattern space (--aa none)."""
-    return pattern_mask(q, params.brick_pct)
+    return _pulse.point2(q, params.brick_pct, SHIFT)
 
 
 def smooth(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarray:
     """Twin of brick.cl pattern_smooth (--aa smooth)."""
-    return coverage_smooth(c, a, b, params.brick_pct)
+    return _pulse.smooth2(c, a, b, params.brick_pct, SHIFT)
 
 
 def analytic(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarray:
     """Twin of brick.cl pattern_analytic (--aa analytic)."""
-    return coverage_analytic(c, a, b, params.brick_pct)
+    return _pulse.analytic2(c, a, b, params.brick_pct, SHIFT)
 
 
 def may_cross(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarray:
     """Twin of brick.cl pattern_may_cross (float32 margins): (N,) bool."""
-    return crosses_edge(c, a, b, params.brick_pct)
+    return _pulse.may_cross2(c, a, b, params.brick_pct, SHIFT)
 
 
 def exact(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarray:
@@ -166,189 +164,36 @@ def exact(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarra
     return exact_coverage(c, a, b, params.brick_pct)
 
 
-# ------------------------------------------------------------ NumPy twin ---
+# ------------------------------------- the brick's filters by fractions ---
+# The 2D pulse train's (baker/patterns/_pulse.py) with a shift of half a
+# brick; pct: BrickPct (x, y).  The tests and the 3D brick's degenerate
+# cases call them with fractions of their own.
 def brick_mask(mc_xy: np.ndarray, brick_size, brick_pct) -> np.ndarray:
-    """Listing 6.2's useBrick.x * useBrick.y: (N, 2) float64 -> (N,) float64 in {0, 1}."""
+    """Listing 6.2's useBrick.x * useBrick.y at modeling positions (N, 2)
+    float64: (N,) float64 in {0, 1}."""
     mc_xy = np.asarray(mc_xy, dtype=np.float64)
-    px = mc_xy[:, 0] / brick_size[0]
-    py = mc_xy[:, 1] / brick_size[1]
-    px = np.where(fract(py * 0.5) > 0.5, px + 0.5, px)
-    return step(fract(px), brick_pct[0]) * step(fract(py), brick_pct[1])
+    return pattern_mask(mc_xy / np.asarray(brick_size, np.float64)[:2], brick_pct)
 
 
 def pattern_mask(q: np.ndarray, pct) -> np.ndarray:
     """Listing 6.2 at pattern-space points q (N, 2): (N,) float64 in {0, 1}."""
-    q = np.asarray(q, np.float64)
-    qx = np.where(fract(q[:, 1] * 0.5) > 0.5, q[:, 0] + 0.5, q[:, 0])
-    return step(fract(qx), pct[0]) * step(fract(q[:, 1]), pct[1])
-
-
-def _pulse_integral(x, p):
-    n = np.floor(x)
-    return n * p + np.minimum(x - n, p)
-
-
-def _pulse_mean(x0, x1, off, p, min_width):
-    w = x1 - x0
-    wide = w > min_width
-    with np.errstate(divide="ignore", invalid="ignore"):
-        mean = (_pulse_integral(x1 + off, p) - _pulse_integral(x0 + off, p)) / w
-    point = step(fract(0.5 * (x0 + x1) + off), p)
-    return np.where(wide, mean, point)
-
-
-def box_coverage(x0, x1, y0, y1, pct, min_width: float = 1e-12) -> np.ndarray:
-    """Brick fraction of axis-aligned boxes [x0, x1] x [y0, y1] (pattern space),
-    exact: the two row parities are integrated apart (period 2 in y).
-    x0, x1, y0, y1: (N,) float64 -> (N,) float64 in [0, 1]."""
-    px, py = float(pct[0]), float(pct[1])
-
-    def bands(y):
-        n = np.floor(y * 0.5)
-        r = y - 2.0 * n
-        return n * py + np.minimum(r, py), n * py + np.clip(r - 1.0, 0.0, py)
-
-    h = y1 - y0
-    e1, o1 = bands(y1)
-    e0, o0 = bands(y0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        even, odd = (e1 - e0) / h, (o1 - o0) / h
-    ym = 0.5 * (y0 + y1)
-    in_band = step(fract(ym), py)
-    odd_row = fract(ym * 0.5) > 0.5
-    tall = h > min_width
-    even = np.where(tall, even, np.where(odd_row, 0.0, in_band))
-    odd = np.where(tall, odd, np.where(odd_row, in_band, 0.0))
-    return (_pulse_mean(x0, x1, 0.0, px, min_width) * even
-            + _pulse_mean(x0, x1, 0.5, px, min_width) * odd)
-
-
-def _pulse_integral_mean(u, v, p):
-    """Mean of the pulse integral F over [u, v] (twin of baker.h
-    pulse_integral_mean: kink form for ranges up to one cell, else closed form)."""
-    lo, hi = np.minimum(u, v), np.maximum(u, v)
-    n = np.floor(lo)
-    lo, hi = lo - n, hi - n
-    d = hi - lo
-    mid = 0.5 * (lo + hi)
-    mean = _pulse_integral(mid, p)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for k, ds in ((p, -1.0), (1.0, 1.0), (1.0 + p, -1.0)):
-            inside = (k >= lo) & (k <= hi) & (d > 1e-12)
-            term = (hi - k) ** 2 / (2.0 * d) - np.maximum(mid - k, 0.0)
-            mean = mean + np.where(inside, ds * term, 0.0)
-        nh = np.floor(hi)
-        rh = hi - nh
-
-        def tail(r):
-            return np.where(r < p, 0.5 * r * r, p * (r - 0.5 * p))
-
-        f2h = p * nh * (nh - 1) * 0.5 + nh * (p - 0.5 * p * p) + nh * p * rh + tail(rh)
-        wide = (f2h - tail(lo)) / d
-    return n * p + np.where(d > 1.0, wide, mean)
-
-
-def _chain_x(e, first, second):
-    """Twin of baker.h chain_x: (N,) heights, (N, 2) upward edges."""
-    # both np.where branches are evaluated: the unused one may divide by ~0
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        up = first[:, 0] * (e / first[:, 1])
-        t = np.where(second[:, 1] > 0, (e - first[:, 1]) / second[:, 1], 0.0)
-    return np.where(e < first[:, 1], up, first[:, 0] + second[:, 0] * np.minimum(t, 1.0))
+    return _pulse.point2(q, pct, SHIFT)
 
 
 def coverage_analytic(c, a, b, pct) -> np.ndarray:
-    """--aa analytic (twin of baker.h analytic_coverage): the footprint's brick
-    fraction integrated exactly, piece by piece (brick band x vertex interval);
-    axis-aligned footprints in one box; collapsed or very tall ones: bounding box."""
-    c = np.asarray(c, np.float64).copy()
-    a = np.asarray(a, np.float64)
-    b = np.asarray(b, np.float64)
-    c[:, 0] -= np.floor(c[:, 0])
-    c[:, 1] -= 2.0 * np.floor(c[:, 1] * 0.5)
-    ax, ay, bx, by = np.abs(a[:, 0]), np.abs(a[:, 1]), np.abs(b[:, 0]), np.abs(b[:, 1])
-    W, H = ax + bx, ay + by
-    adet = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
-    out = box_coverage(c[:, 0] - 0.5 * W, c[:, 0] + 0.5 * W, c[:, 1] - 0.5 * H,
-                       c[:, 1] + 0.5 * H, pct)
-    eps = 1e-6
-    aligned = ((ay <= eps * H) & (bx <= eps * W)) | ((ax <= eps * W) & (by <= eps * H))
-    tall = np.floor(c[:, 1] + 0.5 * H) - np.floor(c[:, 1] - 0.5 * H) >= AA_MAX_ROWS
-    ok = ~aligned & (adet > 1e-4 * W * H) & ~tall
-    if not ok.any():
-        return out
-    c, a, b, H, adet = c[ok], a[ok], b[ok], H[ok], adet[ok]
-    px, py = float(pct[0]), float(pct[1])
-    A = np.where(a[:, 1:] < 0, -a, a)
-    B = np.where(b[:, 1:] < 0, -b, b)
-    lo = c - 0.5 * (A + B)
-    ys = [np.zeros(len(c)), np.minimum(A[:, 1], B[:, 1]), np.maximum(A[:, 1], B[:, 1]), H]
-    total = np.zeros(len(c))
-    row0 = np.floor(lo[:, 1])
-    for r in range(AA_MAX_ROWS):
-        row = row0 + r
-        live_row = row <= lo[:, 1] + H
-        if not live_row.any():
-            break
-        off = np.where(row - 2.0 * np.floor(row * 0.5) > 0.5, 0.5, 0.0)
-        x0 = lo[:, 0] + off
-        for s in range(3):
-            e0 = np.maximum(row - lo[:, 1], ys[s])
-            e1 = np.minimum(row + py - lo[:, 1], ys[s + 1])
-            live = live_row & (e1 > e0)
-            if not live.any():
-                continue
-            ua0, ua1 = _chain_x(e0, A, B), _chain_x(e1, A, B)
-            ub0, ub1 = _chain_x(e0, B, A), _chain_x(e1, B, A)
-            sgn = np.where(ua0 + ua1 >= ub0 + ub1, 1.0, -1.0)
-            piece = sgn * (e1 - e0) * (_pulse_integral_mean(x0 + ua0, x0 + ua1, px)
-                                       - _pulse_integral_mean(x0 + ub0, x0 + ub1, px))
-            total += np.where(live, piece, 0.0)
-    out[ok] = np.clip(total / adet, 0.0, 1.0)
-    return out
-
-
-def _smoothstep(e0, e1, x):
-    t = np.clip((x - e0) / (e1 - e0), 0.0, 1.0)
-    return t * t * (3.0 - 2.0 * t)
-
-
-def _smooth_pulse(f, w, p, min_width=1e-12):
-    h = 0.5 * np.maximum(w, min_width)
-    v = (1.0 - _smoothstep(p - 1 - h, p - 1 + h, f) + _smoothstep(-h, h, f)
-         - _smoothstep(p - h, p + h, f) + _smoothstep(1 - h, 1 + h, f)
-         - _smoothstep(1 + p - h, 1 + p + h, f))
-    v = np.clip(v, 0.0, 1.0)
-    return v + (p - v) * _smoothstep(0.5, 1.0, w)
+    """--aa analytic: the footprint's brick fraction integrated exactly."""
+    return _pulse.analytic2(c, a, b, pct, SHIFT)
 
 
 def coverage_smooth(c, a, b, pct) -> np.ndarray:
-    """--aa smooth (twin of baker.h smooth_coverage): smoothstep over the
-    footprint's bounding-box width per axis, row offset at the centre."""
-    c = np.asarray(c, np.float64)
-    qx = np.where(fract(c[:, 1] * 0.5) > 0.5, c[:, 0] + 0.5, c[:, 0])
-    wx = np.abs(a[:, 0]) + np.abs(b[:, 0])
-    wy = np.abs(a[:, 1]) + np.abs(b[:, 1])
-    return _smooth_pulse(fract(qx), wx, pct[0]) * _smooth_pulse(fract(c[:, 1]), wy, pct[1])
+    """--aa smooth: smoothstep over the footprint's bounding-box width per axis."""
+    return _pulse.smooth2(c, a, b, pct, SHIFT)
 
 
-def crosses_edge(c, a, b, pct, margin_abs: float = EDGE_MARGIN_ABS32,
-                 margin_rel: float = EDGE_MARGIN_REL32) -> np.ndarray:
+def crosses_edge(c, a, b, pct) -> np.ndarray:
     """(N,) bool: may the footprint contain a brick/mortar edge or a row
-    boundary (twin of baker.h crosses_edge)?  False proves it constant."""
-    c = np.asarray(c, np.float64)
-    margin = margin_abs + margin_rel * (np.abs(c[:, 0]) + np.abs(c[:, 1]))
-    hw = 0.5 * (np.abs(a[:, 0]) + np.abs(b[:, 0])) + margin
-    hh = 0.5 * (np.abs(a[:, 1]) + np.abs(b[:, 1])) + margin
-    y0, y1 = c[:, 1] - hh, c[:, 1] + hh
-    row = np.floor(y0)
-    px, py = pct
-    off = np.where(row - 2.0 * np.floor(row * 0.5) > 0.5, 0.5, 0.0)
-    x0, x1 = c[:, 0] - hw + off, c[:, 0] + hw + off
-    col = np.floor(x0)
-    in_x = (x1 < col + 1) & ((x1 - col < px) | (x0 - col > px))
-    interior = (y1 < row + 1) & ((y0 - row > py) | ((y1 - row < py) & in_x))
-    return ~interior
+    boundary (float32 margins)?  False proves it constant."""
+    return _pulse.may_cross2(c, a, b, pct, SHIFT)
 
 
 # ---------------------------------------------------------- ground truth ---
