@@ -106,3 +106,73 @@ def test_blender_recipe_is_the_books_brick(tmp_path):
     assert both.sum() >= case["mask"].sum() - 8
     differ = np.abs(ours[both] - theirs[..., :3][both]).max(axis=1) > 1e-5
     assert differ.mean() < 0.01
+
+
+def test_cold_atlas_quality_sees_overlap_and_stretch():
+    """The cold table's quality figures (baker/bench/cold.py): a texel under
+    two triangles is counted, a chart stretched 2:1 reads anisotropy 2, and
+    the coverage is the raster's."""
+    from baker.bench.cold import atlas_quality
+
+    positions = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
+    faces = np.array([[0, 1, 2], [0, 2, 3]])
+    square = np.array([[0.0, 0.0], [0.5, 0.0], [0.5, 0.5], [0.0, 0.5]])
+    q = atlas_quality(square, faces, positions, 32)
+    assert q["overlapped_texels"] == 0 and abs(q["anisotropy"] - 1.0) < 1e-12
+    assert abs(q["coverage"] - 0.25) < 0.01
+    stretched = square * [1.0, 0.5]
+    assert abs(atlas_quality(stretched, faces, positions, 32)["anisotropy"] - 2.0) < 1e-9
+    folded = np.array([[0.0, 0.0], [0.5, 0.0], [0.5, 0.5], [0.5, 0.0]])  # 2nd over the 1st
+    assert atlas_quality(folded, faces, positions, 32)["overlapped_texels"] > 0
+
+
+def test_cold_table_and_monotone_rule():
+    from baker.bench.cold import monotone, table
+
+    def row(tool, res, secs):
+        return {"mesh": "m", "resolution": res, "tool": tool, "seconds": secs,
+                "unwrap_seconds": 1.0, "triangles": 10, "peak_gb": 0.1, "anisotropy": 1.0,
+                "coverage": 0.5, "density_spread": 1.1, "overlapped_texels": 0}
+
+    rows = [row("bake", 1024, 2.0), row("blender", 1024, 4.0), row("bake", 2048, 3.0)]
+    assert monotone(rows) == {"m": True}
+    assert "| 0.50 |" in table(rows)  # ours over Blender's at 1024
+    assert monotone(rows + [row("bake", 4096, 2.5)]) == {"m": False}
+
+
+def test_displaced_icosphere_is_the_issues_mesh():
+    from baker.bench.cold import displaced_icosphere
+
+    positions, faces = displaced_icosphere(subdivisions=2)
+    assert faces.shape == (320, 3)
+    r = np.linalg.norm(positions, axis=1)
+    assert 0.93 < r.min() < r.max() < 1.07 and r.std() > 0.005  # displaced, by <= 0.07
+
+
+def test_cold_refuses_the_sweeps_options(tmp_path, capsys):
+    assert main(["bench", "--cold", "--quick", "--out", str(tmp_path / "c")]) == 2
+    assert "--cold" in capsys.readouterr().err
+    assert main(["bench", "--cold", "--meshes", "teapot", "--blender-python", sys.executable,
+                 "--out", str(tmp_path / "c")]) == 2
+    assert not (tmp_path / "c").exists()
+
+
+@needs_blender
+def test_blender_cold_process_unwraps_and_bakes(tmp_path):
+    """The cold worker imports the OBJ, unwraps it with Smart UV, bakes and
+    saves a PNG, and hands back its atlas: every corner a UV in [0, 1]."""
+    import trimesh
+
+    obj = tmp_path / "box.obj"
+    trimesh.creation.box().export(str(obj), include_normals=False, include_texture=False)
+    png, npz = tmp_path / "b.png", tmp_path / "b.npz"
+    proc = subprocess.run([BLENDER, WORKER, "cold", str(obj), str(png), str(npz),
+                           "--resolution", "64", "--colors", "1,0.3,0.2,0.85,0.86,0.84"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.strip().splitlines()[-1])["seconds_smart_uv"] > 0
+    assert png.stat().st_size > 0
+    with np.load(npz) as f:
+        uvs, pos = f["loop_uvs"], f["loop_positions"]
+    assert uvs.shape == (12, 3, 2) and pos.shape == (12, 3, 3)
+    assert uvs.min() >= 0 and uvs.max() <= 1

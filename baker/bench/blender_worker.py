@@ -9,6 +9,7 @@ never the baker: this process is what a Blender user would run.
     python blender_worker.py bake IN.npz OUT.npy --resolution N --scale K --samples S
         --colors BR,BG,BB,MR,MG,MB
     python blender_worker.py smart-uv IN.npz OUT.npz [--angle-limit DEG] [--island-margin M]
+    python blender_worker.py cold MESH.obj OUT.png UVS.npz --resolution N --colors ...
 
 IN.npz holds ``positions`` (V, 3) float64, ``faces`` (F, 3) int64 and, for
 ``bake``, ``uvs`` (V, 2) float64 (one UV per vertex, v up).
@@ -169,6 +170,55 @@ def smart_uv(args, data) -> dict:
     return {"seconds_setup": t1 - t0, "seconds_op": t2 - t1}
 
 
+def cold(args) -> dict:
+    """What a user does in Blender with a mesh without UVs: import the OBJ,
+    Smart UV Project at its defaults, an EMIT bake of the brick at one
+    sample (no margin), the PNG saved.  Also saves the atlas: loop_uvs
+    (F, 3, 2) and loop_positions (F, 3, 3) float64 (the importer's own
+    triangles and coordinates) to args.uv_out, after the timed work."""
+    t0 = time.perf_counter()
+    empty_scene()
+    bpy.ops.wm.obj_import(filepath=args.mesh)
+    ob = bpy.context.selected_objects[0]
+    bpy.context.view_layer.objects.active = ob
+    t1 = time.perf_counter()
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.ops.mesh.select_all(action="SELECT")
+    bpy.ops.uv.smart_project()
+    bpy.ops.object.mode_set(mode="OBJECT")
+    t2 = time.perf_counter()
+    image = bpy.data.images.new("bake", args.resolution, args.resolution, alpha=True)
+    ob.data.materials.clear()
+    ob.data.materials.append(brick_material([float(c) for c in args.colors.split(",")], image))
+    scene = bpy.context.scene
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.cycles.samples = 1
+    scene.cycles.use_adaptive_sampling = False
+    scene.cycles.use_denoising = False
+    scene.render.bake.margin = 0
+    bpy.ops.object.bake(type="EMIT", margin=0)
+    t3 = time.perf_counter()
+    image.filepath_raw = args.out
+    image.file_format = "PNG"
+    image.save()
+    t4 = time.perf_counter()
+    me = ob.data
+    me.calc_loop_triangles()
+    tris = np.empty(len(me.loop_triangles) * 3, np.int64)
+    me.loop_triangles.foreach_get("loops", tris)
+    uv = np.empty(len(me.loops) * 2, np.float64)
+    me.uv_layers.active.data.foreach_get("uv", uv)
+    vidx = np.empty(len(me.loops), np.int64)
+    me.loops.foreach_get("vertex_index", vidx)
+    co = np.empty(len(me.vertices) * 3, np.float64)
+    me.vertices.foreach_get("co", co)
+    np.savez(args.uv_out, loop_uvs=uv.reshape(-1, 2)[tris].reshape(-1, 3, 2),
+             loop_positions=co.reshape(-1, 3)[vidx[tris]].reshape(-1, 3, 3))
+    return {"seconds_import": t1 - t0, "seconds_smart_uv": t2 - t1, "seconds_bake": t3 - t2,
+            "seconds_save": t4 - t3}
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="what", required=True)
@@ -184,7 +234,16 @@ def main(argv: list[str]) -> int:
     s.add_argument("out")
     s.add_argument("--angle-limit", type=float, default=66.0)
     s.add_argument("--island-margin", type=float, default=0.0)
+    c = sub.add_parser("cold")
+    c.add_argument("mesh")
+    c.add_argument("out")
+    c.add_argument("uv_out")
+    c.add_argument("--resolution", type=int, required=True)
+    c.add_argument("--colors", required=True)
     args = ap.parse_args(argv)
+    if args.what == "cold":
+        print(json.dumps(cold(args)))
+        return 0
     with np.load(args.mesh) as f:
         data = {k: f[k] for k in f.files}
     data.setdefault("uvs", None)

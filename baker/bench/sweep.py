@@ -292,7 +292,8 @@ def build_parser() -> argparse.ArgumentParser:
         "  bake bench --quick --out bench-quick\n"
         "  bake bench --out vs --methods none,analytic --lighting none --resolutions 256,1024 \\\n"
         "      --meshes plane,plane-rotated --patterns brick --vs-blender \\\n"
-        "      --blender-python ~/bpy/bin/python     # a venv with `pip install bpy`")
+        "      --blender-python ~/bpy/bin/python     # a venv with `pip install bpy`\n"
+        "  bake bench --cold --out cold --blender-python ~/bpy/bin/python")
     p.add_argument("--out", required=True, help="output folder for bench.json/.csv/.png")
     p.add_argument("--quick", action="store_true",
                    help="a small sweep (under a minute on 2 cores)")
@@ -317,6 +318,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "(default 1x1,1x16,2x16,4x16)")
     p.add_argument("--vs-runs", type=int, default=1,
                    help="timed whole processes per --vs-blender row, after a warm-up (median)")
+    p.add_argument("--cold", action="store_true",
+                   help="cold bakes of meshes without UVs instead of the sweep, whole "
+                   "processes beside Blender's (when bpy imports), with chart quality: "
+                   "--meshes from skull,icosphere-1.3m,torus-102k, --resolutions default "
+                   "1024,2048,4096")
     p.add_argument("--quiet", action="store_true")
     return p
 
@@ -336,6 +342,42 @@ def _vs_setup(args) -> tuple[str, list[tuple[int, int]]] | None:
     return blender_python(args.blender_python), configs
 
 
+def cold_main(args) -> int:
+    """`bake bench --cold` (baker/bench/cold.py): the table, its files."""
+    from . import cold
+
+    if args.quick or args.methods or args.lighting or args.patterns or args.vs_blender:
+        raise BakeInputError("--cold bakes --aa analytic --lighting none of its own meshes: "
+                             "--quick, --methods, --lighting, --patterns and --vs-blender "
+                             "do not go with it")
+    meshes = _list(args.meshes) if args.meshes else list(cold.COLD_MESHES)
+    try:
+        resolutions = ([int(r) for r in _list(args.resolutions)] if args.resolutions
+                       else list(cold.COLD_RESOLUTIONS))
+    except ValueError:
+        raise BakeInputError("--resolutions must be whole numbers, e.g. 1024,2048") from None
+
+    def log(msg):
+        if not args.quiet:
+            print(msg, file=sys.stderr)
+
+    from .blender import blender_python
+
+    try:
+        python = blender_python(args.blender_python)
+    except BakeInputError as exc:
+        if args.blender_python:
+            raise
+        python = None
+        log(f"bench --cold: no Blender column ({exc})")
+    t0 = time.perf_counter()
+    rows = cold.cold_rows(meshes, resolutions, python, log)
+    paths = cold.write(rows, args.out)
+    log(cold.table(rows))
+    log(f"wrote {', '.join(paths)} in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 def main(argv: list[str]) -> int:
     p = build_parser()
     try:
@@ -344,6 +386,8 @@ def main(argv: list[str]) -> int:
         if exc.code:
             raise BakeInputError("bad bake bench arguments (see bake bench --help)") from None
         raise
+    if args.cold:
+        return cold_main(args)
     quick = args.quick
     methods = _list(args.methods) if args.methods else list(METHODS_QUICK if quick
                                                              else METHODS_FULL)

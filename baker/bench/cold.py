@@ -1,0 +1,233 @@
+"""`bake bench --cold`: cold bakes of meshes without UVs, whole process against
+whole process, with the charts' quality beside the seconds.
+
+A cold bake of a mesh without UVs is mostly its unwrap, and what a user
+would pick instead is Blender: OBJ import, Smart UV Project at its defaults,
+a Cycles EMIT bake of the same brick at one sample, a PNG
+(baker/bench/blender_worker.py ``cold``).  Ours is
+``bake MESH --out x.png --resolution R --lighting none --aa analytic --no-cache``.
+Both read the same OBJ (no UVs), both are timed as whole processes (start,
+imports, load, unwrap, bake, files written), and each's peak RSS is the
+largest of the process and the workers it waited for (``os.wait4``).
+
+The meshes: the shared skull (``../shared/meshes/skull.obj``, left out when
+absent), a displaced icosphere of 1,310,720 triangles and a torus of
+102,400, both generated.  Each atlas is measured the same way
+(baker/unwrap/quality.py): area-weighted mean anisotropy, covered texel
+centres at R^2, density spread (90th / 10th area-weighted percentile of
+texels per unit area) and the texel centres claimed by two triangles.
+Smart UV's coverage is also measured at our gutter (island margin
+(2 * margin + 1) / R, FRACTION): "coverage at the same margin".
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from ..errors import BakeInputError
+
+COLD_MESHES = ("skull", "icosphere-1.3m", "torus-102k")
+COLD_RESOLUTIONS = (1024, 2048, 4096)
+MARGIN = 8  # the bake's default --margin
+SHARED = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(
+    os.path.abspath(__file__))))), "shared", "meshes")
+
+
+def displaced_icosphere(subdivisions: int = 8):
+    """(positions (V, 3) float64, faces (F, 3) int64): an icosphere displaced
+    along its normals by 0.05 sin 7x sin 9y sin 5z + 0.02 sin(23x + 11z), a
+    scan-like surface of 1,310,720 triangles at subdivision 8."""
+    import trimesh
+
+    s = trimesh.creation.icosphere(subdivisions=subdivisions)
+    v = np.asarray(s.vertices, np.float64)
+    x, y, z = v.T
+    d = 0.05 * np.sin(7 * x) * np.sin(9 * y) * np.sin(5 * z) + 0.02 * np.sin(23 * x + 11 * z)
+    return v + d[:, None] * v / np.linalg.norm(v, axis=1, keepdims=True), np.asarray(s.faces)
+
+
+def mesh_file(name: str, tmp: str) -> str | None:
+    """The OBJ (no UVs) both tools read for cold mesh `name`; None when the
+    shared skull is absent."""
+    if name == "skull":
+        path = os.path.join(SHARED, "skull.obj")
+        return path if os.path.exists(path) else None
+    import trimesh
+
+    if name == "torus-102k":
+        from ..samples import torus
+
+        positions, _, faces = torus(320, 160)
+    else:
+        positions, faces = displaced_icosphere()
+    path = os.path.join(tmp, f"{name}.obj")
+    trimesh.Trimesh(positions, faces, process=False).export(
+        path, include_normals=False, include_texture=False)
+    return path
+
+
+def peak_rss(cmd: list[str]) -> tuple[float, float, str]:
+    """(wall seconds, peak RSS in GB, stdout) of a whole process, its own
+    peak: os.wait4's rusage covers the process and the children it reaped."""
+    t0 = time.perf_counter()
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        proc = subprocess.Popen(cmd, stdout=out, stderr=err, text=True)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        stdout, stderr = out.read(), err.read()
+    if proc.returncode != 0:
+        tail = stderr.strip().splitlines()[-1:] or ["no message"]
+        raise BakeInputError(f"bench --cold: {os.path.basename(cmd[2])} ... exited "
+                             f"{proc.returncode}: {tail[0]}")
+    return wall, usage.ru_maxrss / 1e6, stdout
+
+
+def atlas_quality(uvs: np.ndarray, faces: np.ndarray, positions: np.ndarray,
+                  res: int) -> dict:
+    """The quality figures of an atlas at res^2 (see the module docstring).
+    uvs (V, 2) float64 in [0, 1], faces (F, 3) int64, positions (V, 3) float64."""
+    from ..reference.kernels import raster_coverage_count
+    from ..unwrap.quality import density_spread, mean_anisotropy
+
+    count = raster_coverage_count(uvs, faces, res, res)
+    return {"anisotropy": mean_anisotropy(uvs, faces, positions),
+            "coverage": float((count > 0).mean()),
+            "density_spread": density_spread(uvs, faces, positions, res, res),
+            "overlapped_texels": int((count > 1).sum())}
+
+
+def ours(mesh: str, res: int, tmp: str) -> dict:
+    """One cold `bake` process of `mesh` at res^2 and its atlas' quality."""
+    from ..io.mesh import load_mesh
+
+    out = os.path.join(tmp, f"ours-{res}.png")
+    cmd = [sys.executable, "-m", "baker.cli", mesh, "--out", out, "--resolution", str(res),
+           "--lighting", "none", "--aa", "analytic", "--no-cache", "--quiet", "--json"]
+    wall, peak, stdout = peak_rss(cmd)
+    report = json.loads(stdout)
+    um = load_mesh(os.path.splitext(out)[0] + ".obj")
+    return {"tool": "bake", "seconds": wall, "peak_gb": peak,
+            "unwrap_seconds": report["timings"].get("unwrap"), "triangles": len(um.faces),
+            **atlas_quality(um.uvs, um.faces, um.positions, res)}
+
+
+BRICK_COLORS = "1.0,0.3,0.2,0.85,0.86,0.84"  # the book's BrickColor, MortarColor
+
+
+def blender(mesh: str, res: int, tmp: str, python: str) -> dict:
+    """One cold Blender process (import, Smart UV, bake, PNG) of `mesh` at
+    res^2, its atlas' quality, and Smart UV's coverage at our gutter."""
+    from .blender import WORKER
+
+    out = os.path.join(tmp, f"blender-{res}.png")
+    uv_out = os.path.join(tmp, f"blender-{res}.npz")
+    cmd = [python, WORKER, "cold", mesh, out, uv_out, "--resolution", str(res),
+           "--colors", BRICK_COLORS]
+    wall, peak, stdout = peak_rss(cmd)
+    report = json.loads(stdout.strip().splitlines()[-1])
+    with np.load(uv_out) as f:
+        loop_uvs, loop_pos = f["loop_uvs"].reshape(-1, 2), f["loop_positions"].reshape(-1, 3)
+    faces = np.arange(loop_uvs.shape[0]).reshape(-1, 3)
+    row = {"tool": "blender", "seconds": wall, "peak_gb": peak,
+           "unwrap_seconds": report["seconds_smart_uv"], "triangles": len(faces),
+           **atlas_quality(loop_uvs, faces, loop_pos, res)}
+    # Smart UV at our gutter (the same empty gap between charts), for coverage,
+    # on the mesh as `bake` loads it: its triangles joined as in the file
+    from ..io.mesh import load_mesh
+    from ..reference.kernels import raster_reference
+
+    md = load_mesh(mesh)
+    npz = os.path.join(tmp, "mesh.npz")
+    np.savez(npz, positions=md.positions, faces=md.faces)
+    same = os.path.join(tmp, "same-margin.npz")
+    subprocess.run([python, WORKER, "smart-uv", npz, same, "--island-margin",
+                    repr((2 * MARGIN + 1) / res)], check=True, capture_output=True)
+    with np.load(same) as f:
+        uvs = f["loop_uvs"].reshape(-1, 2)
+    corners = np.arange(uvs.shape[0]).reshape(-1, 3)
+    row["coverage_same_margin"] = float((raster_reference(uvs, corners, res, res) > 0).mean())
+    return row
+
+
+def cold_rows(meshes: list[str], resolutions: list[int], python: str | None,
+              log=print) -> list[dict]:
+    """One row per (mesh, resolution, tool): see the module docstring."""
+    bad = [m for m in meshes if m not in COLD_MESHES]
+    if bad:
+        raise BakeInputError(f"unknown cold mesh(es) {', '.join(bad)}: use "
+                             f"{', '.join(COLD_MESHES)}")
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="bench-cold-") as tmp:
+        for name in meshes:
+            path = mesh_file(name, tmp)
+            if path is None:
+                log(f"bench --cold: {name} left out ({SHARED} has no skull.obj)")
+                continue
+            for res in resolutions:
+                runs = [ours(path, res, tmp)]
+                if python:
+                    runs.append(blender(path, res, tmp, python))
+                for run in runs:
+                    row = {"mesh": name, "resolution": res, **run}
+                    rows.append(row)
+                    log(line(row))
+    return rows
+
+
+def line(r: dict) -> str:
+    return (f"cold {r['tool']:8s} {r['mesh']:15s} {r['resolution']:5d}  {r['seconds']:7.2f} s "
+            f"(unwrap {r['unwrap_seconds'] or 0:6.2f} s)  peak {r['peak_gb']:5.2f} GB  "
+            f"anisotropy {r['anisotropy']:.3f}  coverage {100 * r['coverage']:5.1f} %")
+
+
+def table(rows: list[dict]) -> str:
+    """Markdown: every row, with our time over Blender's where both ran."""
+    blender_s = {(r["mesh"], r["resolution"]): r["seconds"] for r in rows
+                 if r["tool"] == "blender"}
+    lines = ["| mesh | triangles | R | tool | process s | unwrap s | ours / Blender | peak GB "
+             "| anisotropy | coverage % | same-margin % | density spread | overlapped |",
+             "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        key = (r["mesh"], r["resolution"])
+        ratio = (f"{r['seconds'] / blender_s[key]:.2f}" if r["tool"] == "bake"
+                 and key in blender_s else "")
+        same = r.get("coverage_same_margin")
+        lines.append(
+            f"| {r['mesh']} | {r['triangles']:,} | {r['resolution']} | {r['tool']} | "
+            f"{r['seconds']:.2f} | {r['unwrap_seconds'] or 0:.2f} | {ratio} | "
+            f"{r['peak_gb']:.2f} | {r['anisotropy']:.3f} | {100 * r['coverage']:.1f} | "
+            f"{'' if same is None else f'{100 * same:.1f}'} | {r['density_spread']:.2f} | "
+            f"{r['overlapped_texels']} |")
+    return "\n".join(lines)
+
+
+def monotone(rows: list[dict]) -> dict[str, bool]:
+    """Per mesh: whether our seconds never grow as the texture shrinks."""
+    out = {}
+    for mesh in dict.fromkeys(r["mesh"] for r in rows):
+        secs = [r["seconds"] for r in sorted((r for r in rows if r["mesh"] == mesh
+                                              and r["tool"] == "bake"),
+                                             key=lambda r: r["resolution"])]
+        out[mesh] = all(a <= b for a, b in zip(secs, secs[1:], strict=False))
+    return out
+
+
+def write(rows: list[dict], folder: str) -> list[str]:
+    """cold.json and cold.md in `folder`, atomically."""
+    from ..io.files import atomic_write
+
+    os.makedirs(folder, exist_ok=True)
+    doc = {"rows": rows, "monotone_in_resolution": monotone(rows)}
+    paths = [atomic_write(os.path.join(folder, "cold.json"), json.dumps(doc, indent=1)),
+             atomic_write(os.path.join(folder, "cold.md"), table(rows) + "\n")]
+    return paths
