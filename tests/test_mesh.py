@@ -117,3 +117,41 @@ def test_nan_coordinates_rejected():
 def test_shared_fandisk_keeps_its_normals():
     m = load_mesh(os.path.join(SHARED_MESHES, "fandisk.obj"))
     assert m.normals_from_file
+
+
+def test_row_grouping_matches_numpy_unique():
+    """The hashed grouping of rows (merge_duplicates, smooth_normals) and the
+    packed face keys (drop_duplicate_faces) give np.unique's answers: the
+    same groups, -0.0 equal to 0.0, first rows in file order."""
+    from baker.io.mesh import _first_of_rows, _groups_of_rows, used_vertices
+
+    rng = np.random.default_rng(1)
+    for t in range(200):
+        n, k = int(rng.integers(1, 60)), int(rng.integers(1, 9))
+        key = rng.integers(-2, 3, (n, k)) * rng.choice([1.0, 0.5], (n, k))
+        key[rng.random((n, k)) < 0.1] *= -0.0
+        if t % 7 == 0:
+            key = rng.random((n, k))
+        if t % 11 == 0:
+            key[0, 0] = np.inf
+        first, inverse = _groups_of_rows(key)
+        _, first0, inverse0 = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        inverse0 = inverse0.reshape(-1)
+        assert np.array_equal(first, np.sort(first0))
+        assert np.array_equal(first[inverse], first0[inverse0])  # same groups
+        faces = rng.integers(0, 5, (n, 3))
+        assert np.array_equal(_first_of_rows(faces), np.unique(faces, axis=0,
+                                                               return_index=True)[1])
+        assert np.array_equal(used_vertices(faces, 5), np.unique(faces))
+
+
+def test_mesh_with_seams_and_repeats_loads_as_before():
+    """Duplicate vertices, a repeated face and UV seams: merged and dropped
+    as np.unique's sort did it."""
+    p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0], [1, 0, 0], [-0.0, 0, 0]], float)
+    uv = np.array([[0, 0], [1, 0], [0, 1], [1, 1], [1, 0], [0.5, 0]], float)
+    f = np.array([[0, 1, 2], [1, 3, 2], [4, 3, 2], [1, 2, 0], [5, 1, 2]])
+    m = build_mesh(p, f, uvs=uv)
+    assert np.array_equal(m.faces, [[0, 1, 2], [1, 3, 2], [4, 1, 2]])
+    assert m.positions.shape == (5, 3)
+    assert np.allclose(m.normals, [0, 0, 1])

@@ -233,7 +233,8 @@ def build_mesh(
         normals = smooth_normals(positions, faces, cross)
     if uvs is not None:
         uvs = np.asarray(uvs, dtype=np.float64)
-        if uvs.shape != (positions.shape[0], 2) or not np.all(np.isfinite(uvs[np.unique(faces)])):
+        if (uvs.shape != (positions.shape[0], 2)
+                or not np.all(np.isfinite(uvs[used_vertices(faces, positions.shape[0])]))):
             notes.append("the file's UVs are unusable (non-finite); ignoring them")
             uvs = None
     return MeshData(positions=positions, faces=faces, normals=normals, uvs=uvs,
@@ -258,7 +259,7 @@ def _checked_arrays(positions, faces, source: str) -> tuple[np.ndarray, np.ndarr
             f"{source}: face indices out of range (0..{positions.shape[0] - 1}): "
             "the file is corrupt; re-export it"
         )
-    used = np.unique(faces)
+    used = used_vertices(faces, positions.shape[0])
     if not np.all(np.isfinite(positions[used])):
         bad = int((~np.isfinite(positions[used]).all(axis=1)).sum())
         raise BakeInputError(
@@ -294,7 +295,7 @@ def _usable_normals(positions, faces, cross, normals, notes: list[str]):
     length = np.linalg.norm(normals, axis=1)
     bad = ~np.isfinite(length) | (length < 1e-12)
     bad_used = np.zeros(positions.shape[0], bool)
-    bad_used[np.unique(faces)] = True
+    bad_used[faces.reshape(-1)] = True
     bad &= bad_used
     if bad.all():
         notes.append("the file's normals are all zero or invalid; computed smooth normals")
@@ -316,7 +317,7 @@ def drop_duplicate_faces(faces: np.ndarray) -> tuple[np.ndarray, int]:
     A reversed copy is a back face of a double-sided model and is kept."""
     start = np.argmin(faces, axis=1)
     key = np.take_along_axis(faces, (start[:, None] + np.arange(3)) % 3, axis=1)
-    _, first = np.unique(key, axis=0, return_index=True)
+    first = _first_of_rows(key)
     if first.size == faces.shape[0]:
         return faces, 0
     return faces[np.sort(first)], int(faces.shape[0] - first.size)
@@ -329,7 +330,7 @@ def merge_duplicates(positions, faces, normals=None, uvs=None):
     Returns (positions, faces, normals, uvs, merged) where merged counts the
     duplicates removed.  Vertices that share a position but differ in normal
     or UV are seams and stay split."""
-    used = np.unique(faces)
+    used = used_vertices(faces, positions.shape[0])
     cols = [positions[used]]
     if normals is not None:
         cols.append(np.asarray(normals, np.float64)[used])
@@ -338,7 +339,7 @@ def merge_duplicates(positions, faces, normals=None, uvs=None):
     key = np.concatenate(cols, axis=1)
     # NaN never equals NaN: give non-finite attributes one canonical value
     key = np.where(np.isfinite(key), key, np.inf)
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    first, inverse = _groups_of_rows(key)
     merged = int(used.size - first.size)
     if merged == 0 and used.size == positions.shape[0]:
         return positions, faces, normals, uvs, 0
@@ -364,11 +365,13 @@ def smooth_normals(
         tri = positions[faces]
         face_cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     # weld by exact position so split vertices (UV seams) share one normal
-    _, weld = np.unique(positions, axis=0, return_inverse=True)
-    weld = weld.reshape(-1)
-    acc = np.zeros((int(weld.max()) + 1, 3))
-    for k in range(3):
-        np.add.at(acc, weld[faces[:, k]], face_cross)
+    weld = _groups_of_rows(positions)[1]
+    # one bincount per axis over the corners in the order np.add.at took
+    # them (corner 0 of every face, then 1, then 2): the same sums, bit for bit
+    corners = weld[faces.T.reshape(-1)]
+    groups = int(weld.max()) + 1
+    acc = np.stack([np.bincount(corners, np.tile(face_cross[:, k], 3), groups)
+                    for k in range(3)], axis=1)
     n = acc[weld]
     length = np.linalg.norm(n, axis=1)
     out = np.zeros_like(n)
@@ -376,3 +379,68 @@ def smooth_normals(
     out[ok] = n[ok] / length[ok, None]
     out[~ok] = (0.0, 0.0, 1.0)  # isolated vertex: any unit vector, never NaN
     return out
+
+
+def used_vertices(faces: np.ndarray, n_vertices: int) -> np.ndarray:
+    """(U,) int64 the vertices some face uses, ascending: np.unique(faces)
+    for indices in 0 .. n_vertices - 1, by a mask instead of a sort."""
+    mask = np.zeros(n_vertices, bool)
+    mask[faces.reshape(-1)] = True
+    return np.flatnonzero(mask)
+
+
+def _first_of_rows(key: np.ndarray) -> np.ndarray:
+    """np.unique(key, axis=0, return_index=True)[1] of (N, 3) int64 rows of
+    non-negative indices: each distinct row's first index, in the rows'
+    lexicographic order.  Rows whose entries fit in 21 bits are packed into
+    one int64 (the same order), a sort of N numbers instead of N rows."""
+    if key.shape[0] and key.min() >= 0 and key.max() < (1 << 21):
+        code = (key[:, 0] << 42) | (key[:, 1] << 21) | key[:, 2]
+        return np.unique(code, return_index=True)[1]
+    return np.unique(key, axis=0, return_index=True)[1]
+
+
+def _groups_of_rows(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(first, inverse) of np.unique(key, axis=0, return_index=True,
+    return_inverse=True) up to the numbering of the groups: the same rows
+    grouped together (float equality, so -0.0 is 0.0), numbered in the order
+    of their first rows, `first` (ascending) the index of each group's first
+    row.  key: (N, K) float64.
+
+    Rows are hashed to one uint64 each; distinct hashes are distinct rows,
+    so when every hash is distinct (the usual case) no row repeats, and a
+    grouping by hash is checked row by row before it is trusted.  Anything
+    else (NaN, a collision) takes np.unique's sort of the rows."""
+    n = key.shape[0]
+    if n == 0 or not np.isfinite(key).all():
+        return _unique_rows(key)
+    bits = np.ascontiguousarray(key + 0.0).view(np.uint64)  # + 0.0: -0.0 -> 0.0
+    h = np.zeros(n, np.uint64)
+    for k in range(bits.shape[1]):
+        h = (h ^ bits[:, k]) * np.uint64(0x9E3779B97F4A7C15)
+        h ^= h >> np.uint64(29)
+    order = np.argsort(h, kind="stable")
+    hs = h[order]
+    if not (hs[1:] == hs[:-1]).any():
+        return np.arange(n), np.arange(n)
+    start = np.concatenate([[True], hs[1:] != hs[:-1]])
+    label = np.empty(n, np.int64)
+    label[order] = np.cumsum(start) - 1
+    first = order[start]  # (stable: the first row of each hash)
+    if not (key[first[label]] == key).all():
+        return _unique_rows(key)  # a hash collision
+    return _by_first(first, label)
+
+
+def _unique_rows(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    return _by_first(first, inverse.reshape(-1))
+
+
+def _by_first(first: np.ndarray, label: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Groups renumbered in the order of their first rows: (first ascending,
+    each row's new group number)."""
+    rank = np.empty(first.size, np.int64)
+    by_first = np.argsort(first, kind="stable")
+    rank[by_first] = np.arange(first.size)
+    return first[by_first], rank[label]
