@@ -45,7 +45,8 @@ _INCLUDE = re.compile(r"^[ \t]*#[ \t]*include[ \t]+(?:<([\w.]+)>|BAKER_ANGLE\((\
 
 def program_source(name: str, defines: dict[str, object] | None = None, depth: int = 0) -> str:
     """kernels/NAME with every ``#include <file>`` of kernels/ written in
-    place (``BAKER_ANGLE(MACRO)``: the file the -D option MACRO names), each
+    place (``BAKER_ANGLE(MACRO)``: the file the -D option MACRO names, in
+    kernels/ or by absolute path), each
     behind a ``#line`` so errors still name the file and line.
 
     The program is built from this self-contained text because PoCL looks
@@ -62,8 +63,10 @@ def program_source(name: str, defines: dict[str, object] | None = None, depth: i
         target = match.group(1) or str((defines or {}).get(match.group(2), ""))
         if not target:  # a branch that needs the define; an error only if it is taken
             return f'#error "build with -D{match.group(2)}"'
-        if not re.fullmatch(r"[\w.]+", target) or not os.path.isfile(
-                os.path.join(kernel_dir(), target)):
+        # a kernels/ file by name, or (a -D option's) a registered pattern's
+        # source beside its module by absolute path (patterns.source_path)
+        named = re.fullmatch(r"[\w.]+", target) or (match.group(2) and os.path.isabs(target))
+        if not named or not os.path.isfile(os.path.join(kernel_dir(), target)):
             raise RuntimeError(f"kernels/{name}: no kernels/{target!r} to include")
         line = text.count("\n", 0, match.end()) + 2
         return (f'#line 1 "{target}"\n{program_source(target, defines, depth + 1)}\n'

@@ -17,6 +17,7 @@ so validation lives in the table only.
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 from typing import Any
 
@@ -24,9 +25,9 @@ import numpy as np
 
 from .abi import AA_DEFAULT_SAMPLES, AA_MODES, AA_SAMPLED, LIGHTING_MODES
 from .errors import BakeInputError
-from .param_table import Param, ParamTable, choice, flag, floats, number
+from .param_table import Param, ParamTable, choice, flag, floats, number, parse_choice
 from .patterns import DEFAULT as DEFAULT_PATTERN
-from .patterns import PATTERNS, param_owners, pattern_params
+from .patterns import PATTERNS, on_register, param_owners, pattern_params
 from .patterns import resolve as resolve_pattern
 
 UV_MODES = ("auto", "keep", "unwrap")
@@ -305,9 +306,12 @@ _COORDS = (
 
 
 def pattern_param(patterns: dict[str, Any]) -> Param:
-    """The ``pattern`` choice among the registered patterns.  Added after the
+    """The ``pattern`` choice among the registered patterns (the registry's
+    names as they are when a value is parsed, so a pattern registered later
+    is accepted; the help lists those of `patterns` now).  Added after the
     first release, so it is absent from keys and headers at its default."""
-    return Param("pattern", DEFAULT_PATTERN, choice("--pattern", patterns),
+    return Param("pattern", DEFAULT_PATTERN,
+                 functools.partial(parse_choice, "--pattern", patterns.keys()),
                  " | ".join(patterns), type=str, metavar="NAME", keyed_at_default=False)
 
 
@@ -319,6 +323,24 @@ def build_table(patterns: dict[str, Any]) -> ParamTable:
 
 
 TABLE = build_table(PATTERNS)
+
+
+def _admit_pattern(pattern: Any) -> None:
+    """Table side of patterns.register() once TABLE is built: BakeParams'
+    fields are fixed, so a late pattern may use only Params the table holds
+    (the same objects); it joins their owners (its output keys hold them)."""
+    foreign = [p.name for p in pattern.PARAMS
+               if TABLE.by_name.get(p.name) is not p or p.name not in TABLE.owners]
+    if foreign:
+        raise ValueError(
+            f"pattern {pattern.NAME!r}: parameter(s) {', '.join(foreign)} are not pattern "
+            "parameters of the table; a pattern registered after baker.params is imported "
+            "may use only those already declared (e.g. baker.patterns.brick.BRICK_COLOR)")
+    for p in pattern.PARAMS:
+        TABLE.owners[p.name] = TABLE.owners[p.name] | {pattern.NAME}
+
+
+on_register(_admit_pattern)
 # the shade kernel's lighting vector (kernels/baker.h light_intensity, -DL_<NAME>)
 LIGHT_PARAMS = tuple(p for p in TABLE.params if p.vector and p.name not in TABLE.owners)
 MANIFEST_KEYS = TABLE.manifest_keys()

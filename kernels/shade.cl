@@ -2,9 +2,11 @@
  * space, over a pattern.  Variants are chosen at build time (baker/shade.py
  * shade_defines; baker/device.py builds them):
  *
- *   -DPATTERN_SOURCE=F the pattern's kernels/ file (brick.cl: the book's
- *                      Listing 6.2), with its vector offsets -DP_<NAME>; it
- *                      provides the pattern contract (baker/patterns/__init__.py)
+ *   -DPATTERN_SOURCE=F the pattern's source: a kernels/ file (brick.cl: the
+ *                      book's Listing 6.2), or the path of a registered
+ *                      pattern's beside its module; with its vector offsets
+ *                      -DP_<NAME>, it provides the pattern contract
+ *                      (baker/patterns/__init__.py)
  *   -DLIGHTING=code    none | vertex (Listing 6.1 at the vertices,
  *                      interpolated) | texel (per-texel position & normal)
  *   -DNO_SPECULAR      SpecularContribution == 0: no specular code at all

@@ -16,6 +16,14 @@ import os
 import numpy as np
 import pytest
 from hypothesis import settings
+from patterns import checker  # tests/patterns: a pattern only the tests know
+
+import baker.params  # noqa: F401  (the table first: the checker joins it as a late pattern)
+from baker.patterns import register
+
+# every test sees the checker registered, as a plug-in would be: the suite
+# of tests/test_pattern_conformance.py runs on it as on the package's patterns
+register(checker)
 
 # CI runs the property tests on a fixed, reproducible set of examples (a red
 # CI must mean a change broke something, not that a new example was drawn);

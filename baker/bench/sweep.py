@@ -31,6 +31,7 @@ from ..errors import BakeInputError
 from ..io.files import atomic_write
 from ..io.mesh import MeshData
 from ..patterns import PATTERNS as registered_patterns
+from ..patterns import is_package_pattern
 from .cases import error_stats, load_bench_mesh, mesh_dir, pooled_point
 
 METHODS_QUICK = ("none", "smooth", "analytic", "ssaa:2", "ssaa:4", "adaptive:2", "adaptive:4")
@@ -41,7 +42,9 @@ RES_QUICK = (256,)
 RES_FULL = (256, 512, 1024)
 MESHES = ("plane", "sphere", "torus", "plane-rotated")
 STAGES = ("load", "unwrap", "raster", "shade", "gutter", "write")
-PATTERNS = tuple(registered_patterns)
+# the package's own patterns by default (a registered plug-in is named with
+# --patterns), so the help says the same in every process
+PATTERNS = tuple(n for n, m in registered_patterns.items() if is_package_pattern(m))
 
 
 def run_sweep(methods, lightings, resolutions, meshes, runs: int, mesh_path: str,

@@ -62,7 +62,10 @@ This package never imports OpenCL (the reference and the ground truth use it).
 from __future__ import annotations
 
 import importlib
+import os
 import pkgutil
+import re
+from collections.abc import Callable
 from types import ModuleType
 from typing import Any
 
@@ -97,6 +100,61 @@ def discover() -> dict[str, ModuleType]:
 
 
 PATTERNS = discover()
+# called with a pattern register() is about to add, before it is added (may
+# refuse it by raising): baker/params.py's table admits it there
+_REGISTER_HOOKS: list[Callable[[Any], None]] = []
+
+
+def is_package_pattern(module: Any) -> bool:
+    """Whether `module` is one of this package's own pattern modules."""
+    return getattr(module, "__name__", "").startswith(__name__ + ".")
+
+
+def source_path(pattern: Any) -> str:
+    """What -DPATTERN_SOURCE names: ``SOURCE`` itself for this package's
+    patterns and modules without a file (a file of kernels/), else the
+    absolute path of ``SOURCE`` beside the pattern's module
+    (baker/device.py program_source reads either)."""
+    if is_package_pattern(pattern) or not getattr(pattern, "__file__", None):
+        return pattern.SOURCE
+    return os.path.join(os.path.dirname(os.path.abspath(pattern.__file__)), pattern.SOURCE)
+
+
+def register(module: Any) -> None:
+    """Register a pattern module that lives outside this package (a plug-in,
+    a test's pattern): afterwards ``pattern=NAME`` bakes with it.
+
+    Refused (nothing registered) with ValueError when its name is taken or
+    not a lower-case identifier, its OpenCL source is missing or its path
+    would not survive a -D option, or its parameters clash with the
+    registered patterns' or the table's; TypeError when it lacks part of
+    the contract.  A pattern registered after baker.params is imported may
+    use only parameters the table already has (e.g. the brick's Params);
+    before, its own join the table like a package pattern's."""
+    check_pattern(module)
+    name = module.NAME
+    if not isinstance(name, str) or not re.fullmatch(r"[a-z][a-z0-9_]*", name):
+        raise ValueError(f"pattern NAME {name!r}: a lower-case identifier, e.g. 'checker'")
+    if name in PATTERNS:
+        raise ValueError(f"pattern {name!r} is already registered "
+                         f"({getattr(PATTERNS[name], '__name__', PATTERNS[name])})")
+    path = source_path(module)
+    if not os.path.isfile(path):
+        raise ValueError(f"pattern {name!r}: its OpenCL source {path} does not exist "
+                         "(SOURCE is looked up beside the module)")
+    if re.search(r"[\s\"'\\]", path):
+        raise ValueError(f"pattern {name!r}: its source path {path!r} has a space, quote or "
+                         "backslash, which a -D build option cannot carry")
+    pattern_params({**PATTERNS, name: module})  # raises on a clash of parameter names
+    for hook in _REGISTER_HOOKS:
+        hook(module)
+    PATTERNS[name] = module
+
+
+def on_register(hook: Callable[[Any], None]) -> None:
+    """Call `hook(module)` for every pattern register() adds from now on,
+    before it is added (an exception refuses it)."""
+    _REGISTER_HOOKS.append(hook)
 
 
 def get_pattern(name: str) -> Any:
@@ -138,7 +196,7 @@ def resolve(params: Any) -> Any:
 def kernel_defines(pattern: Any, params: Any) -> dict[str, object]:
     """-D options that put `pattern` into kernels/shade.cl: its source, its
     vector's offsets and its own defines."""
-    return {"PATTERN_SOURCE": pattern.SOURCE,
+    return {"PATTERN_SOURCE": source_path(pattern),
             **vector_layout(vector_params(pattern), VECTOR_PREFIX), **pattern.defines(params)}
 
 
