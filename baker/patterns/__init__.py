@@ -1,17 +1,23 @@
 """Patterns: what a bake paints, one module each, chosen by name (``pattern``).
 
-A pattern is a module in this package plus its OpenCL source in kernels/.
-Every module here (not starting with "_") is registered when the package is
-imported, so adding one is all a new pattern takes.  A module provides:
+A pattern is one module plus one OpenCL source (docs/patterns-howto.md).
+Every module of this package (not starting with "_") is registered when the
+package is imported, its source a file of kernels/; a module elsewhere (a
+plug-in, the tests' checker) is registered by :func:`register`, its source
+beside it.  Registered, a pattern is baked by name and tested by
+tests/test_pattern_conformance.py.  A module provides:
 
 ``NAME``, ``SOURCE``
-    its name (the ``pattern`` value) and its kernels/ file.
+    its name (the ``pattern`` value, a lower-case identifier) and its
+    source's file name.
 ``PARAMS``
     its Params (baker/param_table.py).  They join the global table: flags,
     manifest keys, BakeParams fields, and the output key of bakes with this
     pattern.  Its ``vector`` parameters, in order, are the pattern's kernel
     argument vector, with ``-DP_<NAME>`` offsets.  Patterns may share a
-    parameter by importing one another's Param (the same object).
+    parameter by importing one another's Param (the same object); a pattern
+    registered after baker.params is imported may use only Params the table
+    already has (BakeParams' fields are fixed by then).
 ``VECTOR`` (optional, default ``PARAMS``)
     the Params of its kernel argument vector, when their slots differ from
     the table entries' (brick3d shares the brick's BrickSize with 3 slots).
@@ -20,7 +26,8 @@ imported, so adding one is all a new pattern takes.  A module provides:
     brick3d's third BrickSize component; raises BakeInputError.  make_params
     applies it before the table's range checks.
 ``defines(params)``
-    further -D options for its source.
+    further -D options for its source (a pulse-train pattern's include
+    ``_pulse.defines2()`` or ``_pulse3.defines3()``).
 ``period(params)``
     (3,) float64 whole periods in modeling x, y, z (0: none): baker/shade.py
     moves each triangle's coordinates by whole periods so the kernel works on
@@ -43,6 +50,10 @@ imported, so adding one is all a new pattern takes.  A module provides:
 ``exact(c, a, b, params)``
     ground truth: the exact box filter of the pattern's weight over each
     footprint (baker/reference/truth.py), sharing no code with the twin.
+``FEATURE``, ``SIZE_FLAGS``, ``VECTOR_POINT`` (optional)
+    the too-fine note's words for its feature and the flags that size it
+    (baker/notes.py); True when the source has the vector path's
+    ``pattern_point_v`` (kernels/shade.cl, baker/shade.py shade_width).
 
 Its OpenCL source defines, for kernels/shade.cl (which includes it by
 ``-DPATTERN_SOURCE``), with mc, qi, qj the texel centre and footprint edges
@@ -55,6 +66,17 @@ pattern's vector::
     real  pattern_analytic(real3 mc, real3 qi, real3 qj, __constant real *P);
     int   pattern_may_cross(real3 mc, real3 qi, real3 qj, __constant real *P);
     real3 pattern_albedo(real w, __constant real *P);
+
+The filters come from headers on the kernels' one -I path, functions of the
+footprint in pattern space and of the pulse train's fractions ``pct`` and
+row shift (``shift`` on odd rows, 0 on even ones), never of P:
+kernels/pulse2.h for 2D pulse trains (``pulse2_point``, ``pulse2_box``,
+``pulse2_analytic``, ``pulse2_smooth``, ``pulse2_may_cross``, and
+``pulse2_point_v`` / ``pulse2_may_cross_v`` for the vector path),
+kernels/pulse3.h for 3D ones (``pulse3_*``), kernels/pulse.h the 1D
+blocks beneath them and ``mix_colours`` (a two-colour albedo).  Their NumPy
+twins (``pulse2_X`` is ``X2``) are in _pulse.py (``point2``, ``box2``,
+``analytic2``, ``smooth2``, ``may_cross2``) and _pulse3.py (``point3`` ...).
 
 This package never imports OpenCL (the reference and the ground truth use it).
 """
