@@ -211,13 +211,20 @@ def test_a_pack_failure_every_search_meets_is_said_once(ring_charts, monkeypatch
 
 
 def test_an_interrupted_pack_kills_its_searches(ring_charts, monkeypatch):
-    # Ctrl-C while the per-seed xatlas searches run (a small mesh's): their
-    # workers are killed at once, not waited for
+    """Ctrl-C while the per-seed xatlas searches run (a small mesh's): their
+    workers are killed at once, not waited for, and no more start.  The
+    searches are stand-ins that only a kill ends early (a real one may
+    finish first, and exit 0, before the kill lands), so each started one
+    must have died of SIGKILL, whenever the interrupt arrived."""
     import signal
+    import sys
     import threading
 
     from baker.unwrap import pack
 
+    # 120 s: far past any kill; a search that was waited for instead exits 0
+    monkeypatch.setattr(pack, "worker_command", lambda mode, cpu: [
+        sys.executable, "-c", "import time; time.sleep(120)"])
     started = []
     start = pack._Running.start
 
@@ -231,4 +238,4 @@ def test_an_interrupted_pack_kills_its_searches(ring_charts, monkeypatch):
     monkeypatch.setattr(pack._Running, "start", start_and_interrupt)
     with pytest.raises(KeyboardInterrupt):
         pack.pack_charts(ring_charts, 256, 256, 2)
-    assert started and all(p.wait(timeout=30) == -signal.SIGKILL for p in started)
+    assert started and all(p.wait(timeout=150) == -signal.SIGKILL for p in started)

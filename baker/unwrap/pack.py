@@ -396,10 +396,10 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
         # and they are compared in this fixed order)
         running = _Running()
         with ThreadPoolExecutor(len(floors)) as pool:
-            futures = [pool.submit(_xatlas_pack, charts, width, height, used, timeout, f, cpu,
-                                   running)
-                       for f, cpu in zip(floors, worker_cpus(len(floors)), strict=True)]
-            try:
+            try:  # (an interrupt may land while the searches are still being submitted)
+                futures = [pool.submit(_xatlas_pack, charts, width, height, used, timeout, f,
+                                       cpu, running)
+                           for f, cpu in zip(floors, worker_cpus(len(floors)), strict=True)]
                 answers = [f.result() for f in futures]
             except BaseException:  # interrupted: the searches' workers killed, none started
                 running.stop()
