@@ -154,21 +154,6 @@ def test_brick3d_fp64_kernels_match_reference(device, aa):
     assert (err <= 1e-6).mean() >= (1.0 if aa == "analytic" else 0.999), err.max()
 
 
-def test_brick3d_adaptive_equals_ssaa(device):
-    """adaptive:N is ssaa:N for brick3d: where the (kernel's) face test calls
-    a footprint constant, all N x N samples equal the centre's."""
-    mesh = plane(rotation_uv(17), tilt=tilt_matrix(55, 70))
-    for n in (2, 5):
-        p_ss = make_params(pattern="brick3d", aa=f"ssaa:{n}", lighting="vertex", margin=2)
-        p_ad = make_params(pattern="brick3d", aa=f"adaptive:{n}", lighting="vertex", margin=2)
-        _, ext, ss = bake_tile(device, mesh, p_ss, 128, margin=2)
-        _, _, ad = bake_tile(device, mesh, p_ad, 128, margin=2)
-        m = ext != 0
-        fp = texel_footprints(mesh, ext, p_ss)
-        assert (~crosses_edge3(fp["c"], fp["a"], fp["b"], p_ss.brick_pct)).mean() > 0.4
-        assert np.abs(ad[m] - ss[m]).max() <= 1e-6
-
-
 # ------------------------------------------------------- ground truth ---
 # added to hypothesis's centres: its favourite 0.0 puts axis-aligned
 # footprints exactly on joint planes, where point samples and exact

@@ -472,35 +472,3 @@ def test_property_bake_is_finite_and_translation_free(scene, shift):
     covered = a.mask > 0
     np.testing.assert_array_equal(a.mask, b.mask)
     assert_images_close("property_translate", b.color[..., :3], a.color[..., :3], valid=covered)
-
-
-# --------------------------------------------- brick3d, pattern transform ---
-PATTERN_MATRIX = np.array([[0.8, -0.6, 0.0, 0.37], [0.6, 0.8, 0.0, -1.1],
-                           [0.0, 0.0, 1.0, 0.25], [0.0, 0.0, 0.0, 1.0]])
-
-
-@pytest.mark.parametrize("case", ["brick3d", "brick3d-transform", "brick-transform"])
-def test_translation_holds_for_brick3d_and_a_pattern_transform(tmp_path, case):
-    """The 1e7 translation test in pattern coordinates: T is whole periods of
-    the pattern *as the pattern reads it* (brick3d: (k BrickSize.x,
-    2 m BrickSize.y, n BrickSize.z); with a pattern transform M, T = M^-1 of
-    those), the modelview compensating; the host moves each triangle's
-    pattern coordinates by whole periods in float64, so the float32 bake is
-    unchanged (the image rule of conftest)."""
-    pattern = "brick" if case == "brick-transform" else "brick3d"
-    extra = dict(pattern=pattern)
-    lin = np.eye(3)
-    if case.endswith("transform"):
-        extra.update(pattern_matrix=PATTERN_MATRIX.reshape(-1), pattern_scale=1.7)
-        lin = 1.7 * PATTERN_MATRIX[:3, :3]
-    p = make_params(**extra)
-    bz = p.brick_size[2] if pattern == "brick3d" else 0.37
-    whole = np.array([33_333_333 * p.brick_size[0], -2 * 16_666_667 * p.brick_size[1],
-                      20_000_000 * bz])
-    t = np.linalg.solve(lin, whole)
-    assert 1e6 < np.linalg.norm(t) < 2e7
-    base, far = bake_translated(tmp_path, t, "texel", extra=extra)
-    covered = base.mask > 0
-    assert_images_close(f"translate_{case}", far.color[..., :3], base.color[..., :3],
-                        valid=covered)
-    assert np.ptp(base.color[covered][:, 1]) > 0.2

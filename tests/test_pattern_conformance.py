@@ -17,7 +17,7 @@ from conftest import assert_images_close
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from test_aa import bake_tile, plane, rotation_uv, tilt_matrix
-from test_numerical import PATTERN_MATRIX, bake_translated
+from test_numerical import bake_translated
 from test_shade import wavy_grid
 
 from baker.params import make_params
@@ -27,6 +27,9 @@ from baker.reference.truth import texel_footprints
 from baker.shade import Shader
 
 NAMES = sorted(PATTERNS)
+# a pattern transform: rotation about z, translation (modeling -> pattern)
+PATTERN_MATRIX = np.array([[0.8, -0.6, 0.0, 0.37], [0.6, 0.8, 0.0, -1.1],
+                           [0.0, 0.0, 1.0, 0.25], [0.0, 0.0, 0.0, 1.0]])
 AA_MODES = ["none", "smooth", "analytic", "ssaa:3", "adaptive:3"]
 # float32 and float64 may decide a sample's side differently this close to
 # an edge (pattern-space units: one cell is 1)
@@ -100,7 +103,7 @@ def test_adaptive_equals_ssaa(device, name):
     """adaptive:N is ssaa:N: where the (twin's) edge test calls a footprint
     constant every sample equals the centre, elsewhere it runs the same
     N x N code: equal within float rounding (1e-6), and the test is not
-    vacuous (over a third of the texels skip the samples)."""
+    vacuous (over half of the texels skip the samples)."""
     pattern = PATTERNS[name]
     mesh = plane(rotation_uv(17), tilt=tilt_matrix(55, 70))
     for n in (2, 5):
@@ -110,7 +113,7 @@ def test_adaptive_equals_ssaa(device, name):
         _, _, ad = bake_tile(device, mesh, p_ad, 128, margin=2)
         m = ext != 0
         fp = texel_footprints(mesh, ext, p_ss)
-        assert (~pattern.may_cross(fp["c"], fp["a"], fp["b"], p_ss)).mean() > 0.33
+        assert (~pattern.may_cross(fp["c"], fp["a"], fp["b"], p_ss)).mean() > 0.5
         assert np.abs(ad[m] - ss[m]).max() <= 1e-6
 
 
@@ -195,7 +198,7 @@ def test_far_translation_by_whole_periods(tmp_path, name, transform):
     covered = base.mask > 0
     assert_images_close(f"translate_{name}_{transform}", far.color[..., :3],
                         base.color[..., :3], valid=covered)
-    assert np.ptp(base.color[covered][:, 0]) > 0.2
+    assert np.ptp(base.color[covered][:, 1]) > 0.2  # the light varies: it is tested too
 
 
 @pytest.mark.parametrize("name", NAMES)
