@@ -14,7 +14,7 @@ import numpy as np
 
 from .bands import BAND_TEXELS, CountedIds, ImageArrays, bands, shade_and_write
 from .cache import GeometryLookup, open_cache
-from .device import get_device
+from .device import build_log, get_device
 from .errors import BakeInputError
 from .geometry import CachedIds, RasterizedIds
 from .io.files import Transaction
@@ -65,6 +65,7 @@ class BakeResult:
     stages: dict = field(default_factory=dict)
     device: str = ""
     build_seconds: float = 0.0
+    build_log: list = field(default_factory=list)  # the compiler's output per build
     resolution: tuple = (0, 0)
     cache: dict = field(default_factory=dict)
     # a UDIM bake's tiles: {"tile", "outputs", "covered_texels", "coverage"}
@@ -80,6 +81,7 @@ class BakeResult:
             "timings": {k: round(v, 6) for k, v in self.timings.items()},
             "stages": self.stages,
             "kernel_build_seconds": round(self.build_seconds, 6),
+            "build_log": self.build_log,
             "cache": self.cache,
             "device": self.device,
             "triangles": int(self.uvmesh.faces.shape[0]),
@@ -120,7 +122,7 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     params = resolve_params(params, kwargs)
     out, mesh_out, notes = check_paths(mesh, out, mesh_out, params)
     device = get_device(params.device)  # fail on a missing OpenCL before the slow stages
-    build0 = device.build_seconds
+    build0, log0 = device.build_seconds, len(build_log())
     clock = StageClock(STAGES + ("cache",), on_enter=getattr(progress, "stage", None))
     lookup = GeometryLookup(open_cache(cache, cache_dir), params)
     params, uvmesh, source, stage_notes, stages = prepare_geometry(mesh, params, lookup,
@@ -153,7 +155,8 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
         timings={**clock.seconds, "total": clock.total()},
         warnings=notes, stages=stages, device=device.name, outputs=outputs,
         resolution=(params.width, params.height),
-        build_seconds=device.build_seconds - build0, cache=lookup.report(), tiles=tiles,
+        build_seconds=device.build_seconds - build0, build_log=build_log(log0),
+        cache=lookup.report(), tiles=tiles,
     )
 
 

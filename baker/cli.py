@@ -91,7 +91,15 @@ def add_bake_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     add_cache_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress or warnings")
+    add_verbose_argument(p)
     return p
+
+
+def add_verbose_argument(p: argparse.ArgumentParser) -> None:
+    """--verbose (bake, bake preview, bake batch: where kernels are built)."""
+    p.add_argument("--verbose", action="store_true",
+                   help="show the OpenCL compiler's log of each kernel built from source "
+                   "on stderr, even with --quiet (--json keeps it as build_log)")
 
 
 def add_preview_arguments(p: argparse.ArgumentParser) -> None:
@@ -121,6 +129,7 @@ def add_preview_parser(sub: argparse._SubParsersAction) -> None:
     add_bake_arguments(p)  # the camera, light and pattern of the book's view
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
     p.add_argument("--quiet", action="store_true", help="no messages")
+    add_verbose_argument(p)
 
 
 def add_batch_parser(sub: argparse._SubParsersAction) -> None:
@@ -148,6 +157,7 @@ def add_batch_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout "
                    "(always, errors included)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or messages")
+    add_verbose_argument(p)
 
 
 def add_cache_arguments(p: argparse.ArgumentParser) -> None:
@@ -207,13 +217,25 @@ def run_preview(args: argparse.Namespace) -> int:
     """`bake preview MESH TEXTURE --out PATH.png`: exit 0 on success."""
     params = make_params(**keywords_from_args(args))
     request = preview_request(args.out, args)
+    from .device import build_log
     from .preview.draw import preview_files
 
+    mark = len(build_log())
     report = preview_files(args.mesh, args.texture, request, params)
+    logs = build_log(mark)
     if args.json:
-        print(json.dumps({"preview": report}))
+        print(json.dumps({"preview": report, "build_log": logs}))
     print_preview(report, args.quiet or args.json)
+    print_build_log(logs, args.verbose)
     return 0
+
+
+def print_build_log(entries: list[dict], verbose: bool, what: str = "") -> None:
+    """With --verbose, the compiler's output of each build on stderr."""
+    if not verbose:
+        return
+    for entry in entries:
+        print(f"bake: build log of {entry['program']}{what}:\n{entry['log']}", file=sys.stderr)
 
 
 def _names_a_tile(path: str, out: str) -> bool:
@@ -227,8 +249,10 @@ def _names_a_tile(path: str, out: str) -> bool:
 def run_bake(args: argparse.Namespace) -> int:
     """`bake MESH ...`: exit 0 on success."""
     from .bake import bake
+    from .device import build_log
     from .preview.draw import preview_bake
 
+    mark = len(build_log())
     params = keywords_from_args(args)
     request = preview_request(args.preview, args)
     if request is not None and (os.path.abspath(request.path) in {
@@ -254,6 +278,7 @@ def run_bake(args: argparse.Namespace) -> int:
     summary = result.summary()
     if request is not None:
         summary["preview"] = preview_bake(result, request)
+        summary["build_log"] = build_log(mark)  # the preview's builds too
     if args.json:
         print(json.dumps(summary))
     elif not args.quiet:
@@ -261,6 +286,7 @@ def run_bake(args: argparse.Namespace) -> int:
         print(f"wrote {', '.join(result.outputs)} in {t['total']:.2f} s", file=sys.stderr)
     if request is not None:
         print_preview(summary["preview"], args.quiet or args.json)
+    print_build_log(summary["build_log"], args.verbose)
     return 0
 
 
@@ -273,6 +299,8 @@ def run_batch_command(args: argparse.Namespace) -> int:
         print(json.dumps(report))
     elif not args.quiet:
         _print_batch(report, args)
+    for r in report.get("jobs", []):
+        print_build_log(r.get("build_log", []), args.verbose, f" (job {r['out']})")
     return EXIT_JOBS_FAILED if report.get("failed") else EXIT_OK
 
 

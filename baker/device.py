@@ -20,8 +20,10 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import sys
 import threading
 import time
+import warnings
 
 from .abi import BUILD_DEFINES
 from .errors import BakeInputError
@@ -73,6 +75,65 @@ def program_source(name: str, defines: dict[str, object] | None = None, depth: i
                 f'#line {line} "{name}"')
 
     return _INCLUDE.sub(inline, text)
+
+
+# What the compiler said for each build of this process, in order:
+# {"program": file, "log": text}, builds with an empty log left out.  Kept
+# here, not warned: `bake --verbose` shows it and the --json report keeps it.
+_BUILD_LOG: list[dict[str, str]] = []
+
+
+def build_log(since: int = 0) -> list[dict[str, str]]:
+    """The compiler's output of this process' builds from entry `since` on
+    (``len(build_log())`` marks where a caller's builds begin)."""
+    return _BUILD_LOG[since:]
+
+
+def _compiler_log(prog, device) -> str:
+    """The build log of `prog` on `device`, stripped ("" if the driver has none)."""
+    import pyopencl as cl
+
+    try:
+        return str(prog.get_build_info(device, cl.program_build_info.LOG) or "").strip()
+    except cl.Error:
+        return ""
+
+
+# The count clang prints on the process' stderr after a compile with
+# diagnostics (PoCL compiles in-process); the diagnostics are in the log.
+_CLANG_COUNT = re.compile(rb"^\d+ (?:warnings?|errors?)(?: and \d+ errors?)? generated\.\n?$")
+_STDERR_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def quiet_compiler():
+    """Run a program build without the ICD's own lines on the process'
+    stderr: file descriptor 2 goes to a temporary file meanwhile, and what
+    landed there (another thread's output, too) is written back after,
+    less clang's "N warnings generated." lines (their diagnostics are in
+    the program's build log)."""
+    import tempfile
+
+    with _STDERR_LOCK:
+        try:
+            sys.stderr.flush()
+            saved = os.dup(2)
+        except (AttributeError, OSError, ValueError):  # no usable stderr: nothing to quiet
+            yield
+            return
+        with tempfile.TemporaryFile() as spool:
+            os.dup2(spool.fileno(), 2)
+            try:
+                yield
+            finally:
+                with contextlib.suppress(AttributeError, OSError, ValueError):
+                    sys.stderr.flush()
+                os.dup2(saved, 2)
+                os.close(saved)
+                spool.seek(0)
+                kept = b"".join(line for line in spool if not _CLANG_COUNT.match(line))
+                if kept:
+                    os.write(2, kept)
 
 
 def list_devices() -> list[tuple[str, str, object]]:
@@ -174,7 +235,12 @@ class Device:
                 for k, v in defines.items():
                     options.append(f"-D{k}" if v is True else f"-D{k}={v}")
                 t0 = time.perf_counter()
-                with build_lock() as binary_dir:
+                with build_lock() as binary_dir, quiet_compiler(), warnings.catch_warnings():
+                    # pyopencl warns "Non-empty compiler output" for any log
+                    # (PoCL's are ABI notes on float16 arguments): the log is
+                    # kept below instead.  catch_warnings swaps process-wide
+                    # filters; builds are serialized by the locks around it.
+                    warnings.simplefilter("ignore", self.cl.CompilerWarning)
                     try:
                         source = program_source(filename, defines)
                         prog = self.cl.Program(self.context, source).build(
@@ -184,6 +250,9 @@ class Device:
                         raise RuntimeError(
                             f"building {filename} {options} failed: {exc}"
                         ) from exc
+                log = _compiler_log(prog, self.device)
+                if log:
+                    _BUILD_LOG.append({"program": filename, "log": log})
                 self.build_seconds += time.perf_counter() - t0
                 self.builds += 1
                 self._programs[key] = prog

@@ -214,4 +214,5 @@ def _bake(job: Job, key: str) -> dict:
     write_sidecar(job.out, key, result.outputs, run=job.run, warnings=result.warnings)
     return dict(status="baked", error=None, outputs=result.outputs, stages=result.stages,
                 warnings=result.warnings, kernel_build_seconds=round(result.build_seconds, 4),
+                build_log=result.build_log,
                 timings={k: round(v, 4) for k, v in result.timings.items()})
