@@ -69,3 +69,69 @@ def test_too_dense_refused_up_front(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1
     assert f"at most {MAX_SIDE}" in r.stderr and "texels a side" in r.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def _strips(n: int, seed: int):
+    """Charts of n rectangular strips of mixed sizes, two triangles each."""
+    import numpy as np
+
+    from baker.unwrap.charts import Charts
+
+    rng = np.random.default_rng(seed)
+    w, h = rng.uniform(0.02, 0.3, n), rng.uniform(0.005, 0.05, n)
+    uvs = np.zeros((n, 4, 2))
+    uvs[:, 1, 0] = uvs[:, 2, 0] = w
+    uvs[:, 2, 1] = uvs[:, 3, 1] = h
+    base = 4 * np.arange(n)[:, None]
+    faces = np.concatenate([base + [0, 1, 2], base + [0, 2, 3]])
+    chart = np.concatenate([np.arange(n), np.arange(n)])
+    return Charts(uvs=uvs.reshape(-1, 2), faces=faces, chart=chart, vmapping=np.arange(4 * n))
+
+
+@pytest.mark.parametrize("margin", [1, 4])
+def test_a_density_repack_is_one_layout_search_not_a_density_search(monkeypatch, margin):
+    """--texel-density on charts it already has: the skyline at the fixed
+    density gives the smallest side whose layout fits (a step less does
+    not), at exactly that density, with the gutter rule on the exact raster;
+    pack_charts' density searches are not run (what cost seconds a re-pack)."""
+    import numpy as np
+
+    from baker.reference.kernels import raster_reference
+    from baker.unwrap import pack
+    from baker.unwrap.density import pack_at_density
+    from baker.unwrap.layouts import _edge, chart_cells, chart_sides, skyline_layout
+
+    monkeypatch.setattr(pack, "pack_charts", lambda *a, **k: pytest.fail("a density search"))
+    charts = _strips(2100, 3)  # past XATLAS_MAX_CHARTS: the skyline alone
+    side, packed = pack_at_density(charts, 400.0, margin, 64, 60.0)
+    assert packed.texels_per_unit == 400.0 and packed.packer == "skyline"
+    assert side % SIDE_STEP == 0
+    sides, _ = chart_sides(charts)
+    nx, ny = chart_cells(sides[:, 0] * 400.0), chart_cells(sides[:, 1] * 400.0)
+    smaller = side - SIDE_STEP
+    e = _edge(smaller, smaller)
+    assert skyline_layout(nx, ny, smaller - 2 * e, smaller - 2 * e, 2 * margin) is None
+    ids = raster_reference(packed.uvs, charts.faces, side, side)
+    owner = np.where(ids > 0, charts.chart[np.maximum(ids, 1) - 1], -1)
+    # the gutter rule: covered texels of two charts more than 2 * margin apart
+    k = 2 * margin
+    padded = np.pad(owner, k, constant_values=-1)
+    for dy in range(-k, k + 1):
+        for dx in range(-k, k + 1):
+            other = padded[k + dy:k + dy + side, k + dx:k + dx + side]
+            assert not ((owner >= 0) & (other >= 0) & (other != owner)).any(), (dx, dy)
+
+
+def test_a_density_repack_takes_xatlas_where_its_side_is_smaller(ring_charts):
+    """One xatlas pack at the fixed density, xatlas sizing its atlas, wins
+    where its square is smaller than the skyline's; either way the density
+    is the one asked for."""
+    from baker.unwrap.density import pack_at_density, skyline_at_density
+    from baker.unwrap.pack import xatlas_pack_at
+
+    sky_side, _ = skyline_at_density(ring_charts, 60.0, 2, 64)
+    got = xatlas_pack_at(ring_charts, 60.0, 2, sky_side, 60.0)
+    assert got is not None and got[1].texels_per_unit == 60.0
+    side, packed = pack_at_density(ring_charts, 60.0, 2, 64, 60.0)
+    assert side == min(sky_side, round_side(got[0])) and packed.texels_per_unit == 60.0
+    assert packed.packer == ("xatlas" if round_side(got[0]) < sky_side else "skyline")

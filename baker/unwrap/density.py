@@ -2,9 +2,9 @@
 modeling unit.
 
 The texture is square, its side a multiple of SIDE_STEP (4: block-compressed
-formats need it), the smallest such side, found by a few packs, at which the
-pack reaches at least T texels per unit.  The density reached is therefore
->= T, by at most about one step's worth (docs/unwrap.md).
+formats need it): the smallest such side found that holds every chart at T
+texels per unit, by the skyline of chart boxes at that fixed density or one
+xatlas pack at it (``pack_at_density``).  The density is T (docs/unwrap.md).
 """
 
 from __future__ import annotations
@@ -15,12 +15,10 @@ import numpy as np
 
 from ..errors import BakeInputError
 from .charts import Charts
-from .pack import Packed, pack_charts
+from .pack import Packed
 
 SIDE_STEP = 4
 MAX_SIDE = 32768
-# Packs tried while searching for the side (each re-packs every chart).
-DENSITY_PACKS = 8
 # The covered fraction assumed for the first guess (the partitioned unwrap
 # covers 50-60 % of the texture on meshes with few charts).
 FIRST_GUESS_FILL = 0.5
@@ -57,28 +55,68 @@ def first_side(area: float, density: float) -> int:
 
 def pack_at_density(charts: Charts, density: float, margin: int, side: int,
                     timeout: float) -> tuple[int, Packed]:
-    """The smallest side found (a multiple of SIDE_STEP, searched from
-    `side`) whose pack reaches >= `density` texels per unit, and that pack.
+    """The smallest square side (a multiple of SIDE_STEP) found that holds
+    every chart at `density` texels per unit with `margin`-texel gutters,
+    and its pack at that density.
 
-    The pack's density grows about linearly with the side, so each try goes
-    to side * density / reached, rounded up; a try that falls short grows by
-    at least one step.  Deterministic: the tries depend on the charts only."""
-    best: tuple[int, Packed] | None = None
-    short = 0  # the largest side known to fall short
-    tries = 0
-    # past DENSITY_PACKS tries only while nothing fits: each such try grows
-    # the side, and check_side ends the search at MAX_SIDE
-    while best is None or tries < DENSITY_PACKS:
-        check_side(side, density, f"the {charts.n_charts} charts as packed")
-        packed = pack_charts(charts, side, side, margin, timeout)
-        tries += 1
-        guess = round_side(side * density / max(packed.texels_per_unit, 1e-12))
-        if packed.texels_per_unit >= density:
-            best = (side, packed)
-            side = max(short + SIDE_STEP, min(guess, side - SIDE_STEP))
-        else:
-            short = side
-            side = max(guess, side + SIDE_STEP)
-        if best is not None and (side >= best[0] or side <= short):
+    Two packers, as pack_charts: the skyline of chart boxes at this fixed
+    density (NumPy: the side bisected), and one xatlas pack at it (past
+    XATLAS_MAX_CHARTS charts not tried), xatlas sizing its atlas itself;
+    the smaller side wins, the skyline on a tie.  Neither searches the
+    density: a re-pack of cached charts costs one xatlas pack and a few
+    skyline layouts.
+    `side` (the first guess) bounds the bisection.  Deterministic."""
+    from .layouts import charts_area
+    from .pack import XATLAS_MAX_CHARTS, xatlas_pack_at
+
+    sky_side, sky = skyline_at_density(charts, density, margin, side)
+    if charts.n_charts <= XATLAS_MAX_CHARTS:
+        got = xatlas_pack_at(charts, density, margin, sky_side, timeout)
+        if got is not None and round_side(got[0]) < sky_side:
+            side, packed = round_side(got[0]), got[1]
+            # of the square texture, not of xatlas' own atlas (as the skyline's)
+            packed.utilization = density ** 2 * charts_area(charts) / (side * side)
+            return side, packed
+    return sky_side, sky
+
+
+def skyline_at_density(charts: Charts, density: float, margin: int,
+                       side: int) -> tuple[int, Packed]:
+    """The smallest multiple of SIDE_STEP whose skyline (baker/unwrap/layouts.py)
+    holds every chart box at `density` texels per unit, 2 * margin texels
+    apart, and that layout.  Bisected between the side the boxes' area
+    needs (with their gaps) and `side` or more."""
+    import time
+
+    from .layouts import _edge, chart_cells, chart_sides, place_boxes, skyline_layout
+    from .pack import Packed
+
+    t0 = time.perf_counter()
+    sides, area = chart_sides(charts)
+    nx, ny = chart_cells(sides[:, 0] * density), chart_cells(sides[:, 1] * density)
+    gap = 2 * margin
+
+    def layout(s: int) -> np.ndarray | None:
+        e = _edge(s, s)
+        return skyline_layout(nx, ny, s - 2 * e, s - 2 * e, gap)
+
+    # the boxes with their gaps cannot take less than their area (edges need no gap)
+    need = max(float(np.sqrt(((nx + gap) * (ny + gap)).sum())) - gap,
+               float(nx.max()), float(ny.max())) + 2 * _edge(side, side)
+    lo = round_side(need) - SIDE_STEP  # too small, or 0
+    hi = max(round_side(side), lo + SIDE_STEP)
+    while layout(hi) is None:  # grow the bracket: the first guess fell short
+        lo, hi = hi, round_side(2 * hi)
+        check_side(hi, density, f"the {charts.n_charts} charts as packed")
+    while hi - lo > SIDE_STEP:
+        mid = round_side((lo + hi) // 2)
+        mid = mid if mid < hi else hi - SIDE_STEP
+        if mid <= lo:
             break
-    return best
+        lo, hi = (lo, mid) if layout(mid) is not None else (mid, hi)
+    check_side(hi, density, f"the {charts.n_charts} charts as packed")
+    at = layout(hi) + _edge(hi, hi)
+    uvs = np.clip(place_boxes(charts, sides, at, density) / hi, 0.0, 1.0)
+    return hi, Packed(uvs=uvs, texels_per_unit=density,
+                      utilization=density ** 2 * float(area.sum()) / (hi * hi), coarse=1,
+                      packs=0, packer="skyline", seconds=time.perf_counter() - t0, notes=[])

@@ -29,7 +29,7 @@ import numpy as np
 from .charts import Charts, _failure_text, worker_command, worker_cpus, worker_env
 from .layouts import SKYLINE_STEP, chart_sides, charts_area, shelf_pack, skyline_pack
 from .partition import SMALL_MESH_FACES, xatlas_scale
-from .worker import DensitySearch
+from .worker import FLOOR_STEP, DensitySearch
 
 # Alternatives tried in order when the pack crashes or answers garbage.
 PACK_ATTEMPTS = ({}, {"rotate": False}, {"block_align": True, "rotate": False})
@@ -188,6 +188,38 @@ def _xatlas_pack(charts: Charts, width: int, height: int, margin: int, timeout: 
                           seconds=time.perf_counter() - t0, notes=notes), notes
         notes.append(f"xatlas pack returned garbage with {attempt or 'defaults'}")
     return None, notes
+
+
+def xatlas_pack_at(charts: Charts, density: float, margin: int, side_hint: int,
+                   timeout: float) -> tuple[int, Packed] | None:
+    """One xatlas pack of every chart at `density` texels per unit, xatlas
+    sizing its one atlas itself (``--texel-density``: baker/unwrap/density.py):
+    (the square side that holds that atlas, the pack), or None if it fails.
+    Packed on the grid coarser by s (``coarse_factor`` at `side_hint`, the
+    side the skyline needs) as pack_charts does; the side is not rounded
+    (the caller rounds it to its step)."""
+    t0 = time.perf_counter()
+    k = xatlas_scale(np.sqrt(charts_area(charts)))  # exact: a power of two (pack_charts)
+    if k != 1.0:
+        charts = dataclasses.replace(charts, uvs=charts.uvs * k, skyline=None)
+    s = coarse_factor(charts, side_hint, side_hint, margin)
+    d = density / (s * k)
+    opts = {"width": 1 << 30, "height": 1 << 30, "auto_size": 1,
+            "padding": -(-margin // s), "max_density": d, "texels_per_unit": d,
+            "tries": 1, "floor": d / FLOOR_STEP}  # one pack, at d (worker.DensitySearch)
+    try:
+        r = _run_pack(charts, opts, timeout)
+    except (RuntimeError, subprocess.TimeoutExpired):
+        return None
+    if int(r.get("fits", 1)) == 0 or float(r["texels_per_unit"]) != d:
+        return None
+    side = s * max(int(r["width"]), int(r["height"]))
+    uvs = _placed(charts, r, side // s, side // s)
+    if uvs is None:
+        return None
+    return side, Packed(uvs=uvs, texels_per_unit=d * s * k, utilization=float(r["utilization"]),
+                        coarse=s, packs=1, packer="xatlas", seconds=time.perf_counter() - t0,
+                        notes=[])
 
 
 class _JointSearch:

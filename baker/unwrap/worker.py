@@ -283,7 +283,9 @@ def _load_pack_input(src: str) -> tuple[dict, dict]:
     data = {k: v for k, v in np.load(src).items()}  # read once, packed several times
     opts = {k[4:]: data[k].item() for k in data if k.startswith("opt_")}
     width, height = int(opts["width"]), int(opts["height"])
-    opts["resolution"] = width if width == height else 0
+    # auto_size: at a fixed density, xatlas sizes the one atlas itself
+    square = width == height and not opts.get("auto_size")
+    opts["resolution"] = width if square else 0
     return data, opts
 
 
