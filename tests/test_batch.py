@@ -240,6 +240,52 @@ def test_sigkill_mid_run_then_resume(scene):
     assert [j["status"] for j in run_batch(manifest)["jobs"]] == ["skipped"] * len(jobs)
 
 
+def test_a_batch_sweeps_what_dead_writers_left(scene):
+    """The sweep that test_sigkill_mid_run_then_resume meets only when the
+    kill lands mid-write, made certain: temporaries named as a writer that
+    is gone names them (io.files.temp_path with its pid) beside a job's
+    texture, its extra output, UV mesh and key file, and in its cache
+    folder, are removed by the next batch; a live writer's, and a dead
+    writer's temporary of a file no job writes, are left alone.  (The sweep
+    itself: test_sweep_removes_only_dead_writers_temporaries; this checks
+    that a batch runs it, for its jobs' files and their cache folders.)"""
+    from baker.cache.entry import GeometryCache
+    from baker.io.files import TEMP_MARK, temp_path
+
+    root, _ = scene
+    manifest = make_manifest(root, [{"mesh": "meshes/m0.obj", "out": "out/a.png",
+                                     "outputs": "color,mask"}])
+    os.makedirs(root / "out")
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()  # its pid now names no process (reaped)
+    live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"])
+
+    def left_by(pid, final):
+        path = temp_path(final).replace(f"{TEMP_MARK}{os.getpid()}-", f"{TEMP_MARK}{pid}-")
+        with open(path, "wb") as fh:
+            fh.write(b"half")
+        return path
+
+    try:
+        # baked once first, so the re-bake below hits the geometry cache: a
+        # miss would sweep the cache folder itself, the batch's own sweep not met
+        assert [j["status"] for j in run_batch(manifest)["jobs"]] == ["baked"]
+        out = root / "out"
+        cache = GeometryCache(str(root / "cache")).folder
+        dead = [left_by(gone.pid, f) for f in (out / "a.png", out / "a_mask.png",
+                                               out / "a.obj", sidecar_path(str(out / "a.png")),
+                                               os.path.join(cache, "entry.npz"))]
+        kept = [left_by(live.pid, out / "a.png"), left_by(gone.pid, out / "other.png")]
+        assert all(os.path.exists(p) for p in dead + kept)
+        rep = run_batch(manifest, force=True)
+        assert [j["status"] for j in rep["jobs"]] == ["baked"]
+        assert [p for p in dead if os.path.exists(p)] == []
+        assert all(os.path.exists(p) for p in kept)
+    finally:
+        live.kill()
+        live.wait()
+
+
 def test_dask_local_cluster(scene):
     distributed = pytest.importorskip("distributed")
     root, jobs = scene
