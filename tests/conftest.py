@@ -35,6 +35,15 @@ if os.environ.get("CI"):
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MESHES = os.path.join(ROOT, "meshes")
 SHARED_MESHES = os.path.join(os.path.dirname(ROOT), "shared", "meshes")
+
+
+def shared_mesh(name: str) -> str:
+    """The path of ../shared/meshes/NAME; the calling test skips if that file is absent."""
+    path = os.path.join(SHARED_MESHES, name)
+    if not os.path.isfile(path):
+        pytest.skip(f"{path} not present")
+    return path
+
 FAILURES = os.path.join(ROOT, "tests", "_failures")
 TOL = 1.0 / 255.0
 PASS_FRACTION = 0.999

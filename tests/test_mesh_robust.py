@@ -2,7 +2,7 @@
 
 The icosphere test is slow (one xatlas unwrap of 81,920 faces, about a minute
 on two cores); everything else here is quick.  Tests that read the real-world
-meshes in /work/shared/meshes skip when that folder is absent.
+meshes in ../shared/meshes skip when the file they read is absent.
 """
 
 from __future__ import annotations
@@ -12,13 +12,12 @@ import os
 import numpy as np
 import pytest
 import trimesh
+from conftest import shared_mesh
 
 import baker.unwrap.atlas as unwrap_mod
 from baker import bake
 from baker.errors import BakeInputError
 from baker.io.mesh import build_mesh, load_mesh, merge_duplicates, mesh_from_trimesh
-
-SHARED = "/work/shared/meshes"
 
 
 def test_merge_duplicates_keeps_seams_and_file_order():
@@ -72,18 +71,16 @@ def test_sliver_triangles_are_kept():
     assert m.n_faces == 2 and m.dropped_degenerate == 0
 
 
-@pytest.mark.skipif(not os.path.isdir(SHARED), reason="no /work/shared/meshes")
 @pytest.mark.parametrize("name,degenerate", [("wallhole.obj", 11), ("capsule.obj", 200)])
 def test_shared_meshes_with_degenerate_faces(name, degenerate):
-    m = load_mesh(os.path.join(SHARED, name))
+    m = load_mesh(shared_mesh(name))
     assert m.dropped_degenerate == degenerate
     assert f"dropped {degenerate} degenerate (zero-area) triangles" in m.warnings
     assert np.all(np.isfinite(m.normals)) and np.all(np.isfinite(m.positions))
 
 
-@pytest.mark.skipif(not os.path.isdir(SHARED), reason="no /work/shared/meshes")
 def test_shared_stl_duplicates_are_merged():
-    m = load_mesh(os.path.join(SHARED, "teapot.stl"))
+    m = load_mesh(shared_mesh("teapot.stl"))
     assert any(w.startswith("merged ") for w in m.warnings)
     # an STL stores three vertices per triangle; after merging far fewer remain
     assert m.positions.shape[0] < m.n_faces

@@ -7,13 +7,12 @@ pieces of a few hundred, so every test runs in seconds; textures are
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import RING_PIECE
+from conftest import RING_PIECE, shared_mesh
 
 import baker.unwrap.charts as charts_mod
 from baker.errors import BakeInputError
@@ -248,14 +247,13 @@ def test_unknown_method_is_bad_input(ring):
         choose_uvs(ring, "unwrap", 64, 64, 1, 60.0, [], method="smart")
 
 
-@pytest.mark.skipif(not os.path.isdir("/work/shared/meshes"), reason="no /work/shared/meshes")
 def test_many_small_parts_fill_more_than_today_and_warn():
     """chair_model.obj: 6,840 parts; today's unwrap covers 2.3 % of a 2048^2
     texture at margin 8 (issue 9); the rows of charts cover more, and the
     bake warns with the fix."""
     from baker.io.mesh import load_mesh
 
-    mesh = load_mesh("/work/shared/meshes/chair_model.obj")
+    mesh = load_mesh(shared_mesh("chair_model.obj"))
     notes: list[str] = []
     uvm = choose_uvs(mesh, "unwrap", 2048, 2048, 8, 300.0, notes)
     assert covered_fraction(uvm.uvs, uvm.faces, 2048, 2048) > 0.03
