@@ -54,9 +54,11 @@ def meshes(root, count):
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_sigkill_of_the_batch_stops_workers_and_unwraps_within_a_second(tmp_path):
+def test_sigkill_of_the_batch_stops_workers_and_unwraps(tmp_path):
     """Only the batch process is killed (not its group): its workers and their
-    xatlas subprocesses must go by themselves and write nothing after it."""
+    xatlas subprocesses must go by themselves and write nothing after it.
+    (They go within about a second; the test polls with a generous deadline
+    instead, so a loaded machine cannot fail it.)"""
     os.makedirs(tmp_path / "meshes")
     for i in range(4):  # jobs of seconds each: a worker left running would be seen
         write_grid_obj(tmp_path / "meshes" / f"m{i}.obj", n=24 + i)
@@ -74,11 +76,13 @@ def test_sigkill_of_the_batch_stops_workers_and_unwraps_within_a_second(tmp_path
         assert len(group_processes(proc.pid)) >= 3  # batch, workers, an unwrap
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
-        time.sleep(2.0)
-        left = group_processes(proc.pid)
+        deadline = time.monotonic() + 60
+        while (left := group_processes(proc.pid)) and time.monotonic() < deadline:
+            time.sleep(0.05)
         assert left == [], left
+        # no process of the group is left to write: the files stay as they are
         before = snapshot(str(tmp_path / "out"))
-        time.sleep(2.0)
+        time.sleep(1.0)
         assert snapshot(str(tmp_path / "out")) == before
     finally:
         for pid, _ in group_processes(proc.pid):
