@@ -35,6 +35,9 @@ if os.environ.get("CI"):
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MESHES = os.path.join(ROOT, "meshes")
 SHARED_MESHES = os.path.join(os.path.dirname(ROOT), "shared", "meshes")
+FAILURES = os.path.join(ROOT, "tests", "_failures")
+TOL = 1.0 / 255.0
+PASS_FRACTION = 0.999
 
 
 def shared_mesh(name: str) -> str:
@@ -43,10 +46,6 @@ def shared_mesh(name: str) -> str:
     if not os.path.isfile(path):
         pytest.skip(f"{path} not present")
     return path
-
-FAILURES = os.path.join(ROOT, "tests", "_failures")
-TOL = 1.0 / 255.0
-PASS_FRACTION = 0.999
 
 
 @pytest.fixture(scope="session", autouse=True)
