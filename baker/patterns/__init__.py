@@ -1,6 +1,6 @@
 """Patterns: what a bake paints, one module each, chosen by name (``pattern``).
 
-A pattern is one module plus one OpenCL source (docs/patterns-howto.md).
+A pattern is one module plus one OpenCL source (docs/architecture.md, "Adding a pattern").
 Every module of this package (not starting with "_") is registered when the
 package is imported, its source a file of kernels/; a module elsewhere (a
 plug-in, the tests' checker) is registered by :func:`register`, its source
