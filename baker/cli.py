@@ -86,7 +86,8 @@ def add_bake_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--no-mesh-out", action="store_true", help="write no UV mesh")
     p.add_argument("--preview", metavar="PATH.png",
                    help="also draw the baked mesh wearing its texture from the eye "
-                   "(SPEC 3b camera: the modelview, gluPerspective(40, aspect, 0.1, 1000))")
+                   "(the book's camera: the modelview, gluPerspective(40, aspect, 0.1, 1000); "
+                   "docs/conventions.md)")
     add_preview_arguments(p)
     add_cache_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")

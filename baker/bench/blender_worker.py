@@ -16,7 +16,7 @@ IN.npz holds ``positions`` (V, 3) float64, ``faces`` (F, 3) int64 and, for
 
 ``bake``: an EMIT bake with Cycles on the CPU of the book's brick built from
 Blender's Brick Texture node, which reproduces Listing 6.2's pattern exactly
-(issue 12): Object coordinates -> Mapping (Point) scale (1, 4/3, 1),
+(tests/test_bench_blender.py checks it): Object coordinates -> Mapping (Point) scale (1, 4/3, 1),
 location (-0.135, 0.015, 0) -> Brick Texture (brick width 0.30, row height
 0.20, mortar size 0.015, smooth 0, bias 0, scale 1, offset 0.5 every 2
 rows, squash 1; Color1 = Color2 = BrickColor, Mortar = MortarColor) ->
