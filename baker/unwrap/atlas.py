@@ -317,9 +317,9 @@ def coverage_warning(utilization: float, charts: int, width: int, height: int,
 # A small mesh (partition.SMALL_MESH_FACES) whose pieces gave about one
 # chart each is charted again as one piece, with xatlas' chart merging on
 # (its default max_iterations=1; big meshes skip it, charts.CHART_OPTIONS).
-# Not every small mesh: with the merging teapot.stl covers 53.9 % of 2048^2
-# instead of 61 %, though fandisk.obj and spot_triangulated.obj gain 2-5
-# points.
+# Not every small mesh is charted so: the merging gains a few points of
+# coverage on some and loses more on others
+# (measured: docs/unwrap.md, Measurements).
 SMALL_MESH_OPTIONS = {"max_iterations": 1}
 # The charting of a crowded texture (see charts_for): the chart merging on.
 CROWDED_OPTIONS = {"max_iterations": 1}
@@ -336,11 +336,10 @@ def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: fl
     (xatlas' chart merging on, CROWDED_OPTIONS, and pieces of CROWDED_ROOM)
     and the set the skyline packs denser, each at the gutter the pack will
     give it (a set of too many charts gets a narrower one,
-    ``pack.gutter_for``), is kept: fewer charts fill a
-    crowded texture better on scans (nefertiti-lowres.obj at 1024^2: 48.9 %
-    covered instead of 32.9 %), not everywhere (stanford-bunny.obj: 30.8 %
-    instead of 36.2 %).  Returns (charts.Charts, whether they came from the
-    cache)."""
+    ``pack.gutter_for``), is kept: fewer charts fill a crowded texture
+    better on scans but not on every mesh, so the pack decides
+    (measured: docs/unwrap.md, Measurements).  Returns (charts.Charts,
+    whether they came from the cache)."""
     from .charts import PIECE_FACES
     from .layouts import skyline_pack
     from .pack import gutter_for
@@ -388,10 +387,12 @@ def _charted(mesh: MeshData, size: int, options: dict | None, timeout: float,
                         options=options)
     if (mesh.n_faces <= SMALL_MESH_FACES and 1 < charts.pieces
             and 2 * charts.n_charts < 3 * charts.pieces):
-        # about one chart a piece: the cuts made the charts (capsule.obj:
-        # 8 bent strips, 35 % covered; whole-mesh 59 %).  As one piece 10
-        # charts cover 55 %, density spread 1.23 as whole's; without the
-        # chart merging 16 cover 61 %, but spread 1.49 (over 1.15x whole's)
+        # about one chart a piece: the cuts made the charts (bent strips
+        # that cover far less than a whole-mesh unwrap).  As one piece with
+        # the chart merging on, the charts cover nearly as much with the
+        # whole-mesh unwrap's density spread; without the merging they cover
+        # a little more but spread the density much wider
+        # (measured: docs/unwrap.md, Measurements)
         charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress,
                             piece_faces=mesh.n_faces, options=SMALL_MESH_OPTIONS)
     if key is not None:

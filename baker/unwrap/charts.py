@@ -32,15 +32,15 @@ from .partition import partition_faces, unwrap_budget, xatlas_scale
 
 # Bumped whenever charting changes what it produces (invalidates cached charts).
 CHART_VERSION = 3
-# Faces per piece: xatlas charts 400-face pieces of a 102,400-triangle torus
-# in 1.4 s in all, 1,600-face ones in 3.4 s, 6,400-face ones in 5.3 s; bigger
-# pieces give fewer seams (see docs/unwrap.md for the measurements).
+# Faces per piece: xatlas' charting time grows faster than the piece, so
+# small pieces chart a mesh faster in all, while bigger pieces give fewer
+# seams (measured: docs/unwrap.md, Measurements).
 PIECE_FACES = 2000
 # xatlas chart options for every piece.  max_iterations=0 (xatlas' default
-# is 1) skips the chart-merging refinement: on the 100k-face skull at 2048^2,
-# margin 8, it charts in 58 % of the time and the atlas covers 51.3 % of the
-# texture instead of 48.5 % (the whole-mesh unwrap: 51.4 %), density spread
-# 1.110 and anisotropy 1.016 (1.099, 1.015 with the default).
+# is 1) skips the chart-merging refinement: on a large scan's pieces it
+# charts in little more than half the time, the atlas covers more of the
+# texture (about as much as the whole-mesh unwrap), and density spread and
+# anisotropy barely change (measured: docs/unwrap.md, Measurements).
 CHART_OPTIONS = {"max_iterations": 0}
 # Retried alone, in order, when a piece crashes (none of these does less
 # work, so a piece that timed out goes straight to the planar fallback).
@@ -159,10 +159,10 @@ def worker_cpus(count: int) -> list[int | None]:
 
     xatlas starts a thread per further CPU in every atlas, and its main
     thread waits for them by spinning (``std::this_thread::yield``), so
-    workers that already fill the CPUs only lose to their own threads: the
-    skull's 64 pieces charted in one process take 4.1 CPU-s in 3.2 s
-    unpinned, 3.3 CPU-s in 3.3 s kept to one CPU.  With CPUs to spare,
-    xatlas keeps its threads."""
+    workers that already fill the CPUs only lose to their own threads: a
+    process left unpinned spends more CPU time for about the same wall time,
+    CPU the other workers then lack (measured: docs/unwrap.md,
+    Measurements).  With CPUs to spare, xatlas keeps its threads."""
     cpus = usable_cpus() if hasattr(os, "sched_getaffinity") else []
     if count < 2 or len(cpus) < 2 or count < len(cpus):
         return [None] * count

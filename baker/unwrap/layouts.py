@@ -158,8 +158,9 @@ def skyline_pack(charts: Charts, width: int, height: int,
     2 * margin texels apart: covered texels of two charts are at least
     2 * margin + 1 apart (chessboard), the gutter rule of docs/unwrap.md.
     Asked again for the same (width, height, margin), it answers from
-    charts.skyline (chair_model.obj at 2048^2: 0.45 s a search); each call
-    gets its own copy of the UVs."""
+    charts.skyline (a search over thousands of charts takes a good part of
+    a second: measured, docs/unwrap.md, Measurements); each call gets its
+    own copy of the UVs."""
     key = (width, height, margin)
     if charts.skyline is None or charts.skyline[0] != key:
         charts.skyline = (key, *_skyline_search(charts, width, height, margin))
@@ -207,7 +208,8 @@ def _edge(width: int, height: int) -> int:
     """Texels kept free along the texture's edges: a chart's box overhangs
     its cells by up to half a texel (``chart_cells``), and one texel keeps
     it inside the texture instead of clipped (a clipped sliver is
-    stretched: chair_model.obj's mean anisotropy 1.64 instead of 1.14)."""
+    stretched, which on a mesh of thousands of slivers raises the mean
+    anisotropy markedly: measured, docs/unwrap.md, Measurements)."""
     return 1 if min(width, height) > 2 else 0
 
 

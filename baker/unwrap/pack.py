@@ -226,8 +226,8 @@ class _JointSearch:
     """xatlas' searches seeded from both NumPy packers' densities, on two
     pack workers (``worker.pack_serve_main``) that pack side by
     side: each round packs every search's next density and, on a worker
-    left free (a search already over: the skull's from the skyline ends
-    after one pack), a density a search will want next whichever way its
+    left free (a search already over: a seeded search whose first pack
+    misses ends there), a density a search will want next whichever way its
     current pack goes.  The answers are those of the searches run one
     pack after another: each is the ``DensitySearch`` a --pack worker runs
     with that floor, and a guessed pack only saves a round when the guess
@@ -357,14 +357,14 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     Three packers run and the densest wins (the largest texels per unit):
     a skyline of chart boxes (``skyline_pack``), rows of chart boxes
     (``shelf_pack``) and one xatlas pack of every chart (skipped past
-    XATLAS_MAX_CHARTS charts).  Measured at 2048^2, margin 8: on the
-    102,400-triangle torus (76 charts) xatlas covers 51 % and the rows
-    56 %; on chair_model.obj (5,814 charts) xatlas 2.4 % in 9 s, the rows
-    4.2 %, the skyline 6.9 % in 1 s.  A crashing xatlas pack costs only its
-    own process.
+    XATLAS_MAX_CHARTS charts).  No packer wins everywhere: xatlas places
+    charts by their shape and wins on a few hundred charts of real shape;
+    the box packers beat it on a few large charts and on thousands of
+    slivers, where xatlas is also slow (measured: docs/unwrap.md,
+    Measurements).  A crashing xatlas pack costs only its own process.
 
     The NumPy packers go first and their density seeds xatlas' search
-    (``worker.pack_main``): 1 pack where they win (the torus),
+    (``worker.pack_main``): 1 pack where they win,
     4 instead of 6 elsewhere; xatlas must then beat them by 3 %
     (FLOOR_STEP).  Up to SMALL_MESH_FACES faces the unseeded search runs
     too.  Charts far from unit scale are packed scaled by a power of two
@@ -384,9 +384,9 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
                      f"{margin}-texel gutters: packed with {used} (raise --resolution)")
     xatlas = charts.n_charts <= XATLAS_MAX_CHARTS
     # a small mesh's packs are cheap, and xatlas' fit is not monotone in
-    # the density, so both searches run there and the denser wins: the
-    # seeded one alone loses teapot.stl 3.3 points, the unseeded one
-    # alone suzanne.ply 3.2
+    # the density, so both searches run there and the denser wins: either
+    # one alone loses a few points of coverage on some mesh
+    # (measured: docs/unwrap.md, Measurements)
     small = charts.faces.shape[0] <= SMALL_MESH_FACES
     # larger meshes: one search from both seeds on two workers, which start
     # while the NumPy packers run
@@ -400,11 +400,11 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
         # the NumPy packers first (no native code, a fraction of a second): the
         # denser one's density seeds xatlas' search, which then only has to beat it
         best, rows = _numpy_pack(charts, width, height, used, notes)
-        # seeded from the skyline's density and from the rows' (the search
-        # before the skyline), since neither start wins everywhere: from the
-        # skyline's, nefertiti-lowres.obj reaches 2.41 texels/unit (2.39
-        # from the rows'), while skull.obj's first pack misses and
-        # demosthenes-low-res.obj stops at 447 (462 from the rows')
+        # seeded from the skyline's density and from the rows', since
+        # neither start wins everywhere: xatlas' fit is not monotone in the
+        # density, so the higher seed's search can miss at its first pack or
+        # stop below what the lower seed's climbs to, and on other meshes it
+        # goes further (measured: docs/unwrap.md, Measurements)
         seeds = sorted({best.texels_per_unit, rows} - {0.0}, reverse=True)
         if joint is not None and seeds:
             got, more = joint.run(seeds)
@@ -461,16 +461,18 @@ def _numpy_pack(charts: Charts, width: int, height: int, margin: int,
                 notes: list[str]) -> tuple[Packed, float]:
     """The denser of the rows (``shelf_pack``) and the skyline
     (``skyline_pack``), and the rows' density.  The skyline wins on every
-    shared mesh of more than a few charts (chair_model.obj 468 texels per
-    unit against 369); the rows by a fraction of a percent on some of a few."""
+    shared mesh of more than a few charts, since small charts fill the steps
+    big ones leave; the rows by a fraction of a percent on some of a few
+    (measured: docs/unwrap.md, Measurements)."""
     area = charts_area(charts)
     best, rows = None, 0.0
     for name, packer in (("shelf", shelf_pack), ("skyline", skyline_pack)):
         uvs, density = packer(charts, width, height, margin)
         rows = density if name == "shelf" else rows
         # the skyline must beat the rows by more than its search's 0.2 %
-        # precision: below that the two differ by texel rounding only
-        # (SimpleMeshes.gltf: 0.07 % denser, 0.05 points less covered)
+        # precision: below that the two differ by texel rounding only, and
+        # a skyline a hair denser can cover less
+        # (measured: docs/unwrap.md, Measurements)
         if best is None or density > SKYLINE_STEP * best.texels_per_unit:
             best = Packed(uvs=uvs, texels_per_unit=density,
                           utilization=density ** 2 * area / (width * height), coarse=1,

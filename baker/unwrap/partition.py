@@ -2,9 +2,8 @@
 unwrap (outlier vertices, a time budget that fits the mesh).
 
 xatlas' charting cost grows much faster than the number of faces it is given
-(on a 102,400-triangle torus: 1.4 s summed over 256 pieces of 400 faces,
-5.3 s over 16 pieces of 6,400, about a minute for the whole mesh), so the
-partitioned unwrap charts small pieces and packs all their charts at once.
+(measured: docs/unwrap.md, Measurements), so the partitioned unwrap charts
+small pieces and packs all their charts at once.
 """
 
 from __future__ import annotations
@@ -59,8 +58,9 @@ def partition_faces(positions: np.ndarray, faces: np.ndarray, max_faces: int) ->
     component that can stay whole: a set of several components is split
     between components (``_split_by_components``), a single one at the
     median of the longest axis.  Cutting a body leaves its long thin faces
-    without neighbours: cycloidal.ply (100 bodies) charts into 6,063 charts
-    cut by the median alone, 1,566 as one piece.
+    without neighbours: a set of many bodies cut by the median alone charts
+    into several times the charts it gives charted whole
+    (measured: docs/unwrap.md, Measurements).
 
     positions (V, 3) float64, faces (F, 3) int64.  Returns the pieces in a
     fixed depth-first order, each an (n,) int64 array of face indices,
@@ -119,14 +119,14 @@ def check_outliers(positions: np.ndarray, faces: np.ndarray, source: str = "the 
 
 # xatlas works in float32 with absolute epsilons (a face of UV area under
 # FLT_EPSILON is degenerate, vertices within FLT_EPSILON are one), so it
-# charts a mesh well only near unit scale: the bundled torus scaled by 0.01
-# (its pieces 0.013-0.028 across) charts into 2,212 charts instead of 44 and
-# covers 10.6 % of 512^2 instead of 43.5 %; by 0.003 every piece crashes
-# and gets planar charts; by 1e10, 384 charts.  What xatlas sees (a piece,
+# charts a mesh well only near unit scale: far below it a mesh charts into
+# many times the charts and covers a fraction of the texture, or every
+# piece crashes and gets planar charts; far above it the charts multiply
+# too (measured: docs/unwrap.md, Measurements).  What xatlas sees (a piece,
 # a whole mesh, the charts it packs) is therefore scaled by a power of two
 # (exact, so nothing else changes) into [1, 2) across when it lies outside
-# [XATLAS_SMALLEST, XATLAS_LARGEST]: every shared mesh lies inside (the
-# bunny's smallest piece is 0.025 across) and keeps its charts bit for bit.
+# [XATLAS_SMALLEST, XATLAS_LARGEST]: the range is wide enough that every
+# shared mesh lies inside and keeps its charts bit for bit.
 XATLAS_SMALLEST = 2.0 ** -6
 XATLAS_LARGEST = 2.0 ** 24
 
@@ -154,12 +154,9 @@ SMALL_MESH_FACES = 10_000
 
 
 # No piece is larger than a small mesh, however small the texture
-# (piece_faces): xatlas' time a face grows with the piece.  skull.obj
-# (100,002 faces) at 256^2, margin 8, charted in one process on one CPU
-# (scripts/bench_chart_options.py): as one piece 17.0 CPU-s (16.8 with the
-# chart merging), in 8 pieces of 12,500 faces 10.5 (11.3), in 16 of 6,250
-# 6.2 (8.9).  As one piece, its cold unwrap took 26.2 s (whole-mesh xatlas
-# 113 s).
+# (piece_faces): xatlas' time a face grows with the piece, so a large mesh
+# charted as one piece for a tiny texture costs several times the CPU of
+# pieces this size (measured: docs/unwrap.md, Measurements).
 MAX_PIECE_FACES = SMALL_MESH_FACES
 
 
@@ -168,8 +165,9 @@ def piece_faces(n_faces: int, width: int, height: int, margin: int, base: int,
     """Faces per piece: `base`, unless the texture is too small for that
     many pieces.  Every piece adds chart borders, each with its gutter, so a
     piece should get at least (room * margin)^2 texels of the half of the
-    texture charts typically fill; at 192^2, margin 8, a 9,216-face torus is
-    then one piece (cut in 8 it covers 13 % of the texture instead of 30 %).
+    texture charts typically fill, and a small mesh on a small texture stays
+    one piece instead of being cut into pieces whose borders and gutters
+    leave most of it empty (measured: docs/unwrap.md, Measurements).
     Crowded textures (``gutter_share``) chart with room = CROWDED_ROOM.
     Never more than MAX_PIECE_FACES (or `base`, if larger)."""
     if margin <= 0:
@@ -182,14 +180,10 @@ def piece_faces(n_faces: int, width: int, height: int, margin: int, base: int,
 # texture (``gutter_share``), it is crowded: the mesh is charted again into
 # fewer, larger charts (xatlas' chart merging on, pieces given
 # CROWDED_ROOM; 1.9-2.2x the first charting's CPU), and unwrap.charts_for keeps the
-# set that packs denser.  Measured at margin 8 (the pieces' own charting, then
-# the pack; whole-mesh coverage in brackets): nefertiti-lowres.obj, 725
-# charts, covers 50.8 % at 2048^2 (51.9; share 5.0 %) but 47.8 % at 1850^2
-# (51.5; 6.1 %), 46.2 % at 1700^2 (52.9), 39.7 % at 1448^2 (52.0) and
-# 32.9 % at 1024^2 (46.4); skull.obj, 520 charts, 50.4 % at 2048^2 (51.4;
-# 3.6 %) but 43.4 % at 1448^2 (47.5; 7.2 %).  Charted for a crowded
-# texture: nefertiti 52.2 % at 1448^2, 48.9 % at 1024^2; the skull 48.1 %
-# and 40.9 % (42.1).
+# set that packs denser.  Below this share the first charting covers about
+# as much as a whole-mesh unwrap; above it the gutters eat the texture and
+# coverage falls away as the texture shrinks, which charting into fewer
+# charts wins back (measured: docs/unwrap.md, Measurements).
 CROWDED_SHARE = 0.055
 CROWDED_ROOM = 24
 

@@ -71,9 +71,10 @@ def chart_options(opts: dict):
 
 # The pieces' own pack (discarded: only the charts are kept) runs at this
 # resolution, with an explicit density so that xatlas scales a chart larger
-# than the atlas down instead of opening page after page (at 8^2 without
-# it, a skull piece never returns).  64^2 instead of 512^2 saves ~16 % of a
-# skull piece's charting; the per-axis stretch xatlas applies to every chart
+# than the atlas down instead of opening page after page (at a tiny
+# resolution without it, a piece of a scan may never return).  A small
+# atlas makes the discarded pack cheaper (measured: docs/unwrap.md,
+# Measurements); the per-axis stretch xatlas applies to every chart
 # at packing is undone afterwards (``unstretch``), so tiny charts keep their
 # shape at any resolution.
 PIECE_PACK_RESOLUTION = 64
@@ -242,10 +243,10 @@ def serve_main() -> int:
 # and xatlas 'wins' by noise; more and a real gain of a few % is missed.
 FLOOR_STEP = 1.03
 # The seeded search then steps up by this factor until a pack fails, and
-# bisects.  On the 100k-face skull (2048^2, margin 8, packed at 1024^2) the
-# rows reach 61.6 texels/unit and xatlas fits up to 64.5, not 65.0: a
-# bracket of 6 % closes within the 4 packs where bisecting from the floor up
-# to the charts-only density (91.4) spends them far too high.
+# bisects.  Where xatlas beats the floor it does so by a few %, so a
+# bracket of 6 % closes within the search's few packs, where bisecting from
+# the floor up to the charts-only density spends them far too high
+# (measured: docs/unwrap.md, Measurements).
 FLOOR_GROW = 1.06
 
 
