@@ -121,9 +121,6 @@ def ours(mesh: str, res: int, tmp: str) -> dict:
             **atlas_quality(um.uvs, um.faces, um.positions, res)}
 
 
-BRICK_COLORS = "1.0,0.3,0.2,0.85,0.86,0.84"  # the book's BrickColor, MortarColor
-
-
 def blender(mesh: str, res: int, tmp: str, python: str) -> dict:
     """One cold Blender process (import, Smart UV, bake, PNG) of `mesh` at
     res^2, its atlas' quality, and Smart UV's coverage at our gutter."""
@@ -131,8 +128,12 @@ def blender(mesh: str, res: int, tmp: str, python: str) -> dict:
 
     out = os.path.join(tmp, f"blender-{res}.png")
     uv_out = os.path.join(tmp, f"blender-{res}.npz")
+    from ..params import make_params
+
+    p = make_params()  # the book's BrickColor and MortarColor, as `bake` bakes by default
+    colors = ",".join(repr(float(c)) for c in (*p.brick_color, *p.mortar_color))
     cmd = [python, WORKER, "cold", mesh, out, uv_out, "--resolution", str(res),
-           "--colors", BRICK_COLORS]
+           "--colors", colors]
     wall, peak, stdout = peak_rss(cmd)
     report = json.loads(stdout.strip().splitlines()[-1])
     with np.load(uv_out) as f:
