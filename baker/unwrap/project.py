@@ -1,17 +1,28 @@
-"""Charting by projection (a prototype for issue 22): faces grouped by the
-direction their smoothed normal is nearest to, each edge-connected group
-projected orthographically onto the plane across its direction.
+"""Charting by projection: the unwrap of big meshes (``--unwrap-method
+project``, and the default's choice above PROJECT_FACES faces; see
+docs/unwrap.md for where each path is used and why).
 
-A triangle whose normal makes an angle t with its chart's direction is
-squeezed by cos t across the plane, so its anisotropy (the ratio of the
-singular values of its UV -> 3D Jacobian) is exactly 1 / cos t; the
-directions are dense enough (DIRECTIONS) that the area-weighted mean stays
-near 1.05 where Smart UV Project's 66 degree limit gives 1.19.  A triangle
-facing away from its chart's direction by more than MAX_ANGLE is given the
-direction its own normal is nearest to.  Small charts (noise along the
-borders between directions) are merged into a neighbour whose direction
-they lean from by at most MAX_ANGLE.  Pure NumPy and SciPy: no worker
-process, no xatlas; the pack is the usual one (baker/unwrap/pack.py).
+Faces are grouped by the direction (an icosphere's vertex) their smoothed
+normal is nearest to; each edge-connected group is a chart projected
+orthographically along its area-weighted mean normal.  A triangle whose
+normal makes an angle t with its chart's axis is squeezed by cos t across
+the plane, so its anisotropy (the ratio of the singular values of its
+UV -> 3D Jacobian) is exactly 1 / cos t; the directions are dense enough
+(DIRECTIONS) that the area-weighted mean stays near 1.07 where Smart UV
+Project's 66 degree limit gives 1.19.  Small charts (noise along the borders
+between directions) are merged into a neighbour whose direction they lean
+from by at most MAX_ANGLE.
+
+A projection may overlap itself (a fold, a curl, a surface that wraps
+around its axis).  ``overlapping`` decides it exactly for every chart at
+once (crossings of the projected boundary edges found through a grid hash,
+edges shared the wrong way round, boundary loops nested the same way); a
+chart that fails is cut in half across the longest extent of its face
+centroids, each half re-projected along its own mean normal, until none
+fails.  Each chart is then turned in its plane to its smallest-area
+bounding box (``box_rotation``), so the skyline of boxes
+(baker/unwrap/layouts.py) wastes less.  Pure NumPy and SciPy: no worker
+process, no xatlas, and nothing here depends on the resolution.
 """
 
 from __future__ import annotations
@@ -26,14 +37,30 @@ from ..io.mesh import MeshData
 from .charts import Charts, _normalized
 
 # Subdivisions of the icosahedron whose vertices are the chart directions:
-# 1 gives 42 directions, every unit vector within ~20 degrees of one.
-DIRECTIONS = 1
+# 0 gives 12 directions, every unit vector within ~37 degrees of one (1, 42
+# directions, gives twice the charts: skull.obj 1,065 against 573, 16 %
+# covered at 1024^2 instead of 30 %).
+DIRECTIONS = 0
 # The most a triangle may lean from its chart's direction (anisotropy
 # 1 / cos: 1.41 at 45 degrees).
-MAX_ANGLE = 45.0
+MAX_ANGLE = 50.0
 # Charts of at most this many faces are merged into a neighbour where they can be.
-SMALL_CHART = 8
+SMALL_CHART = 128
 MERGE_PASSES = 4
+# A face leaning from its chart's axis by more than acos(FLAT_COS) (87
+# degrees) is laid flat alone: projected, it would be a sliver.
+FLAT_COS = 0.05
+# Halvings of the charts that overlap themselves (each round halves every
+# failing chart; a chart of one face never fails, so 2^ROUNDS faces suffice).
+ROUNDS = 40
+# Relative tolerance of the orientation tests: a pair of boundary edges
+# closer than this (times the chart's squared extent) counts as touching,
+# so rounding never lets a crossing through.
+TOUCH = 1e-12
+# The box search: every BOX_STEP degrees over the quarter turn (a box's
+# area repeats every 90 degrees), then BOX_FINE around the best.
+BOX_STEP = 2.0
+BOX_FINE = 0.1
 
 
 def directions(subdivisions: int = DIRECTIONS) -> np.ndarray:
@@ -46,7 +73,7 @@ def directions(subdivisions: int = DIRECTIONS) -> np.ndarray:
 
 def face_adjacency(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndarray]:
     """(E,) int64 pairs of faces sharing an edge (consecutive ones along a
-    non-manifold edge)."""
+    non-manifold edge).  faces (F, 3) int64."""
     e = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
     key = e[:, 0] * np.int64(n_vertices) + e[:, 1]
     fid = np.repeat(np.arange(faces.shape[0], dtype=np.int64), 3)
@@ -57,20 +84,27 @@ def face_adjacency(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.n
 
 
 def _components(label: np.ndarray, a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    """(n,) int64 connected groups of faces of one label (a, b: adjacency)."""
     keep = label[a] == label[b]
     g = coo_matrix((np.ones(int(keep.sum()), np.int8), (a[keep], b[keep])), shape=(n, n))
     return connected_components(g, directed=False)[1].astype(np.int64)
 
 
-def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
-                   max_angle: float = MAX_ANGLE, small: int = SMALL_CHART) -> Charts:
-    """Charts of `mesh` by projection (see the module docstring)."""
-    t0 = time.perf_counter()
-    pos, faces = mesh.positions, mesh.faces
+def _basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(u, v), each (K, 3) float64: an orthonormal basis across each unit
+    `axis` (K, 3), (u, v, axis) right-handed, so a face whose normal leans
+    towards its axis projects counter-clockwise."""
+    helper = np.where(np.abs(axis[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    u = np.cross(helper, axis)
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    return u, np.cross(axis, u)
+
+
+def _initial_labels(mesh: MeshData, fn: np.ndarray, a: np.ndarray, b: np.ndarray,
+                    subdivisions: int, max_angle: float, small: int) -> np.ndarray:
+    """(F,) int64 direction-connected groups of faces, small ones merged."""
+    faces = mesh.faces
     n = faces.shape[0]
-    tri = pos[faces]
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    fn = cross / np.maximum(np.linalg.norm(cross, axis=1), 1e-300)[:, None]
     d = directions(subdivisions)
     # the smoothed normal picks the direction (noise would split charts),
     # the face's own keeps it within max_angle of it
@@ -79,21 +113,20 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
     cos_max = np.cos(np.radians(max_angle))
     off = (fn * d[label]).sum(axis=1) < cos_max
     label[off] = np.argmax(fn[off] @ d.T, axis=1)
-    a, b = face_adjacency(faces, pos.shape[0])
     chart = _components(label, a, b, n)
     for _ in range(MERGE_PASSES):
         size = np.bincount(chart)
         small_face = size[chart] <= small
+        moved = False
         # an edge from a small chart's face into a larger chart whose
         # direction the face can take
-        moved = False
         for x, y in ((a, b), (b, a)):
             cand = small_face[x] & (size[chart[y]] > size[chart[x]])
             cand &= (fn[x] * d[label[y]]).sum(axis=1) >= cos_max
             if cand.any():
                 # each small chart takes the direction of its largest neighbour
                 cx, ly, sy = chart[x[cand]], label[y[cand]], size[chart[y[cand]]]
-                order = np.lexsort((-sy, cx))
+                order = np.lexsort((ly, -sy, cx))
                 first = np.concatenate([[True], cx[order][1:] != cx[order][:-1]])
                 new = np.full(size.size, -1, np.int64)
                 new[cx[order][first]] = ly[order][first]
@@ -104,104 +137,344 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
         if not moved:
             break
         chart = _components(label, a, b, n)
-    # faces that would flip (facing away from their direction) stand alone
-    axis = d[label]
-    # per chart, its own direction: the area-weighted mean normal of its faces
+    return chart
+
+
+def _project(tri: np.ndarray, fn: np.ndarray, area: np.ndarray,
+             chart: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each face projected along its chart's area-weighted mean normal:
+    ((F, 3, 2) float64 corner UVs, (F,) bool faces leaning more than
+    acos(FLAT_COS) from that axis).  tri (F, 3, 3), fn (F, 3) unit normals,
+    area (F,) float64, chart (F,) int64 compact labels."""
     nc = int(chart.max()) + 1
-    mean = np.stack([np.bincount(chart, cross[:, k], nc) for k in range(3)], axis=1)
-    mean /= np.maximum(np.linalg.norm(mean, axis=1), 1e-300)[:, None]
-    good = (fn * mean[chart]).sum(axis=1) > 0.05
-    axis = np.where(good[:, None], mean[chart], axis)
-    # an orthonormal basis (u, v) across each face's axis, right-handed with it
-    helper = np.where(np.abs(axis[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    u = np.cross(helper, axis)
-    u /= np.linalg.norm(u, axis=1)[:, None]
-    v = np.cross(axis, u)
-    alone = ~good | ((fn * axis).sum(axis=1) <= 0.05)
-    if alone.any():
-        chart[alone] = nc + np.arange(int(alone.sum()))
-        u[alone] = tri[alone, 1] - tri[alone, 0]
-        u[alone] /= np.maximum(np.linalg.norm(u[alone], axis=1), 1e-300)[:, None]
-        v[alone] = np.cross(fn[alone], u[alone])
-    chart = np.unique(chart, return_inverse=True)[1].astype(np.int64)
-    chart, u, v = _unfold(tri, fn, chart, u, v)
-    # one UV vertex per (chart, mesh vertex)
-    key = np.repeat(chart, 3) * np.int64(pos.shape[0]) + faces.reshape(-1)
+    mean = np.stack([np.bincount(chart, fn[:, k] * area, nc) for k in range(3)], axis=1)
+    norm = np.linalg.norm(mean, axis=1)
+    mean = np.where(norm[:, None] > 0, mean / np.maximum(norm, 1e-300)[:, None], [[0, 0, 1.0]])
+    axis = mean[chart]
+    flat = (fn * axis).sum(axis=1) <= FLAT_COS
+    u, v = _basis(axis)
+    # a flat face is laid in its own plane, its first edge along u
+    if flat.any():
+        e = tri[flat, 1] - tri[flat, 0]
+        u[flat] = e / np.maximum(np.linalg.norm(e, axis=1), 1e-300)[:, None]
+        v[flat] = np.cross(fn[flat], u[flat])
+    uv = np.stack([np.einsum("fkj,fj->fk", tri, u), np.einsum("fkj,fj->fk", tri, v)], axis=2)
+    return uv, flat
+
+
+def _chart_vertices(faces: np.ndarray, chart: np.ndarray,
+                    n_vertices: int) -> tuple[np.ndarray, np.ndarray]:
+    """One chart vertex per (chart, mesh vertex): ((F, 3) int64 chart-vertex
+    faces, (N,) int64 index of each chart vertex's first corner in
+    faces.reshape(-1))."""
+    key = np.repeat(chart, 3) * np.int64(n_vertices) + faces.reshape(-1)
     _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    return inverse.reshape(-1, 3).astype(np.int64), first.astype(np.int64)
+
+
+def overlapping(uv: np.ndarray, faces: np.ndarray, chart: np.ndarray) -> np.ndarray:
+    """(C,) bool: which charts' triangles overlap (share any point but the
+    edges and vertices they share in `faces`), decided exactly in float64
+    with a touching tolerance (TOUCH) that errs towards "overlap".
+
+    uv (N, 2) float64 chart-vertex positions; faces (F, 3) int64 into uv,
+    each triangle counter-clockwise (a clockwise or degenerate one fails
+    its chart); chart (F,) int64 compact labels, C = chart.max() + 1.
+
+    Triangles that all turn one way form a map that is one-to-one exactly
+    when (1) every interior edge has its two triangles on opposite sides,
+    (2) no two boundary edges cross or touch (but at a shared vertex), and
+    (3) the boundary's loops wind once: exactly one loop (the outer one)
+    runs counter-clockwise and the holes clockwise (by the degree of the
+    map: with simple, disjoint loops the number of triangles over a point
+    is the number of loops around it counted by their turn), and (4) the
+    triangles around each vertex turn once about it (an inner vertex's
+    corner angles sum to 2 pi, not 4 pi; a boundary vertex's to less)."""
+    nc = int(chart.max()) + 1
+    bad = np.zeros(nc, bool)
+    t = uv[faces]
+    signed = ((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
+              - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
+    lo = np.full((nc, 2), np.inf)
+    hi = np.full((nc, 2), -np.inf)
+    vchart = np.zeros(uv.shape[0], np.int64)
+    vchart[faces.reshape(-1)] = np.repeat(chart, 3)
+    np.minimum.at(lo, vchart, uv)
+    np.maximum.at(hi, vchart, uv)
+    extent2 = np.maximum(((hi - lo) ** 2).sum(axis=1), 1e-300)  # (C,) squared diagonal
+    bad[chart[~(signed > TOUCH * extent2[chart])]] = True
+    # (1) directed edges; an undirected edge used twice must run both ways
+    e = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    ech = np.repeat(chart, 3)
+    und = np.sort(e, axis=1)
+    key = und[:, 0] * np.int64(uv.shape[0]) + und[:, 1]
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    start = np.concatenate([[True], ks[1:] != ks[:-1]])
+    gid = np.cumsum(start) - 1
+    count = np.bincount(gid)
+    fwd = np.bincount(gid, (e[order, 0] < e[order, 1]).astype(np.float64))
+    wrong = (count > 2) | ((count == 2) & (fwd != 1))
+    bad[ech[order][wrong[gid]]] = True
+    boundary = order[(count == 1)[gid]]  # directed boundary edges, by undirected key
+    be, bch = e[boundary], ech[boundary]
+    # (4) the triangles around a vertex turn once: an inner vertex's angles
+    # sum to 2 pi (not 4 pi: a fan wrapped twice), a boundary vertex's to less
+    on_boundary = np.zeros(uv.shape[0], bool)
+    on_boundary[be.reshape(-1)] = True
+    turn = np.bincount(faces.reshape(-1), _corner_angles(t).reshape(-1), uv.shape[0])
+    limit = np.where(on_boundary, 2.0 * np.pi * (1.0 - 1e-9), 3.0 * np.pi)
+    bad[np.unique(vchart[turn > limit])] = True
+    if be.size == 0:
+        return bad
+    # (3) the boundary's loops (connected through their vertices) and their
+    # signed areas: exactly one counter-clockwise per chart
+    nv = uv.shape[0]
+    g = coo_matrix((np.ones(be.shape[0], np.int8), (be[:, 0], be[:, 1])), shape=(nv, nv))
+    loop = connected_components(g, directed=False)[1][be[:, 0]]
+    pa, pb = uv[be[:, 0]], uv[be[:, 1]]
+    larea = np.bincount(loop, pa[:, 0] * pb[:, 1] - pb[:, 0] * pa[:, 1])
+    lchart = np.zeros(larea.size, np.int64)
+    lchart[loop] = bch
+    ccw = np.bincount(lchart, (larea > 0).astype(np.int64), nc)
+    has = np.bincount(bch, minlength=nc) > 0
+    bad |= has & (ccw != 1)
+    # (2) boundary edges that cross or touch, candidates from a grid hash
+    bad[_crossing_charts(pa, pb, be, bch, lo, extent2)] = True
+    return bad
+
+
+def _corner_angles(t: np.ndarray) -> np.ndarray:
+    """(F, 3) float64 the angle at each corner of triangles t (F, 3, 2)."""
+    nxt, prv = np.roll(t, -1, axis=1) - t, np.roll(t, 1, axis=1) - t
+    cr = nxt[..., 0] * prv[..., 1] - nxt[..., 1] * prv[..., 0]
+    return np.abs(np.arctan2(cr, (nxt * prv).sum(axis=2)))
+
+
+def _crossing_charts(pa: np.ndarray, pb: np.ndarray, be: np.ndarray, bch: np.ndarray,
+                     lo: np.ndarray, extent2: np.ndarray) -> np.ndarray:
+    """(K,) int64 charts with two boundary edges that cross or touch (not at
+    a shared vertex; sharing one, lying along each other).  pa, pb (E, 2)
+    float64 the edges' ends, be (E, 2) int64 their vertices, bch (E,) int64
+    their charts; lo (C, 2) float64 each chart's lower-left corner, extent2
+    (C,) its squared diagonal."""
+    n_e = be.shape[0]
+    length = np.sqrt(((pb - pa) ** 2).sum(axis=1))
+    cell = 2.0 * float(np.median(length)) or 1.0
+    emin = np.minimum(pa, pb) - lo[bch]
+    emax = np.maximum(pa, pb) - lo[bch]
+    while True:  # coarser cells while long edges would span too many
+        c0 = np.floor(emin / cell).astype(np.int64)
+        c1 = np.floor(emax / cell).astype(np.int64)
+        span = c1 - c0 + 1
+        cells = span[:, 0] * span[:, 1]
+        if cells.sum() <= 16 * n_e + 1024:
+            break
+        cell *= 2.0
+    # every (edge, cell) its box covers
+    eid = np.repeat(np.arange(n_e), cells)
+    k = np.arange(eid.size) - np.repeat(np.cumsum(cells) - cells, cells)
+    cx = c0[eid, 0] + k % span[eid, 0]
+    cy = c0[eid, 1] + k // span[eid, 0]
+    ny = int(c1[:, 1].max()) + 2
+    nx = int(c1[:, 0].max()) + 2
+    ckey = (bch[eid] * nx + cx) * ny + cy
+    order = np.argsort(ckey, kind="stable")
+    ks, eo = ckey[order], eid[order]
+    start = np.flatnonzero(np.concatenate([[True], ks[1:] != ks[:-1]]))
+    size = np.diff(np.append(start, ks.size))
+    pos = np.arange(ks.size)
+    grp_end = np.repeat(start + size, size)
+    partners = grp_end - pos - 1  # later members of its cell
+    i = np.repeat(pos, partners)
+    j = i + 1 + (np.arange(i.size) - np.repeat(np.cumsum(partners) - partners, partners))
+    e1, e2 = eo[i], eo[j]
+    e1, e2 = np.minimum(e1, e2), np.maximum(e1, e2)
+    pair = np.unique(e1 * np.int64(n_e) + e2)
+    e1, e2 = pair // n_e, pair % n_e
+    tol = TOUCH * extent2[bch[e1]]
+    p1, p2, q1, q2 = pa[e1], pb[e1], pa[e2], pb[e2]
+
+    def orient(a, b, c):
+        return ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1])
+                - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+
+    def sign(x):
+        return np.where(x > tol, 1, np.where(x < -tol, -1, 0))
+
+    d1, d2 = sign(orient(q1, q2, p1)), sign(orient(q1, q2, p2))
+    d3, d4 = sign(orient(p1, p2, q1)), sign(orient(p1, p2, q2))
+    collinear = (d1 == 0) & (d2 == 0)
+    # collinear: the two intervals along the first edge overlap
+    d = p2 - p1
+    tq1 = ((q1 - p1) * d).sum(axis=1)
+    tq2 = ((q2 - p1) * d).sum(axis=1)
+    dd = (d * d).sum(axis=1)
+    slack = np.sqrt(tol * dd)
+    along = (np.maximum(tq1, tq2) >= -slack) & (np.minimum(tq1, tq2) <= dd + slack)
+    hit = np.where(collinear, along, (d1 * d2 <= 0) & (d3 * d4 <= 0))
+    shared = ((be[e1, 0] == be[e2, 0]) | (be[e1, 0] == be[e2, 1])
+              | (be[e1, 1] == be[e2, 0]) | (be[e1, 1] == be[e2, 1]))
+    both = ((be[e1, 0] == be[e2, 0]) & (be[e1, 1] == be[e2, 1])) | (
+        (be[e1, 0] == be[e2, 1]) & (be[e1, 1] == be[e2, 0]))
+    # edges meeting at one shared vertex touch there by construction: they
+    # overlap only when they lie along each other, away from it
+    v = np.where((be[e1, 0] == be[e2, 0]) | (be[e1, 0] == be[e2, 1]), 0, 1)
+    s = be[e1][np.arange(e1.size), v]
+    ps = np.where((v == 0)[:, None], p1, p2)
+    pe = np.where((v == 0)[:, None], p2, p1)
+    qe = np.where((be[e2, 0] == s)[:, None], q2, q1)
+    folded = collinear & (((pe - ps) * (qe - ps)).sum(axis=1) > 0)
+    hit = np.where(shared, folded | both, hit)
+    return np.unique(bch[e1[hit]])
+
+
+def _halves(cen: np.ndarray, chart: np.ndarray, split: np.ndarray) -> np.ndarray:
+    """(F,) int64 labels with every chart in `split` (C,) bool cut in two
+    across the longest extent of its faces' centroids cen (F, 3): the
+    lower half of the faces by that coordinate keep label 2c, the rest 2c+1."""
+    nc = split.size
+    lo = np.full((nc, 3), np.inf)
+    hi = np.full((nc, 3), -np.inf)
+    np.minimum.at(lo, chart, cen)
+    np.maximum.at(hi, chart, cen)
+    axis = np.argmax(hi - lo, axis=1)
+    coord = cen[np.arange(chart.size), axis[chart]]
+    order = np.lexsort((np.arange(chart.size), coord, chart))
+    size = np.bincount(chart, minlength=nc)
+    first = np.cumsum(size) - size
+    rank = np.empty(chart.size, np.int64)
+    rank[order] = np.arange(chart.size) - first[chart[order]]
+    upper = split[chart] & (rank >= size[chart] // 2)
+    return 2 * chart + upper
+
+
+def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
+                   max_angle: float = MAX_ANGLE, small: int = SMALL_CHART) -> Charts:
+    """Charts of `mesh` by projection (see the module docstring): no two of
+    a chart's triangles overlap, each chart turned to its smallest box.
+    Deterministic: the same mesh gives the same charts."""
+    t0 = time.perf_counter()
+    pos, faces = mesh.positions, mesh.faces
+    n = faces.shape[0]
+    tri = pos[faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(cross, axis=1)
+    fn = cross / np.maximum(area, 1e-300)[:, None]
+    a, b = face_adjacency(faces, pos.shape[0])
+    chart = _initial_labels(mesh, fn, a, b, subdivisions, max_angle, small)
+    cen = tri.mean(axis=1)
+    done = np.zeros(n, bool)
+    final = np.zeros(n, np.int64)
+    uv_final = np.zeros((n, 3, 2))
+    n_final = 0
+    for _ in range(ROUNDS):
+        act = np.flatnonzero(~done)
+        if act.size == 0:
+            break
+        ch = np.unique(chart[act], return_inverse=True)[1].astype(np.int64)
+        uv, flat = _project(tri[act], fn[act], area[act], ch)
+        # a flat face is its own chart (it cannot overlap anything alone)
+        if flat.any():
+            ch = np.where(flat, ch.max() + 1 + np.arange(act.size), ch)
+            ch = np.unique(ch, return_inverse=True)[1].astype(np.int64)
+        uf, first = _chart_vertices(faces[act], ch, pos.shape[0])
+        uvv = uv.reshape(-1, 2)[first]
+        bad = overlapping(uvv, uf, ch)
+        ok = ~bad[ch]
+        keep = act[ok]
+        final[keep] = n_final + np.unique(ch[ok], return_inverse=True)[1]
+        n_final += int(np.unique(ch[ok]).size)
+        uv_final[keep] = uv[ok]
+        done[keep] = True
+        if not bad.any():
+            break
+        # the failing charts in halves, each half's connected parts apart
+        rest = act[~ok]
+        rch = np.unique(ch[~ok], return_inverse=True)[1].astype(np.int64)
+        half = _halves(cen[rest], rch, np.ones(int(rch.max()) + 1, bool))
+        label = np.full(n, -1, np.int64)
+        label[rest] = half
+        # components among the remaining faces only (done faces are -1 and
+        # never joined: an edge needs both ends with one label, and -1 is
+        # shared, so the done faces are excluded from the graph explicitly)
+        live = (label[a] >= 0) & (label[b] >= 0)
+        comp = _components(label, a[live], b[live], n)
+        chart = np.where(label >= 0, comp, chart)
+    else:  # past ROUNDS (never seen): what is left, one face a chart
+        act = np.flatnonzero(~done)
+        final[act] = n_final + np.arange(act.size)
+        n_final += act.size
+        e = tri[act, 1] - tri[act, 0]
+        u = e / np.maximum(np.linalg.norm(e, axis=1), 1e-300)[:, None]
+        v = np.cross(fn[act], u)
+        uv_final[act] = np.stack([np.einsum("fkj,fj->fk", tri[act], u),
+                                  np.einsum("fkj,fj->fk", tri[act], v)], axis=2)
+    # charts numbered by their first face: the order never depends on the rounds
+    _, firstface = np.unique(final, return_index=True)
+    rank = np.empty(n_final, np.int64)
+    rank[np.argsort(firstface, kind="stable")] = np.arange(n_final)
+    final = rank[final]
+    uf, first = _chart_vertices(faces, final, pos.shape[0])
+    uvv = uv_final.reshape(-1, 2)[first]
     vmap = faces.reshape(-1)[first].astype(np.int64)
-    corner_face = np.repeat(np.arange(n), 3)[first]
-    p = pos[vmap]
-    uv = np.stack([(p * u[corner_face]).sum(axis=1), (p * v[corner_face]).sum(axis=1)], axis=1)
-    uf = inverse.reshape(-1, 3).astype(np.int64)
-    charts = Charts(uvs=_normalized(uv, uf, chart, p), faces=uf, chart=chart, vmapping=vmap,
-                    pieces=1)
+    uvv = box_rotation(uvv, uf, final)
+    charts = Charts(uvs=_normalized(uvv, uf, final, pos[vmap]), faces=uf, chart=final,
+                    vmapping=vmap, pieces=1)
     charts.seconds = time.perf_counter() - t0
     return charts
 
 
-def _folds(uv: np.ndarray) -> bool:
-    """Whether projected triangles (f, 3, 2) cover a texel centre twice,
-    rasterized at 256 texels across (1024 for a chart of over 2000 faces)."""
-    from ..reference.kernels import raster_coverage_count
+def box_rotation(uv: np.ndarray, faces: np.ndarray, chart: np.ndarray) -> np.ndarray:
+    """uv (N, 2) float64 with each chart turned about the origin to the
+    angle (to BOX_FINE degrees) of its smallest-area bounding box, wider
+    than tall.  Only boundary vertices are looked at (the convex hull's are
+    among them).  faces (F, 3) int64 into uv, chart (F,) int64 compact."""
+    nc = int(chart.max()) + 1
+    vchart = np.zeros(uv.shape[0], np.int64)
+    vchart[faces.reshape(-1)] = np.repeat(chart, 3)
+    e = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    key = e[:, 0] * np.int64(uv.shape[0]) + e[:, 1]
+    uk, count = np.unique(key, return_counts=True)
+    bnd = uk[count == 1]
+    bv = np.unique(np.concatenate([bnd // uv.shape[0], bnd % uv.shape[0]]))
+    # charts without a boundary edge (none here) keep their vertices all
+    has = np.zeros(nc, bool)
+    has[vchart[bv]] = True
+    if not has.all():
+        bv = np.union1d(bv, np.flatnonzero(~has[vchart]))
+    bc = vchart[bv]
+    order = np.argsort(bc, kind="stable")
+    bv, bc = bv[order], bc[order]
+    starts = np.flatnonzero(np.concatenate([[True], bc[1:] != bc[:-1]]))
+    p = uv[bv]
 
-    side = 256 if uv.shape[0] <= 2000 else 1024
-    lo, hi = uv.reshape(-1, 2).min(axis=0), uv.reshape(-1, 2).max(axis=0)
-    span = float((hi - lo).max()) or 1.0
-    q = (uv.reshape(-1, 2) - lo) / span * 0.98 + 0.01
-    return bool((raster_coverage_count(q, np.arange(q.shape[0]).reshape(-1, 3), side, side)
-                 > 1).any())
+    def box_area(theta: np.ndarray) -> np.ndarray:
+        """(C,) the box area with chart c turned by -theta[c] (radians)."""
+        c, s = np.cos(theta)[bc], np.sin(theta)[bc]
+        x = p[:, 0] * c + p[:, 1] * s
+        y = p[:, 1] * c - p[:, 0] * s
+        w = np.maximum.reduceat(x, starts) - np.minimum.reduceat(x, starts)
+        h = np.maximum.reduceat(y, starts) - np.minimum.reduceat(y, starts)
+        return w * h
 
-
-def _folded(uv: np.ndarray, chart: np.ndarray, charts: np.ndarray) -> list[int]:
-    """Which of `charts` cover a texel centre twice, each rasterized alone at
-    up to 256 texels across (planar._folds).  uv (F, 3, 2) per face corner."""
-
-    order = np.argsort(chart, kind="stable")
-    lo = np.searchsorted(chart[order], charts, side="left")
-    hi = np.searchsorted(chart[order], charts, side="right")
-    out = []
-    for k, c in enumerate(charts):
-        sel = order[lo[k]:hi[k]]
-        if sel.size > 1 and _folds(uv[sel]):
-            out.append(int(c))
-    return out
-
-
-def _unfold(tri, fn, chart, u, v):
-    """Charts whose projection overlaps itself split: bisected across the
-    longest axis of their face centroids (each half projected along its own
-    mean normal) until no half folds; a face left alone is laid flat."""
-    uv = np.stack([(tri * u[:, None]).sum(axis=2), (tri * v[:, None]).sum(axis=2)], axis=2)
-    size = np.bincount(chart)
-    stack = [np.flatnonzero(chart == c) for c in _folded(uv, chart, np.flatnonzero(size > 1))]
-    nxt = int(chart.max()) + 1
-    cen = tri.mean(axis=1)
-    area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    while stack:
-        sel = stack.pop()
-        if sel.size == 1:
-            e = tri[sel, 1] - tri[sel, 0]
-            u[sel] = e / max(float(np.linalg.norm(e)), 1e-300)
-            v[sel] = np.cross(fn[sel], u[sel])
-            chart[sel] = nxt
-            nxt += 1
-            continue
-        c = cen[sel]
-        axis = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
-        half = sel.size // 2
-        order = np.argpartition(c[:, axis], half)
-        for part in (sel[order[:half]], sel[order[half:]]):
-            ax = (fn[part] * area[part, None]).sum(axis=0)
-            ax /= max(float(np.linalg.norm(ax)), 1e-300)
-            helper = np.array([1.0, 0.0, 0.0]) if abs(ax[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-            uu = np.cross(helper, ax)
-            uu /= np.linalg.norm(uu)
-            vv = np.cross(ax, uu)
-            suv = np.stack([tri[part] @ uu, tri[part] @ vv], axis=2)
-            if ((fn[part] @ ax) <= 0.05).any() or (part.size > 1 and _folds(suv)):
-                stack.append(part)
-                continue
-            chart[part] = nxt
-            nxt += 1
-            u[part], v[part] = uu, vv
-    return np.unique(chart, return_inverse=True)[1].astype(np.int64), u, v
+    best = np.zeros(nc)
+    best_area = box_area(best)
+    for step, span in ((BOX_STEP, 90.0), (BOX_FINE, BOX_STEP)):
+        centre = best.copy()
+        for off in np.arange(-span / 2, span / 2 + 1e-9, step):
+            theta = centre + np.radians(off)
+            got = box_area(theta)
+            better = got < best_area * (1 - 1e-12)
+            best = np.where(better, theta, best)
+            best_area = np.where(better, got, best_area)
+    # wider than tall (the skyline stacks the tallest first: flat boxes
+    # leave fewer steps)
+    c, s = np.cos(best)[bc], np.sin(best)[bc]
+    x = p[:, 0] * c + p[:, 1] * s
+    y = p[:, 1] * c - p[:, 0] * s
+    w = np.maximum.reduceat(x, starts) - np.minimum.reduceat(x, starts)
+    h = np.maximum.reduceat(y, starts) - np.minimum.reduceat(y, starts)
+    best = np.where(h > w, best + np.pi / 2, best)
+    c, s = np.cos(best)[vchart], np.sin(best)[vchart]
+    return np.stack([uv[:, 0] * c + uv[:, 1] * s, uv[:, 1] * c - uv[:, 0] * s], axis=1)
