@@ -30,9 +30,11 @@ from .patterns import PATTERNS, param_owners, pattern_params
 from .patterns import resolve as resolve_pattern
 
 UV_MODES = ("auto", "keep", "unwrap")
-# how xatlas is asked to unwrap (docs/unwrap.md): pieces charted in parallel
-# then one pack of every chart, or the whole mesh at once
-UNWRAP_METHODS = ("partitioned", "whole")
+# how the mesh is unwrapped (docs/unwrap.md): auto picks partitioned or
+# project by the face count; partitioned charts pieces with xatlas in
+# parallel then packs every chart at once; whole is one xatlas run; project
+# charts by projection (NumPy) and packs boxes
+UNWRAP_METHODS = ("auto", "partitioned", "whole", "project")
 OUTPUTS = ("color", "mask", "light", "position", "normal")
 # extra outputs with one channel per texel; the others have three (X, Y, Z)
 SCALAR_OUTPUTS = ("mask", "light")
@@ -278,8 +280,10 @@ _TAIL = (
     # the UVs depend on the method (so it keys outputs and the cache), never
     # on the number of worker processes
     Param("unwrap_method", UNWRAP_METHODS[0], choice("--unwrap-method", UNWRAP_METHODS),
-          " | ".join(UNWRAP_METHODS) + "; partitioned charts pieces in parallel, then packs "
-          "every chart at once (docs/unwrap.md)", type=str, keyed_at_default=False),
+          " | ".join(UNWRAP_METHODS) + "; auto: project from 50,000 faces up, else "
+          "partitioned; partitioned charts pieces with xatlas in parallel, then packs every "
+          "chart at once; project charts by projection (docs/unwrap.md)", type=str,
+          keyed_at_default=False),
     Param("unwrap_jobs", None, parse_jobs, "worker processes charting the pieces",
           type=int | None, default_text="the CPUs it may use", output=False),
 )

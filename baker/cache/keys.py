@@ -31,12 +31,13 @@ _CHUNK = 1 << 20
 # relative to the package (.py) or the kernels folder (.cl, .h)
 GEOMETRY_SOURCES = ("io/mesh.py", "unwrap/atlas.py", "unwrap/worker.py", "unwrap/partition.py",
                     "unwrap/charts.py", "unwrap/pack.py", "unwrap/layouts.py", "unwrap/planar.py",
+                    "unwrap/project.py",
                     "raster.py",
                     "texel.py", "reference/gutter.py", "cache/keys.py", "cache/entry.py",
                     "io/usd.py", "raster.cl", "baker.h")
 # the sources whose code decides cached charts (cache/charts_entry.py)
 CHART_SOURCES = ("unwrap/charts.py", "unwrap/worker.py", "unwrap/partition.py",
-                 "unwrap/planar.py", "cache/charts_entry.py")
+                 "unwrap/planar.py", "unwrap/project.py", "cache/charts_entry.py")
 
 
 def _hash_file(h, path: str) -> None:

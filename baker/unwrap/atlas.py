@@ -1,9 +1,13 @@
 """UV atlas: keep the file's UVs or unwrap with xatlas (in subprocesses).
 
-Two unwraps: ``method="partitioned"`` (the default) charts pieces of the
-mesh in parallel workers (baker/unwrap/charts.py) and packs every chart at once
-(baker/unwrap/pack.py); ``method="whole"`` is one xatlas run over the whole mesh
-(``unwrap``), kept for comparison.  See docs/unwrap.md.
+Three unwraps: ``method="partitioned"`` charts pieces of the mesh with
+xatlas in parallel workers (baker/unwrap/charts.py) and packs every chart at
+once (baker/unwrap/pack.py); ``method="project"`` charts by projection
+(baker/unwrap/project.py, NumPy only) and packs the charts' boxes in a
+skyline; ``method="whole"`` is one xatlas run over the whole mesh
+(``unwrap``), kept for comparison.  ``method="auto"`` (the default) is
+"project" from PROJECT_FACES faces up, else "partitioned" (``auto_method``).
+See docs/unwrap.md.
 
 xatlas-python normalizes u by the atlas width and v by its height, so a
 non-square atlas is rescaled here onto the output's W x H with one uniform
@@ -96,7 +100,19 @@ def kept_uvs(mesh: MeshData, density: float | None) -> UVMesh:
     return uvm if density is None else file_uvs_at_density(uvm, density)
 
 
-METHODS = ("partitioned", "whole")
+METHODS = ("auto", "partitioned", "whole", "project")
+# From this many faces up the default unwrap charts by projection: measured
+# cold (docs/unwrap.md), xatlas' charting costs ~4 CPU-s per 100k faces
+# (skull.obj: 24 s whole process at 1024^2 against Blender's 4.8 s), the
+# projection ~0.9; below, xatlas' charts fill the texture better and take
+# about as long as starting its workers.
+PROJECT_FACES = 50_000
+
+
+def auto_method(n_faces: int) -> str:
+    """The unwrap method "auto" stands for on a mesh of `n_faces` faces."""
+    return "project" if n_faces >= PROJECT_FACES else "partitioned"
+
 # Covered fraction below which the bake warns that the texture is mostly gutter.
 POOR_COVERAGE = 0.25
 
@@ -108,7 +124,8 @@ def choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int, 
                texel_density: float | None = None, udim: bool = False) -> UVMesh:
     """Apply --uv auto|keep|unwrap.
 
-    method: "partitioned" or "whole" (see the module docstring); jobs: worker
+    method: "auto", "partitioned", "whole" or "project" (see the module
+    docstring); jobs: worker
     processes for the partitioned charting (default: the CPU count; the UVs
     do not depend on it); progress(pieces done, pieces) is called as pieces
     finish; report, if given, is filled with UVMesh.report; charts_cache (a
@@ -146,15 +163,18 @@ def _choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int,
         notes.append(f"the file's UVs are not usable ({problem}); unwrapping with xatlas")
     if method not in METHODS:
         raise BakeInputError(f"unwrap method must be one of {', '.join(METHODS)}, got {method!r}")
+    if method == "auto":
+        method = auto_method(mesh.n_faces)
     check_outliers(mesh.positions, mesh.faces, mesh.source or "the mesh")
     if density is not None:
-        if method != "partitioned":
-            raise BakeInputError("--texel-density needs --unwrap-method partitioned")
+        if method == "whole":
+            raise BakeInputError("--texel-density needs --unwrap-method auto, partitioned "
+                                 "or project")
         if udim:
             return unwrap_udim(mesh, density, width, height, margin, timeout, notes, jobs=jobs,
-                               progress=progress, charts_cache=charts_cache)
+                               progress=progress, charts_cache=charts_cache, method=method)
         return unwrap_at_density(mesh, density, margin, timeout, notes, jobs=jobs,
-                                 progress=progress, charts_cache=charts_cache)
+                                 progress=progress, charts_cache=charts_cache, method=method)
     if method == "whole":
         t0 = time.perf_counter()
         # the whole-mesh pack's cost grows with the texels too (31.6 s for
@@ -167,7 +187,7 @@ def _choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int,
                                                      width, height)}
     else:
         uvm = unwrap_partitioned(mesh, width, height, margin, timeout, notes, jobs=jobs,
-                                 progress=progress, charts_cache=charts_cache)
+                                 progress=progress, charts_cache=charts_cache, method=method)
     return uvm
 
 
@@ -325,9 +345,26 @@ SMALL_MESH_OPTIONS = {"max_iterations": 1}
 CROWDED_OPTIONS = {"max_iterations": 1}
 
 
+def projected(mesh: MeshData, charts_cache=None):
+    """(charts by projection (project.project_charts), from `charts_cache`?):
+    they depend on the geometry only, so one charting serves every texture."""
+    from .charts import chart_key
+    from .project import project_charts
+
+    key = None if charts_cache is None else chart_key(mesh, "project", None, 0)
+    if key is not None:
+        charts = charts_cache.load(key, mesh.n_faces, mesh.positions.shape[0])
+        if charts is not None:
+            return charts, True
+    charts = project_charts(mesh)
+    if key is not None:
+        charts_cache.store(key, charts)
+    return charts, False
+
+
 def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
                jobs: int | None, progress: Callable[[int, int], None] | None,
-               charts_cache=None, crowding: bool = True):
+               charts_cache=None, crowding: bool = True, method: str = "partitioned"):
     """The mesh's charts for this texture, from `charts_cache` when it has
     them, else charted and stored there.  The piece size (``piece_faces``)
     depends on the resolution and margin only for small textures.  When the
@@ -339,8 +376,11 @@ def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: fl
     ``pack.gutter_for``), is kept: fewer charts fill a
     crowded texture better on scans (nefertiti-lowres.obj at 1024^2: 48.9 %
     covered instead of 32.9 %), not everywhere (stanford-bunny.obj: 30.8 %
-    instead of 36.2 %).  Returns (charts.Charts, whether they came from the
-    cache)."""
+    instead of 36.2 %).  With method "project" the charts are by projection
+    (``projected``), the same at every resolution.  Returns (charts.Charts,
+    whether they came from the cache)."""
+    if method == "project":
+        return projected(mesh, charts_cache)
     from .charts import PIECE_FACES
     from .layouts import skyline_pack
     from .pack import gutter_for
@@ -402,12 +442,14 @@ def _charted(mesh: MeshData, size: int, options: dict | None, timeout: float,
 def unwrap_partitioned(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
                        notes: list[str], *, jobs: int | None = None,
                        progress: Callable[[int, int], None] | None = None,
-                       charts=None, charts_cache=None) -> UVMesh:
+                       charts=None, charts_cache=None, method: str = "partitioned") -> UVMesh:
     """Chart pieces in parallel, pack every chart once (W x H, >= margin
     texels of gutter per chart).  `charts` (a charts.Charts, e.g. from a
     cache under charts.chart_key) skips the charting; so does a hit in
     `charts_cache` (a cache.ChartsCache: ``load(key, faces, vertices)``,
     ``store(key, charts)``), which a fresh charting is stored into.
+    method "project" charts by projection and packs with the NumPy
+    layouts only (``pack.pack_charts(xatlas=False)``).
 
     UVMesh.report: method, pieces, charts, packer ("xatlas", "skyline", "shelf"),
     utilization (chart area / texture area), texel_density (texels per
@@ -418,13 +460,14 @@ def unwrap_partitioned(mesh: MeshData, width: int, height: int, margin: int, tim
     cached = charts is not None
     if charts is None:
         charts, cached = charts_for(mesh, width, height, margin, timeout, jobs, progress,
-                                    charts_cache)
-    packed = pack_charts(charts, width, height, margin, unwrap_budget(charts.n_charts, timeout))
-    return packed_uvmesh(mesh, charts, packed, cached, width, height, margin, notes)
+                                    charts_cache, method=method)
+    packed = pack_charts(charts, width, height, margin, unwrap_budget(charts.n_charts, timeout),
+                         xatlas=method != "project")
+    return packed_uvmesh(mesh, charts, packed, cached, width, height, margin, notes, method)
 
 
 def packed_uvmesh(mesh: MeshData, charts, packed, cached: bool, width: int, height: int,
-                  margin: int, notes: list[str]) -> UVMesh:
+                  margin: int, notes: list[str], method: str = "partitioned") -> UVMesh:
     """The UVMesh of charts placed by a pack (pack.Packed), with its report
     (see unwrap_partitioned); the notes get the fallbacks and warnings."""
     from .pack import gutter_for
@@ -440,7 +483,7 @@ def packed_uvmesh(mesh: MeshData, charts, packed, cached: bool, width: int, heig
     uvm = UVMesh(positions=mesh.positions[vmap], normals=mesh.normals[vmap], uvs=packed.uvs,
                  faces=charts.faces, vmapping=vmap, source="xatlas", charts=charts.n_charts)
     uvm.report = {
-        "method": "partitioned", "pieces": charts.pieces, "charts": charts.n_charts,
+        "method": method, "pieces": charts.pieces, "charts": charts.n_charts,
         "packer": packed.packer, "utilization": packed.utilization,
         "texel_density": texel_density(uvm.uvs, uvm.faces, uvm.positions, width, height),
         "seconds_charting": 0.0 if cached else charts.seconds,
@@ -453,8 +496,8 @@ def packed_uvmesh(mesh: MeshData, charts, packed, cached: bool, width: int, heig
 def unwrap_at_density(mesh: MeshData, density: float, margin: int, timeout: float,
                       notes: list[str], *, jobs: int | None = None,
                       progress: Callable[[int, int], None] | None = None,
-                      charts_cache=None) -> UVMesh:
-    """The partitioned unwrap packed into the smallest square (side a
+                      charts_cache=None, method: str = "partitioned") -> UVMesh:
+    """The partitioned (or `method` "project") unwrap packed into the smallest square (side a
     multiple of density.SIDE_STEP) that gives every chart >= `density`
     texels per unit (baker/unwrap/density.py).  UVMesh.report adds ``resolution``
     [side, side] and ``texel_density_requested``; its ``texel_density`` is
@@ -462,10 +505,12 @@ def unwrap_at_density(mesh: MeshData, density: float, margin: int, timeout: floa
     from .density import first_side, pack_at_density, surface_area
 
     side = first_side(surface_area(mesh.positions, mesh.faces), density)
-    charts, cached = charts_for(mesh, side, side, margin, timeout, jobs, progress, charts_cache)
+    charts, cached = charts_for(mesh, side, side, margin, timeout, jobs, progress, charts_cache,
+                                method=method)
     side, packed = pack_at_density(charts, density, margin, side,
-                                   unwrap_budget(charts.n_charts, timeout))
-    uvm = packed_uvmesh(mesh, charts, packed, cached, side, side, margin, notes)
+                                   unwrap_budget(charts.n_charts, timeout),
+                                   xatlas=method != "project")
+    uvm = packed_uvmesh(mesh, charts, packed, cached, side, side, margin, notes, method)
     uvm.report.update(resolution=[side, side], texel_density_requested=density)
     return uvm
 
@@ -487,8 +532,8 @@ def file_uvs_at_density(uvm: UVMesh, density: float) -> UVMesh:
 def unwrap_udim(mesh: MeshData, density: float, width: int, height: int, margin: int,
                 timeout: float, notes: list[str], *, jobs: int | None = None,
                 progress: Callable[[int, int], None] | None = None,
-                charts_cache=None) -> UVMesh:
-    """The partitioned unwrap at exactly `density` texels per unit, charts
+                charts_cache=None, method: str = "partitioned") -> UVMesh:
+    """The partitioned (or `method` "project") unwrap at exactly `density` texels per unit, charts
     in a skyline spilling into width x height UDIM tiles (layouts.pack_tiles,
     baker/unwrap/udim.py).  UVs are UDIM UVs: tile k at u in [k % 10, k % 10 + 1),
     v in [k // 10, k // 10 + 1).  UVMesh.report adds ``tiles`` (their UDIM
@@ -503,7 +548,7 @@ def unwrap_udim(mesh: MeshData, density: float, width: int, height: int, margin:
     check_area(surface_area(mesh.positions, mesh.faces), density, width, height)
     # the charts spill into as many tiles as they need: no tile is crowded
     charts, cached = charts_for(mesh, width, height, margin, timeout, jobs, progress,
-                                charts_cache, crowding=False)
+                                charts_cache, crowding=False, method=method)
     t0 = time.perf_counter()
     try:
         uvs, tile, n = pack_tiles(charts, density, width, height, margin)
@@ -519,7 +564,8 @@ def unwrap_udim(mesh: MeshData, density: float, width: int, height: int, margin:
     packed = Packed(uvs=place_in_tiles(uvs, vtile), texels_per_unit=density,
                     utilization=filled, coarse=1, packs=0, packer="skyline",
                     seconds=time.perf_counter() - t0, notes=[])
-    uvm = packed_uvmesh(mesh, charts, packed, cached, width, height, margin, mine := [])
+    uvm = packed_uvmesh(mesh, charts, packed, cached, width, height, margin, mine := [],
+                        method)
     notes += [m for m in mine if m != uvm.report["warning"]]
     # the density is the user's and the last tile is partly empty by
     # construction, so the coverage warning looks at the full tiles only:

@@ -56,13 +56,14 @@ def first_side(area: float, density: float) -> int:
 
 
 def pack_at_density(charts: Charts, density: float, margin: int, side: int,
-                    timeout: float) -> tuple[int, Packed]:
+                    timeout: float, xatlas: bool = True) -> tuple[int, Packed]:
     """The smallest side found (a multiple of SIDE_STEP, searched from
     `side`) whose pack reaches >= `density` texels per unit, and that pack.
 
     The pack's density grows about linearly with the side, so each try goes
     to side * density / reached, rounded up; a try that falls short grows by
-    at least one step.  Deterministic: the tries depend on the charts only."""
+    at least one step.  `xatlas`: whether xatlas' pack competes
+    (``pack.pack_charts``).  Deterministic: the tries depend on the charts only."""
     best: tuple[int, Packed] | None = None
     short = 0  # the largest side known to fall short
     tries = 0
@@ -70,7 +71,7 @@ def pack_at_density(charts: Charts, density: float, margin: int, side: int,
     # the side, and check_side ends the search at MAX_SIDE
     while best is None or tries < DENSITY_PACKS:
         check_side(side, density, f"the {charts.n_charts} charts as packed")
-        packed = pack_charts(charts, side, side, margin, timeout)
+        packed = pack_charts(charts, side, side, margin, timeout, xatlas=xatlas)
         tries += 1
         guess = round_side(side * density / max(packed.texels_per_unit, 1e-12))
         if packed.texels_per_unit >= density:

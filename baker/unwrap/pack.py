@@ -317,7 +317,7 @@ class _JointSearch:
 
 
 def pack_charts(charts: Charts, width: int, height: int, margin: int,
-                timeout: float = 300.0) -> Packed:
+                timeout: float = 300.0, xatlas: bool = True) -> Packed:
     """Place every chart in a width x height texture, charts at least
     2 * margin + 1 texels apart (chessboard distance between covered texels:
     each chart has its own `margin`-texel gutter).
@@ -337,11 +337,15 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     (FLOOR_STEP).  Up to SMALL_MESH_FACES faces the unseeded search runs
     too.  Charts far from unit scale are packed scaled by a power of two
     (partition.xatlas_scale: exact, so the NumPy packers' answers do not
-    change, and xatlas' epsilons hold) and their density scaled back."""
+    change, and xatlas' epsilons hold) and their density scaled back.
+    With `xatlas` False only the NumPy packers run: charts by projection
+    (baker/unwrap/project.py), turned to their smallest boxes, are packed
+    as boxes, and xatlas' shape pack would cost more than their charting
+    (13 CPU-s on the 1.3M-face icosphere's 74 charts)."""
     scale = xatlas_scale(np.sqrt(charts_area(charts)))
     if scale != 1.0:
         packed = pack_charts(dataclasses.replace(charts, uvs=charts.uvs * scale, skyline=None),
-                             width, height, margin, timeout)
+                             width, height, margin, timeout, xatlas)
         packed.texels_per_unit *= scale
         return packed
     t0 = time.perf_counter()
@@ -350,7 +354,7 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     if used < margin:
         notes.append(f"the {charts.n_charts} charts cannot fit {width}x{height} with "
                      f"{margin}-texel gutters: packed with {used} (raise --resolution)")
-    xatlas = charts.n_charts <= XATLAS_MAX_CHARTS
+    xatlas = xatlas and charts.n_charts <= XATLAS_MAX_CHARTS
     # a small mesh's packs are cheap, and xatlas' fit is not monotone in
     # the density, so both searches run there and the denser wins: the
     # seeded one alone loses teapot.stl 3.3 points, the unseeded one
