@@ -188,6 +188,7 @@ def test_the_method_is_chosen_by_flag_default_and_manifest():
     assert make_params(unwrap_method="project").unwrap_method == "project"
     assert auto_method(PROJECT_FACES) == "project"
     assert auto_method(PROJECT_FACES - 1) == "partitioned"
+    assert auto_method(PROJECT_FACES, PROJECT_FACES) == "partitioned"  # facets: xatlas
     mesh = dict(_hostile_meshes())["bumpy"]
     report: dict = {}
     choose_uvs(mesh, "unwrap", 256, 256, 2, 60.0, [], method="project", report=report)

@@ -107,11 +107,20 @@ METHODS = ("auto", "partitioned", "whole", "project")
 # projection ~0.9; below, xatlas' charts fill the texture better and take
 # about as long as starting its workers.
 PROJECT_FACES = 50_000
+# ... unless the projection gives more charts than this share of the faces:
+# a mesh of many small flat facets (cycloidal.ply, 43k faces: 2,941 charts,
+# 1.9 % covered at 1024^2) is left to xatlas.  Scans give 0.3-0.9 %.
+PROJECT_MAX_CHARTS = 0.02
 
 
-def auto_method(n_faces: int) -> str:
-    """The unwrap method "auto" stands for on a mesh of `n_faces` faces."""
-    return "project" if n_faces >= PROJECT_FACES else "partitioned"
+def auto_method(n_faces: int, n_charts: int | None = None) -> str:
+    """The unwrap method "auto" stands for on a mesh of `n_faces` faces
+    whose projection gives `n_charts` charts (None: not charted yet)."""
+    if n_faces < PROJECT_FACES:
+        return "partitioned"
+    if n_charts is not None and n_charts > PROJECT_MAX_CHARTS * n_faces:
+        return "partitioned"
+    return "project"
 
 # Covered fraction below which the bake warns that the texture is mostly gutter.
 POOR_COVERAGE = 0.25
@@ -165,6 +174,8 @@ def _choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int,
         raise BakeInputError(f"unwrap method must be one of {', '.join(METHODS)}, got {method!r}")
     if method == "auto":
         method = auto_method(mesh.n_faces)
+        if method == "project":  # (the charts are kept for the unwrap: _LAST)
+            method = auto_method(mesh.n_faces, projected(mesh, charts_cache)[0].n_charts)
     check_outliers(mesh.positions, mesh.faces, mesh.source or "the mesh")
     if density is not None:
         if method == "whole":
@@ -348,9 +359,12 @@ CROWDED_OPTIONS = {"max_iterations": 1}
 def projected(mesh: MeshData, charts_cache=None):
     """(charts by projection (project.project_charts), from `charts_cache`?):
     they depend on the geometry only, so one charting serves every texture."""
+    global _LAST
     from .charts import chart_key
     from .project import project_charts
 
+    if _LAST is not None and _LAST[0] is mesh:  # auto's look, then the unwrap
+        return _LAST[1], _LAST[2]
     key = None if charts_cache is None else chart_key(mesh, "project", None, 0)
     if key is not None:
         charts = charts_cache.load(key, mesh.n_faces, mesh.positions.shape[0])
@@ -359,7 +373,13 @@ def projected(mesh: MeshData, charts_cache=None):
     charts = project_charts(mesh)
     if key is not None:
         charts_cache.store(key, charts)
+    _LAST = (mesh, charts, False)
     return charts, False
+
+
+# The last mesh charted by ``projected`` and its answer: "auto" charts a
+# mesh to choose, and the unwrap then uses those charts (held for one mesh).
+_LAST: tuple | None = None
 
 
 def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: float,
