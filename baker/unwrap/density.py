@@ -54,7 +54,7 @@ def first_side(area: float, density: float) -> int:
 
 
 def pack_at_density(charts: Charts, density: float, margin: int, side: int,
-                    timeout: float) -> tuple[int, Packed]:
+                    timeout: float, xatlas: bool = True) -> tuple[int, Packed]:
     """The smallest square side (a multiple of SIDE_STEP) found that holds
     every chart at `density` texels per unit with `margin`-texel gutters,
     and its pack at that density.
@@ -65,12 +65,14 @@ def pack_at_density(charts: Charts, density: float, margin: int, side: int,
     the smaller side wins, the skyline on a tie.  Neither searches the
     density: a re-pack of cached charts costs one xatlas pack and a few
     skyline layouts.
-    `side` (the first guess) bounds the bisection.  Deterministic."""
+    `side` (the first guess) bounds the bisection.  `xatlas`: whether
+    xatlas' pack competes (the projection's charts are packed by the NumPy
+    layouts alone: baker/unwrap/project.py).  Deterministic."""
     from .layouts import charts_area
     from .pack import XATLAS_MAX_CHARTS, xatlas_pack_at
 
     sky_side, sky = skyline_at_density(charts, density, margin, side)
-    if charts.n_charts <= XATLAS_MAX_CHARTS:
+    if xatlas and charts.n_charts <= XATLAS_MAX_CHARTS:
         got = xatlas_pack_at(charts, density, margin, sky_side, timeout)
         if got is not None and round_side(got[0]) < sky_side:
             side, packed = round_side(got[0]), got[1]
