@@ -176,3 +176,19 @@ def test_blender_cold_process_unwraps_and_bakes(tmp_path):
         uvs, pos = f["loop_uvs"], f["loop_positions"]
     assert uvs.shape == (12, 3, 2) and pos.shape == (12, 3, 3)
     assert uvs.min() >= 0 and uvs.max() <= 1
+
+
+def test_cold_peak_rss_is_the_commands_own_not_the_bench_process():
+    """A forked child's ru_maxrss starts at its parent's RSS: the bench holds
+    big meshes, so the peak it reports must come from a small launcher."""
+    from baker.bench.cold import peak_rss
+
+    held = np.ones(300_000_000 // 8)  # the bench holding 300 MB
+    held[::4096] = 2.0  # touched, so resident
+    wall, gb, out = peak_rss([sys.executable, "-c", "import numpy; a = numpy.ones(2_500_000); "
+                              "a[::512] = 2; print('done')"])
+    assert out.strip() == "done" and wall > 0
+    assert 0.02 < gb < 0.2, gb  # the child's ~20 MB array and numpy, not the 300 MB
+    with pytest.raises(BakeInputError, match="exited 3"):
+        peak_rss([sys.executable, "-c", "import sys; sys.exit(3)"])
+    del held

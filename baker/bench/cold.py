@@ -27,7 +27,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 
 import numpy as np
 
@@ -73,23 +72,45 @@ def mesh_file(name: str, tmp: str) -> str | None:
     return path
 
 
+# Run by a small interpreter of its own: a child's peak RSS (ru_maxrss) starts
+# at its parent's RSS when it forks (the copied address space counts until
+# exec), so a process started straight from this bench, which holds meshes of
+# a GB, would report the bench's memory.  Started from this launcher, whose
+# RSS is a few MB, the figure is the command's own (and that of the workers
+# it waited for).  argv: REPORT.json CMD...; the report has the command's
+# wall seconds, peak RSS in KB and exit code.
+_LAUNCHER = """
+import json, os, subprocess, sys, time
+t0 = time.perf_counter()
+proc = subprocess.Popen(sys.argv[2:])
+_, status, usage = os.wait4(proc.pid, 0)
+json.dump({"wall": time.perf_counter() - t0, "maxrss_kb": usage.ru_maxrss,
+           "rc": os.waitstatus_to_exitcode(status)}, open(sys.argv[1], "w"))
+"""
+
+
 def peak_rss(cmd: list[str]) -> tuple[float, float, str]:
-    """(wall seconds, peak RSS in GB, stdout) of a whole process, its own
-    peak: os.wait4's rusage covers the process and the children it reaped."""
-    t0 = time.perf_counter()
-    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
-        proc = subprocess.Popen(cmd, stdout=out, stderr=err, text=True)
-        _, status, usage = os.wait4(proc.pid, 0)
-        wall = time.perf_counter() - t0
-        proc.returncode = os.waitstatus_to_exitcode(status)
-        out.seek(0)
-        err.seek(0)
-        stdout, stderr = out.read(), err.read()
-    if proc.returncode != 0:
+    """(wall seconds, peak RSS in GB, stdout) of a whole process: its own
+    peak, the children it reaped included (see _LAUNCHER)."""
+    with tempfile.TemporaryDirectory(prefix="bench-cold-run-") as tmp:
+        report = os.path.join(tmp, "report.json")
+        with open(os.path.join(tmp, "out"), "w+") as out, \
+                open(os.path.join(tmp, "err"), "w+") as err:
+            subprocess.run([sys.executable, "-c", _LAUNCHER, report, *cmd], stdout=out,
+                           stderr=err, check=False)
+            out.seek(0)
+            err.seek(0)
+            stdout, stderr = out.read(), err.read()
+        try:
+            with open(report) as fh:
+                r = json.load(fh)
+        except (OSError, ValueError):
+            r = {"rc": -1}
+    if r["rc"] != 0:
         tail = stderr.strip().splitlines()[-1:] or ["no message"]
         raise BakeInputError(f"bench --cold: {os.path.basename(cmd[2])} ... exited "
-                             f"{proc.returncode}: {tail[0]}")
-    return wall, usage.ru_maxrss / 1e6, stdout
+                             f"{r['rc']}: {tail[0]}")
+    return r["wall"], r["maxrss_kb"] / 1e6, stdout
 
 
 def atlas_quality(uvs: np.ndarray, faces: np.ndarray, positions: np.ndarray,
