@@ -61,6 +61,17 @@ TOUCH = 1e-12
 # area repeats every 90 degrees), then BOX_FINE around the best.
 BOX_STEP = 2.0
 BOX_FINE = 0.1
+# A chart filling less than SPLIT_FILL of its box (a ring, a bent strip: the
+# 102k torus' top fills 36 % of it) is cut into halves, quarters, ... up to
+# 2^SPLIT_LEVELS parts, where the parts' boxes take less than SPLIT_GAIN of
+# its own ...
+SPLIT_FILL = 0.5
+SPLIT_GAIN = 0.95
+# ... each box counted with a gutter of SPLIT_GUTTER times the square root
+# of the charts' area around it (about a 1024^2 texture's at margin 8): a
+# cut adds a gutter, which small charts cannot afford.
+SPLIT_GUTTER = 0.025
+SPLIT_LEVELS = 3
 
 
 def directions(subdivisions: int = DIRECTIONS) -> np.ndarray:
@@ -334,8 +345,8 @@ def _halves(cen: np.ndarray, chart: np.ndarray, split: np.ndarray) -> np.ndarray
     across the longest extent of its faces' centroids cen (F, 3): the
     lower half of the faces by that coordinate keep label 2c, the rest 2c+1."""
     nc = split.size
-    lo = np.full((nc, 3), np.inf)
-    hi = np.full((nc, 3), -np.inf)
+    lo = np.full((nc, cen.shape[1]), np.inf)
+    hi = np.full((nc, cen.shape[1]), -np.inf)
     np.minimum.at(lo, chart, cen)
     np.maximum.at(hi, chart, cen)
     axis = np.argmax(hi - lo, axis=1)
@@ -410,19 +421,107 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
         v = np.cross(fn[act], u)
         uv_final[act] = np.stack([np.einsum("fkj,fj->fk", tri[act], u),
                                   np.einsum("fkj,fj->fk", tri[act], v)], axis=2)
-    # charts numbered by their first face: the order never depends on the rounds
-    _, firstface = np.unique(final, return_index=True)
-    rank = np.empty(n_final, np.int64)
-    rank[np.argsort(firstface, kind="stable")] = np.arange(n_final)
-    final = rank[final]
+    final = _by_first_face(final)
     uf, first = _chart_vertices(faces, final, pos.shape[0])
-    uvv = uv_final.reshape(-1, 2)[first]
+    uvv = box_rotation(uv_final.reshape(-1, 2)[first], uf, final)
+    final, uvf, split = _split_boxes(uvv[uf], faces, final, pos.shape[0], a, b)
+    if split:
+        final = _by_first_face(final)
+        uf, first = _chart_vertices(faces, final, pos.shape[0])
+        uvv = uvf.reshape(-1, 2)[first]
     vmap = faces.reshape(-1)[first].astype(np.int64)
-    uvv = box_rotation(uvv, uf, final)
     charts = Charts(uvs=_normalized(uvv, uf, final, pos[vmap]), faces=uf, chart=final,
                     vmapping=vmap, pieces=1)
     charts.seconds = time.perf_counter() - t0
     return charts
+
+
+def _by_first_face(chart: np.ndarray) -> np.ndarray:
+    """(F,) int64 the compact labels `chart` renumbered by their first face:
+    the order never depends on how they were made."""
+    _, firstface, inverse = np.unique(chart, return_index=True, return_inverse=True)
+    rank = np.empty(firstface.size, np.int64)
+    rank[np.argsort(firstface, kind="stable")] = np.arange(firstface.size)
+    return rank[inverse.reshape(-1)]
+
+
+def _boxes(uvf: np.ndarray, chart: np.ndarray, nc: int,
+           gutter: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """((C,) UV area, (C,) area of the bounding box grown by `gutter`) of
+    each chart: uvf (F, 3, 2) float64 corner UVs, chart (F,) int64 compact
+    labels."""
+    from scipy import ndimage
+
+    t = uvf
+    a2 = np.abs((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
+                - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
+    index = np.arange(nc)
+    side = [ndimage.maximum(t[:, :, k].max(axis=1), chart, index)
+            - ndimage.minimum(t[:, :, k].min(axis=1), chart, index) for k in (0, 1)]
+    return 0.5 * np.bincount(chart, a2, nc), (side[0] + gutter) * (side[1] + gutter)
+
+
+def _cut(uvf: np.ndarray, faces: np.ndarray, label: np.ndarray, n_vertices: int,
+         sel: np.ndarray, a: np.ndarray, b: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every chart `label` (K,) int64 compact, of faces sel (K,) of the mesh,
+    cut in half across the longest extent of its corner UVs' centroids
+    uvf (K, 3, 2), each half's edge-connected parts apart and turned to
+    their smallest box: ((K,) int64 compact part labels, (K, 3, 2) UVs)."""
+    half = _halves(uvf.mean(axis=1), label, np.ones(int(label.max()) + 1, bool))
+    full = np.full(n, -1, np.int64)
+    full[sel] = half
+    live = (full[a] >= 0) & (full[b] >= 0)
+    part = np.unique(_components(full, a[live], b[live], n)[sel],
+                     return_inverse=True)[1].reshape(-1).astype(np.int64)
+    uf, first = _chart_vertices(faces[sel], part, n_vertices)
+    return part, box_rotation(uvf.reshape(-1, 2)[first], uf, part)[uf]
+
+
+def _split_boxes(uvf: np.ndarray, faces: np.ndarray, chart: np.ndarray, n_vertices: int,
+                 a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Charts that fill less than SPLIT_FILL of their box (a bent strip, a
+    ring) cut in halves, quarters, ... (up to 2^SPLIT_LEVELS parts, each
+    cut across the longest extent of its faces' UV centroids, each part
+    turned to its own smallest box), at the level whose boxes take the
+    least room, each level kept only where it saves a further 1 -
+    SPLIT_GAIN of the room; a chart is cut only where its parts' boxes
+    take less than SPLIT_GAIN of its own.  A part of a chart is laid as the
+    chart was, so it cannot overlap itself.  uvf (F, 3, 2) float64 corner
+    UVs, each chart turned to its smallest box; faces (F, 3) int64 mesh
+    faces, chart (F,) int64 compact labels, a, b face adjacency.  Returns
+    (chart, uvf, whether any chart was cut)."""
+    n = chart.size
+    nc = int(chart.max()) + 1
+    area, box = _boxes(uvf, chart, nc)
+    gutter = SPLIT_GUTTER * np.sqrt(area.sum())
+    cand = (area < SPLIT_FILL * box) & (np.bincount(chart, minlength=nc) >= 2)
+    if not cand.any():
+        return chart, uvf, False
+    sel = np.flatnonzero(cand[chart])
+    parent = chart[sel]
+    box = _boxes(uvf[sel], parent, nc, gutter)[1]  # (the candidates' alone)
+    best = box.copy()
+    best_part = np.unique(parent, return_inverse=True)[1].reshape(-1).astype(np.int64)
+    best_uv = uvf[sel]
+    part, uv = best_part, best_uv
+    for _ in range(SPLIT_LEVELS):
+        part, uv = _cut(uv, faces, part, n_vertices, sel, a, b, n)
+        npart = int(part.max()) + 1
+        pparent = np.zeros(npart, np.int64)
+        pparent[part] = parent
+        room = np.bincount(pparent, _boxes(uv, part, npart, gutter)[1], nc)
+        better = room < SPLIT_GAIN * best
+        best = np.where(better, room, best)
+        take = better[parent]
+        best_part = np.where(take, part + nc * (1 + _), best_part)
+        best_uv = np.where(take[:, None, None], uv, best_uv)
+    if not (best < box).any():
+        return chart, uvf, False
+    chart = chart.copy()
+    chart[sel] = nc + best_part
+    uvf = uvf.copy()
+    uvf[sel] = best_uv
+    return np.unique(chart, return_inverse=True)[1].reshape(-1).astype(np.int64), uvf, True
 
 
 def box_rotation(uv: np.ndarray, faces: np.ndarray, chart: np.ndarray) -> np.ndarray:
