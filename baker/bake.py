@@ -306,6 +306,9 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
         return (params, cached.uvmesh, CachedIds(cached.ext, clock), list(cached.notes),
                 stages)
     notes: list[str] = []
+    # a miss: the load and unwrap take a while, and the kernels the bake will
+    # need build meanwhile (in the order they are needed after the unwrap)
+    device.prebuild(cold_programs(params))
     with clock("load"):
         md = load_input(mesh)
     notes += md.warnings
@@ -329,6 +332,16 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
             store.abort()
         raise
     return params, uvmesh, source, notes, stages
+
+
+def cold_programs(params: BakeParams) -> list[tuple[str, dict | None]]:
+    """The programs a bake that rasterizes builds, as (file, defines): the
+    shade kernel's variant, the raster, the gutter ids and the fill."""
+    from .shade import shade_defines
+
+    shaded = tuple(o for o in params.outputs if o in SHADED_OUTPUTS)
+    return [("raster.cl", None), ("shade.cl", shade_defines(params, shaded)),
+            ("gutter.cl", None), ("fill.cl", None)]
 
 
 def density_resolution(params: BakeParams, uvmesh: UVMesh) -> BakeParams:

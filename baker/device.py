@@ -258,6 +258,24 @@ class Device:
                 self._programs[key] = prog
             return prog
 
+    def prebuild(self, programs: list[tuple[str, dict[str, object] | None]]) -> threading.Thread:
+        """Build `programs` ((file name, defines) each, in order) on a thread
+        of their own while the caller goes on: the OpenCL compiler runs
+        without the GIL, so a cold bake's kernels (a tenth of a second each,
+        even from the binary cache) are ready once its load and unwrap are
+        done instead of after them.  A failed build is not kept: the
+        caller's own build of that program fails as it would have."""
+        def run() -> None:
+            for filename, defines in programs:
+                try:
+                    self.program(filename, defines)
+                except Exception:  # raised again where the program is needed
+                    return
+
+        thread = threading.Thread(target=run, name="baker-prebuild", daemon=True)
+        thread.start()
+        return thread
+
     def kernel(self, filename: str, name: str, defines: dict[str, object] | None = None):
         defines = dict(sorted((defines or {}).items()))
         key = (filename, name, tuple(defines.items()))

@@ -12,6 +12,8 @@ the centre on different sides; GLSL would be as arbitrary).
 
 import json
 import os
+import subprocess
+import sys
 
 import numpy as np
 import OpenImageIO as oiio
@@ -251,3 +253,33 @@ def test_tx_is_tiled_and_mipmapped_with_linear_values(tmp_path):
     assert spec.tile_width > 0 and levels == 7  # 64 -> 1
     assert "brick-baker params" in spec.getattribute("ImageDescription")
     np.testing.assert_allclose(read_image(tx)[0], read_image(exr)[0], atol=1e-6)
+
+
+
+@pytest.mark.parametrize("kw", ["{}", "{'lighting': 'texel', 'aa': 'ssaa:3', 'outputs': "
+                                "('light', 'normal')}",
+                                "{'specular': 0, 'precision': 'fp64', 'aa': 'analytic'}"])
+def test_the_prebuilt_programs_are_the_ones_the_bake_asks_for(kw, tmp_path):
+    """A cold bake builds its kernels on a thread while it loads and unwraps
+    (Device.prebuild): they must be the variants the bake then uses, or the
+    work is wasted and the bake builds another.  In a fresh process, every
+    program it built is one it used: one shade.cl variant, one raster, one
+    gutter, one fill."""
+    code = f"""
+import collections, baker
+from baker.device import get_device
+r = baker.bake({os.path.join(MESHES, "plane.obj")!r}, None, resolution=64, uv="unwrap", **{kw})
+files = collections.Counter(key[0] for key in get_device(None)._programs)
+print(dict(files))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=tmp_path, env={**os.environ, "BAKER_NO_CACHE": "1"})
+    assert out.returncode == 0, out.stderr
+    built = eval(out.stdout.strip().splitlines()[-1])
+    assert all(built.get(f) == 1 for f in ("shade.cl", "raster.cl", "gutter.cl", "fill.cl")), built
+
+
+def test_a_failed_prebuild_is_raised_where_the_program_is_needed(device):
+    device.prebuild([("no-such-kernel.cl", None)]).join()  # nothing raised on the thread
+    with pytest.raises(Exception, match="no-such-kernel"):
+        device.program("no-such-kernel.cl")
