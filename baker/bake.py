@@ -203,11 +203,12 @@ def shade_one(job: ShadeJob, source, uvmesh, arrays: ImageArrays | None,
     p = job.params
     aov_names = tuple(o for o in p.outputs if o != "color")
     try:
-        with job.clock("shade"):
-            shader = Shader(job.device, uvmesh, p.width, p.height, p,
-                            tuple(o for o in aov_names if o in SHADED_OUTPUTS))
+        def make_shader() -> Shader:
+            return Shader(job.device, uvmesh, p.width, p.height, p,
+                          tuple(o for o in aov_names if o in SHADED_OUTPUTS))
+
         return shade_and_write(
-            shader, source, job.out if out is None else out,
+            make_shader, source, job.out if out is None else out,
             job.mesh_out if mesh_out is None else mesh_out, uvmesh, p, job.header, arrays,
             bands(p.height, p.width, job.band_texels, job.progress), job.clock,
             units=job.units, outer=outer, siblings=sibling if outer is None else tile_sibling)

@@ -4,6 +4,8 @@ committed with the UV mesh, so a bake's memory is a band's, not the image's."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from .encode import BandEncoder
@@ -79,16 +81,20 @@ class CountedIds:
         self.source.abort()
 
 
-def shade_and_write(shader: Shader, source, out: str | None, mesh_out: str, uvmesh,
-                    params: BakeParams, header: dict, arrays: ImageArrays | None, band_iter,
-                    clock: StageClock, units: SceneUnits = GLTF_UNITS,
-                    outer: Transaction | None = None, siblings=sibling,
-                    ) -> tuple[list[str], UnlitCount]:
+def shade_and_write(make_shader: Callable[[], Shader], source, out: str | None,
+                    mesh_out: str, uvmesh, params: BakeParams, header: dict,
+                    arrays: ImageArrays | None, band_iter, clock: StageClock,
+                    units: SceneUnits = GLTF_UNITS, outer: Transaction | None = None,
+                    siblings=sibling) -> tuple[list[str], UnlitCount]:
     """Shade every band of texel ids from `source`, write it (with `header`:
     version and the output key, the fits' choices included), and commit the
     files together (or remove them all on any failure). Returns the paths
     written and the count of unlit texels; `units`: what a USD mesh declares;
-    `outer`, `siblings`: see write.OutputWriter (a UDIM tile's)."""
+    `outer`, `siblings`: see write.OutputWriter (a UDIM tile's).
+
+    The writer starts first, so the UV mesh's text is formatted on its
+    thread while `make_shader` sets up the triangles (seconds each on a
+    million faces; NumPy lets the GIL go)."""
     aov_names = tuple(o for o in params.outputs if o != "color")
     unlit = UnlitCount(params, uvmesh.positions)
     with clock("write"):
@@ -96,6 +102,8 @@ def shade_and_write(shader: Shader, source, out: str | None, mesh_out: str, uvme
                               keeps_color=arrays is not None, units=units, outer=outer,
                               siblings=siblings)
     try:
+        with clock("shade"):
+            shader = make_shader()
         # the texture's pixels are encoded on the device when its format allows
         encoding = writer.device_encoding()
         encoder = None
