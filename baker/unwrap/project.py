@@ -450,14 +450,21 @@ def _boxes(uvf: np.ndarray, chart: np.ndarray, nc: int,
     """((C,) UV area, (C,) area of the bounding box grown by `gutter`) of
     each chart: uvf (F, 3, 2) float64 corner UVs, chart (F,) int64 compact
     labels."""
-    from scipy import ndimage
-
     t = uvf
     a2 = np.abs((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
                 - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
-    index = np.arange(nc)
-    side = [ndimage.maximum(t[:, :, k].max(axis=1), chart, index)
-            - ndimage.minimum(t[:, :, k].min(axis=1), chart, index) for k in (0, 1)]
+    # one sort by chart serves the four reductions (max and min, u and v);
+    # a label without faces has a side of 0
+    order = np.argsort(chart, kind="stable")
+    sorted_chart = chart[order]
+    starts = np.flatnonzero(np.concatenate([[True], sorted_chart[1:] != sorted_chart[:-1]]))
+    present = sorted_chart[starts]
+    side = []
+    for k in (0, 1):
+        extent = np.zeros(nc)
+        extent[present] = (np.maximum.reduceat(t[order, :, k].max(axis=1), starts)
+                           - np.minimum.reduceat(t[order, :, k].min(axis=1), starts))
+        side.append(extent)
     return 0.5 * np.bincount(chart, a2, nc), (side[0] + gutter) * (side[1] + gutter)
 
 
