@@ -309,16 +309,22 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     notes: list[str] = []
     # a miss: the load and unwrap take a while, and the kernels the bake will
     # need build meanwhile (in the order they are needed after the unwrap)
-    device.prebuild(cold_programs(params))
-    with clock("load"):
-        md = load_input(mesh)
-    notes += md.warnings
-    with clock("unwrap"):
-        uvmesh = choose_uvs(md, params.uv, params.width, params.height, params.margin,
-                            params.unwrap_timeout, notes, method=params.unwrap_method,
-                            jobs=params.unwrap_jobs, progress=piece_progress(progress),
-                            charts_cache=lookup.charts_cache(),
-                            texel_density=params.texel_density, udim=params.udim)
+    prebuild = device.prebuild(cold_programs(params))
+    try:
+        with clock("load"):
+            md = load_input(mesh)
+        notes += md.warnings
+        with clock("unwrap"):
+            uvmesh = choose_uvs(md, params.uv, params.width, params.height, params.margin,
+                                params.unwrap_timeout, notes, method=params.unwrap_method,
+                                jobs=params.unwrap_jobs, progress=piece_progress(progress),
+                                charts_cache=lookup.charts_cache(),
+                                texel_density=params.texel_density, udim=params.udim)
+    except BaseException as exc:
+        # a bad mesh is reported at once, and the caller's report must not land
+        # in a build's stderr spool (Ctrl-C does not wait for the build)
+        prebuild.cancel(wait=not isinstance(exc, KeyboardInterrupt))
+        raise
     params = density_resolution(params, uvmesh)
     stages = {"load": "ran",
               "unwrap": "ran" if uvmesh.source == "xatlas" else "kept file UVs"}

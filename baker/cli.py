@@ -459,7 +459,13 @@ def fail(argv: list[str], line: str, message: str, code: int) -> int:
 
 
 def main_entry() -> None:
-    sys.exit(main())
+    code = main()
+    # a kernel build on another thread may hold the process' stderr (a bake
+    # that failed while its kernels built): the process exits with it back
+    from .device import settle_stderr
+
+    settle_stderr()
+    sys.exit(code)
 
 
 if __name__ == "__main__":  # python -m baker.cli

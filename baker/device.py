@@ -213,6 +213,9 @@ class Device:
         import pyopencl as cl
 
         self.cl = cl
+        # before any build (and before a prebuild's thread starts), so the
+        # mesh loader's catch_warnings saves and restores a state that has it
+        warnings.filterwarnings("ignore", category=cl.CompilerWarning)
         self.device = pick_device(spec)
         self.context = cl.Context([self.device])
         self.queue = cl.CommandQueue(self.context)
@@ -235,12 +238,15 @@ class Device:
                 for k, v in defines.items():
                     options.append(f"-D{k}" if v is True else f"-D{k}={v}")
                 t0 = time.perf_counter()
-                with build_lock() as binary_dir, quiet_compiler(), warnings.catch_warnings():
-                    # pyopencl warns "Non-empty compiler output" for any log
-                    # (PoCL's are ABI notes on float16 arguments): the log is
-                    # kept below instead.  catch_warnings swaps process-wide
-                    # filters; builds are serialized by the locks around it.
-                    warnings.simplefilter("ignore", self.cl.CompilerWarning)
+                # pyopencl warns "Non-empty compiler output" for any log
+                # (PoCL's are ABI notes on float16 arguments): the log is kept
+                # below instead.  A filter for that category alone, kept for
+                # the process (re-added here, which moves it first, never
+                # twice): catch_warnings would swap the process-wide filters
+                # while another thread's catch_warnings (the mesh loader,
+                # beside a prebuild) swaps them back, letting the warning out
+                warnings.filterwarnings("ignore", category=self.cl.CompilerWarning)
+                with build_lock() as binary_dir, quiet_compiler():
                     try:
                         source = program_source(filename, defines)
                         prog = self.cl.Program(self.context, source).build(
@@ -258,21 +264,14 @@ class Device:
                 self._programs[key] = prog
             return prog
 
-    def prebuild(self, programs: list[tuple[str, dict[str, object] | None]]) -> threading.Thread:
+    def prebuild(self, programs: list[tuple[str, dict[str, object] | None]]) -> Prebuild:
         """Build `programs` ((file name, defines) each, in order) on a thread
         of their own while the caller goes on: the OpenCL compiler runs
         without the GIL, so a cold bake's kernels (a tenth of a second each,
         even from the binary cache) are ready once its load and unwrap are
         done instead of after them.  A failed build is not kept: the
         caller's own build of that program fails as it would have."""
-        def run() -> None:
-            for filename, defines in programs:
-                try:
-                    self.program(filename, defines)
-                except Exception:  # raised again where the program is needed
-                    return
-
-        thread = threading.Thread(target=run, name="baker-prebuild", daemon=True)
+        thread = Prebuild(self, programs)
         thread.start()
         return thread
 
@@ -284,6 +283,40 @@ class Device:
             k = getattr(self.program(filename, defines), name)
             self._kernels[key] = k
         return k
+
+
+class Prebuild(threading.Thread):
+    """Device.prebuild's thread.  A build has the process' stderr spooled
+    (quiet_compiler), so a caller that fails meanwhile calls cancel() before
+    it reports: no further build starts, and the one under way ends and
+    writes back what the caller wrote there."""
+
+    def __init__(self, device: Device, programs: list[tuple[str, dict[str, object] | None]]):
+        super().__init__(name="baker-prebuild", daemon=True)
+        self.device, self.programs = device, programs
+        self.stopped = threading.Event()
+
+    def run(self) -> None:
+        for filename, defines in self.programs:
+            if self.stopped.is_set():
+                return
+            try:
+                self.device.program(filename, defines)
+            except Exception:  # raised again where the program is needed
+                return
+
+    def cancel(self, wait: bool = True) -> None:
+        """No further builds; with `wait`, until the one under way is done."""
+        self.stopped.set()
+        if wait and self.is_alive():
+            self.join()
+
+
+def settle_stderr() -> None:
+    """Wait for a build under way to give the process its stderr back, and
+    let none start after: for a process about to exit, so that nothing it
+    wrote meanwhile is left in a build's spool (quiet_compiler)."""
+    _STDERR_LOCK.acquire()
 
 
 class BufferPool:

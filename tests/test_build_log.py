@@ -108,3 +108,17 @@ def test_build_log_marks_a_callers_builds():
     mark = len(build_log())
     assert build_log(mark) == []
     assert build_log() == build_log(0)
+
+
+def test_a_bad_mesh_is_reported_while_its_kernels_build(tmp_path):
+    """A cold bake builds its kernels on a thread while it loads (the build
+    spools the process' stderr): a mesh that fails to load must still say so
+    in one line and exit 2, not exit with the line left in the spool."""
+    bad = tmp_path / "inf.obj"
+    bad.write_text("v 0 0 0\nv 1 0 0\nv inf 1 0\nf 1 2 3\n")
+    run = bake_cli([str(bad), "--out", str(tmp_path / "t.png"), "--no-cache"],
+                   cold_env(tmp_path, "bad"))
+    assert run.returncode == 2
+    assert run.stderr.strip().splitlines() == [
+        f"bake: error: {bad}: 1 vertices have NaN or infinite coordinates; fix or remove them"]
+    assert not (tmp_path / "t.png").exists()
