@@ -234,7 +234,11 @@ class Device:
         with self._lock:
             prog = self._programs.get(key)
             if prog is None:
-                options = [f"-I{kernel_dir()}"]
+                # no -I: program_source writes every include in place, so the
+                # build reads no folder, and the caches' keys (the text and
+                # the options) do not change with where the package sits: a
+                # fresh checkout or install reuses the binaries already built
+                options = []
                 for k, v in defines.items():
                     options.append(f"-D{k}" if v is True else f"-D{k}={v}")
                 t0 = time.perf_counter()

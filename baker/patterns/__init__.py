@@ -67,7 +67,7 @@ pattern's vector::
     int   pattern_may_cross(real3 mc, real3 qi, real3 qj, __constant real *P);
     real3 pattern_albedo(real w, __constant real *P);
 
-The filters come from headers on the kernels' one -I path, functions of the
+The filters come from headers of kernels/ (included by name), functions of the
 footprint in pattern space and of the pulse train's fractions ``pct`` and
 row shift (``shift`` on odd rows, 0 on even ones), never of P:
 kernels/pulse2.h for 2D pulse trains (``pulse2_point``, ``pulse2_box``,
