@@ -214,3 +214,25 @@ def test_the_flag_and_a_manifest_reach_the_unwrap(tmp_path):
 
     (job,) = load_manifest(str(manifest))
     assert make_params(**job.options).unwrap_method == "project"
+
+
+def test_auto_keeps_no_mesh_after_its_unwrap():
+    """auto charts a big mesh once to choose and the unwrap reuses those
+    charts; after choose_uvs nothing holds the mesh (a Python session baking
+    many big meshes would keep the last one's faces and charts alive)."""
+    import gc
+    import weakref
+
+    from baker.io.mesh import build_mesh
+    from baker.samples import torus
+    from baker.unwrap import atlas
+
+    p, n, f = torus(200, 130)  # 52,000 faces: over PROJECT_FACES
+    mesh = build_mesh(p, f, n)
+    assert mesh.n_faces >= atlas.PROJECT_FACES
+    uvm = atlas.choose_uvs(mesh, "unwrap", 256, 256, 2, 60.0, [], method="auto")
+    assert uvm.report["method"] == "project"
+    ref = weakref.ref(mesh)
+    del mesh, uvm
+    gc.collect()
+    assert ref() is None and atlas._LAST is None

@@ -143,8 +143,12 @@ def choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int, 
     height) makes the report's ``resolution`` the square side to bake at;
     with `udim` the density is kept and the charts spill into width x height
     UDIM tiles (``unwrap_udim``)."""
-    uvm = _choose_uvs(mesh, mode, width, height, margin, timeout, notes, method, jobs,
-                      progress, charts_cache, texel_density, udim)
+    global _LAST
+    try:
+        uvm = _choose_uvs(mesh, mode, width, height, margin, timeout, notes, method, jobs,
+                          progress, charts_cache, texel_density, udim)
+    finally:
+        _LAST = None  # auto's charts served this unwrap: a big mesh is not kept after it
     if report is not None:
         report.update(uvm.report)
     return uvm
