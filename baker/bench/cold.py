@@ -142,14 +142,27 @@ def ours(mesh: str, res: int, tmp: str) -> dict:
             **atlas_quality(um.uvs, um.faces, um.positions, res)}
 
 
-def blender(mesh: str, res: int, tmp: str, python: str) -> dict:
+def mesh_arrays(mesh: str, tmp: str) -> str:
+    """An .npz of `mesh` as `bake` loads it (positions, faces: its triangles
+    joined as in the file), for Smart UV's runs at our gutter; made once a mesh."""
+    from ..io.mesh import load_mesh
+
+    md = load_mesh(mesh)
+    npz = os.path.join(tmp, "mesh.npz")
+    np.savez(npz, positions=md.positions, faces=md.faces)
+    return npz
+
+
+def blender(mesh: str, res: int, tmp: str, python: str, arrays: str) -> dict:
     """One cold Blender process (import, Smart UV, bake, PNG) of `mesh` at
-    res^2, its atlas' quality, and Smart UV's coverage at our gutter."""
+    res^2, its atlas' quality, and Smart UV's coverage at our gutter on
+    `arrays` (``mesh_arrays``)."""
+    from ..params import make_params
+    from ..reference.kernels import raster_reference
     from .blender import WORKER
 
     out = os.path.join(tmp, f"blender-{res}.png")
     uv_out = os.path.join(tmp, f"blender-{res}.npz")
-    from ..params import make_params
 
     p = make_params()  # the book's BrickColor and MortarColor, as `bake` bakes by default
     colors = ",".join(repr(float(c)) for c in (*p.brick_color, *p.mortar_color))
@@ -163,16 +176,9 @@ def blender(mesh: str, res: int, tmp: str, python: str) -> dict:
     row = {"tool": "blender", "seconds": wall, "peak_gb": peak,
            "unwrap_seconds": report["seconds_smart_uv"], "triangles": len(faces),
            **atlas_quality(loop_uvs, faces, loop_pos, res)}
-    # Smart UV at our gutter (the same empty gap between charts), for coverage,
-    # on the mesh as `bake` loads it: its triangles joined as in the file
-    from ..io.mesh import load_mesh
-    from ..reference.kernels import raster_reference
-
-    md = load_mesh(mesh)
-    npz = os.path.join(tmp, "mesh.npz")
-    np.savez(npz, positions=md.positions, faces=md.faces)
+    # Smart UV at our gutter (the same empty gap between charts), for coverage
     same = os.path.join(tmp, "same-margin.npz")
-    subprocess.run([python, WORKER, "smart-uv", npz, same, "--island-margin",
+    subprocess.run([python, WORKER, "smart-uv", arrays, same, "--island-margin",
                     repr((2 * MARGIN + 1) / res)], check=True, capture_output=True)
     with np.load(same) as f:
         uvs = f["loop_uvs"].reshape(-1, 2)
@@ -195,10 +201,11 @@ def cold_rows(meshes: list[str], resolutions: list[int], python: str | None,
             if path is None:
                 log(f"bench --cold: {name} left out ({SHARED} has no skull.obj)")
                 continue
+            arrays = mesh_arrays(path, tmp) if python else None
             for res in resolutions:
                 runs = [ours(path, res, tmp)]
                 if python:
-                    runs.append(blender(path, res, tmp, python))
+                    runs.append(blender(path, res, tmp, python, arrays))
                 for run in runs:
                     row = {"mesh": name, "resolution": res, **run}
                     rows.append(row)

@@ -345,6 +345,23 @@ def _vs_setup(args) -> tuple[str, list[tuple[int, int]]] | None:
     return blender_python(args.blender_python), configs
 
 
+def _resolutions(args, default) -> list[int]:
+    """--resolutions as whole numbers, else `default`."""
+    try:
+        return [int(r) for r in _list(args.resolutions)] if args.resolutions else list(default)
+    except ValueError:
+        raise BakeInputError("--resolutions must be whole numbers, e.g. 256,1024") from None
+
+
+def _logger(args):
+    """print to stderr, unless --quiet."""
+    def log(msg: str) -> None:
+        if not args.quiet:
+            print(msg, file=sys.stderr)
+
+    return log
+
+
 def cold_main(args) -> int:
     """`bake bench --cold` (baker/bench/cold.py): the table, its files."""
     from . import cold
@@ -354,16 +371,8 @@ def cold_main(args) -> int:
                              "--quick, --methods, --lighting, --patterns and --vs-blender "
                              "do not go with it")
     meshes = _list(args.meshes) if args.meshes else list(cold.COLD_MESHES)
-    try:
-        resolutions = ([int(r) for r in _list(args.resolutions)] if args.resolutions
-                       else list(cold.COLD_RESOLUTIONS))
-    except ValueError:
-        raise BakeInputError("--resolutions must be whole numbers, e.g. 1024,2048") from None
-
-    def log(msg):
-        if not args.quiet:
-            print(msg, file=sys.stderr)
-
+    resolutions = _resolutions(args, cold.COLD_RESOLUTIONS)
+    log = _logger(args)
     from .blender import blender_python
 
     try:
@@ -396,11 +405,7 @@ def main(argv: list[str]) -> int:
                                                              else METHODS_FULL)
     lightings = _list(args.lighting) if args.lighting else list(LIGHTING_QUICK if quick
                                                                 else LIGHTING_FULL)
-    try:
-        resolutions = ([int(r) for r in _list(args.resolutions)] if args.resolutions
-                       else list(RES_QUICK if quick else RES_FULL))
-    except ValueError:
-        raise BakeInputError("--resolutions must be whole numbers, e.g. 256,512") from None
+    resolutions = _resolutions(args, RES_QUICK if quick else RES_FULL)
     meshes = _list(args.meshes) if args.meshes else list(MESHES)
     bad = [m for m in meshes if m not in MESHES]
     if bad:
@@ -418,11 +423,7 @@ def main(argv: list[str]) -> int:
     if runs < 1:
         raise BakeInputError("--runs must be at least 1")
     light_samples = args.light_samples or 4
-
-    def log(msg):
-        if not args.quiet:
-            print(msg, file=sys.stderr)
-
+    log = _logger(args)
     vs_setup = _vs_setup(args)
     t0 = time.perf_counter()
     rows = run_sweep(methods, lightings, resolutions, meshes, runs, args.mesh_dir,

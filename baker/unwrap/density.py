@@ -10,6 +10,7 @@ xatlas pack at it (``pack_at_density``).  The density is T (docs/unwrap.md).
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -88,10 +89,7 @@ def skyline_at_density(charts: Charts, density: float, margin: int,
     holds every chart box at `density` texels per unit, 2 * margin texels
     apart, and that layout.  Bisected between the side the boxes' area
     needs (with their gaps) and `side` or more."""
-    import time
-
     from .layouts import _edge, chart_cells, chart_sides, place_boxes, skyline_layout
-    from .pack import Packed
 
     t0 = time.perf_counter()
     sides, area = chart_sides(charts)
