@@ -126,6 +126,9 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
         return mesh_from_parts([_placed(*part) for part in read_usd(path)], source=path,
                                what="visible Mesh prims with faces")
     ext = os.path.splitext(path)[1].lower()
+    plain = _read_plain(path, ext)
+    if plain is not None:
+        return build_mesh(*plain, source=path)
     import trimesh
 
     try:
@@ -146,6 +149,24 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
             f"({msg[:160]}); re-export it"
         ) from None
     return mesh_from_trimesh(loaded, source=path)
+
+
+def _read_plain(path: str, ext: str) -> tuple | None:
+    """(positions, faces, normals or None, uvs or None) of a plain OBJ or
+    binary PLY, read without trimesh (baker/io/plain.py: the same arrays,
+    in a fraction of the time, and no trimesh import); None for every other
+    file."""
+    from .plain import read_plain_obj, read_plain_ply
+
+    try:
+        if ext == ".obj":
+            return read_plain_obj(path)
+        if ext == ".ply":
+            arrays = read_plain_ply(path)
+            return None if arrays is None else (*arrays, None)
+    except (OSError, ValueError, MemoryError):
+        return None  # trimesh reads it again and says what is wrong
+    return None
 
 
 def mesh_from_trimesh(loaded, source: str = "<mesh>") -> MeshData:

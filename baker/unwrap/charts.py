@@ -11,7 +11,6 @@ resolution only re-packs (baker/unwrap/pack.py).
 from __future__ import annotations
 
 import hashlib
-import importlib
 import io
 import json
 import os
@@ -455,10 +454,6 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
             p.kill()
             _end(p)
         raise
-    # the pack that follows needs scipy.ndimage (pack._lowest), ~0.2 s to
-    # import: done meanwhile, while this process only waits for the workers
-    threading.Thread(target=importlib.import_module, args=("scipy.ndimage",),
-                     daemon=True).start()
     results, failed = _chart_pass(inputs, list(inputs), budgets, opts, jobs, on_done, procs)
     opts.pop("fail_pieces", None)
     notes = []

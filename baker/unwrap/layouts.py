@@ -105,14 +105,33 @@ def _cell_size(width: int, gap: int) -> int:
     return s
 
 
+def _window_max(values: np.ndarray, k: int) -> np.ndarray:
+    """(N - k + 1,) int64 the max of values[x:x + k] for every x where the
+    window fits (values: (N,) int64, 1 <= k <= N).  Narrow windows take k
+    shifted maxima; wide ones van Herk / Gil-Werman (running maxima within
+    blocks of k, from the left and from the right), a few vectorized passes
+    whatever k; scipy.ndimage's filter would cost its import (0.2 s)."""
+    n = values.size
+    if k <= 8:
+        out = values[:n - k + 1].copy()
+        for j in range(1, k):
+            np.maximum(out, values[j:n - k + 1 + j], out=out)
+        return out
+    blocks = -(-n // k)
+    padded = np.full(blocks * k, np.iinfo(np.int64).max, np.int64)
+    padded[:n] = values
+    rows = padded.reshape(blocks, k)
+    from_left = np.maximum.accumulate(rows, axis=1).reshape(-1)
+    from_right = np.maximum.accumulate(rows[:, ::-1], axis=1)[:, ::-1].reshape(-1)
+    # [x, x + k) is the rest of x's block (from_right) and the start of the
+    # next one, up to x + k - 1 (from_left)
+    return np.maximum(from_right[:n - k + 1], from_left[k - 1:n])
+
+
 def _lowest(tops: np.ndarray, cells: int, last: int) -> tuple[int, int]:
     """(x, y) cell where a box `cells` wide starting at x <= last sits
     lowest on the skyline `tops` (leftmost of the lowest)."""
-    from scipy.ndimage import maximum_filter1d
-
-    # tops over [x, x + cells) for every start x (a window max, in C)
-    under = maximum_filter1d(tops, cells, origin=-(cells // 2), mode="constant",
-                             cval=np.iinfo(np.int64).max)[:last + 1]
+    under = _window_max(tops, cells)[:last + 1]  # (the box fits: last <= N - cells)
     x = int(np.argmin(under))
     return x, int(under[x])
 

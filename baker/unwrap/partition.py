@@ -21,16 +21,13 @@ OUTLIER_EXTENTS = 1000.0
 def face_components(faces: np.ndarray, n_vertices: int) -> np.ndarray:
     """(F,) int64 connected component of each face (faces sharing a vertex
     are connected), numbered in order of each component's first face."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+    from .graph import connected_components
 
     n = faces.shape[0]
     rows = np.repeat(np.arange(n, dtype=np.int64), 3)
     cols = n + faces.reshape(-1).astype(np.int64)
-    size = n + n_vertices
-    graph = coo_matrix((np.ones(rows.size, np.int8), (rows, cols)), shape=(size, size))
-    _, label = connected_components(graph, directed=False)
-    # renumber by first face: csgraph's own numbering is not part of its contract
+    label = connected_components(n + n_vertices, rows, cols)
+    # renumber by first face (the graph's nodes are the faces, then the vertices)
     _, first, inv = np.unique(label[:n], return_index=True, return_inverse=True)
     return np.argsort(np.argsort(first, kind="stable"), kind="stable")[inv].astype(np.int64)
 

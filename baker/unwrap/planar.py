@@ -11,9 +11,8 @@ arise).  Pure NumPy: nothing here can crash the process.
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
+from .graph import connected_components
 from .worker import isometric
 
 # The two in-plane axes for each dominant direction, ordered so a face that
@@ -34,9 +33,7 @@ def _patches(positions: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.n
     order = np.argsort(key, kind="stable")
     same = key[order][1:] == key[order][:-1]
     a, b = fid[order][:-1][same], fid[order][1:][same]
-    g = coo_matrix((np.ones(a.size), (a, b)), shape=(faces.shape[0],) * 2)
-    _, patch = connected_components(g, directed=False)
-    return patch.astype(np.int64), code
+    return connected_components(faces.shape[0], a, b), code
 
 
 def _folds(uv: np.ndarray) -> bool:

@@ -30,11 +30,10 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from ..io.mesh import MeshData
 from .charts import Charts, _normalized
+from .graph import connected_components
 
 # Subdivisions of the icosahedron whose vertices are the chart directions:
 # 0 gives 12 directions, every unit vector within ~37 degrees of one; 1 (42
@@ -75,7 +74,15 @@ SPLIT_LEVELS = 3
 
 
 def directions(subdivisions: int = DIRECTIONS) -> np.ndarray:
-    """(D, 3) float64 unit vectors: an icosphere's vertices."""
+    """(D, 3) float64 unit vectors: an icosphere's vertices (trimesh's
+    icosphere, in its order; subdivision 0, the default, is the icosahedron,
+    written here so that charting a mesh does not import trimesh)."""
+    if subdivisions == 0:
+        phi = (1.0 + np.sqrt(5.0)) / 2.0
+        a, b = 1.0 / np.sqrt(1.0 + phi * phi), phi / np.sqrt(1.0 + phi * phi)
+        return np.array([[-a, b, 0], [a, b, 0], [-a, -b, 0], [a, -b, 0],
+                         [0, -a, b], [0, a, b], [0, -a, -b], [0, a, -b],
+                         [b, 0, -a], [b, 0, a], [-b, 0, -a], [-b, 0, a]], np.float64)
     import trimesh
 
     return np.asarray(trimesh.creation.icosphere(subdivisions=subdivisions).vertices,
@@ -97,8 +104,7 @@ def face_adjacency(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.n
 def _components(label: np.ndarray, a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
     """(n,) int64 connected groups of faces of one label (a, b: adjacency)."""
     keep = label[a] == label[b]
-    g = coo_matrix((np.ones(int(keep.sum()), np.int8), (a[keep], b[keep])), shape=(n, n))
-    return connected_components(g, directed=False)[1].astype(np.int64)
+    return connected_components(n, a[keep], b[keep])
 
 
 def _basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -241,8 +247,7 @@ def overlapping(uv: np.ndarray, faces: np.ndarray, chart: np.ndarray) -> np.ndar
     # (3) the boundary's loops (connected through their vertices) and their
     # signed areas: exactly one counter-clockwise per chart
     nv = uv.shape[0]
-    g = coo_matrix((np.ones(be.shape[0], np.int8), (be[:, 0], be[:, 1])), shape=(nv, nv))
-    loop = connected_components(g, directed=False)[1][be[:, 0]]
+    loop = connected_components(nv, be[:, 0], be[:, 1])[be[:, 0]]
     pa, pb = uv[be[:, 0]], uv[be[:, 1]]
     larea = np.bincount(loop, pa[:, 0] * pb[:, 1] - pb[:, 0] * pa[:, 1])
     lchart = np.zeros(larea.size, np.int64)
