@@ -90,12 +90,15 @@ def edge_projection(xy: np.ndarray):
     return grad, const
 
 
-def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=None):
+def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=None,
+                   dtype=np.float64):
     """Per-triangle records for the shade kernel, computed in float64.
 
-    Returns tri (F, TRI_STRIDE) float64 (layout in kernels/baker.h) and
-    anchor (F, 2) int32: the texel (i, j) each triangle's maps start from.
-    vertex_intensity: (V,) LightIntensity per vertex, for vertex lighting.
+    Returns tri (F, TRI_STRIDE) of `dtype` (layout in kernels/baker.h; each
+    float64 value rounded once as it is stored, as a cast of the float64
+    record would round it) and anchor (F, 2) int32: the texel (i, j) each
+    triangle's maps start from.  vertex_intensity: (V,) LightIntensity per
+    vertex, for vertex lighting.
     """
     faces = uvmesh.faces
     n = faces.shape[0]
@@ -122,7 +125,8 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
         inv[~ok] = grad
         c0[~ok] = const + np.einsum("fab,fb->fa", grad, centre[~ok] - xy[~ok, 0])
     d = np.stack([p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]], axis=2)  # (F, 3, 2)
-    at_anchor = p[:, 0] + np.einsum("fia,fa->fi", d, c0)
+    d_c0 = np.einsum("fia,fa->fi", d, c0)
+    at_anchor = p[:, 0] + d_c0
     qi = np.einsum("fia,fa->fi", d, inv[:, :, 0])
     qj = np.einsum("fia,fa->fi", d, inv[:, :, 1])
     period = get_pattern(params.pattern).period(params)
@@ -130,8 +134,8 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
     m = params.modelview_matrix
     nm = params.normal_matrix
     normals = uvmesh.normals[faces]  # (F, 3, 3)
-    tri = np.zeros((n, TRI_STRIDE))
-    _put(tri, "Q0", (p[:, 0] - origin) + np.einsum("fia,fa->fi", d, c0))
+    tri = np.empty((n, TRI_STRIDE), dtype)  # (every field is stored below)
+    _put(tri, "Q0", (p[:, 0] - origin) + d_c0)
     _put(tri, "QI", qi)
     _put(tri, "QJ", qj)
     _put(tri, "E0", apply3(m[:3, :3], at_anchor) + m[:3, 3])
@@ -142,9 +146,15 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
     _put(tri, "EN", apply3(nm, normals))
     if vertex_intensity is not None:
         _put(tri, "VI", np.asarray(vertex_intensity, np.float64)[faces])
+    else:
+        _put(tri, "VI", np.zeros((n, 3)))
     _put(tri, "ORIGIN", origin)
     _put(tri, "MN", normals)
-    _put_pattern(tri, p[:, 0], d, c0, inv, period, params)
+    if is_identity(params):  # the same arithmetic on the same numbers as Q0, QI, QJ
+        for to, src in (("P0", "Q0"), ("PI", "QI"), ("PJ", "QJ")):
+            _put(tri, to, tri[:, TRI_OFFSETS[src]:TRI_OFFSETS[src] + 3])
+    else:
+        _put_pattern(tri, p[:, 0], d, c0, inv, period, params)
     return tri, anchor.astype(np.int32)
 
 
@@ -274,10 +284,10 @@ class Shader:
         vi = None
         if params.lighting == "vertex":
             vi = self.vertex_light(uvmesh.positions, uvmesh.normals)
-        tri, anchor = triangle_setup(uvmesh, width, height, params, vi)
+        tri, anchor = triangle_setup(uvmesh, width, height, params, vi, self.real)
         self.n_tris = tri.shape[0]
         # (an empty mesh still needs non-empty buffers: OpenCL has no 0-byte buffer)
-        tri = np.ascontiguousarray(tri if self.n_tris else np.zeros((1, TRI_STRIDE)), self.real)
+        tri = tri if self.n_tris else np.zeros((1, TRI_STRIDE), self.real)
         anchor = anchor if self.n_tris else np.zeros((1, 2), np.int32)
         self.tri_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=tri)
         self.anchor_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=anchor)
