@@ -63,6 +63,8 @@ class Charts:
               (width, height, margin), so a texture's skyline is searched
               once (unwrap.charts_for searches it to choose a charting,
               then pack.pack_charts packs the winner); in memory only
+    sides:    layouts.chart_sides' answer, with the arrays it was made of
+              (the packs ask for it several times); in memory only
     """
 
     uvs: np.ndarray
@@ -73,6 +75,7 @@ class Charts:
     fallbacks: list[str] = field(default_factory=list)
     seconds: float = 0.0
     skyline: tuple | None = field(default=None, repr=False, compare=False)
+    sides: tuple | None = field(default=None, repr=False, compare=False)
 
     @property
     def n_charts(self) -> int:

@@ -51,3 +51,26 @@ def connected_components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
             labels = up
     root = labels == np.arange(n)
     return (np.cumsum(root) - 1)[labels]  # roots numbered in order
+
+
+def compact(labels: np.ndarray) -> np.ndarray:
+    """(N,) int64 np.unique(labels, return_inverse=True)[1] of (N,) int64
+    labels (the rank of each label among the distinct ones): by a mask over
+    0 .. max when the labels are non-negative and not much larger than N
+    (no sort), else by np.unique."""
+    labels = np.asarray(labels).reshape(-1)
+    if labels.size == 0:
+        return labels.astype(np.int64)
+    top = int(labels.max())
+    if int(labels.min()) < 0 or top > 4 * labels.size + 1024:
+        return np.unique(labels, return_inverse=True)[1].reshape(-1).astype(np.int64)
+    present = np.zeros(top + 1, bool)
+    present[labels] = True
+    return (np.cumsum(present) - 1)[labels]
+
+
+def used_rows(index: np.ndarray, n: int) -> np.ndarray:
+    """(U,) int64 np.unique(index) for indices in 0 .. n - 1, by a mask."""
+    mask = np.zeros(n, bool)
+    mask[np.asarray(index).reshape(-1)] = True
+    return np.flatnonzero(mask)

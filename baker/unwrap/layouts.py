@@ -19,7 +19,11 @@ from .charts import Charts
 
 def chart_sides(charts: Charts) -> tuple[np.ndarray, np.ndarray]:
     """(C, 2) float64 bounding size of each chart, modeling units; (C,)
-    float64 UV area of each chart (= its 3D area)."""
+    float64 UV area of each chart (= its 3D area).  Kept on the charts
+    (Charts.sides) while their arrays are the same objects."""
+    made_of = (charts.uvs, charts.faces, charts.chart)
+    if charts.sides is not None and all(x is y for x, y in zip(charts.sides[0], made_of)):
+        return charts.sides[1], charts.sides[2]
     n = charts.n_charts
     vchart = np.zeros(charts.uvs.shape[0], np.int64)
     vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
@@ -28,7 +32,10 @@ def chart_sides(charts: Charts) -> tuple[np.ndarray, np.ndarray]:
     t = charts.uvs[charts.faces]
     a = 0.5 * np.abs((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
                      - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
-    return hi, np.bincount(charts.chart, a, n)
+    area = np.bincount(charts.chart, a, n)
+    hi.flags.writeable = area.flags.writeable = False  # (shared by every caller)
+    charts.sides = (made_of, hi, area)
+    return hi, area
 
 
 def charts_area(charts: Charts) -> float:

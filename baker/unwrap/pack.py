@@ -139,7 +139,7 @@ def _placed(charts: Charts, r: dict, wc: int, hc: int) -> np.ndarray | None:
     out = np.full((n, 2), np.nan)
     # xatlas normalizes by its own atlas size; that atlas fits wc x hc
     out[vm] = uv * (float(r["width"]) / wc, float(r["height"]) / hc)
-    if np.isnan(out[np.unique(charts.faces)]).any():
+    if np.isnan(out[charts.faces.reshape(-1)]).any():
         return None
     return np.clip(np.nan_to_num(out), 0.0, 1.0)
 

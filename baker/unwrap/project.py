@@ -33,7 +33,7 @@ import numpy as np
 
 from ..io.mesh import MeshData
 from .charts import Charts, _normalized
-from .graph import connected_components
+from .graph import compact, connected_components
 
 # Subdivisions of the icosahedron whose vertices are the chart directions:
 # 0 gives 12 directions, every unit vector within ~37 degrees of one; 1 (42
@@ -138,19 +138,22 @@ def _initial_labels(mesh: MeshData, fn: np.ndarray, a: np.ndarray, b: np.ndarray
         # an edge from a small chart's face into a larger chart whose
         # direction the face can take
         for x, y in ((a, b), (b, a)):
-            cand = small_face[x] & (size[chart[y]] > size[chart[x]])
-            cand &= (fn[x] * d[label[y]]).sum(axis=1) >= cos_max
-            if cand.any():
+            # (the cheap tests first, the direction only where they pass)
+            cand = np.flatnonzero(small_face[x])
+            cand = cand[size[chart[y[cand]]] > size[chart[x[cand]]]]
+            cand = cand[(fn[x[cand]] * d[label[y[cand]]]).sum(axis=1) >= cos_max]
+            if cand.size:
                 # each small chart takes the direction of its largest neighbour
                 cx, ly, sy = chart[x[cand]], label[y[cand]], size[chart[y[cand]]]
                 order = np.lexsort((ly, -sy, cx))
                 first = np.concatenate([[True], cx[order][1:] != cx[order][:-1]])
                 new = np.full(size.size, -1, np.int64)
                 new[cx[order][first]] = ly[order][first]
-                take = new[chart] >= 0
-                ok = take & ((fn * d[np.maximum(new[chart], 0)]).sum(axis=1) >= cos_max)
-                label[ok] = new[chart][ok]
-                moved = moved or bool(ok.any())
+                to = new[chart]
+                take = np.flatnonzero(to >= 0)
+                ok = take[(fn[take] * d[to[take]]).sum(axis=1) >= cos_max]
+                label[ok] = to[ok]
+                moved = moved or bool(ok.size)
         if not moved:
             break
         chart = _components(label, a, b, n)
@@ -241,7 +244,7 @@ def overlapping(uv: np.ndarray, faces: np.ndarray, chart: np.ndarray) -> np.ndar
     on_boundary[be.reshape(-1)] = True
     turn = np.bincount(faces.reshape(-1), _corner_angles(t).reshape(-1), uv.shape[0])
     limit = np.where(on_boundary, 2.0 * np.pi * (1.0 - 1e-9), 3.0 * np.pi)
-    bad[np.unique(vchart[turn > limit])] = True
+    bad[vchart[turn > limit]] = True
     if be.size == 0:
         return bad
     # (3) the boundary's loops (connected through their vertices) and their
@@ -262,7 +265,7 @@ def overlapping(uv: np.ndarray, faces: np.ndarray, chart: np.ndarray) -> np.ndar
 
 def _corner_angles(t: np.ndarray) -> np.ndarray:
     """(F, 3) float64 the angle at each corner of triangles t (F, 3, 2)."""
-    nxt, prv = np.roll(t, -1, axis=1) - t, np.roll(t, 1, axis=1) - t
+    nxt, prv = t[:, [1, 2, 0]] - t, t[:, [2, 0, 1]] - t  # (np.roll's values, without its copies)
     cr = nxt[..., 0] * prv[..., 1] - nxt[..., 1] * prv[..., 0]
     return np.abs(np.arctan2(cr, (nxt * prv).sum(axis=2)))
 
@@ -388,26 +391,27 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
         act = np.flatnonzero(~done)
         if act.size == 0:
             break
-        ch = np.unique(chart[act], return_inverse=True)[1].astype(np.int64)
+        ch = compact(chart[act])
         uv, flat = _project(tri[act], fn[act], area[act], ch)
         # a flat face is its own chart (it cannot overlap anything alone)
         if flat.any():
             ch = np.where(flat, ch.max() + 1 + np.arange(act.size), ch)
-            ch = np.unique(ch, return_inverse=True)[1].astype(np.int64)
+            ch = compact(ch)
         uf, first = _chart_vertices(faces[act], ch, pos.shape[0])
         uvv = uv.reshape(-1, 2)[first]
         bad = overlapping(uvv, uf, ch)
         ok = ~bad[ch]
         keep = act[ok]
-        final[keep] = n_final + np.unique(ch[ok], return_inverse=True)[1]
-        n_final += int(np.unique(ch[ok]).size)
+        kept = compact(ch[ok])
+        final[keep] = n_final + kept
+        n_final += int(kept.max()) + 1 if kept.size else 0
         uv_final[keep] = uv[ok]
         done[keep] = True
         if not bad.any():
             break
         # the failing charts in halves, each half's connected parts apart
         rest = act[~ok]
-        rch = np.unique(ch[~ok], return_inverse=True)[1].astype(np.int64)
+        rch = compact(ch[~ok])
         half = _halves(cen[rest], rch, np.ones(int(rch.max()) + 1, bool))
         label = np.full(n, -1, np.int64)
         label[rest] = half
@@ -444,10 +448,12 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
 def _by_first_face(chart: np.ndarray) -> np.ndarray:
     """(F,) int64 the compact labels `chart` renumbered by their first face:
     the order never depends on how they were made."""
-    _, firstface, inverse = np.unique(chart, return_index=True, return_inverse=True)
+    inverse = compact(chart)
+    firstface = np.full(int(inverse.max()) + 1 if inverse.size else 0, inverse.size, np.int64)
+    np.minimum.at(firstface, inverse, np.arange(inverse.size))
     rank = np.empty(firstface.size, np.int64)
     rank[np.argsort(firstface, kind="stable")] = np.arange(firstface.size)
-    return rank[inverse.reshape(-1)]
+    return rank[inverse]
 
 
 def _boxes(uvf: np.ndarray, chart: np.ndarray, nc: int,
@@ -483,8 +489,7 @@ def _cut(uvf: np.ndarray, faces: np.ndarray, label: np.ndarray, n_vertices: int,
     full = np.full(n, -1, np.int64)
     full[sel] = half
     live = (full[a] >= 0) & (full[b] >= 0)
-    part = np.unique(_components(full, a[live], b[live], n)[sel],
-                     return_inverse=True)[1].reshape(-1).astype(np.int64)
+    part = compact(_components(full, a[live], b[live], n)[sel])
     uf, first = _chart_vertices(faces[sel], part, n_vertices)
     return part, box_rotation(uvf.reshape(-1, 2)[first], uf, part)[uf]
 
@@ -513,7 +518,7 @@ def _split_boxes(uvf: np.ndarray, faces: np.ndarray, chart: np.ndarray, n_vertic
     parent = chart[sel]
     box = _boxes(uvf[sel], parent, nc, gutter)[1]  # (the candidates' alone)
     best = box.copy()
-    best_part = np.unique(parent, return_inverse=True)[1].reshape(-1).astype(np.int64)
+    best_part = compact(parent)
     best_uv = uvf[sel]
     part, uv = best_part, best_uv
     for _ in range(SPLIT_LEVELS):
@@ -533,7 +538,7 @@ def _split_boxes(uvf: np.ndarray, faces: np.ndarray, chart: np.ndarray, n_vertic
     chart[sel] = nc + best_part
     uvf = uvf.copy()
     uvf[sel] = best_uv
-    return np.unique(chart, return_inverse=True)[1].reshape(-1).astype(np.int64), uvf, True
+    return compact(chart), uvf, True
 
 
 def box_rotation(uv: np.ndarray, faces: np.ndarray, chart: np.ndarray) -> np.ndarray:
