@@ -12,6 +12,8 @@ wherever the object sits.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from .abi import AA_MODES, AA_SAMPLED, LIGHTING_MODES, TRI_FIELDS, TRI_OFFSETS, TRI_STRIDE
@@ -90,6 +92,14 @@ def edge_projection(xy: np.ndarray):
     return grad, const
 
 
+# Triangles set up per block, the blocks on threads (NumPy lets go of the
+# GIL in its array loops): every record depends on its own triangle only, so
+# the blocks give the same bytes as one pass, in less time and with
+# temporaries of a block's size, not the mesh's (a 1.3M-face mesh's were
+# GBs).
+SETUP_BLOCK = 1 << 18
+
+
 def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=None,
                    dtype=np.float64):
     """Per-triangle records for the shade kernel, computed in float64.
@@ -102,7 +112,32 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
     """
     faces = uvmesh.faces
     n = faces.shape[0]
-    xy = texel_coords(uvmesh.uvs, width, height)[faces]  # (F, 3, 2)
+    texel = texel_coords(uvmesh.uvs, width, height)  # (V, 2)
+    vi = None if vertex_intensity is None else np.asarray(vertex_intensity, np.float64)
+    tri = np.empty((n, TRI_STRIDE), dtype)  # (every field is stored by _setup_rows)
+    anchor = np.empty((n, 2), np.int32)
+    blocks = [slice(lo, min(lo + SETUP_BLOCK, n)) for lo in range(0, n, SETUP_BLOCK)]
+
+    def run(b: slice) -> None:
+        _setup_rows(uvmesh, texel, faces[b], vi, params, tri[b], anchor[b])
+
+    if len(blocks) > 1:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(min(4, os.cpu_count() or 1)) as pool:
+            list(pool.map(run, blocks))
+    elif blocks:
+        run(blocks[0])
+    return tri, anchor
+
+
+def _setup_rows(uvmesh, texel: np.ndarray, faces: np.ndarray, vertex_intensity, params,
+                tri: np.ndarray, anchor_out: np.ndarray) -> None:
+    """triangle_setup for the (K, 3) int64 `faces`, into tri (K, TRI_STRIDE)
+    and anchor_out (K, 2) int32; texel (V, 2) float64 the vertices' texel
+    coordinates, vertex_intensity (V,) float64 or None."""
+    n = faces.shape[0]
+    xy = texel[faces]  # (F, 3, 2)
     p = uvmesh.positions[faces]  # (F, 3, 3)
     anchor = np.floor(xy[:, 0]).astype(np.int64)
     centre = anchor + 0.5
@@ -134,7 +169,6 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
     m = params.modelview_matrix
     nm = params.normal_matrix
     normals = uvmesh.normals[faces]  # (F, 3, 3)
-    tri = np.empty((n, TRI_STRIDE), dtype)  # (every field is stored below)
     _put(tri, "Q0", (p[:, 0] - origin) + d_c0)
     _put(tri, "QI", qi)
     _put(tri, "QJ", qj)
@@ -145,7 +179,7 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
     _put(tri, "B2", np.stack([c0[:, 1], inv[:, 1, 0], inv[:, 1, 1]], 1))
     _put(tri, "EN", apply3(nm, normals))
     if vertex_intensity is not None:
-        _put(tri, "VI", np.asarray(vertex_intensity, np.float64)[faces])
+        _put(tri, "VI", vertex_intensity[faces])
     else:
         _put(tri, "VI", np.zeros((n, 3)))
     _put(tri, "ORIGIN", origin)
@@ -155,7 +189,8 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
             _put(tri, to, tri[:, TRI_OFFSETS[src]:TRI_OFFSETS[src] + 3])
     else:
         _put_pattern(tri, p[:, 0], d, c0, inv, period, params)
-    return tri, anchor.astype(np.int32)
+    anchor_out[:] = anchor
+
 
 
 def _put_pattern(tri: np.ndarray, p0: np.ndarray, d: np.ndarray, c0: np.ndarray,
