@@ -236,3 +236,19 @@ def test_auto_keeps_no_mesh_after_its_unwrap():
     del mesh, uvm
     gc.collect()
     assert ref() is None and atlas._LAST is None
+
+
+def test_chart_vertices_are_numpy_unique_of_chart_vertex_keys():
+    """_chart_vertices groups corners without sorting them all: the answer
+    must be np.unique's of the keys chart * V + vertex (index and inverse)."""
+    from baker.unwrap.project import _chart_vertices
+
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        nv, f, nc = int(rng.integers(1, 60)), int(rng.integers(1, 80)), int(rng.integers(1, 6))
+        faces, chart = rng.integers(0, nv, (f, 3)), rng.integers(0, nc, f)
+        key = np.repeat(chart, 3) * nv + faces.reshape(-1)
+        _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+        got_inverse, got_first = _chart_vertices(faces, chart, nv)
+        assert np.array_equal(got_inverse, inverse.reshape(-1, 3))
+        assert np.array_equal(got_first, first)
