@@ -95,7 +95,7 @@ def test_plain_obj_variants_read_by_numpy_as_trimesh_reads_them(tmp_path, varian
     if variant == "degenerate-and-duplicate-faces":
         f = f + [f[0], "f 1 1 2", "f 1 2 3"]
     if variant == "interleaved":
-        lines = [x for pair in zip(v, f) for x in pair] + v[len(f):] + f[len(v):]
+        lines = [x for pair in zip(v, f, strict=False) for x in pair] + v[len(f):] + f[len(v):]
     elif variant == "comments-and-s":
         lines = ["# made by hand", "s off", *v[:5], "", "# more", *v[5:], "s 1", *f]
     else:
@@ -110,8 +110,9 @@ def test_plain_obj_variants_read_by_numpy_as_trimesh_reads_them(tmp_path, varian
 
 
 @pytest.mark.parametrize("extra", [
-    "o thing", "g group", "usemtl brick", "mtllib m.mtl", "f 1 2 3 4", "f -1 -2 -3", "f 1/1 2/2 3/3", "f 5", "v nan 0 0", "v 1 2 3 4",
-    "l 1 2", "f 1 2 99999", "  v 1 2 3", "v\t1 2 3",
+    "o thing", "g group", "usemtl brick", "mtllib m.mtl", "f 1 2 3 4", "f -1 -2 -3",
+    "f 1/1 2/2 3/3", "f 5", "v nan 0 0", "v 1 2 3 4", "l 1 2", "f 1 2 99999", "  v 1 2 3",
+    "v\t1 2 3",
 ])
 def test_any_other_obj_goes_to_trimesh(tmp_path, extra):
     pos, faces = _surface(4)
@@ -150,13 +151,13 @@ def test_textured_obj_read_by_numpy_as_trimesh_reads_it(tmp_path, form, header):
     lines += [f"vn {a:.7f} {b:.7f} {c:.7f}" for a, b, c in nrm]
     if header:
         lines += ["usemtl brick", "s 1"]
-    for fv, ft in zip(faces + 1, tex + 1):
+    for fv, ft in zip(faces + 1, tex + 1, strict=True):
         if form == "a/b":
-            lines.append("f " + " ".join(f"{x}/{y}" for x, y in zip(fv, ft)))
+            lines.append("f " + " ".join(f"{x}/{y}" for x, y in zip(fv, ft, strict=True)))
         elif form == "a/b/c":
-            lines.append("f " + " ".join(f"{x}/{y}/{y}" for x, y in zip(fv, ft)))
+            lines.append("f " + " ".join(f"{x}/{y}/{y}" for x, y in zip(fv, ft, strict=True)))
         elif form == "a//c":
-            lines.append("f " + " ".join(f"{x}//{y}" for x, y in zip(fv, ft)))
+            lines.append("f " + " ".join(f"{x}//{y}" for x, y in zip(fv, ft, strict=True)))
         else:
             lines.append("f " + " ".join(str(x) for x in fv))
     path = _write(tmp_path, "m.obj", "\n".join(lines) + "\n")

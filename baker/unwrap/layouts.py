@@ -22,7 +22,8 @@ def chart_sides(charts: Charts) -> tuple[np.ndarray, np.ndarray]:
     float64 UV area of each chart (= its 3D area).  Kept on the charts
     (Charts.sides) while their arrays are the same objects."""
     made_of = (charts.uvs, charts.faces, charts.chart)
-    if charts.sides is not None and all(x is y for x, y in zip(charts.sides[0], made_of)):
+    kept = charts.sides
+    if kept is not None and all(x is y for x, y in zip(kept[0], made_of, strict=True)):
         return charts.sides[1], charts.sides[2]
     n = charts.n_charts
     vchart = np.zeros(charts.uvs.shape[0], np.int64)
