@@ -142,8 +142,7 @@ def obj_text(uvmesh, mtl_name: str | None, material: str = "brick") -> str:
     _rows(buf, "vn %.9g %.9g %.9g", uvmesh.normals)
     if mtl_name:
         buf.write(f"usemtl {material}\n")
-    f = uvmesh.faces + 1
-    _rows(buf, "f %d/%d/%d %d/%d/%d %d/%d/%d", np.repeat(f, 3, axis=1))
+    _face_rows(buf, uvmesh.faces + 1)
     return buf.getvalue()
 
 
@@ -161,6 +160,44 @@ def _rows(buf, fmt: str, arr: np.ndarray) -> None:
     for i in range(0, arr.shape[0], _ROWS_PER_CALL):
         block = arr[i : i + _ROWS_PER_CALL]
         buf.write((line * block.shape[0]) % tuple(block.ravel().tolist()))
+
+
+_FACE_BLOCK = 1 << 16
+_POW10 = 10 ** np.arange(19, dtype=np.int64)
+
+
+def _face_rows(buf, faces: np.ndarray) -> None:
+    """The OBJ's face lines, ``f a/a/a b/b/b c/c/c`` (position, UV and normal
+    share an index), byte for byte what ``_rows`` with ``%d`` writes, made
+    by NumPy a block of rows at a time: Python's formatting took a second of
+    CPU for a 1.3M-face mesh, most of the OBJ's time beside the bake.  Each
+    block is laid out as fixed-width lines (every number given the block's
+    widest digit count), and the padding is then dropped in one pass.
+    faces: (F, 3) int, 1-based (positive)."""
+    for i in range(0, faces.shape[0], _FACE_BLOCK):
+        block = np.asarray(faces[i:i + _FACE_BLOCK], np.int64)
+        n = np.maximum(np.searchsorted(_POW10, block, side="right"), 1)  # (B, 3) digits
+        width = int(n.max())
+        place = np.arange(width - 1, -1, -1)  # the power of ten of each digit column
+        # (uint32 division is several times faster than int64's)
+        kind = np.uint32 if width <= 9 else np.int64
+        values, powers = block.astype(kind), _POW10[place].astype(kind)
+        # (B, 3 corners, 3 copies, width digits + a separator), after "f "
+        chars = np.empty((block.shape[0], 3, 3, width + 1), np.uint8)
+        keep = np.empty(chars.shape, bool)
+        digits = (values[:, :, None] // powers % kind(10)).astype(np.uint8) + ord("0")
+        chars[..., :width] = digits[:, :, None, :]
+        keep[..., :width] = (place[None, None, :] < n[:, :, None])[:, :, None, :]
+        chars[..., width] = ord("/")
+        chars[:, :2, 2, width] = ord(" ")
+        chars[:, 2, 2, width] = ord("\n")
+        keep[..., width] = True
+        head = np.empty((block.shape[0], 2), np.uint8)
+        head[:] = (ord("f"), ord(" "))
+        line = np.concatenate([head, chars.reshape(block.shape[0], -1)], axis=1)
+        mask = np.concatenate([np.ones_like(head, bool), keep.reshape(block.shape[0], -1)],
+                              axis=1)
+        buf.write(line[mask].tobytes().decode("ascii"))
 
 
 def mtl_text(texture_name: str, material: str = "brick") -> str:
