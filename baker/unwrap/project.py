@@ -28,6 +28,7 @@ process, no xatlas, and nothing here depends on the resolution.
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -117,19 +118,30 @@ def _basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return u, np.cross(axis, u)
 
 
-def _initial_labels(mesh: MeshData, fn: np.ndarray, a: np.ndarray, b: np.ndarray,
-                    subdivisions: int, max_angle: float, small: int) -> np.ndarray:
-    """(F,) int64 direction-connected groups of faces, small ones merged."""
-    faces = mesh.faces
-    n = faces.shape[0]
+def _direction_labels(mesh: MeshData, fn: np.ndarray, subdivisions: int,
+                      max_angle: float) -> np.ndarray:
+    """(F,) int64 the direction (index into ``directions``) each face takes."""
     d = directions(subdivisions)
     # the smoothed normal picks the direction (noise would split charts),
     # the face's own keeps it within max_angle of it
-    smooth = mesh.normals[faces].sum(axis=1)
+    smooth = mesh.normals[mesh.faces].sum(axis=1)
     label = np.argmax(smooth @ d.T, axis=1)
     cos_max = np.cos(np.radians(max_angle))
     off = (fn * d[label]).sum(axis=1) < cos_max
     label[off] = np.argmax(fn[off] @ d.T, axis=1)
+    return label
+
+
+def _initial_labels(mesh: MeshData, fn: np.ndarray, a: np.ndarray, b: np.ndarray,
+                    subdivisions: int, max_angle: float, small: int,
+                    label: np.ndarray | None = None) -> np.ndarray:
+    """(F,) int64 direction-connected groups of faces, small ones merged
+    (label: _direction_labels' answer, if made already)."""
+    n = mesh.faces.shape[0]
+    d = directions(subdivisions)
+    cos_max = np.cos(np.radians(max_angle))
+    if label is None:
+        label = _direction_labels(mesh, fn, subdivisions, max_angle)
     chart = _components(label, a, b, n)
     for _ in range(MERGE_PASSES):
         size = np.bincount(chart)
@@ -238,6 +250,10 @@ def overlapping(uv: np.ndarray, faces: np.ndarray, chart: np.ndarray) -> np.ndar
     nc = int(chart.max()) + 1
     bad = np.zeros(nc, bool)
     t = uv[faces]
+    # the corner angles (for (4)) on a thread while the edges are sorted
+    pool = ThreadPoolExecutor(1)
+    angles = pool.submit(_corner_angles, t)
+    pool.shutdown(wait=False)
     signed = ((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
               - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
     lo = np.full((nc, 2), np.inf)
@@ -267,7 +283,7 @@ def overlapping(uv: np.ndarray, faces: np.ndarray, chart: np.ndarray) -> np.ndar
     # sum to 2 pi (not 4 pi: a fan wrapped twice), a boundary vertex's to less
     on_boundary = np.zeros(uv.shape[0], bool)
     on_boundary[be.reshape(-1)] = True
-    turn = np.bincount(faces.reshape(-1), _corner_angles(t).reshape(-1), uv.shape[0])
+    turn = np.bincount(faces.reshape(-1), angles.result().reshape(-1), uv.shape[0])
     limit = np.where(on_boundary, 2.0 * np.pi * (1.0 - 1e-9), 3.0 * np.pi)
     bad[vchart[turn > limit]] = True
     if be.size == 0:
@@ -405,8 +421,13 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area = np.linalg.norm(cross, axis=1)
     fn = cross / np.maximum(area, 1e-300)[:, None]
-    a, b = face_adjacency(faces, pos.shape[0])
-    chart = _initial_labels(mesh, fn, a, b, subdivisions, max_angle, small)
+    # the face graph (a sort) on a thread while the directions are chosen:
+    # NumPy lets go of the GIL in both
+    with ThreadPoolExecutor(1) as pool:
+        graph = pool.submit(face_adjacency, faces, pos.shape[0])
+        label = _direction_labels(mesh, fn, subdivisions, max_angle)
+        a, b = graph.result()
+    chart = _initial_labels(mesh, fn, a, b, subdivisions, max_angle, small, label)
     cen = tri.mean(axis=1)
     done = np.zeros(n, bool)
     final = np.zeros(n, np.int64)
