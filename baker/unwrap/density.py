@@ -96,9 +96,13 @@ def skyline_at_density(charts: Charts, density: float, margin: int,
     nx, ny = chart_cells(sides[:, 0] * density), chart_cells(sides[:, 1] * density)
     gap = 2 * margin
 
+    tried: dict[int, np.ndarray | None] = {}  # (the search ends on a side it tried)
+
     def layout(s: int) -> np.ndarray | None:
-        e = _edge(s, s)
-        return skyline_layout(nx, ny, s - 2 * e, s - 2 * e, gap)
+        if s not in tried:
+            e = _edge(s, s)
+            tried[s] = skyline_layout(nx, ny, s - 2 * e, s - 2 * e, gap)
+        return tried[s]
 
     # the boxes with their gaps cannot take less than their area (edges need no gap)
     need = max(float(np.sqrt(((nx + gap) * (ny + gap)).sum())) - gap,
