@@ -353,8 +353,9 @@ def cold_programs(params: BakeParams) -> list[tuple[str, dict | None]]:
 
 def density_resolution(params: BakeParams, uvmesh: UVMesh) -> BakeParams:
     """params with the side --texel-density led to (the unwrap's report);
-    params as given without one."""
-    if params.texel_density is None:
+    params as given without one, or when the unwrap chose none (--udim with
+    the file's UVs kept: the resolution is the tile's, as given)."""
+    if params.texel_density is None or "resolution" not in uvmesh.report:
         return params
     side = int(uvmesh.report["resolution"][0])
     return dataclasses.replace(params, width=side, height=side)

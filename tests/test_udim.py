@@ -232,3 +232,26 @@ def test_tiles_the_gutters_mostly_fill_are_warned_of(tiled):
     assert len(r.tiles) > 2 and warning is not None
     assert "full 64x64 UDIM tiles" in warning and "lower --margin" in warning
     assert warning in r.summary()["warnings"]
+
+
+def test_file_uvs_kept_under_udim_and_a_density(tmp_path):
+    """--udim --texel-density with the file's UVs kept (a cube with its own
+    atlas): the tiles come from the file's UVs at --resolution, and a note
+    says the density was not applied (it raised KeyError 'resolution')."""
+    import trimesh
+
+    from baker.samples import uv_cube
+
+    p, n, f, uv = uv_cube()
+    mesh = tmp_path / "cube.obj"
+    trimesh.Trimesh(p, f, vertex_normals=n, visual=trimesh.visual.TextureVisuals(uv=uv),
+                    process=False).export(mesh)
+    run = cli(str(mesh), "--out", "x.png", "--udim", "--texel-density", "60", "--resolution",
+              "64", "--no-mesh-out", "--json", cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert "internal error" not in run.stderr
+    assert "--texel-density 60 not applied" in run.stderr
+    report = json.loads(run.stdout)
+    assert [t["tile"] for t in report["udim"]["tiles"]] == [1001]
+    assert sorted(n for n in os.listdir(tmp_path) if n.startswith("x")) == ["x.1001.png"]
+    assert read(tmp_path / "x.1001.png").shape[:2] == (64, 64)

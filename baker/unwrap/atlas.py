@@ -94,9 +94,18 @@ def keep_uvs(mesh: MeshData) -> UVMesh:
     )
 
 
-def kept_uvs(mesh: MeshData, density: float | None) -> UVMesh:
-    """The file's UVs, with the side for `density` when one is asked for."""
+def kept_uvs(mesh: MeshData, density: float | None, udim: bool = False,
+             notes: list[str] | None = None) -> UVMesh:
+    """The file's UVs, with the side for `density` when one is asked for.
+    With `udim` the resolution is the tile's and the file's UVs decide the
+    tiles, so a density cannot apply: a note says so."""
     uvm = keep_uvs(mesh)
+    if udim:
+        if density is not None and notes is not None:
+            notes.append(f"--texel-density {density:g} not applied: the file's UVs are kept "
+                         "and decide the UDIM tiles at --resolution; --uv unwrap charts the "
+                         "mesh at that density")
+        return uvm
     return uvm if density is None else file_uvs_at_density(uvm, density)
 
 
@@ -168,11 +177,11 @@ def _choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int,
             raise BakeInputError(f"--uv keep: {problem}; use --uv unwrap")
         if problem:
             notes.append(f"--uv keep: {problem}; overlapping texels go to the last triangle")
-        return kept_uvs(mesh, None if udim else density)
+        return kept_uvs(mesh, density, udim, notes)
     if mode == "auto" and mesh.uvs is not None:
         problem = uv_problem(mesh.uvs, mesh.faces, width, height)
         if problem is None:
-            return kept_uvs(mesh, None if udim else density)
+            return kept_uvs(mesh, density, udim, notes)
         notes.append(f"the file's UVs are not usable ({problem}); unwrapping with xatlas")
     if method not in METHODS:
         raise BakeInputError(f"unwrap method must be one of {', '.join(METHODS)}, got {method!r}")
