@@ -155,3 +155,34 @@ def test_mesh_with_seams_and_repeats_loads_as_before():
     assert np.array_equal(m.faces, [[0, 1, 2], [1, 3, 2], [4, 1, 2]])
     assert m.positions.shape == (5, 3)
     assert np.allclose(m.normals, [0, 0, 1])
+
+
+def _face_normals(md):
+    t = md.positions[md.faces]
+    n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+@pytest.mark.parametrize("ext", [".glb", ".gltf"])
+def test_gltf_without_normals_gets_flat_normals(tmp_path, ext):
+    """glTF 2.0: a primitive without NORMAL is shaded with flat normals. A box
+    (shared corners, no normals) then has every vertex's normal equal to the
+    normal of each face using it, and the face toward the book's light is lit
+    as a flat face (the smooth normals lit it like a sphere)."""
+    box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    path = tmp_path / f"box{ext}"
+    box.export(path, include_normals=False)
+    md = load_mesh(path)
+    assert np.allclose(md.normals[md.faces], _face_normals(md)[:, None], atol=1e-12)
+    assert md.positions.shape[0] == 24  # each side on its own 4 corners
+    assert any("flat" in w and "glTF" in w for w in md.warnings)
+    # OBJ, PLY, STL and OFF without normals keep their smooth normals
+    box.export(tmp_path / "box.off")
+    smooth = load_mesh(tmp_path / "box.off")
+    assert smooth.positions.shape[0] == 8
+    assert not np.allclose(np.abs(smooth.normals), 1.0)
+    # a glTF with its own normals keeps them (no note)
+    box.export(tmp_path / f"n{ext}", include_normals=True)
+    kept = load_mesh(tmp_path / f"n{ext}")
+    assert not any("flat" in w for w in kept.warnings)
+    assert kept.normals_from_file

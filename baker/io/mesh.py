@@ -58,9 +58,17 @@ def _scene_parts(loaded):
         yield loaded, np.eye(4)
 
 
-def _part_arrays(geom, transform):
+GLTF_EXTS = (".glb", ".gltf")
+FLAT_NOTE = ("the glTF file has primitives without normals; gave them flat (per-face) "
+             "normals, as glTF 2.0 specifies")
+
+
+def _part_arrays(geom, transform, flat: bool = False):
     """Arrays of one trimesh instance: positions, faces, normals (or None), uvs
-    (or None), placed by its transform."""
+    (or None), placed by its transform.  With `flat` (glTF: "when normals are
+    not specified, client implementations MUST calculate flat normals") a part
+    without normals gets its faces' normals, each face on its own vertices
+    (merge_duplicates joins those of coplanar neighbours again)."""
     positions = np.asarray(geom.vertices, dtype=np.float64)
     faces = np.asarray(geom.faces, dtype=np.int64).reshape(-1, 3)
     normals = None
@@ -77,7 +85,23 @@ def _part_arrays(geom, transform):
         uv = np.asarray(uv, dtype=np.float64)
         if uv.shape == (positions.shape[0], 2):
             uvs = uv
+    if flat and normals is None:
+        positions, faces, normals, uvs = flat_normals(positions, faces, uvs)
     return _placed(positions, faces, normals, uvs, transform)
+
+
+def flat_normals(positions: np.ndarray, faces: np.ndarray, uvs: np.ndarray | None):
+    """(positions, faces, normals, uvs) with every face on its own three
+    vertices, each carrying the face's unit normal (0 for a zero-area face,
+    which build_mesh drops).  positions (V, 3) float64, faces (F, 3) int64,
+    uvs (V, 2) float64 or None."""
+    tri = positions[faces]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+    corners = faces.reshape(-1)
+    return (positions[corners], np.arange(corners.size, dtype=np.int64).reshape(-1, 3),
+            np.repeat(n, 3, axis=0), None if uvs is None else uvs[corners])
 
 
 def _placed(positions: np.ndarray, faces: np.ndarray, normals: np.ndarray | None,
@@ -145,11 +169,13 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
             f"cannot read mesh {path}: the file is corrupt, truncated or not {ext[1:].upper()} "
             f"({msg[:160]}); re-export it"
         ) from None
-    return mesh_from_trimesh(loaded, source=path)
+    return mesh_from_trimesh(loaded, source=path, flat=ext in GLTF_EXTS)
 
 
-def mesh_from_trimesh(loaded, source: str = "<mesh>") -> MeshData:
-    """Flatten a trimesh Trimesh or Scene into a validated :class:`MeshData`."""
+def mesh_from_trimesh(loaded, source: str = "<mesh>", flat: bool = False) -> MeshData:
+    """Flatten a trimesh Trimesh or Scene into a validated :class:`MeshData`;
+    `flat`: parts without normals get flat ones (glTF's rule), else the mesh
+    gets smooth normals when a part lacks them."""
     import trimesh
 
     parts = list(_scene_parts(loaded))
@@ -162,7 +188,10 @@ def mesh_from_trimesh(loaded, source: str = "<mesh>") -> MeshData:
         raise BakeInputError(
             f"{source} holds no triangles (only points or lines): a bake needs faces"
         )
-    return mesh_from_parts([_part_arrays(g, t) for g, t in parts], source=source)
+    md = mesh_from_parts([_part_arrays(g, t, flat) for g, t in parts], source=source)
+    if flat and any("vertex_normals" not in g._cache for g, _ in parts):
+        md.warnings.append(FLAT_NOTE)
+    return md
 
 
 def mesh_from_parts(arrays: list[tuple], source: str = "<mesh>",
