@@ -291,7 +291,20 @@ def check_outputs(mesh, out: str | None, mesh_out: str | None,
                 f"--udim writes one texture per tile, which {os.path.basename(mesh_out)} "
                 f"cannot hold ({fmt_out.ext}: no UDIM tiles in glTF or a .usdz here): "
                 "write the UV mesh as .obj, .usda or .usdc")
-    return mesh_out, ignored_options(fmt, params)
+    notes = ignored_options(fmt, params)
+    if mesh_out and params.udim and fmt_out.ext == ".obj":
+        notes.append(udim_obj_note(mesh_out))
+    return mesh_out, notes
+
+
+def udim_obj_note(mesh_out: str) -> str:
+    """What a UDIM bake's OBJ means in Blender: its OBJ importer does not
+    read <UDIM> in map_Kd (it loads an empty image), a USD layer opens with
+    every tile."""
+    stem = os.path.splitext(mesh_out)[0]
+    return (f"{os.path.basename(mesh_out)}'s MTL names the tiles as <UDIM> in map_Kd, which "
+            "Blender's OBJ importer does not read (it shows no texture): "
+            f"--mesh-out {os.path.basename(stem)}.usda opens in Blender with every tile")
 
 
 def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,

@@ -255,3 +255,22 @@ def test_file_uvs_kept_under_udim_and_a_density(tmp_path):
     assert [t["tile"] for t in report["udim"]["tiles"]] == [1001]
     assert sorted(n for n in os.listdir(tmp_path) if n.startswith("x")) == ["x.1001.png"]
     assert read(tmp_path / "x.1001.png").shape[:2] == (64, 64)
+
+
+def test_an_obj_with_udim_tiles_says_blender_does_not_read_them(tmp_path):
+    """--udim writing an OBJ: a note (stderr and --json) that Blender's OBJ
+    importer does not read <UDIM> in map_Kd, pointing to --mesh-out X.usda;
+    a USD layer gets no such note."""
+    mesh = os.path.join(os.path.dirname(os.path.dirname(__file__)), "meshes", "plane.obj")
+    args = ("--out", "t.png", "--udim", "--texel-density", "20", "--resolution", "64",
+            "--json")
+    run = cli(mesh, *args, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    notes = [w for w in json.loads(run.stdout)["warnings"] if "<UDIM>" in w]
+    assert len(notes) == 1 and "Blender" in notes[0] and "--mesh-out t.usda" in notes[0]
+    assert notes[0] in run.stderr
+    with open(tmp_path / "t.mtl") as fh:
+        assert "map_Kd t.<UDIM>.png" in fh.read()
+    run = cli(mesh, *args, "--mesh-out", "u.usda", cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert not [w for w in json.loads(run.stdout)["warnings"] if "<UDIM>" in w]
