@@ -212,6 +212,8 @@ def print_preview(report: dict, quiet: bool) -> None:
     if "within_2_255" in report:
         print(f"preview: {100 * report['within_2_255']:.2f} % of {report['object_pixels']} "
               "object pixels within 2/255 of the book's view", file=sys.stderr)
+    if "differs" in report:
+        print(f"preview: the views differ in {report['differs']}", file=sys.stderr)
 
 
 def run_preview(args: argparse.Namespace) -> int:

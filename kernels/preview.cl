@@ -156,20 +156,24 @@ inline float3 bilinear(__global const float *tex, int tw, int th, float2 uv)
 
 /* The colour of one covered sample of triangle t with weights b. */
 #ifdef PREVIEW_BOOK
-/* mc: (F, 9) real corner MCpositions (relative to origin, (F, 3) real);
+/* mc: (F, 9) real corner pattern coordinates, relative to a whole number
+ * of pattern periods near the triangle (ScreenTriangles.origin);
  * light: (F, 3) real corner LightIntensity; P: the pattern's vector */
-#define SAMPLE_ARGS __global const real *mc, __global const real *origin, \
-                    __global const real *light, __constant real *P
+#define SAMPLE_ARGS __global const real *mc, __global const real *light, \
+                    __constant real *P
 inline float3 sample_color(float3 b, int t, SAMPLE_ARGS)
 {
     real3 w = (real3)((real)b.x, (real)b.y, (real)b.z);
     real3 p = w.x * vload3(3 * t, mc) + w.y * vload3(3 * t + 1, mc) +
               w.z * vload3(3 * t + 2, mc);
     real li = dot(w, vload3(t, light));
-    real3 c = pattern_albedo(pattern_point(p + vload3(t, origin), P), P) * li;
+    /* the whole periods are not added back: the pattern cannot see them,
+     * and in float32 they would round p away far from the origin (shade.cl
+     * reads relative positions too) */
+    real3 c = pattern_albedo(pattern_point(p, P), P) * li;
     return (float3)((float)c.x, (float)c.y, (float)c.z);
 }
-#define SAMPLE_PASS mc, origin, light, P
+#define SAMPLE_PASS mc, light, P
 #else
 /* uv: (F, 6) float corner UVs; tex: (th, tw, 3) float display RGB */
 #define SAMPLE_ARGS __global const float *uv, __global const float *tex, const int tw, \

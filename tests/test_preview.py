@@ -505,3 +505,65 @@ def test_a_mip_mapped_texture_is_read_at_its_first_level_that_fits(tmp_path):
     inp = oiio.ImageInput.open(str(tmp_path / "t.tx"))
     assert inp.seek_subimage(0, 2)  # a MIP level, so the 64^2 above is level 2
     inp.close()
+
+
+PATTERN_MATRIX = (1.5 * np.cos(0.5), -1.5 * np.sin(0.5), 0, 0.1,
+                  1.5 * np.sin(0.5), 1.5 * np.cos(0.5), 0, 0, 0, 0, 1.5, 0, 0, 0, 0, 1)
+
+
+@pytest.mark.parametrize("transform, least", [
+    ({}, 0.65), ({"bricks_across": 4}, 0.75), ({"pattern_scale": 2.5}, 0.45),
+    ({"pattern_matrix": ",".join(f"{v:.17g}" for v in PATTERN_MATRIX)}, 0.65)])
+def test_book_view_reads_the_bakes_pattern_transform(device, transform, least):
+    """Both views show the bricks the bake's pattern transform puts there:
+    --bricks-across, --pattern-scale and --pattern-matrix change the book's
+    view as they change the texture (the book's view ignored them: 0.46, 0.25
+    and 0.33 of the torus' pixels agreed, against 0.72 without a transform)."""
+    import baker
+
+    r = baker.bake(f"{MESHES}/torus.obj", None, resolution=1024, aa="analytic", **transform)
+    views = render_views(device, r.uvmesh, r.params, LOOK, ("texture", "book"), r.color)
+    share, n = agreement(views["texture"], views["book"])
+    assert n > 10_000 and share >= least, share
+
+
+def _far_torus(shift):
+    from types import SimpleNamespace
+
+    from baker.io.mesh import load_mesh
+
+    m = load_mesh(f"{MESHES}/torus.obj")
+    return SimpleNamespace(positions=m.positions + np.asarray(shift, np.float64),
+                           normals=m.normals, uvs=np.zeros((len(m.positions), 2)),
+                           faces=m.faces)
+
+
+def test_book_view_far_from_the_origin_keeps_its_bricks(device):
+    """A torus moved by whole brick periods to about (1e6, -2e6, 1.5e6),
+    framed by --frame auto: the book's view is the near torus' (float32 drew
+    it plain red: the pattern read the absolute position)."""
+    from baker.params import make_params
+
+    params = make_params(frame="auto")
+    near = render_views(device, _far_torus((0, 0, 0)), params, LOOK, ("book",), None)["book"]
+    shift = (0.3 * 3333333, -0.3 * 6666667, 1.5e6)  # BrickSize.x, 2 BrickSize.y periods
+    far = render_views(device, _far_torus(shift), params, LOOK, ("book",), None)["book"]
+    share, n = agreement(near, far)
+    assert n > 5_000 and share >= 0.99, share
+    mortar = (near[..., 3] > 0) & (near[..., 1] > 2 * near[..., 0] / 3)
+    assert mortar.sum() > 0.05 * n  # the near view shows mortar (so the far one does)
+
+
+def test_compare_after_a_texel_lit_bake_says_the_light_differs(tmp_path):
+    """--preview-compare after --lighting texel: the book's view lights per
+    vertex, so the report says what differs (stderr and --json)."""
+    for lighting in ("texel", "vertex"):
+        r = _cli(f"{MESHES}/sphere.obj", "--out", str(tmp_path / "s.png"), "--resolution",
+                 "128", "--lighting", lighting, "--preview", str(tmp_path / "p.png"),
+                 "--preview-size", "64", "--preview-compare", "--json", "--no-mesh-out")
+        assert r.returncode == 0, r.stderr
+        differs = json.loads(r.stdout)["preview"].get("differs")
+        if lighting == "texel":
+            assert "per texel" in differs and "per vertex" in differs
+        else:
+            assert differs is None

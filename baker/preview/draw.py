@@ -27,6 +27,10 @@ AGREE = 2.0 / 255.0  # --preview-compare reports the share of pixels within this
 # (a big object at the book's modelview, translate(0, 0, -5), is cut off)
 CROPPED = 0.01
 DIFF_GAIN = 8.0  # the difference panel shows |texture view - book view| x DIFF_GAIN
+# what a comparison reports when the two views cannot agree by construction
+TEXEL_DIFFERS = ("lighting: the texture is lit per texel (--lighting texel), the book's view "
+                 "per vertex (Listing 6.1), so they differ wherever the light bends across "
+                 "a triangle; bake with --lighting vertex to compare the pattern alone")
 
 
 @dataclass
@@ -117,7 +121,8 @@ def write_png(path: str, pixels: np.ndarray) -> str:
 
 def draw(device, mesh, params, request: PreviewRequest, texture: np.ndarray | None) -> dict:
     """Render and write `request`; a JSON-able report (path, size, seconds,
-    for compare the share of object pixels within 2/255, and a warning when
+    for compare the share of object pixels within 2/255 and ``differs``, what
+    the views do differently (the light, after --lighting texel), and a warning when
     the view cuts the object off: view_cropped = share of its surface
     outside, see screen.outside_share)."""
     from ..pattern_coords import fit_params
@@ -134,6 +139,8 @@ def draw(device, mesh, params, request: PreviewRequest, texture: np.ndarray | No
     if request.compare:
         share, n = agreement(views["texture"], views["book"])
         report.update(within_2_255=round(share, 6), object_pixels=n)
+        if fitted.lighting == "texel":
+            report["differs"] = TEXEL_DIFFERS
         image = compare_sheet(views["texture"], views["book"])
     else:
         image = views[request.modes[0]]

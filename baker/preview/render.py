@@ -44,7 +44,6 @@ class PreviewRenderer:
             "inv_w": self._buf(tris.inv_w, np.float32),
             "uv": self._buf(tris.uv, np.float32),
             "mc": self._buf(tris.mc, self.real),
-            "origin": self._buf(tris.origin, self.real),
             "light": self._buf(tris.light, self.real),
         }
         self._ids: list[tuple[int, int, object]] | None = None
@@ -115,7 +114,7 @@ class PreviewRenderer:
             pvec = kernel_vector(get_pattern(self.params.pattern), self.params)
             p_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
                               hostbuf=np.ascontiguousarray(pvec, self.real))
-            return self.bufs["mc"], self.bufs["origin"], self.bufs["light"], p_buf
+            return self.bufs["mc"], self.bufs["light"], p_buf
         tex = np.ascontiguousarray(texture[..., :3], np.float32)
         t_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=tex)
         return self.bufs["uv"], t_buf, np.int32(tex.shape[1]), np.int32(tex.shape[0])

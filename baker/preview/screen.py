@@ -20,7 +20,7 @@ Two ways to colour a sample (kernels/preview.cl, baker/preview/render.py):
 - ``book``: Listings 6.1/6.2 per sample, the book's on-screen look
   (Figure 6.4): the per-vertex LightIntensity and MCposition interpolated
   perspective-correctly (as a GPU interpolates a varying), the pattern at
-  the interpolated MCposition.
+  the interpolated MCposition, in the bake's pattern coordinates.
 
 Kernel host: baker/preview/render.py; NumPy twin: baker/reference/preview.py;
 the API and files: baker/preview/draw.py.  This module never imports pyopencl.
@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import BakeInputError
-from ..pattern_coords import cell_origins
+from ..pattern_coords import cell_origins, to_pattern_points
 from ..reference.kernels import vertex_light_reference
 from ..texel import SUBPIXEL, fixed_triangles, texel_coords
 
@@ -124,8 +124,11 @@ class ScreenTriangles:
     depth:  (F, 3) float64 window depth in [0, 1] at the corners
     inv_w:  (F, 3) float64 1 / clip w (for perspective-correct varyings)
     uv:     (F, 3, 2) float64 texture coordinates
-    mc:     (F, 3, 3) float64 modeling position relative to ``origin``
-    origin: (F, 3) float64 a whole number of pattern periods near the triangle
+    mc:     (F, 3, 3) float64 pattern coordinates (what the pattern reads: the
+            bake's pattern transform applied) relative to ``origin``
+    origin: (F, 3) float64 a whole number of pattern periods near the triangle,
+            in pattern coordinates (the pattern reads ``mc`` alone: the same
+            value, mc + origin would round in float32)
     light:  (F, 3) float64 Listing 6.1's LightIntensity at the corners
     source: (F,) int64 the mesh triangle each came from
     """
@@ -168,11 +171,16 @@ def screen_triangles(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray
     faces = np.asarray(faces, np.int64).reshape(-1, 3)
     mvp = perspective(FOVY, w / h, NEAR, FAR) @ params.modelview_matrix
     clip = np.c_[positions, np.ones(len(positions))] @ mvp.T  # (V, 4)
-    origin = cell_origins(positions[faces].mean(axis=1), get_pattern(params.pattern).period(params))
+    # the pattern reads pattern coordinates (the bake's transform: --pattern-scale,
+    # --pattern-matrix, --bricks-across folded in), relative to a whole number of
+    # periods near each triangle, as the bake's kernel does: float32 keeps the
+    # bricks of an object far from the origin sharp
+    pc = to_pattern_points(positions, params)
+    origin = cell_origins(pc[faces].mean(axis=1), get_pattern(params.pattern).period(params))
     light = corner_light(positions, np.asarray(normals, np.float64), params)
-    # corners: clip (4) | uv (2) | mc relative to the origin (3) | light (1)
+    # corners: clip (4) | uv (2) | pattern coords relative to the origin (3) | light (1)
     verts = np.concatenate([clip[faces], np.asarray(uvs, np.float64)[faces],
-                            positions[faces] - origin[:, None], light[faces][..., None]], axis=2)
+                            pc[faces] - origin[:, None], light[faces][..., None]], axis=2)
     src = np.arange(faces.shape[0], dtype=np.int64)
     for plane in clip_planes():
         verts, src = clip_against(verts, src, plane)

@@ -88,7 +88,8 @@ def book_colors(tris: ScreenTriangles, t: np.ndarray, b: np.ndarray, params) -> 
     from ..patterns import get_pattern
 
     pattern = get_pattern(params.pattern)
-    mc = np.einsum("nk,nki->ni", b, tris.mc[t]) + tris.origin[t]
+    # pattern coordinates relative to whole periods, as the kernel reads them
+    mc = np.einsum("nk,nki->ni", b, tris.mc[t])
     li = np.einsum("nk,nk->n", b, tris.light[t])
     w = pattern.point(pattern.pattern_space(mc, params), params)
     return pattern.albedo(np.asarray(w, np.float64), params) * li[:, None]
