@@ -18,6 +18,7 @@ from .device import build_log, get_device
 from .errors import BakeInputError
 from .geometry import CachedIds, RasterizedIds
 from .io.files import Transaction
+from .io.frames import coordinates_report
 from .io.mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
 from .io.mesh_writers import MeshTexture, check_mesh_out, default_mesh_out, mesh_format
 from .io.textures import check_texture_out, ignored_options, sibling
@@ -70,12 +71,18 @@ class BakeResult:
     cache: dict = field(default_factory=dict)
     # a UDIM bake's tiles: {"tile", "outputs", "covered_texels", "coverage"}
     tiles: list = field(default_factory=list)
+    # what the UV mesh's coordinates mean, when there is something to say
+    # (bake.mesh_coordinates): its frame, "converted_from", "offset", "kept"
+    mesh_coordinates: dict = field(default_factory=dict)
 
     def summary(self) -> dict:
-        """JSON-able report (the CLI's --json); a UDIM bake adds ``udim``."""
+        """JSON-able report (the CLI's --json); a UDIM bake adds ``udim``, a UV
+        mesh from a USD stage or far from the origin ``mesh_coordinates``."""
         w, h = self.resolution
-        udim = {"udim": {"tiles": self.tiles}} if self.tiles else {}
-        return {**udim,
+        extra = {"udim": {"tiles": self.tiles}} if self.tiles else {}
+        if self.mesh_coordinates:
+            extra["mesh_coordinates"] = self.mesh_coordinates
+        return {**extra,
             "outputs": self.outputs,
             "resolution": [w, h],
             "timings": {k: round(v, 6) for k, v in self.timings.items()},
@@ -136,8 +143,11 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
         keep_arrays = params.width * params.height <= KEEP_ARRAYS_TEXELS and not params.udim
     aov_names = tuple(o for o in params.outputs if o != "color")
     arrays = ImageArrays(params.width, params.height, aov_names) if keep_arrays else None
+    units = mesh_units(mesh, mesh_out)
+    coordinates = mesh_coordinates(mesh, mesh_out if out is not None else None, units, uvmesh,
+                                   notes)
     job = ShadeJob(device, out, mesh_out or "", params, header, clock, progress,
-                   band_texels, mesh_units(mesh, mesh_out))
+                   band_texels, units)
     if params.udim:
         outputs, unlit, tiles = shade_tiles(job, uvmesh)
     else:
@@ -156,7 +166,7 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
         warnings=notes, stages=stages, device=device.name, outputs=outputs,
         resolution=(params.width, params.height),
         build_seconds=device.build_seconds - build0, build_log=build_log(log0),
-        cache=lookup.report(), tiles=tiles,
+        cache=lookup.report(), tiles=tiles, mesh_coordinates=coordinates,
     )
 
 
@@ -247,11 +257,27 @@ def shade_tiles(job: ShadeJob, uvmesh) -> tuple[list[str], UnlitCount, list[dict
 
 
 def mesh_units(mesh, mesh_out: str | None) -> SceneUnits:
-    """The upAxis and metersPerUnit a USD UV mesh declares: the input stage's
-    when the mesh is a USD file (its coordinates are kept), else glTF's."""
-    if mesh_out and is_usd(mesh_out) and isinstance(mesh, str | os.PathLike):
+    """The frame of the baked coordinates: the input stage's upAxis and
+    metersPerUnit when the mesh is a USD file, else glTF's.  A USD UV mesh
+    declares them, a GLB is converted from them, an OBJ keeps them."""
+    if mesh_out and isinstance(mesh, str | os.PathLike) and is_usd(os.fspath(mesh)):
         return stage_units(os.fspath(mesh))
     return GLTF_UNITS
+
+
+def mesh_coordinates(mesh, mesh_out: str | None, units: SceneUnits, uvmesh,
+                     notes: list[str]) -> dict:
+    """For --json, what the UV mesh's coordinates mean (frames.coordinates_report)
+    when there is something to say: a USD stage's frame (kept, or converted
+    for glTF) or an offset far from the origin; {} otherwise.  An OBJ that
+    keeps a stage's frame adds a warning to `notes`."""
+    if not mesh_out:
+        return {}
+    from_usd = isinstance(mesh, str | os.PathLike) and is_usd(os.fspath(mesh))
+    report, warning = coordinates_report(mesh_out, units, uvmesh.positions)
+    if warning:
+        notes.append(warning)
+    return report if from_usd or "offset" in report else {}
 
 
 def resolve_params(params: BakeParams | None, kwargs: dict) -> BakeParams:

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import BakeInternalError
 from .files import Transaction, check_not_input, check_writable, format_for, temp_path
+from .frames import placement, to_gltf
 from .textures import TEXTURE_FORMATS
 from .usd import GLTF_UNITS, USDZ_TEXTURES, SceneUnits, pxr_modules
 
@@ -81,7 +82,7 @@ def _obj(txn: Transaction, path: str, uvmesh, texture: MeshTexture) -> list[str]
 
 
 def _glb(txn: Transaction, path: str, uvmesh, texture: MeshTexture) -> list[str]:
-    return write_glb(txn, path, uvmesh, texture.rgb)
+    return write_glb(txn, path, uvmesh, texture.rgb, texture.units)
 
 
 def _usd(txn: Transaction, path: str, uvmesh, texture: MeshTexture) -> list[str]:
@@ -183,13 +184,20 @@ def write_obj(txn: Transaction, path: str, uvmesh, texture_path: str) -> list[st
     return [path, mtl]
 
 
-def write_glb(txn: Transaction, path: str, uvmesh, rgb: np.ndarray) -> list[str]:
+def write_glb(txn: Transaction, path: str, uvmesh, rgb: np.ndarray,
+              units: SceneUnits = GLTF_UNITS) -> list[str]:
     """Stage a GLB with the colour texture embedded as an opaque 8-bit sRGB PNG.
 
     rgb: (H, W, 3) uint8 display code values, row 0 at the top.  trimesh
-    stores UVs in OBJ convention and flips v for glTF on export."""
+    stores UVs in OBJ convention and flips v for glTF on export.  `units`:
+    the source's coordinates (a USD stage's upAxis and metersPerUnit),
+    converted to glTF's Y up in metres.  Far from the origin (placement)
+    the vertices are stored relative to their centre and the node holds it."""
     import trimesh
     from PIL import Image
+
+    positions, normals = to_gltf(uvmesh.positions, uvmesh.normals, units)
+    offset = placement(positions)
 
     img = Image.fromarray(np.ascontiguousarray(rgb), mode="RGB")
     material = trimesh.visual.material.PBRMaterial(
@@ -197,10 +205,18 @@ def write_glb(txn: Transaction, path: str, uvmesh, rgb: np.ndarray) -> list[str]
         baseColorFactor=[255, 255, 255, 255], alphaMode="OPAQUE",
     )
     mesh = trimesh.Trimesh(
-        vertices=uvmesh.positions, faces=uvmesh.faces, vertex_normals=uvmesh.normals,
+        vertices=positions if offset is None else positions - offset, faces=uvmesh.faces,
+        vertex_normals=normals,
         visual=trimesh.visual.TextureVisuals(uv=uvmesh.uvs, material=material), process=False,
     )
-    data = trimesh.exchange.gltf.export_glb(trimesh.Scene(mesh), include_normals=True)
+    if offset is None:
+        scene = trimesh.Scene(mesh)
+    else:
+        scene = trimesh.Scene()
+        node = np.eye(4)
+        node[:3, 3] = offset
+        scene.add_geometry(mesh, geom_name="baked", node_name="baked", transform=node)
+    data = trimesh.exchange.gltf.export_glb(scene, include_normals=True)
     with open(txn.stage(path), "wb") as fh:
         fh.write(data)
     return [path]

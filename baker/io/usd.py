@@ -278,10 +278,20 @@ def uv_mesh_stage(uvmesh, texture_asset: str, color_space: str, units: SceneUnit
 
 
 def _define_mesh(m: SimpleNamespace, stage, uvmesh):
+    """The Mesh prim; far from the origin (mesh_writers.placement) its points
+    are relative to their centre, which its xformOp:translate holds as a
+    double3, so float32 points keep their precision."""
+    from .frames import placement
+
     vt, tokens = m.Vt, m.UsdGeom.Tokens
-    points = np.ascontiguousarray(uvmesh.positions, dtype=np.float32)
+    offset = placement(uvmesh.positions)
+    local = uvmesh.positions if offset is None else uvmesh.positions - offset
+    points = np.ascontiguousarray(local, dtype=np.float32)
     faces = np.ascontiguousarray(uvmesh.faces, dtype=np.int32)
     mesh = m.UsdGeom.Mesh.Define(stage, MESH)
+    if offset is not None:
+        mesh.AddTranslateOp(m.UsdGeom.XformOp.PrecisionDouble).Set(
+            m.Gf.Vec3d(*(float(v) for v in offset)))
     mesh.CreatePointsAttr(vt.Vec3fArray.FromNumpy(points))
     mesh.CreateFaceVertexCountsAttr(vt.IntArray.FromNumpy(np.full(faces.shape[0], 3, np.int32)))
     mesh.CreateFaceVertexIndicesAttr(vt.IntArray.FromNumpy(faces.reshape(-1)))
