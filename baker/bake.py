@@ -22,7 +22,7 @@ from .io.frames import coordinates_report
 from .io.mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
 from .io.mesh_writers import MeshTexture, check_mesh_out, default_mesh_out, mesh_format
 from .io.textures import check_texture_out, ignored_options, sibling
-from .io.usd import GLTF_UNITS, SceneUnits, is_usd, stage_units
+from .io.usd import GLTF_UNITS, MeshScene, SceneUnits, is_usd, stage_units
 from .notes import UnlitCount, too_fine_note
 from .params import BakeParams, make_params
 from .pattern_coords import fit_params, fit_report, pattern_transform
@@ -132,9 +132,11 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     build0, log0 = device.build_seconds, len(build_log())
     clock = StageClock(STAGES + ("cache",), on_enter=getattr(progress, "stage", None))
     lookup = GeometryLookup(open_cache(cache, cache_dir), params)
-    params, uvmesh, source, stage_notes, stages = prepare_geometry(mesh, params, lookup,
-                                                                   device, clock, progress)
+    params, uvmesh, source, stage_notes, stages, loaded = prepare_geometry(
+        mesh, params, lookup, device, clock, progress)
     notes += stage_notes
+    if out is not None and keeps_scene(mesh, mesh_out, params):
+        attach_scene(uvmesh, loaded if loaded is not None else load_input(mesh), notes)
     params, header = fitted_params(params, uvmesh, source)
     fine = too_fine_note(params, uvmesh)
     if fine:
@@ -274,7 +276,16 @@ def mesh_coordinates(mesh, mesh_out: str | None, units: SceneUnits, uvmesh,
     if not mesh_out:
         return {}
     from_usd = isinstance(mesh, str | os.PathLike) and is_usd(os.fspath(mesh))
-    report, warning = coordinates_report(mesh_out, units, uvmesh.positions)
+    scene = uvmesh.scene
+    if scene is not None:  # the offsets are per object (their own spaces)
+        report, warning = coordinates_report(mesh_out, units, uvmesh.positions[:0])
+        report.pop("offset", None)
+        meshes = [n.path for n in scene.objects() if n.part is not None]
+        report.update(layout="scene", objects=meshes)
+    else:
+        report, warning = coordinates_report(mesh_out, units, uvmesh.positions)
+        if from_usd:
+            report["layout"] = "flat"
     if warning:
         notes.append(warning)
     return report if from_usd or "offset" in report else {}
@@ -338,13 +349,14 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     """Load and unwrap the mesh, or take both from the cache.
 
     Returns (params, with the resolution --texel-density chose; uvmesh;
-    source of the per-band texel ids; warnings; stages)."""
+    source of the per-band texel ids; warnings; stages; the MeshData loaded,
+    None on a cache hit)."""
     with clock("cache"):
         cached = lookup.lookup(mesh)  # None: a miss, or no cache
     if cached is not None:
         stages = {"load": "cached", "unwrap": "cached"}
         return (params, cached.uvmesh, CachedIds(cached.ext, clock), list(cached.notes),
-                stages)
+                stages, None)
     notes: list[str] = []
     # a miss: the load and unwrap take a while, and the kernels the bake will
     # need build meanwhile (in the order they are needed after the unwrap)
@@ -368,7 +380,7 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     stages = {"load": "ran",
               "unwrap": "ran" if uvmesh.source == "xatlas" else "kept file UVs"}
     if params.udim:  # rasterized tile by tile (shade_tiles)
-        return params, uvmesh, None, notes, stages
+        return params, uvmesh, None, notes, stages, md
     store = lookup.writer(uvmesh, list(notes))
     try:
         source = RasterizedIds(device, uvmesh, params.width, params.height, params.margin,
@@ -377,7 +389,28 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
         if store is not None:
             store.abort()
         raise
-    return params, uvmesh, source, notes, stages
+    return params, uvmesh, source, notes, stages, md
+
+
+def keeps_scene(mesh, mesh_out: str | None, params: BakeParams) -> bool:
+    """Whether the UV mesh is written object by object: a USD input's
+    (its scene kept) unless --flatten."""
+    return (bool(mesh_out) and not params.flatten and isinstance(mesh, str | os.PathLike)
+            and is_usd(os.fspath(mesh)))
+
+
+def attach_scene(uvmesh: UVMesh, md: MeshData, notes: list[str]) -> None:
+    """Give `uvmesh` its source scene (usd.MeshScene) from the MeshData it
+    was made from (the same load: uvmesh.vmapping indexes its vertices), so
+    the writers keep each source mesh as its own object."""
+    if md.vertex_parts is None or not md.scene:
+        return
+    face_part = md.vertex_parts[uvmesh.vmapping[uvmesh.faces[:, 0]]]
+    uvmesh.scene = MeshScene(md.scene, md.default_prim, face_part)
+    split = uvmesh.scene.instances()
+    if split:
+        notes.append(f"{split} instanced meshes are written as meshes of their own: each "
+                     "has its own part of the atlas (the bricks lie in world space)")
 
 
 def cold_programs(params: BakeParams) -> list[tuple[str, dict | None]]:

@@ -239,6 +239,10 @@ _LEAD = (
     Param("udim", False, flag, "spill charts that do not fit one --resolution tile into "
           "UDIM tiles 1001, 1002, ... (<stem>.<tile>.<ext>; with --texel-density)",
           type=bool, switch=True, keyed_at_default=False),
+    # keyed only when on, so bakes without it keep their keys and headers
+    Param("flatten", False, flag, "write a USD scene's UV mesh as one mesh in world space "
+          "(default: each source mesh as its own object, with its name, parent and "
+          "transform)", type=bool, switch=True, keyed_at_default=False),
     Param("margin", 8, parse_margin, "gutter width in texels", type=int),
     Param("lighting", next(iter(LIGHTING_MODES)), choice("lighting", LIGHTING_MODES),
           " | ".join(LIGHTING_MODES) + "; vertex is the book's", type=str),

@@ -119,7 +119,8 @@ def test_glb_from_a_z_up_centimetre_stage_is_y_up_metres(zcm_stage, tmp_path):
     assert run.returncode == 0, run.stderr
     report = json.loads(run.stdout)["mesh_coordinates"]
     assert report == {"up_axis": "Y", "meters_per_unit": 1.0,
-                      "converted_from": {"up_axis": "Z", "meters_per_unit": 0.01}}
+                      "converted_from": {"up_axis": "Z", "meters_per_unit": 0.01},
+                      "layout": "scene", "objects": ["/World/box/geo"]}
     p = load_mesh(tmp_path / "t.glb").positions
     # the box 0.2 m across, resting on y = 0 (the stage's z = 0), at x = 0.5 m
     assert np.allclose(p.min(axis=0), [0.4, 0.0, -0.1], atol=1e-6)
@@ -144,8 +145,9 @@ def test_obj_and_usd_from_a_stage_keep_its_coordinates_and_say_so(zcm_stage, tmp
     run = _cli(str(zcm_stage), "--out", "t.png", "--resolution", "64", "--mesh-out", "t.usda",
                "--json", "--no-cache", cwd=tmp_path)
     assert run.returncode == 0, run.stderr
-    assert json.loads(run.stdout)["mesh_coordinates"] == {"up_axis": "Z",
-                                                          "meters_per_unit": 0.01}
+    assert json.loads(run.stdout)["mesh_coordinates"] == {
+        "up_axis": "Z", "meters_per_unit": 0.01, "layout": "scene",
+        "objects": ["/World/box/geo"]}
     stage = Usd.Stage.Open(str(tmp_path / "t.usda"))
     assert UsdGeom.GetStageUpAxis(stage) == "Z"
     assert UsdGeom.GetStageMetersPerUnit(stage) == 0.01

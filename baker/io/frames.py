@@ -78,3 +78,35 @@ def coordinates_report(mesh_out: str, units, positions: np.ndarray) -> tuple[dic
     if offset is not None:
         report["offset"] = [float(v) for v in offset]
     return report, warning
+
+
+def object_names(paths: list[str]) -> dict[str, str]:
+    """A name per prim path for the objects a UV mesh writes: the prim's
+    own name where no other prim of `paths` has it, else its path without
+    the leading "/" (two meshes named "geo" become "World/crate/geo" and
+    "World/shelf/geo")."""
+    names = [p.rsplit("/", 1)[-1] for p in paths]
+    return {p: (n if names.count(n) == 1 else p.lstrip("/"))
+            for p, n in zip(paths, names, strict=True)}
+
+
+def object_arrays(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray,
+                  faces: np.ndarray, world: np.ndarray):
+    """One object's UV mesh in its own space: (positions, normals, uvs,
+    faces) of the faces given (F, 3) int64 into the whole UV mesh's (V, 3)
+    float64 world positions and normals and (V, 2) uvs, its vertices
+    compacted and taken back through the (4, 4) float64 world transform
+    (column vectors): positions by its inverse, normals by its transpose
+    (renormalized), the winding reversed back where it mirrors."""
+    used, local = np.unique(faces, return_inverse=True)
+    local = local.reshape(-1, 3).astype(np.int64)
+    p, n = positions[used], normals[used]
+    if not np.array_equal(world, np.eye(4)):
+        inv = np.linalg.inv(world)
+        p = p @ inv[:3, :3].T + inv[:3, 3]
+        n = n @ world[:3, :3]
+        length = np.linalg.norm(n, axis=1, keepdims=True)
+        n = np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+        if np.linalg.det(world[:3, :3]) < 0:
+            local = local[:, ::-1]
+    return p, n, uvs[used], local

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import BakeInputError
-from .usd import USD_EXTS, is_usd, pxr_modules, read_usd
+from .usd import USD_EXTS, is_usd, pxr_modules, read_usd_scene
 
 SUPPORTED = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf", *USD_EXTS)
 
@@ -38,6 +38,12 @@ class MeshData:
     warnings: list[str] = field(default_factory=list)
     dropped_degenerate: int = 0
     source: str = ""
+    # a USD scene's: (V,) int64 the part (read_usd's index) of each vertex,
+    # the scene's nodes (usd.SceneNode) and its default prim, so a UV mesh
+    # can be written object by object (None, [] and "" for other inputs)
+    vertex_parts: np.ndarray | None = None
+    scene: list = field(default_factory=list)
+    default_prim: str = ""
 
     @property
     def n_faces(self) -> int:
@@ -147,8 +153,11 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
     """Load a mesh file into a :class:`MeshData`; raises BakeInputError."""
     path = check_mesh_path(path)
     if is_usd(path):
-        return mesh_from_parts([_placed(*part) for part in read_usd(path)], source=path,
-                               what="visible Mesh prims with faces")
+        parts, scene, default = read_usd_scene(path)
+        md = mesh_from_parts([_placed(*part) for part in parts], source=path,
+                             what="visible Mesh prims with faces", track_parts=True)
+        md.scene, md.default_prim = scene, default
+        return md
     ext = os.path.splitext(path)[1].lower()
     import trimesh
 
@@ -195,18 +204,25 @@ def mesh_from_trimesh(loaded, source: str = "<mesh>", flat: bool = False) -> Mes
 
 
 def mesh_from_parts(arrays: list[tuple], source: str = "<mesh>",
-                    what: str = "triangles (only points or lines)") -> MeshData:
+                    what: str = "triangles (only points or lines)",
+                    track_parts: bool = False) -> MeshData:
     """One validated :class:`MeshData` from a scene's parts, each (positions
     (V, 3) float64, faces (F, 3) int64, normals (V, 3) float64 or None, uvs
     (V, 2) float64 or None) in scene coordinates.  Normals and UVs are kept
-    only if every part has them; `what` says what a scene without faces lacks."""
-    arrays = [a for a in arrays if a[1].shape[0] > 0]
+    only if every part has them; `what` says what a scene without faces lacks.
+    `track_parts`: MeshData.vertex_parts holds each vertex's part (its index
+    in `arrays`), and vertices of different parts are never merged."""
+    ids = [k for k, a in enumerate(arrays) if a[1].shape[0] > 0]
+    arrays = [arrays[k] for k in ids]
     if not arrays:
         raise BakeInputError(f"{source} holds no {what}: a bake needs faces")
     positions, faces, normals, uvs = [], [], [], []
     offset = 0
     all_normals = all(a[2] is not None for a in arrays)
     all_uvs = all(a[3] is not None for a in arrays)
+    parts = (np.concatenate([np.full(a[0].shape[0], k, np.int64)
+                             for k, a in zip(ids, arrays, strict=True)])
+             if track_parts else None)
     for p, f, n, uv in arrays:
         positions.append(p)
         faces.append(f + offset)
@@ -218,7 +234,7 @@ def mesh_from_parts(arrays: list[tuple], source: str = "<mesh>",
         np.concatenate(faces),
         np.concatenate(normals) if all_normals else None,
         np.concatenate(uvs) if all_uvs else None,
-        source=source,
+        source=source, vertex_parts=parts,
     )
 
 
@@ -228,6 +244,7 @@ def build_mesh(
     normals: np.ndarray | None = None,
     uvs: np.ndarray | None = None,
     source: str = "<mesh>",
+    vertex_parts: np.ndarray | None = None,
 ) -> MeshData:
     """Validate and repair raw arrays into a :class:`MeshData`.
 
@@ -245,7 +262,8 @@ def build_mesh(
     if uvs is not None and np.shape(uvs) != (positions.shape[0], 2):
         notes.append("the file's UVs do not match its vertices; ignoring them")
         uvs = None
-    positions, faces, normals, uvs, merged = merge_duplicates(positions, faces, normals, uvs)
+    positions, faces, normals, uvs, merged, vertex_parts = merge_parted(
+        positions, faces, normals, uvs, vertex_parts)
     if merged:
         notes.append(f"merged {merged} duplicate vertices (same position, normal and UV)")
     faces, duplicates = drop_duplicate_faces(faces)
@@ -268,7 +286,7 @@ def build_mesh(
             uvs = None
     return MeshData(positions=positions, faces=faces, normals=normals, uvs=uvs,
                     normals_from_file=from_file, warnings=notes, dropped_degenerate=dropped,
-                    source=source)
+                    source=source, vertex_parts=vertex_parts)
 
 
 def _checked_arrays(positions, faces, source: str) -> tuple[np.ndarray, np.ndarray]:
@@ -359,19 +377,27 @@ def merge_duplicates(positions, faces, normals=None, uvs=None):
     Returns (positions, faces, normals, uvs, merged) where merged counts the
     duplicates removed.  Vertices that share a position but differ in normal
     or UV are seams and stay split."""
+    return merge_parted(positions, faces, normals, uvs)[:5]
+
+
+def merge_parted(positions, faces, normals=None, uvs=None, parts=None):
+    """merge_duplicates, vertices of different `parts` ((V,) int64 or None)
+    never merged; returns its five values and the parts of the vertices kept."""
     used = used_vertices(faces, positions.shape[0])
     cols = [positions[used]]
     if normals is not None:
         cols.append(np.asarray(normals, np.float64)[used])
     if uvs is not None:
         cols.append(np.asarray(uvs, np.float64)[used])
+    if parts is not None:
+        cols.append(np.asarray(parts, np.float64)[used, None])
     key = np.concatenate(cols, axis=1)
     # NaN never equals NaN: give non-finite attributes one canonical value
     key = np.where(np.isfinite(key), key, np.inf)
     first, inverse = _groups_of_rows(key)
     merged = int(used.size - first.size)
     if merged == 0 and used.size == positions.shape[0]:
-        return positions, faces, normals, uvs, 0
+        return positions, faces, normals, uvs, 0, parts
     keep = used[np.sort(first)]  # representatives in file order
     order = np.argsort(first)
     rank = np.empty_like(order)
@@ -382,7 +408,8 @@ def merge_duplicates(positions, faces, normals=None, uvs=None):
     positions = positions[keep]
     normals = None if normals is None else np.asarray(normals, np.float64)[keep]
     uvs = None if uvs is None else np.asarray(uvs, np.float64)[keep]
-    return positions, faces, normals, uvs, merged
+    parts = None if parts is None else np.asarray(parts, np.int64)[keep]
+    return positions, faces, normals, uvs, merged, parts
 
 
 def smooth_normals(

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import BakeInternalError
 from .files import Transaction, check_not_input, check_writable, format_for, temp_path
-from .frames import placement, to_gltf
+from .frames import gltf_frame, object_arrays, object_names, placement, to_gltf
 from .textures import TEXTURE_FORMATS
 from .usd import GLTF_UNITS, USDZ_TEXTURES, SceneUnits, pxr_modules
 
@@ -132,19 +132,31 @@ def check_mesh_out(path: str, source: object) -> MeshFormat:
 
 def obj_text(uvmesh, mtl_name: str | None, material: str = "brick") -> str:
     """Wavefront OBJ of the UV mesh: positions (exact, %.17g), new UVs, the
-    normals the lighting used, one material."""
+    normals the lighting used, one material.  One object ``baked``, or with
+    a source scene (uvmesh.scene) one ``o`` per source mesh, named after it,
+    its faces after it (the vertices, world space, listed once before)."""
     buf = io.StringIO()
     buf.write("# written by brick-baker\n")
     if mtl_name:
         buf.write(f"mtllib {mtl_name}\n")
-    buf.write("o baked\n")
+    scene = getattr(uvmesh, "scene", None)
+    if scene is None:
+        buf.write("o baked\n")
     _rows(buf, "v %.17g %.17g %.17g", uvmesh.positions)
     _rows(buf, "vt %.9f %.9f", uvmesh.uvs)
     _rows(buf, "vn %.9g %.9g %.9g", uvmesh.normals)
-    if mtl_name:
-        buf.write(f"usemtl {material}\n")
     f = uvmesh.faces + 1
-    _rows(buf, "f %d/%d/%d %d/%d/%d %d/%d/%d", np.repeat(f, 3, axis=1))
+    groups = [("", np.arange(f.shape[0]))]
+    if scene is not None:
+        meshes = [n for n in scene.objects() if n.part is not None]
+        names = object_names([n.path for n in meshes])
+        groups = [(names[n.path], np.flatnonzero(scene.face_part == n.part)) for n in meshes]
+    for name, rows in groups:
+        if name:
+            buf.write(f"o {name}\n")
+        if mtl_name:
+            buf.write(f"usemtl {material}\n")
+        _rows(buf, "f %d/%d/%d %d/%d/%d %d/%d/%d", np.repeat(f[rows], 3, axis=1))
     return buf.getvalue()
 
 
@@ -192,34 +204,76 @@ def write_glb(txn: Transaction, path: str, uvmesh, rgb: np.ndarray,
     stores UVs in OBJ convention and flips v for glTF on export.  `units`:
     the source's coordinates (a USD stage's upAxis and metersPerUnit),
     converted to glTF's Y up in metres.  Far from the origin (placement)
-    the vertices are stored relative to their centre and the node holds it."""
+    the vertices are stored relative to their centre and the node holds it.
+    With a source scene (uvmesh.scene) a node and mesh per object (_gltf_scene)."""
     import trimesh
     from PIL import Image
-
-    positions, normals = to_gltf(uvmesh.positions, uvmesh.normals, units)
-    offset = placement(positions)
 
     img = Image.fromarray(np.ascontiguousarray(rgb), mode="RGB")
     material = trimesh.visual.material.PBRMaterial(
         name="brick", baseColorTexture=img, metallicFactor=0.0, roughnessFactor=1.0,
         baseColorFactor=[255, 255, 255, 255], alphaMode="OPAQUE",
     )
-    mesh = trimesh.Trimesh(
-        vertices=positions if offset is None else positions - offset, faces=uvmesh.faces,
-        vertex_normals=normals,
-        visual=trimesh.visual.TextureVisuals(uv=uvmesh.uvs, material=material), process=False,
-    )
-    if offset is None:
-        scene = trimesh.Scene(mesh)
+    if getattr(uvmesh, "scene", None) is not None:
+        scene = _gltf_scene(uvmesh, material, units)
     else:
-        scene = trimesh.Scene()
-        node = np.eye(4)
-        node[:3, 3] = offset
-        scene.add_geometry(mesh, geom_name="baked", node_name="baked", transform=node)
+        positions, normals = to_gltf(uvmesh.positions, uvmesh.normals, units)
+        offset = placement(positions)
+        mesh = trimesh.Trimesh(
+            vertices=positions if offset is None else positions - offset, faces=uvmesh.faces,
+            vertex_normals=normals,
+            visual=trimesh.visual.TextureVisuals(uv=uvmesh.uvs, material=material),
+            process=False,
+        )
+        if offset is None:
+            scene = trimesh.Scene(mesh)
+        else:
+            scene = trimesh.Scene()
+            node = np.eye(4)
+            node[:3, 3] = offset
+            scene.add_geometry(mesh, geom_name="baked", node_name="baked", transform=node)
     data = trimesh.exchange.gltf.export_glb(scene, include_normals=True)
     with open(txn.stage(path), "wb") as fh:
         fh.write(data)
     return [path]
+
+
+def _gltf_scene(uvmesh, material, units: SceneUnits):
+    """A trimesh Scene keeping the UV mesh's source scene (uvmesh.scene): a
+    node per prim (named as object_names says), its local transform, the
+    stage's frame taken to glTF's (Y up, metres) at the top nodes; a mesh per
+    source mesh in its own space (relative to its centre far from the
+    origin: frames.placement), all sharing `material`."""
+    import trimesh
+
+    scene_in = uvmesh.scene
+    nodes = scene_in.objects()
+    names = object_names([n.path for n in nodes])
+    rotation, scale = gltf_frame(units)
+    frame = np.eye(4)
+    frame[:3, :3] = rotation * scale
+    written = set()
+    scene = trimesh.Scene()
+    for node in nodes:
+        parent = names[node.parent] if node.parent in written else "world"
+        local = node.local if parent != "world" else frame @ node.local
+        written.add(node.path)
+        if node.part is None:
+            scene.graph.update(frame_from=parent, frame_to=names[node.path], matrix=local)
+            continue
+        faces = uvmesh.faces[scene_in.face_part == node.part]
+        p, n, uv, f = object_arrays(uvmesh.positions, uvmesh.normals, uvmesh.uvs, faces,
+                                    node.world)
+        offset = placement(p)
+        if offset is not None:
+            shift = np.eye(4)
+            shift[:3, 3] = offset
+            local, p = local @ shift, p - offset
+        mesh = trimesh.Trimesh(vertices=p, faces=f, vertex_normals=n, process=False,
+                               visual=trimesh.visual.TextureVisuals(uv=uv, material=material))
+        scene.add_geometry(mesh, geom_name=names[node.path], node_name=names[node.path],
+                           parent_node_name=parent, transform=local)
+    return scene
 
 
 def texture_color_space(texture: str, raw: bool) -> str:
@@ -243,13 +297,24 @@ def _asset_path(target: str, layer: str) -> str:
     return rel if rel.startswith("../") else f"./{rel}"
 
 
+def _stage(uvmesh, texture_asset: str, color_space: str, units: SceneUnits):
+    """The UV mesh's USD stage: its source scene kept (uvmesh.scene), else
+    the one mesh /baked/mesh."""
+    from .usd import uv_mesh_stage, uv_scene_stage
+
+    scene = getattr(uvmesh, "scene", None)
+    if scene is not None:
+        return uv_scene_stage(uvmesh, scene, texture_asset, color_space, units)
+    return uv_mesh_stage(uvmesh, texture_asset, color_space, units)
+
+
 def write_usd(txn: Transaction, path: str, uvmesh, texture: MeshTexture) -> list[str]:
     """Stage a .usda or .usdc (by `path`'s extension, which the temporary
     name keeps) whose material reads the texture file beside it."""
-    from .usd import export_layer, uv_mesh_stage
+    from .usd import export_layer
 
-    stage = uv_mesh_stage(uvmesh, _asset_path(texture.path, path),
-                          texture_color_space(texture.path, texture.raw), texture.units)
+    stage = _stage(uvmesh, _asset_path(texture.path, path),
+                   texture_color_space(texture.path, texture.raw), texture.units)
     export_layer(stage, txn.stage(path))
     return [path]
 
@@ -260,7 +325,6 @@ def write_usdz(txn: Transaction, path: str, uvmesh, texture: MeshTexture) -> lis
     `texture.rgb` (as the GLB embeds)."""
     from PIL import Image
 
-    from .usd import uv_mesh_stage
     from .usd import write_usdz as package
 
     stem = os.path.splitext(os.path.basename(path))[0]
@@ -276,7 +340,7 @@ def write_usdz(txn: Transaction, path: str, uvmesh, texture: MeshTexture) -> lis
     if source is None or not os.path.isfile(source):
         raise BakeInternalError(f"cannot package the texture in {path}: it was not staged")
     try:
-        stage = uv_mesh_stage(uvmesh, f"./{name}", space, texture.units)
+        stage = _stage(uvmesh, f"./{name}", space, texture.units)
         package(txn.stage(path), stage, layer_tmp, f"{stem}.usdc", source, name)
     finally:
         if png_tmp is not None and os.path.exists(png_tmp):

@@ -2,13 +2,16 @@
 
 Reading: every ``UsdGeom.Mesh`` of the stage that would render (visible,
 purpose default or render; instances included) as triangles in world space,
-with its normals and ``st`` UVs where it has them, like a glTF scene.
+with its normals and ``st`` UVs where it has them, like a glTF scene; and
+(``read_usd_scene``) the scene's nodes, so the UV mesh can keep them.
 
-Writing: the UV mesh as one ``Mesh`` prim (``primvars:st`` and normals per
+Writing: the UV mesh as ``Mesh`` prims (``primvars:st`` and normals per
 vertex, since the UV mesh's vertices are already split along seams; no
-subdivision) bound to a ``UsdPreviewSurface`` material whose ``UsdUVTexture``
-reads the baked texture, with ``upAxis``, ``metersPerUnit`` and a
-``defaultPrim``.  A ``.usdz`` packages a crate layer and the texture.
+subdivision) bound to one ``UsdPreviewSurface`` material whose
+``UsdUVTexture`` reads the baked texture, with ``upAxis``, ``metersPerUnit``
+and a ``defaultPrim``: from a USD scene one per source mesh at its own path,
+in its own space (``uv_scene_stage``), else (``--flatten``, other inputs)
+the one ``/baked/mesh``.  A ``.usdz`` packages a crate layer and the texture.
 
 ``pxr`` is imported inside functions only (through :func:`pxr_modules`), so
 the tool works without usd-core until a USD file is read or written, which
@@ -106,6 +109,89 @@ def layer_files(path: str) -> list[str]:
 # ---------------------------------------------------------------- reading
 
 
+@dataclass(frozen=True)
+class SceneNode:
+    """One prim of a USD scene as a written UV mesh keeps it: its path, its
+    local transform (4, 4) float64 (column vectors, relative to its parent),
+    its world transform, whether it is a mesh (part: its index among
+    read_usd's parts) and whether it was an instance proxy."""
+
+    path: str
+    local: np.ndarray
+    world: np.ndarray
+    part: int | None = None
+    instance: bool = False
+
+    @property
+    def name(self) -> str:
+        return self.path.rsplit("/", 1)[-1]
+
+    @property
+    def parent(self) -> str:
+        return self.path.rsplit("/", 1)[0] or "/"
+
+
+@dataclass
+class MeshScene:
+    """A UV mesh's source scene, to write it object by object: the nodes
+    (SceneNode, parents first), the default prim's path and (F,) int64 the
+    part of each of the UV mesh's faces."""
+
+    nodes: list
+    default_prim: str
+    face_part: np.ndarray
+
+    def objects(self) -> list:
+        """The nodes written: meshes with faces, and their ancestors."""
+        parts = set(np.unique(self.face_part).tolist())
+        meshes = [n for n in self.nodes if n.part in parts]
+        keep = {n.path for n in meshes}
+        for n in meshes:
+            p = n.parent
+            while p != "/":
+                keep.add(p)
+                p = p.rsplit("/", 1)[0] or "/"
+        return [n for n in self.nodes if n.path in keep]
+
+    def instances(self) -> int:
+        """How many of the meshes written were instance proxies."""
+        return sum(1 for n in self.objects() if n.part is not None and n.instance)
+
+
+def read_usd_scene(path: str) -> tuple[list[tuple[np.ndarray, ...]], list[SceneNode], str]:
+    """read_usd's parts, the scene's nodes (every mesh part and its
+    ancestors, parents before children, in traversal order) and the stage's
+    default prim path ("" for none)."""
+    m = pxr_modules(f"reading {path}")
+    stage = _open_stage(m, path)
+    time = m.Usd.TimeCode.EarliestTime()
+    cache = m.UsdGeom.XformCache(time)
+    parts, nodes = _read_parts(m, stage, time, cache, with_paths=True)
+    scene: dict[str, SceneNode] = {}
+    for (prim, part) in nodes:
+        chain = []
+        p = prim.GetParent()
+        while p and not p.IsPseudoRoot():
+            chain.append(p)
+            p = p.GetParent()
+        for anc in reversed(chain):
+            key = str(anc.GetPath())
+            if key not in scene:
+                scene[key] = _node(m, anc, cache, None)
+        scene[str(prim.GetPath())] = _node(m, prim, cache, part)
+    default = stage.GetDefaultPrim()
+    return parts, list(scene.values()), str(default.GetPath()) if default else ""
+
+
+def _node(m: SimpleNamespace, prim, cache, part: int | None) -> SceneNode:
+    if prim.IsA(m.UsdGeom.Xformable):
+        local = np.array(cache.GetLocalTransformation(prim)[0], dtype=np.float64).T
+    else:
+        local = np.eye(4)
+    world = np.array(cache.GetLocalToWorldTransform(prim), dtype=np.float64).T
+    return SceneNode(str(prim.GetPath()), local, world, part, bool(prim.IsInstanceProxy()))
+
+
 def read_usd(path: str) -> list[tuple[np.ndarray, ...]]:
     """The meshes of a USD file as parts (positions, faces, normals or None,
     uvs or None, transform), in the layout of baker.io.mesh: positions (V, 3)
@@ -116,8 +202,12 @@ def read_usd(path: str) -> list[tuple[np.ndarray, ...]]:
     m = pxr_modules(f"reading {path}")
     stage = _open_stage(m, path)
     time = m.Usd.TimeCode.EarliestTime()  # an animated mesh bakes at its first sample
-    cache = m.UsdGeom.XformCache(time)
-    parts = []
+    return _read_parts(m, stage, time, m.UsdGeom.XformCache(time))[0]
+
+
+def _read_parts(m: SimpleNamespace, stage, time, cache, with_paths: bool = False):
+    """(parts as read_usd returns them, [(prim, part index)] when with_paths)."""
+    parts, prims = [], []
     for prim in stage.Traverse(m.Usd.TraverseInstanceProxies()):
         if not prim.IsA(m.UsdGeom.Mesh) or not _renders(m, prim, time):
             continue
@@ -125,8 +215,10 @@ def read_usd(path: str) -> list[tuple[np.ndarray, ...]]:
         if part is not None:
             # USD multiplies row vectors (p * M): transpose for column vectors
             xf = np.array(cache.GetLocalToWorldTransform(prim), dtype=np.float64).T
+            if with_paths:
+                prims.append((prim, len(parts)))
             parts.append((*part, xf))
-    return parts
+    return parts, prims
 
 
 def _renders(m: SimpleNamespace, prim, time) -> bool:
@@ -277,10 +369,13 @@ def uv_mesh_stage(uvmesh, texture_asset: str, color_space: str, units: SceneUnit
     return stage
 
 
-def _define_mesh(m: SimpleNamespace, stage, uvmesh):
-    """The Mesh prim; far from the origin (mesh_writers.placement) its points
-    are relative to their centre, which its xformOp:translate holds as a
-    double3, so float32 points keep their precision."""
+def _define_mesh(m: SimpleNamespace, stage, uvmesh, path: str = MESH,
+                 transform: np.ndarray | None = None):
+    """The Mesh prim at `path` (uvmesh: positions, normals, uvs, faces in its
+    own space; `transform` (4, 4) float64 its local transform, as one double
+    matrix op).  Far from the origin (frames.placement) its points are
+    relative to their centre, which an xformOp:translate holds as a double3
+    (applied first), so float32 points keep their precision."""
     from .frames import placement
 
     vt, tokens = m.Vt, m.UsdGeom.Tokens
@@ -288,7 +383,9 @@ def _define_mesh(m: SimpleNamespace, stage, uvmesh):
     local = uvmesh.positions if offset is None else uvmesh.positions - offset
     points = np.ascontiguousarray(local, dtype=np.float32)
     faces = np.ascontiguousarray(uvmesh.faces, dtype=np.int32)
-    mesh = m.UsdGeom.Mesh.Define(stage, MESH)
+    mesh = m.UsdGeom.Mesh.Define(stage, path)
+    if transform is not None and not np.array_equal(transform, np.eye(4)):
+        mesh.AddTransformOp(m.UsdGeom.XformOp.PrecisionDouble).Set(_matrix(m, transform))
     if offset is not None:
         mesh.AddTranslateOp(m.UsdGeom.XformOp.PrecisionDouble).Set(
             m.Gf.Vec3d(*(float(v) for v in offset)))
@@ -307,21 +404,70 @@ def _define_mesh(m: SimpleNamespace, stage, uvmesh):
     return mesh
 
 
-def _define_material(m: SimpleNamespace, stage, texture_asset: str, color_space: str):
+def _matrix(m: SimpleNamespace, transform: np.ndarray):
+    """A (4, 4) float64 column-vector transform as USD's row-vector Matrix4d."""
+    return m.Gf.Matrix4d(*(float(v) for v in np.asarray(transform, np.float64).T.reshape(-1)))
+
+
+def uv_scene_stage(uvmesh, scene: MeshScene, texture_asset: str, color_space: str,
+                   units: SceneUnits):
+    """An in-memory stage keeping the source scene: every mesh at its own
+    path, in its own space (its local transform kept), under its ancestors
+    (Xforms with their local transforms), each with its part of the UV mesh
+    and all bound to one UsdPreviewSurface (``<root>/Looks/brick``, root the
+    default prim).  Instance proxies become meshes of their own: each has
+    its own UVs in the atlas."""
+    from .frames import object_arrays
+
+    m = pxr_modules("writing a USD mesh")
+    stage = m.Usd.Stage.CreateInMemory()
+    stage.GetRootLayer().documentation = "written by brick-baker"
+    m.UsdGeom.SetStageUpAxis(stage, units.up_axis)
+    m.UsdGeom.SetStageMetersPerUnit(stage, units.meters_per_unit)
+    nodes = scene.objects()
+    paths = {n.path for n in nodes}
+    meshes = []
+    for node in nodes:
+        if node.part is None:
+            xf = m.UsdGeom.Xform.Define(stage, node.path)
+            if not np.array_equal(node.local, np.eye(4)):
+                xf.AddTransformOp(m.UsdGeom.XformOp.PrecisionDouble).Set(
+                    _matrix(m, node.local))
+            continue
+        faces = uvmesh.faces[scene.face_part == node.part]
+        p, n, uv, f = object_arrays(uvmesh.positions, uvmesh.normals, uvmesh.uvs, faces,
+                                    node.world)
+        part = SimpleNamespace(positions=p, normals=n, uvs=uv, faces=f)
+        meshes.append(_define_mesh(m, stage, part, node.path, node.local))
+    root = scene.default_prim if scene.default_prim in paths else "/" + \
+        nodes[0].path.split("/")[1]
+    stage.SetDefaultPrim(stage.GetPrimAtPath(root))
+    looks = f"{root}/Looks"
+    while any(p == looks or p.startswith(looks + "/") for p in paths):
+        looks += "_baked"
+    m.UsdGeom.Scope.Define(stage, looks)
+    material = _define_material(m, stage, texture_asset, color_space, f"{looks}/brick")
+    for mesh in meshes:
+        m.UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(material)
+    return stage
+
+
+def _define_material(m: SimpleNamespace, stage, texture_asset: str, color_space: str,
+                     path: str = MATERIAL):
     types, shade = m.Sdf.ValueTypeNames, m.UsdShade
-    material = shade.Material.Define(stage, MATERIAL)
-    surface = shade.Shader.Define(stage, f"{MATERIAL}/PreviewSurface")
+    material = shade.Material.Define(stage, path)
+    surface = shade.Shader.Define(stage, f"{path}/PreviewSurface")
     surface.CreateIdAttr("UsdPreviewSurface")
     surface.CreateInput("roughness", types.Float).Set(1.0)  # as the GLB: matte, no metal
     surface.CreateInput("metallic", types.Float).Set(0.0)
-    texture = shade.Shader.Define(stage, f"{MATERIAL}/BakedTexture")
+    texture = shade.Shader.Define(stage, f"{path}/BakedTexture")
     texture.CreateIdAttr("UsdUVTexture")
     texture.CreateInput("file", types.Asset).Set(texture_asset)
     texture.CreateInput("sourceColorSpace", types.Token).Set(color_space)
     # the atlas lies in [0, 1]: clamp, rather than the "useMetadata" default
     texture.CreateInput("wrapS", types.Token).Set("clamp")
     texture.CreateInput("wrapT", types.Token).Set("clamp")
-    reader = shade.Shader.Define(stage, f"{MATERIAL}/stReader")
+    reader = shade.Shader.Define(stage, f"{path}/stReader")
     reader.CreateIdAttr("UsdPrimvarReader_float2")
     reader.CreateInput("varname", types.String).Set("st")
     texture.CreateInput("st", types.Float2).ConnectToSource(

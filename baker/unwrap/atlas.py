@@ -53,6 +53,9 @@ class UVMesh:
     source: str  # "file" or "xatlas"
     charts: int = 0
     report: dict = field(default_factory=dict)  # see unwrap_partitioned
+    # the source scene to write it object by object (baker.io.usd.MeshScene),
+    # set by the bake for a USD input unless --flatten; never cached
+    scene: object | None = None
 
 
 def uv_problem(uvs: np.ndarray, faces: np.ndarray, width: int, height: int) -> str | None:
