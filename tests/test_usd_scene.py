@@ -158,3 +158,16 @@ def test_flatten_writes_one_mesh_and_the_same_texture(scene, tmp_path):
     assert meshes == ["/baked/mesh"]
     _bake(scene, tmp_path, "s.usda")
     assert np.array_equal(_pixels(tmp_path / "t.png"), texture)  # one atlas, baked alike
+
+
+def test_a_warm_cache_writes_the_same_scene(scene, tmp_path):
+    """On a cache hit the scene comes from the file again: the same layer."""
+    cache = str(tmp_path / "cache")
+    texts = []
+    for k in range(2):
+        run = _cli(str(scene), "--out", "t.png", "--resolution", "64", "--mesh-out",
+                   f"m{k}.usda", "--cache-dir", cache, "--json", cwd=tmp_path)
+        assert run.returncode == 0, run.stderr
+        assert json.loads(run.stdout)["cache"]["hit"] == (k == 1)
+        texts.append((tmp_path / f"m{k}.usda").read_text())
+    assert texts[0] == texts[1] and 'def Mesh "ball"' in texts[0]
