@@ -341,7 +341,7 @@ def udim_obj_note(mesh_out: str) -> str:
     stem = os.path.splitext(mesh_out)[0]
     return (f"{os.path.basename(mesh_out)}'s MTL names the tiles as <UDIM> in map_Kd, which "
             "Blender's OBJ importer does not read (it shows no texture): "
-            f"--mesh-out {os.path.basename(stem)}.usda opens in Blender with every tile")
+            f"--mesh-out {stem}.usda opens in Blender with every tile")
 
 
 def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
