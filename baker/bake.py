@@ -18,10 +18,11 @@ from .device import build_log, get_device
 from .errors import BakeInputError
 from .geometry import CachedIds, RasterizedIds
 from .io.files import Transaction
+from .io.frames import coordinates_report
 from .io.mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
 from .io.mesh_writers import MeshTexture, check_mesh_out, default_mesh_out, mesh_format
 from .io.textures import check_texture_out, ignored_options, sibling
-from .io.usd import GLTF_UNITS, SceneUnits, is_usd, stage_units
+from .io.usd import GLTF_UNITS, MeshScene, SceneUnits, is_usd, stage_units
 from .notes import UnlitCount, too_fine_note
 from .params import BakeParams, make_params
 from .pattern_coords import fit_params, fit_report, pattern_transform
@@ -70,12 +71,18 @@ class BakeResult:
     cache: dict = field(default_factory=dict)
     # a UDIM bake's tiles: {"tile", "outputs", "covered_texels", "coverage"}
     tiles: list = field(default_factory=list)
+    # what the UV mesh's coordinates mean, when there is something to say
+    # (bake.mesh_coordinates): its frame, "converted_from", "offset", "kept"
+    mesh_coordinates: dict = field(default_factory=dict)
 
     def summary(self) -> dict:
-        """JSON-able report (the CLI's --json); a UDIM bake adds ``udim``."""
+        """JSON-able report (the CLI's --json); a UDIM bake adds ``udim``, a UV
+        mesh from a USD stage or far from the origin ``mesh_coordinates``."""
         w, h = self.resolution
-        udim = {"udim": {"tiles": self.tiles}} if self.tiles else {}
-        return {**udim,
+        extra = {"udim": {"tiles": self.tiles}} if self.tiles else {}
+        if self.mesh_coordinates:
+            extra["mesh_coordinates"] = self.mesh_coordinates
+        return {**extra,
             "outputs": self.outputs,
             "resolution": [w, h],
             "timings": {k: round(v, 6) for k, v in self.timings.items()},
@@ -125,9 +132,11 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     build0, log0 = device.build_seconds, len(build_log())
     clock = StageClock(STAGES + ("cache",), on_enter=getattr(progress, "stage", None))
     lookup = GeometryLookup(open_cache(cache, cache_dir), params)
-    params, uvmesh, source, stage_notes, stages = prepare_geometry(mesh, params, lookup,
-                                                                   device, clock, progress)
+    params, uvmesh, source, stage_notes, stages, loaded = prepare_geometry(
+        mesh, params, lookup, device, clock, progress)
     notes += stage_notes
+    if out is not None and keeps_scene(mesh, mesh_out, params):
+        attach_scene(uvmesh, loaded if loaded is not None else load_input(mesh), notes)
     params, header = fitted_params(params, uvmesh, source)
     fine = too_fine_note(params, uvmesh)
     if fine:
@@ -136,8 +145,11 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
         keep_arrays = params.width * params.height <= KEEP_ARRAYS_TEXELS and not params.udim
     aov_names = tuple(o for o in params.outputs if o != "color")
     arrays = ImageArrays(params.width, params.height, aov_names) if keep_arrays else None
+    units = mesh_units(mesh, mesh_out)
+    coordinates = mesh_coordinates(mesh, mesh_out if out is not None else None, units, uvmesh,
+                                   notes)
     job = ShadeJob(device, out, mesh_out or "", params, header, clock, progress,
-                   band_texels, mesh_units(mesh, mesh_out))
+                   band_texels, units)
     if params.udim:
         outputs, unlit, tiles = shade_tiles(job, uvmesh)
     else:
@@ -156,7 +168,7 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
         warnings=notes, stages=stages, device=device.name, outputs=outputs,
         resolution=(params.width, params.height),
         build_seconds=device.build_seconds - build0, build_log=build_log(log0),
-        cache=lookup.report(), tiles=tiles,
+        cache=lookup.report(), tiles=tiles, mesh_coordinates=coordinates,
     )
 
 
@@ -247,11 +259,36 @@ def shade_tiles(job: ShadeJob, uvmesh) -> tuple[list[str], UnlitCount, list[dict
 
 
 def mesh_units(mesh, mesh_out: str | None) -> SceneUnits:
-    """The upAxis and metersPerUnit a USD UV mesh declares: the input stage's
-    when the mesh is a USD file (its coordinates are kept), else glTF's."""
-    if mesh_out and is_usd(mesh_out) and isinstance(mesh, str | os.PathLike):
+    """The frame of the baked coordinates: the input stage's upAxis and
+    metersPerUnit when the mesh is a USD file, else glTF's.  A USD UV mesh
+    declares them, a GLB is converted from them, an OBJ keeps them."""
+    if mesh_out and isinstance(mesh, str | os.PathLike) and is_usd(os.fspath(mesh)):
         return stage_units(os.fspath(mesh))
     return GLTF_UNITS
+
+
+def mesh_coordinates(mesh, mesh_out: str | None, units: SceneUnits, uvmesh,
+                     notes: list[str]) -> dict:
+    """For --json, what the UV mesh's coordinates mean (frames.coordinates_report)
+    when there is something to say: a USD stage's frame (kept, or converted
+    for glTF) or an offset far from the origin; {} otherwise.  An OBJ that
+    keeps a stage's frame adds a warning to `notes`."""
+    if not mesh_out:
+        return {}
+    from_usd = isinstance(mesh, str | os.PathLike) and is_usd(os.fspath(mesh))
+    scene = uvmesh.scene
+    if scene is not None:  # the offsets are per object (their own spaces)
+        report, warning = coordinates_report(mesh_out, units, uvmesh.positions[:0])
+        report.pop("offset", None)
+        meshes = [n.path for n in scene.objects() if n.part is not None]
+        report.update(layout="scene", objects=meshes)
+    else:
+        report, warning = coordinates_report(mesh_out, units, uvmesh.positions)
+        if from_usd:
+            report["layout"] = "flat"
+    if warning:
+        notes.append(warning)
+    return report if from_usd or "offset" in report else {}
 
 
 def resolve_params(params: BakeParams | None, kwargs: dict) -> BakeParams:
@@ -291,7 +328,20 @@ def check_outputs(mesh, out: str | None, mesh_out: str | None,
                 f"--udim writes one texture per tile, which {os.path.basename(mesh_out)} "
                 f"cannot hold ({fmt_out.ext}: no UDIM tiles in glTF or a .usdz here): "
                 "write the UV mesh as .obj, .usda or .usdc")
-    return mesh_out, ignored_options(fmt, params)
+    notes = ignored_options(fmt, params)
+    if mesh_out and params.udim and fmt_out.ext == ".obj":
+        notes.append(udim_obj_note(mesh_out))
+    return mesh_out, notes
+
+
+def udim_obj_note(mesh_out: str) -> str:
+    """What a UDIM bake's OBJ means in Blender: its OBJ importer does not
+    read <UDIM> in map_Kd (it loads an empty image), a USD layer opens with
+    every tile."""
+    stem = os.path.splitext(mesh_out)[0]
+    return (f"{os.path.basename(mesh_out)}'s MTL names the tiles as <UDIM> in map_Kd, which "
+            "Blender's OBJ importer does not read (it shows no texture): "
+            f"--mesh-out {stem}.usda opens in Blender with every tile")
 
 
 def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
@@ -299,13 +349,14 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     """Load and unwrap the mesh, or take both from the cache.
 
     Returns (params, with the resolution --texel-density chose; uvmesh;
-    source of the per-band texel ids; warnings; stages)."""
+    source of the per-band texel ids; warnings; stages; the MeshData loaded,
+    None on a cache hit)."""
     with clock("cache"):
         cached = lookup.lookup(mesh)  # None: a miss, or no cache
     if cached is not None:
         stages = {"load": "cached", "unwrap": "cached"}
         return (params, cached.uvmesh, CachedIds(cached.ext, clock), list(cached.notes),
-                stages)
+                stages, None)
     notes: list[str] = []
     # a miss: the load and unwrap take a while, and the kernels the bake will
     # need build meanwhile (in the order they are needed after the unwrap)
@@ -329,7 +380,7 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     stages = {"load": "ran",
               "unwrap": "ran" if uvmesh.source == "xatlas" else "kept file UVs"}
     if params.udim:  # rasterized tile by tile (shade_tiles)
-        return params, uvmesh, None, notes, stages
+        return params, uvmesh, None, notes, stages, md
     store = lookup.writer(uvmesh, list(notes))
     try:
         source = RasterizedIds(device, uvmesh, params.width, params.height, params.margin,
@@ -338,7 +389,28 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
         if store is not None:
             store.abort()
         raise
-    return params, uvmesh, source, notes, stages
+    return params, uvmesh, source, notes, stages, md
+
+
+def keeps_scene(mesh, mesh_out: str | None, params: BakeParams) -> bool:
+    """Whether the UV mesh is written object by object: a USD input's
+    (its scene kept) unless --flatten."""
+    return (bool(mesh_out) and not params.flatten and isinstance(mesh, str | os.PathLike)
+            and is_usd(os.fspath(mesh)))
+
+
+def attach_scene(uvmesh: UVMesh, md: MeshData, notes: list[str]) -> None:
+    """Give `uvmesh` its source scene (usd.MeshScene) from the MeshData it
+    was made from (the same load: uvmesh.vmapping indexes its vertices), so
+    the writers keep each source mesh as its own object."""
+    if md.vertex_parts is None or not md.scene:
+        return
+    face_part = md.vertex_parts[uvmesh.vmapping[uvmesh.faces[:, 0]]]
+    uvmesh.scene = MeshScene(md.scene, md.default_prim, face_part)
+    split = uvmesh.scene.instances()
+    if split:
+        notes.append(f"{split} instanced meshes are written as meshes of their own: each "
+                     "has its own part of the atlas (the bricks lie in world space)")
 
 
 def cold_programs(params: BakeParams) -> list[tuple[str, dict | None]]:
@@ -353,8 +425,9 @@ def cold_programs(params: BakeParams) -> list[tuple[str, dict | None]]:
 
 def density_resolution(params: BakeParams, uvmesh: UVMesh) -> BakeParams:
     """params with the side --texel-density led to (the unwrap's report);
-    params as given without one."""
-    if params.texel_density is None:
+    params as given without one, or when the unwrap chose none (--udim with
+    the file's UVs kept: the resolution is the tile's, as given)."""
+    if params.texel_density is None or "resolution" not in uvmesh.report:
         return params
     side = int(uvmesh.report["resolution"][0])
     return dataclasses.replace(params, width=side, height=side)
