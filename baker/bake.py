@@ -17,7 +17,7 @@ from .cache import GeometryLookup, open_cache
 from .device import build_log, get_device
 from .errors import BakeInputError
 from .geometry import CachedIds, RasterizedIds
-from .io.files import Transaction
+from .io.files import Transaction, as_write_error
 from .io.mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
 from .io.mesh_writers import MeshTexture, check_mesh_out, default_mesh_out, mesh_format
 from .io.textures import check_texture_out, ignored_options, sibling
@@ -238,7 +238,13 @@ def shade_tiles(job: ShadeJob, uvmesh) -> tuple[list[str], UnlitCount, list[dict
                           "coverage": source.covered / (p.width * p.height)})
         if job.out is not None and job.mesh_out:
             texture = MeshTexture(tile_path(job.out, PATTERN), raw=bool(p.raw), units=job.units)
-            outputs += mesh_format(job.mesh_out).write(outer, job.mesh_out, uvmesh, texture)
+            try:
+                outputs += mesh_format(job.mesh_out).write(outer, job.mesh_out, uvmesh, texture)
+            except OSError as exc:
+                refused = as_write_error(exc, job.mesh_out, outer.staged_path(job.mesh_out))
+                if refused is None:
+                    raise
+                raise refused from None
         outer.commit()
     except BaseException:
         outer.abort()

@@ -13,7 +13,7 @@ import json
 import os
 import sys
 
-from .errors import BakeInputError, SchedulerUnreachable
+from .errors import BakeInputError, BakeWriteError, SchedulerUnreachable
 from .params import add_bake_arguments, join_vector_values, keywords_from_args, make_params
 from .version import __version__
 
@@ -36,11 +36,13 @@ examples:
   bake bench --quick --out bench-out
 
 exit status: 0 success, 1 internal error, 2 bad input or arguments (one line on
-stderr), 3 some batch jobs failed, 4 Dask scheduler unreachable, 130 interrupted,
-141 stdout closed early (e.g. | head)
+stderr), 3 some batch jobs failed, 4 Dask scheduler unreachable, 5 the system
+refused a write (no space left, file too large, quota, I/O error: one line naming
+the file), 130 interrupted, 141 stdout closed early (e.g. | head)
 """
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_JOBS_FAILED, EXIT_SCHEDULER = 0, 1, 2, 3, 4
+EXIT_WRITE = 5
 EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 130, 141
 
 
@@ -429,6 +431,8 @@ def _main(argv: list[str], watch: _Interrupts) -> int:
         return fail(argv, f"bake: error: {exc}", str(exc), EXIT_INPUT)
     except SchedulerUnreachable as exc:
         return fail(argv, f"bake: error: {exc}", str(exc), EXIT_SCHEDULER)
+    except BakeWriteError as exc:
+        return fail(argv, f"bake: error: {exc}", str(exc), EXIT_WRITE)
     except KeyboardInterrupt:
         return fail(argv, "bake: interrupted", "interrupted", EXIT_INTERRUPTED)
     except BrokenPipeError:  # `bake ... --json | head`: the reader left; not our error

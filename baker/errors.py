@@ -14,3 +14,9 @@ class BakeInternalError(RuntimeError):
 
 class SchedulerUnreachable(RuntimeError):
     """The Dask scheduler could not be reached: exit status 4."""
+
+
+class BakeWriteError(RuntimeError):
+    """The system refused to write an output (no space left, file too large,
+    quota exceeded, an I/O error): exit status 5, one line naming the file
+    and the cause.  Neither the user's input (2) nor a bug (1)."""

@@ -18,6 +18,8 @@ import pytest
 from test_cache import write_grid_obj
 
 from baker.batch import load_manifest, run_batch, run_job, run_local, sidecar_path
+from baker.batch.jobs import failed_report
+from baker.batch.keys import job_params
 from baker.cli import main as cli_main
 from baker.errors import BakeInputError
 
@@ -358,6 +360,50 @@ def test_sweep_removes_only_dead_writers_temporaries(scene):
         (root / "out" / name).write_text("partial")
     assert sweep_stale_temps(job) == 4
     assert {n: (root / "out" / n).exists() for n in names} == names
+
+
+def _dead_pid() -> int:
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    return dead.pid
+
+
+def test_a_retried_job_sweeps_what_its_killed_attempt_left(scene):
+    # a Dask worker killed mid-job leaves its temporaries; the job's retry,
+    # on another worker, removes them under the job's lock before it bakes
+    from baker.batch.jobs import plan_job
+
+    root, jobs = scene
+    manifest = make_manifest(root, jobs[:1])
+    os.makedirs(root / "out")
+    (job,) = load_manifest(manifest)
+    job.run = "r"
+    left = [root / "out" / f".a.tmp-{_dead_pid()}-0a1b2c3d{e}" for e in (".png", ".obj", ".mtl")]
+    plan = plan_job(job, job_params(job))
+    for f in left:
+        f.write_text("partial")
+    report = run_job(job, plan["key"])
+    assert report["status"] == "baked", report
+    assert not any(f.exists() for f in left)
+
+
+def test_the_batch_sweeps_what_killed_workers_left_at_its_end(scene, monkeypatch):
+    from baker.batch import runner
+
+    root, jobs = scene
+    manifest = make_manifest(root, jobs[:2])
+    os.makedirs(root / "out")
+    left = root / "out" / f".b.tmp-{_dead_pid()}-0a1b2c3d.exr"
+
+    def dying_workers(todo, jobs, on_done, on_start=None):
+        for job, _ in todo:  # each worker dies mid-job, after the batch's first sweep
+            left.write_text("partial")
+            on_done(failed_report(job, "worker died", None))
+
+    monkeypatch.setattr(runner, "run_local", dying_workers)
+    rep = run_batch(manifest)
+    assert rep["failed"] == 2
+    assert not left.exists()
 
 
 def test_jobs_that_unwrap_chart_and_pack_with_xatlas_in_the_workers(scene, capsys):

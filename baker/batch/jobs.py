@@ -12,7 +12,7 @@ from typing import Any
 
 from ..bake import bake
 from ..cache.keys import file_digest
-from ..errors import BakeInputError
+from ..errors import BakeInputError, BakeWriteError
 from ..io.files import sweep_temps_of
 from ..io.mesh import check_mesh_path
 from ..io.mesh_writers import default_mesh_out, mesh_format
@@ -30,7 +30,7 @@ def error_line(exc: BaseException) -> str:
     """One line for a job's report (input errors without their type)."""
     text = str(exc).strip()
     line = text.splitlines()[0] if text else ""
-    if isinstance(exc, BakeInputError):
+    if isinstance(exc, BakeInputError | BakeWriteError):
         return line[:500]
     return f"{type(exc).__name__}: {line[:500]}"
 
@@ -184,6 +184,8 @@ def run_job(job: Job, key: str) -> dict:
             fresh, doc = check_outputs(job.out, key, run=job.run if job.force else None)
             if fresh:
                 return {**report, **_already_done(job, doc)}
+            # an earlier attempt's worker, killed mid-job, left its temporaries
+            sweep_stale_temps(job)
             report.update(_bake(job, key))
     except BaseException as exc:  # noqa: BLE001 - a job's failure is its report
         if isinstance(exc, KeyboardInterrupt | SystemExit):

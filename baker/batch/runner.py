@@ -118,6 +118,8 @@ def run_batch(manifest: str | os.PathLike, *, jobs: int = 1, scheduler: str | No
             run_local(todo, jobs, on_done, on_start=events.job_start)
     finally:
         close()
+    for job, _ in todo:  # what workers killed mid-job left (a retry sweeps its own)
+        sweep_stale_temps(job)
     report = _summary(job_list, reports, manifest, scheduler, jobs, len(todo), dry_run)
     report["seconds"] = round(time.perf_counter() - t0, 4)
     events.emit("batch_end", **{k: v for k, v in report.items() if k not in ("jobs", "schema")})

@@ -21,7 +21,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import TypeVar
 
-from ..errors import BakeInputError
+from ..errors import BakeInputError, BakeWriteError
 
 TEMP_MARK = ".tmp-"
 F = TypeVar("F")
@@ -217,6 +217,76 @@ def _why_not(exc: OSError) -> str:
                errno.EROFS: "a read-only file system", errno.ENOSPC: "no space left",
                errno.EDQUOT: "disk quota exceeded"}
     return reasons.get(exc.errno, "the system does not allow new files there")
+
+
+# why the system refuses a write, in words: the errors that stop a bake with
+# exit status 5 (BakeWriteError) rather than an internal error
+WRITE_REFUSALS = {
+    errno.ENOSPC: "no space left on the device",
+    errno.EFBIG: "file too large (the file system's or the process's file-size limit, "
+                 "ulimit -f)",
+    errno.EDQUOT: "disk quota exceeded",
+    errno.EIO: "input/output error",
+    errno.EROFS: "the file system is read-only",
+}
+
+
+def write_refusal(path: str) -> OSError | None:
+    """Why writes to the (staged, temporary) file `path` fail now, found by
+    appending to it until a write fails (at most 4 MiB; the file is about to
+    be deleted): the OSError, or None when the writes succeed.  For writers
+    that report a failure without its errno (OpenImageIO, OpenUSD)."""
+    probe = None
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND)
+    except FileNotFoundError:  # the writer removed it: a new file beside it
+        try:
+            fd, probe = tempfile.mkstemp(prefix=".baker-probe-",
+                                         dir=os.path.dirname(os.path.abspath(path)))
+        except OSError as exc:
+            return exc
+    except OSError as exc:
+        return exc
+    try:
+        chunk = bytes(1 << 16)
+        for _ in range(64):
+            os.write(fd, chunk)
+        os.fsync(fd)
+    except OSError as exc:
+        return exc
+    finally:
+        os.close(fd)
+        if probe is not None:
+            os.unlink(probe)
+    return None
+
+
+def write_error(final: str, exc: OSError | None, detail: str = "") -> BakeWriteError:
+    """The one-line BakeWriteError for a failed write of the output `final`:
+    its cause from `exc`'s errno, else `detail` (the writer's own words)."""
+    errno_ = getattr(exc, "errno", None)
+    if errno_ in WRITE_REFUSALS:
+        cause = f"{WRITE_REFUSALS[errno_]} ({errno.errorcode[errno_]})"
+    elif exc is not None and getattr(exc, "strerror", None):
+        cause = exc.strerror
+    else:
+        cause = detail or "the system refused the write"
+    return BakeWriteError(f"cannot write {final}: {cause}; earlier files are untouched")
+
+
+def as_write_error(exc: BaseException, final: str, staged: str | None = None):
+    """`exc` as a BakeWriteError naming `final` when it is the system refusing
+    a write (an OSError of WRITE_REFUSALS, or one without an errno whose
+    `staged` file now refuses writes); else None (the error stands)."""
+    if isinstance(exc, BakeWriteError) or not isinstance(exc, OSError):
+        return None
+    if exc.errno in WRITE_REFUSALS:
+        return write_error(final, exc)
+    if exc.errno is None and staged is not None:
+        why = write_refusal(staged)
+        if why is not None and why.errno in WRITE_REFUSALS:
+            return write_error(final, why)
+    return None
 
 
 def check_not_input(path: str, source: object) -> None:

@@ -20,7 +20,14 @@ import numpy as np
 from ..colour import encode_display, srgb_to_linear
 from ..errors import BakeInputError, BakeInternalError
 from ..params import SCALAR_OUTPUTS
-from .files import Transaction, check_writable, format_for
+from .files import (
+    WRITE_REFUSALS,
+    Transaction,
+    check_writable,
+    format_for,
+    write_error,
+    write_refusal,
+)
 
 # rows per block handed to the EXR encoder thread (zip compresses 16 at a time)
 EXR_BLOCK_ROWS = 128
@@ -207,11 +214,16 @@ class _ImageFile:
     or, for a tiled mip-mapped .tx, gathered and handed to make_texture."""
 
     def __init__(self, path: str, width: int, height: int, channels: list[str], fmt: str,
-                 attrs: dict, mipmapped: bool = False):
+                 attrs: dict, mipmapped: bool = False, name: str | None = None):
         import OpenImageIO as oiio
 
         self.oiio = oiio
         self.path, self.tx, self.fmt = path, mipmapped, fmt
+        # the final file's name, for messages (path is its staged temporary)
+        self.name = name or path
+        # the first failed write: OpenEXR never returns from a write after a
+        # failed one, so no row is handed to OpenImageIO after it
+        self.failure: BaseException | None = None
         typedesc = {"half": oiio.HALF, "float": oiio.FLOAT, "uint8": oiio.UINT8,
                     "uint16": oiio.UINT16}[fmt]
         spec = oiio.ImageSpec(width, height, len(channels), typedesc)
@@ -233,7 +245,7 @@ class _ImageFile:
         if not self.out.open(path, spec):
             msg = self.out.geterror()
             self.out = None
-            raise BakeInternalError(f"opening {path} failed: {msg}")
+            raise self._write_failed(msg)
 
     def write_rows(self, r0: int, pixels: np.ndarray, wait: bool = True,
                    ready: Callable[[], None] | None = None,
@@ -269,11 +281,17 @@ class _ImageFile:
 
     def _encode(self, r0: int, pixels: np.ndarray, ready=None, release=None) -> None:
         try:
+            if self.failure is not None:
+                raise self.failure
             if ready is not None:
                 ready()
             if not self.out.write_scanlines(r0, r0 + pixels.shape[0], 0,
                                             np.ascontiguousarray(pixels)):
-                raise BakeInternalError(f"writing {self.path} failed: {self.out.geterror()}")
+                raise self._write_failed(self.out.geterror())
+        except BaseException as exc:
+            if self.failure is None:
+                self.failure = exc
+            raise
         finally:
             if release is not None:
                 release()
@@ -311,8 +329,25 @@ class _ImageFile:
         if self.tx:
             self._make_texture()
         elif self.out is not None:
-            self.out.close()
-            self.out = None
+            out, self.out = self.out, None
+            ok = out.close()
+            if ok and self.failure is None and not _png_complete(self.path):
+                # OpenImageIO's PNG writer does not report a failed write: a
+                # full disk leaves a file cut short, without its last chunk
+                ok = False
+            if not ok and self.failure is None:
+                # (the last rows and the file's index are written on close)
+                self.failure = self._write_failed(out.geterror() or "the file is cut short")
+                raise self.failure
+
+    def _write_failed(self, message: str) -> BaseException:
+        """The error of a write OpenImageIO refused: a BakeWriteError naming
+        the file and the cause when the system refuses writes there (a full
+        disk, a file-size limit, a quota, an I/O error), else internal."""
+        why = write_refusal(self.path)
+        if why is not None and why.errno in WRITE_REFUSALS:
+            return write_error(self.name, why, message)
+        return BakeInternalError(f"writing {self.name} failed: {message}")
 
     def _make_texture(self) -> None:
         oiio = self.oiio
@@ -326,9 +361,27 @@ class _ImageFile:
         if params:
             config.attribute("ImageDescription", f"brick-baker params {params}")
         if not oiio.ImageBufAlgo.make_texture(oiio.MakeTxTexture, buf, self.path, config):
-            raise BakeInternalError(f"writing {self.path} failed: {oiio.geterror()}")
+            self.failure = self._write_failed(oiio.geterror())
+            raise self.failure
         self.full = None
         _restamp_mip_dates(self.path, date_stamp() or EPOCH_STAMP)
+
+
+PNG_END = b"\x00\x00\x00\x00IEND\xaeB`\x82"  # the empty IEND chunk every PNG ends with
+
+
+def _png_complete(path: str) -> bool:
+    """False for a .png file that does not end with its IEND chunk (cut short);
+    True for any other file."""
+    if not path.lower().endswith(".png"):
+        return True
+    try:
+        with open(path, "rb") as fh:
+            fh.seek(0, os.SEEK_END)
+            fh.seek(max(0, fh.tell() - len(PNG_END)))
+            return fh.read() == PNG_END
+    except OSError:
+        return False
 
 
 # OpenImageIO stamps the current time into EXR and TIFF files (DateTime) unless
@@ -404,7 +457,8 @@ class TextureSink:
             attrs["compression"] = compression
         fmt = "half" if params.half else "float"
         self.files.append((None, _ImageFile(txn.stage(self.path), width, height, channels, fmt,
-                                            attrs, mipmapped=self.format.mipmapped)))
+                                            attrs, mipmapped=self.format.mipmapped,
+                                            name=self.path)))
 
     def _open_display(self, txn: Transaction, width: int, height: int, meta: dict) -> None:
         """An integer file of display code values, and a sibling per extra output."""
@@ -418,17 +472,18 @@ class TextureSink:
             attrs["compression"] = compression
         channels = ["R", "G", "B", "A"] if params.alpha else ["R", "G", "B"]
         self.files.append((None, _ImageFile(txn.stage(path), width, height, channels, fmt,
-                                            attrs)))
+                                            attrs, name=path)))
         for name in self.aov_names:
             if name == "position":  # unbounded floats do not belong in an integer image
                 dst = self.siblings(path, name, ".exr")
                 f = _ImageFile(txn.stage(dst), width, height, ["X", "Y", "Z"], "float",
-                               {**meta, "compression": "zip", "oiio:ColorSpace": "Raw"})
+                               {**meta, "compression": "zip", "oiio:ColorSpace": "Raw"},
+                               name=dst)
             else:
                 dst = self.siblings(path, name)
                 chans = ["R", "G", "B"] if name == "normal" else ["Y"]
                 f = _ImageFile(txn.stage(dst), width, height, chans, fmt,
-                               {**meta, "oiio:ColorSpace": "Raw"})
+                               {**meta, "oiio:ColorSpace": "Raw"}, name=dst)
             self.files.append((name, f))
             self.paths.append(dst)
 

@@ -3,13 +3,14 @@ staged under temporary names and renamed into place together on commit."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from ..colour import encode_display
-from .files import Transaction
+from .files import Transaction, as_write_error
 from .mesh_writers import MeshTexture, mesh_format
 from .textures import TextureSink, sibling
 from .usd import GLTF_UNITS, SceneUnits
@@ -72,7 +73,28 @@ class OutputWriter:
             self.glb_rgb[r0 : r0 + color.shape[0]] = encode_display(color[..., :3], 8)
 
     def commit(self, color: np.ndarray | None) -> list[str]:
-        """color: the whole (H, W, 4) image when the bake kept it, else None."""
+        """color: the whole (H, W, 4) image when the bake kept it, else None.
+        A write the system refuses (a full disk ...) raises BakeWriteError."""
+        try:
+            return self._commit(color)
+        except OSError as exc:
+            refused = self._refused(exc)
+            if refused is None:
+                raise
+            raise refused from None
+
+    def _refused(self, exc: OSError):
+        """The BakeWriteError naming the file an OSError of a writer was
+        writing (the UV mesh's unless its filename says otherwise), or None."""
+        final = self.mesh_out
+        for txn in (self.txn, self.mesh_txn):
+            for tmp, f in txn.staged:
+                if exc.filename is not None and os.path.abspath(os.fspath(exc.filename)) == tmp:
+                    final = f
+        staged = self.txn.staged_path(final) or self.mesh_txn.staged_path(final)
+        return as_write_error(exc, final, staged)
+
+    def _commit(self, color: np.ndarray | None) -> list[str]:
         if self.sink is None:
             self.pool.shutdown()
             return []
