@@ -295,8 +295,9 @@ def run_bake(args: argparse.Namespace) -> int:
 
 def run_batch_command(args: argparse.Namespace) -> int:
     """`bake batch ...`: exit 0 if every job baked or was skipped, 3 if any
-    failed, 2 for a bad manifest or arguments, 4 for an unreachable scheduler;
-    with --json a JSON object on stdout in every case."""
+    failed (with --dry-run: would fail), 2 for a bad manifest or arguments, 4
+    for an unreachable scheduler; with --json a JSON object on stdout in every
+    case."""
     report = _batch(args)  # (an error's JSON object is main()'s to print)
     if args.json:
         print(json.dumps(report))
@@ -304,7 +305,7 @@ def run_batch_command(args: argparse.Namespace) -> int:
         _print_batch(report, args)
     for r in report.get("jobs", []):
         print_build_log(r.get("build_log", []), args.verbose, f" (job {r['out']})")
-    return EXIT_JOBS_FAILED if report.get("failed") else EXIT_OK
+    return EXIT_JOBS_FAILED if report.get("failed") or report.get("fail") else EXIT_OK
 
 
 def _batch(args: argparse.Namespace) -> dict:
@@ -347,7 +348,7 @@ def _print_batch(report: dict, args: argparse.Namespace) -> None:
     each job's warnings, what was retried, the counts."""
     lines_said = not sys.stderr.isatty()
     for r in report["jobs"]:
-        if args.dry_run:
+        if args.dry_run and not lines_said:
             tail = f": {r['error']}" if r.get("error") else ""
             print(f"bake batch: {r['status']} {r['out']}{tail}", file=sys.stderr)
         elif r["status"] == "failed" and not lines_said:

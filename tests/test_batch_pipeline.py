@@ -226,12 +226,31 @@ def test_dry_run_says_bake_skip_fail_and_writes_nothing(tmp_path, capsys):
     assert run_batch(manifest, force=False)["baked"] == 2
     os.unlink(tmp_path / "out" / "b.obj")
     before = snapshot(str(tmp_path))
-    assert cli_main(["batch", manifest, "--dry-run", "--json"]) == 0
+    # exits as the real run would: 3, two jobs would fail
+    assert cli_main(["batch", manifest, "--dry-run", "--json"]) == 3
     rep = json.loads(capsys.readouterr().out)
     assert [j["status"] for j in rep["jobs"]] == ["skip", "bake", "fail", "fail"]
     assert "sideways" in rep["jobs"][2]["error"] and ".txt" in rep["jobs"][3]["error"]
     assert rep["dry_run"] and (rep["bake"], rep["skip"], rep["fail"]) == (1, 1, 2)
     assert snapshot(str(tmp_path)) == before
+
+
+def test_dry_run_says_each_job_once_and_exits_as_the_run_would(tmp_path):
+    meshes(tmp_path, 1)
+    manifest = make_manifest(tmp_path, [
+        {"mesh": "meshes/m0.obj", "out": "out/a.png"},
+        {"mesh": "meshes/m0.obj", "out": "out/b.png", "lighting": "sideways"},
+        {"mesh": "meshes/m0.obj", "out": "out/c.png", "resolution": -4}])
+    out = subprocess.run(BAKE + ["batch", manifest, "--dry-run"], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 3, out.stderr
+    for name in ("a.png", "b.png", "c.png"):
+        assert sum(name in ln for ln in out.stderr.splitlines()) == 1, out.stderr
+    assert "2 would fail" in out.stderr
+    ok = make_manifest(tmp_path, [{"mesh": "meshes/m0.obj", "out": "out/a.png"}],
+                       name="ok.toml")
+    assert subprocess.run(BAKE + ["batch", ok, "--dry-run"], capture_output=True,
+                          timeout=120).returncode == 0
 
 
 def test_events_log_dir_and_a_line_per_job_without_a_terminal(tmp_path):

@@ -21,6 +21,7 @@ from typing import IO, Any
 from .manifest import Job
 
 EVENTS_SCHEMA = 1
+DRY_STATUSES = ("bake", "skip", "fail")  # a dry run's verdicts
 JOB_END_KEYS = ("status", "seconds", "error", "stages", "warnings", "outputs", "attempts",
                 "retried", "recomputed")
 
@@ -68,9 +69,11 @@ class BatchEvents:
             self._log(job, f"warning: {w}")
         tail = f": {report['error']}" if report.get("error") else ""
         self._log(job, f"{report['status']} in {report.get('seconds') or 0:.2f} s{tail}")
-        if self.lines:
-            print(f"bake batch: {report['status']} {job.rel(job.out)}"
-                  f" ({report.get('seconds') or 0:.2f} s){tail}", file=sys.stderr, flush=True)
+        if self.lines:  # (a dry run's bake / skip / fail took no time)
+            took = ("" if report["status"] in DRY_STATUSES
+                    else f" ({report.get('seconds') or 0:.2f} s)")
+            print(f"bake batch: {report['status']} {job.rel(job.out)}{took}{tail}",
+                  file=sys.stderr, flush=True)
 
     def _log(self, job: Job, text: str) -> None:
         if self.log_dir is None:
