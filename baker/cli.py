@@ -188,9 +188,10 @@ def parse_args(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
     return args, rest
 
 
-def preview_request(path: str | None, args: argparse.Namespace):
+def preview_request(path: str | None, args: argparse.Namespace, flag: str = "--preview"):
     """The PreviewRequest asked for (checked: writable .png, a valid size), or
-    None; preview options without a preview are an error."""
+    None; preview options without a preview are an error.  flag: the option
+    that names the path."""
     from .preview.draw import PreviewRequest
     from .preview.screen import DEFAULT_SIZE, parse_size
 
@@ -201,7 +202,7 @@ def preview_request(path: str | None, args: argparse.Namespace):
         return None
     size = parse_size(args.preview_size) if args.preview_size else DEFAULT_SIZE
     request = PreviewRequest(path, size, book=args.preview_book, compare=args.preview_compare)
-    request.check()
+    request.check(flag)
     return request
 
 
@@ -219,7 +220,7 @@ def print_preview(report: dict, quiet: bool) -> None:
 def run_preview(args: argparse.Namespace) -> int:
     """`bake preview MESH TEXTURE --out PATH.png`: exit 0 on success."""
     params = make_params(**keywords_from_args(args))
-    request = preview_request(args.out, args)
+    request = preview_request(args.out, args, "--out")
     from .device import build_log
     from .preview.draw import preview_files
 
@@ -328,7 +329,7 @@ def _batch(args: argparse.Namespace) -> dict:
 
     tile = parse_size(args.preview_size) if args.preview_size else TILE
     if args.contact_sheet:
-        PreviewRequest(args.contact_sheet, tile).check()
+        PreviewRequest(args.contact_sheet, tile).check("--contact-sheet")
     try:
         events = BatchEvents(args.events, args.log_dir, lines=not args.quiet and not tty)
     except OSError as exc:

@@ -186,9 +186,10 @@ def format_for(path: str, formats: Mapping[str, F], what: str) -> F:
     return formats[ext]
 
 
-def check_writable(path: str) -> None:
+def check_writable(path: str, flag: str = "--out") -> None:
     """Fail early (before any work) if `path` cannot be written. A missing
-    output folder is fine when it can be made (Transaction.stage makes it)."""
+    output folder is fine when it can be made (Transaction.stage makes it).
+    flag: the option that named `path`, which the message says to change."""
     folder = os.path.dirname(os.path.abspath(path))
     if os.path.isdir(path):
         raise BakeInputError(f"output path is a directory: {path}; name a file in it")
@@ -203,7 +204,7 @@ def check_writable(path: str) -> None:
     except OSError as exc:
         raise BakeInputError(
             f"output folder is not writable: {existing} ({_why_not(exc)}); "
-            "choose another --out folder"
+            f"choose another {flag} folder"
         ) from None
     os.close(fd)
     os.unlink(probe)

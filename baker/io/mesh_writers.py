@@ -124,7 +124,7 @@ def check_mesh_out(path: str, source: object) -> MeshFormat:
     `source`, the mesh being baked; returns its format."""
     fmt = mesh_format(path)
     fmt.check_available(path)
-    check_writable(path)
+    check_writable(path, "--mesh-out")
     check_not_input(path, source)
     return fmt
 

@@ -39,11 +39,12 @@ class PreviewRequest:
     book: bool = False
     compare: bool = False
 
-    def check(self) -> None:
-        """Refuse an unwritable or non-PNG path before any work."""
+    def check(self, flag: str = "--preview") -> None:
+        """Refuse an unwritable or non-PNG path before any work (flag: the
+        option that named it)."""
         if os.path.splitext(self.path)[1].lower() != ".png":
-            raise BakeInputError(f"--preview must name a .png file, got {self.path!r}")
-        check_writable(self.path)
+            raise BakeInputError(f"{flag} must name a .png file, got {self.path!r}")
+        check_writable(self.path, flag)
 
     @property
     def modes(self) -> tuple[str, ...]:
