@@ -45,6 +45,10 @@ def _binary_box_ply() -> bytes:
     return trimesh.exchange.ply.export_ply(trimesh.creation.box(), encoding="binary")
 
 
+def _binary_box_stl() -> bytes:
+    return trimesh.exchange.stl.export_stl(trimesh.creation.box())
+
+
 # name -> file contents (str or bytes); written into the case's folder
 MESH_FILES = {
     "good.obj": GOOD_OBJ,
@@ -53,6 +57,8 @@ MESH_FILES = {
     "garbage.ply": "this is not a ply file\n",
     "garbage.glb": "not a glb at all",
     "truncated.ply": _binary_box_ply()[:-40],
+    "truncated.stl": _binary_box_stl()[:-70],
+    "short.stl": _binary_box_stl()[:50],
     "header_only.ply": _binary_box_ply()[:100],
     "mesh.xyz": GOOD_OBJ,
     "noext": GOOD_OBJ,
@@ -81,6 +87,11 @@ CASES = [
     ("garbage ply", [], "garbage.ply", "corrupt, truncated"),
     ("garbage glb", [], "garbage.glb", "corrupt, truncated"),
     ("truncated ply", [], "truncated.ply", "corrupt, truncated"),
+    # a binary STL cut short: what is wrong with the file, not what trimesh's
+    # ASCII fallback met ("No module named 'charset_normalizer'")
+    ("truncated stl", [], "truncated.stl", "its header says 12 triangles (684 bytes), "
+     "the file has 614 bytes"),
+    ("stl shorter than its header", [], "short.stl", "too short for a binary STL"),
     ("ply header only", [], "header_only.ply", "corrupt, truncated"),
     ("unknown extension", [], "mesh.xyz", "unsupported mesh format '.xyz'"),
     ("no extension", [], "noext", "unsupported mesh format '(no extension)'"),

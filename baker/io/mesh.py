@@ -119,6 +119,34 @@ def check_mesh_path(path: str | os.PathLike) -> str:
     return path
 
 
+STL_HEADER, STL_FACET = 84, 50  # a binary STL: 80 bytes, a uint32 count, 50 a triangle
+
+
+def _check_binary_stl(path: str) -> None:
+    """Refuse a binary STL whose size disagrees with its triangle count (cut
+    short, or padded) with the numbers; trimesh would read it as ASCII STL
+    and report what that attempt met instead.  An ASCII STL ("solid ...")
+    passes: its reader judges it."""
+    size = os.path.getsize(path)
+    with open(path, "rb") as fh:
+        head = fh.read(STL_HEADER)
+    if len(head) == STL_HEADER:
+        count = int.from_bytes(head[80:84], "little")
+        if size == STL_HEADER + STL_FACET * count:
+            return
+    if head.lstrip()[:5].lower() == b"solid":
+        return
+    if len(head) < STL_HEADER:
+        raise BakeInputError(
+            f"cannot read mesh {path}: {size} bytes, too short for a binary STL (an "
+            f"{STL_HEADER}-byte header with the triangle count) and not ASCII STL; re-export it")
+    whole = (size - STL_HEADER) // STL_FACET
+    raise BakeInputError(
+        f"cannot read mesh {path}: a binary STL cut short or padded: its header says {count:,} "
+        f"triangles ({STL_HEADER + STL_FACET * count:,} bytes), the file has {size:,} bytes "
+        f"({whole:,} whole triangles); re-export it")
+
+
 def load_mesh(path: str | os.PathLike) -> MeshData:
     """Load a mesh file into a :class:`MeshData`; raises BakeInputError."""
     path = check_mesh_path(path)
@@ -126,6 +154,8 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
         return mesh_from_parts([_placed(*part) for part in read_usd(path)], source=path,
                                what="visible Mesh prims with faces")
     ext = os.path.splitext(path)[1].lower()
+    if ext == ".stl":
+        _check_binary_stl(path)
     import trimesh
 
     try:
@@ -141,9 +171,11 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
         ) from None
     except Exception as exc:  # trimesh raises many kinds on garbage input
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else "unreadable"
+        # a reader's missing optional module says nothing about the file
+        why = "" if isinstance(exc, ImportError) else f" ({msg[:160]})"
         raise BakeInputError(
-            f"cannot read mesh {path}: the file is corrupt, truncated or not {ext[1:].upper()} "
-            f"({msg[:160]}); re-export it"
+            f"cannot read mesh {path}: the file is corrupt, truncated or not {ext[1:].upper()}"
+            f"{why}; re-export it"
         ) from None
     return mesh_from_trimesh(loaded, source=path)
 
