@@ -58,6 +58,7 @@ MESH_FILES = {
     "garbage.glb": "not a glb at all",
     "truncated.ply": _binary_box_ply()[:-40],
     "truncated.stl": _binary_box_stl()[:-70],
+    "cut_mid_face.obj": GOOD_OBJ.replace("vn 0 0 1\n", "vn 0 0 1\nv 2 0 0\n") + "f 5",
     "short.stl": _binary_box_stl()[:50],
     "header_only.ply": _binary_box_ply()[:100],
     "mesh.xyz": GOOD_OBJ,
@@ -92,6 +93,8 @@ CASES = [
     ("truncated stl", [], "truncated.stl", "its header says 12 triangles (684 bytes), "
      "the file has 614 bytes"),
     ("stl shorter than its header", [], "short.stl", "too short for a binary STL"),
+    # an OBJ cut off mid-face: refused, the rest of the file is lost (issue 23)
+    ("obj cut off mid-face", [], "cut_mid_face.obj", "cut off mid-face (its last line 'f 5'"),
     ("ply header only", [], "header_only.ply", "corrupt, truncated"),
     ("unknown extension", [], "mesh.xyz", "unsupported mesh format '.xyz'"),
     ("no extension", [], "noext", "unsupported mesh format '(no extension)'"),

@@ -155,3 +155,13 @@ def test_mesh_with_seams_and_repeats_loads_as_before():
     assert np.array_equal(m.faces, [[0, 1, 2], [1, 3, 2], [4, 1, 2]])
     assert m.positions.shape == (5, 3)
     assert np.allclose(m.normals, [0, 0, 1])
+
+
+def test_an_obj_face_line_with_fewer_than_3_vertices_is_skipped_with_a_note(tmp_path):
+    path = tmp_path / "m.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2\nf 1 2 3\nf 1 3 4\n")
+    md = load_mesh(str(path))
+    assert md.n_faces == 2
+    assert any("1 face line(s) of m.obj name fewer than 3 vertices" in w for w in md.warnings)
+    path.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n")  # a quad: no note
+    assert not any("face line" in w for w in load_mesh(str(path)).warnings)

@@ -9,6 +9,7 @@ read, instead of merging vertices and recomputing normals.
 from __future__ import annotations
 
 import os
+import re
 import warnings
 from dataclasses import dataclass, field
 
@@ -119,6 +120,40 @@ def check_mesh_path(path: str | os.PathLike) -> str:
     return path
 
 
+# an OBJ face line naming fewer than three vertices (trimesh drops it silently)
+_SHORT_FACE = re.compile(rb"[ \t]*f(?:[ \t]+\S+){0,2}[ \t]*")
+
+
+def _check_obj_end(path: str) -> None:
+    """Refuse an OBJ whose last line is a face naming fewer than three
+    vertices: the file was cut off mid-face (a copy or an export that did not
+    finish), and whatever followed is lost."""
+    with open(path, "rb") as fh:
+        fh.seek(0, os.SEEK_END)
+        fh.seek(max(0, fh.tell() - 4096))
+        tail = fh.read()
+    last = tail.rstrip().rsplit(b"\n", 1)[-1].strip()
+    if _SHORT_FACE.fullmatch(last):
+        raise BakeInputError(
+            f"cannot read mesh {path}: the file is cut off mid-face (its last line "
+            f"{last.decode('utf-8', 'replace')[:40]!r} names fewer than 3 vertices); "
+            "re-export or copy it again")
+
+
+def _obj_face_note(path: str, loaded) -> list[str]:
+    """A note when the OBJ's face lines outnumber the triangles read: lines
+    naming fewer than three vertices, which the reader skips."""
+    with open(path, "rb") as fh:
+        data = fh.read()
+    lines = data.count(b"\nf ") + data.count(b"\nf\t") + data.startswith((b"f ", b"f\t"))
+    geoms = loaded.geometry.values() if hasattr(loaded, "geometry") else [loaded]
+    triangles = sum(len(getattr(g, "faces", ())) for g in geoms)
+    if triangles >= lines:
+        return []
+    return [f"{lines - triangles} face line(s) of {os.path.basename(path)} name fewer than "
+            "3 vertices and were skipped: the mesh is baked without them"]
+
+
 STL_HEADER, STL_FACET = 84, 50  # a binary STL: 80 bytes, a uint32 count, 50 a triangle
 
 
@@ -156,6 +191,8 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
     ext = os.path.splitext(path)[1].lower()
     if ext == ".stl":
         _check_binary_stl(path)
+    if ext == ".obj":
+        _check_obj_end(path)
     import trimesh
 
     try:
@@ -177,7 +214,10 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
             f"cannot read mesh {path}: the file is corrupt, truncated or not {ext[1:].upper()}"
             f"{why}; re-export it"
         ) from None
-    return mesh_from_trimesh(loaded, source=path)
+    md = mesh_from_trimesh(loaded, source=path)
+    if ext == ".obj":
+        md.warnings[:0] = _obj_face_note(path, loaded)
+    return md
 
 
 def mesh_from_trimesh(loaded, source: str = "<mesh>") -> MeshData:
