@@ -23,7 +23,7 @@ from .io.mesh_writers import MeshTexture, check_mesh_out, default_mesh_out, mesh
 from .io.textures import check_texture_out, ignored_options, sibling
 from .io.usd import GLTF_UNITS, SceneUnits, is_usd, stage_units
 from .notes import UnlitCount, too_fine_note
-from .params import BakeParams, make_params
+from .params import BakeParams, api_error, make_params
 from .pattern_coords import fit_params, fit_report, pattern_transform
 from .shade import Shader
 from .timing import StageClock
@@ -119,6 +119,18 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     Python API caches only when given a ``cache_dir``; ``cache=True`` uses
     the default folder, ``cache=False`` never caches (the CLI caches by default).
     """
+    try:
+        return _bake(mesh, out, mesh_out, params, progress, keep_arrays, band_texels, cache,
+                     cache_dir, kwargs)
+    except BakeInputError as exc:  # in the caller's words: keywords, or the CLI's flags
+        error = api_error(exc)
+        if error is exc:
+            raise
+        raise error from None
+
+
+def _bake(mesh, out, mesh_out, params, progress, keep_arrays, band_texels, cache, cache_dir,
+          kwargs) -> BakeResult:
     params = resolve_params(params, kwargs)
     out, mesh_out, notes = check_paths(mesh, out, mesh_out, params)
     device = get_device(params.device)  # fail on a missing OpenCL before the slow stages

@@ -14,7 +14,13 @@ import os
 import sys
 
 from .errors import BakeInputError, BakeWriteError, SchedulerUnreachable
-from .params import add_bake_arguments, join_vector_values, keywords_from_args, make_params
+from .params import (
+    add_bake_arguments,
+    cli_words,
+    join_vector_values,
+    keywords_from_args,
+    make_params,
+)
 from .version import __version__
 
 # Each subcommand imports the modules it runs inside its function (bake,
@@ -52,7 +58,8 @@ DESCRIPTION = ("Bake the lit brick shader (OpenGL Shading Language, ch. 6) into 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, exit 2 (argparse prints usage + error)
-        raise BakeInputError(f"{message} (see bake --help)")
+        # the help of the (sub)command that refused: bake batch --help, ...
+        raise BakeInputError(f"{message} (see {self.prog} --help)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -184,7 +191,8 @@ def parse_args(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
     parser = build_parser()
     args, rest = parser.parse_known_args(argv)
     if rest and args.command != "bench":
-        parser.error(f"unrecognized arguments: {' '.join(rest)}")
+        prog = "bake" if args.command == "bake" else f"bake {args.command}"
+        raise BakeInputError(f"unrecognized arguments: {' '.join(rest)} (see {prog} --help)")
     return args, rest
 
 
@@ -371,14 +379,21 @@ def _print_batch(report: dict, args: argparse.Namespace) -> None:
 
 
 def run(argv: list[str]) -> int:
-    """Parse and run one command; raises what main() maps to exit codes."""
-    args, rest = parse_args(argv)
+    """Parse and run one command; raises what main() maps to exit codes.
+    Errors name the CLI's flags (a manifest's, in bake batch, its keys)."""
+    with cli_words():
+        args, rest = parse_args(argv)
+    if args.command == "batch":
+        return run_batch_command(args)
+    with cli_words():
+        return _run(args, rest)
+
+
+def _run(args: argparse.Namespace, rest: list[str]) -> int:
     if args.command == "bench":
         from .bench import sweep as bench
 
         return bench.main(rest)
-    if args.command == "batch":
-        return run_batch_command(args)
     if args.command == "preview":
         return run_preview(args)
     return run_bake(args)

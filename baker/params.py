@@ -17,8 +17,12 @@ so validation lives in the table only.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import contextvars
 import functools
 import math
+import re
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -383,9 +387,55 @@ class _BakeParamsMethods:
 BakeParams = TABLE.make_dataclass("BakeParams", _BakeParamsMethods, __name__)
 
 
+# Messages name the command line's flags (``--aa``); called from Python (the
+# API, a manifest's keys), the same messages name the keyword parameters
+# instead (``aa``).  The CLI says which words it wants (cli_words).
+_CLI_WORDS: contextvars.ContextVar[bool] = contextvars.ContextVar("baker_cli_words",
+                                                                  default=False)
+# bake()'s own keywords beside the table's (the CLI's --out, --mesh-out ...)
+API_KEYWORDS = {"--out": "out", "--mesh-out": "mesh_out", "--no-mesh-out": 'mesh_out=""',
+                "--cache-dir": "cache_dir", "--no-cache": "cache=False"}
+_FLAG = re.compile(r"--[a-z0-9][a-z0-9-]*")
+
+
+@contextlib.contextmanager
+def cli_words() -> Iterator[None]:
+    """Within it, errors keep naming CLI flags (the command line's words)."""
+    token = _CLI_WORDS.set(True)
+    try:
+        yield
+    finally:
+        _CLI_WORDS.reset(token)
+
+
+def api_error(exc: BakeInputError) -> BakeInputError:
+    """`exc` in the words of its caller: unchanged under cli_words(), else
+    with each CLI flag named as its keyword parameter (``unknown --aa 'foo'``
+    -> ``unknown aa 'foo'``; a switch as ``name=value``)."""
+    if _CLI_WORDS.get():
+        return exc
+    names = dict(API_KEYWORDS)
+    for p in TABLE.params:
+        for f in p.cli_flags:
+            names[f] = f"{p.name}={not p.default}" if p.switch else p.name
+    text = _FLAG.sub(lambda m: names.get(m.group(0), m.group(0)), str(exc))
+    return exc if text == str(exc) else BakeInputError(text)
+
+
 def make_params(**kwargs: Any) -> BakeParams:
     """Validate loose keyword values (strings from the CLI or a manifest, or
-    Python values) into a :class:`BakeParams`.  Raises BakeInputError."""
+    Python values) into a :class:`BakeParams`.  Raises BakeInputError, naming
+    keyword parameters (CLI flags under cli_words())."""
+    try:
+        return _make_params(kwargs)
+    except BakeInputError as exc:
+        error = api_error(exc)
+        if error is exc:
+            raise
+        raise error from None
+
+
+def _make_params(kwargs: dict[str, Any]) -> BakeParams:
     if (kwargs.get("texel_density") is not None and {"resolution", "width", "height"} & set(kwargs)
             and not flag(kwargs.get("udim", False))):
         # with --udim the resolution is the tile's; without, the density decides it

@@ -97,7 +97,7 @@ def test_brick3d_parameters_default_and_refuse_per_spec():
     p = make_params(pattern="brick3d", brick_size="0.2,0.1,0.3", brick_pct="0.8,0.7,0.6")
     assert p.brick_size == (0.2, 0.1, 0.3) and p.brick_pct == (0.8, 0.7, 0.6)
     assert p.output_key()["brick_size"] == [0.2, 0.1, 0.3]
-    with pytest.raises(BakeInputError, match="two numbers .* for --pattern brick"):
+    with pytest.raises(BakeInputError, match="two numbers .* for pattern brick"):
         make_params(brick_size="0.2,0.1,0.3")
     with pytest.raises(BakeInputError, match="brick-pct must be 2 or 3 numbers"):
         make_params(pattern="brick3d", brick_pct="0.5")

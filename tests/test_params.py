@@ -126,7 +126,7 @@ def test_job_key_ignores_the_device():
 def test_pattern_choice_comes_from_the_registry():
     assert set(patterns.PATTERNS) >= {"brick"}
     assert params.make_params(pattern="BRICK").pattern == "brick"
-    with pytest.raises(BakeInputError, match="unknown --pattern 'nope': use brick"):
+    with pytest.raises(BakeInputError, match="unknown pattern 'nope': use brick"):
         params.make_params(pattern="nope")
     for module in patterns.PATTERNS.values():
         patterns.check_pattern(module)
@@ -244,3 +244,36 @@ def test_start_up_imports_neither_scipy_nor_trimesh():
             "sys.exit(', '.join(bad) or None)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_python_api_errors_name_keyword_parameters_and_the_cli_its_flags(capsys):
+    import baker
+    from baker.cli import main
+
+    plane = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "meshes",
+                         "plane.obj")
+    with pytest.raises(BakeInputError) as exc:
+        baker.bake(plane, aa="foo")
+    assert str(exc.value).startswith("unknown aa 'foo'") and "--" not in str(exc.value)
+    with pytest.raises(BakeInputError) as exc:
+        params.make_params(texel_density=-1)
+    assert "texel_density must be a positive number" in str(exc.value)
+    with pytest.raises(BakeInputError) as exc:
+        baker.bake(plane, "/proc/baker-x.png")
+    assert "choose another out folder" in str(exc.value)
+    assert main([plane, "--out", "/tmp/x.png", "--aa", "foo"]) == 2
+    assert "unknown --aa 'foo'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv,helps", [
+    (["batch", "jobs.toml", "--jbos", "2"], "see bake batch --help"),
+    (["batch"], "see bake batch --help"),
+    (["preview", "--bogus"], "see bake preview --help"),
+    (["m.obj", "--bogus"], "see bake --help"),
+])
+def test_usage_errors_point_to_the_subcommands_help(argv, helps, capsys):
+    from baker.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert helps in err, err
