@@ -20,7 +20,7 @@ from .geometry import CachedIds, RasterizedIds
 from .io.files import Transaction, as_write_error
 from .io.mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
 from .io.mesh_writers import MeshTexture, check_mesh_out, default_mesh_out, mesh_format
-from .io.textures import check_texture_out, ignored_options, sibling
+from .io.textures import HALF_MAX, check_texture_out, ignored_options, sibling, texture_format
 from .io.usd import GLTF_UNITS, SceneUnits, is_usd, stage_units
 from .notes import UnlitCount, too_fine_note
 from .params import BakeParams, api_error, make_params
@@ -138,7 +138,8 @@ def _bake(mesh, out, mesh_out, params, progress, keep_arrays, band_texels, cache
     clock = StageClock(STAGES + ("cache",), on_enter=getattr(progress, "stage", None))
     lookup = GeometryLookup(open_cache(cache, cache_dir), params)
     params, uvmesh, source, stage_notes, stages = prepare_geometry(mesh, params, lookup,
-                                                                   device, clock, progress)
+                                                                   device, clock, progress,
+                                                                   out)
     notes += stage_notes
     params, header = fitted_params(params, uvmesh, source)
     fine = too_fine_note(params, uvmesh)
@@ -188,6 +189,25 @@ def fitted_params(requested: BakeParams, uvmesh, source) -> tuple[BakeParams, di
         header.update(resolution=[params.width, params.height],
                       texel_density_reached=uvmesh.report.get("texel_density"))
     return params, {"version": __version__, "params": header}
+
+
+def check_half_range(out: str | None, params: BakeParams, positions: np.ndarray) -> None:
+    """Refuse, before shading, a `position` output that a half-float texture
+    (EXR without --float) cannot hold: the mesh's vertices reach beyond half
+    float's 65504 (the write would refuse it after the whole bake).  Values
+    within a few texels of the limit are still checked as they are written
+    (the gutter extends the triangles' planes a little)."""
+    if out is None or "position" not in params.outputs or not params.half:
+        return
+    fmt = texture_format(out)
+    if not fmt.layered or fmt.mipmapped:  # a float sibling EXR, a float .tx
+        return
+    reach = float(np.max(np.abs(positions))) if len(positions) else 0.0
+    if reach > HALF_MAX:
+        raise BakeInputError(
+            f"the position output cannot be stored as half floats in {out}: the mesh reaches "
+            f"{reach:.6g} from the origin, beyond half float's range ({HALF_MAX:g}); "
+            "bake with --float for 32-bit channels")
 
 
 @dataclass
@@ -313,14 +333,16 @@ def check_outputs(mesh, out: str | None, mesh_out: str | None,
 
 
 def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
-                     clock: StageClock, progress=None):
-    """Load and unwrap the mesh, or take both from the cache.
+                     clock: StageClock, progress=None, out: str | None = None):
+    """Load and unwrap the mesh, or take both from the cache; a texture `out`
+    that cannot hold the mesh's positions is refused once they are known.
 
     Returns (params, with the resolution --texel-density chose; uvmesh;
     source of the per-band texel ids; warnings; stages)."""
     with clock("cache"):
         cached = lookup.lookup(mesh)  # None: a miss, or no cache
     if cached is not None:
+        check_half_range(out, params, cached.uvmesh.positions)
         stages = {"load": "cached", "unwrap": "cached"}
         return (params, cached.uvmesh, CachedIds(cached.ext, clock), list(cached.notes),
                 stages)
@@ -331,6 +353,7 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     try:
         with clock("load"):
             md = load_input(mesh)
+        check_half_range(out, params, md.positions)
         notes += md.warnings
         with clock("unwrap"):
             uvmesh = choose_uvs(md, params.uv, params.width, params.height, params.margin,

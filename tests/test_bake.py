@@ -283,3 +283,29 @@ def test_a_failed_prebuild_is_raised_where_the_program_is_needed(device):
     device.prebuild([("no-such-kernel.cl", None)]).join()  # nothing raised on the thread
     with pytest.raises(Exception, match="no-such-kernel"):
         device.program("no-such-kernel.cl")
+
+
+def test_a_position_output_half_floats_cannot_hold_is_refused_before_the_unwrap(tmp_path,
+                                                                                monkeypatch):
+    # an object at 1e6: half float's 65504 cannot hold its positions; the
+    # bounds say so at load, before the unwrap and the shading
+    from baker import BakeInputError, bake
+
+    bake_module = sys.modules["baker.bake"]  # (the package's bake is the function)
+    box = trimesh.creation.box(extents=(1.87, 1.87, 1.87))
+    box.apply_translation((1e6, -2e6, 1.5e6))
+    mesh = str(tmp_path / "far.ply")
+    box.export(mesh)
+
+    def no_unwrap(*args, **kwargs):
+        raise AssertionError("the unwrap ran")
+
+    monkeypatch.setattr(bake_module, "choose_uvs", no_unwrap)
+    with pytest.raises(BakeInputError, match="position output cannot be stored as half floats"):
+        bake(mesh, str(tmp_path / "far.exr"), outputs="position", resolution=64)
+    assert os.listdir(tmp_path) == ["far.ply"]
+    monkeypatch.undo()
+    # --float holds them, and a PNG's position sibling is a float EXR
+    for out, extra in (("far.exr", {"half": False}), ("far.png", {})):
+        r = bake(mesh, str(tmp_path / out), outputs="position", resolution=32, **extra)
+        assert np.abs(r.aovs["position"][r.mask > 0]).max() > 1e6

@@ -196,6 +196,9 @@ def _assert_finite(name: str, arr: np.ndarray) -> None:
         raise BakeInternalError(f"refusing to write non-finite values in {name}")
 
 
+HALF_MAX = 65504.0  # the largest finite half float
+
+
 def _assert_fits_half(pix: np.ndarray, channels: list[str], path: str) -> None:
     """The finiteness check on the values as stored: pix (rows, W, C) float16.
     A finite float32 beyond 65504 becomes inf in half (e.g. positions of a
