@@ -22,7 +22,7 @@ from .io.mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
 from .io.mesh_writers import MeshTexture, check_mesh_out, default_mesh_out, mesh_format
 from .io.textures import HALF_MAX, check_texture_out, ignored_options, sibling, texture_format
 from .io.usd import GLTF_UNITS, SceneUnits, is_usd, stage_units
-from .notes import UnlitCount, too_fine_note
+from .notes import UnlitCount, too_coarse_note, too_fine_note
 from .params import BakeParams, api_error, make_params
 from .pattern_coords import fit_params, fit_report, pattern_transform
 from .shade import Shader
@@ -142,9 +142,9 @@ def _bake(mesh, out, mesh_out, params, progress, keep_arrays, band_texels, cache
                                                                    out)
     notes += stage_notes
     params, header = fitted_params(params, uvmesh, source)
-    fine = too_fine_note(params, uvmesh)
-    if fine:
-        notes.append(fine)
+    for note in (too_fine_note(params, uvmesh), too_coarse_note(params, uvmesh.positions)):
+        if note:
+            notes.append(note)
     if keep_arrays is None:  # (a UDIM bake returns none: one image per tile)
         keep_arrays = params.width * params.height <= KEEP_ARRAYS_TEXELS and not params.udim
     aov_names = tuple(o for o in params.outputs if o != "color")
@@ -205,9 +205,9 @@ def check_half_range(out: str | None, params: BakeParams, positions: np.ndarray)
     reach = float(np.max(np.abs(positions))) if len(positions) else 0.0
     if reach > HALF_MAX:
         raise BakeInputError(
-            f"the position output cannot be stored as half floats in {out}: the mesh reaches "
-            f"{reach:.6g} from the origin, beyond half float's range ({HALF_MAX:g}); "
-            "bake with --float for 32-bit channels")
+            f"the position output would exceed half float's range ({HALF_MAX:g}) in {out}: "
+            f"the mesh reaches {reach:.6g} from the origin; bake with --float for 32-bit "
+            "channels")
 
 
 @dataclass

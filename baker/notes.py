@@ -48,6 +48,28 @@ def too_fine_note(params: BakeParams, uvmesh) -> str | None:
             f"to the object (or {flags}), or raise --resolution")
 
 
+def too_coarse_note(params: BakeParams, positions: np.ndarray) -> str | None:
+    """The twin of too_fine_note: the note for a pattern whose cell (the
+    pattern's optional ``cell_size``: a brick's length) is larger than the
+    whole object, which then wears one blotch of brick or mortar, or None.
+    params: fitted; positions: (V, 3) float64 of the baked mesh."""
+    pattern = get_pattern(params.pattern)
+    cell_size = getattr(pattern, "cell_size", None)
+    if cell_size is None or len(positions) == 0:
+        return None
+    m = pattern_transform(params)
+    mc = positions @ m[:3, :3].T  # pattern coordinates (the translation moves no extent)
+    extent = float(np.max(mc.max(axis=0) - mc.min(axis=0)))
+    cell = cell_size(params)
+    if not extent > 0 or extent >= cell:
+        return None
+    feature = getattr(pattern, "CELL", "one cell of the pattern")
+    flags = ", ".join(("--pattern-scale", *getattr(pattern, "SIZE_FLAGS", ())))
+    return (f"{feature} ({cell:.3g} pattern units) is larger than the whole object "
+            f"({extent:.3g} across): it wears one blotch of the pattern; --bricks-across N "
+            f"sizes the bricks to the object (or {flags})")
+
+
 # A closed object lit by the book's point light always has about half its
 # surface facing away (a little over half of its covered texels: measured in
 # docs/performance.md): the unlit note is for more than this.

@@ -301,7 +301,7 @@ def test_a_position_output_half_floats_cannot_hold_is_refused_before_the_unwrap(
         raise AssertionError("the unwrap ran")
 
     monkeypatch.setattr(bake_module, "choose_uvs", no_unwrap)
-    with pytest.raises(BakeInputError, match="position output cannot be stored as half floats"):
+    with pytest.raises(BakeInputError, match="position output would exceed half float.s range"):
         bake(mesh, str(tmp_path / "far.exr"), outputs="position", resolution=64)
     assert os.listdir(tmp_path) == ["far.ply"]
     monkeypatch.undo()

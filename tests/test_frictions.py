@@ -310,3 +310,22 @@ def test_bricks_too_fine_for_the_texture_are_said_once_with_the_fixes(tmp_path, 
     assert main([str(tmp_path / "big.obj"), "--out", str(tmp_path / "c.png"),
                  "--resolution", "64", "--bricks-across", "8"]) == 0
     assert "brick row" not in capsys.readouterr().err
+
+
+def test_bricks_larger_than_the_object_are_said_with_the_fixes(tmp_path, capsys):
+    # a bolt 0.01 across wears one blotch of a 0.3-unit brick: the twin of
+    # the too-fine note; --bricks-across sizes the bricks to it
+    import trimesh
+
+    bolt = trimesh.creation.cylinder(radius=0.004, height=0.01)
+    bolt.export(tmp_path / "bolt.ply")
+    args = [str(tmp_path / "bolt.ply"), "--out", str(tmp_path / "b.png"), "--resolution", "64"]
+    assert main(args) == 0
+    err = capsys.readouterr().err
+    assert err.count("larger than the whole object") == 1 and "--bricks-across N" in err
+    assert "a brick (0.3 pattern units)" in err and "(0.01 across)" in err
+    assert main([*args, "--bricks-across", "3"]) == 0
+    assert "larger than the whole object" not in capsys.readouterr().err
+    plane = os.path.join(MESHES, "plane.obj")  # the book's objects: no note
+    assert main([plane, "--out", str(tmp_path / "p.png"), "--resolution", "64"]) == 0
+    assert "larger than the whole object" not in capsys.readouterr().err

@@ -50,6 +50,9 @@ tests/test_pattern_conformance.py.  A module provides:
 ``exact(c, a, b, params)``
     ground truth: the exact box filter of the pattern's weight over each
     footprint (baker/reference/truth.py), sharing no code with the twin.
+``cell_size(params)`` -> float (optional)
+    the largest extent of one cell (a brick's length), in pattern-coordinate
+    units: the too-coarse note says when the object is smaller than one.
 ``FEATURE``, ``SIZE_FLAGS``, ``VECTOR_POINT`` (optional)
     the too-fine note's words for its feature and the flags that size it
     (baker/notes.py); True when the source has the vector path's

@@ -27,6 +27,7 @@ SOURCE = "brick.cl"
 # what the too-fine note (baker/notes.py) calls feature_size, and the flags that change it
 FEATURE = "a brick row"
 SIZE_FLAGS = ("--brick-size",)
+CELL = "a brick"  # what the too-coarse note calls cell_size
 # brick.cl has pattern_point_v: kernels/shade.cl may shade runs of texels
 # as vectors (baker/shade.py shade_width)
 VECTOR_POINT = True
@@ -129,6 +130,13 @@ def feature_size(params: Any) -> float:
     pattern-coordinate units (before the pattern transform): a brick row or
     a brick's width, whichever is smaller (the bake's too-fine note)."""
     return float(min(params.brick_size))
+
+
+def cell_size(params: Any) -> float:
+    """The largest extent of one cell of the pattern, in pattern-coordinate
+    units: a brick's length (the too-coarse note: an object smaller than
+    this wears one blotch of brick or mortar)."""
+    return float(max(params.brick_size))
 
 
 def albedo_range(params: Any) -> tuple[float, float]:

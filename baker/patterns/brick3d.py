@@ -29,12 +29,14 @@ from .brick import (
     BRICK_COLOR,
     BRICK_PCT,
     BRICK_SIZE,
+    CELL,  # noqa: F401
     FEATURE,  # noqa: F401
     MORTAR_COLOR,
     SHIFT,
     SIZE_FLAGS,  # noqa: F401
     albedo,  # noqa: F401  (the same mix and hooks as the brick's: this module's contract)
     albedo_range,  # noqa: F401
+    cell_size,  # noqa: F401
     feature_size,  # noqa: F401
 )
 
