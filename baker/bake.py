@@ -101,7 +101,8 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
          mesh_out: str | os.PathLike | None = None,
          params: BakeParams | None = None, progress=None, keep_arrays: bool | None = None,
          band_texels: int = BAND_TEXELS, cache: bool | None = None,
-         cache_dir: str | os.PathLike | None = None, **kwargs) -> BakeResult:
+         cache_dir: str | os.PathLike | None = None, cache_max: str | int | None = None,
+         **kwargs) -> BakeResult:
     """Bake the brick shader into a texture.
 
     mesh: a path, a trimesh.Trimesh/Scene, or a MeshData.
@@ -118,10 +119,13 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     cache, cache_dir: the geometry cache (baker/cache/).  By default the
     Python API caches only when given a ``cache_dir``; ``cache=True`` uses
     the default folder, ``cache=False`` never caches (the CLI caches by default).
+    cache_max: the cache folder's size cap, least recently used entries
+    evicted beyond it ("2G", bytes, "unlimited"; default $BAKER_CACHE_MAX,
+    else 2 GiB: baker/cache/size.py).
     """
     try:
-        return _bake(mesh, out, mesh_out, params, progress, keep_arrays, band_texels, cache,
-                     cache_dir, kwargs)
+        return _bake(mesh, out, mesh_out, params, progress, keep_arrays, band_texels,
+                     (cache, cache_dir, cache_max), kwargs)
     except BakeInputError as exc:  # in the caller's words: keywords, or the CLI's flags
         error = api_error(exc)
         if error is exc:
@@ -129,14 +133,14 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
         raise error from None
 
 
-def _bake(mesh, out, mesh_out, params, progress, keep_arrays, band_texels, cache, cache_dir,
+def _bake(mesh, out, mesh_out, params, progress, keep_arrays, band_texels, caching,
           kwargs) -> BakeResult:
     params = resolve_params(params, kwargs)
     out, mesh_out, notes = check_paths(mesh, out, mesh_out, params)
     device = get_device(params.device)  # fail on a missing OpenCL before the slow stages
     build0, log0 = device.build_seconds, len(build_log())
     clock = StageClock(STAGES + ("cache",), on_enter=getattr(progress, "stage", None))
-    lookup = GeometryLookup(open_cache(cache, cache_dir), params)
+    lookup = GeometryLookup(open_cache(*caching), params)
     params, uvmesh, source, stage_notes, stages = prepare_geometry(mesh, params, lookup,
                                                                    device, clock, progress,
                                                                    out)

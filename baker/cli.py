@@ -28,7 +28,7 @@ from .version import __version__
 
 # first arguments that name a subcommand; anything else is `bake MESH ...`
 # (so a mesh file named "bake" still bakes, as it always has)
-COMMANDS = ("batch", "bench", "preview")
+COMMANDS = ("batch", "bench", "preview", "cache")
 
 EXAMPLES = """\
 examples:
@@ -39,6 +39,7 @@ examples:
   bake meshes/torus.obj --out out/torus.png --preview out/torus_preview.png --preview-compare
   bake preview out/torus.obj out/torus.png --out out/look.png --preview-size 640x480
   bake batch jobs.toml --jobs 2
+  bake cache --info
   bake bench --quick --out bench-out
 
 exit status: 0 success, 1 internal error, 2 bad input or arguments (one line on
@@ -70,6 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_bake_parser(sub)
     add_batch_parser(sub)
     add_preview_parser(sub)
+    add_cache_parser(sub)
     # bench parses its own arguments: everything after "bench" goes to it
     sub.add_parser("bench", add_help=False, help="time against error, per AA method")
     return top
@@ -170,16 +172,59 @@ def add_batch_parser(sub: argparse._SubParsersAction) -> None:
     add_verbose_argument(p)
 
 
-def add_cache_arguments(p: argparse.ArgumentParser) -> None:
-    """--cache-dir / --no-cache (shared with `bake batch`)."""
+def add_cache_arguments(p: argparse.ArgumentParser, use: bool = True) -> None:
+    """--cache-dir / --cache-max / --no-cache (shared with `bake batch`;
+    `bake cache` has no --no-cache: use=False)."""
     p.add_argument(
         "--cache-dir",
         help="geometry cache folder (default $BAKER_CACHE_DIR, else "
         "$XDG_CACHE_HOME/brick-baker or ~/.cache/brick-baker)",
     )
     p.add_argument(
-        "--no-cache", action="store_true", help="neither read nor write the geometry cache"
+        "--cache-max", metavar="SIZE",
+        help="the geometry cache's size cap, e.g. 500M or 2G: the least recently used "
+        "entries are evicted beyond it (default $BAKER_CACHE_MAX, else 2G; unlimited for none)",
     )
+    if use:
+        p.add_argument(
+            "--no-cache", action="store_true", help="neither read nor write the geometry cache"
+        )
+
+
+def add_cache_parser(sub: argparse._SubParsersAction) -> None:
+    """`bake cache [--info | --prune]`."""
+    p = sub.add_parser("cache", prog="bake cache", help="report or prune the geometry cache",
+                       description="Report the geometry cache (the default) or evict its "
+                       "least recently used entries down to its size cap.")
+    what = p.add_mutually_exclusive_group()
+    what.add_argument("--info", action="store_true",
+                      help="its folder, entries, size and cap (the default)")
+    what.add_argument("--prune", action="store_true",
+                      help="evict the least recently used entries until it fits --cache-max")
+    add_cache_arguments(p, use=False)
+    p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
+
+
+def run_cache(args: argparse.Namespace) -> int:
+    """`bake cache`: exit 0."""
+    from .cache.entry import GeometryCache
+    from .cache.size import cache_max, format_size, info, prune
+
+    limit = cache_max(args.cache_max)
+    folder = GeometryCache(args.cache_dir).folder
+    report: dict = {}
+    if args.prune:
+        removed, freed = prune(folder, limit)
+        report["pruned"] = {"entries": removed, "bytes": freed}
+    report.update(info(folder, limit))
+    if args.json:
+        print(json.dumps(report))
+        return EXIT_OK
+    if args.prune:
+        print(f"bake cache: evicted {removed} entries ({format_size(freed)})", file=sys.stderr)
+    print(f"bake cache: {report['dir']}: {report['entries']} entries, "
+          f"{format_size(report['bytes'])} of {format_size(limit)}", file=sys.stderr)
+    return EXIT_OK
 
 
 def parse_args(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
@@ -280,7 +325,8 @@ def run_bake(args: argparse.Namespace) -> int:
         progress = StageProgress()
     try:
         result = bake(args.mesh, args.out, mesh_out=mesh_out, progress=progress,
-                      cache=not args.no_cache, cache_dir=args.cache_dir, **params)
+                      cache=not args.no_cache, cache_dir=args.cache_dir,
+                      cache_max=args.cache_max, **params)
     finally:
         if progress is not None:
             progress.close()
@@ -336,6 +382,11 @@ def _batch(args: argparse.Namespace) -> dict:
     from .preview.screen import parse_size
 
     tile = parse_size(args.preview_size) if args.preview_size else TILE
+    if args.cache_max is not None:  # the jobs' workers (fresh interpreters) read it
+        from .cache.size import ENV_MAX, cache_max
+
+        cache_max(args.cache_max)  # a bad size is the batch's usage error
+        os.environ[ENV_MAX] = args.cache_max
     if args.contact_sheet:
         PreviewRequest(args.contact_sheet, tile).check("--contact-sheet")
     try:
@@ -396,6 +447,8 @@ def _run(args: argparse.Namespace, rest: list[str]) -> int:
         return bench.main(rest)
     if args.command == "preview":
         return run_preview(args)
+    if args.command == "cache":
+        return run_cache(args)
     return run_bake(args)
 
 

@@ -1,6 +1,7 @@
 """Write docs/cli.md from the command line's own parsers.
 
-Every flag of every subcommand (bake, bake preview, bake batch, bake bench),
+Every flag of every subcommand (bake, bake preview, bake batch, bake cache,
+bake bench),
 with its help text as ``--help`` prints it, so the page cannot drift from the
 code: tests/test_docs.py checks that docs/cli.md is exactly what this script
 writes.
@@ -44,7 +45,8 @@ def parsers() -> list[tuple[str, argparse.ArgumentParser]]:
     top = cli.build_parser()
     sub = next(a for a in top._actions if isinstance(getattr(a, "choices", None), dict))
     return [("bake", sub.choices["bake"]), ("bake preview", sub.choices["preview"]),
-            ("bake batch", sub.choices["batch"]), ("bake bench", sweep.build_parser())]
+            ("bake batch", sub.choices["batch"]), ("bake cache", sub.choices["cache"]),
+            ("bake bench", sweep.build_parser())]
 
 
 def _formatter(parser: argparse.ArgumentParser) -> argparse.HelpFormatter:

@@ -7,6 +7,7 @@ one tiny unwrap; textures are 64-96 texels a side.
 import json
 import os
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -22,6 +23,7 @@ from baker.cache import (
     open_cache,
 )
 from baker.cli import main as cli_main
+from baker.errors import BakeInputError
 from baker.params import make_params
 
 RES = 64
@@ -432,3 +434,86 @@ def test_a_cache_folder_that_cannot_be_made_only_warns(grid, tmp_path, capsys):
         assert rep["cache"]["stored"] is False
         assert any("could not write the geometry cache" in w for w in rep["warnings"])
         assert os.path.getsize(out) > 0
+
+
+def _entry_bytes(folder) -> dict:
+    from baker.cache.size import entries
+
+    return {e.key: e.size for e in entries(str(folder))}
+
+
+def test_the_cache_evicts_the_least_recently_used_entries_beyond_its_cap(tmp_path):
+    from baker import bake
+
+    cache_dir = tmp_path / "cache"
+    meshes = [write_grid_obj(tmp_path / f"m{i}.obj", n=3 + i) for i in range(4)]
+
+    def run(i, cap=None):
+        return bake(meshes[i], None, cache_dir=cache_dir, cache_max=cap, resolution=64,
+                    uv="keep")
+
+    run(0)
+    (first,) = _entry_bytes(cache_dir / "geometry").values()
+    cap = int(2.5 * first)  # room for two entries of this size
+    run(1, cap)
+    assert len(_entry_bytes(cache_dir / "geometry")) == 2
+    time.sleep(0.05)  # (the entries' use is their record's mtime)
+    assert run(0, cap).cache["hit"]  # a hit makes m0 the most recently used
+    time.sleep(0.05)
+    run(2, cap)  # evicts m1, the least recently used, not m0
+    assert run(0, cap).cache["hit"]
+    assert not run(1, "unlimited").cache["hit"]
+    assert sum(_entry_bytes(cache_dir / "geometry").values()) > cap  # unlimited: kept all
+
+
+def test_prune_removes_records_first_and_keeps_the_entry_just_written(tmp_path):
+    from baker.cache.size import entries, prune
+
+    for i, key in enumerate(["old", "mid", "new"]):
+        for name in (f"{key}.npz", f"{key}.ext.npy"):
+            (tmp_path / name).write_bytes(b"x" * 100)
+            os.utime(tmp_path / name, (1000 + i, 1000 + i))
+    (tmp_path / ".old.tmp-1-00000000.npz").write_bytes(b"x" * 1000)  # not an entry
+    assert [e.key for e in entries(str(tmp_path))] == ["old", "mid", "new"]
+    assert entries(str(tmp_path))[0].files[0].endswith("old.npz")  # the record first
+    assert prune(str(tmp_path), 400) == (1, 200)
+    assert sorted(os.listdir(tmp_path)) == [".old.tmp-1-00000000.npz", "mid.ext.npy",
+                                            "mid.npz", "new.ext.npy", "new.npz"]
+    assert prune(str(tmp_path), 10, keep="new") == (1, 200)
+    assert prune(str(tmp_path), None) == (0, 0)
+    assert {e.key for e in entries(str(tmp_path))} == {"new"}
+
+
+def test_cache_max_sizes_and_the_environment(monkeypatch):
+    from baker.cache.size import DEFAULT_MAX, cache_max, parse_size
+
+    assert parse_size("500M") == 500 << 20 and parse_size("2G") == 2 << 30
+    assert parse_size("1.5GiB") == int(1.5 * (1 << 30)) and parse_size("123") == 123
+    assert parse_size("unlimited") is None
+    for bad in ("12Q", "-1G", "0", ""):
+        with pytest.raises(BakeInputError, match="cache-max"):
+            parse_size(bad)
+    monkeypatch.delenv("BAKER_CACHE_MAX", raising=False)
+    assert cache_max() == DEFAULT_MAX
+    monkeypatch.setenv("BAKER_CACHE_MAX", "300M")
+    assert cache_max() == 300 << 20 and cache_max("1G") == 1 << 30
+
+
+def test_bake_cache_info_and_prune(tmp_path, capsys):
+    from baker import bake
+    from baker.cli import main
+
+    cache_dir = tmp_path / "cache"
+    for i in range(2):
+        bake(write_grid_obj(tmp_path / f"m{i}.obj", n=3 + i), None, cache_dir=cache_dir,
+             resolution=32, uv="keep")
+    assert main(["cache", "--cache-dir", str(cache_dir), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["entries"] == 2 and doc["bytes"] > 0 and doc["max_bytes"] == 2 << 30
+    assert main(["cache", "--info", "--cache-dir", str(cache_dir)]) == 0
+    assert "2 entries" in capsys.readouterr().err
+    assert main(["cache", "--prune", "--cache-dir", str(cache_dir), "--cache-max", "1",
+                 "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["pruned"]["entries"] == 2 and doc["entries"] == 0
+    assert main(["cache", "--cache-max", "lots"]) == 2

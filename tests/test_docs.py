@@ -243,7 +243,7 @@ def test_cli_md_lists_every_flag_of_every_subcommand():
     text = open(os.path.join(ROOT, "docs", "cli.md"), encoding="utf-8").read()
     sections = dict(re.findall(r"^## (bake[^\n]*)\n(.*?)(?=^## |\Z)", text, re.S | re.M))
     titles = {"bake": "bake", "preview": "bake preview", "batch": "bake batch",
-              "bench": "bake bench"}
+              "cache": "bake cache", "bench": "bake bench"}
     for name, parser in _parsers().items():
         rows = set(re.findall(r"^\| `([^`]*)`", sections[titles[name]], re.M))
         shown = {o for row in rows for o in re.findall(r"--[a-z0-9][a-z0-9-]*", row)}

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..io.files import atomic_write
 from ..unwrap.charts import Charts, charts_from_bytes, charts_to_bytes
+from .size import DEFAULT_MAX, prune, touch
 
 # Bumped whenever the entry's layout changes.
 CHARTS_FORMAT = 1
@@ -57,10 +58,11 @@ class ChartsCache:
     for a bad one); ``store`` returns whether the entry was written
     (``last_error`` says why not)."""
 
-    def __init__(self, folder: str, salt: str):
+    def __init__(self, folder: str, salt: str, max_bytes: int | None = DEFAULT_MAX):
         self.folder = folder
         self.salt = salt
         self.last_error: str | None = None
+        self.max_bytes = max_bytes  # the folder's size cap (baker/cache/size.py)
 
     def entry_key(self, chart_key: str) -> str:
         doc = {"format": CHARTS_FORMAT, "charts": chart_key, "salt": self.salt}
@@ -90,6 +92,7 @@ class ChartsCache:
             self.last_error = (f"ignored a corrupt charts cache entry {path} "
                                f"({type(exc).__name__}: {str(exc)[:80]}); charted afresh")
             return None
+        touch(path)  # used now: the last to be evicted
         return charts
 
     def store(self, chart_key: str, charts: Charts) -> bool:
@@ -102,6 +105,7 @@ class ChartsCache:
         except OSError as exc:
             self.last_error = f"could not write the charts cache in {self.folder}: {exc}"
             return False
+        prune(self.folder, self.max_bytes, keep=self.entry_key(chart_key))
         return True
 
 

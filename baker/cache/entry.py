@@ -23,6 +23,7 @@ from ..io.files import Transaction, sweep_dead_temps
 from ..paths import default_cache_dir
 from ..unwrap.atlas import UVMesh
 from ..version import __version__
+from .size import DEFAULT_MAX, prune, touch
 
 FORMAT = 1
 
@@ -70,10 +71,13 @@ class GeometryCache:
     it and the rebuild replaces it).  Writes never raise for a full or
     read-only disk (the bake goes on; the reason is in ``last_error``)."""
 
-    def __init__(self, root: str | os.PathLike | None = None):
+    def __init__(self, root: str | os.PathLike | None = None,
+                 max_bytes: int | None = DEFAULT_MAX):
         self.root = os.path.abspath(os.fspath(root)) if root else default_cache_dir()
         self.folder = os.path.join(self.root, "geometry")
         self.last_error: str | None = None
+        # the size cap (baker/cache/size.py; None: unlimited), applied after each store
+        self.max_bytes = max_bytes
 
     def path(self, key: str) -> str:
         return os.path.join(self.folder, f"{key}.npz")
@@ -87,11 +91,13 @@ class GeometryCache:
         if not os.path.exists(path):
             return None
         try:
-            return self._read(key, width, height)
+            geom = self._read(key, width, height)
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
             self.last_error = f"ignored a corrupt cache entry {path} ({type(exc).__name__}: " \
                 f"{str(exc)[:80]}); rebuilt it"
             return None
+        touch(path)  # used now: the last to be evicted
+        return geom
 
     def _read(self, key: str, width: int, height: int) -> Geometry:
         with np.load(self.path(key), allow_pickle=False) as data:
@@ -199,6 +205,7 @@ class GeometryWriter:
             self._fail(exc)
             return False
         self.committed = True
+        prune(self.cache.folder, self.cache.max_bytes, keep=self.key)
         return True
 
     def abort(self) -> None:

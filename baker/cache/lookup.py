@@ -66,7 +66,7 @@ class GeometryLookup:
         if self.cache is None:
             return None
         if self._charts is None:
-            self._charts = ChartsCache(self.cache.folder, charts_salt())
+            self._charts = ChartsCache(self.cache.folder, charts_salt(), self.cache.max_bytes)
         return self._charts
 
     @property
