@@ -6,6 +6,9 @@ after the kill breaks the "old whole file or new whole file" rule).  On
 Linux the kernel does it: ``PR_SET_PDEATHSIG`` sends SIGKILL the moment the
 parent exits, SIGKILL included.  Elsewhere a daemon thread polls
 ``os.getppid()`` (a dead parent's children are re-parented) and exits.
+A child arms the guard before anything else it imports (NumPy, xatlas: seconds
+on a loaded machine), so a parent killed while its child starts takes the child
+along at once, and one that died before the guard was armed is noticed by it.
 """
 
 from __future__ import annotations

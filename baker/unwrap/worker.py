@@ -26,7 +26,32 @@ import signal
 import sys
 import time
 
-import numpy as np
+
+def _die_with_parent() -> None:
+    """A killed bake (or batch worker) takes its unwrap with it. Run with -m,
+    baker.lifeline is the package's; run by path, lifeline.py (it imports no
+    package module) is loaded alone from its file, so the worker starts without
+    the package's __init__ and the pipeline it imports."""
+    if __package__:
+        from ..lifeline import die_with_parent
+    else:
+        import importlib.util
+
+        path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                            "lifeline.py")
+        spec = importlib.util.spec_from_file_location("lifeline", path)
+        lifeline = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(lifeline)
+        die_with_parent = lifeline.die_with_parent
+    die_with_parent()
+
+
+if __name__ == "__main__":
+    # armed before NumPy and xatlas load (seconds on a loaded machine): a
+    # bake killed while its worker starts takes the worker along at once
+    _die_with_parent()
+
+import numpy as np  # noqa: E402
 
 # Run as a script by path (not ``-m baker...``) so that a worker imports only
 # NumPy and xatlas: the package's __init__ (the whole bake) costs ~0.4 s a start.
@@ -465,27 +490,7 @@ def whole_main(src: str, dst: str) -> int:
     return 0
 
 
-def _die_with_parent() -> None:
-    """A killed bake (or batch worker) takes its unwrap with it. Run with -m,
-    baker.lifeline is the package's; run by path, lifeline.py (it imports no
-    package module) is loaded alone from its file, so the worker starts without
-    the package's __init__ and the pipeline it imports."""
-    if __package__:
-        from ..lifeline import die_with_parent
-    else:
-        import importlib.util
-
-        path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                            "lifeline.py")
-        spec = importlib.util.spec_from_file_location("lifeline", path)
-        lifeline = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(lifeline)
-        die_with_parent = lifeline.die_with_parent
-    die_with_parent()
-
-
 def main(argv: list[str]) -> int:
-    _die_with_parent()
     if argv[0] == "--cpu":
         # before xatlas starts its threads: they inherit it (charts.worker_cpus)
         os.sched_setaffinity(0, {int(argv[1])})
