@@ -17,14 +17,14 @@ from .cache import GeometryLookup, open_cache
 from .device import build_log, get_device
 from .errors import BakeInputError
 from .geometry import CachedIds, RasterizedIds
-from .io.files import Transaction
+from .io.files import Transaction, as_write_error
 from .io.frames import coordinates_report
 from .io.mesh import MeshData, check_mesh_path, load_mesh, mesh_from_trimesh
 from .io.mesh_writers import MeshTexture, check_mesh_out, default_mesh_out, mesh_format
-from .io.textures import check_texture_out, ignored_options, sibling
+from .io.textures import HALF_MAX, check_texture_out, ignored_options, sibling, texture_format
 from .io.usd import GLTF_UNITS, MeshScene, SceneUnits, is_usd, stage_units
-from .notes import UnlitCount, too_fine_note
-from .params import BakeParams, make_params
+from .notes import UnlitCount, too_coarse_note, too_fine_note
+from .params import BakeParams, api_error, make_params
 from .pattern_coords import fit_params, fit_report, pattern_transform
 from .shade import Shader
 from .timing import StageClock
@@ -108,7 +108,8 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
          mesh_out: str | os.PathLike | None = None,
          params: BakeParams | None = None, progress=None, keep_arrays: bool | None = None,
          band_texels: int = BAND_TEXELS, cache: bool | None = None,
-         cache_dir: str | os.PathLike | None = None, **kwargs) -> BakeResult:
+         cache_dir: str | os.PathLike | None = None, cache_max: str | int | None = None,
+         **kwargs) -> BakeResult:
     """Bake the brick shader into a texture.
 
     mesh: a path, a trimesh.Trimesh/Scene, or a MeshData.
@@ -125,22 +126,37 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     cache, cache_dir: the geometry cache (baker/cache/).  By default the
     Python API caches only when given a ``cache_dir``; ``cache=True`` uses
     the default folder, ``cache=False`` never caches (the CLI caches by default).
+    cache_max: the cache folder's size cap, least recently used entries
+    evicted beyond it ("2G", bytes, "unlimited"; default $BAKER_CACHE_MAX,
+    else 2 GiB: baker/cache/size.py).
     """
+    try:
+        return _bake(mesh, out, mesh_out, params, progress, keep_arrays, band_texels,
+                     (cache, cache_dir, cache_max), kwargs)
+    except BakeInputError as exc:  # in the caller's words: keywords, or the CLI's flags
+        error = api_error(exc)
+        if error is exc:
+            raise
+        raise error from None
+
+
+def _bake(mesh, out, mesh_out, params, progress, keep_arrays, band_texels, caching,
+          kwargs) -> BakeResult:
     params = resolve_params(params, kwargs)
     out, mesh_out, notes = check_paths(mesh, out, mesh_out, params)
     device = get_device(params.device)  # fail on a missing OpenCL before the slow stages
     build0, log0 = device.build_seconds, len(build_log())
     clock = StageClock(STAGES + ("cache",), on_enter=getattr(progress, "stage", None))
-    lookup = GeometryLookup(open_cache(cache, cache_dir), params)
+    lookup = GeometryLookup(open_cache(*caching), params)
     params, uvmesh, source, stage_notes, stages, loaded = prepare_geometry(
-        mesh, params, lookup, device, clock, progress)
+        mesh, params, lookup, device, clock, progress, out)
     notes += stage_notes
     if out is not None and keeps_scene(mesh, mesh_out, params):
         attach_scene(uvmesh, loaded if loaded is not None else load_input(mesh), notes)
     params, header = fitted_params(params, uvmesh, source)
-    fine = too_fine_note(params, uvmesh)
-    if fine:
-        notes.append(fine)
+    for note in (too_fine_note(params, uvmesh), too_coarse_note(params, uvmesh.positions)):
+        if note:
+            notes.append(note)
     if keep_arrays is None:  # (a UDIM bake returns none: one image per tile)
         keep_arrays = params.width * params.height <= KEEP_ARRAYS_TEXELS and not params.udim
     aov_names = tuple(o for o in params.outputs if o != "color")
@@ -188,6 +204,25 @@ def fitted_params(requested: BakeParams, uvmesh, source) -> tuple[BakeParams, di
         header.update(resolution=[params.width, params.height],
                       texel_density_reached=uvmesh.report.get("texel_density"))
     return params, {"version": __version__, "params": header}
+
+
+def check_half_range(out: str | None, params: BakeParams, positions: np.ndarray) -> None:
+    """Refuse, before shading, a `position` output that a half-float texture
+    (EXR without --float) cannot hold: the mesh's vertices reach beyond half
+    float's 65504 (the write would refuse it after the whole bake).  Values
+    within a few texels of the limit are still checked as they are written
+    (the gutter extends the triangles' planes a little)."""
+    if out is None or "position" not in params.outputs or not params.half:
+        return
+    fmt = texture_format(out)
+    if not fmt.layered or fmt.mipmapped:  # a float sibling EXR, a float .tx
+        return
+    reach = float(np.max(np.abs(positions))) if len(positions) else 0.0
+    if reach > HALF_MAX:
+        raise BakeInputError(
+            f"the position output would exceed half float's range ({HALF_MAX:g}) in {out}: "
+            f"the mesh reaches {reach:.6g} from the origin; bake with --float for 32-bit "
+            "channels")
 
 
 @dataclass
@@ -250,7 +285,13 @@ def shade_tiles(job: ShadeJob, uvmesh) -> tuple[list[str], UnlitCount, list[dict
                           "coverage": source.covered / (p.width * p.height)})
         if job.out is not None and job.mesh_out:
             texture = MeshTexture(tile_path(job.out, PATTERN), raw=bool(p.raw), units=job.units)
-            outputs += mesh_format(job.mesh_out).write(outer, job.mesh_out, uvmesh, texture)
+            try:
+                outputs += mesh_format(job.mesh_out).write(outer, job.mesh_out, uvmesh, texture)
+            except OSError as exc:
+                refused = as_write_error(exc, job.mesh_out, outer.staged_path(job.mesh_out))
+                if refused is None:
+                    raise
+                raise refused from None
         outer.commit()
     except BaseException:
         outer.abort()
@@ -345,8 +386,9 @@ def udim_obj_note(mesh_out: str) -> str:
 
 
 def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
-                     clock: StageClock, progress=None):
-    """Load and unwrap the mesh, or take both from the cache.
+                     clock: StageClock, progress=None, out: str | None = None):
+    """Load and unwrap the mesh, or take both from the cache; a texture `out`
+    that cannot hold the mesh's positions is refused once they are known.
 
     Returns (params, with the resolution --texel-density chose; uvmesh;
     source of the per-band texel ids; warnings; stages; the MeshData loaded,
@@ -354,6 +396,7 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     with clock("cache"):
         cached = lookup.lookup(mesh)  # None: a miss, or no cache
     if cached is not None:
+        check_half_range(out, params, cached.uvmesh.positions)
         stages = {"load": "cached", "unwrap": "cached"}
         return (params, cached.uvmesh, CachedIds(cached.ext, clock), list(cached.notes),
                 stages, None)
@@ -364,6 +407,7 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     try:
         with clock("load"):
             md = load_input(mesh)
+        check_half_range(out, params, md.positions)
         notes += md.warnings
         with clock("unwrap"):
             uvmesh = choose_uvs(md, params.uv, params.width, params.height, params.margin,

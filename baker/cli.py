@@ -13,8 +13,14 @@ import json
 import os
 import sys
 
-from .errors import BakeInputError, SchedulerUnreachable
-from .params import add_bake_arguments, join_vector_values, keywords_from_args, make_params
+from .errors import BakeInputError, BakeWriteError, SchedulerUnreachable
+from .params import (
+    add_bake_arguments,
+    cli_words,
+    join_vector_values,
+    keywords_from_args,
+    make_params,
+)
 from .version import __version__
 
 # Each subcommand imports the modules it runs inside its function (bake,
@@ -22,7 +28,7 @@ from .version import __version__
 
 # first arguments that name a subcommand; anything else is `bake MESH ...`
 # (so a mesh file named "bake" still bakes, as it always has)
-COMMANDS = ("batch", "bench", "preview")
+COMMANDS = ("batch", "bench", "preview", "cache")
 
 EXAMPLES = """\
 examples:
@@ -33,14 +39,17 @@ examples:
   bake meshes/torus.obj --out out/torus.png --preview out/torus_preview.png --preview-compare
   bake preview out/torus.obj out/torus.png --out out/look.png --preview-size 640x480
   bake batch jobs.toml --jobs 2
+  bake cache --info
   bake bench --quick --out bench-out
 
 exit status: 0 success, 1 internal error, 2 bad input or arguments (one line on
-stderr), 3 some batch jobs failed, 4 Dask scheduler unreachable, 130 interrupted,
-141 stdout closed early (e.g. | head)
+stderr), 3 some batch jobs failed, 4 Dask scheduler unreachable, 5 the system
+refused a write (no space left, file too large, quota, I/O error: one line naming
+the file), 130 interrupted, 141 stdout closed early (e.g. | head)
 """
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_JOBS_FAILED, EXIT_SCHEDULER = 0, 1, 2, 3, 4
+EXIT_WRITE = 5
 EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 130, 141
 
 
@@ -50,7 +59,8 @@ DESCRIPTION = ("Bake the lit brick shader (OpenGL Shading Language, ch. 6) into 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, exit 2 (argparse prints usage + error)
-        raise BakeInputError(f"{message} (see bake --help)")
+        # the help of the (sub)command that refused: bake batch --help, ...
+        raise BakeInputError(f"{message} (see {self.prog} --help)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -61,6 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_bake_parser(sub)
     add_batch_parser(sub)
     add_preview_parser(sub)
+    add_cache_parser(sub)
     # bench parses its own arguments: everything after "bench" goes to it
     sub.add_parser("bench", add_help=False, help="time against error, per AA method")
     return top
@@ -161,16 +172,59 @@ def add_batch_parser(sub: argparse._SubParsersAction) -> None:
     add_verbose_argument(p)
 
 
-def add_cache_arguments(p: argparse.ArgumentParser) -> None:
-    """--cache-dir / --no-cache (shared with `bake batch`)."""
+def add_cache_arguments(p: argparse.ArgumentParser, use: bool = True) -> None:
+    """--cache-dir / --cache-max / --no-cache (shared with `bake batch`;
+    `bake cache` has no --no-cache: use=False)."""
     p.add_argument(
         "--cache-dir",
         help="geometry cache folder (default $BAKER_CACHE_DIR, else "
         "$XDG_CACHE_HOME/brick-baker or ~/.cache/brick-baker)",
     )
     p.add_argument(
-        "--no-cache", action="store_true", help="neither read nor write the geometry cache"
+        "--cache-max", metavar="SIZE",
+        help="the geometry cache's size cap, e.g. 500M or 2G: the least recently used "
+        "entries are evicted beyond it (default $BAKER_CACHE_MAX, else 2G; unlimited for none)",
     )
+    if use:
+        p.add_argument(
+            "--no-cache", action="store_true", help="neither read nor write the geometry cache"
+        )
+
+
+def add_cache_parser(sub: argparse._SubParsersAction) -> None:
+    """`bake cache [--info | --prune]`."""
+    p = sub.add_parser("cache", prog="bake cache", help="report or prune the geometry cache",
+                       description="Report the geometry cache (the default) or evict its "
+                       "least recently used entries down to its size cap.")
+    what = p.add_mutually_exclusive_group()
+    what.add_argument("--info", action="store_true",
+                      help="its folder, entries, size and cap (the default)")
+    what.add_argument("--prune", action="store_true",
+                      help="evict the least recently used entries until it fits --cache-max")
+    add_cache_arguments(p, use=False)
+    p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
+
+
+def run_cache(args: argparse.Namespace) -> int:
+    """`bake cache`: exit 0."""
+    from .cache.entry import GeometryCache
+    from .cache.size import cache_max, format_size, info, prune
+
+    limit = cache_max(args.cache_max)
+    folder = GeometryCache(args.cache_dir).folder
+    report: dict = {}
+    if args.prune:
+        removed, freed = prune(folder, limit)
+        report["pruned"] = {"entries": removed, "bytes": freed}
+    report.update(info(folder, limit))
+    if args.json:
+        print(json.dumps(report))
+        return EXIT_OK
+    if args.prune:
+        print(f"bake cache: evicted {removed} entries ({format_size(freed)})", file=sys.stderr)
+    print(f"bake cache: {report['dir']}: {report['entries']} entries, "
+          f"{format_size(report['bytes'])} of {format_size(limit)}", file=sys.stderr)
+    return EXIT_OK
 
 
 def parse_args(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
@@ -182,13 +236,15 @@ def parse_args(argv: list[str]) -> tuple[argparse.Namespace, list[str]]:
     parser = build_parser()
     args, rest = parser.parse_known_args(argv)
     if rest and args.command != "bench":
-        parser.error(f"unrecognized arguments: {' '.join(rest)}")
+        prog = "bake" if args.command == "bake" else f"bake {args.command}"
+        raise BakeInputError(f"unrecognized arguments: {' '.join(rest)} (see {prog} --help)")
     return args, rest
 
 
-def preview_request(path: str | None, args: argparse.Namespace):
+def preview_request(path: str | None, args: argparse.Namespace, flag: str = "--preview"):
     """The PreviewRequest asked for (checked: writable .png, a valid size), or
-    None; preview options without a preview are an error."""
+    None; preview options without a preview are an error.  flag: the option
+    that names the path."""
     from .preview.draw import PreviewRequest
     from .preview.screen import DEFAULT_SIZE, parse_size
 
@@ -199,7 +255,7 @@ def preview_request(path: str | None, args: argparse.Namespace):
         return None
     size = parse_size(args.preview_size) if args.preview_size else DEFAULT_SIZE
     request = PreviewRequest(path, size, book=args.preview_book, compare=args.preview_compare)
-    request.check()
+    request.check(flag)
     return request
 
 
@@ -219,7 +275,7 @@ def print_preview(report: dict, quiet: bool) -> None:
 def run_preview(args: argparse.Namespace) -> int:
     """`bake preview MESH TEXTURE --out PATH.png`: exit 0 on success."""
     params = make_params(**keywords_from_args(args))
-    request = preview_request(args.out, args)
+    request = preview_request(args.out, args, "--out")
     from .device import build_log
     from .preview.draw import preview_files
 
@@ -271,7 +327,8 @@ def run_bake(args: argparse.Namespace) -> int:
         progress = StageProgress()
     try:
         result = bake(args.mesh, args.out, mesh_out=mesh_out, progress=progress,
-                      cache=not args.no_cache, cache_dir=args.cache_dir, **params)
+                      cache=not args.no_cache, cache_dir=args.cache_dir,
+                      cache_max=args.cache_max, **params)
     finally:
         if progress is not None:
             progress.close()
@@ -295,8 +352,9 @@ def run_bake(args: argparse.Namespace) -> int:
 
 def run_batch_command(args: argparse.Namespace) -> int:
     """`bake batch ...`: exit 0 if every job baked or was skipped, 3 if any
-    failed, 2 for a bad manifest or arguments, 4 for an unreachable scheduler;
-    with --json a JSON object on stdout in every case."""
+    failed (with --dry-run: would fail), 2 for a bad manifest or arguments, 4
+    for an unreachable scheduler; with --json a JSON object on stdout in every
+    case."""
     report = _batch(args)  # (an error's JSON object is main()'s to print)
     if args.json:
         print(json.dumps(report))
@@ -304,7 +362,7 @@ def run_batch_command(args: argparse.Namespace) -> int:
         _print_batch(report, args)
     for r in report.get("jobs", []):
         print_build_log(r.get("build_log", []), args.verbose, f" (job {r['out']})")
-    return EXIT_JOBS_FAILED if report.get("failed") else EXIT_OK
+    return EXIT_JOBS_FAILED if report.get("failed") or report.get("fail") else EXIT_OK
 
 
 def _batch(args: argparse.Namespace) -> dict:
@@ -326,8 +384,13 @@ def _batch(args: argparse.Namespace) -> dict:
     from .preview.screen import parse_size
 
     tile = parse_size(args.preview_size) if args.preview_size else TILE
+    if args.cache_max is not None:  # the jobs' workers (fresh interpreters) read it
+        from .cache.size import ENV_MAX, cache_max
+
+        cache_max(args.cache_max)  # a bad size is the batch's usage error
+        os.environ[ENV_MAX] = args.cache_max
     if args.contact_sheet:
-        PreviewRequest(args.contact_sheet, tile).check()
+        PreviewRequest(args.contact_sheet, tile).check("--contact-sheet")
     try:
         events = BatchEvents(args.events, args.log_dir, lines=not args.quiet and not tty)
     except OSError as exc:
@@ -347,7 +410,7 @@ def _print_batch(report: dict, args: argparse.Namespace) -> None:
     each job's warnings, what was retried, the counts."""
     lines_said = not sys.stderr.isatty()
     for r in report["jobs"]:
-        if args.dry_run:
+        if args.dry_run and not lines_said:
             tail = f": {r['error']}" if r.get("error") else ""
             print(f"bake batch: {r['status']} {r['out']}{tail}", file=sys.stderr)
         elif r["status"] == "failed" and not lines_said:
@@ -369,16 +432,25 @@ def _print_batch(report: dict, args: argparse.Namespace) -> None:
 
 
 def run(argv: list[str]) -> int:
-    """Parse and run one command; raises what main() maps to exit codes."""
-    args, rest = parse_args(argv)
+    """Parse and run one command; raises what main() maps to exit codes.
+    Errors name the CLI's flags (a manifest's, in bake batch, its keys)."""
+    with cli_words():
+        args, rest = parse_args(argv)
+    if args.command == "batch":
+        return run_batch_command(args)
+    with cli_words():
+        return _run(args, rest)
+
+
+def _run(args: argparse.Namespace, rest: list[str]) -> int:
     if args.command == "bench":
         from .bench import sweep as bench
 
         return bench.main(rest)
-    if args.command == "batch":
-        return run_batch_command(args)
     if args.command == "preview":
         return run_preview(args)
+    if args.command == "cache":
+        return run_cache(args)
     return run_bake(args)
 
 
@@ -431,6 +503,8 @@ def _main(argv: list[str], watch: _Interrupts) -> int:
         return fail(argv, f"bake: error: {exc}", str(exc), EXIT_INPUT)
     except SchedulerUnreachable as exc:
         return fail(argv, f"bake: error: {exc}", str(exc), EXIT_SCHEDULER)
+    except BakeWriteError as exc:
+        return fail(argv, f"bake: error: {exc}", str(exc), EXIT_WRITE)
     except KeyboardInterrupt:
         return fail(argv, "bake: interrupted", "interrupted", EXIT_INTERRUPTED)
     except BrokenPipeError:  # `bake ... --json | head`: the reader left; not our error

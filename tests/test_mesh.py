@@ -186,3 +186,13 @@ def test_gltf_without_normals_gets_flat_normals(tmp_path, ext):
     kept = load_mesh(tmp_path / f"n{ext}")
     assert not any("flat" in w for w in kept.warnings)
     assert kept.normals_from_file
+
+
+def test_an_obj_face_line_with_fewer_than_3_vertices_is_skipped_with_a_note(tmp_path):
+    path = tmp_path / "m.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2\nf 1 2 3\nf 1 3 4\n")
+    md = load_mesh(str(path))
+    assert md.n_faces == 2
+    assert any("1 face line(s) of m.obj name fewer than 3 vertices" in w for w in md.warnings)
+    path.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n")  # a quad: no note
+    assert not any("face line" in w for w in load_mesh(str(path)).warnings)

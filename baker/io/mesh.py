@@ -9,6 +9,7 @@ read, instead of merging vertices and recomputing normals.
 from __future__ import annotations
 
 import os
+import re
 import warnings
 from dataclasses import dataclass, field
 
@@ -149,6 +150,68 @@ def check_mesh_path(path: str | os.PathLike) -> str:
     return path
 
 
+# an OBJ face line naming fewer than three vertices (trimesh drops it silently)
+_SHORT_FACE = re.compile(rb"[ \t]*f(?:[ \t]+\S+){0,2}[ \t]*")
+
+
+def _check_obj_end(path: str) -> None:
+    """Refuse an OBJ whose last line is a face naming fewer than three
+    vertices: the file was cut off mid-face (a copy or an export that did not
+    finish), and whatever followed is lost."""
+    with open(path, "rb") as fh:
+        fh.seek(0, os.SEEK_END)
+        fh.seek(max(0, fh.tell() - 4096))
+        tail = fh.read()
+    last = tail.rstrip().rsplit(b"\n", 1)[-1].strip()
+    if _SHORT_FACE.fullmatch(last):
+        raise BakeInputError(
+            f"cannot read mesh {path}: the file is cut off mid-face (its last line "
+            f"{last.decode('utf-8', 'replace')[:40]!r} names fewer than 3 vertices); "
+            "re-export or copy it again")
+
+
+def _obj_face_note(path: str, loaded) -> list[str]:
+    """A note when the OBJ's face lines outnumber the triangles read: lines
+    naming fewer than three vertices, which the reader skips."""
+    with open(path, "rb") as fh:
+        data = fh.read()
+    lines = data.count(b"\nf ") + data.count(b"\nf\t") + data.startswith((b"f ", b"f\t"))
+    geoms = loaded.geometry.values() if hasattr(loaded, "geometry") else [loaded]
+    triangles = sum(len(getattr(g, "faces", ())) for g in geoms)
+    if triangles >= lines:
+        return []
+    return [f"{lines - triangles} face line(s) of {os.path.basename(path)} name fewer than "
+            "3 vertices and were skipped: the mesh is baked without them"]
+
+
+STL_HEADER, STL_FACET = 84, 50  # a binary STL: 80 bytes, a uint32 count, 50 a triangle
+
+
+def _check_binary_stl(path: str) -> None:
+    """Refuse a binary STL whose size disagrees with its triangle count (cut
+    short, or padded) with the numbers; trimesh would read it as ASCII STL
+    and report what that attempt met instead.  An ASCII STL ("solid ...")
+    passes: its reader judges it."""
+    size = os.path.getsize(path)
+    with open(path, "rb") as fh:
+        head = fh.read(STL_HEADER)
+    if len(head) == STL_HEADER:
+        count = int.from_bytes(head[80:84], "little")
+        if size == STL_HEADER + STL_FACET * count:
+            return
+    if head.lstrip()[:5].lower() == b"solid":
+        return
+    if len(head) < STL_HEADER:
+        raise BakeInputError(
+            f"cannot read mesh {path}: {size} bytes, too short for a binary STL (an "
+            f"{STL_HEADER}-byte header with the triangle count) and not ASCII STL; re-export it")
+    whole = (size - STL_HEADER) // STL_FACET
+    raise BakeInputError(
+        f"cannot read mesh {path}: a binary STL cut short or padded: its header says {count:,} "
+        f"triangles ({STL_HEADER + STL_FACET * count:,} bytes), the file has {size:,} bytes "
+        f"({whole:,} whole triangles); re-export it")
+
+
 def load_mesh(path: str | os.PathLike) -> MeshData:
     """Load a mesh file into a :class:`MeshData`; raises BakeInputError."""
     path = check_mesh_path(path)
@@ -159,6 +222,10 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
         md.scene, md.default_prim = scene, default
         return md
     ext = os.path.splitext(path)[1].lower()
+    if ext == ".stl":
+        _check_binary_stl(path)
+    if ext == ".obj":
+        _check_obj_end(path)
     plain = _read_plain(path, ext)
     if plain is not None:
         return build_mesh(*plain, source=path)
@@ -177,11 +244,16 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
         ) from None
     except Exception as exc:  # trimesh raises many kinds on garbage input
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else "unreadable"
+        # a reader's missing optional module says nothing about the file
+        why = "" if isinstance(exc, ImportError) else f" ({msg[:160]})"
         raise BakeInputError(
-            f"cannot read mesh {path}: the file is corrupt, truncated or not {ext[1:].upper()} "
-            f"({msg[:160]}); re-export it"
+            f"cannot read mesh {path}: the file is corrupt, truncated or not {ext[1:].upper()}"
+            f"{why}; re-export it"
         ) from None
-    return mesh_from_trimesh(loaded, source=path, flat=ext in GLTF_EXTS)
+    md = mesh_from_trimesh(loaded, source=path, flat=ext in GLTF_EXTS)
+    if ext == ".obj":
+        md.warnings[:0] = _obj_face_note(path, loaded)
+    return md
 
 
 def _read_plain(path: str, ext: str) -> tuple | None:
