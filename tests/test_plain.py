@@ -9,13 +9,15 @@ from __future__ import annotations
 import glob
 import os
 import warnings
+from unittest import mock
 
 import numpy as np
 import pytest
 import trimesh
 
 from baker.errors import BakeInputError
-from baker.io.mesh import load_mesh, mesh_from_trimesh
+from baker.io import mesh as mesh_io
+from baker.io.mesh import load_mesh
 from baker.io.plain import read_plain_obj, read_plain_ply
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -23,10 +25,10 @@ SHARED = os.path.join(os.path.dirname(ROOT), "shared", "meshes")
 
 
 def _by_trimesh(path):
-    """load_mesh's answer the way it was made before the plain readers: trimesh."""
-    with warnings.catch_warnings():
+    """load_mesh's answer with the plain readers off: trimesh's reading."""
+    with warnings.catch_warnings(), mock.patch.object(mesh_io, "_read_plain", lambda *a: None):
         warnings.simplefilter("ignore")
-        return mesh_from_trimesh(trimesh.load(path, process=False), source=path)
+        return load_mesh(path)
 
 
 def _same(a, b):
@@ -121,10 +123,10 @@ def test_any_other_obj_goes_to_trimesh(tmp_path, extra):
     assert read_plain_obj(path) is None
     try:
         expected = _by_trimesh(path)
-    except (BakeInputError, IndexError, ValueError) as exc:
-        with pytest.raises(BakeInputError):
+    except BakeInputError as exc:
+        with pytest.raises(BakeInputError) as got:
             load_mesh(path)
-        del exc
+        assert str(got.value) == str(exc)
     else:
         _same(load_mesh(path), expected)
 
