@@ -51,6 +51,13 @@ inline real pattern_analytic(real3 mc, real3 qi, real3 qj, __constant real *P)
     return pulse3_analytic(mc / bs, qi / bs, qj / bs, brick_pct3(P), BRICK_SHIFT);
 }
 
+#define PATTERN_MOMENT 1
+inline real2 pattern_moment(real3 mc, real3 qi, real3 qj, __constant real *P)
+{
+    real3 bs = brick_size3(P);
+    return pulse3_moment(mc / bs, qi / bs, qj / bs, brick_pct3(P), BRICK_SHIFT);
+}
+
 inline int pattern_may_cross(real3 mc, real3 qi, real3 qj, __constant real *P)
 {
     real3 bs = brick_size3(P);

@@ -16,6 +16,7 @@
 
 #include <baker.h>
 #include <pulse.h>
+#include <poly.h>
 
 #ifndef AA_MAX_ROWS
 #error "AA_MAX_ROWS missing: build with the pattern's defines (baker/patterns/_pulse.py)"
@@ -97,6 +98,39 @@ inline real pulse2_analytic(real2 c, real2 a, real2 b, real2 pct, real shift)
         }
     }
     return clamp1(total / adet, (real)0, (real)1);
+}
+
+/* --aa analytic, lit: the first moments about the footprint's centre of
+ * the part of the (s, t) square where the weight is 1 (the integrals of s
+ * and t over it; the square's area is 1), exact.  The square is cut at
+ * each row's band, then at each brick's x interval; each convex piece's
+ * moments by the shoelace formulas.  Footprints over more than
+ * MOMENT_MAX_CELLS cells (bounding-box count): 0. */
+inline real2 pulse2_moment(real2 c, real2 a, real2 b, real2 pct, real shift)
+{
+    c -= (real2)(floor1(c.x), (real)2 * floor1(c.y * (real)0.5));
+    real hx = (real)0.5 * (fabs1(a.x) + fabs1(b.x));
+    real hy = (real)0.5 * (fabs1(a.y) + fabs1(b.y));
+    real row = floor1(c.y - hy);
+    real2 total = (real2)(0, 0);
+    if ((floor1(c.y + hy) - row + (real)1) * ((real)2 * hx + (real)2) > (real)MOMENT_MAX_CELLS)
+        return total;
+    for (int r = 0; r < MOMENT_MAX_CELLS && row <= c.y + hy; ++r, row += (real)1) {
+        poly8 q = {{-0.5, 0.5, 0.5, -0.5}, {-0.5, -0.5, 0.5, 0.5}, 4};
+        clip_poly(&q, c.y - row, a.y, b.y);
+        clip_poly(&q, row + pct.y - c.y, -a.y, -b.y);
+        if (q.n < 3)
+            continue;
+        real x0 = c.x + row_shift(row, shift);
+        real m1 = floor1(x0 + hx), m = floor1(x0 - hx);
+        for (int k = 0; k < MOMENT_MAX_CELLS && m <= m1; ++k, m += (real)1) {
+            poly8 z = q;
+            clip_poly(&z, x0 - m, a.x, b.x);
+            clip_poly(&z, m + pct.x - x0, -a.x, -b.x);
+            total += poly_moment(&z);
+        }
+    }
+    return total;
 }
 
 /* --aa smooth: the book's suggestion; smoothstep over the footprint's

@@ -18,12 +18,11 @@
 
 #include <baker.h>
 #include <pulse.h>
+#include <poly.h>
 
 #if !defined(AA_MAX_ROWS) || !defined(AA_MAX_BANDS) || !defined(KINK_CELLS)
 #error "AA_MAX_ROWS, AA_MAX_BANDS, KINK_CELLS missing: build with the pattern's defines"
 #endif
-
-#define MAX_VERTS 8 /* the square cut by four half-planes */
 
 /* --aa none: the weight at pattern-space point q (1 or 0). */
 inline real pulse3_point(real3 q, real3 pct, real shift)
@@ -33,38 +32,6 @@ inline real pulse3_point(real3 q, real3 pct, real shift)
         q.z += shift;
     }
     return step1(fract1(q.x), pct.x) * step1(fract1(q.y), pct.y) * step1(fract1(q.z), pct.z);
-}
-
-/* ------------------------------------------------ polygons in (s, t) --- */
-typedef struct {
-    real s[MAX_VERTS], t[MAX_VERTS];
-    int n;
-} poly8;
-
-/* Sutherland-Hodgman: cut the convex polygon p to f0 + fs*s + ft*t >= 0
- * (convex in, convex out, orientation kept). */
-inline void clip_poly(poly8 *p, real f0, real fs, real ft)
-{
-    poly8 q;
-    q.n = 0;
-    for (int i = 0; i < p->n; ++i) {
-        int j = i + 1 >= p->n ? 0 : i + 1;
-        real si = p->s[i], ti = p->t[i], sj = p->s[j], tj = p->t[j];
-        real fi = f0 + fs * si + ft * ti;
-        real fj = f0 + fs * sj + ft * tj;
-        if (fi >= (real)0 && q.n < MAX_VERTS) {
-            q.s[q.n] = si;
-            q.t[q.n] = ti;
-            q.n++;
-        }
-        if ((fi >= (real)0) != (fj >= (real)0) && q.n < MAX_VERTS) {
-            real h = fi / (fi - fj);
-            q.s[q.n] = si + h * (sj - si);
-            q.t[q.n] = ti + h * (tj - ti);
-            q.n++;
-        }
-    }
-    *p = q;
 }
 
 /* Mean of (u - k)_+ over [lo, hi] (d = hi - lo, mid its centre). */
@@ -205,6 +172,49 @@ inline real pulse3_analytic(real3 c, real3 a, real3 b, real3 pct, real shift)
         }
     }
     return clamp(total, (real)0, (real)1);
+}
+
+/* --aa analytic, lit: the first moments about the footprint's centre of
+ * the part of the (s, t) square where the weight is 1 (the integrals of s
+ * and t over it), exact: the square is cut at each row's y band, then at
+ * each x and z cell's brick interval; each convex piece's moments by the
+ * shoelace formulas (poly_moment).  Footprints over more than
+ * MOMENT_MAX_CELLS cells (bounding-box count): 0. */
+inline real2 pulse3_moment(real3 c, real3 a, real3 b, real3 pct, real shift)
+{
+    c -= (real3)(floor(c.x), (real)2 * floor(c.y * (real)0.5), floor(c.z));
+    real3 h = (real)0.5 * (fabs(a) + fabs(b));
+    real row = floor(c.y - h.y);
+    real2 total = (real2)(0, 0);
+    if ((floor(c.y + h.y) - row + (real)1) * ((real)2 * h.x + (real)2) *
+            ((real)2 * h.z + (real)2) >
+        (real)MOMENT_MAX_CELLS)
+        return total;
+    for (int r = 0; r < MOMENT_MAX_CELLS && row <= c.y + h.y; ++r, row += (real)1) {
+        real off = row_shift(row, shift);
+        poly8 q = {{-0.5, 0.5, 0.5, -0.5}, {-0.5, -0.5, 0.5, 0.5}, 4};
+        clip_poly(&q, c.y - row, a.y, b.y);
+        clip_poly(&q, row + pct.y - c.y, -a.y, -b.y);
+        if (q.n < 3)
+            continue;
+        real x0 = c.x + off, z0 = c.z + off;
+        real mx1 = floor(x0 + h.x), mx = floor(x0 - h.x);
+        for (int i = 0; i < MOMENT_MAX_CELLS && mx <= mx1; ++i, mx += (real)1) {
+            poly8 x = q;
+            clip_poly(&x, x0 - mx, a.x, b.x);
+            clip_poly(&x, mx + pct.x - x0, -a.x, -b.x);
+            if (x.n < 3)
+                continue;
+            real mz1 = floor(z0 + h.z), mz = floor(z0 - h.z);
+            for (int k = 0; k < MOMENT_MAX_CELLS && mz <= mz1; ++k, mz += (real)1) {
+                poly8 z = x;
+                clip_poly(&z, z0 - mz, a.z, b.z);
+                clip_poly(&z, mz + pct.z - z0, -a.z, -b.z);
+                total += poly_moment(&z);
+            }
+        }
+    }
+    return total;
 }
 
 /* The smoothstep pulse, or the point's step where the footprint has no

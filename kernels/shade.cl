@@ -25,8 +25,10 @@
  *
  * The mode codes (LIGHTING_*, AA_*) and the triangle record layout come from
  * baker/abi.py, the lighting vector's offsets (L_*) from baker/params.py.
- * Light is evaluated once, at the texel centre, and multiplies the filtered
- * albedo (see docs/accuracy.md for what that means for the filter).
+ * Light is evaluated at the texel centre and multiplies the filtered albedo;
+ * lit analytic, ssaa and adaptive bakes then filter the product of albedo
+ * and light over the footprint (lit_weight below; docs/accuracy.md, "Light
+ * and the filter").
  *
  * NumPy twin: baker/reference/kernels.py (shade_reference, vertex_light_reference).
  */
@@ -232,6 +234,131 @@ inline real texel_weight_crossing(real3 mc, real3 qi, real3 qj, __constant real 
 }
 #endif
 
+#if LIGHTING != LIGHTING_NONE && \
+    (AA_MODE == AA_ANALYTIC || AA_MODE == AA_SSAA || AA_MODE == AA_ADAPTIVE)
+/* The lit filters: the box filter of albedo(p) * light(p) over a covered
+ * texel's footprint.  The albedo is affine in the weight, so with I the
+ * light at the centre the colour is
+ *     albedo(w) * I + albedo(0) * X + (albedo(1) - albedo(0)) * Y,
+ * (X, Y) = (mean light - I, mean of weight * light - w * I): the light
+ * terms, 0 where the footprint is all brick or all mortar (and vertex
+ * light), and 0 on gutter texels, which keep their centre's light. */
+#define LIT_FILTER 1
+
+/* The mode's LightIntensity at texel offset (di, dj), any point of the
+ * footprint: its barycentrics unclamped (the footprint continues the
+ * triangle's affine maps, as the position does). */
+inline real light_at(__global const real *T, real di, real dj, __constant real *L)
+{
+    real b1 = T[T_B1] + di * T[T_B1 + 1] + dj * T[T_B1 + 2];
+    real b2 = T[T_B2] + di * T[T_B2 + 1] + dj * T[T_B2 + 2];
+    real b0 = (real)1 - b1 - b2;
+#if LIGHTING == LIGHTING_VERTEX
+    return b0 * T[T_VI] + b1 * T[T_VI + 1] + b2 * T[T_VI + 2];
+#else
+    real3 ec = tri_vec(T, T_E0) + di * tri_vec(T, T_EI) + dj * tri_vec(T, T_EJ);
+    real3 en = b0 * tri_vec(T, T_EN) + b1 * tri_vec(T, T_EN + 3) + b2 * tri_vec(T, T_EN + 6);
+    return light_intensity(ec, en, L);
+#endif
+}
+
+/* The light's gradient over the footprint, (gs, gt) per texel column and
+ * row at the texel (di, dj): the light to first order is I + gs*s + gt*t.
+ * Vertex light is affine: from the record, exact.  Texel light (Listing
+ * 6.1, smooth) by central differences over the footprint (its values at
+ * the four edge midpoints); what is left is second order, the curvature
+ * term footprint^2 * L'' / 24 that every texel, crossing an edge or not,
+ * shares (docs/accuracy.md). */
+inline real2 light_gradient(__global const real *T, real di, real dj, __constant real *L)
+{
+#if LIGHTING == LIGHTING_VERTEX
+    real v0 = T[T_VI];
+    real d1 = T[T_VI + 1] - v0, d2 = T[T_VI + 2] - v0;
+    return (real2)(d1 * T[T_B1 + 1] + d2 * T[T_B2 + 1], d1 * T[T_B1 + 2] + d2 * T[T_B2 + 2]);
+#else
+    real ls0 = light_at(T, di - (real)0.5, dj, L), ls1 = light_at(T, di + (real)0.5, dj, L);
+    real lt0 = light_at(T, di, dj - (real)0.5, L), lt1 = light_at(T, di, dj + (real)0.5, L);
+    return (real2)(ls1 - ls0, lt1 - lt0);
+#endif
+}
+
+#if AA_MODE != AA_ANALYTIC
+/* supersample's weight, and the light terms of its AA_N x AA_N samples,
+ * each lit by the light to first order at the sample (for vertex light:
+ * the light there; the samples are symmetric about the centre, so their
+ * mean light is I). */
+inline real supersample_lit(real3 mc, real3 qi, real3 qj, real2 g, real I,
+                            __constant real *P, real2 *terms)
+{
+    real sum = 0, sum_wl = 0;
+    for (int l = 0; l < AA_N; ++l) {
+        real t = ((real)l + (real)0.5) / (real)AA_N - (real)0.5;
+        for (int k = 0; k < AA_N; ++k) {
+            real s = ((real)k + (real)0.5) / (real)AA_N - (real)0.5;
+            real w = pattern_point(mc + s * qi + t * qj, P);
+            sum += w;
+            sum_wl += w * (g.x * s + g.y * t);
+        }
+    }
+    real n = (real)(AA_N * AA_N);
+    *terms = (real2)(0, sum_wl / n);
+    return sum / n;
+}
+#endif
+
+/* The weight (and light terms) of a texel whose footprint may cross an
+ * edge: texel_weight_crossing's, lit. */
+inline real texel_weight_lit(real3 mc, real3 qi, real3 qj, real I, int gutter,
+                             __global const real *T, real di, real dj, __constant real *L,
+                             __constant real *P, real2 *terms)
+{
+    *terms = (real2)(0, 0);
+#if AA_MODE == AA_ANALYTIC
+    real w = pattern_analytic(mc, qi, qj, P);
+#ifdef PATTERN_MOMENT
+    /* the mean of weight * light is w * I + (gs, gt) . M, M the first
+     * moment of the footprint's brick part (pattern_moment: exact) */
+    if (!gutter) {
+        real2 m = pattern_moment(mc, qi, qj, P);
+        real2 g = light_gradient(T, di, dj, L);
+        *terms = (real2)(0, g.x * m.x + g.y * m.y);
+    }
+#endif
+    return w;
+#else
+    if (gutter)
+        return supersample(mc, qi, qj, P);
+    return supersample_lit(mc, qi, qj, light_gradient(T, di, dj, L), I, P, terms);
+#endif
+}
+
+/* texel_weight, lit: the weight, and the light terms into *terms. */
+inline real lit_weight(real3 mc, real I, int gutter, __global const real *T, real di, real dj,
+                       __constant real *L, __constant real *P, real2 *terms)
+{
+    real3 qi = tri_vec(T, T_PI), qj = tri_vec(T, T_PJ);
+#if AA_MODE != AA_SSAA
+    if (!pattern_may_cross(mc, qi, qj, P)) {
+        *terms = (real2)(0, 0);
+        return pattern_point(mc, P);
+    }
+#endif
+    return texel_weight_lit(mc, qi, qj, I, gutter, T, di, dj, L, P, terms);
+}
+
+/* What the light terms add to a colour: albedo(0) * X + (albedo(1) -
+ * albedo(0)) * Y (separate statements: nothing contracted, the vector
+ * path's bits). */
+inline real3 light_terms_colour(real2 terms, __constant real *P)
+{
+    real3 a0 = pattern_albedo((real)0, P);
+    real3 d = pattern_albedo((real)1, P) - a0;
+    real3 e0 = a0 * terms.x;
+    real3 e1 = d * terms.y;
+    return e0 + e1;
+}
+#endif
+
 /* Barycentrics, clamped to the triangle for everything but the pattern:
  * a no-op on covered texels, and a gutter texel then gets the light of the
  * nearest edge instead of an extrapolated (possibly negative) one. */
@@ -292,8 +419,6 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
 
     /* pattern coordinates (what the pattern reads) at the texel centre */
     real3 pc = tri_vec(T, T_P0) + di * tri_vec(T, T_PI) + dj * tri_vec(T, T_PJ);
-    real weight = texel_weight(pc, T, P);
-    real3 albedo = pattern_albedo(weight, P);
 
     real3 b = clamped_barycentrics(T, di, dj);
     real b0 = b.x, b1 = b.y, b2 = b.z;
@@ -307,7 +432,17 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
 #else
     real intensity = (real)1;
 #endif
+#ifdef LIT_FILTER
+    real2 terms;
+    real weight = lit_weight(pc, intensity, id < 0, T, di, dj, L, P, &terms);
+#else
+    real weight = texel_weight(pc, T, P);
+#endif
+    real3 albedo = pattern_albedo(weight, P);
     real3 c = albedo * intensity;
+#ifdef LIT_FILTER
+    c = c + light_terms_colour(terms, P);
+#endif
     vstore4((float4)((float)c.x, (float)c.y, (float)c.z, coverage), texel, color);
 
 #ifdef OUT_LIGHT
@@ -497,7 +632,8 @@ inline realv run_light(__global const real *T, realv di, realv dj, __constant re
  * AA_MODE: the point sample as vectors; the lanes of `on` whose footprint
  * may cross an edge then get texel_weight's integral, scalar. */
 inline realv run_weight(__global const real *T, realv pcx, realv pcy, realv pcz, intv on,
-                        __constant real *P)
+                        realv di, realv dj, realv intensity, intv gutter, __constant real *L,
+                        __constant real *P, realv *tx, realv *ty, int *lit)
 {
     realv w = pattern_point_v(pcx, pcy, pcz, P);
 #if AA_MODE == AA_ANALYTIC || AA_MODE == AA_ADAPTIVE
@@ -512,11 +648,21 @@ inline realv run_weight(__global const real *T, realv pcx, realv pcy, realv pcz,
 #ifdef PATTERN_MAY_CROSS_V
         /* pattern_may_cross_v is pattern_may_cross lane by lane: texel_weight
          * would test these lanes again */
-        if (on[k])
-            w[k] = texel_weight_crossing(mc, qi, qj, P);
+        int crossing = on[k];
 #else
-        if (on[k] && pattern_may_cross(mc, qi, qj, P))
-            w[k] = texel_weight_crossing(mc, qi, qj, P);
+        int crossing = on[k] && pattern_may_cross(mc, qi, qj, P);
+#endif
+        if (!crossing)
+            continue;
+#ifdef LIT_FILTER
+        real2 terms;
+        w[k] = texel_weight_lit(mc, qi, qj, intensity[k], gutter[k], T, di[k], dj[k], L, P,
+                                &terms);
+        (*tx)[k] = terms.x;
+        (*ty)[k] = terms.y;
+        *lit = 1;
+#else
+        w[k] = texel_weight_crossing(mc, qi, qj, P);
 #endif
     }
 #elif AA_MODE != AA_NONE
@@ -527,7 +673,7 @@ inline realv run_weight(__global const real *T, realv pcx, realv pcy, realv pcz,
 
 /* The colour of the run's lanes of `on`, all on triangle t, into r, g, b
  * (the other lanes keep theirs): shade_texel's arithmetic, as vectors. */
-inline void run_triangle(int t, int i, int j, intv on, __global const real *tri,
+inline void run_triangle(int t, int i, int j, intv on, intv gutter, __global const real *tri,
                          __global const int *anchor, __constant real *L,
                          __constant real *P, floatv *r, floatv *g, floatv *b)
 {
@@ -538,11 +684,34 @@ inline void run_triangle(int t, int i, int j, intv on, __global const real *tri,
     realv pcx = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 0, di, dj);
     realv pcy = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 1, di, dj);
     realv pcz = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 2, di, dj);
-    realv w = run_weight(T, pcx, pcy, pcz, on, P);
     realv intensity = run_light(T, di, dj, L);
-    *r = VSEL(*r, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 0) * intensity), on);
-    *g = VSEL(*g, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 1) * intensity), on);
-    *b = VSEL(*b, CONVERT_FLOATV(PATTERN_ALBEDO_V(w, P, 2) * intensity), on);
+    realv tx = (realv)0, ty = (realv)0;
+    int lit = 0;
+    realv w = run_weight(T, pcx, pcy, pcz, on, di, dj, intensity, gutter, L, P, &tx, &ty, &lit);
+    realv cr = PATTERN_ALBEDO_V(w, P, 0) * intensity;
+    realv cg = PATTERN_ALBEDO_V(w, P, 1) * intensity;
+    realv cb = PATTERN_ALBEDO_V(w, P, 2) * intensity;
+#ifdef LIT_FILTER
+    if (lit) {
+        /* light_terms_colour, lane by lane (the other lanes add 0) */
+        real3 a0 = pattern_albedo((real)0, P);
+        real3 d = pattern_albedo((real)1, P) - a0;
+        realv e0 = a0.x * tx, e1 = d.x * ty;
+        realv e = e0 + e1;
+        cr = cr + e;
+        e0 = a0.y * tx;
+        e1 = d.y * ty;
+        e = e0 + e1;
+        cg = cg + e;
+        e0 = a0.z * tx;
+        e1 = d.z * ty;
+        e = e0 + e1;
+        cb = cb + e;
+    }
+#endif
+    *r = VSEL(*r, CONVERT_FLOATV(cr), on);
+    *g = VSEL(*g, CONVERT_FLOATV(cg), on);
+    *b = VSEL(*b, CONVERT_FLOATV(cb), on);
 }
 
 /* The run's RGBA texels, interleaved, at out (16-byte aligned: float4
@@ -588,7 +757,7 @@ inline int shade_run(int gx, int gy, __global const int *ext_id, const int image
     while (vany(todo)) {
         int t = first_todo(a, todo);
         intv on = todo & (a == (intv)t);
-        run_triangle(t - 1, x0 + gx, j, on, tri, anchor, L, P, &r, &g, &b);
+        run_triangle(t - 1, x0 + gx, j, on, id < (intv)0, tri, anchor, L, P, &r, &g, &b);
         todo &= ~on;
     }
     floatv cover = VSEL((floatv)0.0f, (floatv)1.0f, id > (intv)0);

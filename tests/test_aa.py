@@ -5,6 +5,8 @@ Tolerances (the reason for each is in the test's docstring) are stated in
 display values; 1/255 is one 8-bit code value.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
@@ -448,3 +450,106 @@ def test_aa_invariant_under_whole_period_translation(device, aa):
     _, _, b = bake_tile(device, moved, params, 64)
     assert np.abs(a - b).max() <= 1e-4
     assert np.ptp(a[..., 0]) > 0.05  # the pattern is there
+
+
+# ------------------------------------------------------ lit filtering ---
+NEAR_LIGHT = (0.0, 0.0, -4.8)  # eye space: 0.2 above the plane z = 0 (modelview z - 5)
+
+
+def turned_plane(tilt=None):
+    """The test plane with its UVs rotated 30° (rotated footprints), turned
+    `tilt` degrees out of xy if given; under NEAR_LIGHT the light changes
+    fast across each footprint."""
+    return plane(rotation_uv(30), tilt=None if tilt is None else tilt_matrix(tilt))
+
+
+def centre_light_errors(device, mesh, params, res):
+    """Kernel colour vs ground truth, and the colour the light taken at the
+    texel centre alone would give (the albedo of the filtered weight times
+    the light there: the covariance of albedo and light dropped), both as
+    max code values over covered texels."""
+    w = h = res
+    ids = rasterize(device, mesh.uvs, mesh.faces, w, h)
+    got = Shader(device, mesh, w, h, params, outputs=("color", "light")).tile(ids)
+    unlit = Shader(device, mesh, w, h, dataclasses.replace(params, lighting="none"))
+    albedo = unlit.tile(ids)["color"][..., :3]
+    truth = truth_color(mesh, ids, params)
+    m = ids > 0
+    err = np.abs(got["color"][m][:, :3] - truth[m]).max() * 255
+    centre = np.abs(albedo[m] * got["light"][m][:, None] - truth[m]).max() * 255
+    return err, centre
+
+
+@pytest.mark.parametrize("pattern, tilt, centre_min", [("brick", None, 0.5),
+                                                       ("brick3d", 45, 0.2)])
+def test_lit_analytic_is_exact_for_vertex_light(device, pattern, tilt, centre_min):
+    """Vertex light is affine over a footprint, so lit analytic (the filtered
+    albedo times the centre light, plus (brick - mortar) grad L . M with M
+    the first moment of the footprint's brick part) is the exact box filter
+    of albedo x light: max <= 0.05 code values against the float64 truth
+    (float32 kernels; the truth's own light quadrature, S = 8, is below 0.01
+    here: S = 16 moves no texel by more).  The light at the centre alone is
+    off by 0.65 (brick) and 0.23 (brick3d on the plane turned 45°) code
+    values on the same texels: the test can fail."""
+    params = make_params(pattern=pattern, aa="analytic", lighting="vertex",
+                         light_position=NEAR_LIGHT)
+    err, centre = centre_light_errors(device, turned_plane(tilt), params, 128)
+    assert err <= 0.05, err
+    assert centre > centre_min, centre
+
+
+def test_lit_analytic_texel_light(device):
+    """Texel light (Listing 6.1 per texel) is smooth, not affine: lit
+    analytic takes its gradient by central differences over the footprint,
+    and what is left is the curvature term footprint^2 L'' / 24, which every
+    texel shares (second order: a quarter per doubling of the resolution).
+    With the light 0.4 above the plane at 128²: max <= 0.3 code values
+    (0.23 measured; 0.06 at 256²), where the centre light alone is off by
+    0.66."""
+    params = make_params(aa="analytic", lighting="texel", light_position=(0.0, 0.0, -4.6))
+    err, centre = centre_light_errors(device, turned_plane(), params, 128)
+    assert err <= 0.3, err
+    assert centre > 0.5, centre
+
+
+def test_lit_supersampling_converges_to_the_lit_truth(device):
+    """ssaa:N lights each sample (vertex light is affine: the light there),
+    so it converges to the lit truth: ssaa:12 is within 1/4 of ssaa:3's
+    RMSE, and adaptive:N stays ssaa:N's pixels (1e-6) under the near light."""
+    mesh = turned_plane()
+    kw = dict(lighting="vertex", light_position=NEAR_LIGHT)
+    rmse = {n: errors_vs_truth(device, mesh, make_params(aa=f"ssaa:{n}", **kw), 96)[1]
+            for n in (3, 12)}
+    assert rmse[12] < 0.25 * rmse[3], rmse
+    _, ext, ss = bake_tile(device, mesh, make_params(aa="ssaa:4", margin=2, **kw), 96, margin=2)
+    _, _, ad = bake_tile(device, mesh, make_params(aa="adaptive:4", margin=2, **kw), 96, margin=2)
+    assert np.abs(ad[ext != 0] - ss[ext != 0]).max() <= 1e-6
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_moment_twin_matches_dense_supersampling(dim):
+    """The first moments of a footprint's brick part (the lit filter's M,
+    _pulse.moment2 / _pulse3.moment3, twins of pulse2_moment / pulse3_moment)
+    against a 256 x 256 midpoint sum of s * weight and t * weight, on
+    random rotated, sheared, stretched footprints over several bricks:
+    within 1e-3 (the sum's error: 1/256 per edge crossing, times |s| <= 1/2,
+    over at most a few edges)."""
+    from baker.patterns import _pulse, _pulse3
+    from baker.patterns.brick import pattern_mask
+    from baker.patterns.brick3d import brick3d_mask
+
+    rng = np.random.default_rng(11)
+    n_fp, n = 120, 256
+    c = rng.uniform(-6, 6, (n_fp, dim))
+    a = rng.uniform(-0.8, 0.8, (n_fp, dim))
+    b = rng.uniform(-0.8, 0.8, (n_fp, dim))
+    pct = (0.9, 0.85, 0.8)[:dim]
+    m = (_pulse.moment2 if dim == 2 else _pulse3.moment3)(c, a, b, pct, 0.5)
+    g = (np.arange(n) + 0.5) / n - 0.5
+    s, t = (v.ravel() for v in np.meshgrid(g, g))
+    for k in range(n_fp):
+        q = c[k] + s[:, None] * a[k] + t[:, None] * b[k]
+        w = pattern_mask(q, pct) if dim == 2 else brick3d_mask(q, pct)
+        dense = np.array([(w * s).mean(), (w * t).mean()])
+        np.testing.assert_allclose(m[k], dense, atol=1e-3)
+    assert np.abs(m).max() > 0.05  # the moments are not all ~0

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..reference.glsl import fract, step
+from ._poly import MOMENT_MAX_CELLS, clip_polygons, polygon_moments, square
 
 # footprints taller than this many rows: bounding box (minified far);
 # -DAA_MAX_ROWS of kernels/pulse2.h
@@ -196,6 +197,53 @@ def analytic2(c, a, b, pct, shift) -> np.ndarray:
                                        - pulse_integral_mean(x0 + ub0, x0 + ub1, px))
             total += np.where(live, piece, 0.0)
     out[ok] = np.clip(total / adet, 0.0, 1.0)
+    return out
+
+
+def moment2(c, a, b, pct, shift) -> np.ndarray:
+    """Twin of pulse2_moment: (N, 2) first moments about the footprint's
+    centre of the part of the (s, t) square where the weight is 1 (the
+    integrals of s and t over it; the square's area is 1).  The square is
+    cut at each row's band, then at each brick's x interval; each convex
+    piece's moments by the shoelace formulas.  Footprints over more than
+    MOMENT_MAX_CELLS cells (bounding-box count): 0."""
+    c = np.asarray(c, np.float64).copy()
+    a = np.asarray(a, np.float64)
+    b = np.asarray(b, np.float64)
+    c[:, 0] -= np.floor(c[:, 0])
+    c[:, 1] -= 2.0 * np.floor(c[:, 1] * 0.5)
+    hx = 0.5 * (np.abs(a[:, 0]) + np.abs(b[:, 0]))
+    hy = 0.5 * (np.abs(a[:, 1]) + np.abs(b[:, 1]))
+    px, py = float(pct[0]), float(pct[1])
+    row0 = np.floor(c[:, 1] - hy)
+    rows = np.floor(c[:, 1] + hy) - row0 + 1.0
+    ok = rows * (2.0 * hx + 2.0) <= MOMENT_MAX_CELLS
+    out = np.zeros((len(c), 2))
+    r = 0
+    while True:
+        row = row0 + r
+        live = np.nonzero(ok & (row <= c[:, 1] + hy))[0]
+        if not live.size:
+            break
+        r += 1
+        rw = row[live]
+        s, t, n = square(live.size)
+        s, t, n = clip_polygons(s, t, n, c[live, 1] - rw, a[live, 1], b[live, 1])
+        s, t, n = clip_polygons(s, t, n, rw + py - c[live, 1], -a[live, 1], -b[live, 1])
+        x0 = c[live, 0] + row_shift(rw, shift)
+        m0, m1 = np.floor(x0 - hx[live]), np.floor(x0 + hx[live])
+        k = 0
+        while True:
+            m = m0 + k
+            sel = np.nonzero((m <= m1) & (n >= 3))[0]
+            if not sel.size:
+                break
+            k += 1
+            li = live[sel]
+            zs, zt, zn = clip_polygons(s[sel], t[sel], n[sel], x0[sel] - m[sel], a[li, 0],
+                                       b[li, 0])
+            zs, zt, zn = clip_polygons(zs, zt, zn, m[sel] + px - x0[sel], -a[li, 0], -b[li, 0])
+            out[li] += polygon_moments(zs, zt, zn)
     return out
 
 

@@ -17,6 +17,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..reference.glsl import fract, step
+from ._poly import MAX_VERTS, MOMENT_MAX_CELLS, clip_polygons, polygon_moments
+from ._poly import next_vertex as _next
+from ._poly import square as _square
 from ._pulse import (
     EDGE_MARGIN_ABS32,
     EDGE_MARGIN_REL32,
@@ -36,7 +39,6 @@ AA_MAX_BANDS = 16
 # pulse train by its closed-form second integral, else by its kinks (exact
 # and free of cancellation in float32); -DKINK_CELLS
 KINK_CELLS = 4
-MAX_VERTS = 8  # the (s, t) square clipped by four half-planes
 
 
 def defines3() -> dict[str, object]:
@@ -110,50 +112,6 @@ def may_cross3(c, a, b, pct, shift, margin_abs: float = EDGE_MARGIN_ABS32,
     mortar_z, const_z = axis(2, pct[2])
     constant = in_mortar_y | (in_brick_y & (mortar_x | mortar_z | (const_x & const_z)))
     return ~constant
-
-
-def _square(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """n copies of the (s, t) square [-1/2, 1/2]^2, counter-clockwise, as
-    padded polygons: s, t (n, MAX_VERTS) float64 and vertex counts (n,) int."""
-    s = np.zeros((n, MAX_VERTS))
-    t = np.zeros((n, MAX_VERTS))
-    s[:, :4] = [-0.5, 0.5, 0.5, -0.5]
-    t[:, :4] = [-0.5, -0.5, 0.5, 0.5]
-    return s, t, np.full(n, 4)
-
-
-def _next(i: int, count: np.ndarray) -> np.ndarray:
-    """Index of the vertex after vertex i of polygons with `count` vertices."""
-    return np.where(i + 1 >= count, 0, i + 1)
-
-
-def clip_polygons(s, t, count, f0, fs, ft):
-    """Twin of pulse3.h clip_poly (Sutherland-Hodgman): the padded convex
-    polygons (s, t (N, MAX_VERTS), count (N,)) cut to f0 + fs*s + ft*t >= 0
-    (f0, fs, ft (N,)).  Returns the new (s, t, count), same layout."""
-    n = len(count)
-    rows = np.arange(n)
-    out_s, out_t = np.zeros_like(s), np.zeros_like(t)
-    m = np.zeros(n, np.int64)
-
-    def put(mask, ps, pt):
-        mask = mask & (m < MAX_VERTS)
-        out_s[rows[mask], m[mask]] = ps[mask]
-        out_t[rows[mask], m[mask]] = pt[mask]
-        m[mask] += 1
-
-    for i in range(MAX_VERTS):
-        live = i < count
-        j = _next(i, count)
-        si, ti, sj, tj = s[:, i], t[:, i], s[rows, j], t[rows, j]
-        fi = f0 + fs * si + ft * ti
-        fj = f0 + fs * sj + ft * tj
-        put(live & (fi >= 0), si, ti)
-        cross = live & ((fi >= 0) != (fj >= 0))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            h = fi / (fi - fj)
-            put(cross, si + h * (sj - si), ti + h * (tj - ti))
-    return out_s, out_t, m
 
 
 def _ramp_mean(lo, hi, d, mid, k):
@@ -304,3 +262,64 @@ def _rows_integral(c, a, b, row0, wk, uk, hw, pct, shift) -> np.ndarray:
             zs, zt, zn = clip_polygons(zs, zt, zn, m[sel] + pw[li] - w0[sel], -aw[li], -bw[li])
             total[li] += poly_pulse_area(zs, zt, zn, cu[li] + off[sel], au[li], bu[li], pu[li])
     return total
+
+
+def moment3(c, a, b, pct, shift) -> np.ndarray:
+    """Twin of pulse3_moment: (N, 2) first moments about the footprint's
+    centre of the part of the (s, t) square where the weight is 1: the
+    integrals of s and t over it.  The square is cut at each row's y band,
+    then at each x and z cell's brick interval; each convex piece's moments
+    by the shoelace formulas (polygon_moments).  Footprints over more than
+    MOMENT_MAX_CELLS cells (bounding-box count): 0."""
+    c = np.asarray(c, np.float64).copy()
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    c -= np.stack([np.floor(c[:, 0]), 2.0 * np.floor(c[:, 1] * 0.5), np.floor(c[:, 2])], 1)
+    h = 0.5 * (np.abs(a) + np.abs(b))
+    px, py, pz = (float(v) for v in pct)
+    row0 = np.floor(c[:, 1] - h[:, 1])
+    rows = np.floor(c[:, 1] + h[:, 1]) - row0 + 1.0
+    cells = rows * (2.0 * h[:, 0] + 2.0) * (2.0 * h[:, 2] + 2.0)
+    out = np.zeros((len(c), 2))
+    ok = cells <= MOMENT_MAX_CELLS
+    r = 0
+    while True:
+        row = row0 + r
+        live = np.nonzero(ok & (row <= c[:, 1] + h[:, 1]))[0]
+        if not live.size:
+            break
+        r += 1
+        rw = row[live]
+        off = row_shift(rw, shift)
+        s, t, n = _square(live.size)
+        s, t, n = clip_polygons(s, t, n, c[live, 1] - rw, a[live, 1], b[live, 1])
+        s, t, n = clip_polygons(s, t, n, rw + py - c[live, 1], -a[live, 1], -b[live, 1])
+        x0 = c[live, 0] + off
+        z0 = c[live, 2] + off
+        mx0, mx1 = np.floor(x0 - h[live, 0]), np.floor(x0 + h[live, 0])
+        mz0, mz1 = np.floor(z0 - h[live, 2]), np.floor(z0 + h[live, 2])
+        i = 0
+        while True:
+            mx = mx0 + i
+            selx = np.nonzero((mx <= mx1) & (n >= 3))[0]
+            if not selx.size:
+                break
+            i += 1
+            li = live[selx]
+            xs, xt, xn = clip_polygons(s[selx], t[selx], n[selx], x0[selx] - mx[selx],
+                                       a[li, 0], b[li, 0])
+            xs, xt, xn = clip_polygons(xs, xt, xn, mx[selx] + px - x0[selx], -a[li, 0],
+                                       -b[li, 0])
+            k = 0
+            while True:
+                mz = mz0[selx] + k
+                sel = np.nonzero((mz <= mz1[selx]) & (xn >= 3))[0]
+                if not sel.size:
+                    break
+                k += 1
+                lj = li[sel]
+                zs, zt, zn = clip_polygons(xs[sel], xt[sel], xn[sel], z0[selx][sel] - mz[sel],
+                                           a[lj, 2], b[lj, 2])
+                zs, zt, zn = clip_polygons(zs, zt, zn, mz[sel] + pz - z0[selx][sel], -a[lj, 2],
+                                           -b[lj, 2])
+                out[lj] += polygon_moments(zs, zt, zn)
+    return out

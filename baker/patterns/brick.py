@@ -154,6 +154,12 @@ def analytic(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.nda
     return _pulse.analytic2(c, a, b, params.brick_pct, SHIFT)
 
 
+def moment(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarray:
+    """Twin of brick.cl pattern_moment: (N, 2) first moments of the brick part
+    of the footprint's (s, t) square about its centre (lit --aa analytic)."""
+    return _pulse.moment2(c, a, b, params.brick_pct, SHIFT)
+
+
 def may_cross(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarray:
     """Twin of brick.cl pattern_may_cross (float32 margins): (N,) bool."""
     return _pulse.may_cross2(c, a, b, params.brick_pct, SHIFT)

@@ -96,6 +96,12 @@ def analytic(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.nda
     return coverage_analytic3(c, a, b, params.brick_pct)
 
 
+def moment(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarray:
+    """Twin of brick3d.cl pattern_moment: (N, 2) first moments of the brick part
+    of the footprint's (s, t) square about its centre (lit --aa analytic)."""
+    return _pulse3.moment3(c, a, b, params.brick_pct, SHIFT)
+
+
 def may_cross(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarray:
     """Twin of brick3d.cl pattern_may_cross (float32 margins): (N,) bool."""
     return crosses_edge3(c, a, b, params.brick_pct)

@@ -209,9 +209,26 @@ def shade_reference(uvmesh, ext_ids: np.ndarray, params, outputs=("color",)) -> 
         light = light_intensity(ec, en, params)
     else:
         light = np.ones(tri.size)
+    lit = albedo * light[:, None]
+    if params.lighting != "none" and params.aa in ("analytic", "ssaa", "adaptive"):
+        dbx = barycentrics(uvmesh.uvs, uvmesh.faces, tri, x + 1, y, width, height) - b
+        dby = barycentrics(uvmesh.uvs, uvmesh.faces, tri, x, y + 1, width, height) - b
+
+        def light_at(idx, s, t):
+            bb = b[idx] + s * dbx[idx] + t * dby[idx]
+            if params.lighting == "vertex":
+                return np.einsum("nk,nk->n", bb, vi[f[idx]])
+            nn = np.einsum("nk,nki->ni", bb, uvmesh.normals[f[idx]])
+            ecs, ens = eye_space(pos[idx] + s * qi[idx] + t * qj[idx], nn, params)
+            return light_intensity(ecs, ens, params)
+
+        terms = light_terms(pattern, params, c, edge_i, edge_j, weight, light, light_at, ids < 0)
+        a0 = pattern.albedo(np.zeros(1), params)
+        d = pattern.albedo(np.ones(1), params) - a0
+        lit = lit + a0 * terms[:, :1] + d * terms[:, 1:]
     out = {}
     color = np.zeros((height, width, 4))
-    color[rows, cols, :3] = albedo * light[:, None]
+    color[rows, cols, :3] = lit
     color[rows, cols, 3] = (ids > 0).astype(np.float64)
     out["color"] = color
     if "light" in outputs:
@@ -288,3 +305,44 @@ def aa_coverage(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray,
     if params.aa == "adaptive":
         return coverage_adaptive(pattern, params, c, a, b, params.aa_samples)
     raise ValueError(f"unknown aa mode {params.aa!r}")
+
+
+def light_terms(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.ndarray,
+                weight: np.ndarray, light: np.ndarray, light_at, gutter: np.ndarray) -> np.ndarray:
+    """Twin of shade.cl's lit filters (lit_weight): (N, 2) light terms (X, Y)
+    of lit analytic / ssaa / adaptive bakes, the colour being
+    albedo(w) * I + albedo(0) * X + (albedo(1) - albedo(0)) * Y with I the
+    centre light.  The light is taken to first order, I + gs*s + gt*t, its
+    gradient by central differences over the footprint (exact for vertex
+    light, which is affine), so X = 0 and Y is the mean of weight x
+    (gs*s + gt*t): analytic's from the pattern's first moment (``moment``;
+    0 for a pattern without one), ssaa's and adaptive's from their samples.
+    0 on gutter texels and where the footprint is one colour (analytic,
+    adaptive).
+
+    weight, light: (N,) the filter's weight and the centre light;
+    light_at(idx, s, t): the light at footprint offset (s, t) (texel units)
+    of texels idx, barycentrics unclamped; gutter: (N,) bool."""
+    terms = np.zeros((len(c), 2))
+    if params.aa == "ssaa":
+        x = np.nonzero(~gutter)[0]
+    else:
+        x = np.nonzero(pattern.may_cross(c, a, b, params) & ~gutter)[0]
+    if not x.size or (params.aa == "analytic" and not hasattr(pattern, "moment")):
+        return terms
+    cx, ax, bx = c[x], a[x], b[x]
+    gs = light_at(x, 0.5, 0.0) - light_at(x, -0.5, 0.0)
+    gt = light_at(x, 0.0, 0.5) - light_at(x, 0.0, -0.5)
+    if params.aa == "analytic":
+        m = pattern.moment(cx, ax, bx, params)
+        terms[x, 1] = gs * m[:, 0] + gt * m[:, 1]
+        return terms
+    n = params.aa_samples
+    sum_wl = np.zeros(x.size)
+    for l in range(n):
+        t = (l + 0.5) / n - 0.5
+        for k in range(n):
+            s = (k + 0.5) / n - 0.5
+            sum_wl += pattern.point(cx + s * ax + t * bx, params) * (gs * s + gt * t)
+    terms[x, 1] = sum_wl / (n * n)
+    return terms

@@ -1,0 +1,79 @@
+"""Convex polygons in a footprint's (s, t) square, vectorized: the NumPy
+twins of kernels/poly.h (clip_poly, poly_moment), for the pulse-train
+filters (_pulse.py, _pulse3.py).  Not a pattern itself (the leading "_"
+keeps it out of the registry).
+
+A polygon is padded: s, t (N, MAX_VERTS) float64 and its vertex count
+(N,) int, counter-clockwise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+MAX_VERTS = 8  # the (s, t) square clipped by four half-planes
+# the first moment of a footprint over more pattern cells than this is
+# taken as 0 (minified far: the brick is spread evenly over it);
+# MOMENT_MAX_CELLS of kernels/poly.h
+MOMENT_MAX_CELLS = 64
+
+
+def square(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """n copies of the (s, t) square [-1/2, 1/2]^2, counter-clockwise, as
+    padded polygons: s, t (n, MAX_VERTS) float64 and vertex counts (n,) int."""
+    s = np.zeros((n, MAX_VERTS))
+    t = np.zeros((n, MAX_VERTS))
+    s[:, :4] = [-0.5, 0.5, 0.5, -0.5]
+    t[:, :4] = [-0.5, -0.5, 0.5, 0.5]
+    return s, t, np.full(n, 4)
+
+
+def next_vertex(i: int, count: np.ndarray) -> np.ndarray:
+    """Index of the vertex after vertex i of polygons with `count` vertices."""
+    return np.where(i + 1 >= count, 0, i + 1)
+
+
+def clip_polygons(s, t, count, f0, fs, ft):
+    """Twin of poly.h clip_poly (Sutherland-Hodgman): the padded convex
+    polygons (s, t (N, MAX_VERTS), count (N,)) cut to f0 + fs*s + ft*t >= 0
+    (f0, fs, ft (N,)).  Returns the new (s, t, count), same layout."""
+    n = len(count)
+    rows = np.arange(n)
+    out_s, out_t = np.zeros_like(s), np.zeros_like(t)
+    m = np.zeros(n, np.int64)
+
+    def put(mask, ps, pt):
+        mask = mask & (m < MAX_VERTS)
+        out_s[rows[mask], m[mask]] = ps[mask]
+        out_t[rows[mask], m[mask]] = pt[mask]
+        m[mask] += 1
+
+    for i in range(MAX_VERTS):
+        live = i < count
+        j = next_vertex(i, count)
+        si, ti, sj, tj = s[:, i], t[:, i], s[rows, j], t[rows, j]
+        fi = f0 + fs * si + ft * ti
+        fj = f0 + fs * sj + ft * tj
+        put(live & (fi >= 0), si, ti)
+        cross = live & ((fi >= 0) != (fj >= 0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            h = fi / (fi - fj)
+            put(cross, si + h * (sj - si), ti + h * (tj - ti))
+    return out_s, out_t, m
+
+
+def polygon_moments(s, t, count) -> np.ndarray:
+    """Twin of poly.h poly_moment: (N, 2) first moments (integral of s, of
+    t) of the padded counter-clockwise polygons, by the shoelace formulas;
+    0 for fewer than 3 vertices."""
+    rows = np.arange(len(count))
+    ms = np.zeros(len(count))
+    mt = np.zeros(len(count))
+    for i in range(MAX_VERTS):
+        live = (i < count) & (count >= 3)
+        j = next_vertex(i, count)
+        si, ti, sj, tj = s[:, i], t[:, i], s[rows, j], t[rows, j]
+        cross = si * tj - sj * ti
+        ms += np.where(live, (si + sj) * cross, 0.0)
+        mt += np.where(live, (ti + tj) * cross, 0.0)
+    return np.stack([ms, mt], 1) / 6.0

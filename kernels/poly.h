@@ -1,0 +1,64 @@
+/* Convex polygons in a footprint's (s, t) square [-1/2, 1/2]^2: clipping
+ * and first moments, for the pulse-train filters (kernels/pulse2.h,
+ * pulse3.h).  A footprint c + s*a + t*b maps (s, t) affinely to pattern
+ * space, so a brick's part of it is the square cut by half-planes.
+ * NumPy twin: baker/patterns/_poly.py (clip_polygons, polygon_moments).
+ */
+#ifndef POLY_H
+#define POLY_H
+
+#include <baker.h>
+
+#define MAX_VERTS 8 /* the square cut by four half-planes */
+/* the first moment of a footprint over more pattern cells than this is
+ * taken as 0 (minified far: the brick is spread evenly over it) */
+#define MOMENT_MAX_CELLS 64
+
+typedef struct {
+    real s[MAX_VERTS], t[MAX_VERTS];
+    int n;
+} poly8;
+
+/* Sutherland-Hodgman: cut the convex polygon p to f0 + fs*s + ft*t >= 0
+ * (convex in, convex out, orientation kept). */
+inline void clip_poly(poly8 *p, real f0, real fs, real ft)
+{
+    poly8 q;
+    q.n = 0;
+    for (int i = 0; i < p->n; ++i) {
+        int j = i + 1 >= p->n ? 0 : i + 1;
+        real si = p->s[i], ti = p->t[i], sj = p->s[j], tj = p->t[j];
+        real fi = f0 + fs * si + ft * ti;
+        real fj = f0 + fs * sj + ft * tj;
+        if (fi >= (real)0 && q.n < MAX_VERTS) {
+            q.s[q.n] = si;
+            q.t[q.n] = ti;
+            q.n++;
+        }
+        if ((fi >= (real)0) != (fj >= (real)0) && q.n < MAX_VERTS) {
+            real h = fi / (fi - fj);
+            q.s[q.n] = si + h * (sj - si);
+            q.t[q.n] = ti + h * (tj - ti);
+            q.n++;
+        }
+    }
+    *p = q;
+}
+
+/* First moments (integral of s, of t) of the counter-clockwise polygon q,
+ * by the shoelace formulas; 0 for fewer than 3 vertices. */
+inline real2 poly_moment(const poly8 *q)
+{
+    real ms = 0, mt = 0;
+    if (q->n < 3)
+        return (real2)(0, 0);
+    for (int i = 0; i < q->n; ++i) {
+        int j = i + 1 >= q->n ? 0 : i + 1;
+        real cross = q->s[i] * q->t[j] - q->s[j] * q->t[i];
+        ms += (q->s[i] + q->s[j]) * cross;
+        mt += (q->t[i] + q->t[j]) * cross;
+    }
+    return (real2)(ms, mt) / (real)6;
+}
+
+#endif
