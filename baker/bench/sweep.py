@@ -309,7 +309,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mesh-dir", default=mesh_dir(), help="folder with plane/sphere/torus.obj")
     p.add_argument("--runs", type=int, help="timed runs per row, after a warm-up (median; 3)")
     p.add_argument("--light-samples", type=int,
-                   help="lit ground truth: S x S light samples per texel (default 4)")
+                   help="lit ground truth: S x S light samples per texel (default 16)")
     p.add_argument("--vs-blender", action="store_true",
                    help="also bake the planes with Blender's Cycles (needs bpy), whole "
                    "processes of both tools, in the same run")
@@ -422,7 +422,7 @@ def main(argv: list[str]) -> int:
     runs = args.runs if args.runs else 3
     if runs < 1:
         raise BakeInputError("--runs must be at least 1")
-    light_samples = args.light_samples or 4
+    light_samples = args.light_samples or 16
     log = _logger(args)
     vs_setup = _vs_setup(args)
     t0 = time.perf_counter()

@@ -50,6 +50,11 @@ tests/test_pattern_conformance.py.  A module provides:
 ``exact(c, a, b, params)``
     ground truth: the exact box filter of the pattern's weight over each
     footprint (baker/reference/truth.py), sharing no code with the twin.
+``moment(c, a, b, params)`` (optional) -> (N, 2)
+    the twin of ``pattern_moment``: the first moments (integrals of s and
+    t) of the part of the footprint's (s, t) square where the weight is 1,
+    which lit ``--aa analytic`` bakes need to filter albedo x light; a
+    pattern without it (and without ``pattern_moment``) is lit with M = 0.
 ``FEATURE``, ``SIZE_FLAGS``, ``VECTOR_POINT`` (optional)
     the too-fine note's words for its feature and the flags that size it
     (baker/notes.py); True when the source has the vector path's
@@ -66,6 +71,8 @@ pattern's vector::
     real  pattern_analytic(real3 mc, real3 qi, real3 qj, __constant real *P);
     int   pattern_may_cross(real3 mc, real3 qi, real3 qj, __constant real *P);
     real3 pattern_albedo(real w, __constant real *P);
+    /* optional, with #define PATTERN_MOMENT 1: the first moments above */
+    real2 pattern_moment(real3 mc, real3 qi, real3 qj, __constant real *P);
 
 The filters come from headers of kernels/ (included by name), functions of the
 footprint in pattern space and of the pulse train's fractions ``pct`` and
