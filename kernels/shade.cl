@@ -374,6 +374,23 @@ inline real3 clamped_barycentrics(__global const real *T, real di, real dj)
     return (real3)(b0 / bsum, b1 / bsum, b2 / bsum);
 }
 
+#ifdef LIT_FILTER
+/* The lit filters' barycentrics at the centre: clamped for gutter texels
+ * (clamped_barycentrics), and for a covered texel whose centre lies a
+ * rounding off its triangle (the raster decides coverage on fixed-point
+ * vertices) the unclamped ones, so that the light at the centre is the
+ * same affine map's as over the rest of its footprint (light_at). */
+inline real3 lit_barycentrics(__global const real *T, real di, real dj, int gutter)
+{
+    real b1 = T[T_B1] + di * T[T_B1 + 1] + dj * T[T_B1 + 2];
+    real b2 = T[T_B2] + di * T[T_B2 + 1] + dj * T[T_B2 + 2];
+    real b0 = (real)1 - b1 - b2;
+    if (gutter || (b0 >= (real)0 && b1 >= (real)0 && b2 >= (real)0))
+        return clamped_barycentrics(T, di, dj);
+    return (real3)(b0, b1, b2);
+}
+#endif
+
 /* Nothing to shade: zeros in every output (the host does not clear them)
  * but the coverage, 1 for a covered texel (an id past the triangles), so
  * the colour's A is ext > 0 everywhere and the host need not set it. */
@@ -420,7 +437,11 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
     /* pattern coordinates (what the pattern reads) at the texel centre */
     real3 pc = tri_vec(T, T_P0) + di * tri_vec(T, T_PI) + dj * tri_vec(T, T_PJ);
 
+#ifdef LIT_FILTER
+    real3 b = lit_barycentrics(T, di, dj, id < 0);
+#else
     real3 b = clamped_barycentrics(T, di, dj);
+#endif
     real b0 = b.x, b1 = b.y, b2 = b.z;
 
 #if LIGHTING == LIGHTING_VERTEX
@@ -454,6 +475,12 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
     vstore3((float3)((float)pos.x, (float)pos.y, (float)pos.z), texel, position);
 #endif
 #ifdef OUT_NORMAL
+#ifdef LIT_FILTER
+    b = clamped_barycentrics(T, di, dj); /* the normal output's, in every mode */
+    b0 = b.x;
+    b1 = b.y;
+    b2 = b.z;
+#endif
     real3 mn = safe_normalize(b0 * tri_vec(T, T_MN) + b1 * tri_vec(T, T_MN + 3) +
                               b2 * tri_vec(T, T_MN + 6));
     vstore3((float3)((float)mn.x, (float)mn.y, (float)mn.z), texel, normal);
@@ -599,7 +626,8 @@ inline realv light_intensity_v(realv ex, realv ey, realv ez, realv nx, realv ny,
 
 /* Light of the run's lanes on triangle T (offsets di, dj; the values of
  * lanes not on T are discarded by the caller). */
-inline realv run_light(__global const real *T, realv di, realv dj, __constant real *L)
+inline realv run_light(__global const real *T, realv di, realv dj, intv gutter,
+                       __constant real *L)
 {
 #if LIGHTING == LIGHTING_NONE
     return (realv)1;
@@ -607,6 +635,11 @@ inline realv run_light(__global const real *T, realv di, realv dj, __constant re
     realv b1 = TRI_AFFINE_V(T, T_B1, T_B1 + 1, T_B1 + 2, 0, di, dj);
     realv b2 = TRI_AFFINE_V(T, T_B2, T_B2 + 1, T_B2 + 2, 0, di, dj);
     realv b0 = (realv)1 - b1 - b2;
+#ifdef LIT_FILTER
+    /* lit_barycentrics: a covered lane off its triangle keeps them unclamped */
+    intv off = ~gutter & ((b0 < (realv)0) | (b1 < (realv)0) | (b2 < (realv)0));
+    realv u0 = b0, u1 = b1, u2 = b2;
+#endif
     b0 = vmax(b0, (realv)0);
     b1 = vmax(b1, (realv)0);
     b2 = vmax(b2, (realv)0);
@@ -614,6 +647,11 @@ inline realv run_light(__global const real *T, realv di, realv dj, __constant re
     b0 = b0 / bsum;
     b1 = b1 / bsum;
     b2 = b2 / bsum;
+#ifdef LIT_FILTER
+    b0 = VSEL(b0, u0, off);
+    b1 = VSEL(b1, u1, off);
+    b2 = VSEL(b2, u2, off);
+#endif
 #if LIGHTING == LIGHTING_VERTEX
     return b0 * T[T_VI] + b1 * T[T_VI + 1] + b2 * T[T_VI + 2];
 #else
@@ -684,7 +722,7 @@ inline void run_triangle(int t, int i, int j, intv on, intv gutter, __global con
     realv pcx = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 0, di, dj);
     realv pcy = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 1, di, dj);
     realv pcz = TRI_AFFINE_V(T, T_P0, T_PI, T_PJ, 2, di, dj);
-    realv intensity = run_light(T, di, dj, L);
+    realv intensity = run_light(T, di, dj, gutter, L);
     realv tx = (realv)0, ty = (realv)0;
     int lit = 0;
     realv w = run_weight(T, pcx, pcy, pcz, on, di, dj, intensity, gutter, L, P, &tx, &ty, &lit);

@@ -190,7 +190,15 @@ def shade_reference(uvmesh, ext_ids: np.ndarray, params, outputs=("color",)) -> 
     f = uvmesh.faces[tri]
     pos = np.einsum("nk,nki->ni", b, uvmesh.positions[f])
     bc = clamp_barycentrics(b)
+    bc_normal = bc
     pattern = get_pattern(params.pattern)
+    lit_filter = params.lighting != "none" and params.aa in ("analytic", "ssaa", "adaptive")
+    if lit_filter:
+        # the lit filters' light at a covered centre off its triangle (by a
+        # rounding of the fixed-point raster): unclamped, as over the rest of
+        # the footprint (shade.cl lit_barycentrics)
+        off = (ids > 0) & (b < 0).any(axis=1)
+        bc = np.where(off[:, None], b, bc)
     c = pattern.pattern_space(to_pattern_points(pos, params), params)
     if params.aa == "none":
         weight = pattern.point(c, params)
@@ -210,7 +218,7 @@ def shade_reference(uvmesh, ext_ids: np.ndarray, params, outputs=("color",)) -> 
     else:
         light = np.ones(tri.size)
     lit = albedo * light[:, None]
-    if params.lighting != "none" and params.aa in ("analytic", "ssaa", "adaptive"):
+    if lit_filter:
         dbx = barycentrics(uvmesh.uvs, uvmesh.faces, tri, x + 1, y, width, height) - b
         dby = barycentrics(uvmesh.uvs, uvmesh.faces, tri, x, y + 1, width, height) - b
 
@@ -240,7 +248,7 @@ def shade_reference(uvmesh, ext_ids: np.ndarray, params, outputs=("color",)) -> 
     if "normal" in outputs:
         out["normal"] = np.zeros((height, width, 3))
         out["normal"][rows, cols] = safe_normalize(
-            np.einsum("nk,nki->ni", bc, uvmesh.normals[f])
+            np.einsum("nk,nki->ni", bc_normal, uvmesh.normals[f])
         )
     return out
 
