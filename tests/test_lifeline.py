@@ -51,3 +51,31 @@ def test_an_unwrap_worker_still_importing_dies_with_its_bake(tmp_path):
         finally:
             if _pid_alive(pid):
                 os.kill(pid, 9)
+
+
+BATCH_SPAWN = """
+import os, sys, time
+from baker.batch import local
+os.environ["PYTHONPATH"] = sys.argv[1]  # a numpy whose import blocks: a worker slow to start
+w = local._spawn()
+print(w.proc.pid, flush=True)
+time.sleep(float(sys.argv[2]))
+os._exit(0)  # the batch dies while its worker starts
+"""
+
+
+def test_a_batch_worker_still_importing_dies_with_its_batch(tmp_path):
+    fake = tmp_path / "slow" / "numpy"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text("import time\ntime.sleep(120)\n")
+    for wait in ("0", "1.5"):
+        out = subprocess.run([sys.executable, "-c", BATCH_SPAWN, str(tmp_path / "slow"), wait],
+                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                             timeout=60)
+        assert out.returncode == 0
+        pid = int(out.stdout.split()[0])
+        try:
+            assert _gone(pid), f"the batch worker {pid} outlived its batch (wait {wait} s)"
+        finally:
+            if _pid_alive(pid):
+                os.kill(pid, 9)

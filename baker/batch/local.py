@@ -1,6 +1,6 @@
 """Batch jobs on local worker processes.
 
-Each worker is a fresh ``python -m baker.batch.worker`` (baker/batch/worker.py),
+Each worker is a fresh interpreter running baker/batch/worker.py as ``-m``,
 never a fork (OpenCL state does not survive one) nor a re-import of the
 caller's main module.  A worker that dies (a crash in native code) or runs
 past its job's ``timeout`` fails that job alone and is replaced; a failed job
@@ -50,6 +50,24 @@ class _Worker:
         return None if t is None else self.started + t
 
 
+# A worker's interpreter arms its die-with-parent guard (baker/lifeline.py,
+# loaded by path: it imports no package module) before the package and the
+# pipeline load, which take seconds on a loaded machine: a batch killed while
+# a worker starts takes the worker along at once.  Then it runs
+# ``python -m baker.batch.worker DOWN UP``.
+BOOT = ("import importlib.util as u, runpy, sys; "
+        "s = u.spec_from_file_location('lifeline', sys.argv[1]); m = u.module_from_spec(s); "
+        "s.loader.exec_module(m); m.die_with_parent(); del sys.argv[1]; "
+        "runpy.run_module('baker.batch.worker', run_name='__main__', alter_sys=True)")
+LIFELINE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                        "lifeline.py")
+
+
+def worker_command(down: int, up: int) -> list[str]:
+    """The command line of a batch worker reading jobs on fd `down`, reporting on `up`."""
+    return [sys.executable, "-c", BOOT, LIFELINE, str(down), str(up)]
+
+
 def _spawn() -> _Worker:
     down_r, down_w = os.pipe()  # os.pipe() fds are not inherited by other children
     up_r, up_w = os.pipe()
@@ -58,7 +76,7 @@ def _spawn() -> _Worker:
     env["PYTHONPATH"] = pkg_root + os.pathsep + env.get("PYTHONPATH", "")
     try:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "baker.batch.worker", str(down_r), str(up_w)],
+            worker_command(down_r, up_w),
             pass_fds=(down_r, up_w), env=env, stdin=subprocess.DEVNULL,
             stdout=2)  # a worker's stray prints must not mix into a --json stdout
     finally:
