@@ -81,6 +81,7 @@ def add_bake_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    ".usd .usda .usdc .usdz (needs usd-core)")
     p.add_argument("--out", required=True, help="texture: .exr .png .tif .tx")
     add_bake_arguments(p)
+    add_param_arguments(p)
     p.add_argument("--mesh-out", help="UV mesh .obj .glb .usda .usdc .usdz "
                    "(default <out stem>.obj)")
     p.add_argument("--no-mesh-out", action="store_true", help="write no UV mesh")
@@ -94,6 +95,42 @@ def add_bake_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress or warnings")
     add_verbose_argument(p)
     return p
+
+
+def add_param_arguments(p: argparse.ArgumentParser) -> None:
+    """--param NAME=VALUE (repeated) and --help-pattern: a pattern file's own."""
+    p.add_argument("--param", action="append", metavar="NAME=VALUE",
+                   help="a parameter of --pattern FILE.cl, e.g. --param width=0.2 or "
+                   "--param colour_a=1,0,0 (repeat for several; docs/patterns.md)")
+    p.add_argument("--help-pattern", action="store_true",
+                   help="list the parameters of --pattern FILE.cl (names, types, defaults, "
+                   "ranges) and the --aa modes it has, then exit")
+
+
+def bake_keywords(args: argparse.Namespace) -> dict:
+    """make_params keywords of a bake's command line: the table's flags and --param."""
+    kw = keywords_from_args(args)
+    if getattr(args, "param", None):
+        kw["param"] = list(args.param)
+    return kw
+
+
+def help_pattern(argv: list[str]) -> int:
+    """`bake --pattern FILE.cl --help-pattern`: its header, read without
+    compiling it; exit 0 (2 for a pattern that is not a file)."""
+    value = None
+    for i, tok in enumerate(argv):
+        if tok == "--pattern" and i + 1 < len(argv):
+            value = argv[i + 1]
+        elif tok.startswith("--pattern="):
+            value = tok.split("=", 1)[1]
+    from .patterns._file import is_file_value, load
+
+    if value is None or not is_file_value(value):
+        raise BakeInputError("--help-pattern lists a pattern file's parameters: give "
+                             "--pattern PATH.cl (the built-in patterns' are in bake --help)")
+    print(load(os.path.abspath(value)).help_text())
+    return 0
 
 
 def add_verbose_argument(p: argparse.ArgumentParser) -> None:
@@ -128,6 +165,7 @@ def add_preview_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="preview .png")
     add_preview_arguments(p)
     add_bake_arguments(p)  # the camera, light and pattern of the book's view
+    add_param_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
     p.add_argument("--quiet", action="store_true", help="no messages")
     add_verbose_argument(p)
@@ -216,7 +254,7 @@ def print_preview(report: dict, quiet: bool) -> None:
 
 def run_preview(args: argparse.Namespace) -> int:
     """`bake preview MESH TEXTURE --out PATH.png`: exit 0 on success."""
-    params = make_params(**keywords_from_args(args))
+    params = make_params(**bake_keywords(args))
     request = preview_request(args.out, args)
     from .device import build_log
     from .preview.draw import preview_files
@@ -254,7 +292,7 @@ def run_bake(args: argparse.Namespace) -> int:
     from .preview.draw import preview_bake
 
     mark = len(build_log())
-    params = keywords_from_args(args)
+    params = bake_keywords(args)
     request = preview_request(args.preview, args)
     if request is not None and (os.path.abspath(request.path) in {
             os.path.abspath(p) for p in (args.out, args.mesh_out or args.out)}
@@ -368,6 +406,8 @@ def _print_batch(report: dict, args: argparse.Namespace) -> None:
 
 def run(argv: list[str]) -> int:
     """Parse and run one command; raises what main() maps to exit codes."""
+    if "--help-pattern" in argv and (not argv or argv[0] not in ("batch", "bench")):
+        return help_pattern(argv)
     args, rest = parse_args(argv)
     if args.command == "bench":
         from .bench import sweep as bench

@@ -59,7 +59,9 @@ def program_source(name: str, defines: dict[str, object] | None = None, depth: i
     pyopencl's binary cache keys on cover every file the program reads."""
     if depth > 8:
         raise RuntimeError(f"kernels/{name}: includes nested too deep")
-    text = kernel_source(name)
+    text = _pattern_file_text(name, defines)
+    if text is None:
+        text = kernel_source(name)
 
     def inline(match: re.Match) -> str:
         target = match.group(1) or str((defines or {}).get(match.group(2), ""))
@@ -68,13 +70,53 @@ def program_source(name: str, defines: dict[str, object] | None = None, depth: i
         # a kernels/ file by name, or (a -D option's) a registered pattern's
         # source beside its module by absolute path (patterns.source_path)
         named = re.fullmatch(r"[\w.]+", target) or (match.group(2) and os.path.isabs(target))
-        if not named or not os.path.isfile(os.path.join(kernel_dir(), target)):
+        kept = _pattern_file_text(target, defines) is not None
+        if not named or not (kept or os.path.isfile(os.path.join(kernel_dir(), target))):
             raise RuntimeError(f"kernels/{name}: no kernels/{target!r} to include")
         line = text.count("\n", 0, match.end()) + 2
         return (f'#line 1 "{target}"\n{program_source(target, defines, depth + 1)}\n'
                 f'#line {line} "{name}"')
 
     return _INCLUDE.sub(inline, text)
+
+
+def _pattern_file_text(name: str, defines: dict[str, object] | None) -> str | None:
+    """The text of a user's pattern file (-DPATTERN_SOURCE, -DPATTERN_DIGEST)
+    as it was read when its bake's parameters were made
+    (baker/patterns/_file.py), so a file changed since is not compiled in;
+    None for every other file."""
+    defines = defines or {}
+    if "PATTERN_DIGEST" not in defines or name != defines.get("PATTERN_SOURCE"):
+        return None
+    from .patterns._file import source_text
+
+    text = source_text(name, str(defines["PATTERN_DIGEST"]))
+    if text is None:
+        raise RuntimeError(f"{name}: its text of content {defines['PATTERN_DIGEST']} "
+                           "was never read in this process")
+    return text
+
+
+_DIAGNOSTIC = re.compile(r"^(?P<file>[^\s:][^:]*):(?P<line>\d+):(?:(?P<col>\d+):)?\s*"
+                         r"(?:fatal )?error:\s*(?P<msg>.*)$", re.MULTILINE)
+
+
+def pattern_compile_error(path: str, log: str) -> BakeInputError:
+    """The one line a user's pattern file that does not compile gets: its
+    first error in that file (file:line:column: the compiler's message),
+    else the build's first error wherever it is."""
+    errors = list(_DIAGNOSTIC.finditer(log))
+    own = [m for m in errors if os.path.abspath(m.group("file").strip('"')) == path]
+    m = (own or errors or [None])[0]
+    if m is None:
+        tail = " ".join(log.strip().splitlines()[-3:])[:300]
+        return BakeInputError(f"{path}: the OpenCL compiler refused the pattern: {tail}")
+    where = f"{m.group('file')}:{m.group('line')}" + (f":{m.group('col')}" if m.group("col")
+                                                       else "")
+    if not own:
+        return BakeInputError(f"{path}: the pattern does not compile: {where}: error: "
+                              f"{m.group('msg').strip()}")
+    return BakeInputError(f"{where}: error: {m.group('msg').strip()}")
 
 
 # What the compiler said for each build of this process, in order:
@@ -257,6 +299,9 @@ class Device:
                             options=options, cache_dir=binary_dir
                         )
                     except self.cl.RuntimeError as exc:
+                        if "PATTERN_DIGEST" in defines:  # a user's pattern file: theirs to fix
+                            raise pattern_compile_error(str(defines["PATTERN_SOURCE"]),
+                                                        str(exc)) from None
                         raise RuntimeError(
                             f"building {filename} {options} failed: {exc}"
                         ) from exc

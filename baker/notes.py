@@ -8,7 +8,7 @@ import numpy as np
 
 from .params import BakeParams, default_modelview
 from .pattern_coords import pattern_transform
-from .patterns import get_pattern
+from .patterns import pattern_of
 
 # A feature of the pattern (the brick's row) spanning fewer texels than this
 # cannot be seen in the texture: --aa none aliases it into noise, --aa
@@ -36,7 +36,7 @@ def too_fine_note(params: BakeParams, uvmesh) -> str | None:
     scale = abs(float(np.linalg.det(pattern_transform(params)[:3, :3]))) ** (1.0 / 3.0)
     if not (density > 0 and scale > 0):
         return None
-    pattern = get_pattern(params.pattern)
+    pattern = pattern_of(params)
     row = pattern.feature_size(params) / scale  # modeling units
     texels = density * row
     if texels >= MIN_ROW_TEXELS:
@@ -64,7 +64,7 @@ class UnlitCount:
         """positions: (V, 3) float64 of the baked mesh, or None."""
         # black means "no light" only when no colour of the pattern is black
         self.active = (params.lighting != "none"
-                       and get_pattern(params.pattern).albedo_range(params)[0] > 0)
+                       and pattern_of(params).albedo_range(params)[0] > 0)
         self.covered = self.dark = 0
         self.light = tuple(params.light_position)
         # at the book's modelview an object unlike the book's (about unit

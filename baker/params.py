@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import functools
 import math
+import os
 from typing import Any
 
 import numpy as np
@@ -27,8 +28,9 @@ from .abi import AA_DEFAULT_SAMPLES, AA_MODES, AA_SAMPLED, LIGHTING_MODES
 from .errors import BakeInputError
 from .param_table import Param, ParamTable, choice, flag, floats, number, parse_choice
 from .patterns import DEFAULT as DEFAULT_PATTERN
-from .patterns import PATTERNS, on_register, param_owners, pattern_params
+from .patterns import PATTERNS, load_entry_points, on_register, param_owners, pattern_params
 from .patterns import resolve as resolve_pattern
+from .patterns._file import is_file_value
 
 UV_MODES = ("auto", "keep", "unwrap")
 # how the mesh is unwrapped (docs/unwrap.md): auto picks partitioned or
@@ -309,21 +311,74 @@ _COORDS = (
 )
 
 
+def parse_pattern(names, value: Any) -> str:
+    """A registered pattern's name (the entry points' too, loaded on the
+    first name not yet known), or a user's OpenCL file: a path ending in
+    .cl, made absolute (docs/patterns.md)."""
+    if is_file_value(value):
+        return os.path.abspath(os.fspath(value))
+    if str(value).lower() not in names:
+        load_entry_points()
+    return parse_choice("--pattern", names, value)
+
+
+def parse_param_values(value: Any) -> tuple[tuple[str, Any], ...]:
+    """--param values: "NAME=VALUE" texts (a list of them, or one), a
+    {name: value} mapping or (name, value) pairs -> (name, value) pairs, as
+    given (the pattern file checks them: FilePattern.parse_values)."""
+    if isinstance(value, dict):
+        items = list(value.items())
+    else:
+        if isinstance(value, str):
+            value = [value]
+        items = []
+        for item in value:
+            if isinstance(item, str):
+                name, eq, text = item.partition("=")
+                if not eq or not name.strip():
+                    raise BakeInputError(f"--param takes NAME=VALUE, e.g. --param width=0.2; "
+                                         f"got {item!r}")
+                items.append((name.strip(), text.strip()))
+            elif isinstance(item, tuple | list) and len(item) == 2:
+                items.append((str(item[0]), item[1]))
+            else:
+                raise BakeInputError(f"--param takes NAME=VALUE, got {item!r}")
+    names = [k for k, _ in items]
+    dup = sorted({k for k in names if names.count(k) > 1})
+    if dup:
+        raise BakeInputError(f"--param {dup[0]} is given twice")
+    return tuple((str(k), tuple(v) if isinstance(v, list) else v) for k, v in items)
+
+
 def pattern_param(patterns: dict[str, Any]) -> Param:
     """The ``pattern`` choice among the registered patterns (the registry's
     names as they are when a value is parsed, so a pattern registered later
-    is accepted; the help lists those of `patterns` now).  Added after the
-    first release, so it is absent from keys and headers at its default."""
-    return Param("pattern", DEFAULT_PATTERN,
-                 functools.partial(parse_choice, "--pattern", patterns.keys()),
-                 " | ".join(patterns), type=str, metavar="NAME", keyed_at_default=False)
+    is accepted; the help lists those of `patterns` now), or a .cl file.
+    Added after the first release, so it is absent from keys and headers at
+    its default."""
+    return Param("pattern", DEFAULT_PATTERN, functools.partial(parse_pattern, patterns.keys()),
+                 " | ".join(patterns) + " | PATH.cl (a pattern file of your own: "
+                 "docs/patterns.md; --help-pattern lists its parameters)", type=str,
+                 metavar="NAME", keyed_at_default=False)
+
+
+# A pattern file's parameters and its content (baker/patterns/_file.py):
+# keyed only when a file pattern is baked.
+_FILE_PATTERN = (
+    Param("param", (), parse_param_values, "NAME=VALUE: a parameter of a --pattern FILE.cl",
+          type=tuple, flags=(), keyed_at_default=False),
+    Param("pattern_digest", None, str, "the content of a --pattern FILE.cl (SHA-256, "
+          "16 hex digits), set when its parameters are made", type=str | None, flags=(),
+          keyed_at_default=False),
+)
 
 
 def build_table(patterns: dict[str, Any]) -> ParamTable:
     """The table for a pattern registry: the core parameters, with the
     patterns' own after --aa (so the help lists them there)."""
-    return ParamTable(_LEAD + (pattern_param(patterns),) + pattern_params(patterns) + _COORDS
-                      + _TAIL, owners=param_owners(patterns))
+    return ParamTable(_LEAD + (pattern_param(patterns),) + _FILE_PATTERN
+                      + pattern_params(patterns) + _COORDS + _TAIL,
+                      owners=param_owners(patterns))
 
 
 TABLE = build_table(PATTERNS)
@@ -376,8 +431,14 @@ class _BakeParamsMethods:
 
     def output_key(self) -> dict[str, Any]:
         """The fields that change the output files, JSON-able: what batch job
-        keys hash and EXR headers record.  Never the device."""
-        return TABLE.output_key(self, self.pattern)
+        keys hash and EXR headers record.  Never the device.  A pattern
+        file is keyed by its name and content, not by where it lies, its
+        parameters as a mapping."""
+        key = TABLE.output_key(self, self.pattern)
+        if is_file_value(self.pattern):
+            key["pattern"] = os.path.basename(self.pattern)
+            key["param"] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.param}
+        return key
 
 
 BakeParams = TABLE.make_dataclass("BakeParams", _BakeParamsMethods, __name__)

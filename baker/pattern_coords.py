@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .errors import BakeInputError
-from .patterns import get_pattern
+from .patterns import pattern_of
 
 IDENTITY16 = tuple(float(v) for v in np.eye(4).reshape(-1))
 BOOK_DISTANCE = 5.0  # the book's modelview: translate(0, 0, -5)
@@ -105,7 +105,10 @@ def fit_scale(params: Any, positions: np.ndarray) -> float:
     extent = float(np.ptp(pc, axis=0).max()) if len(pc) else 0.0
     if not (extent > 0) or not np.isfinite(extent):
         raise BakeInputError("--bricks-across: the mesh has no extent in pattern coordinates")
-    brick = float(get_pattern(params.pattern).period(params)[0])
+    pattern = pattern_of(params)
+    # what one "brick" is: the pattern's across() (a file's @feature), else its x period
+    across = getattr(pattern, "across", None)
+    brick = float(across(params) if across else pattern.period(params)[0])
     return float(params.pattern_scale) * params.bricks_across * brick / extent
 
 

@@ -19,7 +19,7 @@ from .device import BufferPool
 from .param_table import pack_vector, vector_layout
 from .params import LIGHT_PARAMS
 from .pattern_coords import cell_origins, is_identity, to_pattern_points, to_pattern_vectors
-from .patterns import get_pattern, kernel_defines, kernel_vector
+from .patterns import kernel_defines, kernel_vector, pattern_of
 from .texel import texel_coords
 
 LIGHT_PREFIX = "L_"
@@ -125,7 +125,7 @@ def triangle_setup(uvmesh, width: int, height: int, params, vertex_intensity=Non
     at_anchor = p[:, 0] + np.einsum("fia,fa->fi", d, c0)
     qi = np.einsum("fia,fa->fi", d, inv[:, :, 0])
     qj = np.einsum("fia,fa->fi", d, inv[:, :, 1])
-    period = get_pattern(params.pattern).period(params)
+    period = pattern_of(params).period(params)
     origin = cell_origins(p[:, 0], period)
     m = params.modelview_matrix
     nm = params.normal_matrix
@@ -168,7 +168,7 @@ def _put_pattern(tri: np.ndarray, p0: np.ndarray, d: np.ndarray, c0: np.ndarray,
 def shade_defines(params, outputs) -> dict:
     """-D options that specialize kernels/shade.cl for these parameters:
     the pattern, the lighting vector's layout and the variant."""
-    pattern = get_pattern(params.pattern)
+    pattern = pattern_of(params)
     d: dict[str, object] = kernel_defines(pattern, params)
     d.update(vector_layout(LIGHT_PARAMS, LIGHT_PREFIX))
     d["LIGHTING"] = LIGHTING_MODES[params.lighting]
@@ -209,7 +209,7 @@ SHADE_VECTOR_WIDTH = 8
 def shade_width(params, outputs) -> int:
     """Texels a shade work-item takes: SHADE_VECTOR_WIDTH where the kernel
     has a vector path for the variant (kernels/shade.cl), else 1."""
-    vector = (getattr(get_pattern(params.pattern), "VECTOR_POINT", False)
+    vector = (getattr(pattern_of(params), "VECTOR_POINT", False)
               and params.precision != "fp64" and params.aa in ("none", "analytic", "adaptive")
               and not set(outputs) & {"light", "position", "normal"})
     return SHADE_VECTOR_WIDTH if vector else 1
@@ -269,7 +269,7 @@ class Shader:
         ctx = device.context
         self.l_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
                                hostbuf=light_vector(params, self.real))
-        pvec = kernel_vector(get_pattern(params.pattern), params).astype(self.real)
+        pvec = kernel_vector(pattern_of(params), params).astype(self.real)
         self.p_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=pvec)
         vi = None
         if params.lighting == "vertex":

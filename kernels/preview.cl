@@ -166,7 +166,11 @@ inline float3 sample_color(float3 b, int t, SAMPLE_ARGS)
     real3 p = w.x * vload3(3 * t, mc) + w.y * vload3(3 * t + 1, mc) +
               w.z * vload3(3 * t + 2, mc);
     real li = dot(w, vload3(t, light));
+#ifdef PATTERN_COLOUR
+    real3 c = pattern_colour(p + vload3(t, origin), P) * li;
+#else
     real3 c = pattern_albedo(pattern_point(p + vload3(t, origin), P), P) * li;
+#endif
     return (float3)((float)c.x, (float)c.y, (float)c.z);
 }
 #define SAMPLE_PASS mc, origin, light, P

@@ -144,6 +144,16 @@ inline realv mix_v(realv a, realv b, realv t)
 
 #include BAKER_ANGLE(PATTERN_SOURCE)
 
+#ifdef PATTERN_NO_MAY_CROSS
+/* A pattern that does not say where its edges can be (a pattern file
+ * without pattern_may_cross): every footprint may cross one, so adaptive:N
+ * samples every texel, as ssaa:N does. */
+inline int pattern_may_cross(real3 mc, real3 qi, real3 qj, __constant real *P)
+{
+    return 1;
+}
+#endif
+
 /* Listing 6.1 per vertex: the book's vertex shader.
  * ec_position, ec_normal: (V, 3) real, eye space (modelview applied on the
  * host in float64); intensity: (V,) real. */
@@ -177,7 +187,7 @@ inline real3 tri_vec(__global const real *t, int offset)
     return (real3)(t[offset], t[offset + 1], t[offset + 2]);
 }
 
-#if AA_MODE == AA_SSAA || AA_MODE == AA_ADAPTIVE
+#if (AA_MODE == AA_SSAA || AA_MODE == AA_ADAPTIVE) && !defined(PATTERN_COLOUR)
 /* AA_N x AA_N samples at the centres of a regular stratification of the
  * footprint parallelogram mc + s*qi + t*qj, s, t in [-1/2, 1/2]. */
 inline real supersample(real3 mc, real3 qi, real3 qj, __constant real *P)
@@ -194,6 +204,7 @@ inline real supersample(real3 mc, real3 qi, real3 qj, __constant real *P)
 }
 #endif
 
+#ifndef PATTERN_COLOUR
 /* The pattern's weight over the texel with its centre at mc (pattern
  * coordinates) and triangle record T, by the build's AA_MODE. */
 inline real texel_weight(real3 mc, __global const real *T, __constant real *P)
@@ -228,6 +239,48 @@ inline real texel_weight_crossing(real3 mc, real3 qi, real3 qj, __constant real 
     return pattern_analytic(mc, qi, qj, P);
 #else
     return supersample(mc, qi, qj, P);
+#endif
+}
+#endif
+
+/* The texel's albedo: the weight form's colours of its filtered weight. */
+inline real3 texel_albedo(real3 mc, __global const real *T, __constant real *P)
+{
+    return pattern_albedo(texel_weight(mc, T, P), P);
+}
+#else
+/* The colour form (-DPATTERN_COLOUR: a pattern file's pattern_colour, the
+ * colour at a point): the samples' colours averaged, as the weight form
+ * averages weights.  AA_N x AA_N samples at the same stratum centres. */
+#if AA_MODE == AA_SSAA || AA_MODE == AA_ADAPTIVE
+inline real3 supersample_colour(real3 mc, real3 qi, real3 qj, __constant real *P)
+{
+    real3 sum = (real3)(0);
+    for (int l = 0; l < AA_N; ++l) {
+        real t = ((real)l + (real)0.5) / (real)AA_N - (real)0.5;
+        for (int k = 0; k < AA_N; ++k) {
+            real s = ((real)k + (real)0.5) / (real)AA_N - (real)0.5;
+            sum += pattern_colour(mc + s * qi + t * qj, P);
+        }
+    }
+    return sum / (real)(AA_N * AA_N);
+}
+#endif
+
+inline real3 texel_albedo(real3 mc, __global const real *T, __constant real *P)
+{
+#if AA_MODE == AA_NONE
+    return pattern_colour(mc, P);
+#else
+    real3 qi = tri_vec(T, T_PI), qj = tri_vec(T, T_PJ);
+#if AA_MODE == AA_SSAA
+    return supersample_colour(mc, qi, qj, P);
+#elif AA_MODE == AA_ADAPTIVE
+    return pattern_may_cross(mc, qi, qj, P) ? supersample_colour(mc, qi, qj, P)
+                                            : pattern_colour(mc, P);
+#else
+#error "a colour-form pattern (pattern_colour) has --aa none, ssaa:N and adaptive:N"
+#endif
 #endif
 }
 #endif
@@ -292,8 +345,7 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
 
     /* pattern coordinates (what the pattern reads) at the texel centre */
     real3 pc = tri_vec(T, T_P0) + di * tri_vec(T, T_PI) + dj * tri_vec(T, T_PJ);
-    real weight = texel_weight(pc, T, P);
-    real3 albedo = pattern_albedo(weight, P);
+    real3 albedo = texel_albedo(pc, T, P);
 
     real3 b = clamped_barycentrics(T, di, dj);
     real b0 = b.x, b1 = b.y, b2 = b.z;
@@ -339,7 +391,7 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
  * ---------------------------------------------------------------------- */
 #if SHADE_W > 1
 #if defined(BAKER_FP64) || defined(OUT_LIGHT) || defined(OUT_POSITION) || \
-    defined(OUT_NORMAL) || !defined(PATTERN_POINT_V)
+    defined(OUT_NORMAL) || !defined(PATTERN_POINT_V) || defined(PATTERN_COLOUR)
 #error "SHADE_W > 1: float, colour only, a pattern with pattern_point_v (shade_defines)"
 #endif
 

@@ -184,6 +184,54 @@ def get_pattern(name: str) -> Any:
     return PATTERNS[name]
 
 
+ENTRY_POINT_GROUP = "brick_baker.patterns"
+_ENTRY_POINTS_LOADED = False
+
+
+def load_entry_points() -> list[str]:
+    """Register the patterns that installed packages declare in the entry
+    point group ``brick_baker.patterns`` (each names a pattern module; once
+    a process).  Returns the names registered now.  A broken entry point is
+    the user's error: BakeInputError naming it."""
+    global _ENTRY_POINTS_LOADED
+    if _ENTRY_POINTS_LOADED:
+        return []
+    _ENTRY_POINTS_LOADED = True
+    from importlib.metadata import entry_points
+
+    from ..errors import BakeInputError
+
+    added = []
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            module = ep.load()
+            if getattr(module, "NAME", None) in PATTERNS and PATTERNS[module.NAME] is module:
+                continue
+            register(module)
+        except Exception as exc:  # noqa: BLE001 - a plug-in's fault, said as such
+            raise BakeInputError(f"entry point {ep.name} = {ep.value} ({ENTRY_POINT_GROUP}): "
+                                 f"{type(exc).__name__}: {exc}") from None
+        added.append(module.NAME)
+    return added
+
+
+def is_file_pattern(params: Any) -> bool:
+    """Whether params bake a user's OpenCL file (``pattern`` a .cl path)."""
+    from ._file import is_file_value
+
+    return is_file_value(params.pattern)
+
+
+def pattern_of(params: Any) -> Any:
+    """The pattern params bake: a registered module, or the FilePattern of
+    a .cl file at the version params were made with (baker/patterns/_file.py)."""
+    if is_file_pattern(params):
+        from ._file import load
+
+        return load(params.pattern, getattr(params, "pattern_digest", None))
+    return PATTERNS[params.pattern]
+
+
 def pattern_params(patterns: dict[str, Any] | None = None) -> tuple[Param, ...]:
     """Every pattern's Params, each once (first use first)."""
     seen: dict[str, Param] = {}
@@ -211,17 +259,35 @@ def vector_params(pattern: Any) -> tuple[Param, ...]:
 def resolve(params: Any) -> Any:
     """params with its pattern's own values completed and checked (the
     pattern's optional ``resolve``)."""
-    hook = getattr(get_pattern(params.pattern), "resolve", None)
+    import dataclasses
+
+    from ..errors import BakeInputError
+
+    if is_file_pattern(params):
+        from ._file import load
+
+        pattern = load(params.pattern, params.pattern_digest)
+        if params.pattern_digest is None:
+            params = dataclasses.replace(params, pattern_digest=pattern.digest)
+        return pattern.resolve(params)
+    if params.param:
+        raise BakeInputError(f"--param {params.param[0][0]}: --param sets a parameter of a "
+                             f"--pattern FILE.cl; --pattern {params.pattern} takes its own flags")
+    hook = getattr(pattern_of(params), "resolve", None)
     return params if hook is None else hook(params)
 
 
 def kernel_defines(pattern: Any, params: Any) -> dict[str, object]:
     """-D options that put `pattern` into kernels/shade.cl: its source, its
     vector's offsets and its own defines."""
+    if getattr(pattern, "USER_FILE", False):
+        return {"PATTERN_SOURCE": pattern.path, **pattern.defines(params)}
     return {"PATTERN_SOURCE": source_path(pattern),
             **vector_layout(vector_params(pattern), VECTOR_PREFIX), **pattern.defines(params)}
 
 
 def kernel_vector(pattern: Any, params: Any) -> np.ndarray:
     """(P_COUNT,) float64: the pattern's argument vector for these params."""
+    if getattr(pattern, "USER_FILE", False):
+        return pattern.vector(params)
     return pack_vector(params, vector_params(pattern))

@@ -110,9 +110,9 @@ class PreviewRenderer:
         cl, ctx = self.device.cl, self.device.context
         mf = cl.mem_flags
         if mode == "book":
-            from ..patterns import get_pattern, kernel_vector
+            from ..patterns import kernel_vector, pattern_of
 
-            pvec = kernel_vector(get_pattern(self.params.pattern), self.params)
+            pvec = kernel_vector(pattern_of(self.params), self.params)
             p_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
                               hostbuf=np.ascontiguousarray(pvec, self.real))
             return self.bufs["mc"], self.bufs["origin"], self.bufs["light"], p_buf

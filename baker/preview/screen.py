@@ -161,14 +161,14 @@ def screen_triangles(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray
     positions, normals (V, 3) float64 modeling coordinates; uvs (V, 2)
     float64 (OBJ convention); faces (F, 3) int64; params: BakeParams
     (modelview, light, pattern)."""
-    from ..patterns import get_pattern
+    from ..patterns import pattern_of
 
     w, h = size
     positions = np.asarray(positions, np.float64)
     faces = np.asarray(faces, np.int64).reshape(-1, 3)
     mvp = perspective(FOVY, w / h, NEAR, FAR) @ params.modelview_matrix
     clip = np.c_[positions, np.ones(len(positions))] @ mvp.T  # (V, 4)
-    origin = cell_origins(positions[faces].mean(axis=1), get_pattern(params.pattern).period(params))
+    origin = cell_origins(positions[faces].mean(axis=1), pattern_of(params).period(params))
     light = corner_light(positions, np.asarray(normals, np.float64), params)
     # corners: clip (4) | uv (2) | mc relative to the origin (3) | light (1)
     verts = np.concatenate([clip[faces], np.asarray(uvs, np.float64)[faces],

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..pattern_coords import to_pattern_points, to_pattern_vectors
-from ..patterns import get_pattern
+from ..patterns import pattern_of
 from ..texel import SUBPIXEL, fixed_triangles, texel_coords, triangle_texel_bounds
 
 # UV triangles thinner than this (height / longest edge) are slivers: see
@@ -190,7 +190,7 @@ def shade_reference(uvmesh, ext_ids: np.ndarray, params, outputs=("color",)) -> 
     f = uvmesh.faces[tri]
     pos = np.einsum("nk,nki->ni", b, uvmesh.positions[f])
     bc = clamp_barycentrics(b)
-    pattern = get_pattern(params.pattern)
+    pattern = pattern_of(params)
     c = pattern.pattern_space(to_pattern_points(pos, params), params)
     if params.aa == "none":
         weight = pattern.point(c, params)

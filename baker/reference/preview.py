@@ -85,9 +85,9 @@ def bilinear(texture: np.ndarray, uv: np.ndarray) -> np.ndarray:
 
 def book_colors(tris: ScreenTriangles, t: np.ndarray, b: np.ndarray, params) -> np.ndarray:
     """(N, 3) float64 Listings 6.1/6.2 at samples with weights b (N, 3) in triangles t."""
-    from ..patterns import get_pattern
+    from ..patterns import pattern_of
 
-    pattern = get_pattern(params.pattern)
+    pattern = pattern_of(params)
     mc = np.einsum("nk,nki->ni", b, tris.mc[t]) + tris.origin[t]
     li = np.einsum("nk,nk->n", b, tris.light[t])
     w = pattern.point(pattern.pattern_space(mc, params), params)

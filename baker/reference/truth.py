@@ -34,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..pattern_coords import to_pattern_points, to_pattern_vectors
-from ..patterns import get_pattern
+from ..patterns import pattern_of
 from .kernels import (
     barycentrics,
     clamp_barycentrics,
@@ -65,7 +65,7 @@ def texel_footprints(uvmesh, ext_ids: np.ndarray, params) -> dict[str, np.ndarra
     dby = barycentrics(uvmesh.uvs, uvmesh.faces, tri, x, y + 1, width, height) - bary
     pos = np.einsum("nk,nki->ni", bary, uvmesh.positions[uvmesh.faces[tri]])
     qi, qj = texel_footprint(uvmesh.uvs, uvmesh.faces, uvmesh.positions, tri, width, height)
-    pattern = get_pattern(params.pattern)
+    pattern = pattern_of(params)
     return dict(rows=rows, cols=cols, tri=tri, bary=bary, dbx=dbx, dby=dby, pos=pos,
                 qi=qi, qj=qj, off=ext_ids[rows, cols] < 0,
                 c=pattern.pattern_space(to_pattern_points(pos, params), params),
@@ -102,7 +102,7 @@ def truth_color(uvmesh, ext_ids: np.ndarray, params, light_samples: int = LIGHT_
     ext_ids: (H, W) int32 (> 0 covered, < 0 gutter, 0 skipped)."""
     height, width = ext_ids.shape
     fp = texel_footprints(uvmesh, ext_ids, params)
-    pattern = get_pattern(params.pattern)
+    pattern = pattern_of(params)
     n = fp["rows"].size
     out = np.zeros((height, width, 3))
     if params.lighting == "vertex":
