@@ -25,6 +25,7 @@ from .io.usd import GLTF_UNITS, SceneUnits, is_usd, stage_units
 from .notes import UnlitCount, too_fine_note
 from .params import BakeParams, make_params
 from .pattern_coords import fit_params, fit_report, pattern_transform
+from .patterns import is_file_pattern
 from .shade import Shader
 from .timing import StageClock
 from .unwrap.atlas import UVMesh, choose_uvs
@@ -122,6 +123,11 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     params = resolve_params(params, kwargs)
     out, mesh_out, notes = check_paths(mesh, out, mesh_out, params)
     device = get_device(params.device)  # fail on a missing OpenCL before the slow stages
+    if is_file_pattern(params):  # a user's pattern file that does not compile: before anything
+        from .shade import shade_defines
+
+        device.program("shade.cl", shade_defines(params, tuple(
+            o for o in params.outputs if o in SHADED_OUTPUTS)))
     build0, log0 = device.build_seconds, len(build_log())
     clock = StageClock(STAGES + ("cache",), on_enter=getattr(progress, "stage", None))
     lookup = GeometryLookup(open_cache(cache, cache_dir), params)

@@ -41,8 +41,8 @@ def kernel_source(name: str) -> str:
         return fh.read()
 
 
-_INCLUDE = re.compile(r"^[ \t]*#[ \t]*include[ \t]+(?:<([\w.]+)>|BAKER_ANGLE\((\w+)\))[ \t]*$",
-                      re.MULTILINE)
+_INCLUDE = re.compile(r"^[ \t]*#[ \t]*include[ \t]+(?:<([\w.]+)>|BAKER_ANGLE\((\w+)\))[ \t]*"
+                      r"(?:/\*[^\n]*?\*/[ \t]*|//[^\n]*)?$", re.MULTILINE)
 
 
 def program_source(name: str, defines: dict[str, object] | None = None, depth: int = 0) -> str:
@@ -97,15 +97,19 @@ def _pattern_file_text(name: str, defines: dict[str, object] | None) -> str | No
     return text
 
 
-_DIAGNOSTIC = re.compile(r"^(?P<file>[^\s:][^:]*):(?P<line>\d+):(?:(?P<col>\d+):)?\s*"
-                         r"(?:fatal )?error:\s*(?P<msg>.*)$", re.MULTILINE)
+# a compiler diagnostic: clang's "file:line:col: error: msg", PoCL's
+# "error: file:line:col: msg"
+_DIAGNOSTIC = re.compile(r"^(?:(?:fatal )?error: )?(?P<file>[^\s:][^:\n]*):(?P<line>\d+):"
+                         r"(?:(?P<col>\d+):)?\s*(?:(?:fatal )?error:\s*)?(?P<msg>.*)$",
+                         re.MULTILINE)
 
 
 def pattern_compile_error(path: str, log: str) -> BakeInputError:
     """The one line a user's pattern file that does not compile gets: its
     first error in that file (file:line:column: the compiler's message),
     else the build's first error wherever it is."""
-    errors = list(_DIAGNOSTIC.finditer(log))
+    errors = [m for m in _DIAGNOSTIC.finditer(log)
+              if not m.group("msg").startswith(("warning", "note"))]
     own = [m for m in errors if os.path.abspath(m.group("file").strip('"')) == path]
     m = (own or errors or [None])[0]
     if m is None:

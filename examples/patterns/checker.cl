@@ -7,7 +7,7 @@
  * @param square   vec2   0.1,0.1          [1e-6, 1e6]  a square's width and height, pattern units
  * @param colour_a colour 0.1,0.1,0.12                  the squares at the origin's right
  * @param colour_b colour 0.92,0.92,0.9                 the others
- * @feature min(square.x, square.y)
+ * @feature square.x
  * @period 2 * square.x, 2 * square.y, 0
  */
 #include <pulse2.h>

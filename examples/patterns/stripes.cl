@@ -8,7 +8,7 @@
  * @param fill     float  0.5              [0, 1]       fraction of the period in colour_a
  * @param colour_a colour 0.75,0.22,0.17                the stripes
  * @param colour_b colour 0.93,0.9,0.82                 between them
- * @feature period * max(min(fill, 1 - fill), 0.05)
+ * @feature period
  * @period period, 2 * period, 0
  */
 #include <pulse2.h>
