@@ -11,6 +11,7 @@ shear, scale) vary the footprints instead.  Tolerances are display values
 (1/255 is one 8-bit code value); each has its reason beside it.
 """
 
+import example_patterns
 import numpy as np
 import pytest
 from conftest import assert_images_close
@@ -20,13 +21,40 @@ from test_aa import bake_tile, plane, rotation_uv, tilt_matrix
 from test_numerical import bake_translated
 from test_shade import wavy_grid
 
+from baker.errors import BakeInputError
 from baker.params import make_params
 from baker.patterns import PATTERNS
 from baker.reference.kernels import shade_reference
 from baker.reference.truth import texel_footprints
 from baker.shade import Shader
 
-NAMES = sorted(PATTERNS)
+# the registered patterns and the pattern files of examples/patterns/ (each
+# with its NumPy twin: tests/example_patterns.py)
+NAMES = example_patterns.suite_names()
+get_pattern, value = example_patterns.get, example_patterns.value
+
+
+def point_value(pattern, q, params):
+    """The pattern's value at points q: its weight, or a colour-form
+    pattern's colour (N, 3)."""
+    if getattr(pattern, "colour_form", False):
+        return pattern.colour(q, params)
+    return pattern.point(q, params)
+
+
+def changed(a, b):
+    return (a != b).any(axis=1) if a.ndim == 2 else a != b
+
+
+def aa_params(name, aa, **kw):
+    """make_params for the pattern, skipping an AA mode it does not have
+    (a pattern file without pattern_analytic refuses --aa analytic)."""
+    try:
+        return make_params(pattern=value(name), aa=aa, **kw)
+    except BakeInputError as exc:
+        if f"--aa {aa}" in str(exc):
+            pytest.skip(str(exc))
+        raise
 # a pattern transform: rotation about z, translation (modeling -> pattern)
 PATTERN_MATRIX = np.array([[0.8, -0.6, 0.0, 0.37], [0.6, 0.8, 0.0, -1.1],
                            [0.0, 0.0, 1.0, 0.25], [0.0, 0.0, 0.0, 1.0]])
@@ -57,12 +85,12 @@ def near_change(pattern, params, fp, n: int) -> np.ndarray:
     for t in offs:
         for s in offs:
             q = c + s * a + t * b
-            v = pattern.point(q, params)
+            v = point_value(pattern, q, params)
             for k in range(q.shape[1]):
                 for d in (-EDGE_EPS, EDGE_EPS):
                     moved = q.copy()
                     moved[:, k] += d
-                    near |= pattern.point(moved, params) != v
+                    near |= changed(point_value(pattern, moved, params), v)
     return near
 
 
@@ -79,13 +107,12 @@ def test_kernel_matches_twin(device, name, aa):
     (conditioning up to ~1e3), smooth's smoothstep has slope <= 1.5 / (half
     the footprint width).  Texels with a sample within EDGE_EPS of an edge
     are left out (at most 5 %: the test can still fail)."""
-    pattern = PATTERNS[name]
+    pattern = get_pattern(name)
     rng = np.random.default_rng(5)
     meshes = [wavy_grid(rng, offset=rng.uniform(-3, 3, 2)),
               plane(rotation_uv(23, shear=0.3), tilt=tilt_matrix(62, 20))]
     for mesh in meshes:
-        params = make_params(pattern=name, aa=aa, lighting="texel", margin=3,
-                             **random_transform(rng))
+        params = aa_params(name, aa, lighting="texel", margin=3, **random_transform(rng))
         _, ext, got = bake_tile(device, mesh, params, (64, 56), margin=3)
         ref = shade_reference(mesh, ext, params)["color"]
         m = ext != 0
@@ -104,11 +131,11 @@ def test_adaptive_equals_ssaa(device, name):
     constant every sample equals the centre, elsewhere it runs the same
     N x N code: equal within float rounding (1e-6), and the test is not
     vacuous (over half of the texels skip the samples)."""
-    pattern = PATTERNS[name]
+    pattern = get_pattern(name)
     mesh = plane(rotation_uv(17), tilt=tilt_matrix(55, 70))
     for n in (2, 5):
-        p_ss = make_params(pattern=name, aa=f"ssaa:{n}", lighting="vertex", margin=2)
-        p_ad = make_params(pattern=name, aa=f"adaptive:{n}", lighting="vertex", margin=2)
+        p_ss = make_params(pattern=value(name), aa=f"ssaa:{n}", lighting="vertex", margin=2)
+        p_ad = make_params(pattern=value(name), aa=f"adaptive:{n}", lighting="vertex", margin=2)
         _, ext, ss = bake_tile(device, mesh, p_ss, 128, margin=2)
         _, _, ad = bake_tile(device, mesh, p_ad, 128, margin=2)
         m = ext != 0
@@ -121,8 +148,8 @@ def test_adaptive_equals_ssaa(device, name):
 def footprints(name, draw_c, draw_a, draw_b):
     """One pattern-space footprint (c, a, b), each (1, k), k the pattern's
     dimension, from hypothesis draws of three 3-vectors."""
-    params = make_params(pattern=name)
-    k = PATTERNS[name].pattern_space(np.zeros((1, 3)), params).shape[1]
+    params = make_params(pattern=value(name))
+    k = get_pattern(name).pattern_space(np.zeros((1, 3)), params).shape[1]
     jitter = np.array([0.00314159, 0.00271828, 0.00141421])[:k]  # off hypothesis' 0.0
     return (np.array([draw_c[:k]]) + jitter, np.array([draw_a[:k]]), np.array([draw_b[:k]]),
             params)
@@ -147,7 +174,9 @@ def test_analytic_twin_is_the_exact_integral(name, c, a, b):
     on well-conditioned footprints.  1e-6, not float64's 1e-16: an edge
     within ~1e-7 of an axis makes a closed form divide by that component."""
     c, a, b, params = footprints(name, c, a, b)
-    pattern = PATTERNS[name]
+    pattern = get_pattern(name)
+    if getattr(pattern, "USER_FILE", False) and "analytic" not in pattern.has:
+        pytest.skip("no pattern_analytic: --aa analytic is refused for it")
     assume(well_conditioned(a, b))
     got = pattern.analytic(c, a, b, params)
     np.testing.assert_allclose(got, pattern.exact(c, a, b, params), atol=1e-6)
@@ -162,8 +191,9 @@ def test_exact_is_additive_and_the_edge_test_conservative(name, c, a, b):
     "constant", 24 x 24 point samples all equal the centre's value (the test
     is exact, with a margin, so no tolerance)."""
     c, a, b, params = footprints(name, c, a, b)
-    pattern = PATTERNS[name]
-    if well_conditioned(a, b):
+    pattern = get_pattern(name)
+    has_exact = not getattr(pattern, "USER_FILE", False) or "analytic" in pattern.has
+    if has_exact and well_conditioned(a, b):
         whole = pattern.exact(c, a, b, params)
         quarters = [pattern.exact(c + s * a / 4 + t * b / 4, a / 2, b / 2, params)
                     for s in (-1, 1) for t in (-1, 1)]
@@ -171,7 +201,8 @@ def test_exact_is_additive_and_the_edge_test_conservative(name, c, a, b):
     if not pattern.may_cross(c, a, b, params)[0]:
         g = (np.arange(24) + 0.5) / 24 - 0.5
         q = (c + g[:, None, None] * a + g[None, :, None] * b).reshape(-1, c.shape[1])
-        assert (pattern.point(q, params) == pattern.point(c, params)[0]).all()
+        assert not changed(point_value(pattern, q, params),
+                           point_value(pattern, c, params)[[0] * len(q)]).any()
 
 
 # --------------------------------------------- translation and transform ---
@@ -183,12 +214,12 @@ def test_far_translation_by_whole_periods(tmp_path, name, transform):
     modelview compensating, bakes the same in float32: the host moves each
     triangle's pattern coordinates by whole periods in float64 (the image
     rule of conftest: 99.9 % of texels within 1/255)."""
-    extra = dict(pattern=name)
+    extra = dict(pattern=value(name))
     lin = np.eye(3)
     if transform:
         extra.update(pattern_matrix=PATTERN_MATRIX.reshape(-1), pattern_scale=1.7)
         lin = 1.7 * PATTERN_MATRIX[:3, :3]
-    period = PATTERNS[name].period(make_params(**extra))
+    period = get_pattern(name).period(make_params(**extra))
     target = np.array([1.0e7, -0.6e7, 0.4e7])
     whole = np.where(period > 0, np.round(target / np.where(period > 0, period, 1)) * period,
                      target)
@@ -196,7 +227,7 @@ def test_far_translation_by_whole_periods(tmp_path, name, transform):
     assert 1e6 < np.linalg.norm(t) < 2e7
     base, far = bake_translated(tmp_path, t, "texel", extra=extra)
     covered = base.mask > 0
-    assert_images_close(f"translate_{name}_{transform}", far.color[..., :3],
+    assert_images_close(f"translate_{name.replace('/', '_')}_{transform}", far.color[..., :3],
                         base.color[..., :3], valid=covered)
     assert np.ptp(base.color[covered][:, 1]) > 0.2  # the light varies: it is tested too
 
@@ -209,10 +240,13 @@ def test_pattern_transform(device, name):
     scale changes the colour (by > 0.1 somewhere) but not the light or
     position outputs (bit for bit)."""
     mesh = plane(rotation_uv(19, shear=0.2), tilt=tilt_matrix(40, 10))
-    kw = dict(pattern=name, aa="analytic", lighting="texel", margin=2)
+    pattern = get_pattern(name)
+    aa = ("adaptive:3" if getattr(pattern, "USER_FILE", False) and "analytic" not in pattern.has
+          else "analytic")
+    kw = dict(pattern=value(name), aa=aa, lighting="texel", margin=2)
     plain_p = make_params(**kw)
     shift = np.eye(4)
-    shift[:3, 3] = 3 * PATTERNS[name].period(plain_p)
+    shift[:3, 3] = 3 * pattern.period(plain_p)
     _, ext, plain = bake_tile(device, mesh, plain_p, 64, margin=2)
     _, _, moved = bake_tile(device, mesh, make_params(pattern_matrix=shift.reshape(-1), **kw),
                             64, margin=2)

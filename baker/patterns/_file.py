@@ -445,6 +445,8 @@ class FilePattern:
             fn = getattr(twin, name, None)
             if fn is not None:
                 setattr(self, name, _with_values(self, fn))
+        if "may_cross" not in self.has:  # as shade.cl's stub: every footprint may cross
+            self.may_cross = lambda c, a, b, params: np.ones(len(c), bool)
         self.twin = twin
         return self
 

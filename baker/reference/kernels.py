@@ -193,13 +193,17 @@ def shade_reference(uvmesh, ext_ids: np.ndarray, params, outputs=("color",)) -> 
     pattern = pattern_of(params)
     c = pattern.pattern_space(to_pattern_points(pos, params), params)
     if params.aa == "none":
-        weight = pattern.point(c, params)
+        edge_i = edge_j = None
     else:
         qi, qj = texel_footprint(uvmesh.uvs, uvmesh.faces, uvmesh.positions, tri, width, height)
         edge_i = pattern.pattern_space(to_pattern_vectors(qi, params), params)
         edge_j = pattern.pattern_space(to_pattern_vectors(qj, params), params)
-        weight = aa_coverage(pattern, params, c, edge_i, edge_j)
-    albedo = pattern.albedo(weight, params)
+    if getattr(pattern, "colour_form", False):  # a pattern file's pattern_colour
+        albedo = aa_colour(pattern, params, c, edge_i, edge_j)
+    else:
+        weight = (pattern.point(c, params) if edge_i is None
+                  else aa_coverage(pattern, params, c, edge_i, edge_j))
+        albedo = pattern.albedo(weight, params)
     if params.lighting == "vertex":
         vi = vertex_light_reference(uvmesh.positions, uvmesh.normals, params)
         light = np.einsum("nk,nk->n", bc, vi[f])
@@ -271,6 +275,36 @@ def coverage_adaptive(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b
     if x.any():
         out[x] = coverage_ssaa(pattern, params, c[x], a[x], b[x], n)
     return out
+
+
+def aa_colour(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray | None,
+              b: np.ndarray | None) -> np.ndarray:
+    """A colour-form pattern's albedo per texel (shade.cl texel_albedo with
+    -DPATTERN_COLOUR): its colour at the centre (none), the mean of its
+    colours at the n x n stratum centres (ssaa:n), those only where it may
+    change (adaptive:n).  -> (N, 3) float64."""
+    if params.aa == "none":
+        return pattern.colour(c, params)
+    n = params.aa_samples
+
+    def mean(c, a, b):
+        total = np.zeros((len(c), 3))
+        for l in range(n):
+            t = (l + 0.5) / n - 0.5
+            for k in range(n):
+                s = (k + 0.5) / n - 0.5
+                total += pattern.colour(c + s * a + t * b, params)
+        return total / (n * n)
+
+    if params.aa == "ssaa":
+        return mean(c, a, b)
+    if params.aa == "adaptive":
+        out = pattern.colour(c, params)
+        x = pattern.may_cross(c, a, b, params)
+        if x.any():
+            out[x] = mean(c[x], a[x], b[x])
+        return out
+    raise ValueError(f"--aa {params.aa}: a colour-form pattern has none, ssaa and adaptive")
 
 
 def aa_coverage(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray,
