@@ -4,18 +4,20 @@ committed with the UV mesh, so a bake's memory is a band's, not the image's."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 import numpy as np
 
 from .encode import BandEncoder
-from .errors import BakeInternalError
+from .errors import BakeInputError, BakeInternalError
 from .io.files import Transaction
 from .io.textures import sibling
 from .io.usd import GLTF_UNITS, SceneUnits
 from .io.write import OutputWriter
 from .notes import UnlitCount
 from .params import SCALAR_OUTPUTS, BakeParams
+from .patterns import is_file_pattern
 from .shade import Shader
 from .timing import StageClock
 
@@ -107,14 +109,17 @@ def shade_and_write(make_shader: Callable[[], Shader], source, out: str | None,
         # the texture's pixels are encoded on the device when its format allows
         encoding = writer.device_encoding()
         encoder = None
-        if encoding is not None and not (writer.needs_color or aov_names):
+        # a user's pattern file: its colours come back, checked finite (check_pattern_finite)
+        checked = is_file_pattern(params)
+        if encoding is not None and not (writer.needs_color or aov_names or checked):
             # nothing but the pixels needed on the host: handed over in blocks
             encoder = BandEncoder(shader.device, encoding, params.width)
         for r0, rows in band_iter:
             ids, ext = source.band(r0, rows)
             with clock("shade"):
                 color, aovs, encoded = shade_band(shader, ids, ext, r0, aov_names, arrays,
-                                                  encoding, writer.needs_color, unlit, encoder)
+                                                  encoding, writer.needs_color or checked,
+                                                  unlit, encoder)
             with clock("write"):
                 writer.write_band(r0, color, aovs, encoded)
             if encoder is not None:
@@ -129,6 +134,23 @@ def shade_and_write(make_shader: Callable[[], Shader], source, out: str | None,
     except BaseException:
         writer.abort()
         raise
+
+
+def check_pattern_finite(params: BakeParams, color: np.ndarray, ext: np.ndarray,
+                         r0: int) -> None:
+    """A user's pattern file that returned NaN or infinity is the user's
+    error, said before anything is written: the first such texel of the
+    band (a shaded one before one the fill reached), its colour."""
+    bad = ~np.isfinite(color[..., :3]).all(axis=-1)
+    if not bad.any():
+        return
+    first = np.argwhere(bad & (ext != 0))
+    y, x = (first if len(first) else np.argwhere(bad))[0]
+    rgb = ", ".join(f"{float(c):g}" for c in color[y, x, :3])
+    raise BakeInputError(
+        f"{os.path.basename(params.pattern)}: the pattern returned a non-finite colour "
+        f"({rgb}) at texel ({x}, {r0 + y}) (column, row from the top of the "
+        f"{params.width}x{params.height} texture); nothing written")
 
 
 def shade_band(shader: Shader, ids: np.ndarray | None, ext: np.ndarray, r0: int,
@@ -157,6 +179,8 @@ def shade_band(shader: Shader, ids: np.ndarray | None, ext: np.ndarray, r0: int,
                          encode=encoding, color_back=color_back)
     # the kernel's coverage (A), ext > 0, is ids > 0: both sources give ids = max(ext, 0)
     color = shaded.get("color")
+    if color is not None and is_file_pattern(shader.params):
+        check_pattern_finite(shader.params, color, ext, r0)
     aovs = {k: (ids > 0).astype(np.float32) if k == "mask" else shaded[k] for k in aov_names}
     if arrays is not None:
         if "mask" in aovs:

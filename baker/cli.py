@@ -502,8 +502,15 @@ def main_entry() -> None:
     code = main()
     # a kernel build on another thread may hold the process' stderr (a bake
     # that failed while its kernels built): the process exits with it back
-    from .device import settle_stderr
+    from .device import kernel_left_running, settle_stderr
 
+    if code == EXIT_INTERRUPTED and kernel_left_running():
+        # Ctrl-C during a user's pattern that does not return: its kernel
+        # still runs on the device, and the interpreter's cleanup would wait
+        # for it; the bake's temporary files are already removed
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
     settle_stderr()
     sys.exit(code)
 

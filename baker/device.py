@@ -393,6 +393,34 @@ class BufferPool:
         return buf
 
 
+# set while wait_interruptibly waits: a Ctrl-C then leaves a kernel running
+# on the device, which the process must not wait for on its way out
+_WAITING = threading.Event()
+
+
+def kernel_left_running() -> bool:
+    """Whether an interrupted wait left a kernel running (cli.main_entry
+    then exits without the interpreter's cleanup, which would wait for it)."""
+    return _WAITING.is_set()
+
+
+def wait_interruptibly(device: Device, poll: float = 0.002) -> None:
+    """Wait for everything enqueued on the device's queue by polling a
+    marker: a Python sleep, which Ctrl-C interrupts, where a blocking read
+    would wait in the driver for as long as the kernel runs (a user's
+    pattern that never returns)."""
+    cl = device.cl
+    marker = cl.enqueue_marker(device.queue)
+    device.queue.flush()
+    complete = cl.command_execution_status.COMPLETE
+    _WAITING.set()
+    status = marker.command_execution_status
+    while status > complete:  # queued, submitted, running; negative: failed
+        time.sleep(poll)
+        status = marker.command_execution_status
+    _WAITING.clear()
+
+
 _default: dict[str | None, Device] = {}
 
 

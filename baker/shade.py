@@ -19,7 +19,7 @@ from .device import BufferPool
 from .param_table import pack_vector, vector_layout
 from .params import LIGHT_PARAMS
 from .pattern_coords import cell_origins, is_identity, to_pattern_points, to_pattern_vectors
-from .patterns import kernel_defines, kernel_vector, pattern_of
+from .patterns import is_file_pattern, kernel_defines, kernel_vector, pattern_of
 from .texel import texel_coords
 
 LIGHT_PREFIX = "L_"
@@ -265,6 +265,7 @@ class Shader:
 
             raise BakeInputError(f"--precision fp64: device {device.name} has no double support")
         self.defines = shade_defines(params, self.outputs)
+        self.user_file = is_file_pattern(params)
         mf = cl.mem_flags
         ctx = device.context
         self.l_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
@@ -345,6 +346,10 @@ class Shader:
         # read-write: the fill and the encode kernel read the colour back
         bufs = {k: self.pool.get(k, host[k].nbytes) for k in host}
         self.launch(id_buf, x0, r0, tw, th, bufs)
+        if self.user_file:  # a user's pattern may never return: Ctrl-C must land
+            from .device import wait_interruptibly
+
+            wait_interruptibly(self.device)
         if fill:
             from .fill import enqueue_push_pull
 

@@ -18,6 +18,7 @@ from ..io.mesh import check_mesh_path
 from ..io.mesh_writers import default_mesh_out, mesh_format
 from ..io.textures import texture_format, texture_outputs
 from ..params import BakeParams
+from ..patterns import is_file_pattern
 from ..unwrap.udim import PATTERN, tile_path, tile_regex, tile_sibling
 from .keys import job_key, job_params
 from .manifest import Job
@@ -206,6 +207,10 @@ def _already_done(job: Job, doc: dict) -> dict:
 
 def _bake(job: Job, key: str) -> dict:
     params = job_params(job)
+    if is_file_pattern(params):
+        # the pattern file is read again here: keyed by the content baked,
+        # should it have changed since the batch was planned
+        key = job_key(job, params, file_digest(job.mesh))
     remove_sidecar(job.out)
     for folder in {os.path.dirname(job.out), os.path.dirname(job.mesh_out or job.out)}:
         os.makedirs(folder, exist_ok=True)

@@ -15,6 +15,7 @@ from ..errors import BakeInputError
 from ..io.mesh import SUPPORTED
 from ..param_table import did_you_mean
 from ..params import MANIFEST_ALIASES, MANIFEST_KEYS
+from ..patterns._file import is_file_value
 
 try:
     import tomllib
@@ -148,6 +149,8 @@ def _entry_jobs(i: int, entry: object, where: str, defaults: dict, base: str,
     pattern, out = entry.pop("mesh"), entry.pop("out")
     meshes, expanded = expand_meshes(pattern, base, where)
     opts = _own_choices_win(entry, defaults)
+    if is_file_value(opts.get("pattern")):  # a pattern file, relative to the manifest
+        opts["pattern"] = _path(base, opts["pattern"])
     no_mesh = bool(opts.pop("no_mesh_out", False))
     mesh_out = opts.pop("mesh_out", None)
     timeout, retries = _run_options(where, opts.pop("timeout", None), opts.pop("retries", 0))

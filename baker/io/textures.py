@@ -8,9 +8,11 @@ values as sRGB-encoded integers; EXR (and .tx) store scene-linear values
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -518,11 +520,33 @@ class TextureSink:
         return list(self.paths)
 
     def discard(self) -> None:
-        for _, f in self.files:
-            try:
-                f.close()
-            except Exception:  # noqa: BLE001 - closing while unwinding another error
-                pass
+        # an unfinished file is removed after: what its library says of it
+        # (libpng's "No IDATs written into file") is not the bake's error
+        with _stderr_silenced():
+            for _, f in self.files:
+                try:
+                    f.close()
+                except Exception:  # noqa: BLE001 - closing while unwinding another error
+                    pass
+
+
+@contextlib.contextmanager
+def _stderr_silenced():
+    """File descriptor 2 to /dev/null meanwhile (native libraries write there)."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+    except (AttributeError, OSError, ValueError):
+        yield
+        return
+    os.dup2(devnull, 2)
+    os.close(devnull)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 def _write_encoded(f: _ImageFile, r0: int, encoded) -> None:
