@@ -25,7 +25,7 @@ from .io.usd import GLTF_UNITS, SceneUnits, is_usd, stage_units
 from .notes import UnlitCount, too_fine_note
 from .params import BakeParams, make_params
 from .pattern_coords import fit_params, fit_report, pattern_transform
-from .patterns import is_file_pattern
+from .patterns import is_file_pattern, pattern_of
 from .shade import Shader
 from .timing import StageClock
 from .unwrap.atlas import UVMesh, choose_uvs
@@ -135,6 +135,11 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
                                                                    device, clock, progress)
     notes += stage_notes
     params, header = fitted_params(params, uvmesh, source)
+    if (is_file_pattern(params) and params.aa == "adaptive"
+            and "may_cross" not in pattern_of(params).has):
+        notes.append(f"--aa adaptive:{params.aa_samples} samples every texel, as ssaa:"
+                     f"{params.aa_samples}: {os.path.basename(params.pattern)} does not say where "
+                     "its edges can be (no pattern_may_cross; docs/patterns.md)")
     fine = too_fine_note(params, uvmesh)
     if fine:
         notes.append(fine)

@@ -303,3 +303,64 @@ def test_an_entry_point_registers_a_pattern_by_name(monkeypatch):
         assert p.pattern == "plugchecker" and registry.PATTERNS["plugchecker"] is module
     finally:
         registry.PATTERNS.pop("plugchecker", None)
+
+
+# -------------------------------------------------------------- 3D domain ---
+SOLID = """/* A solid checkerboard of cubes, colour form, reading x, y and z.
+ * @dim 3
+ * @param cube float 0.25 [1e-6, 1e6] a cube's side
+ * @feature cube
+ * @period 2 * cube, 2 * cube, 2 * cube
+ */
+inline real3 pattern_colour(real3 p, __constant real *P)
+{
+    real3 c = floor(p / P[P_CUBE]);
+    real odd = fmod(fabs(c.x + c.y + c.z), (real)2);
+    return odd > (real)0.5 ? (real3)(0.9, 0.2, 0.1) : (real3)(0.1, 0.3, 0.8);
+}
+"""
+
+
+class SolidTwin:
+    @staticmethod
+    def colour(q, v):
+        c = np.floor(q / v["cube"])
+        odd = np.fmod(np.abs(c.sum(axis=1)), 2.0) > 0.5
+        return np.where(odd[:, None], [0.9, 0.2, 0.1], [0.1, 0.3, 0.8])
+
+
+@pytest.mark.parametrize("aa", ["none", "ssaa:3", "adaptive:3"])
+def test_a_3d_colour_pattern_matches_its_twin(device, tmp_path, aa):
+    """A 3D pattern written from docs/patterns.md alone (no may_cross:
+    adaptive is ssaa), on a plane tilted out of z = 0 so z varies: kernel
+    (float32) against the float64 twin within 2e-4 on texels whose samples
+    sit off the cubes' faces by 1e-5 (float32 and float64 may put such a
+    sample on either side)."""
+    from test_aa import bake_tile, plane, rotation_uv, tilt_matrix
+
+    from baker.patterns._file import load
+    from baker.reference.kernels import shade_reference
+    from baker.reference.truth import texel_footprints
+
+    path = tmp_path / "solid.cl"
+    path.write_text(SOLID)
+    load(str(path)).attach_twin(SolidTwin)  # the twin shade_reference calls
+    mesh = plane(rotation_uv(21), tilt=tilt_matrix(50, 30))
+    params = make_params(pattern=str(path), aa=aa, lighting="texel", margin=2)
+    _, ext, got = bake_tile(device, mesh, params, 64, margin=2)
+    ref = shade_reference(mesh, ext, params)["color"]
+    m = ext != 0
+    fp = texel_footprints(mesh, ext, params)
+    n = params.aa_samples
+    offs = (np.arange(n) + 0.5) / n - 0.5 if n > 1 else [0.0]
+    near = np.zeros(len(fp["c"]), bool)
+    for t in offs:
+        for s in offs:
+            q = fp["c"] + s * fp["a"] + t * fp["b"]
+            r = q / 0.25
+            near |= (np.abs(r - np.round(r)) < 1e-5 * np.maximum(1, np.abs(r))).any(axis=1)
+    err = np.abs(got[m] - ref[m]).max(axis=1)
+    assert not ((err > 2e-4) & ~near).any(), err.max()
+    assert near.mean() < 0.05
+    assert np.ptp(fp["c"][:, 2]) > 0.5  # z varies: the third axis is read
+    assert len(np.unique(np.round(ref[m][:, 0], 3))) > 5  # both colours, and mixes
