@@ -402,7 +402,8 @@ def _admit_pattern(pattern: Any) -> None:
 on_register(_admit_pattern)
 # the shade kernel's lighting vector (kernels/baker.h light_intensity, -DL_<NAME>)
 LIGHT_PARAMS = tuple(p for p in TABLE.params if p.vector and p.name not in TABLE.owners)
-MANIFEST_KEYS = TABLE.manifest_keys()
+# (a pattern file's digest is read from the file, never given)
+MANIFEST_KEYS = TABLE.manifest_keys() - {"pattern_digest"}
 MANIFEST_ALIASES = TABLE.manifest_aliases()
 
 
