@@ -52,3 +52,35 @@ def test_bench_bad_arguments_exit_2(tmp_path, capsys):
     assert main(["bench", "--out", str(tmp_path), "--meshes", "teapot"]) == 2
     assert "teapot" in capsys.readouterr().err
     assert main(["bench", "--out", str(tmp_path), "--methods", "ssaa:x"]) == 2
+
+
+def test_bench_puts_pattern_files_on_the_plot_against_their_twins(tmp_path):
+    """A pattern file is a row like a built-in, its error against its NumPy
+    twin's truth: the closed-form integral for stripes (analytic exact, well
+    under a code value), the twin sampled densely for the planks (colour
+    form: analytic skipped, adaptive as ssaa, both far below none)."""
+    import os
+
+    ex = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "examples",
+                      "patterns")
+    out = tmp_path / "bench"
+    rc = main(["bench", "--out", str(out), "--meshes", "plane-rotated", "--resolutions", "48",
+               "--methods", "none,analytic,ssaa:4,adaptive:4", "--lighting", "none,vertex",
+               "--runs", "1", "--light-samples", "2", "--quiet", "--patterns",
+               f"{ex}/stripes.cl,{ex}/planks.cl"])
+    assert rc == 0
+    doc = json.loads((out / "bench.json").read_text())
+    by = {(os.path.basename(r["pattern"]), r["method"], r["lighting"]): r["error"]
+          for r in doc["rows"]}
+    assert by[("stripes.cl", "analytic", "none")]["max"] < 0.5
+    assert by[("stripes.cl", "analytic", "vertex")]["rmse"] < 0.2 * by[("stripes.cl", "none",
+                                                                        "vertex")]["rmse"]
+    assert ("planks.cl", "analytic", "none") not in by
+    for lt in ("none", "vertex"):
+        # the colour form's constant texels: one colour, not the mean of 16 equal ones
+        # (float32 rounding of that mean: 1e-3 code values)
+        ad, ss = by[("planks.cl", "adaptive:4", lt)], by[("planks.cl", "ssaa:4", lt)]
+        assert all(abs(ad[k] - ss[k]) < 1e-3 for k in ss)
+        assert by[("planks.cl", "ssaa:4", lt)]["rmse"] < 0.5 * by[("planks.cl", "none",
+                                                                   lt)]["rmse"]
+    assert "stripes.cl, none" in doc["pareto"]["rmse"]

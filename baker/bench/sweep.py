@@ -30,8 +30,9 @@ import time
 from ..errors import BakeInputError
 from ..io.files import atomic_write
 from ..io.mesh import MeshData
+from ..params import make_params
 from ..patterns import PATTERNS as registered_patterns
-from ..patterns import is_package_pattern
+from ..patterns import is_file_pattern, is_package_pattern, pattern_of
 from .cases import error_stats, load_bench_mesh, mesh_dir, pooled_point
 
 METHODS_QUICK = ("none", "smooth", "analytic", "ssaa:2", "ssaa:4", "adaptive:2", "adaptive:4")
@@ -71,12 +72,17 @@ def _method_rows(md: MeshData, name: str, res: int, pattern: str, lighting: str,
     rows, truth = [], None
     for method in methods:
         kw = dict(resolution=res, lighting=lighting, aa=method, uv="keep", pattern=pattern)
+        try:
+            make_params(**kw)
+        except BakeInputError as exc:  # a pattern file without this filter
+            log(f"{method:12s} {os.path.basename(pattern):8s} skipped: {exc}")
+            continue
         first = bake(md, **kw)  # warm-up: builds (or loads) the kernel
         if truth is None:
             t0 = time.perf_counter()
             truth = truth_color(first.uvmesh, first.ids, first.params,
                                 light_samples=light_samples)
-            log(f"  truth {name} {res} {pattern} {lighting}: "
+            log(f"  truth {name} {res} {os.path.basename(pattern)} {lighting}: "
                 f"{time.perf_counter() - t0:.1f} s")
             mask = first.ids > 0
         timings = [bake(md, **kw).timings for _ in range(runs)]
@@ -93,7 +99,7 @@ def _method_rows(md: MeshData, name: str, res: int, pattern: str, lighting: str,
             "device": first.device,
         }
         rows.append(row)
-        log(f"{method:12s} {pattern:8s} {lighting:6s} {name:13s} {res:5d}  "
+        log(f"{method:12s} {os.path.basename(pattern):8s} {lighting:6s} {name:13s} {res:5d}  "
             f"shade {seconds['shade'] * 1e3:8.2f} ms  total "
             f"{row['seconds_total'] * 1e3:8.1f} ms  rmse "
             f"{row['error']['rmse']:7.3f}  max {row['error']['max']:7.2f}")
@@ -103,7 +109,7 @@ def _method_rows(md: MeshData, name: str, res: int, pattern: str, lighting: str,
 def panel(row: dict) -> str:
     """The summary panel of a row: its lighting for the book's brick (as
     before patterns), "pattern, lighting" for the others."""
-    pattern = row.get("pattern", "brick")
+    pattern = os.path.basename(row.get("pattern", "brick"))
     return row["lighting"] if pattern == "brick" else f"{pattern}, {row['lighting']}"
 
 
@@ -305,7 +311,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resolutions", help="comma list of resolutions (square)")
     p.add_argument("--meshes", help=f"comma list from {', '.join(MESHES)}")
     p.add_argument("--patterns", help=f"comma list of --pattern values (default "
-                   f"{','.join(PATTERNS)})")
+                   f"{','.join(PATTERNS)}); a pattern file PATH.cl is measured against its "
+                   "NumPy twin, <stem>.py beside it (docs/patterns.md)")
     p.add_argument("--mesh-dir", default=mesh_dir(), help="folder with plane/sphere/torus.obj")
     p.add_argument("--runs", type=int, help="timed runs per row, after a warm-up (median; 3)")
     p.add_argument("--light-samples", type=int,
@@ -418,7 +425,9 @@ def main(argv: list[str]) -> int:
         make_params(lighting=lt)
     patterns = _list(args.patterns) if args.patterns else list(PATTERNS)
     for pt in patterns:
-        make_params(pattern=pt)
+        p = make_params(pattern=pt)
+        if is_file_pattern(p):  # its ground truth is its NumPy twin's (<stem>.py beside it)
+            pattern_of(p).load_twin()
     runs = args.runs if args.runs else 3
     if runs < 1:
         raise BakeInputError("--runs must be at least 1")

@@ -447,8 +447,55 @@ class FilePattern:
                 setattr(self, name, _with_values(self, fn))
         if "may_cross" not in self.has:  # as shade.cl's stub: every footprint may cross
             self.may_cross = lambda c, a, b, params: np.ones(len(c), bool)
+        if getattr(twin, "exact", None) is None and not self.colour_form:
+            self.exact = self._sampled_weight  # no closed form: the twin sampled densely
         self.twin = twin
         return self
+
+    def twin_path(self) -> str:
+        """Where its NumPy twin lies by convention: <stem>.py beside the file."""
+        return os.path.splitext(self.path)[0] + ".py"
+
+    def load_twin(self) -> FilePattern:
+        """Attach the twin at twin_path() (bake bench's ground truth needs
+        one); BakeInputError when there is none."""
+        if getattr(self, "twin", None) is not None:
+            return self
+        import importlib.util
+
+        path = self.twin_path()
+        if not os.path.isfile(path):
+            raise BakeInputError(f"bake bench --patterns {os.path.basename(self.path)}: the "
+                                 f"ground truth needs its NumPy twin {path} (docs/patterns.md)")
+        spec = importlib.util.spec_from_file_location(f"pattern_twin_{self.digest}", path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return self.attach_twin(module)
+
+    # the twin's mean over a footprint by TRUTH_SAMPLES^2 stratum centres: the
+    # ground truth of a pattern file without a closed-form integral
+    TRUTH_SAMPLES = 16
+
+    def _strata(self, c, a, b):
+        n = self.TRUTH_SAMPLES
+        g = (np.arange(n) + 0.5) / n - 0.5
+        for t in g:
+            for s in g:
+                yield c + s * a + t * b
+
+    def _sampled_weight(self, c, a, b, params):
+        total = np.zeros(len(c))
+        for q in self._strata(c, a, b):
+            total += self.point(q, params)
+        return total / self.TRUTH_SAMPLES ** 2
+
+    def mean_colour(self, c, a, b, params):
+        """A colour-form pattern's mean colour over footprints (N, 3): its
+        twin at TRUTH_SAMPLES^2 stratum centres (bake bench's ground truth)."""
+        total = np.zeros((len(c), 3))
+        for q in self._strata(c, a, b):
+            total += self.colour(q, params)
+        return total / self.TRUTH_SAMPLES ** 2
 
 
 def _with_values(pattern: FilePattern, fn):

@@ -92,6 +92,25 @@ def _light_at(params, bary, off, corner, pos):
     return light_intensity(ec, en, params)
 
 
+def _colour_truth(pattern, params, fp, sl, corners, uvmesh, s_off) -> np.ndarray:
+    """A colour-form pattern file's truth (no weight to integrate): per
+    light sub-square, the light at its centre times the twin's mean colour
+    over it (pattern.mean_colour, dense samples)."""
+    c, a, b = fp["c"][sl], fp["a"][sl], fp["b"][sl]
+    k = len(s_off)
+    if params.lighting == "none":
+        return pattern.mean_colour(c, a, b, params)
+    corner = corners[uvmesh.faces[fp["tri"][sl]]]
+    col = np.zeros((len(c), 3))
+    for t in s_off:
+        for s in s_off:
+            bary = fp["bary"][sl] + s * fp["dbx"][sl] + t * fp["dby"][sl]
+            pos = fp["pos"][sl] + s * fp["qi"][sl] + t * fp["qj"][sl]
+            li = _light_at(params, bary, fp["off"][sl], corner, pos)
+            col += li[:, None] * pattern.mean_colour(c + s * a + t * b, a / k, b / k, params)
+    return col / (k * k)
+
+
 def truth_color(uvmesh, ext_ids: np.ndarray, params, light_samples: int = LIGHT_SAMPLES,
                 chunk: int = 1 << 16) -> np.ndarray:
     """(H, W, 3) float64 ground-truth display colour of every texel with
@@ -113,6 +132,10 @@ def truth_color(uvmesh, ext_ids: np.ndarray, params, light_samples: int = LIGHT_
     for lo in range(0, n, chunk):
         sl = slice(lo, min(n, lo + chunk))
         c, a, b = fp["c"][sl], fp["a"][sl], fp["b"][sl]
+        if getattr(pattern, "colour_form", False):
+            out[fp["rows"][sl], fp["cols"][sl]] = _colour_truth(
+                pattern, params, fp, sl, corners, uvmesh, s_off)
+            continue
         cov = pattern.exact(c, a, b, params)
         if params.lighting == "none":
             col = pattern.albedo(cov, params)
