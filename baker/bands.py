@@ -9,7 +9,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .encode import BandEncoder
+from .encode import BandEncoder, NonFiniteBlock
 from .errors import BakeInputError, BakeInternalError
 from .io.files import Transaction
 from .io.textures import sibling
@@ -109,25 +109,39 @@ def shade_and_write(make_shader: Callable[[], Shader], source, out: str | None,
         # the texture's pixels are encoded on the device when its format allows
         encoding = writer.device_encoding()
         encoder = None
-        # a user's pattern file: its colours come back, checked finite (check_pattern_finite)
+        # a user's pattern file: each band's non-finite texels are counted before the
+        # next is shaded, and found (check_pattern_finite) if there are any
         checked = is_file_pattern(params)
-        if encoding is not None and not (writer.needs_color or aov_names or checked):
+        if encoding is not None and not (writer.needs_color or aov_names):
             # nothing but the pixels needed on the host: handed over in blocks
-            encoder = BandEncoder(shader.device, encoding, params.width)
-        for r0, rows in band_iter:
-            ids, ext = source.band(r0, rows)
-            with clock("shade"):
-                color, aovs, encoded = shade_band(shader, ids, ext, r0, aov_names, arrays,
-                                                  encoding, writer.needs_color or checked,
-                                                  unlit, encoder)
+            encoder = BandEncoder(shader.device, encoding, params.width, interruptible=checked)
+        recent: dict[int, np.ndarray] = {}  # a pattern file's last bands' ext ids, by row
+        try:
+            for r0, rows in band_iter:
+                ids, ext = source.band(r0, rows)
+                if checked and encoder is not None:  # the encoder holds two bands at most
+                    recent = {k: v for k, v in recent.items() if k + v.shape[0] >= r0 - rows}
+                    recent[r0] = ext
+                with clock("shade"):
+                    color, aovs, encoded = shade_band(shader, ids, ext, r0, aov_names, arrays,
+                                                      encoding, writer.needs_color, unlit,
+                                                      encoder)
+                with clock("write"):
+                    writer.write_band(r0, color, aovs, encoded)
+                if encoder is not None:
+                    with clock("shade"):  # the writer has the band's blocks: wait here
+                        shader.finish_band(None if arrays is None
+                                           else arrays.color[r0 : r0 + rows])
+            source.commit()
             with clock("write"):
-                writer.write_band(r0, color, aovs, encoded)
-            if encoder is not None:
-                with clock("shade"):  # the writer has the band's blocks: wait here
-                    shader.finish_band(None if arrays is None else arrays.color[r0 : r0 + rows])
-        source.commit()
-        with clock("write"):
-            outputs = writer.commit(None if arrays is None else arrays.color)
+                outputs = writer.commit(None if arrays is None else arrays.color)
+        except NonFiniteBlock as exc:
+            if checked:  # the block's band shaded again, its texel found
+                for b0, ext in recent.items():
+                    if b0 <= exc.r0 < b0 + ext.shape[0]:
+                        again = shader.tile(np.ascontiguousarray(ext), 0, b0, fill=True)
+                        check_pattern_finite(params, again["color"], ext, b0)
+            raise
         if encoder is not None:
             unlit.add_counts(encoder.covered, encoder.dark)
         return outputs, unlit
@@ -187,6 +201,9 @@ def shade_band(shader: Shader, ids: np.ndarray | None, ext: np.ndarray, r0: int,
             arrays.aovs["mask"][r0 : r0 + rows] = aovs["mask"]
     if "stats" in shaded:
         covered, dark, bad = shaded["stats"]
+        if bad and is_file_pattern(shader.params):  # shade the band again to find the texel
+            again = shader.tile(np.ascontiguousarray(ext), 0, r0, fill=True)["color"]
+            check_pattern_finite(shader.params, again, ext, r0)
         if bad:
             raise BakeInternalError("refusing to write non-finite values in color")
         unlit.add_counts(covered, dark)

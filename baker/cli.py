@@ -431,6 +431,9 @@ class _Interrupts:
 
     def __call__(self, signum, frame):
         self.count += 1
+        device = sys.modules.get("baker.device")
+        if device is not None:  # no thread waits on for a user's pattern kernel
+            device.abandon_waits()
         raise KeyboardInterrupt
 
 
@@ -470,7 +473,8 @@ def _main(argv: list[str], watch: _Interrupts) -> int:
     except SchedulerUnreachable as exc:
         return fail(argv, f"bake: error: {exc}", str(exc), EXIT_SCHEDULER)
     except KeyboardInterrupt:
-        return fail(argv, "bake: interrupted", "interrupted", EXIT_INTERRUPTED)
+        return _exit_if_kernel_left_running(
+            fail(argv, "bake: interrupted", "interrupted", EXIT_INTERRUPTED))
     except BrokenPipeError:  # `bake ... --json | head`: the reader left; not our error
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so the exit-time flush stays quiet
@@ -479,7 +483,8 @@ def _main(argv: list[str], watch: _Interrupts) -> int:
         return int(exc.code or 0)
     except Exception as exc:  # noqa: BLE001 - the contract is one line, exit 1
         if watch.count:
-            return fail(argv, "bake: interrupted", "interrupted", EXIT_INTERRUPTED)
+            return _exit_if_kernel_left_running(
+                fail(argv, "bake: interrupted", "interrupted", EXIT_INTERRUPTED))
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
         text = f"internal error: {type(exc).__name__}: {msg[:300]}"
         code = fail(argv, f"bake: {text} (please report it; set BAKER_DEBUG=1 for a traceback)",
@@ -487,6 +492,21 @@ def _main(argv: list[str], watch: _Interrupts) -> int:
         if os.environ.get("BAKER_DEBUG"):
             raise
         return code
+
+
+def _exit_if_kernel_left_running(code: int) -> int:
+    """Ctrl-C during a user's pattern that does not return: its kernel still
+    runs on the device, and releasing the buffers it uses (the interrupted
+    frames', as the traceback goes) or the interpreter's cleanup would wait
+    for it.  The bake's temporary files are removed by then, its line said:
+    the process ends here, with `code`.  Otherwise returns `code`."""
+    from .device import kernel_left_running
+
+    if kernel_left_running():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
 
 
 def fail(argv: list[str], line: str, message: str, code: int) -> int:
@@ -502,15 +522,8 @@ def main_entry() -> None:
     code = main()
     # a kernel build on another thread may hold the process' stderr (a bake
     # that failed while its kernels built): the process exits with it back
-    from .device import kernel_left_running, settle_stderr
+    from .device import settle_stderr
 
-    if code == EXIT_INTERRUPTED and kernel_left_running():
-        # Ctrl-C during a user's pattern that does not return: its kernel
-        # still runs on the device, and the interpreter's cleanup would wait
-        # for it; the bake's temporary files are already removed
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code)
     settle_stderr()
     sys.exit(code)
 

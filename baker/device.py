@@ -398,10 +398,37 @@ class BufferPool:
 _WAITING = threading.Event()
 
 
+# set when such a wait was interrupted: wait_event stops waiting too
+_ABANDONED = threading.Event()
+
+
+# set once this process has waited on a user's pattern file's kernels
+_USED = threading.Event()
+
+
+def abandon_waits() -> None:
+    """Ctrl-C (cli's SIGINT handler): every wait_event stops waiting."""
+    _ABANDONED.set()
+
+
 def kernel_left_running() -> bool:
-    """Whether an interrupted wait left a kernel running (cli.main_entry
-    then exits without the interpreter's cleanup, which would wait for it)."""
-    return _WAITING.is_set()
+    """Whether an interrupted process may leave a user's pattern kernel
+    running (cli.main_entry then exits without the interpreter's cleanup,
+    which would wait for it)."""
+    return _USED.is_set() and (_WAITING.is_set() or _ABANDONED.is_set())
+
+
+def wait_event(event, poll: float = 0.002) -> None:
+    """Wait for one OpenCL event by polling (another thread's wait, e.g. the
+    writer's for a block of pixels); raises RuntimeError once a
+    wait_interruptibly was interrupted, so no thread waits on a kernel that
+    may never end."""
+    _USED.set()
+    complete = 0  # CL_COMPLETE
+    while event.command_execution_status > complete:
+        if _ABANDONED.is_set():
+            raise RuntimeError("the bake was interrupted")
+        time.sleep(poll)
 
 
 def wait_interruptibly(device: Device, poll: float = 0.002) -> None:
@@ -413,11 +440,16 @@ def wait_interruptibly(device: Device, poll: float = 0.002) -> None:
     marker = cl.enqueue_marker(device.queue)
     device.queue.flush()
     complete = cl.command_execution_status.COMPLETE
+    _USED.set()
     _WAITING.set()
-    status = marker.command_execution_status
-    while status > complete:  # queued, submitted, running; negative: failed
-        time.sleep(poll)
+    try:
         status = marker.command_execution_status
+        while status > complete:  # queued, submitted, running; negative: failed
+            time.sleep(poll)
+            status = marker.command_execution_status
+    except BaseException:  # Ctrl-C: the kernel may run on, and nothing waits for it
+        _ABANDONED.set()
+        raise
     _WAITING.clear()
 
 

@@ -38,6 +38,14 @@ class EncodedBlock:
     release: Callable[[], None]
 
 
+class NonFiniteBlock(BakeInternalError):
+    """A block of rows holding a non-finite texel: rows r0 : r0 + rows."""
+
+    def __init__(self, r0: int, rows: int):
+        super().__init__("refusing to write non-finite values in color")
+        self.r0, self.rows = r0, rows
+
+
 class BandEncoder:
     """Encodes bands for one texture into two device buffers used in turn
     (the writer holds at most one band queued while the next is encoded:
@@ -48,8 +56,11 @@ class BandEncoder:
     encoding: a textures.DeviceEncoding; width: the image's.  The first
     band sizes the buffers: later bands may not have more rows (bands.bands)."""
 
-    def __init__(self, device, encoding, width: int):
+    def __init__(self, device, encoding, width: int, interruptible: bool = False):
+        """interruptible: the writer waits for a block by polling
+        (device.wait_event), as for a user's pattern file, which may not return."""
         self.device, self.encoding, self.width = device, encoding, width
+        self.interruptible = interruptible
         self.chunks = -(-width // encoding.defines()["ENC_CHUNK"])
         self.kernel = device.kernel("encode.cl", "encode", encoding.defines())
         self.table = ()
@@ -98,7 +109,7 @@ class BandEncoder:
             counted = cl.enqueue_copy(q, stats[b0:b1], stat_buf,
                                       src_offset=b0 * stats[0].nbytes, is_blocking=False)
             blocks.append(EncodedBlock(r0 + b0, pixels, self._ready([mapped, counted],
-                                                                    stats[b0:b1]),
+                                                                    stats[b0:b1], r0 + b0),
                                        self._release(pixels)))
         return blocks
 
@@ -106,13 +117,18 @@ class BandEncoder:
         queue = self.device.queue
         return lambda: pixels.base.release(queue)
 
-    def _ready(self, events: list, stats: np.ndarray):
+    def _ready(self, events: list, stats: np.ndarray, r0: int):
         def ready() -> None:
             for ev in events:
-                ev.wait()
+                if self.interruptible:
+                    from .device import wait_event
+
+                    wait_event(ev)
+                else:
+                    ev.wait()
             covered, dark, bad = (int(v) for v in stats.reshape(-1, 4)[:, :3].sum(0, np.int64))
             if bad:
-                raise BakeInternalError("refusing to write non-finite values in color")
+                raise NonFiniteBlock(r0, stats.shape[0])
             self.covered += covered
             self.dark += dark
 

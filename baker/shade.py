@@ -390,6 +390,10 @@ class Shader:
         the whole image's colour to copy the band's filled colour into (PoCL
         makes even a non-blocking read of it wait), or None."""
         q = self.device.queue
+        if self.user_file:  # a user's pattern may never return: Ctrl-C must land
+            from .device import wait_interruptibly
+
+            wait_interruptibly(self.device)
         if dest is None:
             q.finish()
         else:
