@@ -15,7 +15,7 @@ sys.path.insert(0, ROOT)
 from baker.cli import main  # noqa: E402
 
 # the --bricks-across each example is drawn with (its features across the torus)
-ACROSS = {"checker": 16, "stripes": 12, "hex": 10, "planks": 30}
+ACROSS = {"checker": 16, "stripes": 12, "hex": 10, "planks": 30, "brickwork": 12}
 
 
 def main_() -> int:

@@ -364,3 +364,15 @@ def test_a_3d_colour_pattern_matches_its_twin(device, tmp_path, aa):
     assert near.mean() < 0.05
     assert np.ptp(fp["c"][:, 2]) > 0.5  # z varies: the third axis is read
     assert len(np.unique(np.round(ref[m][:, 0], 3))) > 5  # both colours, and mixes
+
+
+@pytest.mark.parametrize("aa", ["none", "analytic", "adaptive:3"])
+def test_the_brick_as_a_pattern_file_bakes_the_builtin_brick_bit_for_bit(aa):
+    """examples/patterns/brickwork.cl is kernels/brick.cl with a header (the
+    same functions and vector layout, the vector path too): the same pixels,
+    bit for bit, so a pattern file costs the filter nothing."""
+    kw = dict(aa=aa, resolution=128, lighting="texel")
+    built_in = bake(TORUS, None, **kw)
+    from_file = bake(TORUS, None, pattern=os.path.join(EXAMPLES, "brickwork.cl"), **kw)
+    np.testing.assert_array_equal(from_file.color, built_in.color)
+    assert np.ptp(built_in.color[..., 0]) > 0.5
