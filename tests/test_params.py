@@ -94,7 +94,8 @@ def test_dataclass_fields_are_the_tables():
 
 
 def test_manifest_keys_are_the_table():
-    assert set(PARAM_KEYS) == {p.name for p in params.TABLE.params}
+    # but a pattern file's digest, which is read from the file, never given
+    assert set(PARAM_KEYS) == {p.name for p in params.TABLE.params} - {"pattern_digest"}
     assert ALIASES == {"16bit": "png16"}
     # every alias is a flag spelling of a table entry
     for alias, name in ALIASES.items():
