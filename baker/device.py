@@ -402,20 +402,33 @@ _WAITING = threading.Event()
 _ABANDONED = threading.Event()
 
 
-# set once this process has waited on a user's pattern file's kernels
-_USED = threading.Event()
+# the wait_events under way (threads waiting on a pattern file's kernels)
+_ACTIVE = [0]
+_ACTIVE_LOCK = threading.Lock()
+# set when Ctrl-C came while such a wait was under way
+_LEFT = threading.Event()
 
 
 def abandon_waits() -> None:
-    """Ctrl-C (cli's SIGINT handler): every wait_event stops waiting."""
+    """Ctrl-C (cli's SIGINT handler): every wait_event stops waiting; a
+    kernel of a pattern file may be left running if one was waiting."""
+    with _ACTIVE_LOCK:
+        if _ACTIVE[0] or _WAITING.is_set():
+            _LEFT.set()
     _ABANDONED.set()
 
 
+def resume_waits() -> None:
+    """A new bake of a pattern file: its waits wait again (after an earlier
+    Ctrl-C this process survived)."""
+    _ABANDONED.clear()
+
+
 def kernel_left_running() -> bool:
-    """Whether an interrupted process may leave a user's pattern kernel
-    running (cli.main_entry then exits without the interpreter's cleanup,
-    which would wait for it)."""
-    return _USED.is_set() and (_WAITING.is_set() or _ABANDONED.is_set())
+    """Whether Ctrl-C came while this process waited on a user's pattern
+    kernel, which may then run on (cli exits without the cleanup that
+    would wait for it)."""
+    return _LEFT.is_set() or _WAITING.is_set()
 
 
 def wait_event(event, poll: float = 0.002) -> None:
@@ -423,12 +436,17 @@ def wait_event(event, poll: float = 0.002) -> None:
     writer's for a block of pixels); raises RuntimeError once a
     wait_interruptibly was interrupted, so no thread waits on a kernel that
     may never end."""
-    _USED.set()
     complete = 0  # CL_COMPLETE
-    while event.command_execution_status > complete:
-        if _ABANDONED.is_set():
-            raise RuntimeError("the bake was interrupted")
-        time.sleep(poll)
+    with _ACTIVE_LOCK:
+        _ACTIVE[0] += 1
+    try:
+        while event.command_execution_status > complete:
+            if _ABANDONED.is_set():
+                raise RuntimeError("the bake was interrupted")
+            time.sleep(poll)
+    finally:
+        with _ACTIVE_LOCK:
+            _ACTIVE[0] -= 1
 
 
 def wait_interruptibly(device: Device, poll: float = 0.002) -> None:
@@ -440,7 +458,6 @@ def wait_interruptibly(device: Device, poll: float = 0.002) -> None:
     marker = cl.enqueue_marker(device.queue)
     device.queue.flush()
     complete = cl.command_execution_status.COMPLETE
-    _USED.set()
     _WAITING.set()
     try:
         status = marker.command_execution_status
@@ -448,6 +465,7 @@ def wait_interruptibly(device: Device, poll: float = 0.002) -> None:
             time.sleep(poll)
             status = marker.command_execution_status
     except BaseException:  # Ctrl-C: the kernel may run on, and nothing waits for it
+        _LEFT.set()
         _ABANDONED.set()
         raise
     _WAITING.clear()

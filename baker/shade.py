@@ -266,6 +266,10 @@ class Shader:
             raise BakeInputError(f"--precision fp64: device {device.name} has no double support")
         self.defines = shade_defines(params, self.outputs)
         self.user_file = is_file_pattern(params)
+        if self.user_file:
+            from .device import resume_waits
+
+            resume_waits()
         mf = cl.mem_flags
         ctx = device.context
         self.l_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
