@@ -273,9 +273,13 @@ def test_batch_pattern_file_relative_to_the_manifest_rebakes_on_change(tmp_path,
                         .getattribute("baker:params"))
     assert header["param"]["period"] == 0.3 and header["pattern"] == "stripes.cl"
     assert statuses() == ["skipped", "skipped"]
-    jobs[1]["param"] = {"fill": 0.25}
+    jobs[1]["fill"] = 0.25  # a pattern file's parameter is a manifest key too
     manifest_with_params(str(tmp_path), jobs)
     assert statuses() == ["skipped", "baked"]
+    del jobs[1]["fill"]
+    jobs[1]["param"] = {"fill": 0.25}  # the same value in the param table: the same key
+    manifest_with_params(str(tmp_path), jobs)
+    assert statuses() == ["skipped", "skipped"]
     src = tmp_path / "patterns" / "stripes.cl"
     src.write_text(src.read_text().replace("0.75,0.22,0.17", "0.7,0.22,0.17"))
     assert statuses() == ["baked", "baked"]

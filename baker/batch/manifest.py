@@ -77,6 +77,31 @@ def _norm_key(key: str) -> str:
     return ALIASES.get(key, key)
 
 
+def _pattern_keys(table: dict, pattern: object, base: str) -> dict:
+    """table with the keys that name a parameter of its pattern file
+    (`pattern`, relative to the manifest) moved into its ``param`` table:
+    a pattern file's parameters are manifest keys too.  A file that cannot
+    be read leaves the table as it is (its job fails with that error)."""
+    if not is_file_value(pattern):
+        return table
+    from ..patterns._file import load
+
+    try:
+        declared = {p.name for p in load(_path(base, os.fspath(pattern))).user_params}
+    except BakeInputError:
+        return table
+    mine = {k: v for k, v in table.items() if k in declared and k not in PARAM_KEYS}
+    if not mine:
+        return table
+    rest = {k: v for k, v in table.items() if k not in mine}
+    given = rest.get("param", {})
+    if not isinstance(given, dict):
+        raise BakeInputError(f"param must be a table, e.g. param = {{ width = 0.2 }}, got "
+                             f"{given!r}")
+    rest["param"] = {**given, **mine}
+    return rest
+
+
 def _check_keys(table: dict, where: str, allowed: set[str]) -> dict:
     out = {}
     for k, v in table.items():
@@ -117,6 +142,7 @@ def load_manifest(path: str | os.PathLike, cache_dir: str | os.PathLike | None =
     defaults = doc.get("defaults", {})
     if not isinstance(defaults, dict):
         raise BakeInputError(f"{path}: [defaults] must be a table")
+    defaults = _pattern_keys(defaults, defaults.get("pattern"), base)
     defaults = _check_keys(defaults, f"{path} [defaults]", PARAM_KEYS | PATH_KEYS | RUN_KEYS)
     if "mesh_out" in defaults:
         raise BakeInputError(f"{path} [defaults]: mesh_out is per job (or use no_mesh_out)")
@@ -142,6 +168,7 @@ def _entry_jobs(i: int, entry: object, where: str, defaults: dict, base: str,
     so far to its job."""
     if not isinstance(entry, dict):
         raise BakeInputError(f"{where}: must be a table")
+    entry = _pattern_keys(entry, entry.get("pattern", defaults.get("pattern")), base)
     entry = _check_keys(entry, where, PARAM_KEYS | PATH_KEYS | RUN_KEYS | JOB_ONLY)
     for k in ("mesh", "out"):
         if not isinstance(entry.get(k), str) or not entry[k]:
@@ -149,6 +176,8 @@ def _entry_jobs(i: int, entry: object, where: str, defaults: dict, base: str,
     pattern, out = entry.pop("mesh"), entry.pop("out")
     meshes, expanded = expand_meshes(pattern, base, where)
     opts = _own_choices_win(entry, defaults)
+    if isinstance(defaults.get("param"), dict) and isinstance(entry.get("param"), dict):
+        opts["param"] = {**defaults["param"], **entry["param"]}  # by parameter
     if is_file_value(opts.get("pattern")):  # a pattern file, relative to the manifest
         opts["pattern"] = _path(base, opts["pattern"])
     no_mesh = bool(opts.pop("no_mesh_out", False))
