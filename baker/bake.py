@@ -26,6 +26,7 @@ from .io.usd import GLTF_UNITS, MeshScene, SceneUnits, is_usd, stage_units
 from .notes import UnlitCount, too_coarse_note, too_fine_note
 from .params import BakeParams, api_error, make_params
 from .pattern_coords import fit_params, fit_report, pattern_transform
+from .patterns import is_file_pattern, pattern_of
 from .shade import Shader
 from .timing import StageClock
 from .unwrap.atlas import UVMesh, choose_uvs
@@ -145,6 +146,11 @@ def _bake(mesh, out, mesh_out, params, progress, keep_arrays, band_texels, cachi
     params = resolve_params(params, kwargs)
     out, mesh_out, notes = check_paths(mesh, out, mesh_out, params)
     device = get_device(params.device)  # fail on a missing OpenCL before the slow stages
+    if is_file_pattern(params):  # a user's pattern file that does not compile: before anything
+        from .shade import shade_defines
+
+        device.program("shade.cl", shade_defines(params, tuple(
+            o for o in params.outputs if o in SHADED_OUTPUTS)))
     build0, log0 = device.build_seconds, len(build_log())
     clock = StageClock(STAGES + ("cache",), on_enter=getattr(progress, "stage", None))
     lookup = GeometryLookup(open_cache(*caching), params)
@@ -154,6 +160,11 @@ def _bake(mesh, out, mesh_out, params, progress, keep_arrays, band_texels, cachi
     if out is not None and keeps_scene(mesh, mesh_out, params):
         attach_scene(uvmesh, loaded if loaded is not None else load_input(mesh), notes)
     params, header = fitted_params(params, uvmesh, source)
+    if (is_file_pattern(params) and params.aa == "adaptive"
+            and "may_cross" not in pattern_of(params).has):
+        notes.append(f"--aa adaptive:{params.aa_samples} samples every texel, as ssaa:"
+                     f"{params.aa_samples}: {os.path.basename(params.pattern)} does not say where "
+                     "its edges can be (no pattern_may_cross; docs/patterns.md)")
     for note in (too_fine_note(params, uvmesh), too_coarse_note(params, uvmesh.positions)):
         if note:
             notes.append(note)

@@ -4,18 +4,20 @@ committed with the UV mesh, so a bake's memory is a band's, not the image's."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 import numpy as np
 
-from .encode import BandEncoder
-from .errors import BakeInternalError
+from .encode import BandEncoder, NonFiniteBlock
+from .errors import BakeInputError, BakeInternalError
 from .io.files import Transaction
 from .io.textures import sibling
 from .io.usd import GLTF_UNITS, SceneUnits
 from .io.write import OutputWriter
 from .notes import UnlitCount
 from .params import SCALAR_OUTPUTS, BakeParams
+from .patterns import is_file_pattern
 from .shade import Shader
 from .timing import StageClock
 
@@ -107,28 +109,62 @@ def shade_and_write(make_shader: Callable[[], Shader], source, out: str | None,
         # the texture's pixels are encoded on the device when its format allows
         encoding = writer.device_encoding()
         encoder = None
+        # a user's pattern file: each band's non-finite texels are counted before the
+        # next is shaded, and found (check_pattern_finite) if there are any
+        checked = is_file_pattern(params)
         if encoding is not None and not (writer.needs_color or aov_names):
             # nothing but the pixels needed on the host: handed over in blocks
-            encoder = BandEncoder(shader.device, encoding, params.width)
-        for r0, rows in band_iter:
-            ids, ext = source.band(r0, rows)
-            with clock("shade"):
-                color, aovs, encoded = shade_band(shader, ids, ext, r0, aov_names, arrays,
-                                                  encoding, writer.needs_color, unlit, encoder)
+            encoder = BandEncoder(shader.device, encoding, params.width, interruptible=checked)
+        recent: dict[int, np.ndarray] = {}  # a pattern file's last bands' ext ids, by row
+        try:
+            for r0, rows in band_iter:
+                ids, ext = source.band(r0, rows)
+                if checked and encoder is not None:  # the encoder holds two bands at most
+                    recent = {k: v for k, v in recent.items() if k + v.shape[0] >= r0 - rows}
+                    recent[r0] = ext
+                with clock("shade"):
+                    color, aovs, encoded = shade_band(shader, ids, ext, r0, aov_names, arrays,
+                                                      encoding, writer.needs_color, unlit,
+                                                      encoder)
+                with clock("write"):
+                    writer.write_band(r0, color, aovs, encoded)
+                if encoder is not None:
+                    with clock("shade"):  # the writer has the band's blocks: wait here
+                        shader.finish_band(None if arrays is None
+                                           else arrays.color[r0 : r0 + rows])
+            source.commit()
             with clock("write"):
-                writer.write_band(r0, color, aovs, encoded)
-            if encoder is not None:
-                with clock("shade"):  # the writer has the band's blocks: wait here
-                    shader.finish_band(None if arrays is None else arrays.color[r0 : r0 + rows])
-        source.commit()
-        with clock("write"):
-            outputs = writer.commit(None if arrays is None else arrays.color)
+                outputs = writer.commit(None if arrays is None else arrays.color)
+        except NonFiniteBlock as exc:
+            if checked:  # the block's band shaded again, its texel found
+                for b0, ext in recent.items():
+                    if b0 <= exc.r0 < b0 + ext.shape[0]:
+                        again = shader.tile(np.ascontiguousarray(ext), 0, b0, fill=True)
+                        check_pattern_finite(params, again["color"], ext, b0)
+            raise
         if encoder is not None:
             unlit.add_counts(encoder.covered, encoder.dark)
         return outputs, unlit
     except BaseException:
         writer.abort()
         raise
+
+
+def check_pattern_finite(params: BakeParams, color: np.ndarray, ext: np.ndarray,
+                         r0: int) -> None:
+    """A user's pattern file that returned NaN or infinity is the user's
+    error, said before anything is written: the first such texel of the
+    band (a shaded one before one the fill reached), its colour."""
+    bad = ~np.isfinite(color[..., :3]).all(axis=-1)
+    if not bad.any():
+        return
+    first = np.argwhere(bad & (ext != 0))
+    y, x = (first if len(first) else np.argwhere(bad))[0]
+    rgb = ", ".join(f"{float(c):g}" for c in color[y, x, :3])
+    raise BakeInputError(
+        f"{os.path.basename(params.pattern)}: the pattern returned a non-finite colour "
+        f"({rgb}) at texel ({x}, {r0 + y}) (column, row from the top of the "
+        f"{params.width}x{params.height} texture); nothing written")
 
 
 def shade_band(shader: Shader, ids: np.ndarray | None, ext: np.ndarray, r0: int,
@@ -157,12 +193,17 @@ def shade_band(shader: Shader, ids: np.ndarray | None, ext: np.ndarray, r0: int,
                          encode=encoding, color_back=color_back)
     # the kernel's coverage (A), ext > 0, is ids > 0: both sources give ids = max(ext, 0)
     color = shaded.get("color")
+    if color is not None and is_file_pattern(shader.params):
+        check_pattern_finite(shader.params, color, ext, r0)
     aovs = {k: (ids > 0).astype(np.float32) if k == "mask" else shaded[k] for k in aov_names}
     if arrays is not None:
         if "mask" in aovs:
             arrays.aovs["mask"][r0 : r0 + rows] = aovs["mask"]
     if "stats" in shaded:
         covered, dark, bad = shaded["stats"]
+        if bad and is_file_pattern(shader.params):  # shade the band again to find the texel
+            again = shader.tile(np.ascontiguousarray(ext), 0, r0, fill=True)["color"]
+            check_pattern_finite(shader.params, again, ext, r0)
         if bad:
             raise BakeInternalError("refusing to write non-finite values in color")
         unlit.add_counts(covered, dark)

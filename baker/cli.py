@@ -92,6 +92,7 @@ def add_bake_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    ".usd .usda .usdc .usdz (needs usd-core)")
     p.add_argument("--out", required=True, help="texture: .exr .png .tif .tx")
     add_bake_arguments(p)
+    add_param_arguments(p)
     p.add_argument("--mesh-out", help="UV mesh .obj .glb .usda .usdc .usdz "
                    "(default <out stem>.obj)")
     p.add_argument("--no-mesh-out", action="store_true", help="write no UV mesh")
@@ -105,6 +106,42 @@ def add_bake_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress or warnings")
     add_verbose_argument(p)
     return p
+
+
+def add_param_arguments(p: argparse.ArgumentParser) -> None:
+    """--param NAME=VALUE (repeated) and --help-pattern: a pattern file's own."""
+    p.add_argument("--param", action="append", metavar="NAME=VALUE",
+                   help="a parameter of --pattern FILE.cl, e.g. --param width=0.2 or "
+                   "--param colour_a=1,0,0 (repeat for several; docs/patterns.md)")
+    p.add_argument("--help-pattern", action="store_true",
+                   help="list the parameters of --pattern FILE.cl (names, types, defaults, "
+                   "ranges) and the --aa modes it has, then exit")
+
+
+def bake_keywords(args: argparse.Namespace) -> dict:
+    """make_params keywords of a bake's command line: the table's flags and --param."""
+    kw = keywords_from_args(args)
+    if getattr(args, "param", None):
+        kw["param"] = list(args.param)
+    return kw
+
+
+def help_pattern(argv: list[str]) -> int:
+    """`bake --pattern FILE.cl --help-pattern`: its header, read without
+    compiling it; exit 0 (2 for a pattern that is not a file)."""
+    value = None
+    for i, tok in enumerate(argv):
+        if tok == "--pattern" and i + 1 < len(argv):
+            value = argv[i + 1]
+        elif tok.startswith("--pattern="):
+            value = tok.split("=", 1)[1]
+    from .patterns._file import is_file_value, load
+
+    if value is None or not is_file_value(value):
+        raise BakeInputError("--help-pattern lists a pattern file's parameters: give "
+                             "--pattern PATH.cl (the built-in patterns' are in bake --help)")
+    print(load(os.path.abspath(value)).help_text())
+    return 0
 
 
 def add_verbose_argument(p: argparse.ArgumentParser) -> None:
@@ -139,6 +176,7 @@ def add_preview_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="preview .png")
     add_preview_arguments(p)
     add_bake_arguments(p)  # the camera, light and pattern of the book's view
+    add_param_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON report on stdout")
     p.add_argument("--quiet", action="store_true", help="no messages")
     add_verbose_argument(p)
@@ -274,7 +312,7 @@ def print_preview(report: dict, quiet: bool) -> None:
 
 def run_preview(args: argparse.Namespace) -> int:
     """`bake preview MESH TEXTURE --out PATH.png`: exit 0 on success."""
-    params = make_params(**keywords_from_args(args))
+    params = make_params(**bake_keywords(args))
     request = preview_request(args.out, args, "--out")
     from .device import build_log
     from .preview.draw import preview_files
@@ -312,7 +350,7 @@ def run_bake(args: argparse.Namespace) -> int:
     from .preview.draw import preview_bake
 
     mark = len(build_log())
-    params = keywords_from_args(args)
+    params = bake_keywords(args)
     request = preview_request(args.preview, args)
     if request is not None and (os.path.abspath(request.path) in {
             os.path.abspath(p) for p in (args.out, args.mesh_out or args.out)}
@@ -434,6 +472,9 @@ def _print_batch(report: dict, args: argparse.Namespace) -> None:
 def run(argv: list[str]) -> int:
     """Parse and run one command; raises what main() maps to exit codes.
     Errors name the CLI's flags (a manifest's, in bake batch, its keys)."""
+    if "--help-pattern" in argv and (not argv or argv[0] not in ("batch", "bench")):
+        with cli_words():
+            return help_pattern(argv)
     with cli_words():
         args, rest = parse_args(argv)
     if args.command == "batch":
@@ -465,6 +506,9 @@ class _Interrupts:
 
     def __call__(self, signum, frame):
         self.count += 1
+        device = sys.modules.get("baker.device")
+        if device is not None:  # no thread waits on for a user's pattern kernel
+            device.abandon_waits()
         raise KeyboardInterrupt
 
 
@@ -506,7 +550,8 @@ def _main(argv: list[str], watch: _Interrupts) -> int:
     except BakeWriteError as exc:
         return fail(argv, f"bake: error: {exc}", str(exc), EXIT_WRITE)
     except KeyboardInterrupt:
-        return fail(argv, "bake: interrupted", "interrupted", EXIT_INTERRUPTED)
+        return _exit_if_kernel_left_running(
+            fail(argv, "bake: interrupted", "interrupted", EXIT_INTERRUPTED))
     except BrokenPipeError:  # `bake ... --json | head`: the reader left; not our error
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so the exit-time flush stays quiet
@@ -515,7 +560,8 @@ def _main(argv: list[str], watch: _Interrupts) -> int:
         return int(exc.code or 0)
     except Exception as exc:  # noqa: BLE001 - the contract is one line, exit 1
         if watch.count:
-            return fail(argv, "bake: interrupted", "interrupted", EXIT_INTERRUPTED)
+            return _exit_if_kernel_left_running(
+                fail(argv, "bake: interrupted", "interrupted", EXIT_INTERRUPTED))
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
         text = f"internal error: {type(exc).__name__}: {msg[:300]}"
         code = fail(argv, f"bake: {text} (please report it; set BAKER_DEBUG=1 for a traceback)",
@@ -523,6 +569,21 @@ def _main(argv: list[str], watch: _Interrupts) -> int:
         if os.environ.get("BAKER_DEBUG"):
             raise
         return code
+
+
+def _exit_if_kernel_left_running(code: int) -> int:
+    """Ctrl-C during a user's pattern that does not return: its kernel still
+    runs on the device, and releasing the buffers it uses (the interrupted
+    frames', as the traceback goes) or the interpreter's cleanup would wait
+    for it.  The bake's temporary files are removed by then, its line said:
+    the process ends here, with `code`.  Otherwise returns `code`."""
+    from .device import kernel_left_running
+
+    if kernel_left_running():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
 
 
 def fail(argv: list[str], line: str, message: str, code: int) -> int:

@@ -41,8 +41,8 @@ def kernel_source(name: str) -> str:
         return fh.read()
 
 
-_INCLUDE = re.compile(r"^[ \t]*#[ \t]*include[ \t]+(?:<([\w.]+)>|BAKER_ANGLE\((\w+)\))[ \t]*$",
-                      re.MULTILINE)
+_INCLUDE = re.compile(r"^[ \t]*#[ \t]*include[ \t]+(?:<([\w.]+)>|BAKER_ANGLE\((\w+)\))[ \t]*"
+                      r"(?:/\*[^\n]*?\*/[ \t]*|//[^\n]*)?$", re.MULTILINE)
 
 
 def program_source(name: str, defines: dict[str, object] | None = None, depth: int = 0) -> str:
@@ -59,7 +59,9 @@ def program_source(name: str, defines: dict[str, object] | None = None, depth: i
     pyopencl's binary cache keys on cover every file the program reads."""
     if depth > 8:
         raise RuntimeError(f"kernels/{name}: includes nested too deep")
-    text = kernel_source(name)
+    text = _pattern_file_text(name, defines)
+    if text is None:
+        text = kernel_source(name)
 
     def inline(match: re.Match) -> str:
         target = match.group(1) or str((defines or {}).get(match.group(2), ""))
@@ -68,13 +70,57 @@ def program_source(name: str, defines: dict[str, object] | None = None, depth: i
         # a kernels/ file by name, or (a -D option's) a registered pattern's
         # source beside its module by absolute path (patterns.source_path)
         named = re.fullmatch(r"[\w.]+", target) or (match.group(2) and os.path.isabs(target))
-        if not named or not os.path.isfile(os.path.join(kernel_dir(), target)):
+        kept = _pattern_file_text(target, defines) is not None
+        if not named or not (kept or os.path.isfile(os.path.join(kernel_dir(), target))):
             raise RuntimeError(f"kernels/{name}: no kernels/{target!r} to include")
         line = text.count("\n", 0, match.end()) + 2
         return (f'#line 1 "{target}"\n{program_source(target, defines, depth + 1)}\n'
                 f'#line {line} "{name}"')
 
     return _INCLUDE.sub(inline, text)
+
+
+def _pattern_file_text(name: str, defines: dict[str, object] | None) -> str | None:
+    """The text of a user's pattern file (-DPATTERN_SOURCE, -DPATTERN_DIGEST)
+    as it was read when its bake's parameters were made
+    (baker/patterns/_file.py), so a file changed since is not compiled in;
+    None for every other file."""
+    defines = defines or {}
+    if "PATTERN_DIGEST" not in defines or name != defines.get("PATTERN_SOURCE"):
+        return None
+    from .patterns._file import source_text
+
+    text = source_text(name, str(defines["PATTERN_DIGEST"]))
+    if text is None:
+        raise RuntimeError(f"{name}: its text of content {defines['PATTERN_DIGEST']} "
+                           "was never read in this process")
+    return text
+
+
+# a compiler diagnostic: clang's "file:line:col: error: msg", PoCL's
+# "error: file:line:col: msg"
+_DIAGNOSTIC = re.compile(r"^(?:(?:fatal )?error: )?(?P<file>[^\s:][^:\n]*):(?P<line>\d+):"
+                         r"(?:(?P<col>\d+):)?\s*(?:(?:fatal )?error:\s*)?(?P<msg>.*)$",
+                         re.MULTILINE)
+
+
+def pattern_compile_error(path: str, log: str) -> BakeInputError:
+    """The one line a user's pattern file that does not compile gets: its
+    first error in that file (file:line:column: the compiler's message),
+    else the build's first error wherever it is."""
+    errors = [m for m in _DIAGNOSTIC.finditer(log)
+              if not m.group("msg").startswith(("warning", "note"))]
+    own = [m for m in errors if os.path.abspath(m.group("file").strip('"')) == path]
+    m = (own or errors or [None])[0]
+    if m is None:
+        tail = " ".join(log.strip().splitlines()[-3:])[:300]
+        return BakeInputError(f"{path}: the OpenCL compiler refused the pattern: {tail}")
+    where = f"{m.group('file')}:{m.group('line')}" + (f":{m.group('col')}" if m.group("col")
+                                                       else "")
+    if not own:
+        return BakeInputError(f"{path}: the pattern does not compile: {where}: error: "
+                              f"{m.group('msg').strip()}")
+    return BakeInputError(f"{where}: error: {m.group('msg').strip()}")
 
 
 # What the compiler said for each build of this process, in order:
@@ -257,6 +303,9 @@ class Device:
                             options=options, cache_dir=binary_dir
                         )
                     except self.cl.RuntimeError as exc:
+                        if "PATTERN_DIGEST" in defines:  # a user's pattern file: theirs to fix
+                            raise pattern_compile_error(str(defines["PATTERN_SOURCE"]),
+                                                        str(exc)) from None
                         raise RuntimeError(
                             f"building {filename} {options} failed: {exc}"
                         ) from exc
@@ -342,6 +391,84 @@ class BufferPool:
             buf = self._bufs[name] = cl.Buffer(self.device.context, cl.mem_flags.READ_WRITE,
                                                max(nbytes, 1))
         return buf
+
+
+# set while wait_interruptibly waits: a Ctrl-C then leaves a kernel running
+# on the device, which the process must not wait for on its way out
+_WAITING = threading.Event()
+
+
+# set when such a wait was interrupted: wait_event stops waiting too
+_ABANDONED = threading.Event()
+
+
+# the wait_events under way (threads waiting on a pattern file's kernels)
+_ACTIVE = [0]
+_ACTIVE_LOCK = threading.Lock()
+# set when Ctrl-C came while such a wait was under way
+_LEFT = threading.Event()
+
+
+def abandon_waits() -> None:
+    """Ctrl-C (cli's SIGINT handler): every wait_event stops waiting; a
+    kernel of a pattern file may be left running if one was waiting."""
+    with _ACTIVE_LOCK:
+        if _ACTIVE[0] or _WAITING.is_set():
+            _LEFT.set()
+    _ABANDONED.set()
+
+
+def resume_waits() -> None:
+    """A new bake of a pattern file: its waits wait again (after an earlier
+    Ctrl-C this process survived)."""
+    _ABANDONED.clear()
+
+
+def kernel_left_running() -> bool:
+    """Whether Ctrl-C came while this process waited on a user's pattern
+    kernel, which may then run on (cli exits without the cleanup that
+    would wait for it)."""
+    return _LEFT.is_set() or _WAITING.is_set()
+
+
+def wait_event(event, poll: float = 0.002) -> None:
+    """Wait for one OpenCL event by polling (another thread's wait, e.g. the
+    writer's for a block of pixels); raises RuntimeError once a
+    wait_interruptibly was interrupted, so no thread waits on a kernel that
+    may never end."""
+    complete = 0  # CL_COMPLETE
+    with _ACTIVE_LOCK:
+        _ACTIVE[0] += 1
+    try:
+        while event.command_execution_status > complete:
+            if _ABANDONED.is_set():
+                raise RuntimeError("the bake was interrupted")
+            time.sleep(poll)
+    finally:
+        with _ACTIVE_LOCK:
+            _ACTIVE[0] -= 1
+
+
+def wait_interruptibly(device: Device, poll: float = 0.002) -> None:
+    """Wait for everything enqueued on the device's queue by polling a
+    marker: a Python sleep, which Ctrl-C interrupts, where a blocking read
+    would wait in the driver for as long as the kernel runs (a user's
+    pattern that never returns)."""
+    cl = device.cl
+    marker = cl.enqueue_marker(device.queue)
+    device.queue.flush()
+    complete = cl.command_execution_status.COMPLETE
+    _WAITING.set()
+    try:
+        status = marker.command_execution_status
+        while status > complete:  # queued, submitted, running; negative: failed
+            time.sleep(poll)
+            status = marker.command_execution_status
+    except BaseException:  # Ctrl-C: the kernel may run on, and nothing waits for it
+        _LEFT.set()
+        _ABANDONED.set()
+        raise
+    _WAITING.clear()
 
 
 _default: dict[str | None, Device] = {}

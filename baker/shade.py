@@ -21,7 +21,7 @@ from .device import BufferPool
 from .param_table import pack_vector, vector_layout
 from .params import LIGHT_PARAMS
 from .pattern_coords import cell_origins, is_identity, to_pattern_points, to_pattern_vectors
-from .patterns import get_pattern, kernel_defines, kernel_vector
+from .patterns import is_file_pattern, kernel_defines, kernel_vector, pattern_of
 from .texel import texel_coords
 
 LIGHT_PREFIX = "L_"
@@ -164,7 +164,7 @@ def _setup_rows(uvmesh, texel: np.ndarray, faces: np.ndarray, vertex_intensity, 
     at_anchor = p[:, 0] + d_c0
     qi = np.einsum("fia,fa->fi", d, inv[:, :, 0])
     qj = np.einsum("fia,fa->fi", d, inv[:, :, 1])
-    period = get_pattern(params.pattern).period(params)
+    period = pattern_of(params).period(params)
     origin = cell_origins(p[:, 0], period)
     m = params.modelview_matrix
     nm = params.normal_matrix
@@ -213,7 +213,7 @@ def _put_pattern(tri: np.ndarray, p0: np.ndarray, d: np.ndarray, c0: np.ndarray,
 def shade_defines(params, outputs) -> dict:
     """-D options that specialize kernels/shade.cl for these parameters:
     the pattern, the lighting vector's layout and the variant."""
-    pattern = get_pattern(params.pattern)
+    pattern = pattern_of(params)
     d: dict[str, object] = kernel_defines(pattern, params)
     d.update(vector_layout(LIGHT_PARAMS, LIGHT_PREFIX))
     d["LIGHTING"] = LIGHTING_MODES[params.lighting]
@@ -254,7 +254,7 @@ SHADE_VECTOR_WIDTH = 8
 def shade_width(params, outputs) -> int:
     """Texels a shade work-item takes: SHADE_VECTOR_WIDTH where the kernel
     has a vector path for the variant (kernels/shade.cl), else 1."""
-    vector = (getattr(get_pattern(params.pattern), "VECTOR_POINT", False)
+    vector = (getattr(pattern_of(params), "VECTOR_POINT", False)
               and params.precision != "fp64" and params.aa in ("none", "analytic", "adaptive")
               and not set(outputs) & {"light", "position", "normal"})
     return SHADE_VECTOR_WIDTH if vector else 1
@@ -310,11 +310,16 @@ class Shader:
 
             raise BakeInputError(f"--precision fp64: device {device.name} has no double support")
         self.defines = shade_defines(params, self.outputs)
+        self.user_file = is_file_pattern(params)
+        if self.user_file:
+            from .device import resume_waits
+
+            resume_waits()
         mf = cl.mem_flags
         ctx = device.context
         self.l_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
                                hostbuf=light_vector(params, self.real))
-        pvec = kernel_vector(get_pattern(params.pattern), params).astype(self.real)
+        pvec = kernel_vector(pattern_of(params), params).astype(self.real)
         self.p_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=pvec)
         vi = None
         if params.lighting == "vertex":
@@ -390,6 +395,10 @@ class Shader:
         # read-write: the fill and the encode kernel read the colour back
         bufs = {k: self.pool.get(k, host[k].nbytes) for k in host}
         self.launch(id_buf, x0, r0, tw, th, bufs)
+        if self.user_file:  # a user's pattern may never return: Ctrl-C must land
+            from .device import wait_interruptibly
+
+            wait_interruptibly(self.device)
         if fill:
             from .fill import enqueue_push_pull
 
@@ -430,6 +439,10 @@ class Shader:
         the whole image's colour to copy the band's filled colour into (PoCL
         makes even a non-blocking read of it wait), or None."""
         q = self.device.queue
+        if self.user_file:  # a user's pattern may never return: Ctrl-C must land
+            from .device import wait_interruptibly
+
+            wait_interruptibly(self.device)
         if dest is None:
             q.finish()
         else:

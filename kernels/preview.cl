@@ -170,7 +170,11 @@ inline float3 sample_color(float3 b, int t, SAMPLE_ARGS)
     /* the whole periods are not added back: the pattern cannot see them,
      * and in float32 they would round p away far from the origin (shade.cl
      * reads relative positions too) */
+#ifdef PATTERN_COLOUR
+    real3 c = pattern_colour(p, P) * li;
+#else
     real3 c = pattern_albedo(pattern_point(p, P), P) * li;
+#endif
     return (float3)((float)c.x, (float)c.y, (float)c.z);
 }
 #define SAMPLE_PASS mc, light, P

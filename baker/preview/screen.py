@@ -164,7 +164,7 @@ def screen_triangles(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray
     positions, normals (V, 3) float64 modeling coordinates; uvs (V, 2)
     float64 (OBJ convention); faces (F, 3) int64; params: BakeParams
     (modelview, light, pattern)."""
-    from ..patterns import get_pattern
+    from ..patterns import pattern_of
 
     w, h = size
     positions = np.asarray(positions, np.float64)
@@ -176,7 +176,7 @@ def screen_triangles(positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray
     # periods near each triangle, as the bake's kernel does: float32 keeps the
     # bricks of an object far from the origin sharp
     pc = to_pattern_points(positions, params)
-    origin = cell_origins(pc[faces].mean(axis=1), get_pattern(params.pattern).period(params))
+    origin = cell_origins(pc[faces].mean(axis=1), pattern_of(params).period(params))
     light = corner_light(positions, np.asarray(normals, np.float64), params)
     # corners: clip (4) | uv (2) | pattern coords relative to the origin (3) | light (1)
     verts = np.concatenate([clip[faces], np.asarray(uvs, np.float64)[faces],
