@@ -460,7 +460,7 @@ _CLI_WORDS: contextvars.ContextVar[bool] = contextvars.ContextVar("baker_cli_wor
                                                                   default=False)
 # bake()'s own keywords beside the table's (the CLI's --out, --mesh-out ...)
 API_KEYWORDS = {"--out": "out", "--mesh-out": "mesh_out", "--no-mesh-out": 'mesh_out=""',
-                "--cache-dir": "cache_dir", "--no-cache": "cache=False"}
+                "--cache-dir": "cache_dir", "--no-cache": "cache=False", "--param": "param"}
 _FLAG = re.compile(r"--[a-z0-9][a-z0-9-]*")
 
 

@@ -52,7 +52,7 @@ def aa_params(name, aa, **kw):
     try:
         return make_params(pattern=value(name), aa=aa, **kw)
     except BakeInputError as exc:
-        if f"--aa {aa}" in str(exc):
+        if f"aa {aa}:" in str(exc):  # (the API's words: aa, not --aa)
             pytest.skip(str(exc))
         raise
 # a pattern transform: rotation about z, translation (modeling -> pattern)

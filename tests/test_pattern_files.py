@@ -81,13 +81,13 @@ def test_params_parse_default_and_refuse_by_name():
            (["colour_a=1,0"], "parameter colour_a (colour) takes 3"),
            (["period=wide"], "parameter period (float) takes one"),
            (["colour_a=0,0,300"], "parameter colour_a must be in [0, 1]"),
-           (["width=1"], "--param width: stripes.cl declares no such parameter"),
-           (["fill"], "--param takes NAME=VALUE")]
+           (["width=1"], "param width: stripes.cl declares no such parameter"),
+           (["fill"], "param takes NAME=VALUE")]
     for given, message in bad:
         with pytest.raises(BakeInputError, match=message.replace("(", r"\(").replace(")", r"\)")
                            .replace("[", r"\[").replace("]", r"\]")):
             make_params(pattern=STRIPES, param=given)
-    with pytest.raises(BakeInputError, match="--param sets a parameter of a --pattern FILE.cl"):
+    with pytest.raises(BakeInputError, match="param sets a parameter of a pattern FILE.cl"):
         make_params(param=["period=1"])
 
 
@@ -114,7 +114,7 @@ def test_bad_headers_are_refused_with_file_and_line(tmp_path):
 
 def test_analytic_and_smooth_are_refused_for_a_pattern_without_them():
     for aa in ("analytic", "smooth"):
-        with pytest.raises(BakeInputError, match=f"--aa {aa}: hex.cl has no pattern_{aa}"):
+        with pytest.raises(BakeInputError, match=f"aa {aa}: hex.cl has no pattern_{aa}"):
             make_params(pattern=HEX, aa=aa)
     make_params(pattern=STRIPES, aa="analytic")  # built from the pulse-train helpers
 

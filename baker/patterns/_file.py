@@ -441,7 +441,8 @@ class FilePattern:
         contract's functions, ``colour(q, values)`` for the colour form):
         the conformance suite's examples.  The twin's functions take the
         parameter values (a dict) where the contract takes params."""
-        for name in ("point", "smooth", "analytic", "may_cross", "albedo", "exact", "colour"):
+        for name in ("point", "smooth", "analytic", "may_cross", "albedo", "exact", "colour",
+                     "moment"):
             fn = getattr(twin, name, None)
             if fn is not None:
                 setattr(self, name, _with_values(self, fn))

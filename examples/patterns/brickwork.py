@@ -25,6 +25,11 @@ def smooth(c, a, b, v):
     return _pulse.smooth2(c / s, a / s, b / s, v["brick_pct"], brick.SHIFT)
 
 
+def moment(c, a, b, v):
+    s = _s(v)
+    return _pulse.moment2(c / s, a / s, b / s, v["brick_pct"], brick.SHIFT)
+
+
 def may_cross(c, a, b, v):
     s = _s(v)
     return _pulse.may_cross2(c / s, a / s, b / s, v["brick_pct"], brick.SHIFT)
