@@ -23,6 +23,20 @@ typedef struct {
  * (convex in, convex out, orientation kept). */
 inline void clip_poly(poly8 *p, real f0, real fs, real ft)
 {
+    /* the common cases first: the half-plane holds every vertex (nothing
+     * to cut: the same polygon) or none (empty), no copy */
+    real fmin_ = INFINITY, fmax_ = -INFINITY;
+    for (int i = 0; i < p->n; ++i) {
+        real f = f0 + fs * p->s[i] + ft * p->t[i];
+        fmin_ = fmin1(fmin_, f);
+        fmax_ = fmax1(fmax_, f);
+    }
+    if (fmin_ >= (real)0)
+        return;
+    if (!(fmax_ >= (real)0)) {
+        p->n = 0;
+        return;
+    }
     poly8 q;
     q.n = 0;
     for (int i = 0; i < p->n; ++i) {

@@ -122,7 +122,14 @@ inline real2 pulse2_moment(real2 c, real2 a, real2 b, real2 pct, real shift)
         if (q.n < 3)
             continue;
         real x0 = c.x + row_shift(row, shift);
-        real m1 = floor1(x0 + hx), m = floor1(x0 - hx);
+        /* the bricks the row's piece reaches (its own x range) */
+        real lo = INFINITY, hi = -INFINITY;
+        for (int i = 0; i < q.n; ++i) {
+            real x = x0 + a.x * q.s[i] + b.x * q.t[i];
+            lo = fmin1(lo, x);
+            hi = fmax1(hi, x);
+        }
+        real m1 = floor1(hi), m = floor1(lo);
         for (int k = 0; k < MOMENT_MAX_CELLS && m <= m1; ++k, m += (real)1) {
             poly8 z = q;
             clip_poly(&z, x0 - m, a.x, b.x);
