@@ -39,3 +39,17 @@ def test_no_faces_no_lines():
     buf = io.StringIO()
     mesh_writers._face_rows(buf, np.zeros((0, 3), np.int64))
     assert buf.getvalue() == ""
+
+
+def test_obj_text_of_a_loaded_mesh_is_one_object():
+    """A loaded MeshData (its `scene` the raw nodes, a list) is written as the
+    one object ``baked``, as bake bench writes its planes."""
+    import os
+
+    from baker.io.mesh import load_mesh
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    md = load_mesh(os.path.join(root, "meshes", "plane.obj"))
+    text = mesh_writers.obj_text(md, None)
+    assert text.count("\no ") == 1 and "\no baked\n" in text
+    assert text.count("\nf ") == md.n_faces

@@ -21,7 +21,7 @@ from ..errors import BakeInternalError
 from .files import Transaction, check_not_input, check_writable, format_for, temp_path
 from .frames import gltf_frame, object_arrays, object_names, placement, to_gltf
 from .textures import TEXTURE_FORMATS
-from .usd import GLTF_UNITS, USDZ_TEXTURES, SceneUnits, pxr_modules
+from .usd import GLTF_UNITS, USDZ_TEXTURES, MeshScene, SceneUnits, pxr_modules
 
 
 @dataclass(frozen=True)
@@ -130,6 +130,13 @@ def check_mesh_out(path: str, source: object) -> MeshFormat:
     return fmt
 
 
+def _scene_of(uvmesh) -> MeshScene | None:
+    """The source scene a UV mesh is written object by object from, or None
+    (a mesh without one; a loaded MeshData's `scene` is its raw nodes)."""
+    scene = getattr(uvmesh, "scene", None)
+    return scene if isinstance(scene, MeshScene) else None
+
+
 def obj_text(uvmesh, mtl_name: str | None, material: str = "brick") -> str:
     """Wavefront OBJ of the UV mesh: positions (exact, %.17g), new UVs, the
     normals the lighting used, one material.  One object ``baked``, or with
@@ -139,7 +146,7 @@ def obj_text(uvmesh, mtl_name: str | None, material: str = "brick") -> str:
     buf.write("# written by brick-baker\n")
     if mtl_name:
         buf.write(f"mtllib {mtl_name}\n")
-    scene = getattr(uvmesh, "scene", None)
+    scene = _scene_of(uvmesh)
     if scene is None:
         buf.write("o baked\n")
     _rows(buf, "v %.17g %.17g %.17g", uvmesh.positions)
@@ -252,7 +259,7 @@ def write_glb(txn: Transaction, path: str, uvmesh, rgb: np.ndarray,
         name="brick", baseColorTexture=img, metallicFactor=0.0, roughnessFactor=1.0,
         baseColorFactor=[255, 255, 255, 255], alphaMode="OPAQUE",
     )
-    if getattr(uvmesh, "scene", None) is not None:
+    if _scene_of(uvmesh) is not None:
         scene = _gltf_scene(uvmesh, material, units)
     else:
         positions, normals = to_gltf(uvmesh.positions, uvmesh.normals, units)
@@ -340,7 +347,7 @@ def _stage(uvmesh, texture_asset: str, color_space: str, units: SceneUnits):
     the one mesh /baked/mesh."""
     from .usd import uv_mesh_stage, uv_scene_stage
 
-    scene = getattr(uvmesh, "scene", None)
+    scene = _scene_of(uvmesh)
     if scene is not None:
         return uv_scene_stage(uvmesh, scene, texture_asset, color_space, units)
     return uv_mesh_stage(uvmesh, texture_asset, color_space, units)
