@@ -50,6 +50,7 @@ def test_obj_text_of_a_loaded_mesh_is_one_object():
 
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     md = load_mesh(os.path.join(root, "meshes", "plane.obj"))
+    md.uvs = np.zeros((md.positions.shape[0], 2))
     text = mesh_writers.obj_text(md, None)
     assert text.count("\no ") == 1 and "\no baked\n" in text
     assert text.count("\nf ") == md.n_faces
