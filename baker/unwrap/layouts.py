@@ -20,11 +20,15 @@ from .charts import Charts
 def chart_sides(charts: Charts) -> tuple[np.ndarray, np.ndarray]:
     """(C, 2) float64 bounding size of each chart, modeling units; (C,)
     float64 UV area of each chart (= its 3D area).  Kept on the charts
-    (Charts.sides) while their arrays are the same objects."""
+    (Charts.sides) while their arrays are the same objects with the same
+    sums."""
     made_of = (charts.uvs, charts.faces, charts.chart)
+    # the same arrays, and their sums the same (an array changed in place)
+    sums = tuple(float(np.sum(x)) for x in made_of)
     kept = charts.sides
-    if kept is not None and all(x is y for x, y in zip(kept[0], made_of, strict=True)):
-        return charts.sides[1], charts.sides[2]
+    if (kept is not None and all(x is y for x, y in zip(kept[0], made_of, strict=True))
+            and kept[3] == sums):
+        return kept[1], kept[2]
     n = charts.n_charts
     vchart = np.zeros(charts.uvs.shape[0], np.int64)
     vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
@@ -35,7 +39,7 @@ def chart_sides(charts: Charts) -> tuple[np.ndarray, np.ndarray]:
                      - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
     area = np.bincount(charts.chart, a, n)
     hi.flags.writeable = area.flags.writeable = False  # (shared by every caller)
-    charts.sides = (made_of, hi, area)
+    charts.sides = (made_of, hi, area, sums)
     return hi, area
 
 
