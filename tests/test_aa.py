@@ -480,8 +480,8 @@ def centre_light_errors(device, mesh, params, res):
     return err, centre
 
 
-@pytest.mark.parametrize("pattern, tilt, centre_min", [("brick", None, 0.5),
-                                                       ("brick3d", 45, 0.2)])
+@pytest.mark.parametrize("pattern, tilt, centre_min", [
+    ("brick", None, 0.5), pytest.param("brick3d", 45, 0.2, marks=pytest.mark.slow)])
 def test_lit_analytic_is_exact_for_vertex_light(device, pattern, tilt, centre_min):
     """Vertex light is affine over a footprint, so lit analytic (the filtered
     albedo times the centre light, plus (brick - mortar) grad L . M with M

@@ -59,6 +59,7 @@ def test_cold_bake_is_quiet_and_json_keeps_the_log(tmp_path, grid):
     assert all(e["program"].endswith(".cl") for e in logs)
 
 
+@pytest.mark.slow
 def test_cold_batch_verbose_shows_the_log(tmp_path, grid):
     """bake batch --verbose --json: each baked job's record keeps its build
     log (built in a worker process), stderr shows it, and no warning."""

@@ -10,6 +10,8 @@ import re
 import subprocess
 import sys
 
+import pytest
+
 from baker.device import kernel_source, program_source
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -37,6 +39,7 @@ def test_an_include_whose_define_is_missing_is_an_error_only_where_taken():
     assert '#error "build with -DPATTERN_SOURCE"' in src
 
 
+@pytest.mark.slow
 def test_bake_ignores_kernel_named_files_in_the_working_directory(tmp_path):
     cwd = tmp_path / "work"
     cwd.mkdir()

@@ -96,6 +96,7 @@ def test_unwrap_crash_becomes_exit_2(monkeypatch):
         unwrap_mod.unwrap(mesh, 64, 64, 1, 120.0, notes)
 
 
+@pytest.mark.slow
 def test_icosphere6_bakes_through_a_fallback():
     """xatlas-python 0.0.11 segfaults in PackCharts on icosphere(6) (81,920
     faces) unwrapped whole; the jittered fallback unwraps it and the bake

@@ -186,6 +186,7 @@ def test_ctrl_c_stops_a_pattern_that_never_returns(tmp_path):
     assert os.listdir(out) == []
 
 
+@pytest.mark.slow
 def test_a_batch_jobs_timeout_stops_a_pattern_that_never_returns(tmp_path):
     os.makedirs(tmp_path / "meshes")
     write_grid_obj(tmp_path / "meshes" / "m.obj", n=3)

@@ -66,8 +66,10 @@ def warm(tmp_path):
 
 
 @pytest.mark.parametrize("ext,size", [(".exr", ["--resolution", "2048", "--float"]),
-                                      (".tif", ["--resolution", "4096", "--16bit"]),
-                                      (".png", ["--resolution", "4096", "--16bit"])])
+                                      pytest.param(".tif", ["--resolution", "4096", "--16bit"],
+                                                   marks=pytest.mark.slow),
+                                      pytest.param(".png", ["--resolution", "4096", "--16bit"],
+                                                   marks=pytest.mark.slow)])
 def test_a_texture_past_the_file_size_limit_stops_with_exit_5(tmp_path, warm, ext, size):
     out = tmp_path / "out"
     warm(TORUS, "--out", str(tmp_path / f"warm{ext}"), "--resolution", "64",
@@ -112,6 +114,7 @@ def test_json_reports_the_write_error_with_its_exit_status(tmp_path, warm):
     assert doc["exit"] == 5 and "t.exr" in doc["error"]
 
 
+@pytest.mark.slow
 def test_a_batch_job_past_the_limit_fails_with_the_line_and_the_batch_goes_on(tmp_path):
     # (the warm-up writes a UV mesh of the torus beside it; the batch's are apart)
     os.makedirs(tmp_path / "out")
