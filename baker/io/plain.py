@@ -37,6 +37,7 @@ def _byte_set(chars: bytes) -> np.ndarray:
     return table
 
 
+_IGNORED_OK = _byte_set(_IGNORED_FIRST)
 _FLOAT_OK = _byte_set(_FLOAT_BYTES)
 _FACE_OK = _byte_set(_FACE_BYTES)
 _DIGIT = _byte_set(b"0123456789")
@@ -160,7 +161,7 @@ def read_plain_obj(path: str) -> tuple[np.ndarray, ...] | None:
     is_vn = (first == ord("v")) & (second == ord("n")) & (at[2] == space)
     is_f = (first == ord("f")) & (second == space)
     known = is_v | is_vt | is_vn | is_f
-    known |= _byte_set(_IGNORED_FIRST)[first] & ((first != ord("s")) | (second == space))
+    known |= _IGNORED_OK[first] & ((first != ord("s")) | (second == space))
     named = np.flatnonzero(~known)
     if named.size > len(_NAMED) or not is_f.any() or not is_v.any():
         return None

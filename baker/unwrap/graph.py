@@ -68,9 +68,3 @@ def compact(labels: np.ndarray) -> np.ndarray:
     present[labels] = True
     return (np.cumsum(present) - 1)[labels]
 
-
-def used_rows(index: np.ndarray, n: int) -> np.ndarray:
-    """(U,) int64 np.unique(index) for indices in 0 .. n - 1, by a mask."""
-    mask = np.zeros(n, bool)
-    mask[np.asarray(index).reshape(-1)] = True
-    return np.flatnonzero(mask)

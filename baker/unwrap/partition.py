@@ -96,9 +96,9 @@ def check_outliers(positions: np.ndarray, faces: np.ndarray, source: str = "the 
     robust extents from the median, on any axis, is named with its index and
     coordinates.
     """
-    from .graph import used_rows
+    from ..io.mesh import used_vertices
 
-    used = used_rows(faces, positions.shape[0])
+    used = used_vertices(faces, positions.shape[0])
     p = positions[used]
     if p.shape[0] < 8:
         return
