@@ -281,17 +281,23 @@ def texel_footprint(uvs: np.ndarray, faces: np.ndarray, positions: np.ndarray, t
     return jac[:, :, 0], jac[:, :, 1]
 
 
-def coverage_ssaa(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.ndarray,
-                  n: int) -> np.ndarray:
-    """--aa ssaa:n: mean of the pattern's point weight at the n x n stratum
-    centres of the footprint (twin of shade.cl supersample)."""
-    total = np.zeros(len(c))
+def stratum_mean(sample, c: np.ndarray, a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    """The mean of sample(points) (N, ...) over the n x n stratum centres of
+    the footprints c + s*a + t*b, in shade.cl's order (rows t, then s)."""
+    total = 0.0
     for l in range(n):
         t = (l + 0.5) / n - 0.5
         for k in range(n):
             s = (k + 0.5) / n - 0.5
-            total += pattern.point(c + s * a + t * b, params)
+            total = total + sample(c + s * a + t * b)
     return total / (n * n)
+
+
+def coverage_ssaa(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.ndarray,
+                  n: int) -> np.ndarray:
+    """--aa ssaa:n: mean of the pattern's point weight at the n x n stratum
+    centres of the footprint (twin of shade.cl supersample)."""
+    return stratum_mean(lambda q: pattern.point(q, params), c, a, b, n)
 
 
 def coverage_adaptive(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.ndarray,
@@ -315,13 +321,7 @@ def aa_colour(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray | None,
     n = params.aa_samples
 
     def mean(c, a, b):
-        total = np.zeros((len(c), 3))
-        for l in range(n):
-            t = (l + 0.5) / n - 0.5
-            for k in range(n):
-                s = (k + 0.5) / n - 0.5
-                total += pattern.colour(c + s * a + t * b, params)
-        return total / (n * n)
+        return stratum_mean(lambda q: pattern.colour(q, params), c, a, b, n)
 
     if params.aa == "ssaa":
         return mean(c, a, b)
