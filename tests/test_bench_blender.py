@@ -140,6 +140,33 @@ def test_cold_table_and_monotone_rule():
     assert monotone(rows + [row("bake", 4096, 2.5)]) == {"m": False}
 
 
+def test_cold_rows_warm_each_tool_first_then_take_the_median(monkeypatch):
+    """One untimed process of each tool before any row (the first process
+    reads everything from disk), then the median of --runs, the tools
+    alternating, every run's seconds kept."""
+    from baker.bench import cold
+
+    calls, secs = [], {"bake": iter([9.0, 3.0, 1.0, 2.0]), "blender": iter([8.0, 5.0, 7.0, 6.0])}
+
+    def fake(tool):
+        def run(path, res, *rest):
+            calls.append((tool, res))
+            return {"tool": tool, "seconds": next(secs[tool]), "peak_gb": 0.1,
+                    "unwrap_seconds": 0.5, "triangles": 2, "anisotropy": 1.0, "coverage": 0.5}
+        return run
+
+    monkeypatch.setattr(cold, "mesh_file", lambda name, tmp: "m.obj")
+    monkeypatch.setattr(cold, "mesh_arrays", lambda path, tmp: "m.npz")
+    monkeypatch.setattr(cold, "ours", fake("bake"))
+    monkeypatch.setattr(cold, "blender", fake("blender"))
+    rows = cold.cold_rows(["skull"], [2048], "python", log=lambda m: None, runs=3)
+    assert calls == [("bake", 2048), ("blender", 2048)] + [("bake", 2048), ("blender", 2048)] * 3
+    assert [(r["tool"], r["seconds"]) for r in rows] == [("bake", 2.0), ("blender", 6.0)]
+    assert rows[0]["runs_seconds"] == [3.0, 1.0, 2.0]  # the warm-up's 9 s left out
+    with pytest.raises(BakeInputError, match="at least 1"):
+        cold.cold_rows(["skull"], [1024], None, runs=0)
+
+
 def test_displaced_icosphere_is_the_issues_mesh():
     from baker.bench.cold import displaced_icosphere
 

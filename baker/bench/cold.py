@@ -7,8 +7,9 @@ a Cycles EMIT bake of the same brick at one sample, a PNG
 (baker/bench/blender_worker.py ``cold``).  Ours is
 ``bake MESH --out x.png --resolution R --lighting none --aa analytic --no-cache``.
 Both read the same OBJ (no UVs), both are timed as whole processes (start,
-imports, load, unwrap, bake, files written), and each's peak RSS is the
-largest of the process and the workers it waited for (``os.wait4``).
+imports, load, unwrap, bake, files written), after one untimed process of
+each, the median of ``--runs`` (the tools alternating), and each's peak RSS
+is the largest of the process and the workers it waited for (``os.wait4``).
 
 The meshes: the shared skull (``../shared/meshes/skull.obj``, left out when
 absent), a displaced icosphere of 1,310,720 triangles and a torus of
@@ -188,13 +189,23 @@ def blender(mesh: str, res: int, tmp: str, python: str, arrays: str) -> dict:
 
 
 def cold_rows(meshes: list[str], resolutions: list[int], python: str | None,
-              log=print) -> list[dict]:
-    """One row per (mesh, resolution, tool): see the module docstring."""
+              log=print, runs: int = 1) -> list[dict]:
+    """One row per (mesh, resolution, tool): see the module docstring.
+
+    Each tool first runs once untimed (the first mesh at the smallest
+    resolution): the first process after a while reads its interpreter,
+    libraries and kernels from disk, up to a second more than the next one
+    for either tool, which would fall on whichever row comes first.  Each
+    row is then the median of `runs` processes, the two tools alternating;
+    the seconds of every run are kept (``runs_seconds``)."""
     bad = [m for m in meshes if m not in COLD_MESHES]
     if bad:
         raise BakeInputError(f"unknown cold mesh(es) {', '.join(bad)}: use "
                              f"{', '.join(COLD_MESHES)}")
+    if runs < 1:
+        raise BakeInputError(f"--runs must be at least 1, got {runs}")
     rows = []
+    warm = False
     with tempfile.TemporaryDirectory(prefix="bench-cold-") as tmp:
         for name in meshes:
             path = mesh_file(name, tmp)
@@ -202,15 +213,34 @@ def cold_rows(meshes: list[str], resolutions: list[int], python: str | None,
                 log(f"bench --cold: {name} left out ({SHARED} has no skull.obj)")
                 continue
             arrays = mesh_arrays(path, tmp) if python else None
-            for res in resolutions:
-                runs = [ours(path, res, tmp)]
+            if not warm:  # untimed: see above
+                ours(path, min(resolutions), tmp)
                 if python:
-                    runs.append(blender(path, res, tmp, python, arrays))
-                for run in runs:
-                    row = {"mesh": name, "resolution": res, **run}
+                    blender(path, min(resolutions), tmp, python, arrays)
+                warm = True
+            for res in resolutions:
+                tried: dict[str, list[dict]] = {"bake": [], "blender": []}
+                for _ in range(runs):
+                    tried["bake"].append(ours(path, res, tmp))
+                    if python:
+                        tried["blender"].append(blender(path, res, tmp, python, arrays))
+                for tool_runs in tried.values():
+                    if not tool_runs:
+                        continue
+                    seconds = [r["seconds"] for r in tool_runs]
+                    row = {"mesh": name, "resolution": res, **tool_runs[-1],
+                           "seconds": float(np.median(seconds)),
+                           "peak_gb": max(r["peak_gb"] for r in tool_runs),
+                           "unwrap_seconds": _median(r["unwrap_seconds"] for r in tool_runs),
+                           "runs_seconds": seconds}
                     rows.append(row)
                     log(line(row))
     return rows
+
+
+def _median(values) -> float | None:
+    got = [v for v in values if v is not None]
+    return float(np.median(got)) if got else None
 
 
 def line(r: dict) -> str:

@@ -390,7 +390,7 @@ def cold_main(args) -> int:
         python = None
         log(f"bench --cold: no Blender column ({exc})")
     t0 = time.perf_counter()
-    rows = cold.cold_rows(meshes, resolutions, python, log)
+    rows = cold.cold_rows(meshes, resolutions, python, log, runs=args.runs or 3)
     paths = cold.write(rows, args.out)
     log(cold.table(rows))
     log(f"wrote {', '.join(paths)} in {time.perf_counter() - t0:.1f} s")
