@@ -135,3 +135,31 @@ def test_a_density_repack_takes_xatlas_where_its_side_is_smaller(ring_charts):
     side, packed = pack_at_density(ring_charts, 60.0, 2, 64, 60.0)
     assert side == min(sky_side, round_side(got[0])) and packed.texels_per_unit == 60.0
     assert packed.packer == ("xatlas" if round_side(got[0]) < sky_side else "skyline")
+
+
+@pytest.mark.parametrize("guess_grid", ["same", "other"])
+def test_a_density_repack_starts_xatlas_beside_the_skyline_with_the_same_answer(
+        ring_charts, monkeypatch, guess_grid):
+    """xatlas' pack starts on the first guess' grid while the skyline
+    searches; the answer is the sequential one (skyline, then one xatlas
+    pack on the skyline side's grid), bit for bit, and xatlas packs again
+    only when the first guess gives another grid."""
+    from baker.unwrap import pack
+    from baker.unwrap.density import pack_at_density, skyline_at_density
+
+    sky_side, sky = skyline_at_density(ring_charts, 60.0, 2, 64)
+    # a grid that changes between the guess (64) and the skyline's side, or not
+    monkeypatch.setattr(pack, "coarse_factor", lambda charts, w, h, m: (
+        1 if guess_grid == "same" or w >= sky_side else 2))
+    expected = pack.xatlas_pack_at(ring_charts, 60.0, 2, sky_side, 60.0)
+    if expected is not None and round_side(expected[0]) < sky_side:
+        want_side, want = round_side(expected[0]), expected[1].uvs
+    else:
+        want_side, want = sky_side, sky.uvs
+    calls = []
+    real = pack.xatlas_pack_at
+    monkeypatch.setattr(pack, "xatlas_pack_at", lambda *a, **k: calls.append(a[3])
+                        or real(*a, **k))
+    side, packed = pack_at_density(ring_charts, 60.0, 2, 64, 60.0)
+    assert side == want_side and packed.uvs.tobytes() == want.tobytes()
+    assert calls == ([64] if guess_grid == "same" else [64, sky_side])

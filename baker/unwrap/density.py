@@ -64,22 +64,40 @@ def pack_at_density(charts: Charts, density: float, margin: int, side: int,
     density (NumPy: the side bisected), and one xatlas pack at it (past
     XATLAS_MAX_CHARTS charts not tried), xatlas sizing its atlas itself;
     the smaller side wins, the skyline on a tie.  Neither searches the
-    density: a re-pack of cached charts costs one xatlas pack and a few
+    density: a re-pack of cached charts costs one xatlas pack beside a few
     skyline layouts.
     `side` (the first guess) bounds the bisection.  `xatlas`: whether
     xatlas' pack competes (the projection's charts are packed by the NumPy
     layouts alone: baker/unwrap/project.py).  Deterministic."""
-    from .layouts import charts_area
-    from .pack import XATLAS_MAX_CHARTS, xatlas_pack_at
+    from concurrent.futures import ThreadPoolExecutor
 
-    sky_side, sky = skyline_at_density(charts, density, margin, side)
-    if xatlas and charts.n_charts <= XATLAS_MAX_CHARTS:
+    from .layouts import charts_area
+    from .pack import XATLAS_MAX_CHARTS, _Running, coarse_factor, xatlas_pack_at
+
+    if not (xatlas and charts.n_charts <= XATLAS_MAX_CHARTS):
+        return skyline_at_density(charts, density, margin, side)
+    # xatlas' pack depends on the skyline's side only through its grid
+    # (coarse_factor), so it starts at once on the first guess' grid, its
+    # worker beside the skyline search, and packs again after the search
+    # only when the skyline's side gives another grid: the same answer as
+    # one pack after the search, most often in the search's time
+    running = _Running()
+    with ThreadPoolExecutor(1) as pool:
+        early = pool.submit(xatlas_pack_at, charts, density, margin, side, timeout, running)
+        try:
+            sky_side, sky = skyline_at_density(charts, density, margin, side)
+            got = early.result()
+        except BaseException:  # interrupted: the worker killed, not waited for
+            running.stop()
+            raise
+    if coarse_factor(charts, sky_side, sky_side, margin) != coarse_factor(charts, side, side,
+                                                                          margin):
         got = xatlas_pack_at(charts, density, margin, sky_side, timeout)
-        if got is not None and round_side(got[0]) < sky_side:
-            side, packed = round_side(got[0]), got[1]
-            # of the square texture, not of xatlas' own atlas (as the skyline's)
-            packed.utilization = density ** 2 * charts_area(charts) / (side * side)
-            return side, packed
+    if got is not None and round_side(got[0]) < sky_side:
+        side, packed = round_side(got[0]), got[1]
+        # of the square texture, not of xatlas' own atlas (as the skyline's)
+        packed.utilization = density ** 2 * charts_area(charts) / (side * side)
+        return side, packed
     return sky_side, sky
 
 

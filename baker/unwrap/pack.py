@@ -191,13 +191,15 @@ def _xatlas_pack(charts: Charts, width: int, height: int, margin: int, timeout: 
 
 
 def xatlas_pack_at(charts: Charts, density: float, margin: int, side_hint: int,
-                   timeout: float) -> tuple[int, Packed] | None:
+                   timeout: float, running: _Running | None = None
+                   ) -> tuple[int, Packed] | None:
     """One xatlas pack of every chart at `density` texels per unit, xatlas
     sizing its one atlas itself (``--texel-density``: baker/unwrap/density.py):
     (the square side that holds that atlas, the pack), or None if it fails.
     Packed on the grid coarser by s (``coarse_factor`` at `side_hint`, the
     side the skyline needs) as pack_charts does; the side is not rounded
-    (the caller rounds it to its step)."""
+    (the caller rounds it to its step).  `running`: what starts its worker (so that an interrupted
+    caller can stop it)."""
     t0 = time.perf_counter()
     k = xatlas_scale(np.sqrt(charts_area(charts)))  # exact: a power of two (pack_charts)
     if k != 1.0:
@@ -208,7 +210,7 @@ def xatlas_pack_at(charts: Charts, density: float, margin: int, side_hint: int,
             "padding": -(-margin // s), "max_density": d, "texels_per_unit": d,
             "tries": 1, "floor": d / FLOOR_STEP}  # one pack, at d (worker.DensitySearch)
     try:
-        r = _run_pack(charts, opts, timeout)
+        r = _run_pack(charts, opts, timeout, running=running)
     except (RuntimeError, subprocess.TimeoutExpired):
         return None
     if int(r.get("fits", 1)) == 0 or float(r["texels_per_unit"]) != d:
