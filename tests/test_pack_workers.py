@@ -36,6 +36,20 @@ def test_workers_keep_to_one_cpu_each_only_when_they_fill_them(monkeypatch):
     assert worker_command(["--serve"], 5)[2:] == ["--cpu", "5", "--serve"]
 
 
+def test_the_unseeded_search_keeps_a_cpu_of_its_own(monkeypatch):
+    """A small mesh's three searches on two CPUs: the unseeded one (the
+    longest) alone on one, the two seeded ones sharing the other."""
+    from baker.unwrap.pack import search_cpus
+
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {3, 5})
+    assert search_cpus([0.0, 2.0, 1.0]) == [3, 5, 5]
+    assert search_cpus([2.0, 1.0]) == [3, 5]  # no unseeded search: as worker_cpus
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2})
+    assert search_cpus([0.0, 2.0, 1.0]) == [0, 1, 2]
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2, 3})
+    assert search_cpus([0.0, 2.0, 1.0]) == [None, None, None]  # CPUs to spare
+
+
 @pytest.mark.skipif(not hasattr(os, "sched_getaffinity") or not os.path.exists("/proc/self/status"),
                     reason="needs Linux CPU affinity")
 def test_a_worker_started_with_a_cpu_keeps_to_it():
