@@ -159,6 +159,32 @@ def test_a_crowded_texture_also_gets_fewer_larger_charts_and_keeps_the_denser(
     assert alone.faces.tobytes() == got.faces.tobytes()
 
 
+def test_charts_the_merging_cannot_join_are_not_packed_twice_to_choose(charted, monkeypatch):
+    """A crowded texture's two chart sets are the same charts where the
+    merging cannot join any (separate flat parts): those are kept without
+    the two skyline searches that would compare them."""
+    from baker.io.mesh import build_mesh
+    from baker.unwrap import layouts
+
+    squares = []
+    for k in range(200):  # 200 separate unit squares in a row, 2 faces each
+        x = 2.0 * k
+        squares.append([[x, 0, 0], [x + 1, 0, 0], [x + 1, 1, 0], [x, 1, 0]])
+    p = np.array(squares, float).reshape(-1, 3)
+    f = np.array([[4 * k, 4 * k + 1, 4 * k + 2] for k in range(200)]
+                 + [[4 * k, 4 * k + 2, 4 * k + 3] for k in range(200)])
+    mesh = build_mesh(p, f, np.tile([0.0, 0.0, 1.0], (p.shape[0], 1)))
+    res, margin = 128, 2
+    assert gutter_share(200, res, res, margin) > CROWDED_SHARE
+    searched = []
+    real = layouts._skyline_search
+    monkeypatch.setattr(layouts, "_skyline_search", lambda c, *a: searched.append(c.n_charts)
+                        or real(c, *a))
+    got, _ = unwrap_mod.charts_for(mesh, res, res, margin, 300.0, 2, None, None)
+    assert [o for _, o in charted] == [None, unwrap_mod.CROWDED_OPTIONS]  # both charted
+    assert got.n_charts == 200 and searched == []
+
+
 def test_an_uncrowded_texture_is_charted_once(ring, charted):
     unwrap_mod.charts_for(ring, 1024, 1024, 2, 300.0, 2, None, None)
     assert charted == [(charted[0][0], None)]

@@ -437,12 +437,21 @@ def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: fl
     def density(c) -> float:
         return skyline_pack(c, width, height, gutter_for(c.n_charts, width, height, margin))[1]
 
-    if density(fewer) > density(charts):
+    # the same charts both ways (a mesh of parts the merging cannot join):
+    # nothing to choose, and two searches of thousands of charts saved
+    if not _same_charts(fewer, charts) and density(fewer) > density(charts):
         charts = fewer
     # the report's charting seconds: both chartings (a cached one took none)
     # and the choice between them
     charts.seconds = spent + time.perf_counter() - t0
     return charts, cached and fewer_cached
+
+
+def _same_charts(a, b) -> bool:
+    """Whether two chart sets of one mesh are the same charts, laid out the same."""
+    return (a.n_charts == b.n_charts and np.array_equal(a.chart, b.chart)
+            and np.array_equal(a.faces, b.faces) and np.array_equal(a.vmapping, b.vmapping)
+            and np.array_equal(a.uvs, b.uvs))
 
 
 def _charted(mesh: MeshData, size: int, options: dict | None, timeout: float,
