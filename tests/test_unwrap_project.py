@@ -161,6 +161,37 @@ def test_projection_charts_are_deterministic():
         assert np.array_equal(getattr(a, k), getattr(b, k))
 
 
+@pytest.mark.parametrize("name", ["bumpy", "helicoid"])
+def test_the_rounds_on_threads_give_the_charts_of_one_pass(name, monkeypatch):
+    """Whole charts split over threads (ROUND_GROUPS) give the same charts,
+    byte for byte, as one pass over every face."""
+    import baker.unwrap.project as project
+
+    mesh = dict(_hostile_meshes())[name]
+    monkeypatch.setattr(project, "PARALLEL_FACES", 0)
+    got = {}
+    for groups in (1, 2, 3):
+        monkeypatch.setattr(project, "ROUND_GROUPS", groups)
+        if groups > 1:
+            assert len(project._chart_groups(
+                project._initial_labels(mesh, *_labels_input(mesh)))) == groups
+        got[groups] = project_charts(mesh)
+    for k in ("uvs", "faces", "chart", "vmapping"):
+        assert np.array_equal(getattr(got[1], k), getattr(got[2], k)), k
+        assert np.array_equal(getattr(got[1], k), getattr(got[3], k)), k
+
+
+def _labels_input(mesh):
+    """_initial_labels' arguments after the mesh, as project_charts makes them."""
+    import baker.unwrap.project as project
+
+    tri = mesh.positions[mesh.faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    fn = cross / np.maximum(np.linalg.norm(cross, axis=1), 1e-300)[:, None]
+    a, b = project.face_adjacency(mesh.faces, mesh.positions.shape[0])
+    return fn, a, b, project.DIRECTIONS, project.MAX_ANGLE, project.SMALL_CHART
+
+
 def test_every_chart_lies_in_its_smallest_box_wider_than_tall():
     from baker.unwrap.layouts import chart_sides
 

@@ -19,8 +19,11 @@ once (crossings of the projected boundary edges found through a grid hash,
 edges shared the wrong way round, boundary loops nested the same way); a
 chart that fails is cut in half across the longest extent of its face
 centroids, each half re-projected along its own mean normal, until none
-fails.  Each chart is then turned in its plane to its smallest-area
-bounding box (``box_rotation``), so the skyline of boxes
+fails.  Every decision of these rounds is a chart's own, so whole charts
+go through them on two threads (``_chart_groups``: NumPy lets the GIL go
+for most of their time) with the charts of one pass.  Each chart is then
+turned in its plane to its smallest-area bounding box (``box_rotation``),
+so the skyline of boxes
 (baker/unwrap/layouts.py) wastes less.  Pure NumPy and SciPy: no worker
 process, no xatlas, and nothing here depends on the resolution.
 """
@@ -53,6 +56,10 @@ FLAT_COS = 0.05
 # Halvings of the charts that overlap themselves (each round halves every
 # failing chart; a chart of one face never fails, so 2^ROUNDS faces suffice).
 ROUNDS = 40
+# The rounds run on this many threads, each over whole charts, on meshes of
+# PARALLEL_FACES faces and more (the charts do not depend on it).
+ROUND_GROUPS = 2
+PARALLEL_FACES = 20_000
 # Relative tolerance of the orientation tests: a pair of boundary edges
 # closer than this (times the chart's squared extent) counts as touching,
 # so rounding never lets a crossing through.
@@ -429,6 +436,76 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
         a, b = graph.result()
     chart = _initial_labels(mesh, fn, a, b, subdivisions, max_angle, small, label)
     cen = tri.mean(axis=1)
+    groups = _chart_groups(chart)
+    if len(groups) == 1:
+        final, uv_final = _rounds(tri, fn, area, faces, pos.shape[0], cen, chart, a, b)
+    else:
+        # each group of whole charts on a thread of its own: every decision
+        # of the rounds is a chart's own (its faces in mesh order), so the
+        # charts are those of one pass over all, and NumPy lets the GIL go
+        # for most of their time
+        group = np.zeros(n, np.int64)
+        for g, sel in enumerate(groups):
+            group[sel] = g
+
+        def run(g: int):
+            sel = groups[g]
+            local = np.zeros(n, np.int64)
+            local[sel] = np.arange(sel.size)
+            inside = (group[a] == g) & (group[b] == g)  # (across groups: two charts)
+            return _rounds(tri[sel], fn[sel], area[sel], faces[sel], pos.shape[0], cen[sel],
+                           chart[sel], local[a[inside]], local[b[inside]])
+
+        with ThreadPoolExecutor(len(groups)) as pool:
+            parts = list(pool.map(run, range(len(groups))))
+        final = np.zeros(n, np.int64)
+        uv_final = np.zeros((n, 3, 2))
+        offset = 0
+        for sel, (f, uv) in zip(groups, parts, strict=True):
+            final[sel] = offset + f
+            uv_final[sel] = uv
+            offset += int(f.max()) + 1 if f.size else 0
+    final = _by_first_face(final)
+    uf, first = _chart_vertices(faces, final, pos.shape[0])
+    uvv = box_rotation(uv_final.reshape(-1, 2)[first], uf, final)
+    final, uvf, split = _split_boxes(uvv[uf], faces, final, pos.shape[0], a, b)
+    if split:
+        final = _by_first_face(final)
+        uf, first = _chart_vertices(faces, final, pos.shape[0])
+        uvv = uvf.reshape(-1, 2)[first]
+    vmap = faces.reshape(-1)[first].astype(np.int64)
+    charts = Charts(uvs=_normalized(uvv, uf, final, pos[vmap]), faces=uf, chart=final,
+                    vmapping=vmap, pieces=1)
+    charts.seconds = time.perf_counter() - t0
+    return charts
+
+
+def _chart_groups(chart: np.ndarray) -> list[np.ndarray]:
+    """The faces (ascending) of whole charts `chart` (F,) int64 in
+    ROUND_GROUPS groups of about equal faces, by chart label; one group
+    below PARALLEL_FACES faces (a thread would cost more than it saves)."""
+    n = chart.size
+    if n < PARALLEL_FACES or ROUND_GROUPS < 2:
+        return [np.arange(n)]
+    size = np.bincount(chart)
+    mid = np.cumsum(size) - 0.5 * size  # each chart's middle face, in label order
+    of_chart = np.minimum((mid * ROUND_GROUPS / n).astype(np.int64), ROUND_GROUPS - 1)
+    group = of_chart[chart]
+    groups = [np.flatnonzero(group == g) for g in range(ROUND_GROUPS)]
+    return [g for g in groups if g.size]
+
+
+def _rounds(tri: np.ndarray, fn: np.ndarray, area: np.ndarray, faces: np.ndarray,
+            n_vertices: int, cen: np.ndarray, chart: np.ndarray, a: np.ndarray,
+            b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The projection's rounds over F faces (a mesh's, or whole charts of
+    it): each chart projected along its mean normal and kept where it does
+    not overlap itself, the others cut in halves (each half's connected
+    parts apart) and projected again.  tri (F, 3, 3), fn (F, 3), area (F,),
+    faces (F, 3) int64 mesh vertices, cen (F, 3) centroids, chart (F,)
+    int64 labels, a, b (E,) int64 adjacency among these faces.  Returns
+    ((F,) int64 compact final labels, (F, 3, 2) float64 corner UVs)."""
+    n = faces.shape[0]
     done = np.zeros(n, bool)
     final = np.zeros(n, np.int64)
     uv_final = np.zeros((n, 3, 2))
@@ -443,7 +520,7 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
         if flat.any():
             ch = np.where(flat, ch.max() + 1 + np.arange(act.size), ch)
             ch = compact(ch)
-        uf, first = _chart_vertices(faces[act], ch, pos.shape[0])
+        uf, first = _chart_vertices(faces[act], ch, n_vertices)
         uvv = uv.reshape(-1, 2)[first]
         bad = overlapping(uvv, uf, ch)
         ok = ~bad[ch]
@@ -476,19 +553,7 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
         v = np.cross(fn[act], u)
         uv_final[act] = np.stack([np.einsum("fkj,fj->fk", tri[act], u),
                                   np.einsum("fkj,fj->fk", tri[act], v)], axis=2)
-    final = _by_first_face(final)
-    uf, first = _chart_vertices(faces, final, pos.shape[0])
-    uvv = box_rotation(uv_final.reshape(-1, 2)[first], uf, final)
-    final, uvf, split = _split_boxes(uvv[uf], faces, final, pos.shape[0], a, b)
-    if split:
-        final = _by_first_face(final)
-        uf, first = _chart_vertices(faces, final, pos.shape[0])
-        uvv = uvf.reshape(-1, 2)[first]
-    vmap = faces.reshape(-1)[first].astype(np.int64)
-    charts = Charts(uvs=_normalized(uvv, uf, final, pos[vmap]), faces=uf, chart=final,
-                    vmapping=vmap, pieces=1)
-    charts.seconds = time.perf_counter() - t0
-    return charts
+    return final, uv_final
 
 
 def _by_first_face(chart: np.ndarray) -> np.ndarray:
