@@ -233,6 +233,16 @@ def shade_defines(params, outputs) -> dict:
     return d
 
 
+def aov_defines(params, outputs) -> dict | None:
+    """-D options of the AOV_ONLY variant of kernels/shade.cl: the extra
+    outputs of `outputs` ("light", "position", "normal") without the colour,
+    or None when there are none."""
+    shaded = tuple(o for o in outputs if o in ("light", "position", "normal"))
+    if not shaded:
+        return None
+    return {**shade_defines(params, shaded), "AOV_ONLY": True}
+
+
 # Whole specular exponents up to this are x^n by squarings in the kernel
 # (kernels/baker.h spec_pow): relative error <= (n - 1) 2^-24, under 1e-6
 # for 16 (the default); a larger n would round more, and stays pow.
@@ -333,6 +343,7 @@ class Shader:
         self.anchor_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=anchor)
         self.kernel = device.kernel("shade.cl", "shade", self.defines)
         self.shade_w = self.defines["SHADE_W"]
+        self._aov_kernel = None  # the AOV_ONLY variant, built when first used (aov_block)
         # a band's device buffers, reused by the next band (tile())
         self.pool = BufferPool(device)
 
@@ -356,7 +367,8 @@ class Shader:
         return out
 
     def tile(self, ext_ids: np.ndarray, x0: int = 0, r0: int = 0, out: dict | None = None,
-             fill: bool = False, encode=None, color_back: bool = True) -> dict:
+             fill: bool = False, encode=None, color_back: bool = True,
+             aov_rows: int = 0) -> dict:
         """Shade a tile. ext_ids (th, tw) int32 (see kernels/shade.cl).
 
         Returns {"color": (th, tw, 4) float32 display RGB + coverage, and
@@ -371,7 +383,11 @@ class Shader:
         texture file's pixels (th, tw, C) of its dtype made from the (filled)
         colour on the device, and "stats" (covered texels, covered texels
         with no light, non-finite texels) of the colour; color_back=False
-        then leaves the float colour (and the other outputs) on the device."""
+        then leaves the float colour (and the other outputs) on the device.
+        aov_rows > 0: the colour alone is returned, shaded aov_rows rows at a
+        time, so the buffers of the extra outputs (computed with it and
+        dropped) are of that many rows, not the tile's: the caller shades
+        them a block of rows at a time with aov_block, after the fill."""
         cl = self.device.cl
         th, tw = ext_ids.shape
         q = self.device.queue
@@ -382,7 +398,7 @@ class Shader:
                   "normal": (th, tw, 3)}
         host = {}
         for k, s in shapes.items():
-            if k != "color" and k not in self.outputs:
+            if k != "color" and (k not in self.outputs or aov_rows > 0):
                 continue
             dst = (out or {}).get(k)
             if dst is None:
@@ -394,7 +410,10 @@ class Shader:
             host[k] = dst
         # read-write: the fill and the encode kernel read the colour back
         bufs = {k: self.pool.get(k, host[k].nbytes) for k in host}
-        self.launch(id_buf, x0, r0, tw, th, bufs)
+        if aov_rows > 0 and self.outputs:
+            self.launch_blocks(id_buf, x0, r0, tw, th, bufs["color"], aov_rows)
+        else:
+            self.launch(id_buf, x0, r0, tw, th, bufs)
         if self.user_file:  # a user's pattern may never return: Ctrl-C must land
             from .device import wait_interruptibly
 
@@ -411,6 +430,58 @@ class Shader:
             if k in bufs:
                 cl.enqueue_copy(q, host[k], bufs[k])
         return result
+
+    def launch_blocks(self, id_buf, x0: int, r0: int, tw: int, th: int, color_buf,
+                      rows: int) -> None:
+        """Enqueue the shade kernel on a (th, tw) tile already on the device
+        `rows` rows at a time, each block's colour copied into color_buf
+        (th, tw, 4) float32 and its extra outputs into scratch buffers of
+        `rows` rows: every texel is the kernel's alone (its ext id and its
+        image coordinates), so the colour has the bits of one launch over
+        the tile, in buffers of a block's size for the outputs."""
+        cl, q = self.device.cl, self.device.queue
+        widths = {"light": 4, "position": 12, "normal": 12}
+        # whole-block buffers, reused by every block and band; the last block
+        # uses their first rows
+        blk_ids = self.pool.get("block ext", rows * tw * 4)
+        blk_color = self.pool.get("block color", rows * tw * 16)
+        scratch = {k: self.pool.get(f"block {k}", rows * tw * widths[k]) for k in self.outputs}
+        for a in range(0, th, rows):
+            n = min(rows, th - a)
+            cl.enqueue_copy(q, blk_ids, id_buf, byte_count=n * tw * 4, src_offset=a * tw * 4)
+            self.launch(blk_ids, x0, r0 + a, tw, n, {"color": blk_color, **scratch})
+            cl.enqueue_copy(q, color_buf, blk_color, byte_count=n * tw * 16,
+                            dst_offset=a * tw * 16)
+
+    def aov_block(self, ext_ids: np.ndarray, r0: int, out: dict | None = None) -> dict:
+        """The extra outputs (self.outputs) of a block of rows from r0 down,
+        by the AOV_ONLY variant of the shade kernel: the values tile() gives,
+        without the colour (baker/bands.py: after the band's colour is
+        filled).  ext_ids (rows, tw) int32 of a whole-width block; out:
+        optional name -> C-contiguous float32 destination of its shape.
+        Returns name -> (rows, tw) or (rows, tw, 3) float32; waits for them."""
+        cl, q = self.device.cl, self.device.queue
+        th, tw = ext_ids.shape
+        if self._aov_kernel is None:
+            self._aov_kernel = self.device.kernel("shade.cl", "shade",
+                                                  aov_defines(self.params, self.outputs))
+        ids = np.ascontiguousarray(ext_ids, np.int32)
+        id_buf = self.pool.get("aov ext", ids.nbytes)
+        cl.enqueue_copy(q, id_buf, ids)
+        shapes = {"light": (th, tw), "position": (th, tw, 3), "normal": (th, tw, 3)}
+        host = {}
+        for k in self.outputs:
+            dst = (out or {}).get(k)
+            host[k] = np.empty(shapes[k], np.float32) if dst is None else dst
+        bufs = {k: self.pool.get(f"aov {k}", host[k].nbytes) for k in host}
+        self.launch(id_buf, 0, r0, tw, th, bufs, self._aov_kernel)
+        if self.user_file:  # a user's pattern may never return: Ctrl-C must land
+            from .device import wait_interruptibly
+
+            wait_interruptibly(self.device)
+        for k in host:
+            cl.enqueue_copy(q, host[k], bufs[k])
+        return host
 
     def enqueue_band(self, ext: np.ndarray, r0: int, encoder) -> list:
         """Enqueue a band's shading, fill and encode, waiting for none of it:
@@ -448,8 +519,10 @@ class Shader:
         else:
             self.device.cl.enqueue_copy(q, dest, self.pool.get("color", dest.nbytes))
 
-    def launch(self, id_buf, x0: int, r0: int, tw: int, th: int, bufs: dict) -> None:
-        """Enqueue the shade kernel on a (th, tw) tile already on the device.
+    def launch(self, id_buf, x0: int, r0: int, tw: int, th: int, bufs: dict,
+               kernel=None) -> None:
+        """Enqueue the shade kernel (or `kernel`, a variant of it) on a (th,
+        tw) tile already on the device.
 
         id_buf: (th, tw) int32 ext ids; bufs: name -> device buffer of the
         tile's outputs ("color" (th, tw, 4) float32 and those of
@@ -463,7 +536,7 @@ class Shader:
                 spare = spare or cl.Buffer(self.device.context, cl.mem_flags.READ_WRITE, 16)
                 buf = spare
             args.append(buf)
-        self.kernel(
+        (kernel or self.kernel)(
             self.device.queue, (-(-tw // self.shade_w), th), None,
             id_buf, np.int32(self.height), np.int32(x0), np.int32(r0), np.int32(tw),
             np.int32(th), self.tri_buf, self.anchor_buf, np.int32(self.n_tris),

@@ -13,6 +13,10 @@
  *   -DSPEC_POW_N=n     Shininess is the whole number n in [1, 16]: x^n by
  *                      squarings instead of pow (kernels/baker.h spec_pow)
  *   -DOUT_LIGHT / -DOUT_POSITION / -DOUT_NORMAL   extra outputs
+ *   -DAOV_ONLY         the extra outputs alone, the colour neither computed
+ *                      nor stored (its argument unused): a band's outputs
+ *                      shaded a block of rows at a time after its colour
+ *                      (baker/shade.py Shader.aov_block), the same values
  *   -DBAKER_FP64       everything in double
  *   -DAA_MODE=code     antialiasing of the pattern over the texel's
  *                      footprint: none | smooth | analytic | ssaa (AA_N x AA_N
@@ -451,7 +455,9 @@ inline void clear_texel(long texel, float coverage, __global float *color,
                         __global float *light, __global float *position,
                         __global float *normal)
 {
+#ifndef AOV_ONLY
     vstore4((float4)(0.0f, 0.0f, 0.0f, coverage), texel, color);
+#endif
 #ifdef OUT_LIGHT
     light[texel] = 0.0f;
 #endif
@@ -478,17 +484,12 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
         clear_texel(texel, id > 0 ? 1.0f : 0.0f, color, light, position, normal);
         return;
     }
-    float coverage = id > 0 ? 1.0f : 0.0f;
-
     __global const real *T = tri + (long)t * TRI_STRIDE;
     /* texel (i, j) relative to the triangle's anchor: small exact integers */
     int i = x0 + gx;
     int j = image_h - 1 - (r0 + gy);
     real di = (real)(i - anchor[2 * t]);
     real dj = (real)(j - anchor[2 * t + 1]);
-
-    /* pattern coordinates (what the pattern reads) at the texel centre */
-    real3 pc = tri_vec(T, T_P0) + di * tri_vec(T, T_PI) + dj * tri_vec(T, T_PJ);
 
 #ifdef LIT_FILTER
     real3 b = lit_barycentrics(T, di, dj, id < 0);
@@ -506,6 +507,10 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
 #else
     real intensity = (real)1;
 #endif
+#ifndef AOV_ONLY
+    float coverage = id > 0 ? 1.0f : 0.0f;
+    /* pattern coordinates (what the pattern reads) at the texel centre */
+    real3 pc = tri_vec(T, T_P0) + di * tri_vec(T, T_PI) + dj * tri_vec(T, T_PJ);
 #ifdef LIT_FILTER
     real2 terms;
     real weight = lit_weight(pc, intensity, id < 0, T, di, dj, L, P, &terms);
@@ -518,6 +523,7 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
     c = c + light_terms_colour(terms, P);
 #endif
     vstore4((float4)((float)c.x, (float)c.y, (float)c.z, coverage), texel, color);
+#endif
 
 #ifdef OUT_LIGHT
     light[texel] = (float)intensity;

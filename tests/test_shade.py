@@ -315,3 +315,29 @@ def test_without_clang_builtins_same_bits(device, monkeypatch, lighting):
     fallback = Shader(device, mesh, w, h, params, ())
     assert fallback.defines["BAKER_NO_CLANG_BUILTINS"] and fallback.shade_w == plain.shade_w > 1
     np.testing.assert_array_equal(fallback.tile(ext)["color"], plain.tile(ext)["color"])
+
+
+@pytest.mark.parametrize(("lighting", "aa"), [("texel", "analytic"), ("vertex", "ssaa:2"),
+                                             ("none", "adaptive:2"), ("texel", "none")])
+def test_block_colour_and_aov_only_outputs_equal_one_launch(device, lighting, aa):
+    """A band shaded as bands.py shades it with extra outputs: its colour a
+    block of rows at a time (aov_rows, the outputs' buffers a block's size)
+    and the outputs by the AOV_ONLY variant a block at a time (aov_block),
+    gives the bits of one launch over the band, which computes them all
+    (the lit filters' light, LIT_FILTER, and the plain one)."""
+    rng = np.random.default_rng(41)
+    mesh = wavy_grid(rng, n=12, offset=(-0.7, 1.3))
+    params = make_params(lighting=lighting, aa=aa, brick_size=(0.07, 0.03), margin=3)
+    w, h, rows = 101, 77, 16  # a last block of 13 rows
+    ext = gutter_ids(rasterize(device, mesh.uvs, mesh.faces, w, h), params.margin)
+    outputs = ("light", "position", "normal")
+    whole = Shader(device, mesh, w, h, params, outputs).tile(ext, 0, 5, fill=True)
+    blocks = Shader(device, mesh, w, h, params, outputs)
+    color = blocks.tile(ext, 0, 5, fill=True, aov_rows=rows)
+    assert set(color) == {"color"}
+    np.testing.assert_array_equal(color["color"], whole["color"])
+    for a in range(0, h, rows):
+        got = blocks.aov_block(ext[a : a + rows], 5 + a)
+        assert set(got) == set(outputs)
+        for k in outputs:
+            np.testing.assert_array_equal(got[k], whole[k][a : a + rows], err_msg=k)
