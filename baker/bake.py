@@ -108,7 +108,7 @@ class BakeResult:
 def bake(mesh, out: str | os.PathLike | None = None, *,
          mesh_out: str | os.PathLike | None = None,
          params: BakeParams | None = None, progress=None, keep_arrays: bool | None = None,
-         band_texels: int = BAND_TEXELS, cache: bool | None = None,
+         keep_outputs: bool = True, band_texels: int = BAND_TEXELS, cache: bool | None = None,
          cache_dir: str | os.PathLike | None = None, cache_max: str | int | None = None,
          **kwargs) -> BakeResult:
     """Bake the brick shader into a texture.
@@ -120,6 +120,9 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     or pass ``params``.
     keep_arrays: return the full-image arrays (default: when W*H <= 4096^2;
     larger bakes stream bands to disk and return none, so memory stays bounded).
+    keep_outputs: with the arrays, keep the extra outputs' too (``aovs``);
+    False keeps the colour, mask and ids alone, so memory does not grow with
+    the outputs asked for (the CLI's: its preview and report read no more).
     band_texels: texels shaded per band (memory per band ~ 60 bytes a texel).
     progress: optional wrapper for the band iterator (e.g. tqdm); if it has a
     ``stage(name)`` method, it is told each stage as it starts
@@ -132,8 +135,8 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
     else 2 GiB: baker/cache/size.py).
     """
     try:
-        return _bake(mesh, out, mesh_out, params, progress, keep_arrays, band_texels,
-                     (cache, cache_dir, cache_max), kwargs)
+        return _bake(mesh, out, mesh_out, params, progress, (keep_arrays, keep_outputs),
+                     band_texels, (cache, cache_dir, cache_max), kwargs)
     except BakeInputError as exc:  # in the caller's words: keywords, or the CLI's flags
         error = api_error(exc)
         if error is exc:
@@ -141,8 +144,9 @@ def bake(mesh, out: str | os.PathLike | None = None, *,
         raise error from None
 
 
-def _bake(mesh, out, mesh_out, params, progress, keep_arrays, band_texels, caching,
+def _bake(mesh, out, mesh_out, params, progress, keeping, band_texels, caching,
           kwargs) -> BakeResult:
+    keep_arrays, keep_outputs = keeping
     params = resolve_params(params, kwargs)
     out, mesh_out, notes = check_paths(mesh, out, mesh_out, params)
     device = get_device(params.device)  # fail on a missing OpenCL before the slow stages
@@ -171,7 +175,8 @@ def _bake(mesh, out, mesh_out, params, progress, keep_arrays, band_texels, cachi
     if keep_arrays is None:  # (a UDIM bake returns none: one image per tile)
         keep_arrays = params.width * params.height <= KEEP_ARRAYS_TEXELS and not params.udim
     aov_names = tuple(o for o in params.outputs if o != "color")
-    arrays = ImageArrays(params.width, params.height, aov_names) if keep_arrays else None
+    arrays = (ImageArrays(params.width, params.height, aov_names if keep_outputs else ())
+              if keep_arrays else None)
     units = mesh_units(mesh, mesh_out)
     coordinates = mesh_coordinates(mesh, mesh_out if out is not None else None, units, uvmesh,
                                    notes)
@@ -471,11 +476,14 @@ def attach_scene(uvmesh: UVMesh, md: MeshData, notes: list[str]) -> None:
 def cold_programs(params: BakeParams) -> list[tuple[str, dict | None]]:
     """The programs a bake that rasterizes builds, as (file, defines): the
     shade kernel's variant, the raster, the gutter ids and the fill."""
-    from .shade import shade_defines
+    from .shade import aov_defines, shade_defines
 
     shaded = tuple(o for o in params.outputs if o in SHADED_OUTPUTS)
-    return [("raster.cl", None), ("shade.cl", shade_defines(params, shaded)),
-            ("gutter.cl", None), ("fill.cl", None)]
+    programs = [("raster.cl", None), ("shade.cl", shade_defines(params, shaded)),
+                ("gutter.cl", None), ("fill.cl", None)]
+    if shaded:  # the extra outputs' own variant, shaded after the fill (bands.py)
+        programs.append(("shade.cl", aov_defines(params, shaded)))
+    return programs
 
 
 def density_resolution(params: BakeParams, uvmesh: UVMesh) -> BakeParams:

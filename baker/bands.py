@@ -12,7 +12,7 @@ import numpy as np
 from .encode import BandEncoder, NonFiniteBlock
 from .errors import BakeInputError, BakeInternalError
 from .io.files import Transaction
-from .io.textures import sibling
+from .io.textures import EXR_BLOCK_ROWS, sibling
 from .io.usd import GLTF_UNITS, SceneUnits
 from .io.write import OutputWriter
 from .notes import UnlitCount
@@ -24,6 +24,11 @@ from .timing import StageClock
 # Images are processed in bands of at most this many texels (~60 bytes each
 # of working memory).
 BAND_TEXELS = 1 << 23
+# A band's extra outputs are shaded and written this many rows at a time,
+# after its colour (the fill needs the whole band's): their memory is a
+# block's, whatever the outputs asked for.  The EXR writer's own blocks, so
+# the file gets the rows in the same calls.
+AOV_BLOCK_ROWS = EXR_BLOCK_ROWS
 
 
 def bands(height: int, width: int, band_texels: int, progress=None):
@@ -44,6 +49,8 @@ class ImageArrays:
     id + 1, 0 = empty; aovs name -> (H, W) or (H, W, 3) float32."""
 
     def __init__(self, width: int, height: int, aov_names: tuple[str, ...]):
+        # (aov_names () keeps the colour and ids alone: the CLI's, which reads
+        # nothing else, so its memory does not grow with the outputs)
         self.color = np.zeros((height, width, 4), np.float32)
         self.ids = np.zeros((height, width), np.int32)
         self.aovs = {k: np.zeros((height, width) if k in SCALAR_OUTPUTS else (height, width, 3),
@@ -58,9 +65,10 @@ class ImageArrays:
                 "aovs": arrays.aovs, "ids": arrays.ids}
 
     def rows(self, r0: int, rows: int, names: tuple[str, ...]) -> dict:
-        """Views of rows r0:r0+rows of the colour and of the named outputs."""
+        """Views of rows r0:r0+rows of the colour and of the named outputs
+        this holds (those of `names` in self.aovs)."""
         views = {"color": self.color[r0 : r0 + rows]}
-        views.update({k: self.aovs[k][r0 : r0 + rows] for k in names})
+        views.update({k: self.aovs[k][r0 : r0 + rows] for k in names if k in self.aovs})
         return views
 
 
@@ -126,8 +134,11 @@ def shade_and_write(make_shader: Callable[[], Shader], source, out: str | None,
                     color, aovs, encoded = shade_band(shader, ids, ext, r0, aov_names, arrays,
                                                       encoding, writer.needs_color, unlit,
                                                       encoder)
-                with clock("write"):
-                    writer.write_band(r0, color, aovs, encoded)
+                if aovs is None:
+                    with clock("write"):
+                        writer.write_band(r0, color, {}, encoded)
+                else:
+                    write_blocks(writer, aovs, color, encoded, clock)
                 if encoder is not None:
                     with clock("shade"):  # the writer has the band's blocks: wait here
                         shader.finish_band(None if arrays is None
@@ -167,42 +178,89 @@ def check_pattern_finite(params: BakeParams, color: np.ndarray, ext: np.ndarray,
         f"{params.width}x{params.height} texture); nothing written")
 
 
+class AovBlocks:
+    """A band's extra outputs, shaded a block of rows at a time once its
+    colour is (Shader.aov_block; the mask from the ids), into the whole-image
+    arrays' rows when they hold them: a block's memory, not the band's."""
+
+    def __init__(self, shader: Shader, ext: np.ndarray, ids: np.ndarray, r0: int,
+                 aov_names: tuple[str, ...], arrays: ImageArrays | None,
+                 block_rows: int = AOV_BLOCK_ROWS):
+        self.shader, self.ext, self.ids, self.r0 = shader, ext, ids, r0
+        self.aov_names, self.arrays, self.block_rows = aov_names, arrays, block_rows
+
+    def ranges(self) -> list[tuple[int, int]]:
+        """(first, end) rows of each block, relative to the band."""
+        rows = self.ext.shape[0]
+        return [(a, min(rows, a + self.block_rows)) for a in range(0, rows, self.block_rows)]
+
+    def shade(self, a: int, b: int) -> dict:
+        """name -> the outputs of band rows a:b ((b - a, W) or (b - a, W, 3) float32)."""
+        r = self.r0 + a
+        dest = None if self.arrays is None else self.arrays.rows(r, b - a, self.aov_names)
+        out = {}
+        if self.shader.outputs:
+            out = self.shader.aov_block(self.ext[a:b], r, dest)
+        for k in self.aov_names:
+            if k == "mask":  # the coverage: ids > 0
+                mask = (self.ids[a:b] > 0).astype(np.float32)
+                if dest is not None and "mask" in dest:
+                    dest["mask"][:] = mask
+                    mask = dest["mask"]
+                out["mask"] = mask
+        return {k: out[k] for k in self.aov_names}
+
+
+def write_blocks(writer: OutputWriter, blocks: AovBlocks, color: np.ndarray,
+                 encoded: np.ndarray | None, clock: StageClock) -> None:
+    """Hand a band to the writer a block at a time, each with its extra
+    outputs shaded just before (the writer's encoder thread compresses a
+    block while the next is shaded)."""
+    for a, b in blocks.ranges():
+        with clock("shade"):
+            aovs = blocks.shade(a, b)
+        with clock("write"):
+            writer.write_band(blocks.r0 + a, color[a:b], aovs,
+                              None if encoded is None else encoded[a:b])
+
+
 def shade_band(shader: Shader, ids: np.ndarray | None, ext: np.ndarray, r0: int,
                aov_names: tuple[str, ...], arrays: ImageArrays | None, encoding,
                needs_color: bool, unlit: UnlitCount, encoder: BandEncoder | None = None):
-    """Shade one band (and fill what lies beyond the gutter, on the device),
-    counting its unlit texels into `unlit` (with `encoder`, it counts them).
+    """Shade one band's colour (and fill what lies beyond the gutter, on the
+    device), counting its unlit texels into `unlit` (with `encoder`, it
+    counts them).
 
-    Returns colour (rows, W, 4) float32 with A = coverage, the extra outputs
-    by name (with ``arrays``, views of its rows), and the texture file's
-    pixels when `encoding` (a textures.DeviceEncoding) has the device make
-    them, else None; the colour is then None unless something needs it.
-    With `encoder` the pixels are a list of encode_device.EncodedBlock
-    still being made (see Shader.enqueue_band) and the colour is None.  ids:
-    max(ext, 0), or None (made here when needed)."""
+    Returns colour (rows, W, 4) float32 with A = coverage (with ``arrays``,
+    its rows), the extra outputs still to shade (an AovBlocks, or None when
+    there are none), and the texture file's pixels when `encoding` (a
+    textures.DeviceEncoding) has the device make them, else None; the colour
+    is then None unless something needs it.  With `encoder` the pixels are
+    a list of encode_device.EncodedBlock still being made (see
+    Shader.enqueue_band) and the colour is None.  ids: max(ext, 0), or None
+    (made here when needed)."""
     rows = ext.shape[0]
     if arrays is not None:  # the ids are max(ext, 0) (geometry.py)
         ids = np.maximum(ext, 0, out=arrays.ids[r0 : r0 + rows])
     elif ids is None and encoder is None:
         ids = np.maximum(ext, 0)
     if encoder is not None:
-        return None, {}, shader.enqueue_band(ext, r0, encoder)
-    dest = None if arrays is None else arrays.rows(r0, rows, shader.outputs)
+        return None, None, shader.enqueue_band(ext, r0, encoder)
+    dest = None if arrays is None else arrays.rows(r0, rows, ())
     color_back = encoding is None or needs_color or bool(aov_names) or arrays is not None
-    shaded = shader.tile(np.ascontiguousarray(ext), 0, r0, out=dest, fill=True,
-                         encode=encoding, color_back=color_back)
+    ext = np.ascontiguousarray(ext)
+    # the extra outputs wait for the colour's fill: shaded by blocks after it
+    shaded = shader.tile(ext, 0, r0, out=dest, fill=True, encode=encoding,
+                         color_back=color_back, aov_rows=AOV_BLOCK_ROWS)
     # the kernel's coverage (A), ext > 0, is ids > 0: both sources give ids = max(ext, 0)
     color = shaded.get("color")
     if color is not None and is_file_pattern(shader.params):
         check_pattern_finite(shader.params, color, ext, r0)
-    aovs = {k: (ids > 0).astype(np.float32) if k == "mask" else shaded[k] for k in aov_names}
-    if arrays is not None:
-        if "mask" in aovs:
-            arrays.aovs["mask"][r0 : r0 + rows] = aovs["mask"]
+    aovs = AovBlocks(shader, ext, ids, r0, aov_names, arrays) if aov_names else None
     if "stats" in shaded:
         covered, dark, bad = shaded["stats"]
         if bad and is_file_pattern(shader.params):  # shade the band again to find the texel
-            again = shader.tile(np.ascontiguousarray(ext), 0, r0, fill=True)["color"]
+            again = shader.tile(ext, 0, r0, fill=True, aov_rows=AOV_BLOCK_ROWS)["color"]
             check_pattern_finite(shader.params, again, ext, r0)
         if bad:
             raise BakeInternalError("refusing to write non-finite values in color")

@@ -364,8 +364,10 @@ def run_bake(args: argparse.Namespace) -> int:
 
         progress = StageProgress()
     try:
+        # keep_outputs=False: the preview and the report read the colour and
+        # mask alone, so the extra outputs are written and not kept
         result = bake(args.mesh, args.out, mesh_out=mesh_out, progress=progress,
-                      cache=not args.no_cache, cache_dir=args.cache_dir,
+                      keep_outputs=False, cache=not args.no_cache, cache_dir=args.cache_dir,
                       cache_max=args.cache_max, **params)
     finally:
         if progress is not None:

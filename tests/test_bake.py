@@ -263,8 +263,9 @@ def test_the_prebuilt_programs_are_the_ones_the_bake_asks_for(kw, tmp_path):
     """A cold bake builds its kernels on a thread while it loads and unwraps
     (Device.prebuild): they must be the variants the bake then uses, or the
     work is wasted and the bake builds another.  In a fresh process, every
-    program it built is one it used: one shade.cl variant, one raster, one
-    gutter, one fill."""
+    program it built is one it used: one shade.cl variant (two with extra
+    outputs: their AOV_ONLY variant besides), one raster, one gutter, one
+    fill."""
     code = f"""
 import collections, baker
 from baker.device import get_device
@@ -276,7 +277,8 @@ print(dict(files))
                          cwd=tmp_path, env={**os.environ, "BAKER_NO_CACHE": "1"})
     assert out.returncode == 0, out.stderr
     built = eval(out.stdout.strip().splitlines()[-1])
-    assert all(built.get(f) == 1 for f in ("shade.cl", "raster.cl", "gutter.cl", "fill.cl")), built
+    assert built.get("shade.cl") == (2 if "'light'" in kw else 1), built
+    assert all(built.get(f) == 1 for f in ("raster.cl", "gutter.cl", "fill.cl")), built
 
 
 def test_a_failed_prebuild_is_raised_where_the_program_is_needed(device):
