@@ -33,7 +33,8 @@ from .files import (
 
 # rows per block handed to the EXR encoder thread (zip compresses 16 at a time)
 EXR_BLOCK_ROWS = 128
-# a .tx is gathered whole in memory (float32 RGBA + outputs) for make_texture
+# a .tx is gathered whole in memory (float32 RGBA + outputs) for make_texture,
+# which makes a float copy of it and the MIP levels besides
 TX_MAX_TEXELS = 8192 * 8192
 
 
@@ -242,7 +243,13 @@ class _ImageFile:
         self.pool = None
         self.pending: list = []
         if mipmapped:
-            self.full = np.zeros((height, width, len(channels)), np.float32)
+            # the top level, filled band by band: make_texture works in float
+            # (maketx' forcefloat), so a float buffer holding the values the
+            # file's type rounds to is what a buffer of that type would give
+            # it, without the float copy it would make of one
+            top = oiio.ImageSpec(spec)
+            top.set_format(oiio.FLOAT)
+            self.full = oiio.ImageBuf(top)
             return
         self.out = oiio.ImageOutput.create(path)
         if self.out is None:
@@ -270,7 +277,7 @@ class _ImageFile:
             raise BakeInternalError("bands must be written top to bottom, in order")
         n = pixels.shape[0]
         if self.tx:
-            self.full[r0 : r0 + n] = pixels
+            self._put_top(r0, pixels)
         elif wait and not self.pending:
             self._encode(r0, pixels, ready, release)
         else:
@@ -283,6 +290,19 @@ class _ImageFile:
             if wait:
                 self._drain()
         self.rows_written += n
+
+    def _put_top(self, r0: int, pixels: np.ndarray) -> None:
+        """Rows r0.. of a .tx's top level: float32 pixels (rows, W, C),
+        rounded to the file's type by OpenImageIO's own conversion (a buffer
+        of that type's) when it is not float."""
+        oiio = self.oiio
+        w, n, c = self.spec.width, pixels.shape[0], self.spec.nchannels
+        rows = np.ascontiguousarray(pixels, np.float32)
+        if self.fmt != "float":
+            typed = oiio.ImageBuf(oiio.ImageSpec(w, n, c, self.spec.format))
+            typed.set_pixels(oiio.ROI(0, w, 0, n, 0, 1, 0, c), rows)
+            rows = typed.get_pixels(oiio.FLOAT)
+        self.full.set_pixels(oiio.ROI(0, w, r0, r0 + n, 0, 1, 0, c), rows)
 
     def _encode(self, r0: int, pixels: np.ndarray, ready=None, release=None) -> None:
         try:
@@ -356,8 +376,7 @@ class _ImageFile:
 
     def _make_texture(self) -> None:
         oiio = self.oiio
-        buf = oiio.ImageBuf(self.spec)
-        buf.set_pixels(oiio.ROI(0, self.spec.width, 0, self.spec.height), self.full)
+        buf = self.full
         config = oiio.ImageSpec(self.spec)
         config.attribute("maketx:filtername", "box")
         # TIFF (maketx' container) keeps no custom attributes: the bake
