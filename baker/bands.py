@@ -144,6 +144,7 @@ def shade_and_write(make_shader: Callable[[], Shader], source, out: str | None,
                         shader.finish_band(None if arrays is None
                                            else arrays.color[r0 : r0 + rows])
             source.commit()
+            shader.pool.clear()  # the bands' device buffers: a .tx is made after them
             with clock("write"):
                 outputs = writer.commit(None if arrays is None else arrays.color)
         except NonFiniteBlock as exc:

@@ -382,6 +382,11 @@ class BufferPool:
         self.device = device
         self._bufs: dict[str, object] = {}
 
+    def clear(self) -> None:
+        """Let every buffer go (the bands are done: a .tx's make_texture,
+        after them, then has their memory)."""
+        self._bufs.clear()
+
     def get(self, name: str, nbytes: int):
         """A READ_WRITE buffer of nbytes for `name` (its old contents, if any)."""
         buf = self._bufs.get(name)

@@ -50,6 +50,9 @@ class RasterizedIds:
         return ids, ext
 
     def commit(self) -> None:
+        """Every band is read: store them, and let the device buffers go."""
+        self.rasterizer.pool.clear()
+        self.gutter.pool.clear()
         if self.store is not None:
             with self.clock("cache"):
                 self.store.commit()
