@@ -186,9 +186,10 @@ class AovBlocks:
 
     def __init__(self, shader: Shader, ext: np.ndarray, ids: np.ndarray, r0: int,
                  aov_names: tuple[str, ...], arrays: ImageArrays | None,
-                 block_rows: int = AOV_BLOCK_ROWS):
+                 block_rows: int | None = None):
         self.shader, self.ext, self.ids, self.r0 = shader, ext, ids, r0
-        self.aov_names, self.arrays, self.block_rows = aov_names, arrays, block_rows
+        self.aov_names, self.arrays = aov_names, arrays
+        self.block_rows = block_rows or AOV_BLOCK_ROWS
 
     def ranges(self) -> list[tuple[int, int]]:
         """(first, end) rows of each block, relative to the band."""
