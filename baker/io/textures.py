@@ -563,8 +563,9 @@ class TextureSink:
             _write_encoded(f, r0, encoded)
             return
         # blocks of rows: each is converted while the previous one is
-        # compressed on the encoder thread (a whole number of EXR zip blocks)
-        step = color.shape[0] if f.tx else EXR_BLOCK_ROWS
+        # compressed on the encoder thread (a whole number of EXR zip blocks);
+        # a .tx's go into its top level, a block's temporaries at a time
+        step = EXR_BLOCK_ROWS
         for a in range(0, color.shape[0], step):
             b = min(color.shape[0], a + step)
             f.write_rows(r0 + a, self._layered_pixels(color[a:b], aovs, a, b, f), wait=False)
