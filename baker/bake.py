@@ -48,6 +48,7 @@ class BakeResult:
     color:  (H, W, 4) float32 display-referred RGB (the book's values), A = coverage
     mask:   (H, W) float32 coverage, 1 = texel centre inside a triangle
     aovs:   name -> (H, W) or (H, W, 3) float32 extra outputs asked for
+            ({} with keep_outputs=False: they are in the files alone)
     ids:    (H, W) int32 triangle id + 1 per texel, 0 = empty (uvmesh.faces order)
     uvmesh: the mesh as baked, with its UVs
     params: the parameters used: the fits (--frame auto, --bricks-across)

@@ -317,9 +317,11 @@ def test_without_clang_builtins_same_bits(device, monkeypatch, lighting):
     np.testing.assert_array_equal(fallback.tile(ext)["color"], plain.tile(ext)["color"])
 
 
-@pytest.mark.parametrize(("lighting", "aa"), [("texel", "analytic"), ("vertex", "ssaa:2"),
-                                             ("none", "adaptive:2"), ("texel", "none")])
-def test_block_colour_and_aov_only_outputs_equal_one_launch(device, lighting, aa):
+@pytest.mark.parametrize(("lighting", "aa", "precision"),
+                         [("texel", "analytic", "fp32"), ("vertex", "ssaa:2", "fp32"),
+                          ("none", "adaptive:2", "fp32"), ("texel", "none", "fp32"),
+                          ("texel", "adaptive:2", "fp64")])
+def test_block_colour_and_aov_only_outputs_equal_one_launch(device, lighting, aa, precision):
     """A band shaded as bands.py shades it with extra outputs: its colour a
     block of rows at a time (aov_rows, the outputs' buffers a block's size)
     and the outputs by the AOV_ONLY variant a block at a time (aov_block),
@@ -327,7 +329,10 @@ def test_block_colour_and_aov_only_outputs_equal_one_launch(device, lighting, aa
     (the lit filters' light, LIT_FILTER, and the plain one)."""
     rng = np.random.default_rng(41)
     mesh = wavy_grid(rng, n=12, offset=(-0.7, 1.3))
-    params = make_params(lighting=lighting, aa=aa, brick_size=(0.07, 0.03), margin=3)
+    if precision == "fp64" and not device.has_fp64:
+        pytest.skip("no double support on this device")
+    params = make_params(lighting=lighting, aa=aa, precision=precision,
+                         brick_size=(0.07, 0.03), margin=3)
     w, h, rows = 101, 77, 16  # a last block of 13 rows
     ext = gutter_ids(rasterize(device, mesh.uvs, mesh.faces, w, h), params.margin)
     outputs = ("light", "position", "normal")
