@@ -14,12 +14,14 @@
 typedef double real;
 typedef double2 real2;
 typedef double3 real3;
+typedef double4 real4;
 /* largest double below 1: what OpenCL's fract() clamps to */
 #define FRACT_MAX 0x1.fffffffffffffp-1
 #else
 typedef float real;
 typedef float2 real2;
 typedef float3 real3;
+typedef float4 real4;
 #define FRACT_MAX 0x1.fffffep-1f
 #endif
 

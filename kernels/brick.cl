@@ -50,7 +50,7 @@ inline real pattern_analytic(real3 mc, real3 qi, real3 qj, __constant real *P)
 }
 
 #define PATTERN_MOMENT 1
-inline real2 pattern_moment(real3 mc, real3 qi, real3 qj, __constant real *P)
+inline real4 pattern_moment(real3 mc, real3 qi, real3 qj, __constant real *P)
 {
     real2 bs = brick_size(P);
     return pulse2_moment(mc.xy / bs, qi.xy / bs, qj.xy / bs, brick_pct(P), BRICK_SHIFT);

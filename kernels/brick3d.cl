@@ -52,7 +52,7 @@ inline real pattern_analytic(real3 mc, real3 qi, real3 qj, __constant real *P)
 }
 
 #define PATTERN_MOMENT 1
-inline real2 pattern_moment(real3 mc, real3 qi, real3 qj, __constant real *P)
+inline real4 pattern_moment(real3 mc, real3 qi, real3 qj, __constant real *P)
 {
     real3 bs = brick_size3(P);
     return pulse3_moment(mc / bs, qi / bs, qj / bs, brick_pct3(P), BRICK_SHIFT);

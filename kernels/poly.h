@@ -1,5 +1,5 @@
 /* Convex polygons in a footprint's (s, t) square [-1/2, 1/2]^2: clipping
- * and first moments, for the pulse-train filters (kernels/pulse2.h,
+ * and moments, for the pulse-train filters (kernels/pulse2.h,
  * pulse3.h).  A footprint c + s*a + t*b maps (s, t) affinely to pattern
  * space, so a brick's part of it is the square cut by half-planes.
  * NumPy twin: baker/patterns/_poly.py (clip_polygons, polygon_moments).
@@ -59,20 +59,24 @@ inline void clip_poly(poly8 *p, real f0, real fs, real ft)
     *p = q;
 }
 
-/* First moments (integral of s, of t) of the counter-clockwise polygon q,
- * by the shoelace formulas; 0 for fewer than 3 vertices. */
-inline real2 poly_moment(const poly8 *q)
+/* First and second moments (the integrals of s, t, s^2 and t^2) of the
+ * counter-clockwise polygon q, by the shoelace formulas; 0 for fewer than
+ * 3 vertices. */
+inline real4 poly_moment(const poly8 *q)
 {
-    real ms = 0, mt = 0;
+    real ms = 0, mt = 0, mss = 0, mtt = 0;
     if (q->n < 3)
-        return (real2)(0, 0);
+        return (real4)(0, 0, 0, 0);
     for (int i = 0; i < q->n; ++i) {
         int j = i + 1 >= q->n ? 0 : i + 1;
-        real cross = q->s[i] * q->t[j] - q->s[j] * q->t[i];
-        ms += (q->s[i] + q->s[j]) * cross;
-        mt += (q->t[i] + q->t[j]) * cross;
+        real si = q->s[i], sj = q->s[j], ti = q->t[i], tj = q->t[j];
+        real cross = si * tj - sj * ti;
+        ms += (si + sj) * cross;
+        mt += (ti + tj) * cross;
+        mss += (si * si + si * sj + sj * sj) * cross;
+        mtt += (ti * ti + ti * tj + tj * tj) * cross;
     }
-    return (real2)(ms, mt) / (real)6;
+    return (real4)(ms / (real)6, mt / (real)6, mss / (real)12, mtt / (real)12);
 }
 
 #endif

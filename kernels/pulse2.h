@@ -100,19 +100,20 @@ inline real pulse2_analytic(real2 c, real2 a, real2 b, real2 pct, real shift)
     return clamp1(total / adet, (real)0, (real)1);
 }
 
-/* --aa analytic, lit: the first moments about the footprint's centre of
- * the part of the (s, t) square where the weight is 1 (the integrals of s
- * and t over it; the square's area is 1), exact.  The square is cut at
+/* --aa analytic, lit: the first and second moments about the footprint's
+ * centre of
+ * the part of the (s, t) square where the weight is 1 (the integrals of s,
+ * t, s^2 and t^2 over it; the square's area is 1), exact.  The square is cut at
  * each row's band, then at each brick's x interval; each convex piece's
  * moments by the shoelace formulas.  Footprints over more than
  * MOMENT_MAX_CELLS cells (bounding-box count): 0. */
-inline real2 pulse2_moment(real2 c, real2 a, real2 b, real2 pct, real shift)
+inline real4 pulse2_moment(real2 c, real2 a, real2 b, real2 pct, real shift)
 {
     c -= (real2)(floor1(c.x), (real)2 * floor1(c.y * (real)0.5));
     real hx = (real)0.5 * (fabs1(a.x) + fabs1(b.x));
     real hy = (real)0.5 * (fabs1(a.y) + fabs1(b.y));
     real row = floor1(c.y - hy);
-    real2 total = (real2)(0, 0);
+    real4 total = (real4)(0, 0, 0, 0);
     if ((floor1(c.y + hy) - row + (real)1) * ((real)2 * hx + (real)2) > (real)MOMENT_MAX_CELLS)
         return total;
     for (int r = 0; r < MOMENT_MAX_CELLS && row <= c.y + hy; ++r, row += (real)1) {

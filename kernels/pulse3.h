@@ -174,18 +174,19 @@ inline real pulse3_analytic(real3 c, real3 a, real3 b, real3 pct, real shift)
     return clamp(total, (real)0, (real)1);
 }
 
-/* --aa analytic, lit: the first moments about the footprint's centre of
- * the part of the (s, t) square where the weight is 1 (the integrals of s
- * and t over it), exact: the square is cut at each row's y band, then at
+/* --aa analytic, lit: the first and second moments about the footprint's
+ * centre of
+ * the part of the (s, t) square where the weight is 1 (the integrals of s,
+ * t, s^2 and t^2 over it), exact: the square is cut at each row's y band, then at
  * each x and z cell's brick interval; each convex piece's moments by the
  * shoelace formulas (poly_moment).  Footprints over more than
  * MOMENT_MAX_CELLS cells (bounding-box count): 0. */
-inline real2 pulse3_moment(real3 c, real3 a, real3 b, real3 pct, real shift)
+inline real4 pulse3_moment(real3 c, real3 a, real3 b, real3 pct, real shift)
 {
     c -= (real3)(floor(c.x), (real)2 * floor(c.y * (real)0.5), floor(c.z));
     real3 h = (real)0.5 * (fabs(a) + fabs(b));
     real row = floor(c.y - h.y);
-    real2 total = (real2)(0, 0);
+    real4 total = (real4)(0, 0, 0, 0);
     if ((floor(c.y + h.y) - row + (real)1) * ((real)2 * h.x + (real)2) *
             ((real)2 * h.z + (real)2) >
         (real)MOMENT_MAX_CELLS)

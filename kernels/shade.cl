@@ -273,32 +273,56 @@ inline real light_at(__global const real *T, real di, real dj, __constant real *
 #endif
 }
 
-/* The light's gradient over the footprint, (gs, gt) per texel column and
- * row at the texel (di, dj): the light to first order is I + gs*s + gt*t.
- * Vertex light is affine: from the record, exact.  Texel light (Listing
- * 6.1, smooth) by central differences over the footprint (its values at
- * the four edge midpoints); what is left is second order, the curvature
- * term footprint^2 * L'' / 24 that every texel, crossing an edge or not,
- * shares (docs/accuracy.md). */
-inline real2 light_gradient(__global const real *T, real di, real dj, __constant real *L)
+/* The light's model over the footprint of the texel (di, dj), I its light
+ * at the centre: (gs, gt, hs, ht), the light being taken as
+ *     I + gs*s + gt*t + 2*hs*s^2 + 2*ht*t^2
+ * at footprint offset (s, t).  Vertex light is affine: its gradient from
+ * the record, exact, and hs = ht = 0.  Texel light (Listing 6.1, smooth)
+ * from its values at the footprint's four edge midpoints: central
+ * differences gs = ls1 - ls0, gt = lt1 - lt0 and second differences
+ * hs = ls1 + ls0 - 2I, ht = lt1 + lt0 - 2I (the quadratic through those
+ * five values; light_model_v is the same, lane by lane). */
+inline real4 light_model(__global const real *T, real di, real dj, real I, __constant real *L)
 {
 #if LIGHTING == LIGHTING_VERTEX
     real v0 = T[T_VI];
     real d1 = T[T_VI + 1] - v0, d2 = T[T_VI + 2] - v0;
-    return (real2)(d1 * T[T_B1 + 1] + d2 * T[T_B2 + 1], d1 * T[T_B1 + 2] + d2 * T[T_B2 + 2]);
+    return (real4)(d1 * T[T_B1 + 1] + d2 * T[T_B2 + 1], d1 * T[T_B1 + 2] + d2 * T[T_B2 + 2],
+                   (real)0, (real)0);
 #else
     real ls0 = light_at(T, di - (real)0.5, dj, L), ls1 = light_at(T, di + (real)0.5, dj, L);
     real lt0 = light_at(T, di, dj - (real)0.5, L), lt1 = light_at(T, di, dj + (real)0.5, L);
-    return (real2)(ls1 - ls0, lt1 - lt0);
+    /* sums and differences only (nothing to contract: the vector path's bits) */
+    real i2 = I + I;
+    real ss = ls1 + ls0, tt = lt1 + lt0;
+    return (real4)(ls1 - ls0, lt1 - lt0, ss - i2, tt - i2);
 #endif
 }
 
+#if LIGHTING == LIGHTING_TEXEL
+/* The model's mean over the footprint less I: (hs + ht) / 6 (Simpson's
+ * rule: the mean of s^2 over the footprint is 1/12); for ssaa and adaptive
+ * the mean over their AA_N x AA_N stratum centres, whose mean s^2 is
+ * (1 - 1/AA_N^2) / 12, so that adaptive's one sample on a texel the
+ * pattern is constant on gives ssaa's mean. */
+#if AA_MODE == AA_ANALYTIC
+#define LIGHT_MEAN_K ((real)(1.0 / 6.0))
+#else
+#define LIGHT_MEAN_K ((real)((1.0 - 1.0 / (double)(AA_N * AA_N)) / 6.0))
+#endif
+inline real light_mean_excess(real4 m)
+{
+    real h = m.z + m.w;
+    return h * LIGHT_MEAN_K;
+}
+#endif
+
 #if AA_MODE != AA_ANALYTIC
 /* supersample's weight, and the light terms of its AA_N x AA_N samples,
- * each lit by the light to first order at the sample (for vertex light:
- * the light there; the samples are symmetric about the centre, so their
- * mean light is I). */
-inline real supersample_lit(real3 mc, real3 qi, real3 qj, real2 g, real I,
+ * each lit by the light model at the sample (for vertex light: the light
+ * there; the samples are symmetric about the centre, so their mean light
+ * is I, and I + x for texel light, x its light_mean_excess). */
+inline real supersample_lit(real3 mc, real3 qi, real3 qj, real4 g, real x,
                             __constant real *P, real2 *terms)
 {
     real sum = 0, sum_wl = 0;
@@ -308,53 +332,86 @@ inline real supersample_lit(real3 mc, real3 qi, real3 qj, real2 g, real I,
             real s = ((real)k + (real)0.5) / (real)AA_N - (real)0.5;
             real w = pattern_point(mc + s * qi + t * qj, P);
             sum += w;
+#if LIGHTING == LIGHTING_TEXEL
+            real q = g.z * (s * s) + g.w * (t * t);
+            sum_wl += w * ((g.x * s + g.y * t) + (real)2 * q);
+#else
             sum_wl += w * (g.x * s + g.y * t);
+#endif
         }
     }
     real n = (real)(AA_N * AA_N);
-    *terms = (real2)(0, sum_wl / n);
+    *terms = (real2)(x, sum_wl / n);
     return sum / n;
 }
 #endif
 
 /* The weight (and light terms) of a texel whose footprint may cross an
- * edge: texel_weight_crossing's, lit. */
-inline real texel_weight_lit(real3 mc, real3 qi, real3 qj, real I, int gutter,
-                             __global const real *T, real di, real dj, __constant real *L,
+ * edge: texel_weight_crossing's, lit by the light model g (light_model)
+ * with mean excess x (0 for vertex light). */
+inline real texel_weight_lit(real3 mc, real3 qi, real3 qj, real4 g, real x, int gutter,
                              __constant real *P, real2 *terms)
 {
     *terms = (real2)(0, 0);
 #if AA_MODE == AA_ANALYTIC
     real w = pattern_analytic(mc, qi, qj, P);
+    if (gutter)
+        return w;
 #ifdef PATTERN_MOMENT
-    /* the mean of weight * light is w * I + (gs, gt) . M, M the first
-     * moment of the footprint's brick part (pattern_moment: exact) */
-    if (!gutter) {
-        real2 m = pattern_moment(mc, qi, qj, P);
-        real2 g = light_gradient(T, di, dj, L);
-        *terms = (real2)(0, g.x * m.x + g.y * m.y);
-    }
+    /* the mean of weight * (light - I) over the footprint: the model's
+     * terms times M, the first and second moments of the footprint's brick
+     * part (pattern_moment: exact) */
+    real4 m = pattern_moment(mc, qi, qj, P);
+#if LIGHTING == LIGHTING_TEXEL
+    real y1 = g.x * m.x + g.y * m.y;
+    real y2 = g.z * m.z + g.w * m.w;
+    *terms = (real2)(x, y1 + (real)2 * y2);
+#else
+    *terms = (real2)(0, g.x * m.x + g.y * m.y);
+#endif
+#elif LIGHTING == LIGHTING_TEXEL
+    *terms = (real2)(x, w * x); /* no moments: the mean light only */
 #endif
     return w;
 #else
     if (gutter)
         return supersample(mc, qi, qj, P);
-    return supersample_lit(mc, qi, qj, light_gradient(T, di, dj, L), I, P, terms);
+    return supersample_lit(mc, qi, qj, g, x, P, terms);
 #endif
 }
 
-/* texel_weight, lit: the weight, and the light terms into *terms. */
+/* texel_weight, lit: the weight, and the light terms into *terms.  Texel
+ * light's model is taken on every lit texel (its mean light is the
+ * footprint's, whether the pattern crosses an edge there or not: no seam
+ * between the two kinds); vertex light's only where it may cross. */
 inline real lit_weight(real3 mc, real I, int gutter, __global const real *T, real di, real dj,
                        __constant real *L, __constant real *P, real2 *terms)
 {
     real3 qi = tri_vec(T, T_PI), qj = tri_vec(T, T_PJ);
-#if AA_MODE != AA_SSAA
-    if (!pattern_may_cross(mc, qi, qj, P)) {
-        *terms = (real2)(0, 0);
-        return pattern_point(mc, P);
+#if LIGHTING == LIGHTING_TEXEL
+    real4 g = (real4)(0, 0, 0, 0);
+    real x = 0;
+    if (!gutter) {
+        g = light_model(T, di, dj, I, L);
+        x = light_mean_excess(g);
     }
 #endif
-    return texel_weight_lit(mc, qi, qj, I, gutter, T, di, dj, L, P, terms);
+#if AA_MODE != AA_SSAA
+    if (!pattern_may_cross(mc, qi, qj, P)) {
+        real w = pattern_point(mc, P);
+#if LIGHTING == LIGHTING_TEXEL
+        *terms = (real2)(x, w * x);
+#else
+        *terms = (real2)(0, 0);
+#endif
+        return w;
+    }
+#endif
+#if LIGHTING == LIGHTING_VERTEX
+    real4 g = light_model(T, di, dj, I, L);
+    real x = 0;
+#endif
+    return texel_weight_lit(mc, qi, qj, g, x, gutter, P, terms);
 }
 
 /* What the light terms add to a colour: albedo(0) * X + (albedo(1) -
@@ -719,14 +776,58 @@ inline realv run_light(__global const real *T, realv di, realv dj, intv gutter,
 #endif
 }
 
+#if defined(LIT_FILTER) && LIGHTING == LIGHTING_TEXEL
+/* light_at of the lanes: Listing 6.1 at texel offset (di, dj) of triangle
+ * T, barycentrics unclamped (the same operations per lane) */
+inline realv light_at_v(__global const real *T, realv di, realv dj, __constant real *L)
+{
+    realv b1 = TRI_AFFINE_V(T, T_B1, T_B1 + 1, T_B1 + 2, 0, di, dj);
+    realv b2 = TRI_AFFINE_V(T, T_B2, T_B2 + 1, T_B2 + 2, 0, di, dj);
+    realv b0 = (realv)1 - b1 - b2;
+    realv ex = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 0, di, dj);
+    realv ey = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 1, di, dj);
+    realv ez = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 2, di, dj);
+    realv nx = b0 * T[T_EN] + b1 * T[T_EN + 3] + b2 * T[T_EN + 6];
+    realv ny = b0 * T[T_EN + 1] + b1 * T[T_EN + 4] + b2 * T[T_EN + 7];
+    realv nz = b0 * T[T_EN + 2] + b1 * T[T_EN + 5] + b2 * T[T_EN + 8];
+    return light_intensity_v(ex, ey, ez, nx, ny, nz, L);
+}
+
+/* light_model (texel light) of the lanes: gs, gt, hs, ht */
+typedef struct {
+    realv gs, gt, hs, ht;
+} light_model_v;
+
+inline light_model_v run_light_model(__global const real *T, realv di, realv dj, realv I,
+                                     __constant real *L)
+{
+    realv ls0 = light_at_v(T, di - (realv)0.5, dj, L), ls1 = light_at_v(T, di + (realv)0.5, dj, L);
+    realv lt0 = light_at_v(T, di, dj - (realv)0.5, L), lt1 = light_at_v(T, di, dj + (realv)0.5, L);
+    realv i2 = I + I;
+    realv ss = ls1 + ls0, tt = lt1 + lt0;
+    light_model_v m = {ls1 - ls0, lt1 - lt0, ss - i2, tt - i2};
+    return m;
+}
+#endif
+
 /* The pattern weight of the run's lanes on triangle T by the build's
  * AA_MODE: the point sample as vectors; the lanes of `on` whose footprint
- * may cross an edge then get texel_weight's integral, scalar. */
+ * may cross an edge then get texel_weight's integral, scalar.  Lit (texel
+ * light), the light terms of every lane first: those of a footprint the
+ * pattern is constant on (lit_weight's), from the lanes' light model. */
 inline realv run_weight(__global const real *T, realv pcx, realv pcy, realv pcz, intv on,
                         realv di, realv dj, realv intensity, intv gutter, __constant real *L,
                         __constant real *P, realv *tx, realv *ty, int *lit)
 {
     realv w = pattern_point_v(pcx, pcy, pcz, P);
+#if defined(LIT_FILTER) && LIGHTING == LIGHTING_TEXEL
+    light_model_v lm = run_light_model(T, di, dj, intensity, L);
+    realv hsum = lm.hs + lm.ht;
+    realv x = VSEL(hsum * LIGHT_MEAN_K, (realv)0, gutter);
+    *tx = x;
+    *ty = w * x;
+    *lit = 1;
+#endif
 #if AA_MODE == AA_ANALYTIC || AA_MODE == AA_ADAPTIVE
     real3 qi = tri_vec(T, T_PI), qj = tri_vec(T, T_PJ);
 #ifdef PATTERN_MAY_CROSS_V
@@ -747,8 +848,15 @@ inline realv run_weight(__global const real *T, realv pcx, realv pcy, realv pcz,
             continue;
 #ifdef LIT_FILTER
         real2 terms;
-        w[k] = texel_weight_lit(mc, qi, qj, intensity[k], gutter[k], T, di[k], dj[k], L, P,
-                                &terms);
+#if LIGHTING == LIGHTING_TEXEL
+        real4 g = gutter[k] ? (real4)(0, 0, 0, 0)
+                            : (real4)(lm.gs[k], lm.gt[k], lm.hs[k], lm.ht[k]);
+        real x = (*tx)[k];
+#else
+        real4 g = light_model(T, di[k], dj[k], intensity[k], L);
+        real x = 0;
+#endif
+        w[k] = texel_weight_lit(mc, qi, qj, g, x, gutter[k], P, &terms);
         (*tx)[k] = terms.x;
         (*ty)[k] = terms.y;
         *lit = 1;

@@ -134,13 +134,15 @@ class Worker:
 def compare(args, trees: dict[str, str]) -> dict:
     workers = {label: Worker(tree, args) for label, tree in trees.items()}
     names = ["fill"] + args.variants.split(",")
-    best = {label: {n: np.inf for n in names} for label in trees}
+    times = {label: {n: [] for n in names} for label in trees}
     labels = list(trees)
     for r in range(args.rounds):
         for n in names:
             order = labels if r % 2 == 0 else labels[::-1]
             for label in order:
-                best[label][n] = min(best[label][n], float(workers[label].ask("time", n)))
+                times[label][n].append(float(workers[label].ask("time", n)))
+    best = {label: {n: min(t) for n, t in d.items()} for label, d in times.items()}
+    median = {label: {n: float(np.median(t)) for n, t in d.items()} for label, d in times.items()}
     digests = {label: {n: w.ask("digest", n) for n in names[1:]} for label, w in workers.items()}
     diffs = {}
     if len(labels) == 2:
@@ -153,7 +155,7 @@ def compare(args, trees: dict[str, str]) -> dict:
                     os.remove(path)
     for w in workers.values():
         w.close()
-    return {"best": best, "digests": digests, "diffs": diffs}
+    return {"best": best, "median": median, "times": times, "digests": digests, "diffs": diffs}
 
 
 def colour_diff(path_a: str, path_b: str, chunk: int = 256) -> dict:
@@ -202,6 +204,17 @@ def report(res: dict, args) -> str:
         ms = "".join(f"{res['best'][k][n] * 1e3:14.1f}" for k in labels)
         ratio = "".join(f"{res['best'][k][n] / fill:18.2f}" for k in labels)
         lines.append(f"{n:18s}{ms}{ratio}")
+    lines.append(f"median of {args.rounds} (ms)" + (", this tree / the other: ratio of"
+                                                    " medians, median of the rounds' ratios"
+                                                    if len(labels) > 1 else ""))
+    for n in res["median"][labels[0]]:
+        ms = "".join(f"{res['median'][k][n] * 1e3:14.1f}" for k in labels)
+        if len(labels) > 1:
+            a, b = labels
+            pairs = np.median(np.array(res["times"][b][n]) / np.array(res["times"][a][n]))
+            ms += f"{res['median'][b][n] / res['median'][a][n]:10.3f}{pairs:10.3f}"
+        lines.append(f"{n:18s}{ms}")
+    lines.append(f"load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     if len(labels) > 1:
         a, b = labels
         same = [n for n in res["digests"][a] if res["digests"][a][n] == res["digests"][b][n]]

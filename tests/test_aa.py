@@ -528,12 +528,12 @@ def test_lit_supersampling_converges_to_the_lit_truth(device):
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_moment_twin_matches_dense_supersampling(dim):
-    """The first moments of a footprint's brick part (the lit filter's M,
-    _pulse.moment2 / _pulse3.moment3, twins of pulse2_moment / pulse3_moment)
-    against a 256 x 256 midpoint sum of s * weight and t * weight, on
-    random rotated, sheared, stretched footprints over several bricks:
-    within 1e-3 (the sum's error: 1/256 per edge crossing, times |s| <= 1/2,
-    over at most a few edges)."""
+    """The first and second moments of a footprint's brick part (the lit
+    filter's M, _pulse.moment2 / _pulse3.moment3, twins of pulse2_moment /
+    pulse3_moment) against a 256 x 256 midpoint sum of s, t, s^2 and t^2
+    times the weight, on random rotated, sheared, stretched footprints over
+    several bricks: within 1e-3 (the sum's error: 1/256 per edge crossing,
+    times |s| <= 1/2, over at most a few edges)."""
     from baker.patterns import _pulse, _pulse3
     from baker.patterns.brick import pattern_mask
     from baker.patterns.brick3d import brick3d_mask
@@ -550,6 +550,6 @@ def test_moment_twin_matches_dense_supersampling(dim):
     for k in range(n_fp):
         q = c[k] + s[:, None] * a[k] + t[:, None] * b[k]
         w = pattern_mask(q, pct) if dim == 2 else brick3d_mask(q, pct)
-        dense = np.array([(w * s).mean(), (w * t).mean()])
+        dense = np.array([(w * s).mean(), (w * t).mean(), (w * s * s).mean(), (w * t * t).mean()])
         np.testing.assert_allclose(m[k], dense, atol=1e-3)
     assert np.abs(m).max() > 0.05  # the moments are not all ~0

@@ -53,9 +53,10 @@ tests/test_pattern_conformance.py.  A module provides:
 ``cell_size(params)`` -> float (optional)
     the largest extent of one cell (a brick's length), in pattern-coordinate
     units: the too-coarse note says when the object is smaller than one.
-``moment(c, a, b, params)`` (optional) -> (N, 2)
-    the twin of ``pattern_moment``: the first moments (integrals of s and
-    t) of the part of the footprint's (s, t) square where the weight is 1,
+``moment(c, a, b, params)`` (optional) -> (N, 4)
+    the twin of ``pattern_moment``: the first and second moments (integrals
+    of s, t, s^2 and t^2) of the part of the footprint's (s, t) square where
+    the weight is 1,
     which lit ``--aa analytic`` bakes need to filter albedo x light; a
     pattern without it (and without ``pattern_moment``) is lit with M = 0.
 ``FEATURE``, ``SIZE_FLAGS``, ``VECTOR_POINT`` (optional)
@@ -74,8 +75,8 @@ pattern's vector::
     real  pattern_analytic(real3 mc, real3 qi, real3 qj, __constant real *P);
     int   pattern_may_cross(real3 mc, real3 qi, real3 qj, __constant real *P);
     real3 pattern_albedo(real w, __constant real *P);
-    /* optional, with #define PATTERN_MOMENT 1: the first moments above */
-    real2 pattern_moment(real3 mc, real3 qi, real3 qj, __constant real *P);
+    /* optional, with #define PATTERN_MOMENT 1: the moments above */
+    real4 pattern_moment(real3 mc, real3 qi, real3 qj, __constant real *P);
 
 The filters come from headers of kernels/ (included by name), functions of the
 footprint in pattern space and of the pulse train's fractions ``pct`` and

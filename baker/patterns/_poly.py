@@ -1,5 +1,5 @@
 """Convex polygons in a footprint's (s, t) square, vectorized: the NumPy
-twins of kernels/poly.h (clip_poly, poly_moment), for the pulse-train
+twins of kernels/poly.h (clip_poly, poly_moment: first and second moments), for the pulse-train
 filters (_pulse.py, _pulse3.py).  Not a pattern itself (the leading "_"
 keeps it out of the registry).
 
@@ -63,17 +63,18 @@ def clip_polygons(s, t, count, f0, fs, ft):
 
 
 def polygon_moments(s, t, count) -> np.ndarray:
-    """Twin of poly.h poly_moment: (N, 2) first moments (integral of s, of
-    t) of the padded counter-clockwise polygons, by the shoelace formulas;
-    0 for fewer than 3 vertices."""
+    """Twin of poly.h poly_moment: (N, 4) first and second moments (the
+    integrals of s, t, s^2 and t^2) of the padded counter-clockwise
+    polygons, by the shoelace formulas; 0 for fewer than 3 vertices."""
     rows = np.arange(len(count))
-    ms = np.zeros(len(count))
-    mt = np.zeros(len(count))
+    m = np.zeros((len(count), 4))
     for i in range(MAX_VERTS):
         live = (i < count) & (count >= 3)
         j = next_vertex(i, count)
         si, ti, sj, tj = s[:, i], t[:, i], s[rows, j], t[rows, j]
-        cross = si * tj - sj * ti
-        ms += np.where(live, (si + sj) * cross, 0.0)
-        mt += np.where(live, (ti + tj) * cross, 0.0)
-    return np.stack([ms, mt], 1) / 6.0
+        cross = np.where(live, si * tj - sj * ti, 0.0)
+        m[:, 0] += (si + sj) * cross
+        m[:, 1] += (ti + tj) * cross
+        m[:, 2] += (si * si + si * sj + sj * sj) * cross
+        m[:, 3] += (ti * ti + ti * tj + tj * tj) * cross
+    return m / np.array([6.0, 6.0, 12.0, 12.0])

@@ -201,9 +201,9 @@ def analytic2(c, a, b, pct, shift) -> np.ndarray:
 
 
 def moment2(c, a, b, pct, shift) -> np.ndarray:
-    """Twin of pulse2_moment: (N, 2) first moments about the footprint's
-    centre of the part of the (s, t) square where the weight is 1 (the
-    integrals of s and t over it; the square's area is 1).  The square is
+    """Twin of pulse2_moment: (N, 4) first and second moments about the
+    footprint's centre of the part of the (s, t) square where the weight is
+    1 (the integrals of s, t, s^2 and t^2 over it; the square's area is 1).  The square is
     cut at each row's band, then at each brick's x interval; each convex
     piece's moments by the shoelace formulas.  Footprints over more than
     MOMENT_MAX_CELLS cells (bounding-box count): 0."""
@@ -218,7 +218,7 @@ def moment2(c, a, b, pct, shift) -> np.ndarray:
     row0 = np.floor(c[:, 1] - hy)
     rows = np.floor(c[:, 1] + hy) - row0 + 1.0
     ok = rows * (2.0 * hx + 2.0) <= MOMENT_MAX_CELLS
-    out = np.zeros((len(c), 2))
+    out = np.zeros((len(c), 4))
     r = 0
     while True:
         row = row0 + r

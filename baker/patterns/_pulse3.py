@@ -265,9 +265,9 @@ def _rows_integral(c, a, b, row0, wk, uk, hw, pct, shift) -> np.ndarray:
 
 
 def moment3(c, a, b, pct, shift) -> np.ndarray:
-    """Twin of pulse3_moment: (N, 2) first moments about the footprint's
-    centre of the part of the (s, t) square where the weight is 1: the
-    integrals of s and t over it.  The square is cut at each row's y band,
+    """Twin of pulse3_moment: (N, 4) first and second moments about the
+    footprint's centre of the part of the (s, t) square where the weight is
+    1: the integrals of s, t, s^2 and t^2 over it.  The square is cut at each row's y band,
     then at each x and z cell's brick interval; each convex piece's moments
     by the shoelace formulas (polygon_moments).  Footprints over more than
     MOMENT_MAX_CELLS cells (bounding-box count): 0."""
@@ -279,7 +279,7 @@ def moment3(c, a, b, pct, shift) -> np.ndarray:
     row0 = np.floor(c[:, 1] - h[:, 1])
     rows = np.floor(c[:, 1] + h[:, 1]) - row0 + 1.0
     cells = rows * (2.0 * h[:, 0] + 2.0) * (2.0 * h[:, 2] + 2.0)
-    out = np.zeros((len(c), 2))
+    out = np.zeros((len(c), 4))
     ok = cells <= MOMENT_MAX_CELLS
     r = 0
     while True:

@@ -99,8 +99,9 @@ def analytic(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.nda
 
 
 def moment(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarray:
-    """Twin of brick3d.cl pattern_moment: (N, 2) first moments of the brick part
-    of the footprint's (s, t) square about its centre (lit --aa analytic)."""
+    """Twin of brick3d.cl pattern_moment: (N, 4) first and second moments (of s,
+    t, s^2, t^2) of the brick part of the footprint's (s, t) square about
+    its centre (lit --aa analytic)."""
     return _pulse3.moment3(c, a, b, params.brick_pct, SHIFT)
 
 

@@ -356,30 +356,62 @@ def light_terms(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.n
     """Twin of shade.cl's lit filters (lit_weight): (N, 2) light terms (X, Y)
     of lit analytic / ssaa / adaptive bakes, the colour being
     albedo(w) * I + albedo(0) * X + (albedo(1) - albedo(0)) * Y with I the
-    centre light.  The light is taken to first order, I + gs*s + gt*t, its
-    gradient by central differences over the footprint (exact for vertex
-    light, which is affine), so X = 0 and Y is the mean of weight x
-    (gs*s + gt*t): analytic's from the pattern's first moment (``moment``;
-    0 for a pattern without one), ssaa's and adaptive's from their samples.
-    0 on gutter texels and where the footprint is one colour (analytic,
-    adaptive).
+    centre light, X the footprint's mean light less I and Y the mean of
+    weight x light less w * I.
+
+    Vertex light is affine: its gradient (gs, gt) comes from central
+    differences (exact), X = 0 and Y is the mean of weight x (gs*s + gt*t):
+    analytic's from the pattern's first moment (``moment``; 0 for a pattern
+    without one), ssaa's and adaptive's from their samples, 0 where the
+    footprint is one colour (analytic, adaptive).
+
+    Texel light is taken to second order on every lit texel from its values
+    at the centre and the footprint's four edge midpoints (shade.cl
+    light_model): I + gs*s + gt*t + 2*hs*s^2 + 2*ht*t^2, with hs, ht the
+    second differences (ls1 + ls0 - 2I, lt1 + lt0 - 2I), which takes those
+    five values.  Its mean is I + (hs + ht) / 6 (Simpson's rule), so X =
+    (hs + ht) / 6 and, with (Ms, Mt, Mss, Mtt) the brick part's first and
+    second moments (``moment``), Y = gs*Ms + gt*Mt + 2*(hs*Mss + ht*Mtt) for
+    analytic (w * X where the pattern is constant on the footprint), and
+    the samples' mean of w_k * (model - I) for ssaa and adaptive (whose N x N samples'
+    mean s^2 is (1 - 1/N^2) / 12: X = (hs + ht) (1 - 1/N^2) / 6 there, the
+    same for a texel the pattern is constant on, which takes one sample).
 
     weight, light: (N,) the filter's weight and the centre light;
     light_at(idx, s, t): the light at footprint offset (s, t) (texel units)
-    of texels idx, barycentrics unclamped; gutter: (N,) bool."""
+    of texels idx, barycentrics unclamped; gutter: (N,) bool (terms 0)."""
     terms = np.zeros((len(c), 2))
+    lit = np.nonzero(~gutter)[0]
     if params.aa == "ssaa":
-        x = np.nonzero(~gutter)[0]
+        x = lit
     else:
         x = np.nonzero(pattern.may_cross(c, a, b, params) & ~gutter)[0]
+    curved = params.lighting == "texel"
+    if curved and lit.size:
+        ls0, ls1 = light_at(lit, -0.5, 0.0), light_at(lit, 0.5, 0.0)
+        lt0, lt1 = light_at(lit, 0.0, -0.5), light_at(lit, 0.0, 0.5)
+        i0 = light[lit]
+        hs_all = (ls1 + ls0) - 2.0 * i0
+        ht_all = (lt1 + lt0) - 2.0 * i0
+        k = 1.0 if params.aa == "analytic" else 1.0 - 1.0 / params.aa_samples ** 2
+        X = (hs_all + ht_all) * (k / 6.0)
+        terms[lit, 0] = X
+        terms[lit, 1] = weight[lit] * X
+        where = np.full(len(c), -1)
+        where[lit] = np.arange(lit.size)
+        at = where[x]
+        gs, gt = (ls1 - ls0)[at], (lt1 - lt0)[at]
+        hs, ht = hs_all[at], ht_all[at]
+    elif x.size:
+        gs = light_at(x, 0.5, 0.0) - light_at(x, -0.5, 0.0)
+        gt = light_at(x, 0.0, 0.5) - light_at(x, 0.0, -0.5)
+        hs = ht = np.zeros(x.size)
     if not x.size or (params.aa == "analytic" and not hasattr(pattern, "moment")):
         return terms
     cx, ax, bx = c[x], a[x], b[x]
-    gs = light_at(x, 0.5, 0.0) - light_at(x, -0.5, 0.0)
-    gt = light_at(x, 0.0, 0.5) - light_at(x, 0.0, -0.5)
     if params.aa == "analytic":
         m = pattern.moment(cx, ax, bx, params)
-        terms[x, 1] = gs * m[:, 0] + gt * m[:, 1]
+        terms[x, 1] = (gs * m[:, 0] + gt * m[:, 1]) + 2.0 * (hs * m[:, 2] + ht * m[:, 3])
         return terms
     n = params.aa_samples
     sum_wl = np.zeros(x.size)
@@ -387,6 +419,7 @@ def light_terms(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.n
         t = (l + 0.5) / n - 0.5
         for k in range(n):
             s = (k + 0.5) / n - 0.5
-            sum_wl += pattern.point(cx + s * ax + t * bx, params) * (gs * s + gt * t)
+            dl = (gs * s + gt * t) + 2.0 * (hs * (s * s) + ht * (t * t))
+            sum_wl += pattern.point(cx + s * ax + t * bx, params) * dl
     terms[x, 1] = sum_wl / (n * n)
     return terms

@@ -45,9 +45,9 @@ inline real pattern_analytic(real3 mc, real3 qi, real3 qj, __constant real *P)
     return pulse2_analytic(mc.xy / bs, qi.xy / bs, qj.xy / bs, brick_pct(P), BRICK_SHIFT);
 }
 
-/* the first moments of the footprint's brick part, for lit --aa analytic */
+/* the first and second moments of the footprint's brick part, for lit --aa analytic */
 #define PATTERN_MOMENT 1
-inline real2 pattern_moment(real3 mc, real3 qi, real3 qj, __constant real *P)
+inline real4 pattern_moment(real3 mc, real3 qi, real3 qj, __constant real *P)
 {
     real2 bs = brick_size(P);
     return pulse2_moment(mc.xy / bs, qi.xy / bs, qj.xy / bs, brick_pct(P), BRICK_SHIFT);
