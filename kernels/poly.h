@@ -79,4 +79,23 @@ inline real4 poly_moment(const poly8 *q)
     return (real4)(ms / (real)6, mt / (real)6, mss / (real)12, mtt / (real)12);
 }
 
+/* The mean of max(d0 + ds*s + dt*t, 0) over the (s, t) square: the square
+ * cut to the half-plane d >= 0, and d integrated over that polygon (its
+ * area and first moments, shoelace).  For the texel light's terminator
+ * (kernels/shade.cl); NumPy twin _poly.ramp_means. */
+inline real poly_ramp_mean(real d0, real ds, real dt)
+{
+    poly8 q = {{-0.5, 0.5, 0.5, -0.5}, {-0.5, -0.5, 0.5, 0.5}, 4};
+    clip_poly(&q, d0, ds, dt);
+    if (q.n < 3)
+        return (real)0;
+    real area = 0;
+    for (int i = 0; i < q.n; ++i) {
+        int j = i + 1 >= q.n ? 0 : i + 1;
+        area += q.s[i] * q.t[j] - q.s[j] * q.t[i];
+    }
+    real4 m = poly_moment(&q);
+    return fmax1(d0 * ((real)0.5 * area) + ds * m.x + dt * m.y, (real)0);
+}
+
 #endif

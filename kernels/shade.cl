@@ -33,6 +33,7 @@
  * NumPy twin: baker/reference/kernels.py (shade_reference, vertex_light_reference).
  */
 #include <baker.h>
+#include <poly.h> /* the texel light's terminator (poly_ramp_mean) */
 
 #if !defined(LIGHTING) || !defined(AA_MODE) || !defined(PATTERN_SOURCE)
 #error "build with baker/shade.py shade_defines (LIGHTING, AA_MODE, PATTERN_SOURCE)"
@@ -256,50 +257,100 @@ inline real texel_weight_crossing(real3 mc, real3 qi, real3 qj, __constant real 
  * light), and 0 on gutter texels, which keep their centre's light. */
 #define LIT_FILTER 1
 
-/* The mode's LightIntensity at texel offset (di, dj), any point of the
- * footprint: its barycentrics unclamped (the footprint continues the
- * triangle's affine maps, as the position does). */
-inline real light_at(__global const real *T, real di, real dj, __constant real *L)
+/* The light's model over the footprint of the texel (di, dj), I its light
+ * at the centre: g = (gs, gt, hs, ht), the light being taken as
+ *     I + gs*s + gt*t + 2*hs*s^2 + 2*ht*t^2
+ * at footprint offset (s, t), x its mean over the footprint less I, and
+ * delta the terminator's part of x (below).  Vertex light is affine: its
+ * gradient from the record, exact, and hs = ht = x = delta = 0. */
+typedef struct {
+    real4 g;
+    real x, delta;
+} lit_model;
+
+#if LIGHTING == LIGHTING_VERTEX
+inline lit_model light_model(__global const real *T, real di, real dj, real I,
+                             __constant real *L)
+{
+    real v0 = T[T_VI];
+    real d1 = T[T_VI + 1] - v0, d2 = T[T_VI + 2] - v0;
+    lit_model m = {(real4)(d1 * T[T_B1 + 1] + d2 * T[T_B2 + 1],
+                           d1 * T[T_B1 + 2] + d2 * T[T_B2 + 2], (real)0, (real)0),
+                   (real)0, (real)0};
+    return m;
+}
+#else
+/* dot of two 3-vectors as PoCL's float3 dot sums it (separate statements:
+ * nothing contracted; dot_v is the same, lane by lane) */
+inline real dot3s(real ax, real ay, real az, real bx, real by, real bz)
+{
+    real xx = ax * bx;
+    real yy = ay * by;
+    real zz = az * bz;
+    return (xx + yy) + zz;
+}
+
+/* Listing 6.1's two parts at footprint offset (di, dj) of triangle T (its
+ * affine maps continued, barycentrics unclamped, as light_at): (raw,
+ * spec), raw = dot(lightVec, tnorm) before its clamp at 0 and spec the
+ * specular term (0 where raw is not positive).  The same function as
+ * light_intensity's with the three normalizations folded into the dot
+ * products (one reciprocal square root each, no rescaling: the model's
+ * points are a half texel from a centre whose light is light_intensity's);
+ * light_parts_v is the same, lane by lane. */
+inline real2 light_parts(__global const real *T, real di, real dj, __constant real *L)
 {
     real b1 = T[T_B1] + di * T[T_B1 + 1] + dj * T[T_B1 + 2];
     real b2 = T[T_B2] + di * T[T_B2 + 1] + dj * T[T_B2 + 2];
     real b0 = (real)1 - b1 - b2;
-#if LIGHTING == LIGHTING_VERTEX
-    return b0 * T[T_VI] + b1 * T[T_VI + 1] + b2 * T[T_VI + 2];
+    real ex = T[T_E0] + di * T[T_EI] + dj * T[T_EJ];
+    real ey = T[T_E0 + 1] + di * T[T_EI + 1] + dj * T[T_EJ + 1];
+    real ez = T[T_E0 + 2] + di * T[T_EI + 2] + dj * T[T_EJ + 2];
+    real nx = b0 * T[T_EN] + b1 * T[T_EN + 3] + b2 * T[T_EN + 6];
+    real ny = b0 * T[T_EN + 1] + b1 * T[T_EN + 4] + b2 * T[T_EN + 7];
+    real nz = b0 * T[T_EN + 2] + b1 * T[T_EN + 5] + b2 * T[T_EN + 8];
+    real lx = L[L_LIGHT_POSITION] - ex;
+    real ly = L[L_LIGHT_POSITION + 1] - ey;
+    real lz = L[L_LIGHT_POSITION + 2] - ez;
+    real nn = dot3s(nx, ny, nz, nx, ny, nz);
+    real ll = dot3s(lx, ly, lz, lx, ly, lz);
+    real nl = dot3s(nx, ny, nz, lx, ly, lz);
+    real rn = rsqrt(nn), rl = rsqrt(ll);
+    real raw = nl * rn;
+    raw = raw * rl;
+    raw = nn > (real)0 && ll > (real)0 && isfinite(raw) ? raw : (real)0;
+#ifdef NO_SPECULAR
+    return (real2)(raw, (real)0);
 #else
-    real3 ec = tri_vec(T, T_E0) + di * tri_vec(T, T_EI) + dj * tri_vec(T, T_EJ);
-    real3 en = b0 * tri_vec(T, T_EN) + b1 * tri_vec(T, T_EN + 3) + b2 * tri_vec(T, T_EN + 6);
-    return light_intensity(ec, en, L);
+    /* reflect(-l, n) . v = 2 (n.l)(n.v) - l.v, v = -e, all normalized */
+    real vv = dot3s(ex, ey, ez, ex, ey, ez);
+    real nv = -dot3s(nx, ny, nz, ex, ey, ez);
+    real lv = -dot3s(lx, ly, lz, ex, ey, ez);
+    real rv = rsqrt(vv);
+    real c1 = nv * rn;
+    c1 = c1 * rv;
+    real c2 = lv * rl;
+    c2 = c2 * rv;
+    real p = raw * c1;
+    p = p + p;
+    real rdv = p - c2;
+    real spec = raw > (real)0 && rdv > (real)0 && vv > (real)0 ? spec_pow(rdv, L) : (real)0;
+    return (real2)(raw, spec);
 #endif
 }
 
-/* The light's model over the footprint of the texel (di, dj), I its light
- * at the centre: (gs, gt, hs, ht), the light being taken as
- *     I + gs*s + gt*t + 2*hs*s^2 + 2*ht*t^2
- * at footprint offset (s, t).  Vertex light is affine: its gradient from
- * the record, exact, and hs = ht = 0.  Texel light (Listing 6.1, smooth)
- * from its values at the footprint's four edge midpoints: central
- * differences gs = ls1 - ls0, gt = lt1 - lt0 and second differences
- * hs = ls1 + ls0 - 2I, ht = lt1 + lt0 - 2I (the quadratic through those
- * five values; light_model_v is the same, lane by lane). */
-inline real4 light_model(__global const real *T, real di, real dj, real I, __constant real *L)
+/* LightIntensity from its parts */
+inline real light_of_parts(real2 q, __constant real *L)
 {
-#if LIGHTING == LIGHTING_VERTEX
-    real v0 = T[T_VI];
-    real d1 = T[T_VI + 1] - v0, d2 = T[T_VI + 2] - v0;
-    return (real4)(d1 * T[T_B1 + 1] + d2 * T[T_B2 + 1], d1 * T[T_B1 + 2] + d2 * T[T_B2 + 2],
-                   (real)0, (real)0);
+#ifdef NO_SPECULAR
+    return fmax(q.x, (real)0);
 #else
-    real ls0 = light_at(T, di - (real)0.5, dj, L), ls1 = light_at(T, di + (real)0.5, dj, L);
-    real lt0 = light_at(T, di, dj - (real)0.5, L), lt1 = light_at(T, di, dj + (real)0.5, L);
-    /* sums and differences only (nothing to contract: the vector path's bits) */
-    real i2 = I + I;
-    real ss = ls1 + ls0, tt = lt1 + lt0;
-    return (real4)(ls1 - ls0, lt1 - lt0, ss - i2, tt - i2);
+    real a = ((real)1 - L[L_SPECULAR]) * fmax(q.x, (real)0);
+    real b = L[L_SPECULAR] * q.y;
+    return a + b;
 #endif
 }
 
-#if LIGHTING == LIGHTING_TEXEL
 /* The model's mean over the footprint less I: (hs + ht) / 6 (Simpson's
  * rule: the mean of s^2 over the footprint is 1/12); for ssaa and adaptive
  * the mean over their AA_N x AA_N stratum centres, whose mean s^2 is
@@ -308,23 +359,78 @@ inline real4 light_model(__global const real *T, real di, real dj, real I, __con
 #if AA_MODE == AA_ANALYTIC
 #define LIGHT_MEAN_K ((real)(1.0 / 6.0))
 #else
-#define LIGHT_MEAN_K ((real)((1.0 - 1.0 / (double)(AA_N * AA_N)) / 6.0))
+#define LIGHT_MEAN_K ((real)((1.0f - 1.0f / (float)(AA_N * AA_N)) / 6.0f))
 #endif
-inline real light_mean_excess(real4 m)
+
+/* The terminator: where the diffuse dot, affine over the footprint from
+ * its values at the four edge midpoints (raw: s-, s+, t-, t+), changes
+ * sign, max(dot, 0) has a kink that no quadratic follows.  Its mean there
+ * is the ramp's, exact for the affine dot (poly_ramp_mean, kernels/poly.h);
+ * delta is that mean less Simpson's of the clamped dot (the centre's from
+ * light_parts), times DiffuseContribution; 0 elsewhere. */
+inline int on_terminator(real4 raw)
 {
-    real h = m.z + m.w;
-    return h * LIGHT_MEAN_K;
+    real d0 = (real)0.25 * ((raw.x + raw.y) + (raw.z + raw.w));
+    real ds = raw.y - raw.x, dt = raw.w - raw.z;
+    return fabs(d0) < (real)0.5 * (fabs(ds) + fabs(dt));
+}
+
+inline real terminator_delta(__global const real *T, real di, real dj, real4 raw,
+                             __constant real *L)
+{
+    real d0 = (real)0.25 * ((raw.x + raw.y) + (raw.z + raw.w));
+    real ds = raw.y - raw.x, dt = raw.w - raw.z;
+    real dc = fmax(light_parts(T, di, dj, L).x, (real)0);
+    real dm = (fmax(raw.x, (real)0) + fmax(raw.y, (real)0)) +
+              (fmax(raw.z, (real)0) + fmax(raw.w, (real)0));
+    real simpson = dc + (dm - (real)4 * dc) / (real)6;
+#ifdef NO_SPECULAR
+    real kd = (real)1;
+#else
+    real kd = (real)1 - L[L_SPECULAR];
+#endif
+    return kd * (poly_ramp_mean(d0, ds, dt) - simpson);
+}
+
+/* The texel light's model (Listing 6.1 per texel, smooth but for the
+ * terminator) from its values at the footprint's four edge midpoints
+ * (ls0, ls1 at s = -1/2, 1/2; lt0, lt1 at t = -1/2, 1/2; their raw dots
+ * in raw): central differences gs = ls1 - ls0, gt = lt1 - lt0 and second
+ * differences hs = ls1 + ls0 - 2I, ht = lt1 + lt0 - 2I (the quadratic
+ * through those five values), x = (hs + ht) * LIGHT_MEAN_K + delta. */
+inline lit_model model_of(real ls0, real ls1, real lt0, real lt1, real I, real delta)
+{
+    /* sums and differences only (nothing to contract: the vector path's bits) */
+    real i2 = I + I;
+    real ss = ls1 + ls0, tt = lt1 + lt0;
+    real hs = ss - i2, ht = tt - i2;
+    real h = hs + ht;
+    real mean = h * LIGHT_MEAN_K;
+    lit_model m = {(real4)(ls1 - ls0, lt1 - lt0, hs, ht), mean + delta, delta};
+    return m;
+}
+
+inline lit_model light_model(__global const real *T, real di, real dj, real I,
+                             __constant real *L)
+{
+    real2 s0 = light_parts(T, di - (real)0.5, dj, L), s1 = light_parts(T, di + (real)0.5, dj, L);
+    real2 t0 = light_parts(T, di, dj - (real)0.5, L), t1 = light_parts(T, di, dj + (real)0.5, L);
+    real4 raw = (real4)(s0.x, s1.x, t0.x, t1.x);
+    real delta = on_terminator(raw) ? terminator_delta(T, di, dj, raw, L) : (real)0;
+    return model_of(light_of_parts(s0, L), light_of_parts(s1, L), light_of_parts(t0, L),
+                    light_of_parts(t1, L), I, delta);
 }
 #endif
 
 #if AA_MODE != AA_ANALYTIC
 /* supersample's weight, and the light terms of its AA_N x AA_N samples,
- * each lit by the light model at the sample (for vertex light: the light
+ * each lit by the light model at the sample (vertex light: the light
  * there; the samples are symmetric about the centre, so their mean light
- * is I, and I + x for texel light, x its light_mean_excess). */
-inline real supersample_lit(real3 mc, real3 qi, real3 qj, real4 g, real x,
-                            __constant real *P, real2 *terms)
+ * is I, and I + x for texel light), the terminator's delta added to each. */
+inline real supersample_lit(real3 mc, real3 qi, real3 qj, lit_model m, __constant real *P,
+                            real2 *terms)
 {
+    real4 g = m.g;
     real sum = 0, sum_wl = 0;
     for (int l = 0; l < AA_N; ++l) {
         real t = ((real)l + (real)0.5) / (real)AA_N - (real)0.5;
@@ -341,15 +447,19 @@ inline real supersample_lit(real3 mc, real3 qi, real3 qj, real4 g, real x,
         }
     }
     real n = (real)(AA_N * AA_N);
-    *terms = (real2)(x, sum_wl / n);
-    return sum / n;
+    real w = sum / n;
+#if LIGHTING == LIGHTING_TEXEL
+    *terms = (real2)(m.x, sum_wl / n + w * m.delta);
+#else
+    *terms = (real2)(0, sum_wl / n);
+#endif
+    return w;
 }
 #endif
 
 /* The weight (and light terms) of a texel whose footprint may cross an
- * edge: texel_weight_crossing's, lit by the light model g (light_model)
- * with mean excess x (0 for vertex light). */
-inline real texel_weight_lit(real3 mc, real3 qi, real3 qj, real4 g, real x, int gutter,
+ * edge: texel_weight_crossing's, lit by the light model m (light_model). */
+inline real texel_weight_lit(real3 mc, real3 qi, real3 qj, lit_model m, int gutter,
                              __constant real *P, real2 *terms)
 {
     *terms = (real2)(0, 0);
@@ -357,26 +467,28 @@ inline real texel_weight_lit(real3 mc, real3 qi, real3 qj, real4 g, real x, int 
     real w = pattern_analytic(mc, qi, qj, P);
     if (gutter)
         return w;
+    real4 g = m.g;
 #ifdef PATTERN_MOMENT
     /* the mean of weight * (light - I) over the footprint: the model's
-     * terms times M, the first and second moments of the footprint's brick
-     * part (pattern_moment: exact) */
-    real4 m = pattern_moment(mc, qi, qj, P);
+     * terms times the first and second moments of the footprint's brick
+     * part (pattern_moment: exact), and w * delta */
+    real4 mo = pattern_moment(mc, qi, qj, P);
 #if LIGHTING == LIGHTING_TEXEL
-    real y1 = g.x * m.x + g.y * m.y;
-    real y2 = g.z * m.z + g.w * m.w;
-    *terms = (real2)(x, y1 + (real)2 * y2);
+    real y1 = g.x * mo.x + g.y * mo.y;
+    real y2 = g.z * mo.z + g.w * mo.w;
+    real y = y1 + (real)2 * y2;
+    *terms = (real2)(m.x, y + w * m.delta);
 #else
-    *terms = (real2)(0, g.x * m.x + g.y * m.y);
+    *terms = (real2)(0, g.x * mo.x + g.y * mo.y);
 #endif
 #elif LIGHTING == LIGHTING_TEXEL
-    *terms = (real2)(x, w * x); /* no moments: the mean light only */
+    *terms = (real2)(m.x, w * m.x); /* no moments: the mean light only */
 #endif
     return w;
 #else
     if (gutter)
         return supersample(mc, qi, qj, P);
-    return supersample_lit(mc, qi, qj, g, x, P, terms);
+    return supersample_lit(mc, qi, qj, m, P, terms);
 #endif
 }
 
@@ -389,18 +501,15 @@ inline real lit_weight(real3 mc, real I, int gutter, __global const real *T, rea
 {
     real3 qi = tri_vec(T, T_PI), qj = tri_vec(T, T_PJ);
 #if LIGHTING == LIGHTING_TEXEL
-    real4 g = (real4)(0, 0, 0, 0);
-    real x = 0;
-    if (!gutter) {
-        g = light_model(T, di, dj, I, L);
-        x = light_mean_excess(g);
-    }
+    lit_model m = {(real4)(0, 0, 0, 0), (real)0, (real)0};
+    if (!gutter)
+        m = light_model(T, di, dj, I, L);
 #endif
 #if AA_MODE != AA_SSAA
     if (!pattern_may_cross(mc, qi, qj, P)) {
         real w = pattern_point(mc, P);
 #if LIGHTING == LIGHTING_TEXEL
-        *terms = (real2)(x, w * x);
+        *terms = (real2)(m.x, w * m.x);
 #else
         *terms = (real2)(0, 0);
 #endif
@@ -408,10 +517,9 @@ inline real lit_weight(real3 mc, real I, int gutter, __global const real *T, rea
     }
 #endif
 #if LIGHTING == LIGHTING_VERTEX
-    real4 g = light_model(T, di, dj, I, L);
-    real x = 0;
+    lit_model m = light_model(T, di, dj, I, L);
 #endif
-    return texel_weight_lit(mc, qi, qj, g, x, gutter, P, terms);
+    return texel_weight_lit(mc, qi, qj, m, gutter, P, terms);
 }
 
 /* What the light terms add to a colour: albedo(0) * X + (albedo(1) -
@@ -777,9 +885,12 @@ inline realv run_light(__global const real *T, realv di, realv dj, intv gutter,
 }
 
 #if defined(LIT_FILTER) && LIGHTING == LIGHTING_TEXEL
-/* light_at of the lanes: Listing 6.1 at texel offset (di, dj) of triangle
- * T, barycentrics unclamped (the same operations per lane) */
-inline realv light_at_v(__global const real *T, realv di, realv dj, __constant real *L)
+/* light_parts of the lanes: the same operations per lane */
+typedef struct {
+    realv raw, spec;
+} parts_v;
+
+inline parts_v light_parts_v(__global const real *T, realv di, realv dj, __constant real *L)
 {
     realv b1 = TRI_AFFINE_V(T, T_B1, T_B1 + 1, T_B1 + 2, 0, di, dj);
     realv b2 = TRI_AFFINE_V(T, T_B2, T_B2 + 1, T_B2 + 2, 0, di, dj);
@@ -790,22 +901,105 @@ inline realv light_at_v(__global const real *T, realv di, realv dj, __constant r
     realv nx = b0 * T[T_EN] + b1 * T[T_EN + 3] + b2 * T[T_EN + 6];
     realv ny = b0 * T[T_EN + 1] + b1 * T[T_EN + 4] + b2 * T[T_EN + 7];
     realv nz = b0 * T[T_EN + 2] + b1 * T[T_EN + 5] + b2 * T[T_EN + 8];
-    return light_intensity_v(ex, ey, ez, nx, ny, nz, L);
+    realv lx = (realv)L[L_LIGHT_POSITION] - ex;
+    realv ly = (realv)L[L_LIGHT_POSITION + 1] - ey;
+    realv lz = (realv)L[L_LIGHT_POSITION + 2] - ez;
+    realv nn = dot_v(nx, ny, nz, nx, ny, nz);
+    realv ll = dot_v(lx, ly, lz, lx, ly, lz);
+    realv nl = dot_v(nx, ny, nz, lx, ly, lz);
+    realv rn = vrsqrt(nn), rl = vrsqrt(ll);
+    realv raw = nl * rn;
+    raw = raw * rl;
+    parts_v q;
+    q.raw = VSEL((realv)0, raw, nn > (realv)0 && ll > (realv)0 && vfinite(raw));
+#ifdef NO_SPECULAR
+    q.spec = (realv)0;
+#else
+    realv vv = dot_v(ex, ey, ez, ex, ey, ez);
+    realv nv = -dot_v(nx, ny, nz, ex, ey, ez);
+    realv lv = -dot_v(lx, ly, lz, ex, ey, ez);
+    realv rv = vrsqrt(vv);
+    realv c1 = nv * rn;
+    c1 = c1 * rv;
+    realv c2 = lv * rl;
+    c2 = c2 * rv;
+    realv p = q.raw * c1;
+    p = p + p;
+    realv rdv = p - c2;
+    q.spec = VSEL((realv)0, spec_pow_v(rdv, L),
+                  q.raw > (realv)0 && rdv > (realv)0 && vv > (realv)0);
+#endif
+    return q;
 }
 
-/* light_model (texel light) of the lanes: gs, gt, hs, ht */
+inline realv light_of_parts_v(parts_v q, __constant real *L)
+{
+#ifdef NO_SPECULAR
+    return vmax(q.raw, (realv)0);
+#else
+    realv a = ((real)1 - L[L_SPECULAR]) * vmax(q.raw, (realv)0);
+    realv b = L[L_SPECULAR] * q.spec;
+    return a + b;
+#endif
+}
+
+/* v's lanes moved up by one, `first` in lane 0 */
+inline realv shift_in(realv v, real first)
+{
+#if defined(BAKER_CLANG_BUILTINS) && SHADE_W == 8
+    return __builtin_shufflevector(v, (realv)first, 8, 0, 1, 2, 3, 4, 5, 6);
+#elif defined(BAKER_CLANG_BUILTINS) && SHADE_W == 16
+    return __builtin_shufflevector(v, (realv)first, 16, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11,
+                                   12, 13, 14);
+#else
+    realv r;
+    r[0] = first;
+    for (int k = 1; k < SHADE_W; ++k)
+        r[k] = v[k - 1];
+    return r;
+#endif
+}
+
+/* light_model (texel light) of the lanes; gutter lanes' x and delta 0.
+ * A lane's s- midpoint is the previous lane's s+ one (di - 1/2 is
+ * (di - 1) + 1/2, exactly): three vector evaluations a run, and lane 0's
+ * own; the terminator's lanes (few) by terminator_delta, scalar. */
 typedef struct {
-    realv gs, gt, hs, ht;
+    realv gs, gt, hs, ht, x, delta;
 } light_model_v;
 
 inline light_model_v run_light_model(__global const real *T, realv di, realv dj, realv I,
-                                     __constant real *L)
+                                     intv gutter, intv on, __constant real *L)
 {
-    realv ls0 = light_at_v(T, di - (realv)0.5, dj, L), ls1 = light_at_v(T, di + (realv)0.5, dj, L);
-    realv lt0 = light_at_v(T, di, dj - (realv)0.5, L), lt1 = light_at_v(T, di, dj + (realv)0.5, L);
+    parts_v s1 = light_parts_v(T, di + (realv)0.5, dj, L);
+    real2 first = light_parts(T, di[0] - (real)0.5, dj[0], L);
+    parts_v s0 = {shift_in(s1.raw, first.x), shift_in(s1.spec, first.y)};
+    parts_v t0 = light_parts_v(T, di, dj - (realv)0.5, L);
+    parts_v t1 = light_parts_v(T, di, dj + (realv)0.5, L);
+    realv ls0 = light_of_parts_v(s0, L), ls1 = light_of_parts_v(s1, L);
+    realv lt0 = light_of_parts_v(t0, L), lt1 = light_of_parts_v(t1, L);
+    /* model_of, lane by lane */
     realv i2 = I + I;
     realv ss = ls1 + ls0, tt = lt1 + lt0;
-    light_model_v m = {ls1 - ls0, lt1 - lt0, ss - i2, tt - i2};
+    light_model_v m;
+    m.gs = ls1 - ls0;
+    m.gt = lt1 - lt0;
+    m.hs = ss - i2;
+    m.ht = tt - i2;
+    realv h = m.hs + m.ht;
+    realv mean = h * LIGHT_MEAN_K;
+    /* on_terminator, lane by lane */
+    realv d0 = (realv)0.25 * ((s0.raw + s1.raw) + (t0.raw + t1.raw));
+    realv ds = s1.raw - s0.raw, dt = t1.raw - t0.raw;
+    intv term = (vabs(d0) < (realv)0.5 * (vabs(ds) + vabs(dt))) & on & ~gutter;
+    m.delta = (realv)0;
+    if (vany(term)) {
+        for (int k = 0; k < SHADE_W; ++k)
+            if (term[k])
+                m.delta[k] = terminator_delta(
+                    T, di[k], dj[k], (real4)(s0.raw[k], s1.raw[k], t0.raw[k], t1.raw[k]), L);
+    }
+    m.x = VSEL(mean + m.delta, (realv)0, gutter);
     return m;
 }
 #endif
@@ -821,11 +1015,9 @@ inline realv run_weight(__global const real *T, realv pcx, realv pcy, realv pcz,
 {
     realv w = pattern_point_v(pcx, pcy, pcz, P);
 #if defined(LIT_FILTER) && LIGHTING == LIGHTING_TEXEL
-    light_model_v lm = run_light_model(T, di, dj, intensity, L);
-    realv hsum = lm.hs + lm.ht;
-    realv x = VSEL(hsum * LIGHT_MEAN_K, (realv)0, gutter);
-    *tx = x;
-    *ty = w * x;
+    light_model_v lm = run_light_model(T, di, dj, intensity, gutter, on, L);
+    *tx = lm.x;
+    *ty = w * lm.x;
     *lit = 1;
 #endif
 #if AA_MODE == AA_ANALYTIC || AA_MODE == AA_ADAPTIVE
@@ -849,14 +1041,13 @@ inline realv run_weight(__global const real *T, realv pcx, realv pcy, realv pcz,
 #ifdef LIT_FILTER
         real2 terms;
 #if LIGHTING == LIGHTING_TEXEL
-        real4 g = gutter[k] ? (real4)(0, 0, 0, 0)
-                            : (real4)(lm.gs[k], lm.gt[k], lm.hs[k], lm.ht[k]);
-        real x = (*tx)[k];
+        lit_model m = {gutter[k] ? (real4)(0, 0, 0, 0)
+                                 : (real4)(lm.gs[k], lm.gt[k], lm.hs[k], lm.ht[k]),
+                       lm.x[k], lm.delta[k]};
 #else
-        real4 g = light_model(T, di[k], dj[k], intensity[k], L);
-        real x = 0;
+        lit_model m = light_model(T, di[k], dj[k], intensity[k], L);
 #endif
-        w[k] = texel_weight_lit(mc, qi, qj, g, x, gutter[k], P, &terms);
+        w[k] = texel_weight_lit(mc, qi, qj, m, gutter[k], P, &terms);
         (*tx)[k] = terms.x;
         (*ty)[k] = terms.y;
         *lit = 1;

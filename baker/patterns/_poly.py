@@ -62,6 +62,23 @@ def clip_polygons(s, t, count, f0, fs, ft):
     return out_s, out_t, m
 
 
+def ramp_means(d0, ds, dt) -> np.ndarray:
+    """Twin of poly.h poly_ramp_mean: (N,) the mean of max(d0 + ds*s + dt*t, 0)
+    over the (s, t) square: the square cut to the half-plane d >= 0, and
+    d integrated over that polygon (its area and first moments, shoelace)."""
+    d0, ds, dt = (np.asarray(v, np.float64) for v in (d0, ds, dt))
+    s, t, n = square(len(d0))
+    s, t, n = clip_polygons(s, t, n, d0, ds, dt)
+    rows = np.arange(len(n))
+    area = np.zeros(len(n))
+    for i in range(MAX_VERTS):
+        live = (i < n) & (n >= 3)
+        j = next_vertex(i, n)
+        area += np.where(live, s[:, i] * t[rows, j] - s[rows, j] * t[:, i], 0.0)
+    m = polygon_moments(s, t, n)
+    return np.maximum(d0 * (0.5 * area) + ds * m[:, 0] + dt * m[:, 1], 0.0)
+
+
 def polygon_moments(s, t, count) -> np.ndarray:
     """Twin of poly.h poly_moment: (N, 4) first and second moments (the
     integrals of s, t, s^2 and t^2) of the padded counter-clockwise

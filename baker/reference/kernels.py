@@ -17,6 +17,7 @@ import numpy as np
 
 from ..pattern_coords import to_pattern_points, to_pattern_vectors
 from ..patterns import pattern_of
+from ..patterns._poly import ramp_means
 from ..texel import SUBPIXEL, fixed_triangles, texel_coords, triangle_texel_bounds
 
 # UV triangles thinner than this (height / longest edge) are slivers: see
@@ -38,20 +39,32 @@ def safe_normalize(v: np.ndarray) -> np.ndarray:
     return out
 
 
-def light_intensity(ec_position: np.ndarray, ec_normal: np.ndarray, params) -> np.ndarray:
-    """Listing 6.1: (N, 3) eye position, (N, 3) unnormalized eye normal -> (N,)."""
+def light_parts(ec_position: np.ndarray, ec_normal: np.ndarray, params):
+    """Listing 6.1's two parts: (N, 3) eye position, (N, 3) unnormalized eye
+    normal -> (raw, spec) (N,) each: dot(lightVec, tnorm) before its clamp
+    at 0, and the specular term (0 where the diffuse one is not positive).
+    LightIntensity = (1 - Specular) * max(raw, 0) + Specular * spec."""
     tnorm = safe_normalize(ec_normal)
     light = np.asarray(params.light_position, dtype=np.float64)
     light_vec = safe_normalize(light - ec_position)
-    diffuse = np.maximum(np.einsum("ij,ij->i", light_vec, tnorm), 0.0)
+    raw = np.einsum("ij,ij->i", light_vec, tnorm)
     if params.specular == 0:
-        return diffuse
+        return raw, np.zeros_like(raw)
     reflect = -light_vec - 2.0 * np.einsum("ij,ij->i", tnorm, -light_vec)[:, None] * tnorm
     view = safe_normalize(-ec_position)
     spec = np.maximum(np.einsum("ij,ij->i", reflect, view), 0.0)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         # pow(0, 0) is undefined in GLSL: no highlight where spec == 0 (kernel too)
-        spec = np.where((diffuse > 0) & (spec > 0), np.power(spec, params.shininess), 0.0)
+        spec = np.where((raw > 0) & (spec > 0), np.power(spec, params.shininess), 0.0)
+    return raw, spec
+
+
+def light_intensity(ec_position: np.ndarray, ec_normal: np.ndarray, params) -> np.ndarray:
+    """Listing 6.1: (N, 3) eye position, (N, 3) unnormalized eye normal -> (N,)."""
+    raw, spec = light_parts(ec_position, ec_normal, params)
+    diffuse = np.maximum(raw, 0.0)
+    if params.specular == 0:
+        return diffuse
     return (1.0 - params.specular) * diffuse + params.specular * spec
 
 
@@ -228,13 +241,13 @@ def shade_reference(uvmesh, ext_ids: np.ndarray, params, outputs=("color",)) -> 
         dbx = barycentrics(uvmesh.uvs, uvmesh.faces, tri, x + 1, y, width, height) - b
         dby = barycentrics(uvmesh.uvs, uvmesh.faces, tri, x, y + 1, width, height) - b
 
-        def light_at(idx, s, t):
+        def light_at(idx, s, t, parts=False):
             bb = b[idx] + s * dbx[idx] + t * dby[idx]
             if params.lighting == "vertex":
                 return np.einsum("nk,nk->n", bb, vi[f[idx]])
             nn = np.einsum("nk,nki->ni", bb, uvmesh.normals[f[idx]])
             ecs, ens = eye_space(pos[idx] + s * qi[idx] + t * qj[idx], nn, params)
-            return light_intensity(ecs, ens, params)
+            return (light_parts if parts else light_intensity)(ecs, ens, params)
 
         terms = light_terms(pattern, params, c, edge_i, edge_j, weight, light, light_at, ids < 0)
         a0 = pattern.albedo(np.zeros(1), params)
@@ -387,14 +400,31 @@ def light_terms(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.n
     else:
         x = np.nonzero(pattern.may_cross(c, a, b, params) & ~gutter)[0]
     curved = params.lighting == "texel"
+    delta = np.zeros(len(c))
     if curved and lit.size:
-        ls0, ls1 = light_at(lit, -0.5, 0.0), light_at(lit, 0.5, 0.0)
-        lt0, lt1 = light_at(lit, 0.0, -0.5), light_at(lit, 0.0, 0.5)
+        ks = params.specular
+        parts = [light_at(lit, s, t, parts=True)
+                 for s, t in ((-0.5, 0.0), (0.5, 0.0), (0.0, -0.5), (0.0, 0.5))]
+        ls0, ls1, lt0, lt1 = ((1.0 - ks) * np.maximum(d, 0.0) + ks * sp for d, sp in parts)
         i0 = light[lit]
         hs_all = (ls1 + ls0) - 2.0 * i0
         ht_all = (lt1 + lt0) - 2.0 * i0
         k = 1.0 if params.aa == "analytic" else 1.0 - 1.0 / params.aa_samples ** 2
         X = (hs_all + ht_all) * (k / 6.0)
+        # the terminator: where the diffuse term's dot (affine from the
+        # midpoints) changes sign over the footprint, its kink at 0 is no
+        # quadratic: its mean there is the ramp's, exact for the affine dot
+        raw = [d for d, _ in parts]
+        d0 = 0.25 * ((raw[0] + raw[1]) + (raw[2] + raw[3]))
+        ds, dt = raw[1] - raw[0], raw[3] - raw[2]
+        kink = np.abs(d0) < 0.5 * (np.abs(ds) + np.abs(dt))
+        if kink.any():
+            kx = lit[kink]
+            dc = np.maximum(light_at(kx, 0.0, 0.0, parts=True)[0], 0.0)
+            dm = sum(np.maximum(d[kink], 0.0) for d in raw)
+            simpson = dc + (dm - 4.0 * dc) / 6.0
+            delta[kx] = (1.0 - ks) * (ramp_means(d0[kink], ds[kink], dt[kink]) - simpson)
+        X = X + delta[lit]
         terms[lit, 0] = X
         terms[lit, 1] = weight[lit] * X
         where = np.full(len(c), -1)
@@ -411,7 +441,8 @@ def light_terms(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.n
     cx, ax, bx = c[x], a[x], b[x]
     if params.aa == "analytic":
         m = pattern.moment(cx, ax, bx, params)
-        terms[x, 1] = (gs * m[:, 0] + gt * m[:, 1]) + 2.0 * (hs * m[:, 2] + ht * m[:, 3])
+        terms[x, 1] = ((gs * m[:, 0] + gt * m[:, 1]) + 2.0 * (hs * m[:, 2] + ht * m[:, 3])
+                       + weight[x] * delta[x])
         return terms
     n = params.aa_samples
     sum_wl = np.zeros(x.size)
@@ -421,5 +452,5 @@ def light_terms(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.n
             s = (k + 0.5) / n - 0.5
             dl = (gs * s + gt * t) + 2.0 * (hs * (s * s) + ht * (t * t))
             sum_wl += pattern.point(cx + s * ax + t * bx, params) * dl
-    terms[x, 1] = sum_wl / (n * n)
+    terms[x, 1] = sum_wl / (n * n) + weight[x] * delta[x]
     return terms
