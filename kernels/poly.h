@@ -61,7 +61,8 @@ inline void clip_poly(poly8 *p, real f0, real fs, real ft)
 
 /* First and second moments (the integrals of s, t, s^2 and t^2) of the
  * counter-clockwise polygon q, by the shoelace formulas; 0 for fewer than
- * 3 vertices. */
+ * 3 vertices.  -DPOLY_FIRST_MOMENTS (a build that uses the first ones
+ * only: shade.cl's vertex light) leaves the second ones 0. */
 inline real4 poly_moment(const poly8 *q)
 {
     real ms = 0, mt = 0, mss = 0, mtt = 0;
@@ -73,8 +74,10 @@ inline real4 poly_moment(const poly8 *q)
         real cross = si * tj - sj * ti;
         ms += (si + sj) * cross;
         mt += (ti + tj) * cross;
+#ifndef POLY_FIRST_MOMENTS
         mss += (si * si + si * sj + sj * sj) * cross;
         mtt += (ti * ti + ti * tj + tj * tj) * cross;
+#endif
     }
     return (real4)(ms / (real)6, mt / (real)6, mss / (real)12, mtt / (real)12);
 }

@@ -33,6 +33,9 @@
  * NumPy twin: baker/reference/kernels.py (shade_reference, vertex_light_reference).
  */
 #include <baker.h>
+#if defined(LIGHTING) && LIGHTING != LIGHTING_TEXEL
+#define POLY_FIRST_MOMENTS 1 /* only texel light's model takes the second ones */
+#endif
 #include <poly.h> /* the texel light's terminator (poly_ramp_mean) */
 
 #if !defined(LIGHTING) || !defined(AA_MODE) || !defined(PATTERN_SOURCE)

@@ -500,16 +500,37 @@ def test_lit_analytic_is_exact_for_vertex_light(device, pattern, tilt, centre_mi
 
 def test_lit_analytic_texel_light(device):
     """Texel light (Listing 6.1 per texel) is smooth, not affine: lit
-    analytic takes its gradient by central differences over the footprint,
-    and what is left is the curvature term footprint^2 L'' / 24, which every
-    texel shares (second order: a quarter per doubling of the resolution).
-    With the light 0.4 above the plane at 128²: max <= 0.3 code values
-    (0.23 measured; 0.06 at 256²), where the centre light alone is off by
-    0.66."""
+    analytic takes it to second order over every lit footprint (its values
+    at the centre and the four edge midpoints: Simpson's mean, and with the
+    brick part's first and second moments where the pattern has an edge).
+    With the light 0.4 above the plane at 128²: max <= 0.05 code values
+    (0.014 measured, about the truth's own quadrature at S = 8), where the
+    centre light alone is off by 0.66."""
     params = make_params(aa="analytic", lighting="texel", light_position=(0.0, 0.0, -4.6))
     err, centre = centre_light_errors(device, turned_plane(), params, 128)
-    assert err <= 0.3, err
+    assert err <= 0.05, err
     assert centre > 0.5, centre
+
+
+def test_lit_analytic_texel_light_on_the_sphere(device):
+    """The bundled sphere (xatlas UVs) at 128², texel light, lit analytic
+    against the lit truth (S = 16): max <= 0.12 code values (0.072
+    measured, on the terminator, where the diffuse term's kink is filtered
+    as a ramp), highlight and terminator included; the light at the texel
+    centre alone is off by more than 1."""
+    from baker.bake import bake
+    from baker.bench.cases import error_stats, load_bench_mesh, mesh_dir
+
+    md = load_bench_mesh("sphere", 128, mesh_dir())
+    kw = dict(resolution=128, lighting="texel", aa="analytic", uv="keep")
+    r = bake(md, outputs="color,light", **kw)
+    unlit = bake(md, **{**kw, "lighting": "none"})
+    truth = truth_color(r.uvmesh, r.ids, r.params, light_samples=16)
+    m = r.ids > 0
+    err = error_stats(r.color, truth, m)["max"]
+    centre = error_stats(unlit.color[..., :3] * r.aovs["light"][..., None], truth, m)["max"]
+    assert err <= 0.12, err
+    assert centre > 1.0, centre
 
 
 def test_lit_supersampling_converges_to_the_lit_truth(device):
@@ -518,6 +539,22 @@ def test_lit_supersampling_converges_to_the_lit_truth(device):
     RMSE, and adaptive:N stays ssaa:N's pixels (1e-6) under the near light."""
     mesh = turned_plane()
     kw = dict(lighting="vertex", light_position=NEAR_LIGHT)
+    rmse = {n: errors_vs_truth(device, mesh, make_params(aa=f"ssaa:{n}", **kw), 96)[1]
+            for n in (3, 12)}
+    assert rmse[12] < 0.25 * rmse[3], rmse
+    _, ext, ss = bake_tile(device, mesh, make_params(aa="ssaa:4", margin=2, **kw), 96, margin=2)
+    _, _, ad = bake_tile(device, mesh, make_params(aa="adaptive:4", margin=2, **kw), 96, margin=2)
+    assert np.abs(ad[ext != 0] - ss[ext != 0]).max() <= 1e-6
+
+
+def test_lit_supersampling_texel_light(device):
+    """Texel light: each sample is lit by the texel's second-order light
+    model at its point (adaptive's one sample on a texel the pattern is
+    constant on takes the samples' mean light in closed form), so
+    adaptive:N stays ssaa:N's pixels (1e-6) under a near light, and
+    ssaa:12 converges to the lit truth (within 1/4 of ssaa:3's RMSE)."""
+    mesh = turned_plane()
+    kw = dict(lighting="texel", light_position=(0.0, 0.0, -4.6))
     rmse = {n: errors_vs_truth(device, mesh, make_params(aa=f"ssaa:{n}", **kw), 96)[1]
             for n in (3, 12)}
     assert rmse[12] < 0.25 * rmse[3], rmse
