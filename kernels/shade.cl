@@ -256,8 +256,10 @@ inline real texel_weight_crossing(real3 mc, real3 qi, real3 qj, __constant real 
  * light at the centre the colour is
  *     albedo(w) * I + albedo(0) * X + (albedo(1) - albedo(0)) * Y,
  * (X, Y) = (mean light - I, mean of weight * light - w * I): the light
- * terms, 0 where the footprint is all brick or all mortar (and vertex
- * light), and 0 on gutter texels, which keep their centre's light. */
+ * terms, from the light's model over the footprint (light_model: second
+ * order for texel light, affine for vertex light, where X = 0 and Y = 0
+ * on a footprint that is all brick or all mortar); 0 on gutter texels,
+ * which keep their centre's light. */
 #define LIT_FILTER 1
 
 /* The light's model over the footprint of the texel (di, dj), I its light
@@ -293,8 +295,21 @@ inline real dot3s(real ax, real ay, real az, real bx, real by, real bz)
     return (xx + yy) + zz;
 }
 
+/* spec_pow for the model's points: in real, not double (SPEC_POW_WIDE):
+ * (n - 1) u (1 + u)^n relative (u = 2^-24; under 9e-7 for 16), far below
+ * what the model needs, at a fraction of the cost; spec_pow_m_v is the
+ * same, lane by lane */
+inline real spec_pow_m(real x, __constant real *L)
+{
+#ifdef SPEC_POW_N
+    SPEC_POW_BODY(real, real, SPEC_POW_CAST, x)
+#else
+    return pow(x, L[L_SHININESS]);
+#endif
+}
+
 /* Listing 6.1's two parts at footprint offset (di, dj) of triangle T (its
- * affine maps continued, barycentrics unclamped, as light_at): (raw,
+ * affine maps continued, barycentrics unclamped, as the position): (raw,
  * spec), raw = dot(lightVec, tnorm) before its clamp at 0 and spec the
  * specular term (0 where raw is not positive).  The same function as
  * light_intensity's with the three normalizations folded into the dot
@@ -337,7 +352,7 @@ inline real2 light_parts(__global const real *T, real di, real dj, __constant re
     real p = raw * c1;
     p = p + p;
     real rdv = p - c2;
-    real spec = raw > (real)0 && rdv > (real)0 && vv > (real)0 ? spec_pow(rdv, L) : (real)0;
+    real spec = raw > (real)0 && rdv > (real)0 && vv > (real)0 ? spec_pow_m(rdv, L) : (real)0;
     return (real2)(raw, spec);
 #endif
 }
@@ -600,7 +615,7 @@ inline real3 clamped_barycentrics(__global const real *T, real di, real dj)
  * (clamped_barycentrics), and for a covered texel whose centre lies a
  * rounding off its triangle (the raster decides coverage on fixed-point
  * vertices) the unclamped ones, so that the light at the centre is the
- * same affine map's as over the rest of its footprint (light_at). */
+ * same affine map's as over the rest of its footprint (light_parts). */
 inline real3 lit_barycentrics(__global const real *T, real di, real dj, int gutter)
 {
     real b1 = T[T_B1] + di * T[T_B1 + 1] + dj * T[T_B1 + 2];
@@ -888,6 +903,15 @@ inline realv run_light(__global const real *T, realv di, realv dj, intv gutter,
 }
 
 #if defined(LIT_FILTER) && LIGHTING == LIGHTING_TEXEL
+inline realv spec_pow_m_v(realv x, __constant real *L)
+{
+#ifdef SPEC_POW_N
+    SPEC_POW_BODY(realv, realv, SPEC_POW_CAST, x)
+#else
+    return pow(x, (realv)L[L_SHININESS]);
+#endif
+}
+
 /* light_parts of the lanes: the same operations per lane */
 typedef struct {
     realv raw, spec;
@@ -929,7 +953,7 @@ inline parts_v light_parts_v(__global const real *T, realv di, realv dj, __const
     realv p = q.raw * c1;
     p = p + p;
     realv rdv = p - c2;
-    q.spec = VSEL((realv)0, spec_pow_v(rdv, L),
+    q.spec = VSEL((realv)0, spec_pow_m_v(rdv, L),
                   q.raw > (realv)0 && rdv > (realv)0 && vv > (realv)0);
 #endif
     return q;

@@ -391,8 +391,13 @@ def light_terms(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.n
     same for a texel the pattern is constant on, which takes one sample).
 
     weight, light: (N,) the filter's weight and the centre light;
-    light_at(idx, s, t): the light at footprint offset (s, t) (texel units)
-    of texels idx, barycentrics unclamped; gutter: (N,) bool (terms 0)."""
+    light_at(idx, s, t, parts=False): the light at footprint offset (s, t)
+    (texel units) of texels idx, barycentrics unclamped (parts: its
+    light_parts, raw dot and specular term); gutter: (N,) bool (terms 0).
+    Where the diffuse dot, affine over the footprint from the midpoints,
+    changes sign inside it (the terminator), X and Y gain delta and w *
+    delta: DiffuseContribution times the ramp's exact mean (ramp_means)
+    less Simpson's of the clamped dot (shade.cl terminator_delta)."""
     terms = np.zeros((len(c), 2))
     lit = np.nonzero(~gutter)[0]
     if params.aa == "ssaa":
