@@ -305,7 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
         "  bake bench --cold --out cold --blender-python ~/bpy/bin/python")
     p.add_argument("--out", required=True, help="output folder for bench.json/.csv/.png")
     p.add_argument("--quick", action="store_true",
-                   help="a small sweep (under a minute on 2 cores)")
+                   help="a small sweep (256²: minutes on 2 cores, most of them the lit truth's)")
     p.add_argument("--methods", help="comma list of --aa values (default: per mode)")
     p.add_argument("--lighting", help="comma list of lighting modes")
     p.add_argument("--resolutions", help="comma list of resolutions (square)")
