@@ -1,5 +1,5 @@
 """Convex polygons in a footprint's (s, t) square, vectorized: the NumPy
-twins of kernels/poly.h (clip_poly, poly_moment), for the pulse-train
+twins of kernels/poly.h (clip_poly, poly_moment: first and second moments), for the pulse-train
 filters (_pulse.py, _pulse3.py).  Not a pattern itself (the leading "_"
 keeps it out of the registry).
 
@@ -62,18 +62,36 @@ def clip_polygons(s, t, count, f0, fs, ft):
     return out_s, out_t, m
 
 
+def ramp_means(d0, ds, dt) -> np.ndarray:
+    """Twin of poly.h poly_ramp_mean: (N,) the mean of max(d0 + ds*s + dt*t, 0)
+    over the (s, t) square: the square cut to the half-plane d >= 0, and
+    d integrated over that polygon (its area and first moments, shoelace)."""
+    d0, ds, dt = (np.asarray(v, np.float64) for v in (d0, ds, dt))
+    s, t, n = square(len(d0))
+    s, t, n = clip_polygons(s, t, n, d0, ds, dt)
+    rows = np.arange(len(n))
+    area = np.zeros(len(n))
+    for i in range(MAX_VERTS):
+        live = (i < n) & (n >= 3)
+        j = next_vertex(i, n)
+        area += np.where(live, s[:, i] * t[rows, j] - s[rows, j] * t[:, i], 0.0)
+    m = polygon_moments(s, t, n)
+    return np.maximum(d0 * (0.5 * area) + ds * m[:, 0] + dt * m[:, 1], 0.0)
+
+
 def polygon_moments(s, t, count) -> np.ndarray:
-    """Twin of poly.h poly_moment: (N, 2) first moments (integral of s, of
-    t) of the padded counter-clockwise polygons, by the shoelace formulas;
-    0 for fewer than 3 vertices."""
+    """Twin of poly.h poly_moment: (N, 4) first and second moments (the
+    integrals of s, t, s^2 and t^2) of the padded counter-clockwise
+    polygons, by the shoelace formulas; 0 for fewer than 3 vertices."""
     rows = np.arange(len(count))
-    ms = np.zeros(len(count))
-    mt = np.zeros(len(count))
+    m = np.zeros((len(count), 4))
     for i in range(MAX_VERTS):
         live = (i < count) & (count >= 3)
         j = next_vertex(i, count)
         si, ti, sj, tj = s[:, i], t[:, i], s[rows, j], t[rows, j]
-        cross = si * tj - sj * ti
-        ms += np.where(live, (si + sj) * cross, 0.0)
-        mt += np.where(live, (ti + tj) * cross, 0.0)
-    return np.stack([ms, mt], 1) / 6.0
+        cross = np.where(live, si * tj - sj * ti, 0.0)
+        m[:, 0] += (si + sj) * cross
+        m[:, 1] += (ti + tj) * cross
+        m[:, 2] += (si * si + si * sj + sj * sj) * cross
+        m[:, 3] += (ti * ti + ti * tj + tj * tj) * cross
+    return m / np.array([6.0, 6.0, 12.0, 12.0])
