@@ -4,6 +4,7 @@ with rows that hold what the issue asks for and errors that make sense."""
 import csv
 import json
 
+import pytest
 from PIL import Image
 
 from baker.cli import main
@@ -54,6 +55,7 @@ def test_bench_bad_arguments_exit_2(tmp_path, capsys):
     assert main(["bench", "--out", str(tmp_path), "--methods", "ssaa:x"]) == 2
 
 
+@pytest.mark.slow  # 12 s: three patterns swept, each against its twin (CI runs the tiny bench)
 def test_bench_puts_pattern_files_on_the_plot_against_their_twins(tmp_path):
     """A pattern file is a row like a built-in, its error against its NumPy
     twin's truth: the closed-form integral for stripes (analytic exact, well

@@ -398,6 +398,7 @@ def _within(stderr: str) -> float:
     return float(re.search(r"preview: ([0-9.]+) % of", stderr).group(1))
 
 
+@pytest.mark.slow  # 6.5 s: two bakes and previews (the contact sheet's UDIM case stays in CI)
 def test_a_udim_bake_previews_like_one_texture_at_its_density(tmp_path):
     # the torus at 60 texels per unit in three 256^2 tiles, and in one
     # texture at the same density: both views agree with the book's view
