@@ -533,28 +533,17 @@ def test_lit_analytic_texel_light_on_the_sphere(device):
     assert centre > 1.0, centre
 
 
-def test_lit_supersampling_converges_to_the_lit_truth(device):
-    """ssaa:N lights each sample (vertex light is affine: the light there),
-    so it converges to the lit truth: ssaa:12 is within 1/4 of ssaa:3's
-    RMSE, and adaptive:N stays ssaa:N's pixels (1e-6) under the near light."""
+@pytest.mark.parametrize("lighting,light", [("vertex", NEAR_LIGHT),
+                                            ("texel", (0.0, 0.0, -4.6))])
+def test_lit_supersampling_converges_to_the_lit_truth(device, lighting, light):
+    """ssaa:N lights each sample: vertex light with the light there (it is
+    affine), texel light by the texel's second-order light model at the
+    sample's point (adaptive's one sample on a texel the pattern is constant
+    on takes the samples' mean light in closed form).  So ssaa:N converges
+    to the lit truth (ssaa:12 within 1/4 of ssaa:3's RMSE), and adaptive:N
+    stays ssaa:N's pixels (1e-6) under a near light."""
     mesh = turned_plane()
-    kw = dict(lighting="vertex", light_position=NEAR_LIGHT)
-    rmse = {n: errors_vs_truth(device, mesh, make_params(aa=f"ssaa:{n}", **kw), 96)[1]
-            for n in (3, 12)}
-    assert rmse[12] < 0.25 * rmse[3], rmse
-    _, ext, ss = bake_tile(device, mesh, make_params(aa="ssaa:4", margin=2, **kw), 96, margin=2)
-    _, _, ad = bake_tile(device, mesh, make_params(aa="adaptive:4", margin=2, **kw), 96, margin=2)
-    assert np.abs(ad[ext != 0] - ss[ext != 0]).max() <= 1e-6
-
-
-def test_lit_supersampling_texel_light(device):
-    """Texel light: each sample is lit by the texel's second-order light
-    model at its point (adaptive's one sample on a texel the pattern is
-    constant on takes the samples' mean light in closed form), so
-    adaptive:N stays ssaa:N's pixels (1e-6) under a near light, and
-    ssaa:12 converges to the lit truth (within 1/4 of ssaa:3's RMSE)."""
-    mesh = turned_plane()
-    kw = dict(lighting="texel", light_position=(0.0, 0.0, -4.6))
+    kw = dict(lighting=lighting, light_position=light)
     rmse = {n: errors_vs_truth(device, mesh, make_params(aa=f"ssaa:{n}", **kw), 96)[1]
             for n in (3, 12)}
     assert rmse[12] < 0.25 * rmse[3], rmse

@@ -174,7 +174,7 @@ def test_the_rounds_on_threads_give_the_charts_of_one_pass(name, monkeypatch):
         monkeypatch.setattr(project, "ROUND_GROUPS", groups)
         if groups > 1:
             assert len(project._chart_groups(
-                project._initial_labels(mesh, *_labels_input(mesh)))) == groups
+                project._initial_labels(mesh, *_labels_input(mesh)))[1]) == groups
         got[groups] = project_charts(mesh)
     for k in ("uvs", "faces", "chart", "vmapping"):
         assert np.array_equal(getattr(got[1], k), getattr(got[2], k)), k

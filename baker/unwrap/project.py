@@ -436,7 +436,7 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
         a, b = graph.result()
     chart = _initial_labels(mesh, fn, a, b, subdivisions, max_angle, small, label)
     cen = tri.mean(axis=1)
-    groups = _chart_groups(chart)
+    group, groups = _chart_groups(chart)
     if len(groups) == 1:
         final, uv_final = _rounds(tri, fn, area, faces, pos.shape[0], cen, chart, a, b)
     else:
@@ -444,20 +444,16 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
         # of the rounds is a chart's own (its faces in mesh order), so the
         # charts are those of one pass over all, and NumPy lets the GIL go
         # for most of their time
-        group = np.zeros(n, np.int64)
-        for g, sel in enumerate(groups):
-            group[sel] = g
-
-        def run(g: int):
-            sel = groups[g]
+        def run(sel: np.ndarray):
             local = np.zeros(n, np.int64)
             local[sel] = np.arange(sel.size)
+            g = group[sel[0]]
             inside = (group[a] == g) & (group[b] == g)  # (across groups: two charts)
             return _rounds(tri[sel], fn[sel], area[sel], faces[sel], pos.shape[0], cen[sel],
                            chart[sel], local[a[inside]], local[b[inside]])
 
         with ThreadPoolExecutor(len(groups)) as pool:
-            parts = list(pool.map(run, range(len(groups))))
+            parts = list(pool.map(run, groups))
         final = np.zeros(n, np.int64)
         uv_final = np.zeros((n, 3, 2))
         offset = 0
@@ -480,19 +476,20 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
     return charts
 
 
-def _chart_groups(chart: np.ndarray) -> list[np.ndarray]:
-    """The faces (ascending) of whole charts `chart` (F,) int64 in
-    ROUND_GROUPS groups of about equal faces, by chart label; one group
-    below PARALLEL_FACES faces (a thread would cost more than it saves)."""
+def _chart_groups(chart: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Whole charts `chart` (F,) int64 in ROUND_GROUPS groups of about equal
+    faces, by chart label: ((F,) int64 each face's group, the faces of each
+    non-empty group, ascending); one group below PARALLEL_FACES faces (a
+    thread would cost more than it saves)."""
     n = chart.size
     if n < PARALLEL_FACES or ROUND_GROUPS < 2:
-        return [np.arange(n)]
+        return np.zeros(n, np.int64), [np.arange(n)]
     size = np.bincount(chart)
     mid = np.cumsum(size) - 0.5 * size  # each chart's middle face, in label order
     of_chart = np.minimum((mid * ROUND_GROUPS / n).astype(np.int64), ROUND_GROUPS - 1)
     group = of_chart[chart]
     groups = [np.flatnonzero(group == g) for g in range(ROUND_GROUPS)]
-    return [g for g in groups if g.size]
+    return group, [g for g in groups if g.size]
 
 
 def _rounds(tri: np.ndarray, fn: np.ndarray, area: np.ndarray, faces: np.ndarray,
