@@ -976,27 +976,12 @@ inline realv light_of_parts_v(parts_v q, __constant real *L)
 #endif
 }
 
-/* v's lanes moved up by one, `first` in lane 0 */
-inline realv shift_in(realv v, real first)
-{
-#if defined(BAKER_CLANG_BUILTINS) && SHADE_W == 8
-    return __builtin_shufflevector(v, (realv)first, 8, 0, 1, 2, 3, 4, 5, 6);
-#elif defined(BAKER_CLANG_BUILTINS) && SHADE_W == 16
-    return __builtin_shufflevector(v, (realv)first, 16, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11,
-                                   12, 13, 14);
-#else
-    realv r;
-    r[0] = first;
-    for (int k = 1; k < SHADE_W; ++k)
-        r[k] = v[k - 1];
-    return r;
-#endif
-}
-
-/* light_model (texel light) of the lanes; gutter lanes' x and delta 0.
- * A lane's s- midpoint is the previous lane's s+ one (di - 1/2 is
- * (di - 1) + 1/2, exactly): three vector evaluations a run, and lane 0's
- * own; the terminator's lanes (few) by terminator_delta, scalar. */
+/* light_model (texel light) of the lanes; gutter lanes' x and delta 0:
+ * four vector evaluations a run.  (A lane's s- midpoint is the previous
+ * lane's s+ one, but shifting those in beside a one-texel evaluation for
+ * lane 0 took longer than a fourth vector: the one-texel code calls the
+ * kernel library.)  The terminator's lanes (few) by terminator_delta,
+ * scalar. */
 typedef struct {
     realv gs, gt, hs, ht, x, delta;
 } light_model_v;
@@ -1004,9 +989,8 @@ typedef struct {
 inline light_model_v run_light_model(__global const real *T, realv di, realv dj, realv I,
                                      intv gutter, intv on, __constant real *L)
 {
+    parts_v s0 = light_parts_v(T, di - (realv)0.5, dj, L);
     parts_v s1 = light_parts_v(T, di + (realv)0.5, dj, L);
-    real2 first = light_parts(T, di[0] - (real)0.5, dj[0], L);
-    parts_v s0 = {shift_in(s1.raw, first.x), shift_in(s1.spec, first.y)};
     parts_v t0 = light_parts_v(T, di, dj - (realv)0.5, L);
     parts_v t1 = light_parts_v(T, di, dj + (realv)0.5, L);
     realv ls0 = light_of_parts_v(s0, L), ls1 = light_of_parts_v(s1, L);
