@@ -420,7 +420,7 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     notes: list[str] = []
     # a miss: the load and unwrap take a while, and the kernels the bake will
     # need build meanwhile (in the order they are needed after the unwrap)
-    prebuild = device.prebuild(cold_programs(params))
+    prebuild = device.prebuild(layout_programs(device, params) + cold_programs(params))
     try:
         with clock("load"):
             md = load_input(mesh)
@@ -472,6 +472,15 @@ def attach_scene(uvmesh: UVMesh, md: MeshData, notes: list[str]) -> None:
     if split:
         notes.append(f"{split} instanced meshes are written as meshes of their own: each "
                      "has its own part of the atlas (the bricks lie in world space)")
+
+
+def layout_programs(device, params: BakeParams) -> list[tuple[str, dict | None]]:
+    """The skyline layout's program when the unwrap may lay out charts on
+    `device` (a CPU device: baker/unwrap/skyline.py), first of the
+    prebuild's, so it is built while the mesh loads; else none."""
+    from .unwrap.skyline import runs_on
+
+    return [("skyline.cl", None)] if params.uv != "keep" and runs_on(device) else []
 
 
 def cold_programs(params: BakeParams) -> list[tuple[str, dict | None]]:

@@ -277,6 +277,9 @@ class Device:
         # every build gets the host's shared constants (baker/abi.py)
         defines = dict(sorted({**BUILD_DEFINES, **(defines or {})}.items()))
         key = (filename, tuple(defines.items()))
+        prog = self._programs.get(key)
+        if prog is not None:  # built: no wait on the lock for another thread's build
+            return prog
         with self._lock:
             prog = self._programs.get(key)
             if prog is None:
@@ -477,6 +480,23 @@ def wait_interruptibly(device: Device, poll: float = 0.002) -> None:
 
 
 _default: dict[str | None, Device] = {}
+
+
+def cpu_device() -> Device | None:
+    """A Device on a CPU, for sequential work (the skyline layout of
+    baker/unwrap/skyline.py): one this process already made (the bake's
+    own, so no second context), else the first CPU device of the first
+    platform that has one; None when OpenCL has none or cannot start."""
+    for dev in list(_default.values()):
+        if dev.device.type & dev.cl.device_type.CPU:
+            return dev
+    try:
+        import pyopencl as cl
+
+        key = next((k for k, _, d in list_devices() if d.type & cl.device_type.CPU), None)
+        return None if key is None else get_device(key)
+    except Exception:  # no pyopencl, no ICD, a context that fails: the caller's NumPy
+        return None
 
 
 def get_device(spec: str | None = None) -> Device:

@@ -151,6 +151,34 @@ def skyline_layout(nx: np.ndarray, ny: np.ndarray, width: int, height: int,
     """Bottom-left skyline placement of boxes of nx x ny texels (each (C,)
     int64) into width x height, `gap` empty texels between two boxes (none
     needed at the texture's edges): (C, 2) int64 lower-left texel of each
+    box, or None if they do not fit.  Exactly ``numpy_skyline_layout``'s
+    answer, computed by kernels/skyline.cl on an OpenCL CPU device
+    (baker/unwrap/skyline.py), or by that NumPy twin where there is none."""
+    from .skyline import device_layout, layout_device
+
+    dev = layout_device() if nx.size else None
+    if dev is None:
+        return numpy_skyline_layout(nx, ny, width, height, gap)
+    if (nx > width).any() or (ny > height).any():  # (as the twin: some box cannot fit)
+        return None
+    s = _cell_size(width, gap)
+    order = np.lexsort((np.arange(nx.size), -nx, -ny))  # (_skyline_order)
+    nx, ny = nx[order], ny[order]
+    got = device_layout(dev, -(-(nx + gap) // s), -(-(ny + gap) // s), (width - nx) // s, ny,
+                        -(-(width + gap) // s), s, height)
+    if got is None:
+        return None
+    at = np.empty((order.size, 2), np.int64)
+    at[order] = got.astype(np.int64) * s
+    return at
+
+
+def numpy_skyline_layout(nx: np.ndarray, ny: np.ndarray, width: int, height: int,
+                         gap: int) -> np.ndarray | None:
+    """``skyline_layout`` in NumPy, one box at a time (the twin of
+    kernels/skyline.cl, and the layout where no OpenCL CPU device is):
+    boxes of nx x ny texels (each (C,) int64) into width x height, `gap`
+    empty texels between two boxes; (C, 2) int64 lower-left texel of each
     box, or None if they do not fit.
 
     The skyline is one height per column of a grid of cells of s texels
