@@ -482,14 +482,17 @@ def wait_interruptibly(device: Device, poll: float = 0.002) -> None:
 _default: dict[str | None, Device] = {}
 
 
-def cpu_device() -> Device | None:
+def cpu_device(create: bool = True) -> Device | None:
     """A Device on a CPU, for sequential work (the skyline layout of
     baker/unwrap/skyline.py): one this process already made (the bake's
-    own, so no second context), else the first CPU device of the first
-    platform that has one; None when OpenCL has none or cannot start."""
+    own, so no second context), else, with `create`, the first CPU device
+    of the first platform that has one; None when there is none (or OpenCL
+    cannot start)."""
     for dev in list(_default.values()):
         if dev.device.type & dev.cl.device_type.CPU:
             return dev
+    if not create:
+        return None
     try:
         import pyopencl as cl
 

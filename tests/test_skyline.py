@@ -9,6 +9,8 @@ output files.
 
 from __future__ import annotations
 
+import types
+
 import numpy as np
 import pytest
 
@@ -96,7 +98,9 @@ def test_boxes_that_cannot_fit(dev):
 
 
 def test_without_a_device_the_twin_lays_out(monkeypatch):
-    monkeypatch.setattr(skyline, "_DEVICE", [False])
+    from baker import device
+
+    monkeypatch.setattr(device, "cpu_device", lambda create=True: None)
     assert skyline.layout_device() is None
     called = []
     real = layouts.numpy_skyline_layout
@@ -108,9 +112,25 @@ def test_without_a_device_the_twin_lays_out(monkeypatch):
     assert called and np.array_equal(at, real(nx, ny, 300, 300, 2))
 
 
-def test_no_cpu_device_means_the_twin(monkeypatch):
+def test_a_kernel_that_does_not_build_means_the_twin(monkeypatch):
     from baker import device
 
-    monkeypatch.setattr(skyline, "_DEVICE", [])
-    monkeypatch.setattr(device, "cpu_device", lambda: None)
+    class Unbuildable:
+        cl = types.SimpleNamespace(Error=OSError)  # (pyopencl's Error, never raised here)
+
+        def kernel(self, *args):
+            raise RuntimeError("building skyline.cl failed")
+
+    monkeypatch.setattr(device, "cpu_device", lambda create=True: Unbuildable())
+    monkeypatch.setattr(skyline, "_BUILT", {})
     assert skyline.layout_device() is None
+
+
+def test_few_boxes_start_no_context_of_their_own(dev, monkeypatch):
+    from baker import device
+
+    monkeypatch.setattr(device, "_default", {})  # no device made yet (a bake on a GPU)
+    assert skyline.layout_device(skyline.OWN_CONTEXT_BOXES - 1) is None
+    assert device._default == {}
+    assert skyline.layout_device(skyline.OWN_CONTEXT_BOXES) is not None
+    assert len(device._default) == 1

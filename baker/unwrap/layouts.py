@@ -156,7 +156,7 @@ def skyline_layout(nx: np.ndarray, ny: np.ndarray, width: int, height: int,
     (baker/unwrap/skyline.py), or by that NumPy twin where there is none."""
     from .skyline import device_layout, layout_device
 
-    dev = layout_device() if nx.size else None
+    dev = layout_device(nx.size) if nx.size else None
     if dev is None:
         return numpy_skyline_layout(nx, ny, width, height, gap)
     if (nx > width).any() or (ny > height).any():  # (as the twin: some box cannot fit)

@@ -5,34 +5,41 @@ its NumPy twin, exactly (integer cells, the same leftmost-lowest rule and
 the same tallest, widest, index order: tests/test_skyline.py compares them
 for equality).  A layout is one sequential pass over the boxes, so it runs
 as one work-item, on a CPU device: the bake's own when it is a CPU
-(``device.cpu_device``), so a bake starts no second context for it.
-A search lays out the same boxes some twenty times; one of a few thousand
-charts takes milliseconds here where the twin's Python loop takes tens.
+(``device.cpu_device``), so a bake starts no second context for it.  A
+search lays out the same boxes some twenty times; a layout of 3,000 boxes
+takes about a millisecond here, 70 ms in the twin's Python loop.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-# skyline_layout's choice of device, once per process: a Device, or False
-# when there is none (the NumPy twin then)
-_DEVICE: list = []
+# With no CPU device in the process yet (a bake on a GPU, a script that
+# only packs), the layout starts one of its own for this many boxes and
+# more; fewer are laid out by the twin, whose search of them costs less
+# than a context's start and the kernel's build (0.2-0.3 s together).
+OWN_CONTEXT_BOXES = 1000
+
+# whether the kernel builds on a device: {device.Device: bool}
+_BUILT: dict = {}
 
 
-def layout_device():
-    """The device.Device the layout runs on, or None (no OpenCL CPU device,
-    or the kernel does not build here): the NumPy twin then."""
-    if not _DEVICE:
-        from ..device import cpu_device
+def layout_device(boxes: int = OWN_CONTEXT_BOXES):
+    """The device.Device a layout of `boxes` boxes runs on, or None (no
+    OpenCL CPU device, none yet and too few boxes to start one, or the
+    kernel does not build there): the NumPy twin then."""
+    from ..device import cpu_device
 
-        dev = cpu_device()
-        if dev is not None:
-            try:
-                dev.kernel("skyline.cl", "skyline")
-            except (RuntimeError, dev.cl.Error):  # a driver that cannot build it: the twin
-                dev = None
-        _DEVICE.append(dev or False)
-    return _DEVICE[0] or None
+    dev = cpu_device(create=boxes >= OWN_CONTEXT_BOXES)
+    if dev is None:
+        return None
+    if dev not in _BUILT:
+        try:
+            dev.kernel("skyline.cl", "skyline")
+            _BUILT[dev] = True
+        except (RuntimeError, dev.cl.Error):  # a driver that cannot build it: the twin
+            _BUILT[dev] = False
+    return dev if _BUILT[dev] else None
 
 
 def runs_on(device) -> bool:
