@@ -93,6 +93,8 @@ def test_boxes_that_cannot_fit(dev):
     # huge sides (past int32) are refused on the host, as the twin refuses them
     assert _same(np.array([2**40]), one, 100, 30, 0) is None
     assert _same(one, np.array([2**40]), 100, 30, 0) is None
+    # a height past int32: the twin's
+    assert _same(np.array([3, 5]), np.array([2**31, 7]), 10, 2**32, 1) is not None
     # no boxes: an empty layout
     assert skyline_layout(np.zeros(0, np.int64), np.zeros(0, np.int64), 10, 10, 0).shape == (0, 2)
 

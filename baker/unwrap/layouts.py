@@ -1,7 +1,10 @@
-"""NumPy layouts of chart boxes (no native code): rows (``shelf_pack``),
-a skyline (``skyline_pack``) for one texture and the same skyline spilling
-into UDIM tiles (``pack_tiles``).  baker/unwrap/pack.py chooses between
-these and xatlas' own pack.
+"""Layouts of chart boxes: rows (``shelf_pack``), a skyline
+(``skyline_pack``) for one texture and the same skyline spilling into UDIM
+tiles (``pack_tiles``).  baker/unwrap/pack.py chooses between these and
+xatlas' own pack.  All are NumPy but the skyline's layout for one texture
+(``skyline_layout``), which runs in kernels/skyline.cl on a CPU OpenCL
+device (baker/unwrap/skyline.py); its NumPy twin (``numpy_skyline_layout``)
+is here, and lays out where there is none.
 
 The skyline places boxes on whole texels, each chart centred in the texel
 columns and rows its box can cover, so two charts' covered texels are kept
@@ -156,7 +159,8 @@ def skyline_layout(nx: np.ndarray, ny: np.ndarray, width: int, height: int,
     (baker/unwrap/skyline.py), or by that NumPy twin where there is none."""
     from .skyline import device_layout, layout_device
 
-    dev = layout_device(nx.size) if nx.size else None
+    # (the kernel's cells and heights are int32)
+    dev = layout_device(nx.size) if nx.size and height + gap < 2**31 - 1 else None
     if dev is None:
         return numpy_skyline_layout(nx, ny, width, height, gap)
     if (nx > width).any() or (ny > height).any():  # (as the twin: some box cannot fit)
@@ -203,7 +207,7 @@ def numpy_skyline_layout(nx: np.ndarray, ny: np.ndarray, width: int, height: int
 
 def skyline_pack(charts: Charts, width: int, height: int,
                  margin: int) -> tuple[np.ndarray, float]:
-    """Skyline packing of chart boxes (no native code): ((N, 2) float64 UVs
+    """Skyline packing of chart boxes (``skyline_layout``): ((N, 2) float64 UVs
     in [0, 1], texels per unit), the density bisected (log scale, to 0.2 %)
     to the largest whose layout fits.  Each chart lies centred in the texel
     cells its box can cover (``chart_cells``), and cells of two charts are
@@ -211,8 +215,8 @@ def skyline_pack(charts: Charts, width: int, height: int,
     2 * margin + 1 apart (chessboard), the gutter rule of docs/unwrap.md.
     Asked again for the same (width, height, margin), it answers from
     charts.skyline (a search over thousands of charts takes a good part of
-    a second: measured, docs/unwrap.md, Measurements); each call gets its
-    own copy of the UVs."""
+    a second in the NumPy twin, a few hundredths in the kernel: measured,
+    docs/unwrap.md, Measurements); each call gets its own copy of the UVs."""
     key = (width, height, margin)
     if charts.skyline is None or charts.skyline[0] != key:
         charts.skyline = (key, *_skyline_search(charts, width, height, margin))
