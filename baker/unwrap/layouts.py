@@ -1,7 +1,10 @@
-"""NumPy layouts of chart boxes (no native code): rows (``shelf_pack``),
-a skyline (``skyline_pack``) for one texture and the same skyline spilling
-into UDIM tiles (``pack_tiles``).  baker/unwrap/pack.py chooses between
-these and xatlas' own pack.
+"""Layouts of chart boxes: rows (``shelf_pack``), a skyline
+(``skyline_pack``) for one texture and the same skyline spilling into UDIM
+tiles (``pack_tiles``).  baker/unwrap/pack.py chooses between these and
+xatlas' own pack.  All are NumPy but the skyline's layout for one texture
+(``skyline_layout``), which runs in kernels/skyline.cl on a CPU OpenCL
+device (baker/unwrap/skyline.py); its NumPy twin (``numpy_skyline_layout``)
+is here, and lays out where there is none.
 
 The skyline places boxes on whole texels, each chart centred in the texel
 columns and rows its box can cover, so two charts' covered texels are kept
@@ -151,6 +154,35 @@ def skyline_layout(nx: np.ndarray, ny: np.ndarray, width: int, height: int,
     """Bottom-left skyline placement of boxes of nx x ny texels (each (C,)
     int64) into width x height, `gap` empty texels between two boxes (none
     needed at the texture's edges): (C, 2) int64 lower-left texel of each
+    box, or None if they do not fit.  Exactly ``numpy_skyline_layout``'s
+    answer, computed by kernels/skyline.cl on an OpenCL CPU device
+    (baker/unwrap/skyline.py), or by that NumPy twin where there is none."""
+    from .skyline import device_layout, layout_device
+
+    # (the kernel's cells and heights are int32)
+    dev = layout_device(nx.size) if nx.size and height + gap < 2**31 - 1 else None
+    if dev is None:
+        return numpy_skyline_layout(nx, ny, width, height, gap)
+    if (nx > width).any() or (ny > height).any():  # (as the twin: some box cannot fit)
+        return None
+    s = _cell_size(width, gap)
+    order = np.lexsort((np.arange(nx.size), -nx, -ny))  # (_skyline_order)
+    nx, ny = nx[order], ny[order]
+    got = device_layout(dev, -(-(nx + gap) // s), -(-(ny + gap) // s), (width - nx) // s, ny,
+                        -(-(width + gap) // s), s, height)
+    if got is None:
+        return None
+    at = np.empty((order.size, 2), np.int64)
+    at[order] = got.astype(np.int64) * s
+    return at
+
+
+def numpy_skyline_layout(nx: np.ndarray, ny: np.ndarray, width: int, height: int,
+                         gap: int) -> np.ndarray | None:
+    """``skyline_layout`` in NumPy, one box at a time (the twin of
+    kernels/skyline.cl, and the layout where no OpenCL CPU device is):
+    boxes of nx x ny texels (each (C,) int64) into width x height, `gap`
+    empty texels between two boxes; (C, 2) int64 lower-left texel of each
     box, or None if they do not fit.
 
     The skyline is one height per column of a grid of cells of s texels
@@ -175,7 +207,7 @@ def skyline_layout(nx: np.ndarray, ny: np.ndarray, width: int, height: int,
 
 def skyline_pack(charts: Charts, width: int, height: int,
                  margin: int) -> tuple[np.ndarray, float]:
-    """Skyline packing of chart boxes (no native code): ((N, 2) float64 UVs
+    """Skyline packing of chart boxes (``skyline_layout``): ((N, 2) float64 UVs
     in [0, 1], texels per unit), the density bisected (log scale, to 0.2 %)
     to the largest whose layout fits.  Each chart lies centred in the texel
     cells its box can cover (``chart_cells``), and cells of two charts are
@@ -183,8 +215,8 @@ def skyline_pack(charts: Charts, width: int, height: int,
     2 * margin + 1 apart (chessboard), the gutter rule of docs/unwrap.md.
     Asked again for the same (width, height, margin), it answers from
     charts.skyline (a search over thousands of charts takes a good part of
-    a second: measured, docs/unwrap.md, Measurements); each call gets its
-    own copy of the UVs."""
+    a second in the NumPy twin, a few hundredths in the kernel: measured,
+    docs/unwrap.md, Measurements); each call gets its own copy of the UVs."""
     key = (width, height, margin)
     if charts.skyline is None or charts.skyline[0] != key:
         charts.skyline = (key, *_skyline_search(charts, width, height, margin))
