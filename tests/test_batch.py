@@ -315,6 +315,7 @@ def test_dask_local_cluster(scene):
     assert temp_files(str(root)) == []
 
 
+@pytest.mark.slow  # 6 s: two workers building every kernel cold
 def test_parallel_workers_share_a_cold_kernel_cache(scene, monkeypatch, tmp_path):
     """Two spawned workers build the same programs at once into one empty
     PoCL cache and one baker cache folder (builds are serialized by a flock)."""

@@ -346,6 +346,7 @@ def test_a_cropped_preview_says_so_and_frame_auto_fits_files_as_the_bake_did(tmp
     assert share >= 0.99
 
 
+@pytest.mark.slow  # 5 s: a whole batch and its sheet (test_batch_contact_sheet stays in CI)
 def test_contact_sheet_fits_a_jobs_frame(tmp_path, device):
     from baker.batch.manifest import load_manifest
     from baker.batch.sheet import job_views
@@ -433,7 +434,8 @@ def test_contact_sheet_draws_a_udim_job_from_its_tiles(tmp_path):
     assert (tmp_path / "t.1002.png").exists()
 
 
-@pytest.mark.parametrize("mesh_out", ["s.obj", "s.glb", "s.usda", "s.usdz"])
+@pytest.mark.parametrize("mesh_out", ["s.obj", pytest.param("s.glb", marks=pytest.mark.slow),
+                                      "s.usda", pytest.param("s.usdz", marks=pytest.mark.slow)])
 def test_bake_preview_finds_the_texture_the_uv_mesh_names(tmp_path, mesh_out):
     # no TEXTURE: the OBJ's MTL map_Kd, the GLB's embedded image, the USD
     # layer's texture file, the texture a .usdz packages; drawn as the

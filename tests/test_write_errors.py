@@ -68,7 +68,8 @@ def warm(tmp_path):
 @pytest.mark.parametrize("ext,size", [(".exr", ["--resolution", "2048", "--float"]),
                                       pytest.param(".tif", ["--resolution", "4096", "--16bit"],
                                                    marks=pytest.mark.slow),
-                                      (".png", ["--resolution", "4096", "--16bit"])])
+                                      pytest.param(".png", ["--resolution", "4096", "--16bit"],
+                                                   marks=pytest.mark.slow)])
 def test_a_texture_past_the_file_size_limit_stops_with_exit_5(tmp_path, warm, ext, size):
     out = tmp_path / "out"
     warm(TORUS, "--out", str(tmp_path / f"warm{ext}"), "--resolution", "64",
