@@ -22,4 +22,42 @@
 #define BAKER_FABS(x) fabs(x)
 #endif
 
+/* Sixteen-lane vectors into the kernel library.  PoCL links a kernel
+ * library built for one CPU model (its "avx512" variant wherever the CPU has
+ * AVX-512) and compiles kernels for the CPU model LLVM names: where that
+ * model has no AVX-512 although the CPU does (PoCL 3.0's LLVM 14 calls an
+ * AMD Zen 4 "znver3"), a call passing a 512-bit vector (float16, int16,
+ * ushort16 ...) to the library crashes or hangs LLVM's code generator
+ * (seen: vstore16, rint, clamp, convert_uchar16 on float16; vload16
+ * returns one and works, but goes the same way).  There such
+ * calls go through two eight-lane halves, each half the same function of
+ * the same lanes: the same bits.  -DBAKER_SPLIT16=0 or 1 forces either way
+ * (the tests build both). */
+#ifndef BAKER_SPLIT16
+#ifdef __AVX512F__
+#define BAKER_SPLIT16 0
+#else
+#define BAKER_SPLIT16 1
+#endif
+#endif
+#if BAKER_SPLIT16
+#define BAKER_V16_1(f, T, x) ((T)(f((x).lo), f((x).hi)))
+#define BAKER_CONVERT16(t, x) ((t##16)(convert_##t##8((x).lo), convert_##t##8((x).hi)))
+#define BAKER_V16_3(f, T, x, a, b) ((T)(f((x).lo, (a), (b)), f((x).hi, (a), (b))))
+#define BAKER_V16_SEL(T, a, b, c) \
+    ((T)(select((a).lo, (b).lo, (c).lo), select((a).hi, (b).hi, (c).hi)))
+#define BAKER_VLOAD16(p) ((float16)(vload8(0, (p)), vload8(0, (p) + 8)))
+#define BAKER_VSTORE16(v, p) (vstore8((v).lo, 0, (p)), vstore8((v).hi, 0, (p) + 8))
+#define BAKER_VSTORE_HALF16_RTE(v, p) \
+    (vstore_half8_rte((v).lo, 0, (p)), vstore_half8_rte((v).hi, 0, (p) + 8))
+#else
+#define BAKER_V16_1(f, T, x) f(x)
+#define BAKER_CONVERT16(t, x) convert_##t##16(x)
+#define BAKER_V16_3(f, T, x, a, b) f((x), (a), (b))
+#define BAKER_V16_SEL(T, a, b, c) select((a), (b), (c))
+#define BAKER_VLOAD16(p) vload16(0, (p))
+#define BAKER_VSTORE16(v, p) vstore16((v), 0, (p))
+#define BAKER_VSTORE_HALF16_RTE(v, p) vstore_half16_rte((v), 0, (p))
+#endif
+
 #endif

@@ -184,9 +184,9 @@ typedef ushort16 enc_ushort16_u __attribute__((aligned(2)));
 #define ENC_LOAD_I4(p) (*(__global const enc_int4_u *)(p))
 #define ENC_STORE_US16(v, p) (*(__global enc_ushort16_u *)(p) = (v))
 #else
-#define ENC_LOAD16(p) vload16(0, (p))
+#define ENC_LOAD16(p) BAKER_VLOAD16(p)
 #define ENC_LOAD_I4(p) vload4(0, (p))
-#define ENC_STORE_US16(v, p) vstore16((v), 0, (p))
+#define ENC_STORE_US16(v, p) BAKER_VSTORE16((v), (p))
 #endif
 inline float16 enc_max0(float16 v)
 {
@@ -250,7 +250,7 @@ inline void stats4(float16 v, int4 e, int4 *cov, int4 *dark, int4 *bad)
 inline ushort16 half_bits16(float16 x)
 {
     ushort16 h;
-    vstore_half16_rte(x, 0, (__private half *)&h);
+    BAKER_VSTORE_HALF16_RTE(x, (__private half *)&h);
     return h;
 }
 
@@ -273,8 +273,9 @@ inline int encode4(float16 v, long t, ENC_OUT out TABLE_ARGS)
                         ENC_GATHER(5), ENC_GATHER(6), 0u, ENC_GATHER(8), ENC_GATHER(9),
                         ENC_GATHER(a), 0u, ENC_GATHER(c), ENC_GATHER(d), ENC_GATHER(e), 0u);
     uint16 table = (e & 0xffffu) + (as_uint16((d & ENC_MASK) >= (e >> 16)) & 1u);
-    ushort16 h = convert_ushort16(table);
-    short16 linear = convert_short16(b <= lo), alpha = convert_short16(~rgb);
+    ushort16 h = BAKER_CONVERT16(ushort, table);
+    short16 linear = BAKER_CONVERT16(short, b <= lo);
+    short16 alpha = BAKER_CONVERT16(short, ~rgb);
     h = linear ? half_bits16(v0 / 12.92f) : h;
     h = alpha ? half_bits16(v) : h;
     ENC_STORE_US16(h, (__global ushort *)out + 4 * t);
@@ -288,16 +289,17 @@ inline int encode4(float16 v, long t, ENC_OUT out TABLE_ARGS)
 #ifndef ENC_RAW
     return 0; /* the evaluated decode: one texel at a time */
 #endif
-    vstore_half16_rte(v, 0, out + 4 * t);
+    BAKER_VSTORE_HALF16_RTE(v, out + 4 * t);
 #else
-    float16 q = rint(clamp(v, 0.0f, 1.0f) * (float)((1 << ENC_BITS) - 1));
+    float16 c = BAKER_V16_3(clamp, float16, v, 0.0f, 1.0f);
+    float16 q = BAKER_V16_1(rint, float16, c * (float)((1 << ENC_BITS) - 1));
 #if ENC_BITS == 8
-    uchar16 u = convert_uchar16(q);
+    uchar16 u = BAKER_CONVERT16(uchar, q);
 #else
-    ushort16 u = convert_ushort16(q);
+    ushort16 u = BAKER_CONVERT16(ushort, q);
 #endif
 #ifdef ENC_ALPHA
-    vstore16(u, 0, out + 4 * t);
+    BAKER_VSTORE16(u, out + 4 * t);
 #else
     vstore8(u.s01245689, 0, out + 3 * t);
     vstore4(u.sacde, 0, out + 3 * t + 8);

@@ -10,6 +10,7 @@
  * fill value of its blocks (.xyz), and pp_fill copies level 1's into every
  * unknown texel of level 0.  Coverage (.w of level 0) is never touched.
  */
+#include <builtins.h>
 
 /* The block sum of level-1 texel (x, y): its four texels added in the order
  * (0,0), (1,0), (0,1), (1,1) as (row, column) offsets, unknown or padded
@@ -39,7 +40,7 @@ inline float4 block_sum(__global const float *color, __global const int *ext, in
 inline float16 known_lanes(float16 v, int4 known)
 {
     int16 m = (int16)(known.s0000, known.s1111, known.s2222, known.s3333);
-    return select((float16)(0.0f), v, m);
+    return BAKER_V16_SEL(float16, (float16)(0.0f), v, m);
 }
 
 /* level 0 -> level 1: a work-item makes 4 level-1 texels (x0 = 4 x ..
@@ -59,8 +60,8 @@ __kernel void pp_reduce0(__global const float *color, __global const int *ext,
         return;
     }
     long t0 = (long)(2 * y) * w + 2 * x, t1 = t0 + w;
-    float16 a0 = vload16(0, color + 4 * t0), b0 = vload16(0, color + 4 * t0 + 16);
-    float16 a1 = vload16(0, color + 4 * t1), b1 = vload16(0, color + 4 * t1 + 16);
+    float16 a0 = BAKER_VLOAD16(color + 4 * t0), b0 = BAKER_VLOAD16(color + 4 * t0 + 16);
+    float16 a1 = BAKER_VLOAD16(color + 4 * t1), b1 = BAKER_VLOAD16(color + 4 * t1 + 16);
     int8 k0 = vload8(0, ext + t0) != 0, k1 = vload8(0, ext + t1) != 0;
     /* even and odd columns of each row: the (r, 0) and (r, 1) texels of the
      * four blocks, RGBA each */
@@ -73,7 +74,7 @@ __kernel void pp_reduce0(__global const float *color, __global const int *ext,
     s += known_lanes(o1, k1.s1357);
     float4 n = convert_float4(-(k0.s0246 + k1.s0246 + k0.s1357 + k1.s1357));
     s.s37bf = n;
-    vstore16(s, 0, (__global float *)(out + (long)y * w2 + x));
+    BAKER_VSTORE16(s, (__global float *)(out + (long)y * w2 + x));
 }
 
 /* level k -> level k + 1 (k >= 1), same order, padded blocks skipped */
@@ -148,6 +149,6 @@ __kernel void pp_fill(__global float *color, __global const int *ext, const int 
     float4 f0 = f[0], f1 = f[1];
     float16 fill = (float16)(f0, f0, f1, f1);
     int16 m = (int16)(unknown.s000, 0, unknown.s111, 0, unknown.s222, 0, unknown.s333, 0);
-    float16 v = vload16(0, color + 4 * t);
-    vstore16(select(v, fill, m), 0, color + 4 * t);
+    float16 v = BAKER_VLOAD16(color + 4 * t);
+    BAKER_VSTORE16(BAKER_V16_SEL(float16, v, fill, m), color + 4 * t);
 }

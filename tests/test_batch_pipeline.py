@@ -119,7 +119,12 @@ def test_exit_codes_and_json_always(tmp_path, capsys):
     assert cli_main(["batch", manifest, "--json"]) == 3  # some jobs failed
     rep = json.loads(capsys.readouterr().out)
     assert rep["schema"] == 2 and rep["failed"] == 1 and rep["baked"] == 1
-    # a scheduler nobody listens on: 4, and still a JSON object on stdout
+    # a scheduler nobody listens on: 4, and still a JSON object on stdout.
+    # distributed imported first: its defaults join dask's config on import,
+    # and a config.set made before that would, on leaving, drop the whole
+    # "distributed" section it found missing (dask 2026.11: a later
+    # LocalCluster's KeyError)
+    pytest.importorskip("distributed")
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
         assert cli_main(["batch", manifest, "--json", "--force",
                          "--scheduler", "tcp://127.0.0.1:9"]) == 4
