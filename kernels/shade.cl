@@ -79,7 +79,21 @@ typedef intv intv_u __attribute__((aligned(4)));
 #else
 #define LOAD_INTV(p) BAKER_XCAT(vload, SHADE_W)(0, (p))
 #define CONVERT_REALV(v) BAKER_XCAT(convert_float, SHADE_W)(v)
+#if BAKER_SPLIT16 && SHADE_W == 8
+/* spec_pow_v's double8 is 512 bits: into the library in halves
+ * (builtins.h BAKER_SPLIT16 says why; exact conversions, the same bits) */
+#define CONVERT_V(v, type) BAKER_XCAT(convert_split_, type)(v)
+inline double8 convert_split_double8(float8 v)
+{
+    return (double8)(convert_double4(v.lo), convert_double4(v.hi));
+}
+inline float8 convert_split_float8(double8 v)
+{
+    return (float8)(convert_float4(v.lo), convert_float4(v.hi));
+}
+#else
 #define CONVERT_V(v, type) BAKER_XCAT(convert_, type)(v)
+#endif
 #endif
 
 /* The vector path's builtins, inline.  PoCL's kernel library is built for
