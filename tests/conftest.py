@@ -89,6 +89,19 @@ def ring_charts(ring):
     return chart_mesh(ring, piece_faces=RING_PIECE, jobs=2)
 
 
+@pytest.fixture
+def sigint_raises():
+    """Python's own SIGINT handler (KeyboardInterrupt in the main thread)
+    for a test that interrupts itself: a process started in the background
+    of a non-interactive shell inherits SIGINT ignored, Python then installs
+    no handler, and the bake keeps an ignored SIGINT ignored, as it should."""
+    import signal
+
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
 @pytest.fixture(scope="session")
 def device():
     from baker.device import get_device

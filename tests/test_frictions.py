@@ -219,7 +219,7 @@ def test_changing_the_device_does_not_rebake_a_batch(tmp_path):
     assert report["skipped"] == 1 and report["baked"] == 0
 
 
-def test_ctrl_c_is_exit_130_whatever_exception_it_surfaces_as(monkeypatch, capsys):
+def test_ctrl_c_is_exit_130_whatever_exception_it_surfaces_as(monkeypatch, capsys, sigint_raises):
     # an interrupt inside an import can leave a half-initialized module and
     # surface as, e.g., a NameError: still "interrupted", not an internal error
     import signal

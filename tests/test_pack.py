@@ -210,7 +210,7 @@ def test_a_pack_failure_every_search_meets_is_said_once(ring_charts, monkeypatch
     assert len(failed) == len(pack.PACK_ATTEMPTS) == len(set(failed)), got.notes
 
 
-def test_an_interrupted_pack_kills_its_searches(ring_charts, monkeypatch):
+def test_an_interrupted_pack_kills_its_searches(ring_charts, monkeypatch, sigint_raises):
     """Ctrl-C while the per-seed xatlas searches run (a small mesh's): their
     workers are killed at once, not waited for, and no more start.  The
     searches are stand-ins that only a kill ends early (a real one may

@@ -277,7 +277,7 @@ def test_workers_chart_under_a_parent_named_by_an_outer_batch(ring, monkeypatch)
     assert not [n for n in packed.notes if "failed" in n], packed.notes
 
 
-def test_an_interrupted_charting_stops_at_once(ring):
+def test_an_interrupted_charting_stops_at_once(ring, sigint_raises):
     # Ctrl-C while pieces chart: no further piece is charted (the serving
     # threads charted every piece left before the interrupt got through)
     import signal
