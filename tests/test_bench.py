@@ -3,6 +3,7 @@ with rows that hold what the issue asks for and errors that make sense."""
 
 import csv
 import json
+import os
 
 import pytest
 from PIL import Image
@@ -86,3 +87,21 @@ def test_bench_puts_pattern_files_on_the_plot_against_their_twins(tmp_path):
         assert by[("planks.cl", "ssaa:4", lt)]["rmse"] < 0.5 * by[("planks.cl", "none",
                                                                    lt)]["rmse"]
     assert "stripes.cl, none" in doc["pareto"]["rmse"]
+
+
+def test_compile_package_writes_the_bytecode_an_install_has(tmp_path, monkeypatch):
+    # the benches' whole processes import baker as an installed copy does:
+    # every module's bytecode is there before they are timed, whatever
+    # PYTHONDONTWRITEBYTECODE says (compileall writes it regardless)
+    import importlib.util
+    import sys
+
+    import baker
+    import baker.bench as bench
+
+    monkeypatch.setattr(sys, "pycache_prefix", str(tmp_path))  # written here, not in the tree
+    monkeypatch.setattr(sys, "dont_write_bytecode", True)
+    assert bench.compile_package()
+    root = os.path.dirname(baker.__file__)
+    for name in ("cli.py", "bake.py", os.path.join("unwrap", "project.py")):
+        assert os.path.isfile(importlib.util.cache_from_source(os.path.join(root, name)))

@@ -35,6 +35,7 @@ import time
 import numpy as np
 
 from ..errors import BakeInputError
+from . import compile_package
 
 PLANES = ("plane", "plane-rotated")
 # K x S: bake K times larger with S samples, average K x K blocks
@@ -127,6 +128,7 @@ def vs_rows(meshes: list[str], resolutions: list[int], methods: list[str],
     """One row per (plane, resolution, tool and method): see the module docstring."""
     from .cases import error_stats
 
+    compile_package()  # the processes timed import baker as installed
     planes = [m for m in meshes if m in PLANES] or list(PLANES)
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-blender-") as tmp:

@@ -32,6 +32,7 @@ import tempfile
 import numpy as np
 
 from ..errors import BakeInputError
+from . import compile_package
 
 COLD_MESHES = ("skull", "icosphere-1.3m", "torus-102k")
 COLD_RESOLUTIONS = (1024, 2048, 4096)
@@ -204,6 +205,7 @@ def cold_rows(meshes: list[str], resolutions: list[int], python: str | None,
                              f"{', '.join(COLD_MESHES)}")
     if runs < 1:
         raise BakeInputError(f"--runs must be at least 1, got {runs}")
+    compile_package()  # the processes timed import baker as installed
     rows = []
     warm = False
     with tempfile.TemporaryDirectory(prefix="bench-cold-") as tmp:
