@@ -122,6 +122,23 @@ def test_a_density_repack_is_one_layout_search_not_a_density_search(monkeypatch,
             assert not ((owner >= 0) & (other >= 0) & (other != owner)).any(), (dx, dy)
 
 
+def test_charts_that_fill_their_boxes_repack_by_the_skyline_alone(monkeypatch, ring_charts):
+    """Rectangles (box fill 1) below XATLAS_MAX_CHARTS: no xatlas pack at
+    the density (it lost on such charts, and was most of the re-pack's
+    time); the ring's curved charts fill less and still get one."""
+    from baker.unwrap import pack
+    from baker.unwrap.density import BOX_FILL_SKYLINE, box_fill, pack_at_density
+
+    charts = _strips(300, 3)
+    assert charts.n_charts <= pack.XATLAS_MAX_CHARTS and box_fill(charts) == pytest.approx(1.0)
+    assert box_fill(ring_charts) < BOX_FILL_SKYLINE
+    monkeypatch.setattr(pack, "xatlas_pack_at", lambda *a, **k: pytest.fail("an xatlas pack"))
+    side, packed = pack_at_density(charts, 400.0, 2, 64, 60.0)
+    assert packed.packer == "skyline" and packed.texels_per_unit == 400.0
+    with pytest.raises(pytest.fail.Exception, match="an xatlas pack"):
+        pack_at_density(ring_charts, 60.0, 2, 64, 60.0)
+
+
 def test_a_density_repack_takes_xatlas_where_its_side_is_smaller(ring_charts):
     """One xatlas pack at the fixed density, xatlas sizing its atlas, wins
     where its square is smaller than the skyline's; either way the density

@@ -23,6 +23,13 @@ MAX_SIDE = 32768
 # The covered fraction assumed for the first guess (the partitioned unwrap
 # covers 50-60 % of the texture on meshes with few charts).
 FIRST_GUESS_FILL = 0.5
+# Charts that fill this much of their boxes (strips, quads, cards) pack as
+# well by their boxes as by their shapes: at a density xatlas' pack is not
+# tried for them.  Measured (docs/unwrap.md, Texel density): its side lost
+# to the skyline's on the one such mesh (1,500 bent strips, fill 0.92; its
+# pack was most of their re-pack's time) and won on 10 of the 12 shared
+# meshes, whose fill is 0.61-0.79.
+BOX_FILL_SKYLINE = 0.85
 
 
 def round_side(side: float) -> int:
@@ -62,7 +69,8 @@ def pack_at_density(charts: Charts, density: float, margin: int, side: int,
 
     Two packers, as pack_charts: the skyline of chart boxes at this fixed
     density (NumPy: the side bisected), and one xatlas pack at it (past
-    XATLAS_MAX_CHARTS charts not tried), xatlas sizing its atlas itself;
+    XATLAS_MAX_CHARTS charts, or for charts whose ``box_fill`` reaches
+    BOX_FILL_SKYLINE, not tried), xatlas sizing its atlas itself;
     the smaller side wins, the skyline on a tie.  Neither searches the
     density: a re-pack of cached charts costs one xatlas pack beside a few
     skyline layouts.
@@ -74,7 +82,8 @@ def pack_at_density(charts: Charts, density: float, margin: int, side: int,
     from .layouts import charts_area
     from .pack import XATLAS_MAX_CHARTS, _Running, coarse_factor, xatlas_pack_at
 
-    if not (xatlas and charts.n_charts <= XATLAS_MAX_CHARTS):
+    if (not (xatlas and charts.n_charts <= XATLAS_MAX_CHARTS)
+            or box_fill(charts) >= BOX_FILL_SKYLINE):
         return skyline_at_density(charts, density, margin, side)
     # xatlas' pack depends on the skyline's side only through its grid
     # (coarse_factor), so it starts at once on the first guess' grid, its
@@ -99,6 +108,16 @@ def pack_at_density(charts: Charts, density: float, margin: int, side: int,
         packed.utilization = density ** 2 * charts_area(charts) / (side * side)
         return side, packed
     return sky_side, sky
+
+
+def box_fill(charts: Charts) -> float:
+    """The charts' area over the area of their boxes (layouts.chart_sides):
+    1 for rectangles, 0.5 for right triangles alone."""
+    from .layouts import chart_sides
+
+    sides, area = chart_sides(charts)
+    boxes = float((sides[:, 0] * sides[:, 1]).sum())
+    return float(area.sum()) / boxes if boxes > 0 else 0.0
 
 
 def skyline_at_density(charts: Charts, density: float, margin: int,
