@@ -32,7 +32,8 @@
  * returns one and works, but goes the same way).  There such
  * calls go through two eight-lane halves, each half the same function of
  * the same lanes: the same bits.  -DBAKER_SPLIT16=0 or 1 forces either way
- * (the tests build both). */
+ * (tests/test_split16.py forces 1 and compares with the target's own choice;
+ * forcing 0 there would crash where the split is needed). */
 #ifndef BAKER_SPLIT16
 #ifdef __AVX512F__
 #define BAKER_SPLIT16 0

@@ -10,7 +10,8 @@ def compile_package() -> bool:
     install`` does, before whole processes are timed: they then import baker
     as an installed copy does, even from a checkout where
     PYTHONDONTWRITEBYTECODE keeps each process from writing it (each then
-    compiled baker's sources again: 0.16-0.24 s of a cold skull bake).
+    compiled baker's sources again: 0.1 s of a 2 s cold skull bake,
+    alternating whole processes).
     Blender's bpy, installed from its wheel, has its bytecode already.
     Returns whether every file compiled; a folder that cannot be written is
     left as it is (its processes compile, as before)."""
