@@ -17,7 +17,7 @@ GONE_WITHIN = 20.0
 
 SPAWN = """
 import os, subprocess, sys, time
-from baker.unwrap.charts import worker_command, worker_env
+from baker.unwrap.warm import worker_command, worker_env
 env = worker_env()
 env["PYTHONPATH"] = sys.argv[1]  # a numpy whose import blocks: a worker slow to start
 p = subprocess.Popen(worker_command(["--serve"], None), env=env, stdin=subprocess.PIPE,

@@ -212,30 +212,35 @@ def test_a_pack_failure_every_search_meets_is_said_once(ring_charts, monkeypatch
 
 def test_an_interrupted_pack_kills_its_searches(ring_charts, monkeypatch, sigint_raises):
     """Ctrl-C while the per-seed xatlas searches run (a small mesh's): their
-    workers are killed at once, not waited for, and no more start.  The
-    searches are stand-ins that only a kill ends early (a real one may
-    finish first, and exit 0, before the kill lands), so each started one
+    workers are killed at once, not waited for, and no more are taken.  The
+    searches' workers are stand-ins that only a kill ends early (a real one
+    may finish first, and answer, before the kill lands), so each one taken
     must have died of SIGKILL, whenever the interrupt arrived."""
     import signal
     import sys
     import threading
 
-    from baker.unwrap import pack
+    from baker.unwrap import pack, warm
 
+    # no idle worker of an earlier test may stand in for a stand-in
+    warm.clear()
     # 120 s: far past any kill; a search that was waited for instead exits 0
-    monkeypatch.setattr(pack, "worker_command", lambda mode, cpu: [
+    monkeypatch.setattr(warm, "start_command", lambda: [
         sys.executable, "-c", "import time; time.sleep(120)"])
-    started = []
-    start = pack._Running.start
+    taken = []
+    take = pack._Running.take
 
-    def start_and_interrupt(self, command):
-        proc = start(self, command)
-        started.append(proc)
-        if len(started) == 1:
+    def take_and_interrupt(self, cpu):
+        w = take(self, cpu)
+        taken.append(w)
+        if len(taken) == 1:
             signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
-        return proc
+        return w
 
-    monkeypatch.setattr(pack._Running, "start", start_and_interrupt)
-    with pytest.raises(KeyboardInterrupt):
-        pack.pack_charts(ring_charts, 256, 256, 2)
-    assert started and all(p.wait(timeout=150) == -signal.SIGKILL for p in started)
+    monkeypatch.setattr(pack._Running, "take", take_and_interrupt)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            pack.pack_charts(ring_charts, 256, 256, 2)
+        assert taken and all(w.proc.wait(timeout=150) == -signal.SIGKILL for w in taken)
+    finally:
+        warm.clear()  # no stand-in stays idle for a later test

@@ -1,13 +1,13 @@
 """xatlas' worker processes for charting and packing: which CPU each keeps
-to (baker.unwrap.charts.worker_cpus), and the joint density search of
+to (baker.unwrap.warm.worker_cpus), and the joint density search of
 baker.unwrap.pack._JointSearch (two pack workers side by side, seeded from both
 NumPy packers), with its fall-back to the per-seed searches."""
 
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -18,10 +18,11 @@ import baker.unwrap.atlas as unwrap_mod
 import baker.unwrap.pack as pack_mod
 from baker.cache import ChartsCache
 from baker.reference.kernels import raster_coverage_count
-from baker.unwrap.charts import usable_cpus, worker_command, worker_cpus
+from baker.unwrap import warm
 from baker.unwrap.layouts import skyline_pack
 from baker.unwrap.pack import PACK_TRIES, pack_charts
 from baker.unwrap.partition import CROWDED_SHARE, gutter_share
+from baker.unwrap.warm import usable_cpus, worker_command, worker_cpus
 
 
 def test_workers_keep_to_one_cpu_each_only_when_they_fill_them(monkeypatch):
@@ -50,24 +51,119 @@ def test_the_unseeded_search_keeps_a_cpu_of_its_own(monkeypatch):
     assert search_cpus([0.0, 2.0, 1.0]) == [None, None, None]  # CPUs to spare
 
 
+def _allowed(pid: int) -> str:
+    with open(f"/proc/{pid}/status") as f:
+        return next(x for x in f if x.startswith("Cpus_allowed_list:")).split(":")[1].strip()
+
+
+def _wait_allowed(pid: int, want: str) -> str:
+    allowed, deadline = None, time.monotonic() + 30.0
+    while time.monotonic() < deadline:
+        allowed = _allowed(pid)
+        if allowed == want:
+            break
+        time.sleep(0.05)
+    return allowed
+
+
 @pytest.mark.skipif(not hasattr(os, "sched_getaffinity") or not os.path.exists("/proc/self/status"),
                     reason="needs Linux CPU affinity")
 def test_a_worker_started_with_a_cpu_keeps_to_it():
     cpu = max(os.sched_getaffinity(0))
-    proc = subprocess.Popen(worker_command(["--pack-serve"], cpu), stdin=subprocess.PIPE)
+    proc = subprocess.Popen(worker_command(["--serve"], cpu), stdin=subprocess.PIPE)
     try:
-        allowed, deadline = None, time.monotonic() + 30.0
-        while time.monotonic() < deadline:
-            with open(f"/proc/{proc.pid}/status") as f:
-                line = next(x for x in f if x.startswith("Cpus_allowed_list:"))
-            allowed = line.split(":")[1].strip()
-            if allowed == str(cpu):
-                break
-            time.sleep(0.05)
-        assert allowed == str(cpu)
+        assert _wait_allowed(proc.pid, str(cpu)) == str(cpu)
     finally:
         proc.stdin.close()
         assert proc.wait(timeout=30) == 0
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_getaffinity") or not os.path.exists("/proc/self/status"),
+                    reason="needs Linux CPU affinity")
+def test_a_warm_worker_is_reused_and_kept_to_each_users_cpu():
+    """warm.take pins a worker to the CPU asked for, warm.give keeps it idle,
+    and the next take gets the same process, pinned anew (or let loose)."""
+    warm.clear()
+    cpus = sorted(os.sched_getaffinity(0))
+    w = warm.take(cpus[-1])
+    try:
+        assert _wait_allowed(w.proc.pid, str(cpus[-1])) == str(cpus[-1])
+        warm.give(w)
+        again = warm.take(cpus[0])
+        assert again is w and w.proc.poll() is None
+        assert _wait_allowed(w.proc.pid, str(cpus[0])) == str(cpus[0])
+        warm.give(w)
+        loose = warm.take(None)
+        assert loose is w
+        everywhere = _allowed(os.getpid())
+        assert _wait_allowed(w.proc.pid, everywhere) == everywhere
+    finally:
+        w.kill()
+        warm.give(w)
+    assert w.proc.wait(timeout=30) == -9
+
+
+def test_a_dead_killed_or_stale_worker_is_not_reused(monkeypatch):
+    warm.clear()
+    w = warm.take()
+    w.kill()
+    warm.give(w)
+    assert warm.take() is not w  # killed
+    fresh = warm.take()
+    fresh.proc.kill()
+    fresh.proc.wait()
+    warm.give(fresh)  # died on its own (a crash)
+    other = warm.take()
+    assert other is not fresh
+    monkeypatch.setattr(warm, "REUSE_SECONDS", 0.0)
+    warm.give(other)
+    late = warm.take()
+    assert late is not other  # idle too long: ended, not reused
+    assert other.proc.poll() is not None
+    warm.give(late)
+    warm.clear()
+
+
+def test_an_idle_worker_ends_itself():
+    """A worker told ``reset <s>`` that hears nothing more for s seconds ends
+    (SIGALRM), so idle workers do not outlive a long-lived parent's use."""
+    proc = subprocess.Popen(worker_command(["--serve"], None), stdin=subprocess.PIPE, text=True)
+    try:
+        proc.stdin.write("reset 0.3\n")
+        proc.stdin.flush()
+        assert proc.wait(timeout=30) == -signal.SIGALRM
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def test_a_small_unwrap_packs_on_its_charting_workers(monkeypatch):
+    """The small mesh's pack searches take the workers its charting gave
+    back: of its three searches' workers only one is started anew."""
+    from baker.io.mesh import load_mesh
+    from baker.unwrap.atlas import charts_for
+
+    warm.clear()
+    starts = []
+    start = warm.Pool._start
+
+    def counted(self):
+        w = start(self)
+        starts.append(w)
+        return w
+
+    monkeypatch.setattr(warm.Pool, "_start", counted)
+    mesh = load_mesh(os.path.join(os.path.dirname(__file__), "..", "meshes", "torus.obj"))
+    charts, _ = charts_for(mesh, 256, 256, 2, 300.0, 2, None)
+    charting = len(starts)
+    assert charting == 2
+    packed = pack_charts(charts, 256, 256, 2)
+    assert packed.packer in ("xatlas", "skyline", "shelf")
+    assert len(starts) == charting + 1  # 3 searches: 2 warm workers and one more
+    # all idle, none lost (as many as the pool keeps)
+    assert sum(w.proc.poll() is None for w in starts) == min(3, warm.pool().most)
+    warm.clear()
+    assert all(w.proc.wait(timeout=30) == 0 for w in starts)  # ended at their input's end
 
 
 def _valid(packed, charts, margin):
@@ -99,14 +195,15 @@ def test_the_joint_search_answers_as_the_per_seed_searches(ring_charts, margin, 
 
 def test_a_failing_joint_search_falls_back_to_the_per_seed_searches(ring_charts, monkeypatch):
     monkeypatch.setattr(pack_mod, "SMALL_MESH_FACES", 0)
-    real = pack_mod.worker_command
+    real = pack_mod._JointSearch.__init__
 
-    def broken(mode, cpu):  # the joint search's workers die at once
-        if mode == ["--pack-serve"]:
-            return [sys.executable, "-c", "raise SystemExit(1)"]
-        return real(mode, cpu)
+    def broken(self, *args):  # the joint search's workers die at once
+        real(self, *args)
+        for w in self.workers:
+            w.proc.kill()
+            w.proc.wait()
 
-    monkeypatch.setattr(pack_mod, "worker_command", broken)
+    monkeypatch.setattr(pack_mod._JointSearch, "__init__", broken)
     packed = pack_charts(ring_charts, RES, RES, 2)
     assert any("searched per seed instead" in n for n in packed.notes)
     assert packed.packer == "xatlas"  # the per-seed searches still ran

@@ -236,6 +236,31 @@ def test_batch_contact_sheet(tmp_path):
         sheet.unlink()
 
 
+def test_the_batch_draws_its_sheet_as_the_jobs_finish(tmp_path):
+    """run_batch draws each job's view on a thread as the job ends
+    (SheetViews): the sheet must be the one drawn from the finished jobs
+    afterwards, in manifest order, a failed job's tile labelled."""
+    from baker.batch import load_manifest, run_batch
+    from baker.batch.sheet import write_contact_sheet
+
+    (tmp_path / "bad.obj").write_text("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n")
+    (tmp_path / "jobs.toml").write_text(
+        f'[defaults]\nresolution = 64\n'
+        f'[[job]]\nmesh = "{MESHES}/plane.obj"\nout = "a.png"\nbrick_size = [0.2, 0.1]\n'
+        f'[[job]]\nmesh = "bad.obj"\nout = "b.png"\n'
+        f'[[job]]\nmesh = "{MESHES}/sphere.obj"\nout = "c.png"\n')
+    sheet, again = tmp_path / "sheet.png", tmp_path / "again.png"
+    report = run_batch(tmp_path / "jobs.toml", contact_sheet=sheet, sheet_size=(48, 40))
+    assert [j["status"] for j in report["jobs"]] == ["baked", "failed", "baked"]
+    assert report["contact_sheet"] == {"path": str(sheet), "jobs": 2, "missing": ["b.png"]}
+    jobs = load_manifest(str(tmp_path / "jobs.toml"))
+    write_contact_sheet(str(again), jobs, report["jobs"], (48, 40))
+    a, b = _read(sheet), _read(again)
+    assert a.shape == (2 * (40 + 24), 96, 4)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a[:40, :48], a[:40, 48:96])  # two different tiles
+
+
 def test_bad_contact_sheet(tmp_path):
     (tmp_path / "jobs.toml").write_text(f'[[job]]\nmesh = "{MESHES}/plane.obj"\nout = "a.png"\n')
     r = _cli("batch", str(tmp_path / "jobs.toml"), "--contact-sheet", str(tmp_path / "s.jpg"))

@@ -22,7 +22,7 @@ from .jobs import check_collisions, check_job, plan_job, sweep_stale_temps
 from .local import run_local
 from .manifest import Job, load_manifest
 from .outputs import write_output_manifest
-from .sheet import TILE, write_contact_sheet
+from .sheet import TILE, SheetViews
 
 REPORT_SCHEMA = 2
 DRY_STATUS = {"todo": "bake", "skipped": "skip", "failed": "fail"}
@@ -111,11 +111,25 @@ def run_batch(manifest: str | os.PathLike, *, jobs: int = 1, scheduler: str | No
     for r in reports.values():
         events.job_end(job_list[r["index"]], r)
     on_done, close = _collector(reports, job_list, progress, events)
+    # each job's view is drawn as it finishes, while the others bake
+    sheet = SheetViews(sheet_size) if contact_sheet and not dry_run else None
+    if sheet is not None:
+        for r in reports.values():
+            sheet.add(job_list[r["index"]], r)
+        done = on_done
+
+        def on_done(report: dict) -> None:
+            done(report)
+            sheet.add(job_list[report["index"]], report)
     try:
         if todo and scheduler:
             run_dask(todo, scheduler, on_done, on_start=events.job_start)
         elif todo:
             run_local(todo, jobs, on_done, on_start=events.job_start)
+    except BaseException:
+        if sheet is not None:
+            sheet.close()
+        raise
     finally:
         close()
     for job, _ in todo:  # what workers killed mid-job left (a retry sweeps its own)
@@ -125,9 +139,11 @@ def run_batch(manifest: str | os.PathLike, *, jobs: int = 1, scheduler: str | No
     events.emit("batch_end", **{k: v for k, v in report.items() if k not in ("jobs", "schema")})
     if output_manifest is not None and not dry_run:
         write_output_manifest(output_manifest, job_list, report["jobs"])
-    if contact_sheet and not dry_run:
-        report["contact_sheet"] = write_contact_sheet(os.fspath(contact_sheet), job_list,
-                                                      report["jobs"], sheet_size)
+    if sheet is not None:
+        try:
+            report["contact_sheet"] = sheet.write(os.fspath(contact_sheet), job_list)
+        finally:
+            sheet.close()
     return report
 
 

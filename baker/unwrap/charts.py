@@ -15,8 +15,6 @@ import io
 import json
 import os
 import signal
-import subprocess
-import sys
 import tempfile
 import threading
 from collections.abc import Callable
@@ -26,8 +24,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..io.mesh import MeshData
-from ..lifeline import child_env
+from . import warm
 from .partition import partition_faces, unwrap_budget, xatlas_scale
+from .warm import usable_cpus, worker_cpus
 
 # Bumped whenever charting changes what it produces (invalidates cached charts).
 CHART_VERSION = 3
@@ -44,8 +43,6 @@ CHART_OPTIONS = {"max_iterations": 0}
 # Retried alone, in order, when a piece crashes (none of these does less
 # work, so a piece that timed out goes straight to the planar fallback).
 PIECE_RETRIES = ({"jitter": 1e-4}, {"jitter": 1e-3, "block_align": True})
-
-WORKER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "worker.py")
 
 Progress = Callable[[int, int], None]
 
@@ -146,57 +143,6 @@ def _failure_text(rc: int, stderr: bytes, budget: float) -> str:
     return f"failed (exit status {rc}" + (f": {tail[0][:160]})" if tail[0] else ")")
 
 
-def usable_cpus() -> list[int]:
-    """The CPUs this process may run on (its affinity: `taskset`, a
-    container's cpuset), or range(os.cpu_count()) where that is unknown."""
-    if hasattr(os, "sched_getaffinity"):
-        return sorted(os.sched_getaffinity(0))
-    return list(range(os.cpu_count() or 1))
-
-
-def worker_cpus(count: int) -> list[int | None]:
-    """The CPU each of `count` concurrent xatlas worker processes keeps to
-    (``--cpu``), or None for each when they do not fill the CPUs this
-    process may use.
-
-    xatlas starts a thread per further CPU in every atlas, and its main
-    thread waits for them by spinning (``std::this_thread::yield``), so
-    workers that already fill the CPUs only lose to their own threads: a
-    process left unpinned spends more CPU time for about the same wall time,
-    CPU the other workers then lack (measured: docs/unwrap.md,
-    Measurements).  With CPUs to spare, xatlas keeps its threads."""
-    cpus = usable_cpus() if hasattr(os, "sched_getaffinity") else []
-    if count < 2 or len(cpus) < 2 or count < len(cpus):
-        return [None] * count
-    return [cpus[k % len(cpus)] for k in range(count)]
-
-
-def worker_command(mode: list[str], cpu: int | None) -> list[str]:
-    """The command line of an xatlas worker (baker/unwrap/worker.py) kept
-    to `cpu` (None: any)."""
-    return [sys.executable, WORKER, *([] if cpu is None else ["--cpu", str(cpu)]), *mode]
-
-
-def worker_env() -> dict[str, str]:
-    """The environment of an xatlas worker: this process as the parent it
-    dies with (lifeline.child_env: a batch worker's own environment names
-    the batch, and a worker that finds another parent than the one named
-    exits at once), and NumPy's BLAS on one thread (a worker does no linear
-    algebra, and OpenBLAS' thread pool costs 0.08 CPU-s at every start:
-    import numpy and xatlas 0.06 CPU-s instead of 0.14)."""
-    return {**child_env(), "OPENBLAS_NUM_THREADS": "1"}
-
-
-def _spawn(cpu: int | None = None) -> subprocess.Popen:
-    """A charting worker, started before it has anything to chart: its
-    start-up (~0.2 s: Python, NumPy, xatlas) overlaps the parent's
-    partition.  It reads ``load IN.npz`` and piece ids on stdin and answers
-    ``done <id> <s>`` for each (see ``worker.serve_main``)."""
-    return subprocess.Popen(worker_command(["--serve"], cpu), env=worker_env(),
-                            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-
-
 def _write_input(inputs: dict, pids: list[int], budgets: dict, opts: dict, tmp: str) -> str:
     """Every piece of `pids` in one .npz the workers load once; answers go
     next to it (tmp/piece_<id>.npz)."""
@@ -229,61 +175,35 @@ class _Queue:
             self._left.clear()
 
 
-def _ask(proc: subprocess.Popen, lines: str, budget: float) -> str:
-    """Send `lines` to a worker and read its answer ('' if it died); a
-    backstop only: the worker ends itself when a piece overruns."""
-    killer = threading.Timer(budget + 30.0, proc.kill)
-    killer.start()
-    try:
-        proc.stdin.write(lines)
-        proc.stdin.flush()
-        return proc.stdout.readline()
-    except (BrokenPipeError, OSError):
-        return ""
-    finally:
-        killer.cancel()
-
-
-def _end(proc: subprocess.Popen) -> tuple[int, str]:
-    """Close a worker's input, wait for it, close its pipes; (exit status,
-    its stderr; "" when already ended)."""
-    try:
-        proc.stdin.close()
-    except (BrokenPipeError, OSError):
-        pass
-    rc = proc.wait()
-    err = "" if proc.stderr.closed else proc.stderr.read()
-    for pipe in (proc.stdout, proc.stderr):
-        pipe.close()
-    return rc, err
-
-
-def _serve(proc: subprocess.Popen | None, queue: _Queue, src: str, budgets: dict,
+def _serve(w: warm.Worker | None, queue: _Queue, src: str, budgets: dict,
            on_done: Callable[[int], None], cpu: int | None = None,
-           live: list[subprocess.Popen] | None = None) -> dict[int, str]:
-    """Feed pieces from `queue` to one worker (started here, kept to `cpu`,
-    if `proc` is None) until none are left; a piece that kills its worker is
-    recorded and a new worker takes the next.  Each worker started here is
-    added to `live` (so the caller can kill it).  Returns {piece id: why it
-    failed}."""
+           live: list | None = None) -> dict[int, str]:
+    """Feed pieces from `queue` to one worker (taken here, kept to `cpu`,
+    if `w` is None) until none are left; a piece that kills its worker is
+    recorded and a new worker takes the next.  Each worker taken here is
+    added to `live` (so the caller can kill it), and taken off it and given
+    back to the pool when the queue is empty.  Returns {piece id: why it failed}."""
     failed: dict[int, str] = {}
     loaded = False
     while (pid := queue.next()) is not None:
-        if proc is None:
-            proc = _spawn(cpu)
+        if w is None:
+            w = warm.take(cpu)
             if live is not None:
-                live.append(proc)
-        line = _ask(proc, ("" if loaded else f"load {src}\n") + f"{pid}\n", budgets[pid])
+                live.append(w)
+        # a backstop only: the worker ends itself when a piece overruns
+        line = w.ask(("" if loaded else f"load {src}\n") + f"{pid}\n", budgets[pid] + 30.0)
         if line.startswith("done "):
             loaded = True
             on_done(pid)
             continue
-        proc.kill()
-        rc, stderr = _end(proc)
+        w.kill()
+        rc, stderr = w.end()
         failed[pid] = _failure_text(rc, stderr.encode(), budgets[pid])
-        proc, loaded = None, False
-    if proc is not None:
-        _end(proc)
+        w, loaded = None, False
+    if w is not None:
+        if live is not None and w in live:
+            live.remove(w)
+        warm.give(w)
     return failed
 
 
@@ -346,7 +266,7 @@ def _load_piece(path: str, n_faces: int, n_verts: int) -> dict | None:
 
 def _chart_pass(inputs: dict, pids: list[int], budgets: dict, opts: dict, jobs: int,
                 on_done: Callable[[int], None],
-                procs: list[subprocess.Popen] | None = None) -> tuple[dict, dict]:
+                procs: list[warm.Worker] | None = None) -> tuple[dict, dict]:
     """Chart pieces `pids` over `jobs` parallel workers (`procs`: workers
     already started, used first).  Returns ({piece: answer}, {piece: why it
     failed}).  The largest pieces go first, each to the first free worker,
@@ -378,10 +298,9 @@ def _chart_pass(inputs: dict, pids: list[int], budgets: dict, opts: dict, jobs: 
                         p.kill()
                     raise
         finally:
-            for p in list(live):
-                if p.poll() is None:
-                    p.kill()
-                _end(p)
+            for p in list(live):  # not given back: something went wrong
+                p.kill()
+                p.end()
         for p in pids:
             if p in failed:
                 continue
@@ -445,7 +364,7 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
     size = max(1, mesh.n_faces if method == "whole" else (piece_faces or PIECE_FACES))
     # at least this many pieces: start that many workers before partitioning
     jobs = max(1, min(jobs or len(usable_cpus()), -(-mesh.n_faces // size)))
-    procs = [_spawn(cpu) for cpu in worker_cpus(jobs)]
+    procs = [warm.take(cpu) for cpu in worker_cpus(jobs)]
     try:
         pieces = partition_faces(mesh.positions, mesh.faces, size)
         inputs = {pid: _piece_input(mesh, idx) for pid, idx in enumerate(pieces)}
@@ -455,7 +374,7 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
     except BaseException:
         for p in procs:
             p.kill()
-            _end(p)
+            p.end()
         raise
     results, failed = _chart_pass(inputs, list(inputs), budgets, opts, jobs, on_done, procs)
     opts.pop("fail_pieces", None)

@@ -1,8 +1,9 @@
 """Pack every chart (baker/unwrap/charts.py) into one atlas for a resolution and
 margin: the densest of the NumPy layouts (baker/unwrap/layouts.py: a skyline
 and rows of chart boxes) and one xatlas pack of all charts together, in a
-worker process (baker/unwrap/worker.py: ``DensitySearch``, ``pack_main``,
-``pack_serve_main`` are this module's other half).
+worker process (baker/unwrap/worker.py: ``DensitySearch``, ``pack_search``
+and ``serve_main``'s pack commands are this module's other half; the
+processes come from baker/unwrap/warm.py).
 
 xatlas' packing cost grows with the atlas' area in texels, so charts that are
 large against a texel are packed on a coarser grid (a factor s: W/s x H/s,
@@ -26,9 +27,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .charts import Charts, _failure_text, worker_command, worker_cpus, worker_env
+from . import warm
+from .charts import Charts, _failure_text
 from .layouts import SKYLINE_STEP, chart_sides, charts_area, shelf_pack, skyline_pack
 from .partition import SMALL_MESH_FACES, xatlas_scale
+from .warm import worker_cpus
 from .worker import FLOOR_STEP, DensitySearch
 
 # Alternatives tried in order when the pack crashes or answers garbage.
@@ -84,44 +87,63 @@ def _write_pack_input(charts: Charts, opts: dict, path: str) -> None:
 
 
 class _Running:
-    """The --pack workers of the per-seed searches, so that an interrupted
-    pack (Ctrl-C) kills them at once and starts no more."""
+    """The workers of the per-seed searches, taken from the warm pool
+    (baker/unwrap/warm.py), so that an interrupted pack (Ctrl-C) kills them
+    at once and takes no more."""
 
     def __init__(self):
-        self.procs: list[subprocess.Popen] = []
+        self.workers: list = []
         self.stopped = False
         self.lock = threading.Lock()
 
-    def start(self, command: list[str]) -> subprocess.Popen:
+    def take(self, cpu: int | None):
         with self.lock:
             if self.stopped:
                 raise RuntimeError("stopped")
-            proc = subprocess.Popen(command, env=worker_env(), stdout=subprocess.PIPE,
-                                    stderr=subprocess.PIPE)
-            self.procs.append(proc)
-            return proc
+            w = warm.take(cpu)
+            self.workers.append(w)
+            return w
+
+    def give(self, w) -> None:
+        """A worker done with: back to the pool (warm.give ends it if it
+        died or was killed)."""
+        with self.lock:
+            if w in self.workers:
+                self.workers.remove(w)
+        warm.give(w)
 
     def stop(self) -> None:
         with self.lock:
             self.stopped = True
-            for proc in self.procs:
-                proc.kill()
+            for w in self.workers:
+                w.kill()
 
 
 def _run_pack(charts: Charts, opts: dict, timeout: float, cpu: int | None = None,
               running: _Running | None = None) -> dict:
+    """One density search (worker.pack_search) on a worker kept to `cpu`:
+    its answer.  RuntimeError if it failed or its worker died,
+    subprocess.TimeoutExpired past `timeout` seconds."""
+    running = running or _Running()
     with tempfile.TemporaryDirectory(prefix="baker-pack-") as tmp:
         src, dst = os.path.join(tmp, "in.npz"), os.path.join(tmp, "out.npz")
         _write_pack_input(charts, opts, src)
-        proc = (running or _Running()).start(worker_command(["--pack", src, dst], cpu))
+        w = running.take(cpu)
         try:
-            _, stderr = proc.communicate(timeout=timeout)
-        except BaseException:  # timed out, or interrupted
-            proc.kill()
-            proc.communicate()
+            answer = w.ask(f"pack {src} {dst}\n", timeout).split(maxsplit=2)
+        except BaseException:  # interrupted
+            w.kill()
             raise
-        if proc.returncode != 0:
-            raise RuntimeError(_failure_text(proc.returncode, stderr, timeout))
+        finally:
+            running.give(w)
+        if w.timed_out:
+            raise subprocess.TimeoutExpired("xatlas pack", timeout)
+        if answer[:1] != ["packed"] or len(answer) < 2:
+            rc, err = w.end()
+            raise RuntimeError(_failure_text(rc, err.encode(), timeout))
+        if answer[1] != "0":
+            raise RuntimeError(f"failed (exit status {answer[1]}: {answer[2][:160]})"
+                               if len(answer) > 2 else f"failed (exit status {answer[1]})")
         with np.load(dst) as z:
             return {k: z[k] for k in z.files}
 
@@ -226,17 +248,17 @@ def xatlas_pack_at(charts: Charts, density: float, margin: int, side_hint: int,
 
 class _JointSearch:
     """xatlas' searches seeded from both NumPy packers' densities, on two
-    pack workers (``worker.pack_serve_main``) that pack side by
+    pack workers (``worker.serve_main``'s pack-at) that pack side by
     side: each round packs every search's next density and, on a worker
     left free (a search already over: a seeded search whose first pack
     misses ends there), a density a search will want next whichever way its
     current pack goes.  The answers are those of the searches run one
-    pack after another: each is the ``DensitySearch`` a --pack worker runs
-    with that floor, and a guessed pack only saves a round when the guess
-    is right.
+    pack after another: each is the ``DensitySearch`` a per-seed search
+    (``worker.pack_search``) runs with that floor, and a guessed pack only
+    saves a round when the guess is right.
 
-    The workers start (Python, NumPy, xatlas: ~0.15 s) and load the charts
-    while the NumPy packers run.  Any worker failure ends the search
+    The workers (warm from the charting, or started: Python, NumPy, xatlas,
+    ~0.15 s) load the charts while the NumPy packers run.  Any worker failure ends the search
     (``run`` returns None with a note) and the caller falls back to the
     per-seed searches, which retry with PACK_ATTEMPTS."""
 
@@ -246,30 +268,25 @@ class _JointSearch:
         self.tmp = tempfile.TemporaryDirectory(prefix="baker-pack-")
         self.src = os.path.join(self.tmp.name, "in.npz")
         _write_pack_input(charts, self.opts, self.src)
-        # stderr is not kept: a failure here only sends the caller to the
-        # per-seed searches, whose notes say what went wrong
-        self.procs: list[subprocess.Popen] = []
-        self.loaded, self.packs = False, 0
+        # a failure here only sends the caller to the per-seed searches,
+        # whose notes say what went wrong
+        self.workers: list = []
+        self.loaded, self.packs, self.failed = False, 0, False
         try:
             for cpu in worker_cpus(2):
-                self.procs.append(subprocess.Popen(
-                    worker_command(["--pack-serve"], cpu), env=worker_env(),
-                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                    text=True))
+                self.workers.append(warm.take(cpu))
         except BaseException:
-            self.close()
+            self.close(kill=True)
             raise
 
     def _send_all(self, lines: list[str]) -> None:
         if not self.loaded:
-            lines = [f"load {self.src}\n{line}" for line in lines]
-            for proc in self.procs[len(lines):]:  # idle this round: loads meanwhile
-                proc.stdin.write(f"load {self.src}\n")
-                proc.stdin.flush()
+            lines = [f"pack-load {self.src}\n{line}" for line in lines]
+            for w in self.workers[len(lines):]:  # idle this round: loads meanwhile
+                w.send(f"pack-load {self.src}\n")
             self.loaded = True
-        for proc, line in zip(self.procs, lines, strict=False):
-            proc.stdin.write(line)
-            proc.stdin.flush()
+        for w, line in zip(self.workers, lines, strict=False):
+            w.send(line)
 
     def _round(self, densities: list[float]) -> dict[float, tuple[bool, str]]:
         """Pack at each density (at most one per worker) side by side:
@@ -277,12 +294,12 @@ class _JointSearch:
         paths = [os.path.join(self.tmp.name, f"{self.packs + k}.npz")
                  for k in range(len(densities))]
         self.packs += len(densities)
-        self._send_all([f"{d!r} {p}\n" for d, p in zip(densities, paths, strict=True)])
-        killers = [threading.Timer(self.timeout, p.kill) for p in self.procs]
+        self._send_all([f"pack-at {d!r} {p}\n" for d, p in zip(densities, paths, strict=True)])
+        killers = [threading.Timer(self.timeout, w.kill) for w in self.workers]
         for k in killers:
             k.start()
         try:
-            answers = [p.stdout.readline().split() for p in self.procs[:len(densities)]]
+            answers = [w.proc.stdout.readline().split() for w in self.workers[:len(densities)]]
         finally:
             for k in killers:
                 k.cancel()
@@ -309,11 +326,12 @@ class _JointSearch:
                 # a free worker packs a density a search may want next
                 guesses = [x.after(fits) for x in searches for fits in (False, True)]
                 for d in guesses:
-                    if len(wanted) < len(self.procs) and d is not None and d not in done \
+                    if len(wanted) < len(self.workers) and d is not None and d not in done \
                             and d not in wanted:
                         wanted.append(d)
                 done.update(self._round(wanted))
         except (RuntimeError, OSError, ValueError) as exc:
+            self.failed = True
             return None, [f"xatlas joint pack search: {exc}; searched per seed instead"]
         best = None
         for search in searches:
@@ -331,22 +349,13 @@ class _JointSearch:
                       seconds=time.perf_counter() - t0, notes=[]), []
 
     def close(self, kill: bool = False) -> None:
-        """End the workers: at the end of their input, or at once (`kill`:
-        the search was interrupted)."""
-        for p in self.procs:
-            if kill:
-                p.kill()
-            try:
-                p.stdin.close()
-            except OSError:
-                pass
-        for p in self.procs:
-            try:
-                p.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-            p.stdout.close()
+        """Give the workers back to the pool, or kill them (`kill`: the
+        search was interrupted or failed: what they hold is unknown)."""
+        for w in self.workers:
+            if kill or self.failed:
+                w.kill()
+            warm.give(w)
+        self.workers = []
         self.tmp.cleanup()
 
 
@@ -366,7 +375,7 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     Measurements).  A crashing xatlas pack costs only its own process.
 
     The NumPy packers go first and their density seeds xatlas' search
-    (``worker.pack_main``): 1 pack where they win,
+    (``worker.pack_search``): 1 pack where they win,
     4 instead of 6 elsewhere; xatlas must then beat them by 3 %
     (FLOOR_STEP).  Up to SMALL_MESH_FACES faces the unseeded search runs
     too.  Charts far from unit scale are packed scaled by a power of two
@@ -454,7 +463,7 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
 
 
 def search_cpus(floors: list[float]) -> list[int | None]:
-    """The CPU each per-seed search's worker keeps to (``charts.worker_cpus``),
+    """The CPU each per-seed search's worker keeps to (``warm.worker_cpus``),
     the unseeded search (floor 0, first) on a CPU of its own where the
     searches fill the CPUs: it packs up to UNSEEDED_TRIES times and more
     while nothing fits, a seeded search stops at its first miss, so the

@@ -6,18 +6,11 @@ here means a crash costs this process only.  Usage (internal):
 ``python -m baker.unwrap.worker IN.npz OUT.npz``
     one whole-mesh unwrap (chart + pack), see ``unwrap.unwrap``;
 ``python -m baker.unwrap.worker --serve``
-    chart the pieces stdin names (``load IN.npz``, then one piece id a line,
-    see ``charts._serve``), writing ``piece_<id>.npz`` next to IN and
-    printing ``done <id> <s>`` for each; a piece that runs past its budget
-    ends this process by SIGALRM, so the parent knows which piece it was
-    (the one it asked for last);
-``python -m baker.unwrap.worker --pack IN.npz OUT.npz``
-    one xatlas pack of chart UVs (see ``pack.pack_charts``);
-``python -m baker.unwrap.worker --pack-serve``
-    packs at the densities stdin names (``pack._JointSearch``).
+    charts pieces and packs charts as stdin asks (``serve_main``), for as
+    long as its parent keeps it (baker/unwrap/warm.py).
 
 ``--cpu K`` first keeps the process (and xatlas' threads) to CPU K
-(``charts.worker_cpus``).
+(``warm.worker_cpus``).
 """
 
 import copy
@@ -245,22 +238,68 @@ def _chart_piece(d: dict, pid: int, outdir: str) -> float:
     return time.monotonic() - t0
 
 
+# An idle worker (told ``reset``: baker/unwrap/warm.py keeps it for its
+# next use) that hears nothing for this long ends itself (SIGALRM's default
+# action), so a long-lived parent's idle workers do not outlive their use.
+IDLE_EXIT_SECONDS = 60.0
+
+
 def serve_main() -> int:
-    """Chart pieces as stdin names them: ``load IN.npz`` (the pieces, see
-    ``charts._write_input``), then one piece id a line; answers
-    ``done <id> <seconds>`` on stdout after writing its charts next to IN.
-    Ends at the end of stdin."""
-    d, outdir = None, ""
+    """Chart and pack as stdin asks, one command a line, until the end of
+    stdin:
+
+    ``cpu K`` / ``cpu -``
+        keep to CPU K (xatlas' threads, started per atlas, inherit it), or
+        to every CPU this process started with (``warm.worker_cpus``);
+    ``load IN.npz``, then ``<id>`` a line
+        chart piece <id> of IN (``charts._write_input``) into
+        ``piece_<id>.npz`` next to IN, answered ``done <id> <seconds>``; a
+        piece that runs past its budget ends this process by SIGALRM, so the
+        parent knows which piece it was (the one it asked for last);
+    ``pack IN.npz OUT.npz``
+        one density search (``pack_search``), answered ``packed 0`` or
+        ``packed <status> <why>``;
+    ``pack-load IN.npz``, then ``pack-at <density> <OUT.npz>`` a line
+        one pack at that density, saved to OUT when it fits, answered
+        ``fit 1`` or ``fit 0`` (``pack._JointSearch``);
+    ``reset`` / ``reset <seconds>``
+        drop what was loaded: idle now, and ended after IDLE_EXIT_SECONDS
+        (or <seconds>) without another command."""
+    everywhere = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    d, outdir, pack_data, pack_opts, packs = None, "", {}, {}, 0
     for line in sys.stdin:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)  # not idle: see "reset"
         word = line.split()
         if not word:
             continue
-        if word[0] == "load":
+        cmd = word[0]
+        if cmd == "cpu":
+            if everywhere is not None:
+                os.sched_setaffinity(0, everywhere if word[1] == "-" else {int(word[1])})
+        elif cmd == "load":
             d, outdir = _load_pieces(word[1]), os.path.dirname(word[1])
-            continue
-        pid = int(word[0])
-        seconds = _chart_piece(d, pid, outdir)
-        print(f"done {pid} {seconds:.6f}", flush=True)
+        elif cmd == "reset":
+            d, pack_data, pack_opts, packs = None, {}, {}, 0
+            idle = float(word[1]) if len(word) > 1 else IDLE_EXIT_SECONDS
+            signal.setitimer(signal.ITIMER_REAL, idle)
+        elif cmd == "pack":
+            why = pack_search(word[1], word[2])
+            print("packed 0" if why is None else f"packed 3 {why}", flush=True)
+        elif cmd == "pack-load":
+            pack_data, pack_opts = _load_pack_input(word[1])
+            packs = 0
+        elif cmd == "pack-at":
+            density, dst = float(word[1]), word[2]
+            atlas = _pack_once(pack_data, pack_opts, density)
+            packs += 1
+            fits = _fits(atlas, pack_opts)
+            if fits:
+                np.savez(dst, fits=1, **_snapshot(atlas, density, packs))
+            print(f"fit {int(fits)}", flush=True)
+        else:
+            pid = int(cmd)
+            seconds = _chart_piece(d, pid, outdir)
+            print(f"done {pid} {seconds:.6f}", flush=True)
     return 0
 
 
@@ -321,29 +360,6 @@ def _fits(atlas, opts: dict) -> bool:
             and atlas.height <= int(opts["height"]))
 
 
-def pack_serve_main() -> int:
-    """Pack as stdin asks: ``load IN.npz`` (charts and options, as for
-    --pack), then ``<density> <OUT.npz>`` a line: one pack at that density,
-    answered ``fit 1`` after the atlas is saved to OUT when it fits, else
-    ``fit 0`` (see ``pack._JointSearch``).  Ends at the end of stdin."""
-    data, opts, packs = {}, {}, 0
-    for line in sys.stdin:
-        word = line.split()
-        if not word:
-            continue
-        if word[0] == "load":
-            data, opts = _load_pack_input(word[1])
-            continue
-        density, dst = float(word[0]), word[1]
-        atlas = _pack_once(data, opts, density)
-        packs += 1
-        fits = _fits(atlas, opts)
-        if fits:
-            np.savez(dst, fits=1, **_snapshot(atlas, density, packs))
-        print(f"fit {int(fits)}", flush=True)
-    return 0
-
-
 class DensitySearch:
     """The density search of one xatlas pack series, step by step: the
     density to pack next (None once over), told after each pack whether it
@@ -355,7 +371,7 @@ class DensitySearch:
     16 packs past `tries`), then bisects.  Seeded with `floor` (a density
     another packer already reached), it starts FLOOR_STEP above it, is over
     when that first pack does not fit, and steps up by FLOOR_GROW until a
-    pack fails, then bisects.  ``pack_main`` runs one in a worker; the
+    pack fails, then bisects.  ``pack_search`` runs one in a worker; the
     parent's ``pack._JointSearch`` runs several over its workers."""
 
     def __init__(self, most: float, floor: float = 0.0, start: float = 0.0, tries: int = 4):
@@ -393,9 +409,10 @@ class DensitySearch:
         return ahead.density
 
 
-def pack_main(src: str, dst: str) -> int:
+def pack_search(src: str, dst: str) -> str | None:
     """Search (``DensitySearch``, `tries` packs) for the largest density
-    whose one atlas fits width x height, and save that atlas.
+    whose one atlas fits width x height, and save that atlas to `dst`;
+    returns None, or why there is no answer.
 
     A square target is packed into fixed-size atlases (resolution = the
     side): it fits when one atlas holds every chart.  Otherwise xatlas sizes
@@ -415,12 +432,11 @@ def pack_main(src: str, dst: str) -> int:
         search.record(fits, _snapshot(atlas, density, search.packs + 1) if fits else None)
     if search.best is None and floor > 0:
         np.savez(dst, fits=0, packs=search.packs)
-        return 0
+        return None
     if search.best is None:
-        print("no density tried fits the atlas", file=sys.stderr)
-        return 3
+        return "no density tried fits the atlas"
     np.savez(dst, fits=1, **search.best)
-    return 0
+    return None
 
 
 def whole_main(src: str, dst: str) -> int:
@@ -492,15 +508,11 @@ def whole_main(src: str, dst: str) -> int:
 
 def main(argv: list[str]) -> int:
     if argv[0] == "--cpu":
-        # before xatlas starts its threads: they inherit it (charts.worker_cpus)
+        # before xatlas starts its threads: they inherit it (warm.worker_cpus)
         os.sched_setaffinity(0, {int(argv[1])})
         argv = argv[2:]
     if argv[0] == "--serve":
         return serve_main()
-    if argv[0] == "--pack":
-        return pack_main(*argv[1:])
-    if argv[0] == "--pack-serve":
-        return pack_serve_main()
     return whole_main(*argv)
 
 
