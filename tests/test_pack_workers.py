@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -335,3 +336,23 @@ def test_no_piece_is_larger_than_the_cap_however_small_the_texture():
     assert piece_faces(100_002, 4096, 4096, 8, 2000) == 2000
     assert piece_faces(100_002, 1024, 1024, 8, 2000) == -(-100_002 // 32)  # the room rule
     assert piece_faces(100_002, 64, 64, 8, 50_000) == 50_000  # a larger base stands
+
+
+def test_a_pack_worker_that_crashes_is_named_and_never_reused(ring_charts, monkeypatch):
+    """Stand-in workers that crash (SIGSEGV, as xatlas can) at their first
+    pack: every search says so, the NumPy packers' answer stands, and no
+    crashed process is left idle for the next user."""
+    crash = ("import os, signal, sys\n"
+             "for line in sys.stdin:\n"
+             "    if line.startswith('pack'):\n"
+             "        os.kill(os.getpid(), signal.SIGSEGV)\n")
+    warm.clear()
+    monkeypatch.setattr(warm, "start_command", lambda: [sys.executable, "-c", crash])
+    try:
+        packed = pack_charts(ring_charts, RES, RES, 2)
+        assert packed.packer in ("skyline", "shelf")
+        assert any(n.startswith("xatlas pack crashed (SIGSEGV)") for n in packed.notes), \
+            packed.notes
+        assert warm.pool().idle == []  # none of the crashed ones kept
+    finally:
+        warm.clear()

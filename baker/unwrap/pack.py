@@ -130,15 +130,21 @@ def _run_pack(charts: Charts, opts: dict, timeout: float, cpu: int | None = None
         _write_pack_input(charts, opts, src)
         w = running.take(cpu)
         try:
-            answer = w.ask(f"pack {src} {dst}\n", timeout).split(maxsplit=2)
+            line = w.ask(f"pack {src} {dst}\n", timeout)
         except BaseException:  # interrupted
             w.kill()
-            raise
-        finally:
             running.give(w)
+            raise
+        answer = line.split(maxsplit=2)
+        answered = answer[:1] == ["packed"] and len(answer) >= 2
+        if not answered:
+            w.kill()  # died, timed out or answered garbage: never reused
+        running.give(w)
         if w.timed_out:
             raise subprocess.TimeoutExpired("xatlas pack", timeout)
-        if answer[:1] != ["packed"] or len(answer) < 2:
+        if not answered:
+            if line:
+                raise RuntimeError(f"answered {line.strip()[:80]!r}")
             rc, err = w.end()
             raise RuntimeError(_failure_text(rc, err.encode(), timeout))
         if answer[1] != "0":

@@ -23,6 +23,7 @@ searches on two CPUs).
 
 from __future__ import annotations
 
+import atexit
 import collections
 import os
 import subprocess
@@ -256,3 +257,8 @@ def clear() -> None:
     workers start call it first, so that none started before is reused)."""
     if _POOL is not None and _POOL.pid == os.getpid():
         _POOL.clear()
+
+
+# idle workers reaped at exit (they end at their input's end, or already
+# did when the starter thread ended): none is left a zombie or warned of
+atexit.register(clear)
