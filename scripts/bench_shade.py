@@ -1,6 +1,7 @@
 """The shade kernel alone, this tree against another revision, runs interleaved.
 
-    python scripts/bench_shade.py [--against REV] [--resolution 4096] [--rounds 7]
+    python scripts/bench_shade.py [--against REV [--with REV ...]] [--resolution 4096]
+                                  [--rounds 7]
                                   [--variants none/none,vertex/analytic,...]
 
 scripts/bench_throughput.py --against runs the two trees one after the
@@ -241,6 +242,9 @@ def main() -> int:
     ap.add_argument("--device")
     ap.add_argument("--variants", default=",".join(VARIANTS))
     ap.add_argument("--against", help="git revision to interleave with this tree")
+    ap.add_argument("--with", dest="picks", action="append", default=[], metavar="REV",
+                    help="a commit applied to the --against tree first (repeatable): e.g. "
+                         "a fix that tree needs to build on this machine")
     ap.add_argument("--work", default=os.path.join("bench-out", "shade"))
     ap.add_argument("--json", help="also write the figures to this JSON file")
     ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
@@ -255,7 +259,11 @@ def main() -> int:
             sys.path.insert(0, HERE)
             from compare_outputs import checkout
 
-            trees = {args.against: checkout(args.against, os.path.join(tmp, "tree")), **trees}
+            other = checkout(args.against, os.path.join(tmp, "tree"))
+            for rev in args.picks:  # applied to its files only: no commit made
+                subprocess.run(["git", "-C", other, "cherry-pick", "--no-commit", rev],
+                               check=True, stdout=subprocess.DEVNULL)
+            trees = {args.against: other, **trees}
         try:
             res = compare(args, trees)
         finally:
