@@ -244,3 +244,25 @@ def test_an_interrupted_pack_kills_its_searches(ring_charts, monkeypatch, sigint
         assert taken and all(w.proc.wait(timeout=150) == -signal.SIGKILL for w in taken)
     finally:
         warm.clear()  # no stand-in stays idle for a later test
+
+
+def test_one_chart_is_packed_by_its_box_without_xatlas(monkeypatch):
+    """A single chart's box is all there is to place (xatlas turns charts by
+    90 degrees only): no xatlas search runs, and the box fills the texture
+    (the bundled 2 x 2 plane: 1024 texels across, 512 a unit)."""
+    from conftest import MESHES
+
+    from baker.io.mesh import load_mesh
+    from baker.unwrap import pack, warm
+    from baker.unwrap.atlas import charts_for
+
+    charts, _ = charts_for(load_mesh(f"{MESHES}/plane.obj"), 1024, 1024, 8, 300.0, None, None)
+    assert charts.n_charts == 1
+
+    def no_worker(cpu=None):
+        raise AssertionError("an xatlas worker was taken for one chart")
+
+    monkeypatch.setattr(warm, "take", no_worker)
+    got = pack.pack_charts(charts, 1024, 1024, 8)
+    assert got.packer in ("skyline", "shelf")
+    assert got.texels_per_unit == pytest.approx(512.0, rel=1e-6)

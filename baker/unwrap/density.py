@@ -82,7 +82,8 @@ def pack_at_density(charts: Charts, density: float, margin: int, side: int,
     from .layouts import charts_area
     from .pack import XATLAS_MAX_CHARTS, _Running, coarse_factor, xatlas_pack_at
 
-    if (not (xatlas and charts.n_charts <= XATLAS_MAX_CHARTS)
+    # one chart: its box is all there is to place (pack.pack_charts)
+    if (not (xatlas and 1 < charts.n_charts <= XATLAS_MAX_CHARTS)
             or box_fill(charts) >= BOX_FILL_SKYLINE):
         return skyline_at_density(charts, density, margin, side)
     # xatlas' pack depends on the skyline's side only through its grid

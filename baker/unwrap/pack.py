@@ -403,7 +403,11 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     if used < margin:
         notes.append(f"the {charts.n_charts} charts cannot fit {width}x{height} with "
                      f"{margin}-texel gutters: packed with {used} (raise --resolution)")
-    xatlas = xatlas and charts.n_charts <= XATLAS_MAX_CHARTS
+    # one chart: its box is all there is to place, and xatlas turns charts
+    # by 90 degrees only, so its shape pack fills no more than the box (the
+    # bundled plane: 512.0 texels a unit against the skyline's 511.9999995)
+    # and costs its three searches (0.18 s of the plane's 0.7 s bake)
+    xatlas = xatlas and 1 < charts.n_charts <= XATLAS_MAX_CHARTS
     # a small mesh's packs are cheap, and xatlas' fit is not monotone in
     # the density, so both searches run there and the denser wins: either
     # one alone loses a few points of coverage on some mesh
