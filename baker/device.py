@@ -267,6 +267,8 @@ class Device:
         self.queue = cl.CommandQueue(self.context)
         self.name = f"{self.device.platform.name.strip()} / {self.device.name.strip()}"
         self.has_fp64 = bool(self.device.double_fp_config)
+        # sequential work (the skyline layout) runs on a CPU device only
+        self.is_cpu = bool(self.device.type & cl.device_type.CPU)
         self._programs: dict[tuple, object] = {}
         self._kernels: dict[tuple, object] = {}
         self._lock = threading.Lock()
@@ -489,7 +491,7 @@ def cpu_device(create: bool = True) -> Device | None:
     of the first platform that has one; None when there is none (or OpenCL
     cannot start)."""
     for dev in list(_default.values()):
-        if dev.device.type & dev.cl.device_type.CPU:
+        if dev.is_cpu:
             return dev
     if not create:
         return None

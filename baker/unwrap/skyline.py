@@ -44,7 +44,7 @@ def layout_device(boxes: int = OWN_CONTEXT_BOXES):
 
 def runs_on(device) -> bool:
     """Whether the layout would run on `device` (a device.Device): a CPU."""
-    return bool(device.device.type & device.cl.device_type.CPU)
+    return device.is_cpu
 
 
 def device_layout(device, fx: np.ndarray, fy: np.ndarray, last: np.ndarray, ny: np.ndarray,
