@@ -112,7 +112,7 @@ def test_plain_obj_variants_read_by_numpy_as_trimesh_reads_them(tmp_path, varian
 
 
 @pytest.mark.parametrize("extra", [
-    "o thing", "g group", "usemtl brick", "mtllib m.mtl", "f 1 2 3 4", "f -1 -2 -3",
+    "o thing", "g group", "usemtl brick", "mtllib m.mtl", "f -1 -2 -3",
     "f 1/1 2/2 3/3", "f 5", "v nan 0 0", "v 1 2 3 4", "l 1 2", "f 1 2 99999", "  v 1 2 3",
     "v\t1 2 3",
 ])
@@ -168,6 +168,68 @@ def test_textured_obj_read_by_numpy_as_trimesh_reads_it(tmp_path, form, header):
     assert (got[3] is not None) == (form in ("a/b", "a/b/c"))
     assert (got[2] is not None) == (form in ("a//c", "a/b/c"))
     _same(load_mesh(path), _by_trimesh(path))
+
+
+def _quad_surface(n=9):
+    """A bumpy open grid of quads: positions (V, 3) float64, quads (Q, 4)."""
+    pos, _ = _surface(n)
+    q = (np.arange(n - 1)[None, :] + n * np.arange(n - 1)[:, None]).ravel()
+    return pos, np.stack([q, q + 1, q + n + 1, q + n], 1)
+
+
+@pytest.mark.parametrize("form", ["a", "a/b", "a/b/c", "a//c"])
+@pytest.mark.parametrize("layout", ["quads", "mixed", "pentagons"])
+def test_polygon_obj_read_by_numpy_as_trimesh_reads_it(tmp_path, form, layout):
+    """Quads (Blender's OBJ export) and polygons: all quads as trimesh's
+    vectorized reader shapes them (unmerged as quads, then every quad's
+    (0, 1, 2) and then every quad's (2, 3, 0)), lines of mixed counts as its
+    fallback (each line split in place, a larger polygon as a fan);
+    UVs and normals with a seam.  Lines all of five corners (trimesh's
+    own polygon split) go to trimesh."""
+    pos, quads = _quad_surface()
+    polys = [list(q) for q in quads]
+    if layout == "mixed":  # every third quad as two triangles, one pentagon
+        polys = [p for k, q in enumerate(polys)
+                 for p in ([q[:3], [q[0], q[2], q[3]]] if k % 3 == 1 else [q])]
+    rng = np.random.default_rng(3)
+    nt = len(pos) + 4
+    if layout in ("mixed", "pentagons"):  # pentagons of new vertices
+        base = len(pos)
+        ring = np.stack([np.cos(np.arange(5) * 1.2566), np.sin(np.arange(5) * 1.2566),
+                         np.full(5, 0.5)], 1)
+        pos = np.concatenate([pos, ring, ring + (3, 0, 0)])
+        nt = len(pos) + 4
+        five = [list(range(base, base + 5)), list(range(base + 5, base + 10))]
+        polys = five if layout == "pentagons" else polys + five[:1]
+    uv = rng.random((nt, 2))
+    nrm = rng.normal(size=(nt, 3))
+    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    v, _ = _obj_lines(pos, [])
+    lines = ["# exported", *v]
+    lines += [f"vt {a:.7f} {b:.7f}" for a, b in uv]
+    lines += [f"vn {a:.7f} {b:.7f} {c:.7f}" for a, b, c in nrm]
+    for k, p in enumerate(polys):
+        t = [(x + 2) % nt if k >= len(polys) // 2 else x for x in p]  # the seam
+        if form == "a":
+            corners = [f"{x + 1}" for x in p]
+        elif form == "a/b":
+            corners = [f"{x + 1}/{y + 1}" for x, y in zip(p, t, strict=True)]
+        elif form == "a/b/c":
+            corners = [f"{x + 1}/{y + 1}/{y + 1}" for x, y in zip(p, t, strict=True)]
+        else:
+            corners = [f"{x + 1}//{y + 1}" for x, y in zip(p, t, strict=True)]
+        lines.append("f " + " ".join(corners))
+    path = _write(tmp_path, "m.obj", "\n".join(lines) + "\n")
+    got = read_plain_obj(path)
+    if layout == "pentagons":
+        assert got is None
+        return
+    assert got is not None
+    a, b = load_mesh(path), _by_trimesh(path)
+    _same(a, b)
+    assert (a.uvs is None) == (form not in ("a/b", "a/b/c"))
+    if a.uvs is not None:
+        assert np.array_equal(a.uvs, b.uvs)
 
 
 @pytest.mark.parametrize("face", ["f 1/1/1 2//2 3/3/3", "f 1/1 2/2 3", "f 1/ 2/ 3/",

@@ -1,5 +1,6 @@
-"""Plain meshes read by NumPy: OBJ files of vertices and triangles only, and
-binary PLY files of float vertices and triangle lists.
+"""Plain meshes read by NumPy: OBJ files of vertices and faces only
+(triangles, quads as Blender exports them, polygons), and binary PLY files
+of float vertices and triangle lists.
 
 A mesh without UVs (a scan, a CAD export) is what a cold bake starts from,
 and for one of a million faces trimesh's OBJ parser takes seconds (3-4 s of
@@ -7,9 +8,10 @@ a 1.3M-face OBJ); for a small mesh its import is most of the load (0.3-0.5
 s, scipy.spatial included).  These two readers
 take the common shapes of those files in a few vectorized passes and return
 what trimesh would give (the same arrays, bit for bit: tests/test_plain.py).
-Anything else (polygons, groups, several objects or materials, negative
-indices, a malformed line) returns None and the file goes to trimesh, which knows
-every variant and says what is wrong with a broken one.
+Anything else (groups, several objects or materials, negative indices,
+lines all of five or more corners, a malformed line) returns None and the
+file goes to trimesh, which knows every variant and says what is wrong with
+a broken one.
 """
 
 from __future__ import annotations
@@ -82,15 +84,17 @@ def _numbers(kind, lengths, data, key: bytes, per_line: int) -> np.ndarray | Non
     return values.reshape(-1, per_line)
 
 
-def _corners(kind, lengths, data) -> tuple[np.ndarray, bool] | None:
-    """((F, 3, k) int64 1-based indices of each corner, whether the form is
-    ``a//c``) of the face lines, all triangles of one form: ``a`` (k = 1),
+def _corners(kind, lengths, data) -> tuple[np.ndarray, np.ndarray, bool] | None:
+    """((C, k) int64 1-based indices of every corner of every face line, in
+    file order, (L,) int64 corners of each line (at least 3), whether the
+    form is ``a//c``) of the face lines, all of one form: ``a`` (k = 1),
     ``a/b`` (2), ``a/b/c`` (3) or ``a//c`` (2); None otherwise."""
     got = _text_of(kind, lengths, data, b"f", _FACE_OK)
     if got is None:
         return None
     text, starts, ends = got
-    if ends.size != int(kind.sum()) or not (_per_line(starts, ends) == 3).all():
+    per = _per_line(starts, ends)
+    if ends.size != int(kind.sum()) or not ends.size or per.min() < 3:
         return None
     slash = np.flatnonzero(text == ord("/"))
     per_word = np.bincount(np.searchsorted(starts, slash, "right") - 1, minlength=starts.size)
@@ -108,16 +112,43 @@ def _corners(kind, lengths, data) -> tuple[np.ndarray, bool] | None:
     text[slash] = ord(" ")
     k = 2 if double else s + 1
     values = np.fromstring(text.tobytes(), dtype=np.int64, sep=" ")  # noqa: NPY201 (text mode)
-    if values.size != 3 * k * ends.size or (values.size and values.min() < 1):
+    if values.size != k * int(per.sum()) or (values.size and values.min() < 1):
         return None
-    return values.reshape(-1, 3, k), double
+    return values.reshape(-1, k), per, double
+
+
+def _polygons(corners: np.ndarray, per: np.ndarray) -> tuple[np.ndarray, bool]:
+    """The face lines' corners as trimesh's OBJ reader shapes them before
+    it unmerges: ((F, n, k) every line's n corners, True) when every line has
+    the same n (its vectorized reader, n = 3 or 4; trimesh's Trimesh splits
+    each quad into (0, 1, 2) and (2, 3, 0) after unmerging, all first
+    halves then all second ones), else ((T, 3, k) triangles, False): its
+    fallback reader splits each line in place, a quad into (0, 1, 2) and
+    (2, 3, 0), a larger polygon into the fan (0, i + 1, i + 2)."""
+    if (per == per[0]).all():
+        return corners.reshape(per.size, int(per[0]), -1), True
+    first = np.concatenate(([0], np.cumsum(per)[:-1]))
+    quad = per == 4
+    n_tri = np.where(quad, 2, per - 2)
+    line = np.repeat(np.arange(per.size), n_tri)
+    i = np.arange(int(n_tri.sum())) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri)
+    fan = np.stack([np.zeros_like(i), i + 1, i + 2], axis=1)
+    # a quad's second triangle is (2, 3, 0), not the fan's (0, 2, 3)
+    fan[quad[line] & (i == 1)] = (2, 3, 0)
+    return corners[first[line][:, None] + fan], False
+
+
+def _quads_split(faces: np.ndarray) -> np.ndarray:
+    """trimesh's triangulate_quads of (F, 4) faces: (2F, 3), every quad's
+    (0, 1, 2), then every quad's (2, 3, 0)."""
+    return np.vstack((faces[:, [0, 1, 2]], faces[:, [2, 3, 0]]))
 
 
 def _unmerged(columns: list[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray]]:
-    """trimesh's unmerge_faces (trimesh.visual.texture) for (F, 3) int64
+    """trimesh's unmerge_faces (trimesh.visual.texture) for (F, n) int64
     0-based index arrays (vertex first, then UV and/or normal): one vertex
     per distinct combination, in trimesh's order (its row hash, then sorted
-    by vertex index), so the mesh is the one trimesh makes.  Returns ((F, 3)
+    by vertex index), so the mesh is the one trimesh makes.  Returns ((F, n)
     int64 faces, [(V',) int64 index of each new vertex into each table])."""
     stack = np.column_stack([c.reshape(-1) for c in columns])
     precision = 64 // stack.shape[1]
@@ -135,14 +166,15 @@ def _unmerged(columns: list[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray]]:
     pairs = pairs[order]
     remap = np.zeros(order.size, np.int64)
     remap[order] = np.arange(order.size)
-    return remap[inverse.reshape(-1)].reshape(-1, 3), list(pairs.T)
+    return remap[inverse.reshape(-1)].reshape(columns[0].shape), list(pairs.T)
 
 
 def read_plain_obj(path: str) -> tuple[np.ndarray, ...] | None:
     """(positions (V, 3) float64, faces (F, 3) int64 0-based, normals (V, 3)
     float64 or None, uvs (V, 2) float64 or None), the mesh trimesh makes of
-    an OBJ of ``v x y z``, ``vt u v``, ``vn x y z`` lines and triangles of one
-    form (``f a b c``, ``a/b``, ``a/b/c`` or ``a//c``, positive indices),
+    an OBJ of ``v x y z``, ``vt u v``, ``vn x y z`` lines and faces of one
+    form (``f a b c ...``, ``a/b``, ``a/b/c`` or ``a//c``, positive indices;
+    all triangles, all quads, or lines of mixed counts: ``_polygons``),
     with comments, ``s`` lines, blank lines and one ``o``, ``mtllib`` and
     ``usemtl`` before the faces; None for any other OBJ."""
     with open(path, "rb") as fh:
@@ -174,12 +206,15 @@ def read_plain_obj(path: str) -> tuple[np.ndarray, ...] | None:
     corners = _corners(is_f, lengths, data)
     if positions is None or corners is None:
         return None
-    idx, double = corners
-    idx = idx - 1
+    corners, per, double = corners
+    idx, uniform = _polygons(corners - 1, per)
+    if uniform and idx.shape[1] not in (3, 4):
+        return None  # (trimesh's polygon split of n > 4 is not this reader's)
+    split = _quads_split if idx.shape[1] == 4 else (lambda f: f)
     if idx[..., 0].max() >= positions.shape[0]:
         return None
     if idx.shape[2] == 1:
-        return positions, idx[..., 0], None, None
+        return positions, split(idx[..., 0]), None, None
     uv_col = None if double else 1
     normal_col = 1 if double else (2 if idx.shape[2] == 3 else None)
     uv_table = _numbers(is_vt, lengths, data, b"vt", 2) if uv_col else None
@@ -192,7 +227,7 @@ def read_plain_obj(path: str) -> tuple[np.ndarray, ...] | None:
     faces, masks = _unmerged([idx[..., c] for c in cols])
     uvs = uv_table[masks[1]] if uv_col else None
     normals = normal_table[masks[-1]] if normal_col else None
-    return positions[masks[0]], faces, normals, uvs
+    return positions[masks[0]], split(faces), normals, uvs
 
 
 _PLY_TYPES = {
