@@ -144,10 +144,13 @@ def box2(x0, x1, y0, y1, pct, shift, min_width: float = 1e-12) -> np.ndarray:
 def _chain_x(e, first, second):
     """Twin of pulse2.h chain_x: (N,) heights, (N, 2) upward edges."""
     # both np.where branches are evaluated: the unused one may divide by ~0
+    # (below the first edge t is negative, as large as the division makes it,
+    # and the second branch, unused there, may overflow)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         up = first[:, 0] * (e / first[:, 1])
         t = np.where(second[:, 1] > 0, (e - first[:, 1]) / second[:, 1], 0.0)
-    return np.where(e < first[:, 1], up, first[:, 0] + second[:, 0] * np.minimum(t, 1.0))
+        later = first[:, 0] + second[:, 0] * np.minimum(t, 1.0)
+    return np.where(e < first[:, 1], up, later)
 
 
 def analytic2(c, a, b, pct, shift) -> np.ndarray:
