@@ -18,7 +18,7 @@ import trimesh
 from baker.errors import BakeInputError
 from baker.io import mesh as mesh_io
 from baker.io.mesh import load_mesh
-from baker.io.plain import read_plain_obj, read_plain_ply
+from baker.io.plain import read_plain_obj, read_plain_ply, read_plain_stl
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHARED = os.path.join(os.path.dirname(ROOT), "shared", "meshes")
@@ -54,13 +54,13 @@ def test_bundled_meshes_load_as_trimesh_loads_them(path):
 
 @pytest.mark.skipif(not os.path.isdir(SHARED), reason="../shared/meshes is absent")
 def test_shared_meshes_load_as_trimesh_loads_them():
-    files = _files(SHARED, (".obj", ".ply"))
+    files = _files(SHARED, (".obj", ".ply", ".stl"))
+    readers = {".obj": read_plain_obj, ".ply": read_plain_ply, ".stl": read_plain_stl}
     plain = 0
     for path in files:
-        reader = read_plain_obj if path.endswith(".obj") else read_plain_ply
-        plain += reader(path) is not None
+        plain += readers[os.path.splitext(path)[1]](path) is not None
         _same(load_mesh(path), _by_trimesh(path))
-    assert plain >= 8  # the skull, the bunny, the capsule, spot, cycloidal, ...
+    assert plain >= 10  # the skull, the bunny, the capsule, spot, cycloidal, the teapot, ...
 
 
 def _surface(n=12):
@@ -238,6 +238,50 @@ def test_mixed_or_broken_corners_go_to_trimesh(tmp_path, face):
     text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nvn 0 0 1\nvn 0 0 1\n"
     path = _write(tmp_path, "m.obj", text + "vn 0 0 1\nf 1/1/1 2/2/2 3/3/3\n" + face + "\n")
     assert read_plain_obj(path) is None
+
+
+def _stl(tri: np.ndarray, header: bytes = b"made by a test") -> bytes:
+    """A binary STL of triangles (F, 3, 3), the header padded to 80 bytes."""
+    rec = np.zeros(len(tri), [("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
+    rec["v"] = tri
+    rec["n"] = (0.0, 0.0, 1.0)
+    rec["a"] = 7
+    return header.ljust(80, b" ") + len(tri).to_bytes(4, "little") + rec.tobytes()
+
+
+@pytest.mark.parametrize("variant", ["plain", "solid-header", "degenerate-and-shared",
+                                     "nan", "ascii", "empty"])
+def test_binary_stl_read_by_numpy_as_trimesh_reads_it(tmp_path, variant):
+    """Every triangle on its own vertices, as trimesh gives them (the bake
+    merges them after); a binary file whose header starts with "solid" is
+    still binary (trimesh tries binary first, by the size); ASCII and empty
+    files go to trimesh; a NaN corner is refused as trimesh's reading is."""
+    pos, faces = _surface(6)
+    tri = pos[faces]
+    if variant == "degenerate-and-shared":
+        tri = np.concatenate([tri, tri[:3], tri[:1, [0, 0, 1]]])
+    if variant == "nan":
+        tri = tri.copy()
+        tri[2, 1, 0] = np.nan
+    if variant == "ascii":
+        path = _write(tmp_path, "m.stl", trimesh.exchange.stl.export_stl_ascii(
+            trimesh.Trimesh(pos, faces, process=False)))
+    elif variant == "empty":
+        path = _write(tmp_path, "m.stl", _stl(tri[:0]))
+    else:
+        header = b"solid looks like ASCII" if variant == "solid-header" else b"test"
+        path = _write(tmp_path, "m.stl", _stl(tri, header))
+    got = read_plain_stl(path)
+    assert (got is None) == (variant in ("ascii", "empty"))
+    try:
+        expected = _by_trimesh(path)
+    except BakeInputError as exc:
+        with pytest.raises(BakeInputError) as raised:
+            load_mesh(path)
+        assert str(raised.value) == str(exc)
+        assert variant in ("nan", "empty")
+    else:
+        _same(load_mesh(path), expected)
 
 
 def _ply(pos, faces, normals=None, order="<", quad=False, extra_face=False):

@@ -257,11 +257,11 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
 
 
 def _read_plain(path: str, ext: str) -> tuple | None:
-    """(positions, faces, normals or None, uvs or None) of a plain OBJ or
-    binary PLY, read without trimesh (baker/io/plain.py: the same arrays,
-    in a fraction of the time, and no trimesh import); None for every other
-    file."""
-    from .plain import read_plain_obj, read_plain_ply
+    """(positions, faces, normals or None, uvs or None) of a plain OBJ, a
+    binary PLY or a binary STL, read without trimesh (baker/io/plain.py:
+    the same arrays, in a fraction of the time, and no trimesh import); None
+    for every other file."""
+    from .plain import read_plain_obj, read_plain_ply, read_plain_stl
 
     try:
         if ext == ".obj":
@@ -269,6 +269,9 @@ def _read_plain(path: str, ext: str) -> tuple | None:
         if ext == ".ply":
             arrays = read_plain_ply(path)
             return None if arrays is None else (*arrays, None)
+        if ext == ".stl":
+            arrays = read_plain_stl(path)
+            return None if arrays is None else (*arrays, None, None)
     except (OSError, ValueError, MemoryError):
         return None  # trimesh reads it again and says what is wrong
     return None

@@ -1,6 +1,6 @@
 """Plain meshes read by NumPy: OBJ files of vertices and faces only
-(triangles, quads as Blender exports them, polygons), and binary PLY files
-of float vertices and triangle lists.
+(triangles, quads as Blender exports them, polygons), binary PLY files of
+float vertices and triangle lists, and binary STL files.
 
 A mesh without UVs (a scan, a CAD export) is what a cold bake starts from,
 and for one of a million faces trimesh's OBJ parser takes seconds (3-4 s of
@@ -316,3 +316,26 @@ def read_plain_ply(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray | None
     if {"nx", "ny", "nz"} <= set(vnames):
         normals = np.stack([vertices[c].astype(np.float64) for c in ("nx", "ny", "nz")], axis=1)
     return positions, faces, normals
+
+
+# A binary STL: an 80-byte header, a uint32 triangle count, then per
+# triangle its normal, its three corners (float32) and a uint16 attribute.
+_STL_FACET = np.dtype([("normal", "<f4", 3), ("corners", "<f4", (3, 3)), ("attribute", "<u2")])
+
+
+def read_plain_stl(path: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """(positions (3F, 3) float64, faces (F, 3) int64) of a binary STL, as
+    trimesh reads it: every triangle its own three vertices, in file order
+    (the bake merges duplicates afterwards, as for trimesh's); the facet
+    normals and attributes are not used.  None for an ASCII STL, an empty one
+    or one whose size disagrees with its count (load_mesh says which)."""
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    if len(raw) < 84:
+        return None
+    count = int.from_bytes(raw[80:84], "little")
+    if count == 0 or len(raw) != 84 + _STL_FACET.itemsize * count:
+        return None
+    facets = np.frombuffer(raw, _STL_FACET, count, 84)
+    positions = facets["corners"].reshape(-1, 3).astype(np.float64)
+    return positions, np.arange(3 * count, dtype=np.int64).reshape(-1, 3)
