@@ -5,9 +5,9 @@ float vertices and triangle lists, and binary STL files.
 A mesh without UVs (a scan, a CAD export) is what a cold bake starts from,
 and for one of a million faces trimesh's OBJ parser takes seconds (3-4 s of
 a 1.3M-face OBJ); for a small mesh its import is most of the load (0.3-0.5
-s, scipy.spatial included).  These two readers
-take the common shapes of those files in a few vectorized passes and return
-what trimesh would give (the same arrays, bit for bit: tests/test_plain.py).
+s, scipy.spatial included).  These readers take the common shapes of those
+files in a few vectorized passes and return what trimesh would give (the
+same arrays, bit for bit: tests/test_plain.py).
 Anything else (groups, several objects or materials, negative indices,
 lines all of five or more corners, a malformed line) returns None and the
 file goes to trimesh, which knows every variant and says what is wrong with
