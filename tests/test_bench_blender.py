@@ -167,6 +167,34 @@ def test_cold_rows_warm_each_tool_first_then_take_the_median(monkeypatch):
         cold.cold_rows(["skull"], [1024], None, runs=0)
 
 
+def test_a_cold_mesh_may_be_a_users_file(tmp_path, monkeypatch):
+    """A path names a mesh file of the user's: both tools get it as `bake`
+    loads it, an OBJ of positions and triangles only (no UVs, so both
+    unwrap), and its rows are named by the file; an unknown name that is
+    no file is refused."""
+    from conftest import MESHES
+
+    from baker.bench import cold
+    from baker.io.mesh import load_mesh
+
+    src = f"{MESHES}/torus.obj"  # it has UVs: the cold copy must not
+    obj = cold.mesh_file(src, str(tmp_path))
+    text = open(obj).read()
+    assert "vt " not in text and "vn " not in text
+    a, b = load_mesh(obj), load_mesh(src)
+    assert a.uvs is None and np.array_equal(a.faces, b.faces)
+    assert np.array_equal(a.positions, b.positions)  # repr round-trips float64
+    seen = []
+    monkeypatch.setattr(cold, "ours", lambda path, res, tmp: seen.append(path) or {
+        "tool": "bake", "seconds": 1.0, "peak_gb": 0.1, "unwrap_seconds": 0.5, "triangles": 2,
+        "anisotropy": 1.0, "coverage": 0.5})
+    rows = cold.cold_rows([src], [256], None, log=lambda m: None)
+    assert [r["mesh"] for r in rows] == ["torus.obj"]
+    assert seen and all(p.endswith("-torus.obj") for p in seen)
+    with pytest.raises(BakeInputError, match="paths of mesh files"):
+        cold.cold_rows([str(tmp_path / "missing.obj")], [256], None)
+
+
 def test_displaced_icosphere_is_the_issues_mesh():
     from baker.bench.cold import displaced_icosphere
 

@@ -54,9 +54,27 @@ def displaced_icosphere(subdivisions: int = 8):
     return v + d[:, None] * v / np.linalg.norm(v, axis=1, keepdims=True), np.asarray(s.faces)
 
 
+def is_mesh_path(name: str) -> bool:
+    """Whether a cold mesh name is a mesh file of the user's (any format
+    `bake` reads) rather than one of COLD_MESHES."""
+    return name not in COLD_MESHES and os.path.isfile(name)
+
+
 def mesh_file(name: str, tmp: str) -> str | None:
     """The OBJ (no UVs) both tools read for cold mesh `name`; None when the
-    shared skull is absent."""
+    shared skull is absent.  A mesh file of the user's is written as `bake`
+    loads it (positions and triangles only, no UVs or normals), so both
+    tools unwrap the same triangles."""
+    if is_mesh_path(name):
+        from ..io.mesh import load_mesh
+
+        md = load_mesh(name)
+        path = os.path.join(tmp, f"{len(os.listdir(tmp))}-"
+                                 f"{os.path.splitext(os.path.basename(name))[0]}.obj")
+        with open(path, "w", encoding="ascii") as fh:
+            fh.writelines(f"v {x!r} {y!r} {z!r}\n" for x, y, z in md.positions.tolist())
+            fh.writelines(f"f {a} {b} {c}\n" for a, b, c in (md.faces + 1).tolist())
+        return path
     if name == "skull":
         path = os.path.join(SHARED, "skull.obj")
         return path if os.path.exists(path) else None
@@ -199,10 +217,10 @@ def cold_rows(meshes: list[str], resolutions: list[int], python: str | None,
     for either tool, which would fall on whichever row comes first.  Each
     row is then the median of `runs` processes, the two tools alternating;
     the seconds of every run are kept (``runs_seconds``)."""
-    bad = [m for m in meshes if m not in COLD_MESHES]
+    bad = [m for m in meshes if m not in COLD_MESHES and not is_mesh_path(m)]
     if bad:
         raise BakeInputError(f"unknown cold mesh(es) {', '.join(bad)}: use "
-                             f"{', '.join(COLD_MESHES)}")
+                             f"{', '.join(COLD_MESHES)} or paths of mesh files")
     if runs < 1:
         raise BakeInputError(f"--runs must be at least 1, got {runs}")
     compile_package()  # the processes timed import baker as installed
@@ -214,6 +232,7 @@ def cold_rows(meshes: list[str], resolutions: list[int], python: str | None,
             if path is None:
                 log(f"bench --cold: {name} left out ({SHARED} has no skull.obj)")
                 continue
+            label = os.path.basename(name) if is_mesh_path(name) else name
             arrays = mesh_arrays(path, tmp) if python else None
             if not warm:  # untimed: see above
                 ours(path, min(resolutions), tmp)
@@ -230,7 +249,7 @@ def cold_rows(meshes: list[str], resolutions: list[int], python: str | None,
                     if not tool_runs:
                         continue
                     seconds = [r["seconds"] for r in tool_runs]
-                    row = {"mesh": name, "resolution": res, **tool_runs[-1],
+                    row = {"mesh": label, "resolution": res, **tool_runs[-1],
                            "seconds": float(np.median(seconds)),
                            "peak_gb": max(r["peak_gb"] for r in tool_runs),
                            "unwrap_seconds": _median(r["unwrap_seconds"] for r in tool_runs),

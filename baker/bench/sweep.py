@@ -331,8 +331,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cold", action="store_true",
                    help="cold bakes of meshes without UVs instead of the sweep, whole "
                    "processes beside Blender's (when bpy imports), with chart quality: "
-                   "--meshes from skull,icosphere-1.3m,torus-102k, --resolutions default "
-                   "1024,2048,4096")
+                   "--meshes from skull,icosphere-1.3m,torus-102k or paths of mesh files, "
+                   "--resolutions default 1024,2048,4096")
     p.add_argument("--quiet", action="store_true")
     return p
 
