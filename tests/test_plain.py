@@ -42,6 +42,20 @@ def _same(a, b):
     assert a.dropped_degenerate == b.dropped_degenerate
 
 
+def _reads_as_trimesh(path) -> bool:
+    """load_mesh gives trimesh's mesh, or refuses the file with the error
+    trimesh's reading gives; True when it was refused."""
+    try:
+        expected = _by_trimesh(path)
+    except BakeInputError as exc:
+        with pytest.raises(BakeInputError) as got:
+            load_mesh(path)
+        assert str(got.value) == str(exc)
+        return True
+    _same(load_mesh(path), expected)
+    return False
+
+
 def _files(folder, exts):
     return sorted(p for e in exts for p in glob.glob(os.path.join(folder, f"*{e}")))
 
@@ -121,14 +135,7 @@ def test_any_other_obj_goes_to_trimesh(tmp_path, extra):
     v, f = _obj_lines(pos, faces)
     path = _write(tmp_path, "m.obj", "\n".join(v + f + [extra]) + "\n")
     assert read_plain_obj(path) is None
-    try:
-        expected = _by_trimesh(path)
-    except BakeInputError as exc:
-        with pytest.raises(BakeInputError) as got:
-            load_mesh(path)
-        assert str(got.value) == str(exc)
-    else:
-        _same(load_mesh(path), expected)
+    _reads_as_trimesh(path)
 
 
 @pytest.mark.parametrize("form", ["a/b", "a/b/c", "a//c", "a+unused-vt-vn"])
@@ -273,15 +280,8 @@ def test_binary_stl_read_by_numpy_as_trimesh_reads_it(tmp_path, variant):
         path = _write(tmp_path, "m.stl", _stl(tri, header))
     got = read_plain_stl(path)
     assert (got is None) == (variant in ("ascii", "empty"))
-    try:
-        expected = _by_trimesh(path)
-    except BakeInputError as exc:
-        with pytest.raises(BakeInputError) as raised:
-            load_mesh(path)
-        assert str(raised.value) == str(exc)
+    if _reads_as_trimesh(path):
         assert variant in ("nan", "empty")
-    else:
-        _same(load_mesh(path), expected)
 
 
 def _ply(pos, faces, normals=None, order="<", quad=False, extra_face=False):

@@ -6,7 +6,7 @@ ones.
 A worker's start (Python, NumPy, xatlas) costs ~0.1 s of CPU, and a small
 mesh's unwrap started five of them (two charting workers, three pack
 searches): on two cores that was a quarter of a small bake's unwrap
-(measured: docs/performance.md, "Small jobs").  Each worker still holds one
+(measured: docs/performance.md, "Previews and batches").  Each worker still holds one
 xatlas call at a time, so a crash still costs only that process, which is
 never given back: a worker that died, was killed or timed out is ended and
 replaced by a fresh one.
@@ -182,13 +182,13 @@ class Pool:
                 else:
                     stale.append(w)
         for w in stale:
-            _finish(w)
+            w.end()
         if got is not None:
             try:
                 got.send(f"cpu {'-' if cpu is None else cpu}\n")
                 return got
             except (BrokenPipeError, OSError, ValueError):
-                _finish(got)
+                got.end()
         w = self.starter.submit(self._start).result()
         if cpu is not None:
             w.send(f"cpu {cpu}\n")
@@ -209,20 +209,14 @@ class Pool:
                 if len(self.idle) < self.most:
                     self.idle.append((w, time.monotonic()))
                     return
-        _finish(w)
+        w.end()
 
     def clear(self) -> None:
         """End every idle worker."""
         with self.lock:
             idle, self.idle = self.idle, []
         for w, _ in idle:
-            _finish(w)
-
-
-def _finish(w: Worker) -> None:
-    if w.proc.poll() is None and (w.killed or w.timed_out):
-        w.proc.kill()
-    w.end()
+            w.end()
 
 
 def start_command() -> list[str]:
