@@ -15,6 +15,7 @@ from baker.unwrap.charts import Charts
 from baker.unwrap.layouts import (
     SKYLINE_CELLS,
     SKYLINE_STEP,
+    _shelf_layout,
     chart_cells,
     chart_sides,
     pack_tiles,
@@ -107,6 +108,39 @@ def test_skyline_keeps_the_gutter_rule_on_the_exact_raster(margin):
     # part of what is left between the gutters of 400 charts
     _, area = chart_sides(charts)
     assert density ** 2 * area.sum() > 0.02 * res * res
+
+
+def _rows_one_chart_at_a_time(sides, order, density, width, gap):
+    """The rows' layout as its rule reads, a chart at a time: a chart
+    starts a new row when the row has one and its box would end past
+    `width`; rows stack `gap` apart, each as tall as its tallest box."""
+    at = np.zeros((sides.shape[0], 2))
+    x = y = row = 0.0
+    for c in order:
+        w, h = sides[c] * density
+        if x > 0 and x + w > width:
+            x, y, row = 0.0, y + row + gap, 0.0
+        at[c] = (x, y)
+        x += w + gap
+        row = max(row, h)
+    return at, y + row
+
+
+def test_the_rows_layout_is_the_one_chart_at_a_time_rule_bit_for_bit():
+    # exact equality: the layout adds the same float64 offsets in the same
+    # order as the rule, so any other answer is a different layout
+    rng = np.random.default_rng(7)
+    for trial in range(120):
+        n = int(rng.integers(0, 5)) if trial % 4 == 0 else int(rng.integers(5, 1500))
+        sides = rng.random((n, 2)) ** rng.uniform(0.5, 4.0)
+        if trial % 5 == 0 and n:
+            sides[rng.integers(0, n, n // 3)] = sides[0]  # equal boxes: ties in the order
+        order = np.lexsort((np.arange(n), -sides[:, 1]))
+        density, width = float(rng.uniform(0.0, 400.0)), int(rng.integers(1, 2048))
+        gap = float(rng.integers(2, 20))
+        want_at, want_h = _rows_one_chart_at_a_time(sides, order, density, width, gap)
+        at, h = _shelf_layout(sides, order, density, width, gap)
+        assert h == want_h and np.array_equal(at, want_at), trial
 
 
 def test_the_skyline_beats_the_rows_on_many_small_charts():

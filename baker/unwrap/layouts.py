@@ -54,17 +54,39 @@ def charts_area(charts: Charts) -> float:
 def _shelf_layout(sides: np.ndarray, order: np.ndarray, density: float, width: int,
                   gap: float) -> tuple[np.ndarray, float]:
     """Rows of chart boxes, tallest first: ((C, 2) float64 texel offsets,
-    the height used)."""
+    the height used).  A row takes charts while the next one's box still
+    ends inside `width` (its first chart always), each `gap` after the last;
+    the rows stack `gap` apart.  One NumPy step a row, not a Python step a
+    chart: a pack of thousands of charts bisects its density through 31
+    layouts (chair_model.obj's 5,221 charts: 0.36 s as a loop over charts)."""
     at = np.zeros((sides.shape[0], 2))
-    x = y = row = 0.0
-    for c in order:
-        w, h = sides[c] * density
-        if x > 0 and x + w > width:
-            x, y, row = 0.0, y + row + gap, 0.0
-        at[c] = (x, y)
-        x += w + gap
-        row = max(row, h)
-    return at, y + row
+    wh = sides[order] * density  # (C, 2) box sizes in texels, in placing order
+    step = wh[:, 0] + gap
+    y = 0.0
+    i, n = 0, order.size
+    while i < n:
+        # x of each chart were the row to run to the end: the running sum
+        # from the row's start, the same additions the loop over charts made
+        # (over a window that doubles until the row ends in it, so a layout
+        # of one-chart rows costs no more than one of long rows)
+        k = 64
+        while True:
+            end = min(n, i + k)
+            x = np.concatenate(([0.0], np.cumsum(step[i:end - 1])))
+            over = np.flatnonzero(x[1:] + wh[i + 1:end, 0] > width)
+            if over.size or end == n:
+                break
+            k *= 2
+        j = end if over.size == 0 else i + 1 + int(over[0])
+        at[order[i:j], 0] = x[:j - i]
+        at[order[i:j], 1] = y
+        row = wh[i, 1]  # tallest first: the row's first chart is its tallest
+        if j < n:
+            y = y + row + gap
+        else:
+            return at, y + row
+        i = j
+    return at, y
 
 
 def shelf_pack(charts: Charts, width: int, height: int, margin: int) -> tuple[np.ndarray, float]:
