@@ -91,6 +91,20 @@ def _slivers(count: int, seed: int) -> Charts:
                   chart=np.arange(count), vmapping=np.arange(3 * count))
 
 
+def test_xatlas_packs_on_half_the_side_up_to_2048_and_on_1024_past_it():
+    """coarse_factor: one coarser step for textures up to 2048 a side
+    (the coarse atlas at half the side), steps down to 1024 a side past it,
+    never a padding under a texel nor a median chart under 32 coarse texels."""
+    from baker.unwrap.pack import coarse_factor
+
+    squares = _slivers(16, 1)  # 16 charts, each then made a unit square
+    squares.uvs = np.tile([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], (16, 1))
+    # at 4 x 4 charts of 0.5 a side a texture, each chart spans about R / 6
+    for res, margin, want in ((512, 8, 2), (1024, 8, 2), (2048, 8, 2), (4096, 8, 4),
+                              (8192, 8, 8), (1024, 1, 1), (1024, 3, 2), (256, 8, 1)):
+        assert coarse_factor(squares, res, res, margin) == want, (res, margin)
+
+
 @pytest.mark.parametrize("margin", [1, 3])
 def test_skyline_keeps_the_gutter_rule_on_the_exact_raster(margin):
     charts = _slivers(400, margin)

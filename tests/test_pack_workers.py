@@ -177,6 +177,10 @@ def _valid(packed, charts, margin):
 def test_the_joint_search_answers_as_the_per_seed_searches(ring_charts, margin, monkeypatch):
     # meshes past SMALL_MESH_FACES take the joint search; this one is small
     monkeypatch.setattr(pack_mod, "SMALL_MESH_FACES", 0)
+    # packed on the full grid, where xatlas beats the boxes on this torus at
+    # both margins (on the grid twice as coarse the skyline wins at margin 2),
+    # so that xatlas' answers are what is compared
+    monkeypatch.setattr(pack_mod, "coarse_factor", lambda *a: 1)
     numpy_best, rows = pack_mod._numpy_pack(ring_charts, RES, RES, margin, [])
     seeds = sorted({numpy_best.texels_per_unit, rows}, reverse=True)
     expected = numpy_best
@@ -196,6 +200,7 @@ def test_the_joint_search_answers_as_the_per_seed_searches(ring_charts, margin, 
 
 def test_a_failing_joint_search_falls_back_to_the_per_seed_searches(ring_charts, monkeypatch):
     monkeypatch.setattr(pack_mod, "SMALL_MESH_FACES", 0)
+    monkeypatch.setattr(pack_mod, "coarse_factor", lambda *a: 1)  # (as above: xatlas wins)
     real = pack_mod._JointSearch.__init__
 
     def broken(self, *args):  # the joint search's workers die at once

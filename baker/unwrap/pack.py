@@ -42,8 +42,13 @@ PACK_ATTEMPTS = ({}, {"rotate": False}, {"block_align": True, "rotate": False})
 PACK_TRIES = 4
 UNSEEDED_TRIES = 6
 # Past this many charts xatlas' pack is not tried: its random placement
-# leaves most of the texture empty there (see pack_charts) and takes seconds.
-XATLAS_MAX_CHARTS = 2000
+# leaves much of the texture empty there (see pack_charts; cycloidal.ply's
+# 1,451 charts at 1024²: 0.77x the skyline's density) and costs 0.1-0.2 s a
+# pack.
+XATLAS_MAX_CHARTS = 1000
+# The coarse atlas of xatlas' pack stays at least this many texels a side,
+# or half the texture's (``coarse_factor``).
+COARSE_SIDE = 1024
 
 
 @dataclass
@@ -65,8 +70,13 @@ class Packed:
 
 def coarse_factor(charts: Charts, width: int, height: int, margin: int) -> int:
     """The grid factor s (a power of two) to pack at: the coarse atlas stays
-    >= 1024 a side and its padding >= 1 texel, and the area-weighted median
-    chart spans >= 32 coarse texels (the rounding waste stays a few %)."""
+    >= COARSE_SIDE a side, or half the texture's side where that is
+    smaller, its padding >= 1 texel, and the area-weighted median chart
+    spans >= 32 coarse texels (the rounding waste stays a few %).  So a
+    texture of at most 2048 a side is packed at half its side: xatlas'
+    search there costs a third of the full grid's (0.41 s against 0.14 s
+    for demosthenes-low-res.obj's 138 charts at 1024²) for 0-3 % less
+    density (measured: docs/unwrap.md, Measurements)."""
     sides, area = chart_sides(charts)
     total = float(area.sum()) or 1.0
     density = np.sqrt(0.5 * width * height / total)  # a rough texels per unit
@@ -74,8 +84,8 @@ def coarse_factor(charts: Charts, width: int, height: int, margin: int) -> int:
     order = np.argsort(span, kind="stable")
     k = np.searchsorted(np.cumsum(area[order]), 0.5 * total)
     median = float(span[order][min(int(k), span.size - 1)])
-    s = 1
-    while (2 * s <= max(margin, 1) and max(width, height) / (2 * s) >= 1024
+    s, side = 1, max(width, height)
+    while (2 * s <= max(margin, 1) and side / (2 * s) >= min(COARSE_SIDE, side / 2)
            and median / (2 * s) >= 32):
         s *= 2
     return s
@@ -390,7 +400,9 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     With `xatlas` False only the NumPy packers run: charts by projection
     (baker/unwrap/project.py), turned to their smallest boxes, are packed
     as boxes, and xatlas' shape pack would cost more than their charting
-    (13 CPU-s on the 1.3M-face icosphere's 74 charts)."""
+    (13 CPU-s on the 1.3M-face icosphere's 74 charts; on a mesh of 17k
+    faces its workers' start and search cost 0.3-0.5 s of a 0.75 s bake
+    for 4 % more density)."""
     scale = xatlas_scale(np.sqrt(charts_area(charts)))
     if scale != 1.0:
         packed = pack_charts(dataclasses.replace(charts, uvs=charts.uvs * scale, skyline=None),
