@@ -291,9 +291,11 @@ _TAIL = (
     # the UVs depend on the method (so it keys outputs and the cache), never
     # on the number of worker processes
     Param("unwrap_method", UNWRAP_METHODS[0], choice("--unwrap-method", UNWRAP_METHODS),
-          " | ".join(UNWRAP_METHODS) + "; auto: project from 50,000 faces up, else "
-          "partitioned; partitioned charts pieces with xatlas in parallel, then packs every "
-          "chart at once; project charts by projection (docs/unwrap.md)", type=str,
+          " | ".join(UNWRAP_METHODS) + "; auto: project past 10,000 faces (but partitioned "
+          "for meshes of many small facets, and for meshes of at most 50,000 faces on "
+          "textures past 2048x2048), else partitioned; partitioned charts pieces with xatlas "
+          "in parallel, then packs every chart at once; project charts by projection "
+          "(docs/unwrap.md)", type=str,
           keyed_at_default=False),
     Param("unwrap_jobs", None, parse_jobs, "worker processes charting the pieces",
           type=int | None, default_text="the CPUs it may use", output=False),

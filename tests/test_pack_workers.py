@@ -224,10 +224,12 @@ def test_gutter_share_counts_a_point_charts_gutter():
 @pytest.fixture
 def charted(monkeypatch):
     """The (piece faces, chart options) of every charting charts_for does,
-    on meshes this small as on meshes past SMALL_MESH_FACES."""
+    on meshes this small as on meshes past MID_MESH_FACES (the crowded
+    rule's)."""
     import baker.unwrap.partition as partition_mod
 
     monkeypatch.setattr(partition_mod, "SMALL_MESH_FACES", 0)
+    monkeypatch.setattr(partition_mod, "MID_MESH_FACES", 0)
     calls = []
     real = unwrap_mod._charted
 
@@ -288,6 +290,32 @@ def test_charts_the_merging_cannot_join_are_not_packed_twice_to_choose(charted, 
     assert got.n_charts == 200 and searched == []
 
 
+@pytest.mark.parametrize("res", [160, 1024])  # crowded (6.3 % gutters at margin 4), not
+def test_a_mid_size_mesh_is_charted_once_as_a_crowded_texture_is(ring, charted, monkeypatch,
+                                                                   res):
+    """Past SMALL_MESH_FACES and up to MID_MESH_FACES faces, one charting,
+    with the merging and the crowded rule's piece size, crowded or not; UDIM
+    tiles (never crowded) keep the charting without the merging."""
+    import baker.unwrap.partition as partition_mod
+    from baker.unwrap.charts import PIECE_FACES
+    from baker.unwrap.partition import CROWDED_ROOM, piece_faces
+
+    monkeypatch.setattr(partition_mod, "MID_MESH_FACES", ring.n_faces)
+    got, _ = unwrap_mod.charts_for(ring, res, res, 4, 300.0, 2, None, None)
+    size = piece_faces(ring.n_faces, res, res, 4, PIECE_FACES, CROWDED_ROOM)
+    assert charted == [(size, unwrap_mod.CROWDED_OPTIONS)]
+    want, _ = unwrap_mod._charted(ring, size, unwrap_mod.CROWDED_OPTIONS, 300.0, 2, None, None)
+    assert got.uvs.tobytes() == want.uvs.tobytes() and got.faces.tobytes() == want.faces.tobytes()
+    charted.clear()
+    unwrap_mod.charts_for(ring, res, res, 4, 300.0, 2, None, None, crowding=False)
+    assert [o for _, o in charted] == [None]
+    charted.clear()  # one face more than MID_MESH_FACES: the crowded rule's two chartings
+    monkeypatch.setattr(partition_mod, "MID_MESH_FACES", ring.n_faces - 1)
+    unwrap_mod.charts_for(ring, res, res, 4, 300.0, 2, None, None)
+    assert [o for _, o in charted] == ([None, unwrap_mod.CROWDED_OPTIONS] if res == 160
+                                       else [None])
+
+
 def test_an_uncrowded_texture_is_charted_once(ring, charted):
     unwrap_mod.charts_for(ring, 1024, 1024, 2, 300.0, 2, None, None)
     assert charted == [(charted[0][0], None)]
@@ -316,6 +344,7 @@ def test_the_crowded_choice_ranks_sets_at_the_gutter_the_pack_gives_them(
     many, few = _slivers(300, 7), _slivers(few_count, 8)
     few.uvs *= scale
     monkeypatch.setattr(partition_mod, "SMALL_MESH_FACES", 0)
+    monkeypatch.setattr(partition_mod, "MID_MESH_FACES", 0)
     monkeypatch.setattr(unwrap_mod, "_charted",
                         lambda mesh, size, options, *a: (many if options is None else few, False))
     assert (gutter_for(many.n_charts, res, res, margin),

@@ -213,19 +213,81 @@ def test_every_chart_lies_in_its_smallest_box_wider_than_tall():
 def test_the_method_is_chosen_by_flag_default_and_manifest():
     from baker.params import UNWRAP_METHODS, make_params
     from baker.unwrap.atlas import PROJECT_FACES, auto_method, choose_uvs
+    from baker.unwrap.partition import MID_MESH_FACES
 
     assert UNWRAP_METHODS[0] == "auto" and "project" in UNWRAP_METHODS
     assert make_params().unwrap_method == "auto"
     assert make_params(unwrap_method="project").unwrap_method == "project"
-    assert auto_method(PROJECT_FACES) == "project"
-    assert auto_method(PROJECT_FACES - 1) == "partitioned"
-    assert auto_method(PROJECT_FACES, PROJECT_FACES) == "partitioned"  # facets: xatlas
+    assert auto_method(PROJECT_FACES + 1) == "project"
+    assert auto_method(PROJECT_FACES) == "partitioned"
+    assert auto_method(PROJECT_FACES + 1, PROJECT_FACES) == "partitioned"  # facets: xatlas
+    # a mid-size mesh on a big texture: xatlas; a bigger mesh still the projection
+    assert auto_method(PROJECT_FACES + 1, texels=2048 * 2048) == "project"
+    assert auto_method(PROJECT_FACES + 1, texels=4096 * 4096) == "partitioned"
+    assert auto_method(MID_MESH_FACES, texels=4096 * 4096) == "partitioned"
+    assert auto_method(MID_MESH_FACES + 1, texels=4096 * 4096) == "project"
     mesh = dict(_hostile_meshes())["bumpy"]
     report: dict = {}
     choose_uvs(mesh, "unwrap", 256, 256, 2, 60.0, [], method="project", report=report)
     assert report["method"] == "project" and report["packer"] in ("skyline", "shelf")
     with pytest.raises(Exception, match="unwrap method"):
         choose_uvs(mesh, "unwrap", 256, 256, 2, 60.0, [], method="nope")
+
+
+@pytest.mark.parametrize("name,mesh", list(_hostile_meshes())[::2])
+def test_the_projection_stops_once_it_knows_it_has_too_many_charts(name, mesh):
+    """max_charts: None where the first labelling already has more charts
+    (the rounds only cut charts, so the answer would have more), else the
+    charts it gives without a limit, to the byte."""
+    charts = project_charts(mesh)
+    assert project_charts(mesh, max_charts=0) is None
+    limited = project_charts(mesh, max_charts=charts.n_charts)
+    assert limited is not None
+    for got, want in ((limited.uvs, charts.uvs), (limited.faces, charts.faces),
+                      (limited.chart, charts.chart), (limited.vmapping, charts.vmapping)):
+        assert got.tobytes() == want.tobytes()
+
+
+def test_auto_leaves_a_mesh_of_many_facets_to_xatlas_without_charting_it_all(monkeypatch):
+    """auto on a mesh past PROJECT_FACES whose projection has too many
+    charts: xatlas' charting, and the projection stopped at its first
+    labelling (its charts neither kept nor cached)."""
+    from baker.unwrap import atlas
+    from baker.unwrap import project as project_mod
+
+    # 300 separate triangles, each its own chart whatever the projection
+    rng = np.random.default_rng(3)
+    tris = rng.random((300, 3, 3)) * 0.2 + 2.0 * np.arange(300)[:, None, None] * [1, 0, 0]
+    mesh = build_mesh(tris.reshape(-1, 3), np.arange(900).reshape(-1, 3), source="facets")
+    monkeypatch.setattr(atlas, "PROJECT_FACES", 100)
+    answers = []
+    real = project_mod.project_charts
+    monkeypatch.setattr(project_mod, "project_charts",
+                        lambda m, **kw: answers.append(real(m, **kw)) or answers[-1])
+    uvm = atlas.choose_uvs(mesh, "unwrap", 256, 256, 1, 60.0, [], method="auto")
+    assert uvm.report["method"] == "partitioned" and answers == [None]
+    assert atlas._LAST is None
+
+
+def test_auto_chooses_for_the_texture_it_bakes(monkeypatch):
+    """auto weighs the texels of the texture baked: --resolution's, or the
+    side a --texel-density asks for."""
+    from baker.unwrap import atlas
+
+    mesh = dict(_hostile_meshes())["bumpy"]  # 5,120 faces
+    monkeypatch.setattr(atlas, "PROJECT_FACES", 1000)
+    monkeypatch.setattr(atlas, "PROJECT_MAX_TEXELS", 128 * 128)
+
+    def method(**kw):
+        report: dict = {}
+        atlas.choose_uvs(mesh, "unwrap", kw.pop("res", 64), kw.pop("res2", 64), 1, 60.0, [],
+                         method="auto", report=report, **kw)
+        return report["method"]
+
+    assert method() == "project"
+    assert method(res=256, res2=128) == "partitioned"
+    assert method(texel_density=4.0) == "project"  # a side of a few dozen texels
+    assert method(texel_density=200.0) == "partitioned"
 
 
 def test_the_flag_and_a_manifest_reach_the_unwrap(tmp_path):

@@ -6,7 +6,7 @@ once (baker/unwrap/pack.py); ``method="project"`` charts by projection
 (baker/unwrap/project.py, NumPy only) and packs the charts' boxes in a
 skyline; ``method="whole"`` is one xatlas run over the whole mesh
 (``unwrap``), kept for comparison.  ``method="auto"`` (the default) is
-"project" from PROJECT_FACES faces up, else "partitioned" (``auto_method``).
+"project" past PROJECT_FACES faces, else "partitioned" (``auto_method``).
 See docs/unwrap.md.
 
 xatlas-python normalizes u by the atlas width and v by its height, so a
@@ -16,6 +16,7 @@ texel density (square texels), never stretched.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -113,22 +114,34 @@ def kept_uvs(mesh: MeshData, density: float | None, udim: bool = False,
 
 
 METHODS = ("auto", "partitioned", "whole", "project")
-# From this many faces up the default unwrap charts by projection: xatlas'
-# charting costs several CPU-s per 100k faces, the projection about one;
-# below, xatlas' charts fill the texture better and take about as long as
-# starting its workers (measured: docs/unwrap.md, Measurements).
-PROJECT_FACES = 50_000
+# Past this many faces (a small mesh, partition.SMALL_MESH_FACES) the
+# default unwrap charts by projection: xatlas' charting costs 40-50 us of
+# CPU a face (1-2 s of a cold bake at 15,000-45,000 faces, more than
+# Blender's whole process), the projection's 0.1-0.25 s there; xatlas'
+# charts pack 0-17 % denser (measured: docs/unwrap.md, Measurements).
+PROJECT_FACES = 10_000
 # ... unless the projection gives more charts than this share of the faces:
 # a mesh of many small flat facets would be cut into more charts than the
-# texture can fill, and is left to xatlas; scans give 0.3-0.9 %
-# (measured: docs/unwrap.md, Measurements).
-PROJECT_MAX_CHARTS = 0.02
+# texture can fill, and is left to xatlas; scans give 0.3-0.9 %, decimated
+# scans 1.2-3 %, CAD models 7-60 % (measured: docs/unwrap.md, Measurements).
+PROJECT_MAX_CHARTS = 0.04
+# ... and, for a mesh of at most partition.MID_MESH_FACES faces, only up to
+# this many texels: past them xatlas' charts cover far more (57-61 % of 4096²
+# on seven mid-size meshes against the projection's 46-50 %, which on one
+# falls below Smart UV's coverage at our gutter) and its charting is a
+# small part of a bake that size (measured: docs/unwrap.md, Measurements).
+PROJECT_MAX_TEXELS = 2048 * 2048
 
 
-def auto_method(n_faces: int, n_charts: int | None = None) -> str:
+def auto_method(n_faces: int, n_charts: int | None = None, texels: int = 0) -> str:
     """The unwrap method "auto" stands for on a mesh of `n_faces` faces
-    whose projection gives `n_charts` charts (None: not charted yet)."""
-    if n_faces < PROJECT_FACES:
+    whose projection gives `n_charts` charts (None: not charted yet), for a
+    texture of `texels` texels (0: any size up to PROJECT_MAX_TEXELS)."""
+    from .partition import MID_MESH_FACES
+
+    if n_faces <= PROJECT_FACES:
+        return "partitioned"
+    if n_faces <= MID_MESH_FACES and texels > PROJECT_MAX_TEXELS:
         return "partitioned"
     if n_charts is not None and n_charts > PROJECT_MAX_CHARTS * n_faces:
         return "partitioned"
@@ -189,9 +202,19 @@ def _choose_uvs(mesh: MeshData, mode: str, width: int, height: int, margin: int,
     if method not in METHODS:
         raise BakeInputError(f"unwrap method must be one of {', '.join(METHODS)}, got {method!r}")
     if method == "auto":
-        method = auto_method(mesh.n_faces)
+        texels = width * height
+        if density is not None and not udim:  # the side the density asks for
+            from .density import first_side, surface_area
+
+            # (a density no side can hold is refused by the unwrap, after
+            # the mesh's own checks)
+            with contextlib.suppress(BakeInputError):
+                texels = first_side(surface_area(mesh.positions, mesh.faces), density) ** 2
+        method = auto_method(mesh.n_faces, texels=texels)
         if method == "project":  # (the charts are kept for the unwrap: _LAST)
-            method = auto_method(mesh.n_faces, projected(mesh, charts_cache)[0].n_charts)
+            charts = projected(mesh, charts_cache, PROJECT_MAX_CHARTS * mesh.n_faces)[0]
+            method = "partitioned" if charts is None else auto_method(
+                mesh.n_faces, charts.n_charts, texels)
     check_outliers(mesh.positions, mesh.faces, mesh.source or "the mesh")
     if density is not None:
         if method == "whole":
@@ -372,9 +395,11 @@ SMALL_MESH_OPTIONS = {"max_iterations": 1}
 CROWDED_OPTIONS = {"max_iterations": 1}
 
 
-def projected(mesh: MeshData, charts_cache=None):
+def projected(mesh: MeshData, charts_cache=None, max_charts: float | None = None):
     """(charts by projection (project.project_charts), from `charts_cache`?):
-    they depend on the geometry only, so one charting serves every texture."""
+    they depend on the geometry only, so one charting serves every texture.
+    With `max_charts` (auto's look), (None, False) once the charting knows
+    it would give more charts than that."""
     global _LAST
     from .charts import chart_key
     from .project import project_charts
@@ -386,7 +411,9 @@ def projected(mesh: MeshData, charts_cache=None):
         charts = charts_cache.load(key, mesh.n_faces, mesh.positions.shape[0])
         if charts is not None:
             return charts, True
-    charts = project_charts(mesh)
+    charts = project_charts(mesh, max_charts=max_charts)
+    if charts is None:
+        return None, False
     if key is not None:
         charts_cache.store(key, charts)
     _LAST = (mesh, charts, False)
@@ -403,7 +430,9 @@ def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: fl
                charts_cache=None, crowding: bool = True, method: str = "partitioned"):
     """The mesh's charts for this texture, from `charts_cache` when it has
     them, else charted and stored there.  The piece size (``piece_faces``)
-    depends on the resolution and margin only for small textures.  When the
+    depends on the resolution and margin only for small textures.  A mesh
+    past SMALL_MESH_FACES and up to MID_MESH_FACES faces is charted once, as
+    a crowded texture's charts are (below).  Past that, when the
     charts would crowd the texture (`crowding`, ``partition.gutter_share``
     over CROWDED_SHARE), the mesh is also charted into fewer, larger charts
     (xatlas' chart merging on, CROWDED_OPTIONS, and pieces of CROWDED_ROOM)
@@ -419,8 +448,23 @@ def charts_for(mesh: MeshData, width: int, height: int, margin: int, timeout: fl
     from .charts import PIECE_FACES
     from .layouts import skyline_pack
     from .pack import gutter_for
-    from .partition import CROWDED_ROOM, CROWDED_SHARE, SMALL_MESH_FACES, gutter_share
+    from .partition import (
+        CROWDED_ROOM,
+        CROWDED_SHARE,
+        MID_MESH_FACES,
+        SMALL_MESH_FACES,
+        gutter_share,
+    )
 
+    if crowding and SMALL_MESH_FACES < mesh.n_faces <= MID_MESH_FACES:
+        # one charting, the one a crowded texture gets: on these meshes it
+        # costs 1.0-1.35x the charting without the merging (not the 2x of a
+        # large scan's pieces) and packs about as dense where the texture is
+        # not crowded (0-3 % either way) and denser where it is, so the
+        # charting the crowded rule added is saved
+        # (measured: docs/unwrap.md, Measurements)
+        size = piece_faces(mesh.n_faces, width, height, margin, PIECE_FACES, CROWDED_ROOM)
+        return _charted(mesh, size, CROWDED_OPTIONS, timeout, jobs, progress, charts_cache)
     size = piece_faces(mesh.n_faces, width, height, margin, PIECE_FACES)
     charts, cached = _charted(mesh, size, None, timeout, jobs, progress, charts_cache)
     if (not crowding or mesh.n_faces <= SMALL_MESH_FACES

@@ -152,6 +152,13 @@ def unwrap_budget(n_faces: int, limit: float) -> float:
 SMALL_MESH_FACES = 10_000
 
 
+# Up to this many faces xatlas charts a mesh once, with the chart merging
+# on (unwrap.charts_for): on such a mesh the merging costs 1.0-1.35x the
+# charting without it, not the 2x of a large scan's pieces
+# (measured: docs/unwrap.md, Measurements).
+MID_MESH_FACES = 50_000
+
+
 # No piece is larger than a small mesh, however small the texture
 # (piece_faces): xatlas' time a face grows with the piece, so a large mesh
 # charted as one piece for a tiny texture costs several times the CPU of

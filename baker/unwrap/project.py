@@ -417,10 +417,15 @@ def _halves(cen: np.ndarray, chart: np.ndarray, split: np.ndarray) -> np.ndarray
 
 
 def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
-                   max_angle: float = MAX_ANGLE, small: int = SMALL_CHART) -> Charts:
+                   max_angle: float = MAX_ANGLE, small: int = SMALL_CHART,
+                   max_charts: float | None = None) -> Charts | None:
     """Charts of `mesh` by projection (see the module docstring): no two of
     a chart's triangles overlap, each chart turned to its smallest box.
-    Deterministic: the same mesh gives the same charts."""
+    Deterministic: the same mesh gives the same charts.  None when the
+    first labelling already gives more than `max_charts` charts: the
+    overlap rounds and the box splits only ever cut charts, so the answer
+    would have more (a CAD model's thousands of facets are known after
+    0.01-0.05 s of the 0.2-0.3 s the whole charting takes)."""
     t0 = time.perf_counter()
     pos, faces = mesh.positions, mesh.faces
     n = faces.shape[0]
@@ -435,6 +440,8 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
         label = _direction_labels(mesh, fn, subdivisions, max_angle)
         a, b = graph.result()
     chart = _initial_labels(mesh, fn, a, b, subdivisions, max_angle, small, label)
+    if max_charts is not None and np.unique(chart).size > max_charts:
+        return None
     cen = tri.mean(axis=1)
     group, groups = _chart_groups(chart)
     if len(groups) == 1:
