@@ -105,6 +105,62 @@ def test_faces_keep_the_mesh_order_and_vertices(ring, ring_charts):
     assert 0.0 <= uvm.uvs.min() and uvm.uvs.max() <= 1.0
 
 
+def _grid_mesh(nx: int, ny: int):
+    """A flat nx x ny grid of unit squares, two triangles each, counter-clockwise."""
+    x, y = np.meshgrid(np.arange(nx + 1.0), np.arange(ny + 1.0), indexing="ij")
+    pos = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], axis=1)
+    v = (np.arange(nx)[:, None] * (ny + 1) + np.arange(ny)[None, :]).ravel()
+    faces = np.concatenate([np.stack([v, v + ny + 1, v + ny + 2], 1),
+                            np.stack([v, v + ny + 2, v + 1], 1)])
+    return build_mesh(pos, faces)
+
+
+def test_a_chart_that_overlaps_itself_is_charted_again_by_projection():
+    """without_overlaps: a chart whose UVs run over themselves (xatlas'
+    merged charting makes such charts without flipping a triangle) is
+    charted again, the others kept to the bit, clockwise ones included."""
+    from baker.unwrap.charts import Charts, _normalized
+    from baker.unwrap.project import overlapping, without_overlaps
+
+    mesh = _grid_mesh(6, 2)  # 24 faces: x < 3 one chart, x >= 3 the other
+    cen = mesh.positions[mesh.faces].mean(axis=1)
+    chart = (cen[:, 0] > 3).astype(np.int64)
+    # chart 0 laid flat but mirrored (clockwise, no overlap); chart 1 laid
+    # flat, then its far column folded back over the near one, every
+    # triangle still counter-clockwise: the boundary crosses itself
+    corner_uv = mesh.positions[mesh.faces][:, :, :2].copy()
+    corner_uv[chart == 0, :, 0] *= -1.0
+    far = (chart == 1)[:, None] & (corner_uv[:, :, 0] > 4.0)
+    corner_uv[..., 0] = np.where(far, corner_uv[..., 0] - 1.5, corner_uv[..., 0])
+    # chart vertices: one per (chart, mesh vertex) corner, as the workers give them
+    key = np.repeat(chart, 3) * mesh.positions.shape[0] + mesh.faces.reshape(-1)
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    faces = inverse.reshape(-1, 3)
+    vmap = mesh.faces.reshape(-1)[first]
+    uvs = _normalized(corner_uv.reshape(-1, 2)[first], faces, chart, mesh.positions[vmap])
+    charts = Charts(uvs=uvs, faces=faces, chart=chart, vmapping=vmap)
+    mirrored = uvs.copy()
+    mirrored[np.isin(np.arange(uvs.shape[0]), faces[chart == 0]), 0] *= -1.0
+    assert overlapping(mirrored, faces, chart).tolist() == [False, True]
+
+    got = without_overlaps(mesh, charts)
+    assert got.faces.shape == mesh.faces.shape
+    assert np.array_equal(got.vmapping[got.faces], mesh.faces)  # the mesh's vertices, in order
+    keep = chart == 0
+    assert got.uvs[got.faces[keep]].tobytes() == uvs[faces[keep]].tobytes()
+    assert len(set(got.chart[keep])) == 1 and not set(got.chart[keep]) & set(got.chart[~keep])
+    t = got.uvs[got.faces]
+    signed = ((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
+              - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
+    assert (signed[~keep] > 0).all()  # the projection's charts turn counter-clockwise
+    assert not overlapping(got.uvs, got.faces[~keep], got.chart[~keep] - got.chart[~keep].min()
+                           ).any()
+    # a flat grid projects isometrically: UV area = 3D area, face by face
+    assert np.allclose(np.abs(signed[~keep]), 1.0)
+    # nothing to redo: the very same object back
+    assert without_overlaps(mesh, got) is got
+
+
 def test_no_overlap_and_margin_respected_after_packing(ring_charts):
     for margin in (2, 4):
         packed = pack_charts(ring_charts, RES, RES, margin)

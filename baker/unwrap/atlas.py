@@ -126,8 +126,8 @@ PROJECT_FACES = 10_000
 # scans 1.2-3 %, CAD models 7-60 % (measured: docs/unwrap.md, Measurements).
 PROJECT_MAX_CHARTS = 0.04
 # ... and, for a mesh of at most partition.MID_MESH_FACES faces, only up to
-# this many texels: past them xatlas' charts cover far more (57-61 % of 4096²
-# on seven mid-size meshes against the projection's 46-50 %, which on one
+# this many texels: past them xatlas' charts cover far more (56-61 % of 4096²
+# on seven mid-size meshes against the projection's 46-51 %, which on one
 # falls below Smart UV's coverage at our gutter) and its charting is a
 # small part of a bake that size (measured: docs/unwrap.md, Measurements).
 PROJECT_MAX_TEXELS = 2048 * 2048
@@ -504,6 +504,7 @@ def _charted(mesh: MeshData, size: int, options: dict | None, timeout: float,
     cache?): charts_cache's, else charted and stored."""
     from .charts import chart_key, chart_mesh
     from .partition import SMALL_MESH_FACES
+    from .project import without_overlaps
 
     key = None if charts_cache is None else chart_key(mesh, "partitioned", options, size)
     if key is not None:
@@ -524,6 +525,7 @@ def _charted(mesh: MeshData, size: int, options: dict | None, timeout: float,
         # (measured: docs/unwrap.md, Measurements)
         charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress,
                             piece_faces=mesh.n_faces, options=SMALL_MESH_OPTIONS)
+    charts = without_overlaps(mesh, charts)  # xatlas' charts may overlap themselves
     if key is not None:
         charts_cache.store(key, charts)
     return charts, False

@@ -709,3 +709,51 @@ def box_rotation(uv: np.ndarray, faces: np.ndarray, chart: np.ndarray) -> np.nda
     best = np.where(h > w, best + np.pi / 2, best)
     c, s = np.cos(best)[vchart], np.sin(best)[vchart]
     return np.stack([uv[:, 0] * c + uv[:, 1] * s, uv[:, 1] * c - uv[:, 0] * s], axis=1)
+
+
+def without_overlaps(mesh: MeshData, charts: Charts) -> Charts:
+    """xatlas' `charts` of `mesh` (charts.chart_mesh) with every chart of
+    two or more faces that overlaps itself charted again by projection
+    (``project_charts``, whose rounds cut a chart until it does not).
+    xatlas' charts may overlap: with its chart merging on,
+    demosthenes-low-res.obj gives one of 405 faces whose boundary runs over
+    itself (281 texel centres claimed twice at 4096², no triangle flipped),
+    and other scans a few more.  ``overlapping`` is the exact test; it
+    wants counter-clockwise triangles, and xatlas turns a chart either way,
+    so a clockwise chart is tested mirrored.  Charts that pass are kept as
+    they are, to the bit, and with none to redo `charts` itself is
+    returned."""
+    n = charts.n_charts
+    if n == 0:
+        return charts
+    t = charts.uvs[charts.faces]
+    signed = ((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
+              - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
+    turn = np.bincount(charts.chart, signed, n)
+    vchart = np.zeros(charts.uvs.shape[0], np.int64)
+    vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
+    uv = charts.uvs.copy()
+    uv[turn[vchart] < 0, 0] *= -1.0
+    bad = overlapping(uv, charts.faces, charts.chart)
+    bad &= np.bincount(charts.chart, minlength=n) > 1  # one triangle cannot overlap itself
+    if not bad.any():
+        return charts
+    redo = np.flatnonzero(bad[charts.chart])  # faces charted again, in mesh order
+    used, inverse = np.unique(mesh.faces[redo], return_inverse=True)
+    part = MeshData(positions=mesh.positions[used], faces=inverse.reshape(-1, 3),
+                    normals=mesh.normals[used], source=mesh.source)
+    projected = project_charts(part)
+    keep = np.flatnonzero(~bad[charts.chart])
+    kept_v, kept_faces = np.unique(charts.faces[keep], return_inverse=True)
+    kept_chart = compact(charts.chart[keep])
+    n_kept = int(kept_chart.max()) + 1 if kept_chart.size else 0
+    faces = np.empty_like(charts.faces)
+    chart = np.empty_like(charts.chart)
+    faces[keep] = kept_faces.reshape(-1, 3)
+    chart[keep] = kept_chart
+    faces[redo] = projected.faces + kept_v.size
+    chart[redo] = projected.chart + n_kept
+    return Charts(uvs=np.concatenate([charts.uvs[kept_v], projected.uvs]), faces=faces,
+                  chart=chart,
+                  vmapping=np.concatenate([charts.vmapping[kept_v], used[projected.vmapping]]),
+                  pieces=charts.pieces, fallbacks=charts.fallbacks, seconds=charts.seconds)
