@@ -198,9 +198,19 @@ def test_the_skyline_is_searched_once_per_texture(monkeypatch):
 def test_too_many_charts_for_their_gutters_narrow_them_with_a_note():
     charts = _slivers(3000, 2)
     packed = pack_charts(charts, 128, 128, 8)
-    assert any("cannot fit 128x128" in n for n in packed.notes)
+    assert any("would take over half of 128x128: packed with 0" in n for n in packed.notes)
     assert packed.texels_per_unit > 0
     assert raster_coverage_count(packed.uvs, charts.faces, 128, 128).max() == 1
+
+
+@pytest.mark.parametrize("count, gutter", [(1618, 8), (1619, 4), (5242, 4), (5243, 2)])
+def test_gutters_are_narrowed_past_half_the_texture(count, gutter):
+    # 1024^2 at margin 8: a chart's point takes (2 * 8 + 2)^2 = 324 texels,
+    # and 1618 of them just under half the texture, 1619 just over
+    from baker.unwrap.pack import GUTTER_SHARE, gutter_for
+
+    assert GUTTER_SHARE == 0.5
+    assert gutter_for(count, 1024, 1024, 8) == gutter
 
 
 def test_poor_coverage_warning_names_all_three_fixes():
@@ -221,8 +231,8 @@ def test_poor_coverage_warning_names_all_three_fixes():
     # warning names the gutter they got
     narrowed: list[str] = []
     uvm = choose_uvs(mesh, "unwrap", 256, 256, 12, 60.0, narrowed)
-    assert any("packed with 6 (raise --resolution)" in n for n in narrowed)
-    assert "each keeps a 6-texel gutter" in uvm.report["warning"]
+    assert any("packed with 3 (raise --resolution)" in n for n in narrowed)
+    assert "each keeps a 3-texel gutter" in uvm.report["warning"]
 
 
 def test_tiles_keep_the_gutter_rule_in_each_tile_and_spill_in_order():

@@ -325,8 +325,8 @@ def test_an_uncrowded_texture_is_charted_once(ring, charted):
 
 
 @pytest.mark.parametrize("few_count, scale, gutters", [
-    (200, 0.5, (2, 2)),  # both narrowed alike
-    (100, 0.3, (2, 4)),  # narrowed less
+    (250, 0.5, (1, 1)),  # both narrowed alike
+    (100, 0.3, (1, 2)),  # narrowed less
 ])
 def test_the_crowded_choice_ranks_sets_at_the_gutter_the_pack_gives_them(
         ring, monkeypatch, few_count, scale, gutters):

@@ -161,6 +161,41 @@ def test_a_chart_that_overlaps_itself_is_charted_again_by_projection():
     assert without_overlaps(mesh, got) is got
 
 
+def test_a_two_sided_mesh_charts_its_back_as_copies_of_its_front(monkeypatch):
+    """Faces that repeat another face's vertices (a two-sided model: each
+    triangle twice, the second turned the other way) are left out by
+    xatlas, a chart each; they take copies of their twins' charts instead,
+    the same shape, and the atlas claims no texel twice."""
+    from baker.unwrap.atlas import _charted
+
+    front = _grid_mesh(8, 8)
+    mesh = build_mesh(front.positions, np.concatenate([front.faces, front.faces[:, ::-1]]))
+    assert mesh.n_faces == 256
+    plain = chart_mesh(mesh, jobs=2, options={"twins": False})
+    size = np.bincount(plain.chart)
+    twin = np.r_[np.arange(128, 256), np.arange(128)]  # each face's twin
+    lone = (size[plain.chart] == 1) & (size[plain.chart[twin]] > 1)
+    assert lone.sum() > 100  # xatlas charts one side and leaves the other out
+    charts, _ = _charted(mesh, 2000, None, 60.0, 2, None, None)
+    assert charts.n_charts < plain.n_charts - 100
+    assert np.array_equal(charts.vmapping[charts.faces], mesh.faces)
+    # a copied face has its twin's shape: the same UV at each of its vertices,
+    # up to where the chart sits
+    for f in np.flatnonzero(lone):
+        s = twin[f]
+        uv_f = {v: charts.uvs[i] for v, i in zip(mesh.faces[f], charts.faces[f], strict=True)}
+        uv_s = {v: plain.uvs[i] for v, i in zip(mesh.faces[s], plain.faces[s], strict=True)}
+        v0 = mesh.faces[f][0]
+        for v in mesh.faces[f]:
+            assert np.allclose(uv_f[v] - uv_f[v0], uv_s[v] - uv_s[v0])
+    t = charts.uvs[charts.faces]
+    signed = ((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
+              - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
+    assert np.allclose(np.abs(signed), 1.0)  # a unit grid lies flat at its 3D area
+    packed = pack_charts(charts, 256, 256, 2)
+    assert raster_coverage_count(packed.uvs, charts.faces, 256, 256).max() == 1
+
+
 def test_no_overlap_and_margin_respected_after_packing(ring_charts):
     for margin in (2, 4):
         packed = pack_charts(ring_charts, RES, RES, margin)

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..io.mesh import MeshData
 from . import warm
+from .graph import compact
 from .partition import partition_faces, unwrap_budget, xatlas_scale
 from .warm import usable_cpus, worker_cpus
 
@@ -248,6 +249,67 @@ def _assemble(mesh: MeshData, pieces: list[np.ndarray], inputs: dict, results: d
                   chart=chart, vmapping=vm, pieces=len(pieces))
 
 
+def _twins_charted(mesh: MeshData, charts: Charts) -> Charts:
+    """`charts` with the faces xatlas left out because they repeat another
+    face's vertices (a two-sided model's back faces, each laid flat as a
+    chart of its own) charted as copies of their twins: the back faces of
+    one front chart become one chart of its shape (the k-th repeat of a
+    face goes to the k-th copy).  chair_model.obj repeats all its 6,374
+    triangles and got 3,889 one-triangle charts, whose gutters left most of
+    the texture empty.  A face whose twins are all lone too keeps its own
+    chart.  Returns `charts` itself when there is nothing to copy."""
+    n = charts.n_charts
+    size = np.bincount(charts.chart, minlength=n)
+    lone = size[charts.chart] == 1
+    if not lone.any():
+        return charts
+    # faces with the same vertices, whatever their order: one group
+    group = np.unique(np.sort(mesh.faces, axis=1), axis=0, return_inverse=True)[1].reshape(-1)
+    fid = np.arange(mesh.n_faces)
+    # each group's source: its first face in a chart of more than one face
+    none = np.int64(mesh.n_faces)
+    src_of = np.full(int(group.max()) + 1, none, np.int64)
+    in_chart = np.flatnonzero(~lone)
+    np.minimum.at(src_of, group[in_chart], in_chart)
+    copy = np.flatnonzero(lone & (src_of[group] < none))
+    if copy.size == 0:
+        return charts
+    src = src_of[group[copy]]
+    # the k-th lone repeat of a face (in mesh order) goes to the k-th copy of its chart
+    order = np.lexsort((copy, group[copy]))
+    g = group[copy][order]
+    start = np.concatenate([[True], g[1:] != g[:-1]])
+    rank = np.empty(copy.size, np.int64)
+    first_of_group = np.maximum.accumulate(np.where(start, np.arange(g.size), 0))
+    rank[order] = np.arange(copy.size) - first_of_group
+    new_chart = compact(charts.chart[src] * (int(rank.max()) + 1) + rank)
+    # each copied corner takes the UV of the twin's corner at the same mesh vertex
+    twin_v = mesh.faces[src]  # (K, 3) the twin's mesh vertices
+    own_v = mesh.faces[copy]
+    at = np.argmax(own_v[:, :, None] == twin_v[:, None, :], axis=2)  # (K, 3) twin corner
+    corner_uv = charts.uvs[charts.faces[src[:, None], at]]  # (K, 3, 2)
+    # one UV vertex per (copy chart, mesh vertex), as a worker's charts have
+    key = np.repeat(new_chart, 3) * np.int64(mesh.positions.shape[0]) + own_v.reshape(-1)
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    cuv = corner_uv.reshape(-1, 2)[first]
+    cfaces = inverse.reshape(-1, 3)
+    cvmap = own_v.reshape(-1)[first]
+    cuv = _normalized(cuv, cfaces, new_chart, mesh.positions[cvmap])  # lower-left at 0
+    keep = np.setdiff1d(fid, copy, assume_unique=True)
+    kept_v, kept_faces = np.unique(charts.faces[keep], return_inverse=True)
+    kept_chart = compact(charts.chart[keep])
+    n_kept = int(kept_chart.max()) + 1 if kept_chart.size else 0
+    faces = np.empty_like(charts.faces)
+    chart = np.empty_like(charts.chart)
+    faces[keep] = kept_faces.reshape(-1, 3)
+    chart[keep] = kept_chart
+    faces[copy] = cfaces + kept_v.size
+    chart[copy] = new_chart + n_kept
+    return Charts(uvs=np.concatenate([charts.uvs[kept_v], cuv]), faces=faces, chart=chart,
+                  vmapping=np.concatenate([charts.vmapping[kept_v], cvmap]),
+                  pieces=charts.pieces, fallbacks=charts.fallbacks, seconds=charts.seconds)
+
+
 def _load_piece(path: str, n_faces: int, n_verts: int) -> dict | None:
     """A worker's answer for one piece, or None if it is unusable (native
     code can answer garbage without crashing)."""
@@ -356,7 +418,9 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
     and Charts.fallbacks says which and why.  `options` are xatlas chart
     options over CHART_OPTIONS (max_iterations, max_cost,
     normal_deviation_weight) and, for
-    tests, ``fail_pieces``: "2,5" makes those pieces crash on the first try.
+    tests, ``fail_pieces``: "2,5" makes those pieces crash on the first try,
+    and ``twins``: False leaves the faces xatlas left out (``_twins_charted``)
+    a chart each, as xatlas does.
     """
     import time
 
@@ -371,6 +435,7 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
         budgets = {pid: unwrap_budget(idx.size, timeout) for pid, idx in enumerate(pieces)}
         on_done = _progress_counter(len(pieces), progress)
         opts = {**CHART_OPTIONS, **(options or {})}
+        twins = bool(opts.pop("twins", True))
     except BaseException:
         for p in procs:
             p.kill()
@@ -383,6 +448,8 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
         results[pid], how = _fallback(inputs, pid, failed[pid], budgets, opts, on_done)
         notes.append(f"piece {pid} ({pieces[pid].size} faces): xatlas {how}")
     charts = _assemble(mesh, pieces, inputs, results)
+    if twins:
+        charts = _twins_charted(mesh, charts)
     charts.fallbacks = notes
     charts.seconds = time.perf_counter() - t0
     return charts

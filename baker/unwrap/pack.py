@@ -46,6 +46,11 @@ UNSEEDED_TRIES = 6
 # 1,451 charts at 1024²: 0.77x the skyline's density) and costs 0.1-0.2 s a
 # pack.
 XATLAS_MAX_CHARTS = 1000
+# Past this share of the texture in the charts' gutters alone (each chart a
+# point: ``gutter_for``) the gutter is halved, with a note: the charts would
+# get less room than their gutters (chair_model.obj's 2,464 charts at 1024²,
+# margin 8: 2.1 % of the texture covered, 15.0 % at a 4-texel gutter).
+GUTTER_SHARE = 0.5
 # The coarse atlas of xatlas' pack stays at least this many texels a side,
 # or half the texture's (``coarse_factor``).
 COARSE_SIDE = 1024
@@ -413,8 +418,8 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     notes = []
     used = gutter_for(charts.n_charts, width, height, margin)
     if used < margin:
-        notes.append(f"the {charts.n_charts} charts cannot fit {width}x{height} with "
-                     f"{margin}-texel gutters: packed with {used} (raise --resolution)")
+        notes.append(f"the {charts.n_charts} charts' {margin}-texel gutters would take over "
+                     f"half of {width}x{height}: packed with {used} (raise --resolution)")
     # one chart: its box is all there is to place, and xatlas turns charts
     # by 90 degrees only, so its shape pack fills no more than the box (the
     # bundled plane: 512.0 texels a unit against the skyline's 511.9999995)
@@ -502,10 +507,11 @@ def search_cpus(floors: list[float]) -> list[int | None]:
 
 def gutter_for(n_charts: int, width: int, height: int, margin: int) -> int:
     """The gutter pack_charts packs `n_charts` charts with: `margin`, halved
-    until every chart's (2 * gutter + 2)^2 texels fit width x height (each
-    chart takes at least (2 * gutter + 1)^2 texels with its gutter)."""
+    until every chart's (2 * gutter + 2)^2 texels take at most
+    GUTTER_SHARE of width x height (each chart takes at least
+    (2 * gutter + 1)^2 texels with its gutter)."""
     used = margin
-    while used > 0 and n_charts * (2 * used + 2) ** 2 > width * height:
+    while used > 0 and n_charts * (2 * used + 2) ** 2 > GUTTER_SHARE * width * height:
         used //= 2
     return used
 
