@@ -161,39 +161,45 @@ def test_a_chart_that_overlaps_itself_is_charted_again_by_projection():
     assert without_overlaps(mesh, got) is got
 
 
-def test_a_two_sided_mesh_charts_its_back_as_copies_of_its_front(monkeypatch):
+def test_a_two_sided_mesh_charts_its_back_as_copies_of_its_front():
     """Faces that repeat another face's vertices (a two-sided model: each
-    triangle twice, the second turned the other way) are left out by
-    xatlas, a chart each; they take copies of their twins' charts instead,
-    the same shape, and the atlas claims no texel twice."""
-    from baker.unwrap.atlas import _charted
-
+    triangle twice, the second turned the other way) are charted once and
+    copied: xatlas would leave the repeats out, a chart each.  The back is
+    charted as the front, in as many charts, each face its twin's shape."""
     front = _grid_mesh(8, 8)
     mesh = build_mesh(front.positions, np.concatenate([front.faces, front.faces[:, ::-1]]))
     assert mesh.n_faces == 256
     plain = chart_mesh(mesh, jobs=2, options={"twins": False})
-    size = np.bincount(plain.chart)
-    twin = np.r_[np.arange(128, 256), np.arange(128)]  # each face's twin
-    lone = (size[plain.chart] == 1) & (size[plain.chart[twin]] > 1)
-    assert lone.sum() > 100  # xatlas charts one side and leaves the other out
-    charts, _ = _charted(mesh, 2000, None, 60.0, 2, None, None)
-    assert charts.n_charts < plain.n_charts - 100
+    assert (np.bincount(plain.chart) == 1).sum() > 100  # xatlas leaves one side out
+    charts = chart_mesh(mesh, jobs=2)
+    n_front = np.unique(charts.chart[:128]).size
+    assert np.unique(charts.chart[128:]).size == n_front < plain.n_charts // 10
+    assert not set(charts.chart[:128]) & set(charts.chart[128:])
     assert np.array_equal(charts.vmapping[charts.faces], mesh.faces)
-    # a copied face has its twin's shape: the same UV at each of its vertices,
-    # up to where the chart sits
-    for f in np.flatnonzero(lone):
-        s = twin[f]
-        uv_f = {v: charts.uvs[i] for v, i in zip(mesh.faces[f], charts.faces[f], strict=True)}
-        uv_s = {v: plain.uvs[i] for v, i in zip(mesh.faces[s], plain.faces[s], strict=True)}
+    for f in range(128):  # each back face has its twin's shape (up to where its chart sits)
+        s = f + 128
+        uv_f = dict(zip(mesh.faces[f], charts.uvs[charts.faces[f]], strict=True))
+        uv_s = dict(zip(mesh.faces[s], charts.uvs[charts.faces[s]], strict=True))
         v0 = mesh.faces[f][0]
         for v in mesh.faces[f]:
-            assert np.allclose(uv_f[v] - uv_f[v0], uv_s[v] - uv_s[v0])
+            assert np.allclose(uv_s[v] - uv_s[v0], uv_f[v] - uv_f[v0])
     t = charts.uvs[charts.faces]
     signed = ((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
               - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
+    assert np.allclose(signed[128:], -signed[:128])  # turned the other way
     assert np.allclose(np.abs(signed), 1.0)  # a unit grid lies flat at its 3D area
     packed = pack_charts(charts, 256, 256, 2)
     assert raster_coverage_count(packed.uvs, charts.faces, 256, 256).max() == 1
+
+
+def test_repeats_are_found_whatever_the_corner_order():
+    from baker.unwrap.charts import _repeats
+
+    faces = np.array([[0, 1, 2], [3, 4, 5], [2, 1, 0], [1, 2, 0], [5, 4, 3], [0, 1, 3]])
+    firsts, first, rank = _repeats(faces)
+    assert firsts.tolist() == [0, 1, 5]
+    assert first.tolist() == [0, 1, 0, 0, 1, 5]
+    assert rank.tolist() == [0, 0, 1, 2, 1, 0]
 
 
 def test_no_overlap_and_margin_respected_after_packing(ring_charts):
@@ -338,17 +344,18 @@ def test_unknown_method_is_bad_input(ring):
         choose_uvs(ring, "unwrap", 64, 64, 1, 60.0, [], method="smart")
 
 
-def test_many_small_parts_fill_more_than_today_and_warn():
-    """chair_model.obj: 6,840 parts; today's unwrap covers 2.3 % of a 2048^2
-    texture at margin 8 (issue 9); the rows of charts cover more, and the
-    bake warns with the fix."""
+def test_many_small_parts_fill_more_than_smart_uv_at_our_gutter():
+    """chair_model.obj: 6,840 parts, every triangle twice (both sides).
+    Charted once a triangle, then copied, its charts cover more of a 2048^2
+    texture at margin 8 than Smart UV Project's at our gutter (10.4 %); with
+    xatlas given both sides it made 5,221 charts and covered 7.3 %."""
     from baker.io.mesh import load_mesh
 
     mesh = load_mesh(shared_mesh("chair_model.obj"))
     notes: list[str] = []
     uvm = choose_uvs(mesh, "unwrap", 2048, 2048, 8, 300.0, notes)
-    assert covered_fraction(uvm.uvs, uvm.faces, 2048, 2048) > 0.03
-    assert uvm.report["warning"] in notes and "lower --margin" in uvm.report["warning"]
+    assert uvm.report["charts"] < 1000
+    assert covered_fraction(uvm.uvs, uvm.faces, 2048, 2048) > 0.2
 
 
 def test_workers_chart_under_a_parent_named_by_an_outer_batch(ring, monkeypatch):

@@ -10,6 +10,7 @@ resolution only re-packs (baker/unwrap/pack.py).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import io
 import json
@@ -249,65 +250,58 @@ def _assemble(mesh: MeshData, pieces: list[np.ndarray], inputs: dict, results: d
                   chart=chart, vmapping=vm, pieces=len(pieces))
 
 
-def _twins_charted(mesh: MeshData, charts: Charts) -> Charts:
-    """`charts` with the faces xatlas left out because they repeat another
-    face's vertices (a two-sided model's back faces, each laid flat as a
-    chart of its own) charted as copies of their twins: the back faces of
-    one front chart become one chart of its shape (the k-th repeat of a
-    face goes to the k-th copy).  chair_model.obj repeats all its 6,374
-    triangles and got 3,889 one-triangle charts, whose gutters left most of
-    the texture empty.  A face whose twins are all lone too keeps its own
-    chart.  Returns `charts` itself when there is nothing to copy."""
-    n = charts.n_charts
-    size = np.bincount(charts.chart, minlength=n)
-    lone = size[charts.chart] == 1
-    if not lone.any():
-        return charts
-    # faces with the same vertices, whatever their order: one group
-    group = np.unique(np.sort(mesh.faces, axis=1), axis=0, return_inverse=True)[1].reshape(-1)
-    fid = np.arange(mesh.n_faces)
-    # each group's source: its first face in a chart of more than one face
-    none = np.int64(mesh.n_faces)
-    src_of = np.full(int(group.max()) + 1, none, np.int64)
-    in_chart = np.flatnonzero(~lone)
-    np.minimum.at(src_of, group[in_chart], in_chart)
-    copy = np.flatnonzero(lone & (src_of[group] < none))
+def _repeats(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Faces that repeat another face's vertices, whatever their order (a
+    two-sided model's back: each triangle twice, turned both ways).
+    faces (F, 3) int64.  Returns ((R,) int64 the first face of each set of
+    repeats, in face order; (F,) int64 each face's first; (F,) int64 each
+    face's rank among its repeats, 0 for the first)."""
+    group = np.unique(np.sort(faces, axis=1), axis=0, return_inverse=True)[1].reshape(-1)
+    order = np.lexsort((np.arange(faces.shape[0]), group))
+    g = group[order]
+    start = np.concatenate([[True], g[1:] != g[:-1]]) if g.size else g.astype(bool)
+    head = np.maximum.accumulate(np.where(start, np.arange(g.size), 0))
+    first, rank = np.empty_like(group), np.empty_like(group)
+    first[order] = order[head]
+    rank[order] = np.arange(g.size) - head
+    return np.sort(order[start]), first, rank
+
+
+def _with_repeats(mesh: MeshData, firsts: np.ndarray, first: np.ndarray, rank: np.ndarray,
+                  charts: Charts) -> Charts:
+    """The Charts of every face of `mesh` from `charts` of its faces
+    `firsts` (``_repeats``): each repeat of a face takes a copy of the
+    face's place in its chart, the k-th repeats of one chart's faces one
+    chart of its shape (so a two-sided model's back is charted as its
+    front, in as many charts)."""
+    n_faces = mesh.n_faces
+    at = np.empty(n_faces, np.int64)  # each face's first, as a row of `charts`
+    row = np.full(n_faces, -1, np.int64)
+    row[firsts] = np.arange(firsts.size)
+    at[:] = row[first]
+    copy = np.flatnonzero(rank > 0)
+    faces = np.empty((n_faces, 3), np.int64)
+    chart = np.empty(n_faces, np.int64)
+    faces[firsts] = charts.faces
+    chart[firsts] = charts.chart
     if copy.size == 0:
-        return charts
-    src = src_of[group[copy]]
-    # the k-th lone repeat of a face (in mesh order) goes to the k-th copy of its chart
-    order = np.lexsort((copy, group[copy]))
-    g = group[copy][order]
-    start = np.concatenate([[True], g[1:] != g[:-1]])
-    rank = np.empty(copy.size, np.int64)
-    first_of_group = np.maximum.accumulate(np.where(start, np.arange(g.size), 0))
-    rank[order] = np.arange(copy.size) - first_of_group
-    new_chart = compact(charts.chart[src] * (int(rank.max()) + 1) + rank)
-    # each copied corner takes the UV of the twin's corner at the same mesh vertex
-    twin_v = mesh.faces[src]  # (K, 3) the twin's mesh vertices
-    own_v = mesh.faces[copy]
-    at = np.argmax(own_v[:, :, None] == twin_v[:, None, :], axis=2)  # (K, 3) twin corner
-    corner_uv = charts.uvs[charts.faces[src[:, None], at]]  # (K, 3, 2)
+        return dataclasses.replace(charts, faces=faces, chart=chart)
+    src = at[copy]
+    new_chart = compact(charts.chart[src] * (int(rank.max()) + 1) + rank[copy])
+    own_v, src_v = mesh.faces[copy], mesh.faces[firsts[src]]
+    corner = np.argmax(own_v[:, :, None] == src_v[:, None, :], axis=2)  # (K, 3)
+    corner_uv = charts.uvs[charts.faces[src[:, None], corner]]  # (K, 3, 2)
     # one UV vertex per (copy chart, mesh vertex), as a worker's charts have
     key = np.repeat(new_chart, 3) * np.int64(mesh.positions.shape[0]) + own_v.reshape(-1)
-    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-    cuv = corner_uv.reshape(-1, 2)[first]
-    cfaces = inverse.reshape(-1, 3)
-    cvmap = own_v.reshape(-1)[first]
+    _, one, inverse = np.unique(key, return_index=True, return_inverse=True)
+    cuv, cfaces = corner_uv.reshape(-1, 2)[one], inverse.reshape(-1, 3)
+    cvmap = own_v.reshape(-1)[one]
     cuv = _normalized(cuv, cfaces, new_chart, mesh.positions[cvmap])  # lower-left at 0
-    keep = np.setdiff1d(fid, copy, assume_unique=True)
-    kept_v, kept_faces = np.unique(charts.faces[keep], return_inverse=True)
-    kept_chart = compact(charts.chart[keep])
-    n_kept = int(kept_chart.max()) + 1 if kept_chart.size else 0
-    faces = np.empty_like(charts.faces)
-    chart = np.empty_like(charts.chart)
-    faces[keep] = kept_faces.reshape(-1, 3)
-    chart[keep] = kept_chart
-    faces[copy] = cfaces + kept_v.size
-    chart[copy] = new_chart + n_kept
-    return Charts(uvs=np.concatenate([charts.uvs[kept_v], cuv]), faces=faces, chart=chart,
-                  vmapping=np.concatenate([charts.vmapping[kept_v], cvmap]),
-                  pieces=charts.pieces, fallbacks=charts.fallbacks, seconds=charts.seconds)
+    faces[copy] = cfaces + charts.uvs.shape[0]
+    chart[copy] = new_chart + charts.n_charts
+    return dataclasses.replace(charts, uvs=np.concatenate([charts.uvs, cuv]), faces=faces,
+                               chart=chart,
+                               vmapping=np.concatenate([charts.vmapping, cvmap]))
 
 
 def _load_piece(path: str, n_faces: int, n_verts: int) -> dict | None:
@@ -419,12 +413,18 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
     options over CHART_OPTIONS (max_iterations, max_cost,
     normal_deviation_weight) and, for
     tests, ``fail_pieces``: "2,5" makes those pieces crash on the first try,
-    and ``twins``: False leaves the faces xatlas left out (``_twins_charted``)
-    a chart each, as xatlas does.
+    and ``twins``: False gives xatlas the faces that repeat another's
+    vertices too (``_repeats``), which it leaves out, a chart each.
     """
     import time
 
     t0 = time.perf_counter()
+    # faces that repeat another's vertices are charted once, and copied
+    # after (``_with_repeats``): xatlas would leave them out, a chart each
+    firsts, first, rank = _repeats(mesh.faces)
+    full, twins = mesh, bool((options or {}).get("twins", True))
+    if twins and firsts.size < mesh.n_faces:
+        mesh = dataclasses.replace(mesh, faces=mesh.faces[firsts])
     size = max(1, mesh.n_faces if method == "whole" else (piece_faces or PIECE_FACES))
     # at least this many pieces: start that many workers before partitioning
     jobs = max(1, min(jobs or len(usable_cpus()), -(-mesh.n_faces // size)))
@@ -435,7 +435,7 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
         budgets = {pid: unwrap_budget(idx.size, timeout) for pid, idx in enumerate(pieces)}
         on_done = _progress_counter(len(pieces), progress)
         opts = {**CHART_OPTIONS, **(options or {})}
-        twins = bool(opts.pop("twins", True))
+        opts.pop("twins", None)
     except BaseException:
         for p in procs:
             p.kill()
@@ -448,8 +448,8 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
         results[pid], how = _fallback(inputs, pid, failed[pid], budgets, opts, on_done)
         notes.append(f"piece {pid} ({pieces[pid].size} faces): xatlas {how}")
     charts = _assemble(mesh, pieces, inputs, results)
-    if twins:
-        charts = _twins_charted(mesh, charts)
+    if mesh is not full:
+        charts = _with_repeats(full, firsts, first, rank, charts)
     charts.fallbacks = notes
     charts.seconds = time.perf_counter() - t0
     return charts
