@@ -192,11 +192,12 @@ def test_a_two_sided_mesh_charts_its_back_as_copies_of_its_front():
     assert raster_coverage_count(packed.uvs, charts.faces, 256, 256).max() == 1
 
 
-def test_repeats_are_found_whatever_the_corner_order():
+@pytest.mark.parametrize("offset", [0, 1 << 22])  # vertex indices packed in one key, or not
+def test_repeats_are_found_whatever_the_corner_order(offset):
     from baker.unwrap.charts import _repeats
 
     faces = np.array([[0, 1, 2], [3, 4, 5], [2, 1, 0], [1, 2, 0], [5, 4, 3], [0, 1, 3]])
-    firsts, first, rank = _repeats(faces)
+    firsts, first, rank = _repeats(faces + offset)
     assert firsts.tolist() == [0, 1, 5]
     assert first.tolist() == [0, 1, 0, 0, 1, 5]
     assert rank.tolist() == [0, 0, 1, 2, 1, 0]

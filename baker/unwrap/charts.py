@@ -256,7 +256,12 @@ def _repeats(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     faces (F, 3) int64.  Returns ((R,) int64 the first face of each set of
     repeats, in face order; (F,) int64 each face's first; (F,) int64 each
     face's rank among its repeats, 0 for the first)."""
-    group = np.unique(np.sort(faces, axis=1), axis=0, return_inverse=True)[1].reshape(-1)
+    tri = np.sort(faces, axis=1)
+    if faces.size and int(tri.max()) < 1 << 21:  # one int64 key a face: a 1-D sort
+        key = (tri[:, 0] << 42) | (tri[:, 1] << 21) | tri[:, 2]
+        group = np.unique(key, return_inverse=True)[1].reshape(-1)
+    else:
+        group = np.unique(tri, axis=0, return_inverse=True)[1].reshape(-1)
     order = np.lexsort((np.arange(faces.shape[0]), group))
     g = group[order]
     start = np.concatenate([[True], g[1:] != g[:-1]]) if g.size else g.astype(bool)
@@ -275,10 +280,9 @@ def _with_repeats(mesh: MeshData, firsts: np.ndarray, first: np.ndarray, rank: n
     chart of its shape (so a two-sided model's back is charted as its
     front, in as many charts)."""
     n_faces = mesh.n_faces
-    at = np.empty(n_faces, np.int64)  # each face's first, as a row of `charts`
-    row = np.full(n_faces, -1, np.int64)
+    row = np.full(n_faces, -1, np.int64)  # a first's row in `charts`
     row[firsts] = np.arange(firsts.size)
-    at[:] = row[first]
+    at = row[first]  # each face's first, as a row of `charts`
     copy = np.flatnonzero(rank > 0)
     faces = np.empty((n_faces, 3), np.int64)
     chart = np.empty(n_faces, np.int64)
