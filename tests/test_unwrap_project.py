@@ -332,9 +332,9 @@ def test_auto_keeps_no_mesh_after_its_unwrap():
 
 
 def test_chart_vertices_are_numpy_unique_of_chart_vertex_keys():
-    """_chart_vertices groups corners without sorting them all: the answer
+    """chart_vertices groups corners without sorting them all: the answer
     must be np.unique's of the keys chart * V + vertex (index and inverse)."""
-    from baker.unwrap.project import _chart_vertices
+    from baker.unwrap.graph import chart_vertices as _chart_vertices
 
     rng = np.random.default_rng(11)
     for _ in range(300):

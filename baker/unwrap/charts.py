@@ -26,7 +26,7 @@ import numpy as np
 
 from ..io.mesh import MeshData
 from . import warm
-from .graph import compact
+from .graph import chart_vertices, compact
 from .partition import partition_faces, unwrap_budget, xatlas_scale
 from .warm import usable_cpus, worker_cpus
 
@@ -296,10 +296,8 @@ def _with_repeats(mesh: MeshData, firsts: np.ndarray, first: np.ndarray, rank: n
     corner = np.argmax(own_v[:, :, None] == src_v[:, None, :], axis=2)  # (K, 3)
     corner_uv = charts.uvs[charts.faces[src[:, None], corner]]  # (K, 3, 2)
     # one UV vertex per (copy chart, mesh vertex), as a worker's charts have
-    key = np.repeat(new_chart, 3) * np.int64(mesh.positions.shape[0]) + own_v.reshape(-1)
-    _, one, inverse = np.unique(key, return_index=True, return_inverse=True)
-    cuv, cfaces = corner_uv.reshape(-1, 2)[one], inverse.reshape(-1, 3)
-    cvmap = own_v.reshape(-1)[one]
+    cfaces, one = chart_vertices(own_v, new_chart, mesh.positions.shape[0])
+    cuv, cvmap = corner_uv.reshape(-1, 2)[one], own_v.reshape(-1)[one]
     cuv = _normalized(cuv, cfaces, new_chart, mesh.positions[cvmap])  # lower-left at 0
     faces[copy] = cfaces + charts.uvs.shape[0]
     chart[copy] = new_chart + charts.n_charts

@@ -1,4 +1,6 @@
-"""Connected components of an undirected graph.
+"""Connected components of an undirected graph, and chart vertices (one
+per chart and mesh vertex: ``chart_vertices``, shared by the projection's
+charts and the copies of repeated faces).
 
 scipy.sparse.csgraph finds them, but importing it imports scipy.sparse,
 scipy.sparse.linalg and scipy.linalg (0.3-0.5 s), a fixed cost a cold bake
@@ -68,3 +70,37 @@ def compact(labels: np.ndarray) -> np.ndarray:
     present[labels] = True
     return (np.cumsum(present) - 1)[labels]
 
+
+def chart_vertices(faces: np.ndarray, chart: np.ndarray,
+                    n_vertices: int) -> tuple[np.ndarray, np.ndarray]:
+    """One chart vertex per (chart, mesh vertex): ((F, 3) int64 chart-vertex
+    faces, (N,) int64 index of each chart vertex's first corner in
+    faces.reshape(-1))."""
+    corner_v = faces.reshape(-1)
+    corner_c = np.repeat(chart, 3)
+    n = corner_v.size
+    if n == 0:
+        return np.zeros((0, 3), np.int64), np.zeros(0, np.int64)
+    # np.unique of the keys chart * n_vertices + vertex, without sorting
+    # every corner: a vertex whose corners all lie in one chart (most) is one
+    # key; only the corners of vertices on a chart border are sorted
+    lo = np.full(n_vertices, np.iinfo(np.int64).max)
+    hi = np.full(n_vertices, -1, np.int64)
+    np.minimum.at(lo, corner_v, corner_c)
+    np.maximum.at(hi, corner_v, corner_c)
+    first_corner = np.full(n_vertices, n, np.int64)
+    np.minimum.at(first_corner, corner_v, np.arange(n))
+    single = np.flatnonzero((hi >= 0) & (lo == hi))  # used, one chart (ascending)
+    border = np.flatnonzero(lo[corner_v] != hi[corner_v])  # corners of the others
+    bkey = corner_c[border] * np.int64(n_vertices) + corner_v[border]
+    bkeys, bfirst, binv = np.unique(bkey, return_index=True, return_inverse=True)
+    keys = np.concatenate([lo[single] * np.int64(n_vertices) + single, bkeys])
+    order = np.argsort(keys)  # (distinct keys: no ties)
+    rank = np.empty(keys.size, np.int64)
+    rank[order] = np.arange(keys.size)
+    first = np.concatenate([first_corner[single], border[bfirst]])[order]
+    vertex_rank = np.zeros(n_vertices, np.int64)
+    vertex_rank[single] = rank[:single.size]
+    inverse = vertex_rank[corner_v]
+    inverse[border] = rank[single.size + binv.reshape(-1)]
+    return inverse.reshape(-1, 3), first

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..io.mesh import MeshData
 from .charts import Charts, _normalized
-from .graph import compact, connected_components
+from .graph import chart_vertices, compact, connected_components
 
 # Subdivisions of the icosahedron whose vertices are the chart directions:
 # 0 gives 12 directions, every unit vector within ~37 degrees of one; 1 (42
@@ -199,41 +199,6 @@ def _project(tri: np.ndarray, fn: np.ndarray, area: np.ndarray,
         v[flat] = np.cross(fn[flat], u[flat])
     uv = np.stack([np.einsum("fkj,fj->fk", tri, u), np.einsum("fkj,fj->fk", tri, v)], axis=2)
     return uv, flat
-
-
-def _chart_vertices(faces: np.ndarray, chart: np.ndarray,
-                    n_vertices: int) -> tuple[np.ndarray, np.ndarray]:
-    """One chart vertex per (chart, mesh vertex): ((F, 3) int64 chart-vertex
-    faces, (N,) int64 index of each chart vertex's first corner in
-    faces.reshape(-1))."""
-    corner_v = faces.reshape(-1)
-    corner_c = np.repeat(chart, 3)
-    n = corner_v.size
-    if n == 0:
-        return np.zeros((0, 3), np.int64), np.zeros(0, np.int64)
-    # np.unique of the keys chart * n_vertices + vertex, without sorting
-    # every corner: a vertex whose corners all lie in one chart (most) is one
-    # key; only the corners of vertices on a chart border are sorted
-    lo = np.full(n_vertices, np.iinfo(np.int64).max)
-    hi = np.full(n_vertices, -1, np.int64)
-    np.minimum.at(lo, corner_v, corner_c)
-    np.maximum.at(hi, corner_v, corner_c)
-    first_corner = np.full(n_vertices, n, np.int64)
-    np.minimum.at(first_corner, corner_v, np.arange(n))
-    single = np.flatnonzero((hi >= 0) & (lo == hi))  # used, one chart (ascending)
-    border = np.flatnonzero(lo[corner_v] != hi[corner_v])  # corners of the others
-    bkey = corner_c[border] * np.int64(n_vertices) + corner_v[border]
-    bkeys, bfirst, binv = np.unique(bkey, return_index=True, return_inverse=True)
-    keys = np.concatenate([lo[single] * np.int64(n_vertices) + single, bkeys])
-    order = np.argsort(keys)  # (distinct keys: no ties)
-    rank = np.empty(keys.size, np.int64)
-    rank[order] = np.arange(keys.size)
-    first = np.concatenate([first_corner[single], border[bfirst]])[order]
-    vertex_rank = np.zeros(n_vertices, np.int64)
-    vertex_rank[single] = rank[:single.size]
-    inverse = vertex_rank[corner_v]
-    inverse[border] = rank[single.size + binv.reshape(-1)]
-    return inverse.reshape(-1, 3), first
 
 
 def overlapping(uv: np.ndarray, faces: np.ndarray, chart: np.ndarray) -> np.ndarray:
@@ -469,12 +434,12 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
             uv_final[sel] = uv
             offset += int(f.max()) + 1 if f.size else 0
     final = _by_first_face(final)
-    uf, first = _chart_vertices(faces, final, pos.shape[0])
+    uf, first = chart_vertices(faces, final, pos.shape[0])
     uvv = box_rotation(uv_final.reshape(-1, 2)[first], uf, final)
     final, uvf, split = _split_boxes(uvv[uf], faces, final, pos.shape[0], a, b)
     if split:
         final = _by_first_face(final)
-        uf, first = _chart_vertices(faces, final, pos.shape[0])
+        uf, first = chart_vertices(faces, final, pos.shape[0])
         uvv = uvf.reshape(-1, 2)[first]
     vmap = faces.reshape(-1)[first].astype(np.int64)
     charts = Charts(uvs=_normalized(uvv, uf, final, pos[vmap]), faces=uf, chart=final,
@@ -524,7 +489,7 @@ def _rounds(tri: np.ndarray, fn: np.ndarray, area: np.ndarray, faces: np.ndarray
         if flat.any():
             ch = np.where(flat, ch.max() + 1 + np.arange(act.size), ch)
             ch = compact(ch)
-        uf, first = _chart_vertices(faces[act], ch, n_vertices)
+        uf, first = chart_vertices(faces[act], ch, n_vertices)
         uvv = uv.reshape(-1, 2)[first]
         bad = overlapping(uvv, uf, ch)
         ok = ~bad[ch]
@@ -605,7 +570,7 @@ def _cut(uvf: np.ndarray, faces: np.ndarray, label: np.ndarray, n_vertices: int,
     full[sel] = half
     live = (full[a] >= 0) & (full[b] >= 0)
     part = compact(_components(full, a[live], b[live], n)[sel])
-    uf, first = _chart_vertices(faces[sel], part, n_vertices)
+    uf, first = chart_vertices(faces[sel], part, n_vertices)
     return part, box_rotation(uvf.reshape(-1, 2)[first], uf, part)[uf]
 
 
