@@ -423,10 +423,11 @@ def chart_mesh(mesh: MeshData, *, method: str = "partitioned", jobs: int | None 
     t0 = time.perf_counter()
     # faces that repeat another's vertices are charted once, and copied
     # after (``_with_repeats``): xatlas would leave them out, a chart each
-    firsts, first, rank = _repeats(mesh.faces)
-    full, twins = mesh, bool((options or {}).get("twins", True))
-    if twins and firsts.size < mesh.n_faces:
-        mesh = dataclasses.replace(mesh, faces=mesh.faces[firsts])
+    full = mesh
+    if (options or {}).get("twins", True):
+        firsts, first, rank = _repeats(mesh.faces)
+        if firsts.size < mesh.n_faces:
+            mesh = dataclasses.replace(mesh, faces=mesh.faces[firsts])
     size = max(1, mesh.n_faces if method == "whole" else (piece_faces or PIECE_FACES))
     # at least this many pieces: start that many workers before partitioning
     jobs = max(1, min(jobs or len(usable_cpus()), -(-mesh.n_faces // size)))
