@@ -2,9 +2,11 @@
 
 Programs are specialized with -D options (lighting mode, specular, outputs,
 precision, ...) and cached per process in :class:`Device`; compiled
-binaries persist across processes in the ICD's own cache (PoCL's kcache,
-``$POCL_CACHE_DIR``, for which pyopencl skips its cache) or else in
-pyopencl's on-disk cache, kept under ``<cache dir>/pyopencl``.
+binaries persist across processes under ``<cache dir>/binaries``
+(:class:`BinaryCache`: a program loads from its binary in a tenth of the
+time the ICD's own source cache takes), and a build from source goes
+through the ICD's cache (PoCL's kcache, ``$POCL_CACHE_DIR``, for which
+pyopencl skips its cache) or else pyopencl's, under ``<cache dir>/pyopencl``.
 
 Several processes sharing one cache folder (``bake batch --jobs N``, a Dask
 cluster) race when they build the same program at once (PoCL issues #430,
@@ -248,6 +250,117 @@ def build_lock():
         os.close(fd)  # releases the flock
 
 
+# The folder's size past which BinaryCache.store removes the binaries used
+# longest ago (a PoCL binary is about 4 MB: some 60 variants).
+BINARY_CACHE_BYTES = 256 << 20
+# A temporary binary older than this was left by a writer that died.
+STALE_TEMP_SECONDS = 600
+
+
+class BinaryCache:
+    """Built programs kept as device binaries, beside pyopencl's cache.
+
+    pyopencl's cache skips a device whose driver caches its own source
+    builds (``pyopencl.characterize.has_src_build_cache``: PoCL), and
+    PoCL's cache still costs 45-60 ms a program on a hit (it preprocesses
+    the source to find the entry), where a program from its binary builds
+    in 5-10 ms: about 0.25 s of CPU in every bake's six programs
+    (measured: docs/performance.md, Fixed costs).  The key is the source
+    text (includes written in place), the build options and what names the
+    compiler (device, driver and platform versions), so a binary is only
+    ever loaded by the compiler that made it.  Used under ``build_lock``,
+    so processes never race on a file; a binary that will not load is
+    rebuilt from source and replaced."""
+
+    def __init__(self, binary_dir: str | None, device, source: str, options: list[str]):
+        import hashlib
+
+        self.folder = None if binary_dir is None else os.path.join(
+            os.path.dirname(binary_dir), "binaries")
+        self.device = device
+        h = hashlib.sha256()
+        for part in (source, "\0".join(options), device.name, device.version,
+                     device.driver_version, device.platform.name, device.platform.version):
+            h.update(part.encode("utf-8", "surrogateescape"))
+            h.update(b"\0")
+        self.path = None if self.folder is None else os.path.join(
+            self.folder, h.hexdigest() + ".bin")
+
+    def load(self, context):
+        """The program built from the kept binary, or None (none kept, or
+        one the driver refuses)."""
+        import pyopencl as cl
+
+        if self.path is None:
+            return None
+        try:
+            with open(self.path, "rb") as fh:
+                binary = fh.read()
+        except OSError:
+            return None
+        try:
+            prog = cl.Program(context, [self.device], [binary]).build()
+        except (cl.Error, cl.RuntimeError, ValueError):
+            return None
+        with contextlib.suppress(OSError):
+            os.utime(self.path)  # used now: the last to go
+        return prog
+
+    def store(self, prog) -> None:
+        """Keep `prog`'s binary (atomically: a temporary file, renamed),
+        then trim the folder to BINARY_CACHE_BYTES.  A folder that cannot
+        be written keeps nothing; the bake goes on."""
+        import tempfile
+
+        import pyopencl as cl
+
+        if self.path is None:
+            return
+        try:
+            binary = prog.get_info(cl.program_info.BINARIES)[0]
+        except (cl.Error, IndexError):
+            return
+        if not binary:
+            return
+        tmp = None
+        try:
+            os.makedirs(self.folder, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=self.folder, prefix=".tmp-")
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(binary)
+            os.replace(tmp, self.path)
+            tmp = None
+            self._trim()
+        except OSError:
+            pass
+        finally:
+            if tmp is not None:
+                with contextlib.suppress(OSError):
+                    os.unlink(tmp)
+
+    def _trim(self) -> None:
+        entries = []
+        for entry in os.scandir(self.folder):
+            if entry.name.startswith(".tmp-"):
+                # an old one is a dead writer's (a live one renames its own
+                # within the build); a recent one may be another lock's
+                with contextlib.suppress(OSError):
+                    if time.time() - entry.stat().st_mtime > STALE_TEMP_SECONDS:
+                        os.unlink(entry.path)
+            elif entry.name.endswith(".bin"):
+                with contextlib.suppress(OSError):
+                    st = entry.stat()
+                    entries.append((st.st_mtime, st.st_size, entry.path))
+        total = sum(e[1] for e in entries)
+        for _, size, path in sorted(entries):
+            if total <= BINARY_CACHE_BYTES:
+                break
+            if path != self.path:
+                with contextlib.suppress(OSError):
+                    os.unlink(path)
+                    total -= size
+
+
 class Device:
     """One OpenCL context + in-order queue, and the programs built on it.
 
@@ -304,9 +417,13 @@ class Device:
                 with build_lock() as binary_dir, quiet_compiler():
                     try:
                         source = program_source(filename, defines)
-                        prog = self.cl.Program(self.context, source).build(
-                            options=options, cache_dir=binary_dir
-                        )
+                        binaries = BinaryCache(binary_dir, self.device, source, options)
+                        prog = binaries.load(self.context)
+                        if prog is None:
+                            prog = self.cl.Program(self.context, source).build(
+                                options=options, cache_dir=binary_dir
+                            )
+                            binaries.store(prog)
                     except self.cl.RuntimeError as exc:
                         if "PATTERN_DIGEST" in defines:  # a user's pattern file: theirs to fix
                             raise pattern_compile_error(str(defines["PATTERN_SOURCE"]),

@@ -61,11 +61,23 @@ def _session_bake_cache(tmp_path_factory):
         os.environ["BAKER_CACHE_DIR"] = old
 
 
+@pytest.fixture(scope="session")
+def _session_binaries(tmp_path_factory):
+    """One folder of kernel binaries (baker/device.py BinaryCache) for every
+    test's cache folder: a kernel binary depends on the program only, never
+    on a test's bakes, and each of the suite's CLI processes would build and
+    store its programs again otherwise."""
+    return str(tmp_path_factory.mktemp("kernel-binaries"))
+
+
 @pytest.fixture(autouse=True)
-def _private_bake_cache(_session_bake_cache, tmp_path_factory, monkeypatch):
+def _private_bake_cache(_session_bake_cache, _session_binaries, tmp_path_factory, monkeypatch):
     """And each test its own folder, so no test reads an earlier test's
-    entries (a test of the cold path must run it)."""
-    monkeypatch.setenv("BAKER_CACHE_DIR", str(tmp_path_factory.mktemp("baker-cache")))
+    entries (a test of the cold path must run it, and sets a cache folder
+    of its own, with no binaries)."""
+    folder = tmp_path_factory.mktemp("baker-cache")
+    os.symlink(_session_binaries, folder / "binaries")
+    monkeypatch.setenv("BAKER_CACHE_DIR", str(folder))
 
 
 RING_PIECE = 600  # faces per piece of ring_charts: the 4,608-face ring -> 8 pieces
