@@ -167,6 +167,29 @@ def test_cold_rows_warm_each_tool_first_then_take_the_median(monkeypatch):
         cold.cold_rows(["skull"], [1024], None, runs=0)
 
 
+def test_cold_rounds_run_every_resolution_in_alternating_order(monkeypatch):
+    """Each round runs every resolution (reversed every other round), so a
+    drift of the machine's speed falls on all of a mesh's rows alike: here
+    a machine getting slower by one second a process leaves the two
+    medians one second apart, where running one resolution's rounds after
+    the other's would put them three apart."""
+    from baker.bench import cold
+
+    calls, clock = [], iter(range(1, 100))
+
+    def run(path, res, *rest):
+        calls.append(res)
+        return {"tool": "bake", "seconds": float(next(clock)), "peak_gb": 0.1,
+                "unwrap_seconds": 0.5, "triangles": 2, "anisotropy": 1.0, "coverage": 0.5}
+
+    monkeypatch.setattr(cold, "mesh_file", lambda name, tmp: "m.obj")
+    monkeypatch.setattr(cold, "ours", run)
+    rows = cold.cold_rows(["skull"], [1024, 2048], None, log=lambda m: None, runs=3)
+    assert calls == [1024] + [1024, 2048, 2048, 1024, 1024, 2048]  # the warm-up first
+    assert [r["runs_seconds"] for r in rows] == [[2.0, 5.0, 6.0], [3.0, 4.0, 7.0]]
+    assert [r["seconds"] for r in rows] == [5.0, 4.0]
+
+
 def test_a_cold_mesh_may_be_a_users_file(tmp_path, monkeypatch):
     """A path names a mesh file of the user's: both tools get it as `bake`
     loads it, an OBJ of positions and triangles only (no UVs, so both

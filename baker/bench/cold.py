@@ -215,8 +215,10 @@ def cold_rows(meshes: list[str], resolutions: list[int], python: str | None,
     resolution): the first process after a while reads its interpreter,
     libraries and kernels from disk, up to a second more than the next one
     for either tool, which would fall on whichever row comes first.  Each
-    row is then the median of `runs` processes, the two tools alternating;
-    the seconds of every run are kept (``runs_seconds``)."""
+    row is then the median of `runs` processes, the two tools alternating
+    and each round running every resolution of the mesh (in reverse order
+    every other round); the seconds of every run are kept
+    (``runs_seconds``, in the order they ran)."""
     bad = [m for m in meshes if m not in COLD_MESHES and not is_mesh_path(m)]
     if bad:
         raise BakeInputError(f"unknown cold mesh(es) {', '.join(bad)}: use "
@@ -239,13 +241,18 @@ def cold_rows(meshes: list[str], resolutions: list[int], python: str | None,
                 if python:
                     blender(path, min(resolutions), tmp, python, arrays)
                 warm = True
-            for res in resolutions:
-                tried: dict[str, list[dict]] = {"bake": [], "blender": []}
-                for _ in range(runs):
-                    tried["bake"].append(ours(path, res, tmp))
+            tried = {res: {"bake": [], "blender": []} for res in resolutions}
+            for k in range(runs):
+                # every resolution in each round, the order reversed every
+                # other round: a machine whose speed drifts during the runs
+                # moves each resolution's median alike, so the comparison
+                # across resolutions (monotone) is not the drift's
+                for res in resolutions if k % 2 == 0 else resolutions[::-1]:
+                    tried[res]["bake"].append(ours(path, res, tmp))
                     if python:
-                        tried["blender"].append(blender(path, res, tmp, python, arrays))
-                for tool_runs in tried.values():
+                        tried[res]["blender"].append(blender(path, res, tmp, python, arrays))
+            for res in resolutions:
+                for tool_runs in tried[res].values():
                     if not tool_runs:
                         continue
                     seconds = [r["seconds"] for r in tool_runs]
