@@ -390,3 +390,41 @@ def test_a_pack_worker_that_crashes_is_named_and_never_reused(ring_charts, monke
         assert warm.pool().idle == []  # none of the crashed ones kept
     finally:
         warm.clear()
+
+
+@pytest.mark.parametrize("whole_faces", [0, 10**6])
+def test_a_smooth_small_mesh_past_whole_mesh_faces_is_charted_by_projection(
+        ring, monkeypatch, whole_faces):
+    """A small mesh whose pieces gave about one chart each is charted again
+    as one piece, with the merging, up to WHOLE_MESH_FACES faces; past them
+    by projection, packed as boxes (no xatlas pack), and reported so."""
+    import dataclasses
+
+    import baker.unwrap.charts as charts_mod
+    from baker.unwrap.project import project_charts
+
+    calls = []
+    real = charts_mod.chart_mesh
+
+    def one_chart_a_piece(mesh, **kw):
+        calls.append(kw.get("options"))
+        got = real(mesh, **kw)
+        return dataclasses.replace(got, pieces=got.n_charts)  # the rule fires
+
+    packs = []
+    real_pack = pack_mod.pack_charts
+    monkeypatch.setattr(charts_mod, "chart_mesh", one_chart_a_piece)
+    monkeypatch.setattr(pack_mod, "pack_charts",
+                        lambda c, *a, **kw: packs.append(kw.get("xatlas")) or real_pack(c, *a, **kw))
+    monkeypatch.setattr(unwrap_mod, "WHOLE_MESH_FACES", whole_faces)
+    unwrap_mod._LAST = None
+    uvm = unwrap_mod.unwrap_partitioned(ring, 256, 256, 2, 300.0, [], jobs=2)
+    if whole_faces == 0:  # past it: the pieces' charting only, then the projection
+        assert calls == [None] and packs == [False]
+        assert uvm.report["method"] == "project"
+        want = project_charts(ring)
+        assert uvm.charts == want.n_charts
+        assert np.array_equal(np.sort(uvm.vmapping), np.sort(want.vmapping))
+    else:  # the whole-mesh charting with the merging, packed by xatlas too
+        assert calls == [None, unwrap_mod.SMALL_MESH_OPTIONS] and packs == [True]
+        assert uvm.report["method"] == "partitioned"

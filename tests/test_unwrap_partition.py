@@ -359,6 +359,23 @@ def test_many_small_parts_fill_more_than_smart_uv_at_our_gutter():
     assert covered_fraction(uvm.uvs, uvm.faces, 2048, 2048) > 0.2
 
 
+def test_a_smooth_capsule_is_charted_by_projection_denser_than_its_pieces():
+    """capsule.obj (10,000 faces): xatlas' pieces give one chart each (8 in
+    8); charted again by projection (12 charts) it packs 20 % denser at
+    1024² than those pieces, without the whole-mesh charting's 0.9 s."""
+    from baker.io.mesh import load_mesh
+    from baker.unwrap.charts import PIECE_FACES, chart_mesh
+    from baker.unwrap.pack import pack_charts
+    from baker.unwrap.partition import piece_faces
+
+    mesh = load_mesh(shared_mesh("capsule.obj"))
+    uvm = choose_uvs(mesh, "unwrap", 1024, 1024, 8, 300.0, [])
+    assert uvm.report["method"] == "project" and uvm.report["packer"] != "xatlas"
+    pieces = chart_mesh(mesh, piece_faces=piece_faces(mesh.n_faces, 1024, 1024, 8, PIECE_FACES))
+    assert 2 * pieces.n_charts < 3 * pieces.pieces  # the rule's case
+    assert uvm.report["texel_density"] > 1.1 * pack_charts(pieces, 1024, 1024, 8).texels_per_unit
+
+
 def test_workers_chart_under_a_parent_named_by_an_outer_batch(ring, monkeypatch):
     # as inside a batch worker: the environment names this process' parent
     # (the batch) as the one to die with; the xatlas workers started here

@@ -17,6 +17,7 @@ texel density (square texels), never stretched.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 import signal
 import subprocess
@@ -391,6 +392,12 @@ def coverage_warning(utilization: float, charts: int, width: int, height: int,
 # coverage on some and loses more on others
 # (measured: docs/unwrap.md, Measurements).
 SMALL_MESH_OPTIONS = {"max_iterations": 1}
+# ... up to this many faces: past them that charting costs 0.3-0.9 s (a
+# 10,000-face capsule: 0.87 s, where Blender's whole process takes 1.5 s),
+# and the mesh is charted by projection (0.05 s) instead: 6-7 % less
+# density than the whole-mesh charting, 20 % more than the pieces'
+# (measured: docs/unwrap.md, Measurements).
+WHOLE_MESH_FACES = 5_000
 # The charting of a crowded texture (see charts_for): the chart merging on.
 CROWDED_OPTIONS = {"max_iterations": 1}
 
@@ -522,10 +529,19 @@ def _charted(mesh: MeshData, size: int, options: dict | None, timeout: float,
         # the chart merging on, the charts cover nearly as much with the
         # whole-mesh unwrap's density spread; without the merging they cover
         # a little more but spread the density much wider
-        # (measured: docs/unwrap.md, Measurements)
-        charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress,
-                            piece_faces=mesh.n_faces, options=SMALL_MESH_OPTIONS)
-    charts = without_overlaps(mesh, charts)  # xatlas' charts may overlap themselves
+        # (measured: docs/unwrap.md, Measurements).  Past WHOLE_MESH_FACES
+        # that charting costs more than the rest of the bake, and such a
+        # smooth mesh is charted by projection instead
+        if mesh.n_faces > WHOLE_MESH_FACES:
+            by_projection = projected(mesh, None)[0]
+            # (a copy: `projected` keeps its answer for the next call)
+            charts = dataclasses.replace(by_projection,
+                                         seconds=charts.seconds + by_projection.seconds)
+        else:
+            charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress,
+                                piece_faces=mesh.n_faces, options=SMALL_MESH_OPTIONS)
+    if charts.method != "project":
+        charts = without_overlaps(mesh, charts)  # xatlas' charts may overlap themselves
     if key is not None:
         charts_cache.store(key, charts)
     return charts, False
@@ -554,7 +570,7 @@ def unwrap_partitioned(mesh: MeshData, width: int, height: int, margin: int, tim
         charts, cached = charts_for(mesh, width, height, margin, timeout, jobs, progress,
                                     charts_cache, method=method)
     packed = pack_charts(charts, width, height, margin, unwrap_budget(charts.n_charts, timeout),
-                         xatlas=method != "project")
+                         xatlas=charts.method != "project")
     return packed_uvmesh(mesh, charts, packed, cached, width, height, margin, notes, method)
 
 
@@ -575,7 +591,9 @@ def packed_uvmesh(mesh: MeshData, charts, packed, cached: bool, width: int, heig
     uvm = UVMesh(positions=mesh.positions[vmap], normals=mesh.normals[vmap], uvs=packed.uvs,
                  faces=charts.faces, vmapping=vmap, source="xatlas", charts=charts.n_charts)
     uvm.report = {
-        "method": method, "pieces": charts.pieces, "charts": charts.n_charts,
+        # (charts by projection, whichever method asked for them: _charted)
+        "method": charts.method if charts.method == "project" else method,
+        "pieces": charts.pieces, "charts": charts.n_charts,
         "packer": packed.packer, "utilization": packed.utilization,
         "texel_density": texel_density(uvm.uvs, uvm.faces, uvm.positions, width, height),
         "seconds_charting": 0.0 if cached else charts.seconds,
@@ -601,7 +619,7 @@ def unwrap_at_density(mesh: MeshData, density: float, margin: int, timeout: floa
                                 method=method)
     side, packed = pack_at_density(charts, density, margin, side,
                                    unwrap_budget(charts.n_charts, timeout),
-                                   xatlas=method != "project")
+                                   xatlas=charts.method != "project")
     uvm = packed_uvmesh(mesh, charts, packed, cached, side, side, margin, notes, method)
     uvm.report.update(resolution=[side, side], texel_density_requested=density)
     return uvm

@@ -31,7 +31,7 @@ from .partition import partition_faces, unwrap_budget, xatlas_scale
 from .warm import usable_cpus, worker_cpus
 
 # Bumped whenever charting changes what it produces (invalidates cached charts).
-CHART_VERSION = 4
+CHART_VERSION = 5
 # Faces per piece: xatlas' charting time grows faster than the piece, so
 # small pieces chart a mesh faster in all, while bigger pieces give fewer
 # seams (measured: docs/unwrap.md, Measurements).
@@ -58,6 +58,9 @@ class Charts:
     faces:    (F, 3) int64 indices into uvs, in the mesh's face order
     chart:    (F,) int64 chart of each face, 0 .. n_charts - 1
     vmapping: (N,) int64 mesh vertex of each chart vertex
+    method:   "partitioned" (xatlas' charts) or "project" (charts by
+              projection, baker/unwrap/project.py: packed as boxes, by the
+              NumPy packers only)
     skyline:  layouts.skyline_pack's last answer for these charts, with its
               (width, height, margin), so a texture's skyline is searched
               once (unwrap.charts_for searches it to choose a charting,
@@ -73,6 +76,7 @@ class Charts:
     pieces: int = 1
     fallbacks: list[str] = field(default_factory=list)
     seconds: float = 0.0
+    method: str = "partitioned"
     skyline: tuple | None = field(default=None, repr=False, compare=False)
     sides: tuple | None = field(default=None, repr=False, compare=False)
 
@@ -103,7 +107,7 @@ def charts_to_bytes(charts: Charts) -> bytes:
     """An .npz (uncompressed) of the arrays and a JSON of the rest."""
     buf = io.BytesIO()
     meta = json.dumps({"pieces": charts.pieces, "fallbacks": charts.fallbacks,
-                       "seconds": charts.seconds})
+                       "seconds": charts.seconds, "method": charts.method})
     np.savez(buf, uvs=charts.uvs, faces=charts.faces, chart=charts.chart,
              vmapping=charts.vmapping, meta=np.frombuffer(meta.encode(), np.uint8))
     return buf.getvalue()

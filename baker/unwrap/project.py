@@ -443,7 +443,7 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
         uvv = uvf.reshape(-1, 2)[first]
     vmap = faces.reshape(-1)[first].astype(np.int64)
     charts = Charts(uvs=_normalized(uvv, uf, final, pos[vmap]), faces=uf, chart=final,
-                    vmapping=vmap, pieces=1)
+                    vmapping=vmap, pieces=1, method="project")
     charts.seconds = time.perf_counter() - t0
     return charts
 
