@@ -254,13 +254,22 @@ def test_tiles_keep_the_gutter_rule_in_each_tile_and_spill_in_order():
 
 
 def test_a_pack_failure_every_search_meets_is_said_once(ring_charts, monkeypatch):
-    # a small mesh runs three xatlas searches (unseeded and from both
-    # seeds), each through the same PACK_ATTEMPTS: one note per option set
+    # the joint search's workers dead, the per-seed searches run (one from
+    # each seed), each through the same PACK_ATTEMPTS: one note per option set
     from baker.unwrap import pack
 
     def crash(*args, **kwargs):
         raise RuntimeError("failed (exit status 1)")
 
+    real = pack._JointSearch.__init__
+
+    def broken(self, *args):
+        real(self, *args)
+        for w in self.workers:
+            w.proc.kill()
+            w.proc.wait()
+
+    monkeypatch.setattr(pack._JointSearch, "__init__", broken)
     monkeypatch.setattr(pack, "_run_pack", crash)
     got = pack.pack_charts(ring_charts, 256, 256, 2)
     assert got.packer in ("skyline", "shelf")
@@ -269,8 +278,9 @@ def test_a_pack_failure_every_search_meets_is_said_once(ring_charts, monkeypatch
 
 
 def test_an_interrupted_pack_kills_its_searches(ring_charts, monkeypatch, sigint_raises):
-    """Ctrl-C while the per-seed xatlas searches run (a small mesh's): their
-    workers are killed at once, not waited for, and no more are taken.  The
+    """Ctrl-C while the per-seed xatlas searches run (the joint search's
+    fall-back, here because its workers could not start): their workers
+    are killed at once, not waited for, and no more are taken.  The
     searches' workers are stand-ins that only a kill ends early (a real one
     may finish first, and answer, before the kill lands), so each one taken
     must have died of SIGKILL, whenever the interrupt arrived."""
@@ -295,6 +305,10 @@ def test_an_interrupted_pack_kills_its_searches(ring_charts, monkeypatch, sigint
             signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
         return w
 
+    def no_joint(self, *args):
+        raise OSError("no process to start")
+
+    monkeypatch.setattr(pack._JointSearch, "__init__", no_joint)
     monkeypatch.setattr(pack._Running, "take", take_and_interrupt)
     try:
         with pytest.raises(KeyboardInterrupt):

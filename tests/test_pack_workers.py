@@ -38,20 +38,6 @@ def test_workers_keep_to_one_cpu_each_only_when_they_fill_them(monkeypatch):
     assert worker_command(["--serve"], 5)[2:] == ["--cpu", "5", "--serve"]
 
 
-def test_the_unseeded_search_keeps_a_cpu_of_its_own(monkeypatch):
-    """A small mesh's three searches on two CPUs: the unseeded one (the
-    longest) alone on one, the two seeded ones sharing the other."""
-    from baker.unwrap.pack import search_cpus
-
-    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {3, 5})
-    assert search_cpus([0.0, 2.0, 1.0]) == [3, 5, 5]
-    assert search_cpus([2.0, 1.0]) == [3, 5]  # no unseeded search: as worker_cpus
-    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2})
-    assert search_cpus([0.0, 2.0, 1.0]) == [0, 1, 2]
-    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2, 3})
-    assert search_cpus([0.0, 2.0, 1.0]) == [None, None, None]  # CPUs to spare
-
-
 def _allowed(pid: int) -> str:
     with open(f"/proc/{pid}/status") as f:
         return next(x for x in f if x.startswith("Cpus_allowed_list:")).split(":")[1].strip()
@@ -139,8 +125,8 @@ def test_an_idle_worker_ends_itself():
 
 
 def test_a_small_unwrap_packs_on_its_charting_workers(monkeypatch):
-    """The small mesh's pack searches take the workers its charting gave
-    back: of its three searches' workers only one is started anew."""
+    """A small mesh's joint pack search takes the two workers its charting
+    gave back: none is started anew."""
     from baker.io.mesh import load_mesh
     from baker.unwrap.atlas import charts_for
 
@@ -160,9 +146,9 @@ def test_a_small_unwrap_packs_on_its_charting_workers(monkeypatch):
     assert charting == 2
     packed = pack_charts(charts, 256, 256, 2)
     assert packed.packer in ("xatlas", "skyline", "shelf")
-    assert len(starts) == charting + 1  # 3 searches: 2 warm workers and one more
-    # all idle, none lost (as many as the pool keeps)
-    assert sum(w.proc.poll() is None for w in starts) == min(3, warm.pool().most)
+    assert len(starts) == charting  # the joint search's two: the charting's
+    # all idle, none lost
+    assert sum(w.proc.poll() is None for w in starts) == min(2, warm.pool().most)
     warm.clear()
     assert all(w.proc.wait(timeout=30) == 0 for w in starts)  # ended at their input's end
 
@@ -175,8 +161,6 @@ def _valid(packed, charts, margin):
 
 @pytest.mark.parametrize("margin", [2, 4])
 def test_the_joint_search_answers_as_the_per_seed_searches(ring_charts, margin, monkeypatch):
-    # meshes past SMALL_MESH_FACES take the joint search; this one is small
-    monkeypatch.setattr(pack_mod, "SMALL_MESH_FACES", 0)
     # packed on the full grid, where xatlas beats the boxes on this torus at
     # both margins (on the grid twice as coarse the skyline wins at margin 2),
     # so that xatlas' answers are what is compared
@@ -199,7 +183,6 @@ def test_the_joint_search_answers_as_the_per_seed_searches(ring_charts, margin, 
 
 
 def test_a_failing_joint_search_falls_back_to_the_per_seed_searches(ring_charts, monkeypatch):
-    monkeypatch.setattr(pack_mod, "SMALL_MESH_FACES", 0)
     monkeypatch.setattr(pack_mod, "coarse_factor", lambda *a: 1)  # (as above: xatlas wins)
     real = pack_mod._JointSearch.__init__
 
@@ -414,8 +397,11 @@ def test_a_smooth_small_mesh_past_whole_mesh_faces_is_charted_by_projection(
     packs = []
     real_pack = pack_mod.pack_charts
     monkeypatch.setattr(charts_mod, "chart_mesh", one_chart_a_piece)
-    monkeypatch.setattr(pack_mod, "pack_charts",
-                        lambda c, *a, **kw: packs.append(kw.get("xatlas")) or real_pack(c, *a, **kw))
+    def spied_pack(c, *a, **kw):
+        packs.append(kw.get("xatlas"))
+        return real_pack(c, *a, **kw)
+
+    monkeypatch.setattr(pack_mod, "pack_charts", spied_pack)
     monkeypatch.setattr(unwrap_mod, "WHOLE_MESH_FACES", whole_faces)
     unwrap_mod._LAST = None
     uvm = unwrap_mod.unwrap_partitioned(ring, 256, 256, 2, 300.0, [], jobs=2)

@@ -30,7 +30,7 @@ import numpy as np
 from . import warm
 from .charts import Charts, _failure_text
 from .layouts import SKYLINE_STEP, chart_sides, charts_area, shelf_pack, skyline_pack
-from .partition import SMALL_MESH_FACES, xatlas_scale
+from .partition import xatlas_scale
 from .warm import worker_cpus
 from .worker import FLOOR_STEP, DensitySearch
 
@@ -398,8 +398,7 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     The NumPy packers go first and their density seeds xatlas' search
     (``worker.pack_search``): 1 pack where they win,
     4 instead of 6 elsewhere; xatlas must then beat them by 3 %
-    (FLOOR_STEP).  Up to SMALL_MESH_FACES faces the unseeded search runs
-    too.  Charts far from unit scale are packed scaled by a power of two
+    (FLOOR_STEP).  Charts far from unit scale are packed scaled by a power of two
     (partition.xatlas_scale: exact, so the NumPy packers' answers do not
     change, and xatlas' epsilons hold) and their density scaled back.
     With `xatlas` False only the NumPy packers run: charts by projection
@@ -423,17 +422,14 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     # one chart: its box is all there is to place, and xatlas turns charts
     # by 90 degrees only, so its shape pack fills no more than the box (the
     # bundled plane: 512.0 texels a unit against the skyline's 511.9999995)
-    # and costs its three searches (0.18 s of the plane's 0.7 s bake)
+    # and costs its searches (0.18 s of the plane's 0.7 s bake)
     xatlas = xatlas and 1 < charts.n_charts <= XATLAS_MAX_CHARTS
-    # a small mesh's packs are cheap, and xatlas' fit is not monotone in
-    # the density, so both searches run there and the denser wins: either
-    # one alone loses a few points of coverage on some mesh
-    # (measured: docs/unwrap.md, Measurements)
-    small = charts.faces.shape[0] <= SMALL_MESH_FACES
-    # larger meshes: one search from both seeds on two workers, which start
-    # while the NumPy packers run
+    # one search from both seeds on two workers, which start while the
+    # NumPy packers run (a small mesh's unseeded search besides gained at
+    # most 0.9 % of density, on 2 of 16 packs, for up to 5x the time:
+    # measured, docs/unwrap.md, Measurements)
     joint = None
-    if xatlas and not small:
+    if xatlas:
         try:
             joint = _JointSearch(charts, width, height, used, timeout)
         except OSError as exc:  # no process to start: the per-seed searches try again
@@ -464,7 +460,7 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
         if joint is not None:
             joint.close()
     if xatlas:
-        floors = [0.0, *seeds] if small else seeds or [0.0]  # 0: unseeded
+        floors = seeds or [0.0]  # 0: unseeded
         # each search is its own worker process, so they run side by side
         # (the answers do not depend on it: each search is deterministic,
         # and they are compared in this fixed order)
@@ -473,7 +469,7 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
             try:  # (an interrupt may land while the searches are still being submitted)
                 futures = [pool.submit(_xatlas_pack, charts, width, height, used, timeout, f,
                                        cpu, running)
-                           for f, cpu in zip(floors, search_cpus(floors), strict=True)]
+                           for f, cpu in zip(floors, worker_cpus(len(floors)), strict=True)]
                 answers = [f.result() for f in futures]
             except BaseException:  # interrupted: the searches' workers killed, none started
                 running.stop()
@@ -487,22 +483,6 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     # each search retries the same options: a failure they all met is said once
     best.notes = list(dict.fromkeys(best.notes))
     return best
-
-
-def search_cpus(floors: list[float]) -> list[int | None]:
-    """The CPU each per-seed search's worker keeps to (``warm.worker_cpus``),
-    the unseeded search (floor 0, first) on a CPU of its own where the
-    searches fill the CPUs: it packs up to UNSEEDED_TRIES times and more
-    while nothing fits, a seeded search stops at its first miss, so the
-    seeded ones share the other CPUs (a small mesh's three searches on two
-    CPUs: 0.55-0.83 s instead of 0.71-1.08 s on the bundled torus,
-    suzanne and spot, the same answers)."""
-    cpus = worker_cpus(len(floors))
-    pinned = sorted({c for c in cpus if c is not None})
-    if len(pinned) < 2 or not floors or floors[0] != 0.0:
-        return cpus
-    rest = pinned[1:]
-    return [pinned[0], *(rest[k % len(rest)] for k in range(len(floors) - 1))]
 
 
 def gutter_for(n_charts: int, width: int, height: int, margin: int) -> int:
