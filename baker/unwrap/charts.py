@@ -26,7 +26,7 @@ import numpy as np
 
 from ..io.mesh import MeshData
 from . import warm
-from .graph import chart_vertices, compact
+from .graph import chart_vertices, compact, vertex_charts
 from .partition import partition_faces, unwrap_budget, xatlas_scale
 from .warm import usable_cpus, worker_cpus
 
@@ -227,8 +227,7 @@ def _normalized(uvs: np.ndarray, faces: np.ndarray, chart: np.ndarray,
     a3 = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
     s2, s3 = np.bincount(chart, a2, n), np.bincount(chart, a3, n)
     scale = np.where(s2 > 0, np.sqrt(s3 / np.where(s2 > 0, s2, 1.0)), 1.0)
-    vchart = np.zeros(uvs.shape[0], np.int64)
-    vchart[faces.reshape(-1)] = np.repeat(chart, 3)
+    vchart = vertex_charts(uvs.shape[0], faces, chart)
     out = uvs * scale[vchart][:, None]
     lo = np.full((n, 2), np.inf)
     np.minimum.at(lo, vchart, out)

@@ -1,6 +1,7 @@
-"""Connected components of an undirected graph, and chart vertices (one
-per chart and mesh vertex: ``chart_vertices``, shared by the projection's
-charts and the copies of repeated faces).
+"""Connected components of an undirected graph, chart vertices (one per
+chart and mesh vertex: ``chart_vertices``, shared by the projection's
+charts and the copies of repeated faces) and each chart vertex's chart
+(``vertex_charts``).
 
 scipy.sparse.csgraph finds them, but importing it imports scipy.sparse,
 scipy.sparse.linalg and scipy.linalg (0.3-0.5 s), a fixed cost a cold bake
@@ -104,3 +105,12 @@ def chart_vertices(faces: np.ndarray, chart: np.ndarray,
     inverse = vertex_rank[corner_v]
     inverse[border] = rank[single.size + binv.reshape(-1)]
     return inverse.reshape(-1, 3), first
+
+
+def vertex_charts(n_uv: int, faces: np.ndarray, chart: np.ndarray) -> np.ndarray:
+    """(N,) int64 the chart of each of `n_uv` chart vertices (0 for one no
+    face uses).  faces (F, 3) int64 into them, chart (F,) int64 each face's
+    (a chart vertex belongs to the one chart of the faces that use it)."""
+    vchart = np.zeros(n_uv, np.int64)
+    vchart[faces.reshape(-1)] = np.repeat(chart, 3)
+    return vchart

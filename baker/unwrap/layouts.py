@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from .charts import Charts
+from .graph import vertex_charts
 
 
 def chart_sides(charts: Charts) -> tuple[np.ndarray, np.ndarray]:
@@ -33,8 +34,7 @@ def chart_sides(charts: Charts) -> tuple[np.ndarray, np.ndarray]:
             and kept[3] == sums):
         return kept[1], kept[2]
     n = charts.n_charts
-    vchart = np.zeros(charts.uvs.shape[0], np.int64)
-    vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
+    vchart = vertex_charts(charts.uvs.shape[0], charts.faces, charts.chart)
     hi = np.zeros((n, 2))
     np.maximum.at(hi, vchart, charts.uvs)
     t = charts.uvs[charts.faces]
@@ -108,8 +108,7 @@ def shelf_pack(charts: Charts, width: int, height: int, margin: int) -> tuple[np
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if fits(mid) else (lo, mid)
     at, _ = _shelf_layout(sides, order, lo, width, gap)
-    vchart = np.zeros(charts.uvs.shape[0], np.int64)
-    vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
+    vchart = vertex_charts(charts.uvs.shape[0], charts.faces, charts.chart)
     texel = at[vchart] + charts.uvs * lo
     return np.clip(texel / (width, height), 0.0, 1.0), lo
 
@@ -298,8 +297,7 @@ def place_boxes(charts: Charts, sides: np.ndarray, at: np.ndarray, density: floa
     box = sides * density
     cells = np.stack([chart_cells(box[:, 0]), chart_cells(box[:, 1])], axis=1)
     origin = at + 0.5 * (cells - box)
-    vchart = np.zeros(charts.uvs.shape[0], np.int64)
-    vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
+    vchart = vertex_charts(charts.uvs.shape[0], charts.faces, charts.chart)
     return origin[vchart] + charts.uvs * density
 
 

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..io.mesh import MeshData
 from .charts import Charts, _normalized
-from .graph import chart_vertices, compact, connected_components
+from .graph import chart_vertices, compact, connected_components, vertex_charts
 
 # Subdivisions of the icosahedron whose vertices are the chart directions:
 # 0 gives 12 directions, every unit vector within ~37 degrees of one; 1 (42
@@ -230,8 +230,7 @@ def overlapping(uv: np.ndarray, faces: np.ndarray, chart: np.ndarray) -> np.ndar
               - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
     lo = np.full((nc, 2), np.inf)
     hi = np.full((nc, 2), -np.inf)
-    vchart = np.zeros(uv.shape[0], np.int64)
-    vchart[faces.reshape(-1)] = np.repeat(chart, 3)
+    vchart = vertex_charts(uv.shape[0], faces, chart)
     np.minimum.at(lo, vchart, uv)
     np.maximum.at(hi, vchart, uv)
     extent2 = np.maximum(((hi - lo) ** 2).sum(axis=1), 1e-300)  # (C,) squared diagonal
@@ -627,8 +626,7 @@ def box_rotation(uv: np.ndarray, faces: np.ndarray, chart: np.ndarray) -> np.nda
     than tall.  Only boundary vertices are looked at (the convex hull's are
     among them).  faces (F, 3) int64 into uv, chart (F,) int64 compact."""
     nc = int(chart.max()) + 1
-    vchart = np.zeros(uv.shape[0], np.int64)
-    vchart[faces.reshape(-1)] = np.repeat(chart, 3)
+    vchart = vertex_charts(uv.shape[0], faces, chart)
     e = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
     key = e[:, 0] * np.int64(uv.shape[0]) + e[:, 1]
     uk, count = np.unique(key, return_counts=True)
@@ -695,8 +693,7 @@ def without_overlaps(mesh: MeshData, charts: Charts) -> Charts:
     signed = ((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
               - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
     turn = np.bincount(charts.chart, signed, n)
-    vchart = np.zeros(charts.uvs.shape[0], np.int64)
-    vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
+    vchart = vertex_charts(charts.uvs.shape[0], charts.faces, charts.chart)
     uv = charts.uvs.copy()
     uv[turn[vchart] < 0, 0] *= -1.0
     bad = overlapping(uv, charts.faces, charts.chart)
