@@ -206,7 +206,8 @@ def list_devices() -> list[tuple[str, str, object]]:
 def pick_device(spec: str | None):
     """Choose an OpenCL device: SPEC is "P:D" (platform:device indices) or a
     case-insensitive substring of "platform / device"; default: the first
-    GPU, else the first device.  Env BAKER_DEVICE gives a default SPEC."""
+    GPU, else the first device, passing over one that cannot build a
+    program where there are several.  Env BAKER_DEVICE gives a default SPEC."""
     import pyopencl as cl
 
     devices = list_devices()
@@ -219,10 +220,62 @@ def pick_device(spec: str | None):
                 return dev
         known = "; ".join(f"{k} = {d}" for k, d, _ in devices)
         raise BakeInputError(f"no OpenCL device matches --device {spec!r}; available: {known}")
-    for _, _, dev in devices:
-        if dev.type & cl.device_type.GPU:
-            return dev
-    return devices[0][2]
+    # GPUs first, then the rest, each kind in the platforms' order
+    ordered = sorted((dev for _, _, dev in devices),
+                     key=lambda dev: not dev.type & cl.device_type.GPU)
+    if len(ordered) > 1:
+        # a device that cannot build a program is passed over (PoCL from pip
+        # beside a system PoCL on a CPU its LLVM does not know: _UNKNOWN_CPU)
+        for dev in ordered:
+            if device_builds(dev):
+                return dev
+    return ordered[0]
+
+
+# What clang says when PoCL asks it for the CPU its LLVM named "generic": a
+# CPU newer than that LLVM (PoCL 3.0 from pip has LLVM 14, which does not
+# know AMD Zen 5), where no program builds at all.
+_UNKNOWN_CPU = "unknown target CPU"
+
+
+def unknown_cpu_help(device) -> str:
+    """The one line for a device whose compiler does not know the CPU."""
+    return (f"the OpenCL device {device.name.strip()!r} ({device.platform.version.strip()}) "
+            f"cannot compile for this CPU, which its LLVM does not know: install a newer "
+            f"PoCL (Debian and Ubuntu: apt install pocl-opencl-icd; bake then picks the "
+            f"device that builds) or name another with --device")
+
+
+def device_builds(dev) -> bool:
+    """Whether a one-line program builds on `dev`: tried once per device,
+    driver and platform version, the answer kept in ``<cache
+    dir>/devices`` (a try costs 10-70 ms, reading the answer nothing), so
+    only the first process on a machine with several devices pays it."""
+    import hashlib
+
+    import pyopencl as cl
+
+    h = hashlib.sha256()
+    for part in (dev.name, dev.version, dev.driver_version, dev.platform.name,
+                 dev.platform.version):
+        h.update(part.encode("utf-8", "surrogateescape") + b"\0")
+    path = os.path.join(default_cache_dir(), "devices", h.hexdigest()[:32])
+    with contextlib.suppress(OSError), open(path, encoding="ascii") as fh:
+        return fh.read().strip() == "builds"
+    with build_lock(), quiet_compiler():
+        try:
+            cl.Program(cl.Context([dev]), "__kernel void probe(__global int *a) { a[0] = 1; }"
+                       ).build()
+            builds = True
+        except cl.Error:
+            builds = False
+    with contextlib.suppress(OSError):
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        tmp = f"{path}.tmp-{os.getpid()}"
+        with open(tmp, "w", encoding="ascii") as fh:
+            fh.write("builds\n" if builds else "cannot build\n")
+        os.replace(tmp, path)
+    return builds
 
 
 @contextlib.contextmanager
@@ -428,6 +481,8 @@ class Device:
                         if "PATTERN_DIGEST" in defines:  # a user's pattern file: theirs to fix
                             raise pattern_compile_error(str(defines["PATTERN_SOURCE"]),
                                                         str(exc)) from None
+                        if _UNKNOWN_CPU in str(exc):  # no program builds here
+                            raise BakeInputError(unknown_cpu_help(self.device)) from None
                         raise RuntimeError(
                             f"building {filename} {options} failed: {exc}"
                         ) from exc

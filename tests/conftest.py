@@ -70,13 +70,23 @@ def _session_binaries(tmp_path_factory):
     return str(tmp_path_factory.mktemp("kernel-binaries"))
 
 
+@pytest.fixture(scope="session")
+def _session_devices(tmp_path_factory):
+    """One folder of the devices' build probes (baker/device.py
+    device_builds) for every test's cache folder, for the same reason: a
+    machine with several OpenCL devices would probe them in every process."""
+    return str(tmp_path_factory.mktemp("device-probes"))
+
+
 @pytest.fixture(autouse=True)
-def _private_bake_cache(_session_bake_cache, _session_binaries, tmp_path_factory, monkeypatch):
+def _private_bake_cache(_session_bake_cache, _session_binaries, _session_devices,
+                        tmp_path_factory, monkeypatch):
     """And each test its own folder, so no test reads an earlier test's
     entries (a test of the cold path must run it, and sets a cache folder
     of its own, with no binaries)."""
     folder = tmp_path_factory.mktemp("baker-cache")
     os.symlink(_session_binaries, folder / "binaries")
+    os.symlink(_session_devices, folder / "devices")
     monkeypatch.setenv("BAKER_CACHE_DIR", str(folder))
 
 
