@@ -278,6 +278,22 @@ def device_builds(dev) -> bool:
     return builds
 
 
+# The work-group size of the launches over a mesh's triangles or vertices.
+# Left to the driver, PoCL takes the largest size that divides the count
+# and compiles a work-group function for each size it meets: a mesh it has
+# not seen cost every cold bake 0.1-0.17 s of compiling (two such launches,
+# measured on the Zen 5 with the system's PoCL 3.1), and a prime count ran
+# in groups of one item.  Padded to a multiple of one size, every mesh runs
+# the functions compiled once; those kernels return early past their count.
+GROUP_1D = 64
+
+
+def grid_1d(n: int) -> tuple[tuple[int], tuple[int]]:
+    """((global,), (local,)) of a launch over n items, n rounded up to a
+    multiple of GROUP_1D (at least one group)."""
+    return (max(1, -(-int(n) // GROUP_1D)) * GROUP_1D,), (GROUP_1D,)
+
+
 @contextlib.contextmanager
 def build_lock():
     """Hold the inter-process program-build lock; yields the folder for

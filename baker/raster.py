@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .device import BufferPool
+from .device import BufferPool, grid_1d
 from .texel import fixed_triangles, triangle_texel_bounds
 
 
@@ -69,7 +69,7 @@ class Rasterizer:
             return out, id_buf
         list_buf = cl.Buffer(self.device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=tris)
         self.kernel(
-            q, (int(tris.size),), None,
+            q, *grid_1d(tris.size),
             self.fx_buf, list_buf, np.int32(tris.size), np.int32(self.n_tris),
             np.int32(self.height), np.int32(x0), np.int32(r0), np.int32(tw), np.int32(th),
             id_buf,

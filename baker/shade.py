@@ -17,7 +17,7 @@ import os
 import numpy as np
 
 from .abi import AA_MODES, AA_SAMPLED, LIGHTING_MODES, TRI_FIELDS, TRI_OFFSETS, TRI_STRIDE
-from .device import BufferPool
+from .device import BufferPool, grid_1d
 from .param_table import pack_vector, vector_layout
 from .params import LIGHT_PARAMS
 from .pattern_coords import cell_origins, is_identity, to_pattern_points, to_pattern_vectors
@@ -362,7 +362,7 @@ class Shader:
         ec_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=ec)
         en_buf = cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=en)
         out_buf = cl.Buffer(ctx, mf.WRITE_ONLY, out.nbytes)
-        k(self.device.queue, (nv,), None, ec_buf, en_buf, np.int32(nv), self.l_buf, out_buf)
+        k(self.device.queue, *grid_1d(nv), ec_buf, en_buf, np.int32(nv), self.l_buf, out_buf)
         cl.enqueue_copy(self.device.queue, out, out_buf)
         return out
 

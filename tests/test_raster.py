@@ -76,3 +76,19 @@ def test_clockwise_uv_triangles_are_covered(device):
     ids = rasterize(device, uvs, faces, 32, 32)
     assert (ids == 1).sum() > 200
     np.testing.assert_array_equal(ids, raster_reference(uvs, faces, 32, 32))
+
+
+@pytest.mark.parametrize("n", [1, 63, 64, 65, 127])
+def test_any_triangle_count_rasterizes_in_padded_groups(device, n):
+    # the launch is padded to whole groups of GROUP_1D (one compiled
+    # work-group function for every mesh): the items past the count must
+    # leave the image alone, on either side of a group's edge
+    from baker.device import GROUP_1D, grid_1d
+
+    (size,), (local,) = grid_1d(n)
+    assert local == GROUP_1D and size % GROUP_1D == 0 and n <= size < n + GROUP_1D
+    rng = np.random.default_rng(n)
+    uvs = rng.uniform(0.0, 1.0, (3 * n, 2))
+    faces = np.arange(3 * n).reshape(n, 3)
+    np.testing.assert_array_equal(rasterize(device, uvs, faces, 40, 24),
+                                  raster_reference(uvs, faces, 40, 24))

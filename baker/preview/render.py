@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..device import grid_1d
 from ..raster import tile_triangles
 from ..shade import shade_defines
 from ..texel import triangle_texel_bounds
@@ -78,7 +79,7 @@ class PreviewRenderer:
                     np.int32(band_h), zbuf, ids)
             defines = preview_defines(self.params, "texture")
             for name in ("preview_depth", "preview_ids"):
-                self.device.kernel("preview.cl", name, defines)(q, (int(tris.size),), None, *args)
+                self.device.kernel("preview.cl", name, defines)(q, *grid_1d(tris.size), *args)
         return ids
 
     def render(self, mode: str, texture: np.ndarray | None = None) -> np.ndarray:
