@@ -47,12 +47,15 @@ def _bake(mesh, cache_dir, res, margin=2):
 def test_rebake_at_another_resolution_repacks_cached_charts(donut, tmp_path, chart_calls):
     first = _bake(donut, tmp_path, 96)
     assert first.summary()["unwrap"]["charts_cached"] is False
-    assert len(chart_calls) == 1
+    # one charting (two where the first spreads the density too wide:
+    # atlas.MAX_SPREAD, as this coarse donut's does)
+    charted = len(chart_calls)
+    assert charted in (1, 2)
     assert len(glob.glob(str(tmp_path / "geometry" / "*.charts.npz"))) == 1
     second = _bake(donut, tmp_path, 160, margin=3)
     report = second.summary()["unwrap"]
     assert report["charts_cached"] is True and report["seconds_charting"] == 0.0
-    assert len(chart_calls) == 1  # re-packed, not re-charted
+    assert len(chart_calls) == charted  # re-packed, not re-charted
     fresh = choose_uvs(donut, "unwrap", 160, 160, 3, 300.0, [])
     np.testing.assert_array_equal(second.uvmesh.uvs, fresh.uvs)
     np.testing.assert_array_equal(second.uvmesh.faces, fresh.faces)
@@ -61,16 +64,18 @@ def test_rebake_at_another_resolution_repacks_cached_charts(donut, tmp_path, cha
 
 def test_corrupt_charts_entry_is_ignored_and_replaced(donut, tmp_path, chart_calls):
     _bake(donut, tmp_path, 96)
+    charted = len(chart_calls)
     (path,) = glob.glob(str(tmp_path / "geometry" / "*.charts.npz"))
     with open(path, "r+b") as fh:
         fh.seek(os.path.getsize(path) // 2)
         fh.write(b"\xff" * 64)
     again = _bake(donut, tmp_path, 128)
     assert again.summary()["unwrap"]["charts_cached"] is False
-    assert len(chart_calls) == 2
+    assert len(chart_calls) == 2 * charted
     assert any("corrupt charts cache entry" in w for w in again.warnings)
     third = _bake(donut, tmp_path, 112)  # the rebuild replaced the bad entry
-    assert third.summary()["unwrap"]["charts_cached"] is True and len(chart_calls) == 2
+    assert third.summary()["unwrap"]["charts_cached"] is True
+    assert len(chart_calls) == 2 * charted
 
 
 def test_charts_entry_refused_for_another_mesh_shape(donut, tmp_path):

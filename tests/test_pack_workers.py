@@ -412,5 +412,9 @@ def test_a_smooth_small_mesh_past_whole_mesh_faces_is_charted_by_projection(
         assert uvm.charts == want.n_charts
         assert np.array_equal(np.sort(uvm.vmapping), np.sort(want.vmapping))
     else:  # the whole-mesh charting with the merging, packed by xatlas too
-        assert calls == [None, unwrap_mod.SMALL_MESH_OPTIONS] and packs == [True]
+        # (and the tighter charting after it where it spreads the density
+        # past atlas.MAX_SPREAD, as this ring's whole-mesh charts do)
+        assert calls[:2] == [None, unwrap_mod.SMALL_MESH_OPTIONS] and packs == [True]
+        assert calls[2:] in ([], [{**unwrap_mod.SMALL_MESH_OPTIONS,
+                                   **unwrap_mod.SPREAD_OPTIONS}])
         assert uvm.report["method"] == "partitioned"

@@ -449,3 +449,38 @@ def test_a_mesh_far_from_unit_scale_unwraps_as_at_unit_scale(ring, method, scale
     # the density is per modeling unit of the mesh as given
     ratio = uvm.report["texel_density"] * scale / base.report["texel_density"]
     assert 0.9 < ratio < 1.1
+
+
+def test_charts_that_spread_the_density_wide_are_charted_again_tighter(ring, ring_charts,
+                                                                         monkeypatch):
+    # a coarse sphere: xatlas at its default chart cost stretches its few
+    # charts to a density spread of 1.5; with the cost capped it spreads 1.2
+    import trimesh
+
+    from baker.io.mesh import mesh_from_trimesh
+    from baker.unwrap import atlas
+
+    mesh = mesh_from_trimesh(trimesh.creation.icosphere(subdivisions=3))
+    loose = chart_mesh(mesh, piece_faces=PIECE)
+    assert atlas.charts_spread(mesh, loose) > atlas.MAX_SPREAD  # (else this tests nothing)
+    calls = []
+    real = charts_mod.chart_mesh
+
+    def counted(*args, **kwargs):
+        calls.append(kwargs.get("options"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(charts_mod, "chart_mesh", counted)
+    charts = atlas.charts_for(mesh, RES, RES, 4, 60.0, None, None)[0]
+    spread = atlas.charts_spread(mesh, charts)
+    assert spread <= atlas.MAX_SPREAD < atlas.charts_spread(mesh, loose)
+    assert any(o and o.get("max_cost") == atlas.SPREAD_OPTIONS["max_cost"] for o in calls)
+    # the figure is density_spread's once packed at one density
+    packed = pack_charts(charts, RES, RES, 4)
+    assert density_spread(packed.uvs, charts.faces, mesh.positions[charts.vmapping],
+                          RES, RES) == pytest.approx(spread, rel=1e-6)
+    # charts under the bound are charted once
+    calls.clear()
+    assert atlas.charts_spread(ring, ring_charts) <= atlas.MAX_SPREAD
+    atlas.charts_for(ring, RES, RES, 4, 60.0, None, None)
+    assert not any(o and "max_cost" in o for o in calls)

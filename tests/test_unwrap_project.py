@@ -345,3 +345,25 @@ def test_chart_vertices_are_numpy_unique_of_chart_vertex_keys():
         got_inverse, got_first = _chart_vertices(faces, chart, nv)
         assert np.array_equal(got_inverse, inverse.reshape(-1, 3))
         assert np.array_equal(got_first, first)
+
+
+@pytest.mark.parametrize("name", ["torus", "bumpy", "helicoid"])
+def test_an_atlas_past_the_mean_anisotropy_is_charted_again_tighter(name):
+    from baker.unwrap import project
+
+    mesh = dict(_hostile_meshes())[name]
+    loose, loose_lean = project._project_charts(mesh, project.DIRECTIONS, project.MAX_ANGLE,
+                                                project.SMALL_CHART, None)
+    tight, tight_lean = project._project_charts(mesh, project.DIRECTIONS, project.TIGHT_ANGLE,
+                                                project.SMALL_CHART, None)
+    # the closed form (area over projected area) is the SVD's ratio exactly
+    for charts, lean in ((loose, loose_lean), (tight, tight_lean)):
+        got = mean_anisotropy(charts.uvs, charts.faces, mesh.positions[charts.vmapping])
+        assert lean == pytest.approx(got, rel=1e-9)
+    kept = project_charts(mesh)
+    kept_lean = mean_anisotropy(kept.uvs, kept.faces, mesh.positions[kept.vmapping])
+    if loose_lean <= project.MEAN_ANISOTROPY:  # under the bound: the one charting
+        assert np.array_equal(kept.chart, loose.chart)
+    else:  # past it: the lower of the two
+        assert kept_lean == pytest.approx(min(loose_lean, tight_lean), rel=1e-9)
+    assert kept_lean <= loose_lean

@@ -400,6 +400,26 @@ SMALL_MESH_OPTIONS = {"max_iterations": 1}
 WHOLE_MESH_FACES = 5_000
 # The charting of a crowded texture (see charts_for): the chart merging on.
 CROWDED_OPTIONS = {"max_iterations": 1}
+# xatlas charts whose texel density spreads wider than MAX_SPREAD (the 90th
+# over the 10th area-weighted percentile of each face's UV area per unit of
+# its area, density_spread's figure; Smart UV Project's is 1.37-1.47 on the
+# bench's meshes) are charted again with xatlas' chart cost capped at
+# SPREAD_OPTIONS' (its default 2.0 lets a chart stretch that far), and the
+# charts that spread less are kept: a 3,796-face ball 1.41 -> 1.14 and a
+# 5,856-face cow 1.36 -> 1.15, with more coverage at 2048^2 and 4096^2.
+# Not for every mesh: the cap lowers others' coverage by up to 11 points at
+# 1024^2 and raises a chair's anisotropy past 1.10 (measured: docs/unwrap.md,
+# Measurements).
+MAX_SPREAD = 1.30
+SPREAD_OPTIONS = {"max_cost": 1.0}
+
+
+def charts_spread(mesh: MeshData, charts) -> float:
+    """density_spread of `charts` as any pack at one density lays them out
+    (each chart's UV area is its 3D area: charts._normalized)."""
+    from .quality import density_spread
+
+    return density_spread(charts.uvs, charts.faces, mesh.positions[charts.vmapping], 1, 1)
 
 
 def projected(mesh: MeshData, charts_cache=None, max_charts: float | None = None):
@@ -522,6 +542,7 @@ def _charted(mesh: MeshData, size: int, options: dict | None, timeout: float,
             return charts, True
     charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress, piece_faces=size,
                         options=options)
+    charted_as = (size, options)  # (piece faces, options) of the charts kept
     if (mesh.n_faces <= SMALL_MESH_FACES and 1 < charts.pieces
             and 2 * charts.n_charts < 3 * charts.pieces):
         # about one chart a piece: the cuts made the charts (bent strips
@@ -538,8 +559,17 @@ def _charted(mesh: MeshData, size: int, options: dict | None, timeout: float,
             charts = dataclasses.replace(by_projection,
                                          seconds=charts.seconds + by_projection.seconds)
         else:
+            charted_as = (mesh.n_faces, SMALL_MESH_OPTIONS)
             charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress,
                                 piece_faces=mesh.n_faces, options=SMALL_MESH_OPTIONS)
+    if charts.method != "project" and charts_spread(mesh, charts) > MAX_SPREAD:
+        tighter = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress,
+                             piece_faces=charted_as[0],
+                             options={**(charted_as[1] or {}), **SPREAD_OPTIONS})
+        seconds = charts.seconds + tighter.seconds
+        if charts_spread(mesh, tighter) < charts_spread(mesh, charts):
+            charts = tighter
+        charts = dataclasses.replace(charts, seconds=seconds)
     if charts.method != "project":
         charts = without_overlaps(mesh, charts)  # xatlas' charts may overlap themselves
     if key is not None:

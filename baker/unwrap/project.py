@@ -47,6 +47,14 @@ DIRECTIONS = 0
 # The most a triangle may lean from its chart's direction (anisotropy
 # 1 / cos: 1.41 at 45 degrees).
 MAX_ANGLE = 50.0
+# An atlas whose area-weighted mean anisotropy passes MEAN_ANISOTROPY (a
+# mesh whose faces lean far from all twelve directions: a 13,890-face bunny
+# averages 1.102) is charted again with faces leaning at most TIGHT_ANGLE
+# from theirs (that bunny: 1.089, and 18 % more charts; a tighter limit for
+# every mesh would cost the meshes under it up to 15 % of their coverage at
+# 1024^2: measured, docs/unwrap.md, Measurements).
+MEAN_ANISOTROPY = 1.10
+TIGHT_ANGLE = 45.0
 # Charts of at most this many faces are merged into a neighbour where they can be.
 SMALL_CHART = 128
 MERGE_PASSES = 4
@@ -389,7 +397,27 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
     first labelling already gives more than `max_charts` charts: the
     overlap rounds and the box splits only ever cut charts, so the answer
     would have more (a CAD model's thousands of facets are known after
-    0.01-0.05 s of the 0.2-0.3 s the whole charting takes)."""
+    0.01-0.05 s of the 0.2-0.3 s the whole charting takes).
+
+    Where the charts' area-weighted mean anisotropy passes MEAN_ANISOTROPY,
+    the mesh is charted again with its faces leaning at most TIGHT_ANGLE
+    from their direction, and the atlas with the lower mean is kept (its
+    seconds are both chartings')."""
+    got = _project_charts(mesh, subdivisions, max_angle, small, max_charts)
+    if got is None or got[1] <= MEAN_ANISOTROPY or max_angle <= TIGHT_ANGLE:
+        return None if got is None else got[0]
+    tight = _project_charts(mesh, subdivisions, TIGHT_ANGLE, small, max_charts)
+    if tight is None:
+        return got[0]
+    keep = tight[0] if tight[1] < got[1] else got[0]
+    keep.seconds = got[0].seconds + tight[0].seconds
+    return keep
+
+
+def _project_charts(mesh: MeshData, subdivisions: int, max_angle: float, small: int,
+                    max_charts: float | None) -> tuple[Charts, float] | None:
+    """project_charts' one charting at `max_angle`: (charts, their
+    area-weighted mean anisotropy), or None (see there)."""
     t0 = time.perf_counter()
     pos, faces = mesh.positions, mesh.faces
     n = faces.shape[0]
@@ -432,6 +460,14 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
             final[sel] = offset + f
             uv_final[sel] = uv
             offset += int(f.max()) + 1 if f.size else 0
+    # a face projected along an axis it leans from by t keeps its extent
+    # along the axis' plane and is squeezed by cos t across: its anisotropy
+    # is its area over its projected area (1 where it is laid flat alone)
+    t = uv_final
+    projected = np.abs((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
+                       - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
+    ok = (area > 0) & (projected > 0)
+    lean = float((area[ok] ** 2 / projected[ok]).sum() / max(area[ok].sum(), 1e-300))
     final = _by_first_face(final)
     uf, first = chart_vertices(faces, final, pos.shape[0])
     uvv = box_rotation(uv_final.reshape(-1, 2)[first], uf, final)
@@ -444,7 +480,7 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
     charts = Charts(uvs=_normalized(uvv, uf, final, pos[vmap]), faces=uf, chart=final,
                     vmapping=vmap, pieces=1, method="project")
     charts.seconds = time.perf_counter() - t0
-    return charts
+    return charts, lean
 
 
 def _chart_groups(chart: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
