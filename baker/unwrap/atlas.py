@@ -562,12 +562,13 @@ def _charted(mesh: MeshData, size: int, options: dict | None, timeout: float,
             charted_as = (mesh.n_faces, SMALL_MESH_OPTIONS)
             charts = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress,
                                 piece_faces=mesh.n_faces, options=SMALL_MESH_OPTIONS)
-    if charts.method != "project" and charts_spread(mesh, charts) > MAX_SPREAD:
+    spread = None if charts.method == "project" else charts_spread(mesh, charts)
+    if spread is not None and spread > MAX_SPREAD:
         tighter = chart_mesh(mesh, jobs=jobs, timeout=timeout, progress=progress,
                              piece_faces=charted_as[0],
                              options={**(charted_as[1] or {}), **SPREAD_OPTIONS})
         seconds = charts.seconds + tighter.seconds
-        if charts_spread(mesh, tighter) < charts_spread(mesh, charts):
+        if charts_spread(mesh, tighter) < spread:
             charts = tighter
         charts = dataclasses.replace(charts, seconds=seconds)
     if charts.method != "project":
