@@ -126,6 +126,25 @@ def parse_aa(value: str) -> tuple[str, int]:
     raise BakeInputError(f"unknown --aa {value!r}: use {_or_list(AA_SPELLINGS)}")
 
 
+# PNG's zlib level by default: 1, as Blender writes its PNGs (its 15 %
+# compression), with unfiltered rows; libpng's own default, level 6 with a
+# filter chosen per row, took 0.30 s of a 1.65 s cold 1024^2 bake of a
+# minified brick (5x level 1's write, for a file 3 % smaller there, a third
+# smaller on the smooth lit torus: measured, docs/performance.md)
+PNG_COMPRESSION = 1
+
+
+def parse_png_compression(value: Any) -> int:
+    try:
+        level = int(value)
+    except (TypeError, ValueError):
+        raise BakeInputError(f"--png-compression must be a whole number 0-9, got {value!r}") \
+            from None
+    if not 0 <= level <= 9:
+        raise BakeInputError(f"--png-compression must be between 0 and 9, got {level}")
+    return level
+
+
 def parse_jobs(value: Any) -> int:
     try:
         jobs = int(value)
@@ -285,6 +304,10 @@ _TAIL = (
           switch=True, default_text="8"),
     Param("alpha", False, flag, "PNG/TIFF: store coverage as alpha (Blender multiplies by it)",
           type=bool, switch=True),
+    Param("png_compression", PNG_COMPRESSION, parse_png_compression,
+          "PNG: zlib level 0-9; up to 3 the rows are left unfiltered (fastest), from 4 "
+          "libpng filters each row too (smaller files on smooth light, slower)", type=int,
+          metavar="LEVEL", output=False),
     Param("raw", False, flag, "EXR: store display values instead of scene-linear", type=bool,
           switch=True),
     Param("unwrap_timeout", 300.0, number("unwrap_timeout"), "seconds the unwrap may take",

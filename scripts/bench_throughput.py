@@ -13,7 +13,8 @@ One run measures, on the chosen OpenCL device, at N x N on the bundled torus
   texel x aa none / analytic;
 - ``raster`` and ``gutter``: a cold bake's two geometry stages over its bands;
 - ``oiio exr`` / ``oiio png``: OpenImageIO writing the same, precomputed
-  pixels alone (half RGBA zip EXR; 8-bit RGB PNG, as a bake writes them);
+  pixels alone (half RGBA zip EXR; 8-bit RGB PNG at the bake's zlib level
+  and filter, as a bake writes them);
 - ``bake exr`` / ``bake png``: a warm bake (geometry cached, kernels built)
   through the Python API, the stages it reports; ``... streamed``: the same
   with ``keep_arrays=False`` (no whole-image arrays returned: what a bake
@@ -165,6 +166,8 @@ def time_writes(color: np.ndarray, work: str, repeat: int) -> dict[str, float]:
     import OpenImageIO as oiio
 
     from baker.colour import encode_display, srgb_to_linear
+    from baker.io.textures import png_attributes
+    from baker.params import PNG_COMPRESSION
 
     exr = np.empty(color.shape, np.float16)
     exr[..., :3] = srgb_to_linear(color[..., :3])
@@ -174,8 +177,8 @@ def time_writes(color: np.ndarray, work: str, repeat: int) -> dict[str, float]:
     return {
         "oiio exr": best_of(lambda: oiio_write(p_exr, exr, oiio.HALF, ("R", "G", "B", "A"),
                                                {"compression": "zip"}), repeat),
-        "oiio png": best_of(lambda: oiio_write(p_png, png, oiio.UINT8, ("R", "G", "B"), {}),
-                            repeat),
+        "oiio png": best_of(lambda: oiio_write(p_png, png, oiio.UINT8, ("R", "G", "B"),
+                                               png_attributes(PNG_COMPRESSION)), repeat),
     }
 
 

@@ -11,7 +11,8 @@ torus, geometry cached, kernels built, ``--aa none``, to EXR (half RGBA
 zip) and PNG (8-bit RGB), with the whole-image arrays kept (the Python
 API's default at 4096 x 4096) and streamed (``keep_arrays=False``).
 OpenImageIO alone writes the bake's own pixels (precomputed from this
-tree's colour as the bake stores them) with its default settings.
+tree's colour as the bake stores them) with the bake's settings (EXR zip;
+PNG at the bake's zlib level and filter).
 """
 
 from __future__ import annotations
@@ -39,8 +40,10 @@ def oiio_write(kind):
     import OpenImageIO as oiio
     with np.load(pixels) as data:
         px = data[kind]
+    from baker.io.textures import png_attributes
+    from baker.params import PNG_COMPRESSION
     fmt, ch, attrs = ((oiio.HALF, ("R", "G", "B", "A"), {"compression": "zip"}) if kind == "exr"
-                      else (oiio.UINT8, ("R", "G", "B"), {}))
+                      else (oiio.UINT8, ("R", "G", "B"), png_attributes(PNG_COMPRESSION)))
     h, w, c = px.shape
     spec = oiio.ImageSpec(w, h, c, fmt)
     spec.channelnames = ch

@@ -153,6 +153,12 @@ def test_options_a_format_ignores_are_said(tmp_path, capsys):
     assert "--16bit does not apply to a .exr texture" in capsys.readouterr().err
     assert main([plane, "--out", str(tmp_path / "a.png"), "--resolution", "16", "--float"]) == 0
     assert "--float does not apply to a .png texture" in capsys.readouterr().err
+    assert main([plane, "--out", str(tmp_path / "a.tif"), "--resolution", "16",
+                 "--png-compression", "9"]) == 0
+    assert "--png-compression does not apply to a .tif texture" in capsys.readouterr().err
+    # at its default it is no option given
+    assert main([plane, "--out", str(tmp_path / "b.tif"), "--resolution", "16"]) == 0
+    assert "png-compression" not in capsys.readouterr().err
 
 
 def test_out_naming_a_directory_says_so(tmp_path, capsys):

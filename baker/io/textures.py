@@ -21,7 +21,7 @@ import numpy as np
 
 from ..colour import encode_display, srgb_to_linear
 from ..errors import BakeInputError, BakeInternalError
-from ..params import SCALAR_OUTPUTS
+from ..params import PNG_COMPRESSION, SCALAR_OUTPUTS
 from .files import (
     WRITE_REFUSALS,
     Transaction,
@@ -76,6 +76,22 @@ TEXTURE_FORMATS = {
 TEXTURE_EXTS = tuple(TEXTURE_FORMATS)
 
 
+# libpng's filter flags (png.h): PNG_FILTER_NONE, and the zlib levels that
+# take it: at levels 1-3 the per-row filter search is most of the encoder's
+# time (measured, docs/performance.md)
+PNG_FILTER_NONE = 0x08
+PNG_UNFILTERED_LEVELS = 3
+
+
+def png_attributes(level: int) -> dict:
+    """OpenImageIO's PNG writer attributes for zlib `level` (0-9): rows left
+    unfiltered up to PNG_UNFILTERED_LEVELS, libpng's choice per row above."""
+    attrs: dict = {"png:compressionLevel": int(level)}
+    if level <= PNG_UNFILTERED_LEVELS:
+        attrs["png:filter"] = PNG_FILTER_NONE
+    return attrs
+
+
 def ignored_options(fmt: TextureFormat, params) -> list[str]:
     """A note for each output option given that this format does not use
     (e.g. --16bit with an EXR), rather than ignoring it silently."""
@@ -90,6 +106,9 @@ def ignored_options(fmt: TextureFormat, params) -> list[str]:
         value = getattr(params, field)
         if (not value) if field == "half" else value:
             notes.append(f"{flag} does not apply to a {fmt.ext} texture and is ignored: {why}")
+    if fmt.ext != ".png" and params.png_compression != PNG_COMPRESSION:
+        notes.append(f"--png-compression does not apply to a {fmt.ext} texture and is "
+                     "ignored: it sets PNG's zlib level")
     return notes
 
 
@@ -494,6 +513,8 @@ class TextureSink:
         compression = self.format.compression(params.half)
         if compression:
             attrs["compression"] = compression
+        if self.ext == ".png":
+            attrs.update(png_attributes(params.png_compression))
         channels = ["R", "G", "B", "A"] if params.alpha else ["R", "G", "B"]
         self.files.append((None, _ImageFile(txn.stage(path), width, height, channels, fmt,
                                             attrs, name=path)))
@@ -506,8 +527,9 @@ class TextureSink:
             else:
                 dst = self.siblings(path, name)
                 chans = ["R", "G", "B"] if name == "normal" else ["Y"]
+                extra = png_attributes(params.png_compression) if dst.endswith(".png") else {}
                 f = _ImageFile(txn.stage(dst), width, height, chans, fmt,
-                               {**meta, "oiio:ColorSpace": "Raw"}, name=dst)
+                               {**meta, "oiio:ColorSpace": "Raw", **extra}, name=dst)
             self.files.append((name, f))
             self.paths.append(dst)
 
