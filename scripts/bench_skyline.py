@@ -5,11 +5,11 @@
 
 Each mesh (default: ../shared/meshes/chair_model.obj, else the bundled
 torus) is charted as a bake at --resolution charts it (without the
-crowded texture's second charting), then ``layouts._skyline_search`` (one
-density search: some twenty layouts) runs --runs times on the process'
-CPU device and --runs times with the NumPy twin.  Prints the charts' count,
-the medians and whether the two searches gave the same UVs and density
-(exit 1 if not).
+crowded texture's second charting), then ``layouts._skyline_search`` (two
+density searches, the charts as they lie and turned: some forty layouts)
+runs --runs times on the process' CPU device and --runs times with the
+NumPy twin.  Prints the charts' count, the medians and whether the two
+searches gave the same UVs and density (exit 1 if not).
 """
 
 from __future__ import annotations

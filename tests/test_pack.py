@@ -68,14 +68,55 @@ def test_chart_cells_cover_every_centre_a_box_can_reach():
 
 
 def _moved_not_bent(charts, texels, density):
-    """Every chart placed as itself scaled by `density` and moved (none
-    clipped at the texture's edges): texels (N, 2) float64."""
+    """Every chart placed as itself scaled by `density` and moved, or all of
+    them turned a quarter counter-clockwise first (the skyline's other
+    layout), none clipped at the texture's edges: texels (N, 2) float64."""
     vchart = np.zeros(charts.uvs.shape[0], np.int64)
     vchart[charts.faces.reshape(-1)] = np.repeat(charts.chart, 3)
-    shift = texels - charts.uvs * density
-    first = np.zeros((charts.n_charts, 2))
-    first[vchart[::-1]] = shift[::-1]  # any one vertex's shift per chart
-    return bool(np.allclose(shift, first[vchart], atol=1e-6))
+    turned = np.stack([-charts.uvs[:, 1], charts.uvs[:, 0]], axis=1)
+    for uvs in (charts.uvs, turned):
+        shift = texels - uvs * density
+        first = np.zeros((charts.n_charts, 2))
+        first[vchart[::-1]] = shift[::-1]  # any one vertex's shift per chart
+        if np.allclose(shift, first[vchart], atol=1e-6):
+            return True
+    return False
+
+
+def _signed_areas(uvs, faces):
+    t = uvs[faces]
+    return ((t[:, 1, 0] - t[:, 0, 0]) * (t[:, 2, 1] - t[:, 0, 1])
+            - (t[:, 1, 1] - t[:, 0, 1]) * (t[:, 2, 0] - t[:, 0, 0]))
+
+
+def test_the_skyline_turns_every_chart_a_quarter_where_that_packs_denser():
+    """A chart 4 wide and 1 tall in a texture 64 wide and 256 tall: as it
+    lies it can take 16 texels a unit, turned 64.  The turn keeps each
+    triangle's winding and shape, and the charts stay apart."""
+    from baker.unwrap.layouts import _skyline_fit
+
+    rect = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 1.0], [0.0, 1.0]])
+    charts = Charts(uvs=rect, faces=np.array([[0, 1, 2], [0, 2, 3]]), chart=np.zeros(2, np.int64),
+                    vmapping=np.arange(4))
+    uvs, density = skyline_pack(charts, 64, 256, 2)
+    as_is = _skyline_fit(charts, charts.uvs, chart_sides(charts)[0], 64, 256, 2)[1]
+    assert as_is < 16.0 and density > 3.5 * as_is
+    assert (_signed_areas(uvs, charts.faces) > 0).all()
+    assert _moved_not_bent(charts, uvs * (64, 256), density)
+    # many charts: the kept layout is the denser of the two, apart and unbent
+    for seed in range(4):
+        many = _slivers(120, seed)
+        uvs, density = skyline_pack(many, 200, 120, 3)
+        sides = chart_sides(many)[0]
+        vchart = np.repeat(many.chart, 3)[np.argsort(many.faces.reshape(-1))]
+        turned = np.stack([sides[vchart, 1] - many.uvs[:, 1], many.uvs[:, 0]], axis=1)
+        both = (_skyline_fit(many, many.uvs, sides, 200, 120, 3)[1],
+                _skyline_fit(many, turned, sides[:, ::-1].copy(), 200, 120, 3)[1])
+        assert density == max(both) or (density == both[0] and both[1] <= SKYLINE_STEP * both[0])
+        assert (_signed_areas(uvs, many.faces) > 0).all() == (
+            _signed_areas(many.uvs, many.faces) > 0).all()
+        assert raster_coverage_count(uvs, many.faces, 200, 120).max() <= 1
+        assert _moved_not_bent(many, uvs * (200, 120), density)
 
 
 def _slivers(count: int, seed: int) -> Charts:

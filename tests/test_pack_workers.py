@@ -159,14 +159,27 @@ def _valid(packed, charts, margin):
     return count.max() == 1 and min_chart_gap(labels, 2 * margin + 1) >= 2 * margin + 1
 
 
+def _skyline_as_the_charts_lie(monkeypatch):
+    """The skyline of the charts as they lie only: turned a quarter, the
+    ring's boxes beat xatlas at margin 2."""
+    import baker.unwrap.layouts as layouts
+
+    def lying(c, w, h, m):
+        uvs, density = layouts._skyline_fit(c, c.uvs, layouts.chart_sides(c)[0], w, h, m)
+        return uvs, density, density
+
+    monkeypatch.setattr(layouts, "_skyline_search", lying)
+
+
 @pytest.mark.parametrize("margin", [2, 4])
 def test_the_joint_search_answers_as_the_per_seed_searches(ring_charts, margin, monkeypatch):
     # packed on the full grid, where xatlas beats the boxes on this torus at
     # both margins (on the grid twice as coarse the skyline wins at margin 2),
     # so that xatlas' answers are what is compared
     monkeypatch.setattr(pack_mod, "coarse_factor", lambda *a: 1)
-    numpy_best, rows = pack_mod._numpy_pack(ring_charts, RES, RES, margin, [])
-    seeds = sorted({numpy_best.texels_per_unit, rows}, reverse=True)
+    _skyline_as_the_charts_lie(monkeypatch)
+    numpy_best, rows, seed = pack_mod._numpy_pack(ring_charts, RES, RES, margin, [])
+    seeds = sorted({seed, rows}, reverse=True)
     expected = numpy_best
     for f in seeds:  # one after another, each in its own process, as before
         got, notes = pack_mod._xatlas_pack(ring_charts, RES, RES, margin, 300.0, f)
@@ -184,6 +197,7 @@ def test_the_joint_search_answers_as_the_per_seed_searches(ring_charts, margin, 
 
 def test_a_failing_joint_search_falls_back_to_the_per_seed_searches(ring_charts, monkeypatch):
     monkeypatch.setattr(pack_mod, "coarse_factor", lambda *a: 1)  # (as above: xatlas wins)
+    _skyline_as_the_charts_lie(monkeypatch)
     real = pack_mod._JointSearch.__init__
 
     def broken(self, *args):  # the joint search's workers die at once

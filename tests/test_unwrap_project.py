@@ -174,7 +174,7 @@ def test_the_rounds_on_threads_give_the_charts_of_one_pass(name, monkeypatch):
         monkeypatch.setattr(project, "ROUND_GROUPS", groups)
         if groups > 1:
             assert len(project._chart_groups(
-                project._initial_labels(mesh, *_labels_input(mesh)))[1]) == groups
+                project._initial_labels(*_labels_input(mesh)))[1]) == groups
         got[groups] = project_charts(mesh)
     for k in ("uvs", "faces", "chart", "vmapping"):
         assert np.array_equal(getattr(got[1], k), getattr(got[2], k)), k
@@ -182,14 +182,18 @@ def test_the_rounds_on_threads_give_the_charts_of_one_pass(name, monkeypatch):
 
 
 def _labels_input(mesh):
-    """_initial_labels' arguments after the mesh, as project_charts makes them."""
+    """_initial_labels' arguments, as project_charts makes them."""
     import baker.unwrap.project as project
 
     tri = mesh.positions[mesh.faces]
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    fn = cross / np.maximum(np.linalg.norm(cross, axis=1), 1e-300)[:, None]
+    area = np.linalg.norm(cross, axis=1)
+    fn = cross / np.maximum(area, 1e-300)[:, None]
     a, b = project.face_adjacency(mesh.faces, mesh.positions.shape[0])
-    return fn, a, b, project.DIRECTIONS, project.MAX_ANGLE, project.SMALL_CHART
+    d = project.fitted_directions(mesh.normals[mesh.faces].sum(axis=1), area)
+    label = project._direction_labels(project.labelling_normals(mesh, fn, a, b), fn, d,
+                                      project.MAX_ANGLE)
+    return (mesh.n_faces, fn, a, b, d, project.MAX_ANGLE, project.SMALL_CHART, label)
 
 
 def test_every_chart_lies_in_its_smallest_box_wider_than_tall():
@@ -367,3 +371,72 @@ def test_an_atlas_past_the_mean_anisotropy_is_charted_again_tighter(name):
     else:  # past it: the lower of the two
         assert kept_lean == pytest.approx(min(loose_lean, tight_lean), rel=1e-9)
     assert kept_lean <= loose_lean
+
+
+def test_a_flat_quads_two_triangles_always_share_a_chart():
+    """Two triangles in one plane (a quad) take their direction from their
+    own normal: where a capsule's body faces between two directions, the
+    corners' smoothed normals (leaning to the caps) no longer split a quad
+    along its diagonal into two charts of half quads."""
+    from baker.unwrap.project import COPLANAR_COS, face_adjacency
+
+    mesh = mesh_from_trimesh(trimesh.creation.capsule(height=1.0, radius=1.0, count=[48, 12]))
+    charts = project_charts(mesh)
+    tri = mesh.positions[mesh.faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    fn = cross / np.linalg.norm(cross, axis=1)[:, None]
+    a, b = face_adjacency(mesh.faces, mesh.positions.shape[0])
+    flat = (fn[a] * fn[b]).sum(axis=1) > COPLANAR_COS
+    assert flat.sum() > 500  # the body's and the caps' quads
+    assert np.array_equal(charts.chart[a[flat]], charts.chart[b[flat]])
+
+
+def _lean(normals, area, d):
+    """Area-weighted 1 - cos of each unit normal to its nearest direction."""
+    return float((area * (1.0 - (normals @ d.T).max(axis=1))).sum() / area.sum())
+
+
+@pytest.mark.parametrize("name", ["bumpy", "helicoid"])
+def test_fitted_directions_lean_the_faces_less_than_the_icosahedron(name):
+    from baker.unwrap.project import FIT_FACES, directions, fitted_directions
+
+    mesh = dict(_hostile_meshes())[name]
+    tri = mesh.positions[mesh.faces]
+    area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    smooth = mesh.normals[mesh.faces].sum(axis=1)
+    d = fitted_directions(smooth, area)
+    assert d.shape == (12, 3) and np.allclose(np.linalg.norm(d, axis=1), 1.0)
+    assert np.array_equal(d, fitted_directions(smooth, area))  # deterministic
+    unit = smooth / np.linalg.norm(smooth, axis=1)[:, None]
+    if mesh.n_faces <= FIT_FACES:  # every face took part: Lloyd's rounds never lean more
+        assert _lean(unit, area, d) <= _lean(unit, area, directions()) + 1e-12
+
+
+def test_fitted_directions_fill_a_capsules_boxes_better():
+    """On a capsule (its axis z: eight of the icosahedron's directions lean
+    31.7 degrees off its equator or its poles) the fitted directions lean
+    its faces less, and the charts fill more of their boxes."""
+    from baker.unwrap import project
+    from baker.unwrap.layouts import chart_sides
+
+    mesh = mesh_from_trimesh(trimesh.creation.capsule(height=1.0, radius=1.0, count=[48, 12]))
+    tri = mesh.positions[mesh.faces]
+    area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    d = project.fitted_directions(mesh.normals[mesh.faces].sum(axis=1), area)
+    ico = project.directions()
+    smooth = mesh.normals[mesh.faces].sum(axis=1)
+    unit = smooth / np.linalg.norm(smooth, axis=1)[:, None]
+    assert _lean(unit, area, d) < 0.95 * _lean(unit, area, ico)
+
+    def fill(charts):
+        sides, a = chart_sides(charts)
+        return a.sum() / np.prod(sides, axis=1).sum()
+
+    fitted = project_charts(mesh)
+    original = project.fitted_directions
+    try:  # the icosahedron itself
+        project.fitted_directions = lambda normals, area, subdivisions=0: ico
+        plain = project_charts(mesh)
+    finally:
+        project.fitted_directions = original
+    assert fill(fitted) > fill(plain) + 0.02

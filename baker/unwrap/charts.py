@@ -31,7 +31,7 @@ from .partition import partition_faces, unwrap_budget, xatlas_scale
 from .warm import usable_cpus, worker_cpus
 
 # Bumped whenever charting changes what it produces (invalidates cached charts).
-CHART_VERSION = 6
+CHART_VERSION = 7
 # Faces per piece: xatlas' charting time grows faster than the piece, so
 # small pieces chart a mesh faster in all, while bigger pieces give fewer
 # seams (measured: docs/unwrap.md, Measurements).

@@ -241,14 +241,45 @@ def skyline_pack(charts: Charts, width: int, height: int,
     key = (width, height, margin)
     if charts.skyline is None or charts.skyline[0] != key:
         charts.skyline = (key, *_skyline_search(charts, width, height, margin))
-    _, uvs, density = charts.skyline
+    _, uvs, density, _ = charts.skyline
     return uvs.copy(), density
 
 
+def skyline_lying(charts: Charts, width: int, height: int, margin: int) -> float:
+    """The density of skyline_pack's layout of the charts as they lie (not
+    turned), whichever it keeps: the seed of xatlas' pack search
+    (pack.pack_charts), whose answer is not monotone in its seed."""
+    skyline_pack(charts, width, height, margin)
+    return charts.skyline[3]
+
+
 def _skyline_search(charts: Charts, width: int, height: int,
-                    margin: int) -> tuple[np.ndarray, float]:
-    """skyline_pack's search, uncached."""
+                    margin: int) -> tuple[np.ndarray, float, float]:
+    """skyline_pack's search, uncached: the charts as they lie and every
+    chart turned a quarter (its box's sides swapped), the denser kept (the
+    turned one must beat it by more than the search's precision,
+    SKYLINE_STEP).  Neither wins everywhere: turned (taller than wide), the
+    projection's boxes cover more of the texture on 11 of 13 meshes (up to
+    18 %: a 12-chart capsule), 1-2 % less on two at 1024^2 (measured:
+    docs/unwrap.md, Measurements).
+    Returns (UVs, density, the density of the charts as they lie)."""
     sides, _ = chart_sides(charts)
+    uvs, density = _skyline_fit(charts, charts.uvs, sides, width, height, margin)
+    # a quarter turn counter-clockwise, (u, v) -> (-v, u), shifted back to
+    # the chart's corner: the winding stays
+    vchart = vertex_charts(charts.uvs.shape[0], charts.faces, charts.chart)
+    turned = np.stack([sides[vchart, 1] - charts.uvs[:, 1], charts.uvs[:, 0]], axis=1)
+    t_uvs, t_density = _skyline_fit(charts, turned, np.ascontiguousarray(sides[:, ::-1]),
+                                    width, height, margin)
+    if t_density > SKYLINE_STEP * density:
+        return t_uvs, t_density, density
+    return uvs, density, density
+
+
+def _skyline_fit(charts: Charts, uvs: np.ndarray, sides: np.ndarray, width: int, height: int,
+                 margin: int) -> tuple[np.ndarray, float]:
+    """The skyline's density search for charts whose chart coordinates are
+    `uvs` (N, 2) float64 and box sizes `sides` (C, 2) float64."""
     gap, e = 2 * margin, _edge(width, height)
     w, h = width - 2 * e, height - 2 * e
 
@@ -259,7 +290,9 @@ def _skyline_search(charts: Charts, width: int, height: int,
     # boxes with their gaps cannot take more than the (w + gap) x (h + gap)
     # they share (edges need no gap): that density bounds the search, and
     # the skyline fits within a few % of it, so it steps down from there
-    lo, hi = 0.0, min(w, h) / max(float(sides.max()), 1e-300)
+    # (and no box may be wider or taller than the texture)
+    lo, hi = 0.0, min(w / max(float(sides[:, 0].max()), 1e-300),
+                      h / max(float(sides[:, 1].max()), 1e-300))
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         need = ((chart_cells(sides[:, 0] * mid) + gap)
@@ -278,7 +311,8 @@ def _skyline_search(charts: Charts, width: int, height: int,
             hi = mid
         else:
             lo, best = mid, got
-    return np.clip(place_boxes(charts, sides, best + e, lo) / (width, height), 0.0, 1.0), lo
+    return (np.clip(place_boxes(charts, sides, best + e, lo, uvs) / (width, height), 0.0, 1.0),
+            lo)
 
 
 def _edge(width: int, height: int) -> int:
@@ -290,15 +324,19 @@ def _edge(width: int, height: int) -> int:
     return 1 if min(width, height) > 2 else 0
 
 
-def place_boxes(charts: Charts, sides: np.ndarray, at: np.ndarray, density: float) -> np.ndarray:
-    """(N, 2) float64 texel positions of charts.uvs' vertices: each chart
-    scaled by `density` and centred in the cells (``chart_cells``) whose
-    lower-left texel is `at` (C, 2) int64; sides (C, 2) float64 chart sizes."""
+def place_boxes(charts: Charts, sides: np.ndarray, at: np.ndarray, density: float,
+                uvs: np.ndarray | None = None) -> np.ndarray:
+    """(N, 2) float64 texel positions of charts.uvs' vertices (or of `uvs`,
+    the same vertices in other chart coordinates): each chart scaled by
+    `density` and centred in the cells (``chart_cells``) whose lower-left
+    texel is `at` (C, 2) int64; sides (C, 2) float64 chart sizes."""
+    if uvs is None:
+        uvs = charts.uvs
     box = sides * density
     cells = np.stack([chart_cells(box[:, 0]), chart_cells(box[:, 1])], axis=1)
     origin = at + 0.5 * (cells - box)
-    vchart = vertex_charts(charts.uvs.shape[0], charts.faces, charts.chart)
-    return origin[vchart] + charts.uvs * density
+    vchart = vertex_charts(uvs.shape[0], charts.faces, charts.chart)
+    return origin[vchart] + uvs * density
 
 
 # A chart that does not fit the newest tile is tried in the few before it

@@ -29,7 +29,14 @@ import numpy as np
 
 from . import warm
 from .charts import Charts, _failure_text
-from .layouts import SKYLINE_STEP, chart_sides, charts_area, shelf_pack, skyline_pack
+from .layouts import (
+    SKYLINE_STEP,
+    chart_sides,
+    charts_area,
+    shelf_pack,
+    skyline_lying,
+    skyline_pack,
+)
 from .partition import xatlas_scale
 from .warm import worker_cpus
 from .worker import FLOOR_STEP, DensitySearch
@@ -437,13 +444,17 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
     try:
         # the NumPy packers first (no native code, a fraction of a second): the
         # denser one's density seeds xatlas' search, which then only has to beat it
-        best, rows = _numpy_pack(charts, width, height, used, notes)
+        best, rows, lying = _numpy_pack(charts, width, height, used, notes)
         # seeded from the skyline's density and from the rows', since
         # neither start wins everywhere: xatlas' fit is not monotone in the
         # density, so the higher seed's search can miss at its first pack or
         # stop below what the lower seed's climbs to, and on other meshes it
-        # goes further (measured: docs/unwrap.md, Measurements)
-        seeds = sorted({best.texels_per_unit, rows} - {0.0}, reverse=True)
+        # goes further (measured: docs/unwrap.md, Measurements); the
+        # skyline's seed is its layout of the charts as they lie, even where
+        # it keeps them turned: from the turned layout's higher density
+        # xatlas' search ends lower on some meshes (teapot.stl at 1024²: 5.9 %
+        # fewer covered texels)
+        seeds = sorted({lying, rows} - {0.0}, reverse=True)
         if joint is not None and seeds:
             got, more = joint.run(seeds)
             notes += more
@@ -497,9 +508,10 @@ def gutter_for(n_charts: int, width: int, height: int, margin: int) -> int:
 
 
 def _numpy_pack(charts: Charts, width: int, height: int, margin: int,
-                notes: list[str]) -> tuple[Packed, float]:
+                notes: list[str]) -> tuple[Packed, float, float]:
     """The denser of the rows (``shelf_pack``) and the skyline
-    (``skyline_pack``), and the rows' density.  The skyline wins on every
+    (``skyline_pack``), the rows' density, and the denser of the rows and
+    the skyline of the charts as they lie (``skyline_lying``).  The skyline wins on every
     shared mesh of more than a few charts, since small charts fill the steps
     big ones leave; the rows by a fraction of a percent on some of a few
     (measured: docs/unwrap.md, Measurements)."""
@@ -516,4 +528,5 @@ def _numpy_pack(charts: Charts, width: int, height: int, margin: int,
             best = Packed(uvs=uvs, texels_per_unit=density,
                           utilization=density ** 2 * area / (width * height), coarse=1,
                           packs=0, packer=name, seconds=0.0, notes=notes)
-    return best, rows
+    lying = skyline_lying(charts, width, height, margin)
+    return best, rows, (lying if lying > SKYLINE_STEP * rows else rows)

@@ -55,6 +55,14 @@ MAX_ANGLE = 50.0
 # 1024^2: measured, docs/unwrap.md, Measurements).
 MEAN_ANISOTROPY = 1.10
 TIGHT_ANGLE = 45.0
+# The directions are fitted to the mesh's normals by FIT_ROUNDS Lloyd rounds
+# over at most FIT_FACES of its faces (fitted_directions).
+FIT_ROUNDS = 10
+FIT_FACES = 65_536
+# Two faces sharing an edge whose normals' dot passes COPLANAR_COS (under
+# 0.001 degrees apart: a flat quad's two triangles, never two faces of a
+# scan) take their direction from their own normal (labelling_normals).
+COPLANAR_COS = 1.0 - 1e-10
 # Charts of at most this many faces are merged into a neighbour where they can be.
 SMALL_CHART = 128
 MERGE_PASSES = 4
@@ -133,30 +141,70 @@ def _basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return u, np.cross(axis, u)
 
 
-def _direction_labels(mesh: MeshData, fn: np.ndarray, subdivisions: int,
-                      max_angle: float) -> np.ndarray:
-    """(F,) int64 the direction (index into ``directions``) each face takes."""
+def fitted_directions(normals: np.ndarray, area: np.ndarray,
+                      subdivisions: int = DIRECTIONS) -> np.ndarray:
+    """(D, 3) float64 unit chart directions fitted to a mesh: ``directions``
+    moved by FIT_ROUNDS Lloyd rounds, each direction to the area-weighted
+    mean of the normals nearest to it (spherical k-means, seeded with the
+    icosahedron; a direction no normal is nearest to stays).  Each round
+    lowers the area-weighted lean of the faces from their directions, and on
+    a mesh with an axis the directions turn to it: a capsule's body is cut
+    along its length, not across its grain (measured: docs/unwrap.md,
+    Measurements).  normals (F, 3) float64, not necessarily unit (each is
+    normalized); area (F,) float64 weights.  At most FIT_FACES faces, every
+    k-th, take part: the fit of a 1.3M-face mesh costs 0.1 s, not 1.6.
+    Deterministic."""
     d = directions(subdivisions)
-    # the smoothed normal picks the direction (noise would split charts),
-    # the face's own keeps it within max_angle of it
+    step = max(1, -(-normals.shape[0] // FIT_FACES))
+    nrm, w = normals[::step], area[::step]
+    nrm = nrm / np.maximum(np.linalg.norm(nrm, axis=1), 1e-300)[:, None]
+    for _ in range(FIT_ROUNDS):
+        near = np.argmax(nrm @ d.T, axis=1)
+        mean = np.stack([np.bincount(near, nrm[:, k] * w, d.shape[0]) for k in range(3)],
+                        axis=1)
+        norm = np.linalg.norm(mean, axis=1)
+        d = np.where(norm[:, None] > 0, mean / np.maximum(norm, 1e-300)[:, None], d)
+    return d
+
+
+def labelling_normals(mesh: MeshData, fn: np.ndarray, a: np.ndarray,
+                      b: np.ndarray) -> np.ndarray:
+    """(F, 3) float64 the normal that picks each face's direction: the sum of
+    its vertices' smoothed normals (noise would split charts), but its own
+    where it lies in one plane with a neighbour (COPLANAR_COS): the two
+    triangles of a flat quad then always take one direction.  A quad whose
+    corners' normals lean apart (a cylinder's quad between two caps: one
+    triangle has two corners on the bottom rim, the other two on the top)
+    would otherwise split along its diagonal wherever it faces between two
+    directions, and its chart become a comb of half quads.  fn (F, 3) unit
+    face normals; a, b (E,) int64 faces sharing an edge."""
     smooth = mesh.normals[mesh.faces].sum(axis=1)
-    label = np.argmax(smooth @ d.T, axis=1)
+    flat = (fn[a] * fn[b]).sum(axis=1) > COPLANAR_COS
+    own = np.zeros(fn.shape[0], bool)
+    own[a[flat]] = True
+    own[b[flat]] = True
+    smooth[own] = fn[own]
+    return smooth
+
+
+def _direction_labels(normals: np.ndarray, fn: np.ndarray, d: np.ndarray,
+                      max_angle: float) -> np.ndarray:
+    """(F,) int64 the direction (index into d (D, 3)) each face takes:
+    nearest to its labelling normal (normals (F, 3)), or to its own where
+    that leaves it more than max_angle from the direction."""
+    label = np.argmax(normals @ d.T, axis=1)
     cos_max = np.cos(np.radians(max_angle))
     off = (fn * d[label]).sum(axis=1) < cos_max
     label[off] = np.argmax(fn[off] @ d.T, axis=1)
     return label
 
 
-def _initial_labels(mesh: MeshData, fn: np.ndarray, a: np.ndarray, b: np.ndarray,
-                    subdivisions: int, max_angle: float, small: int,
-                    label: np.ndarray | None = None) -> np.ndarray:
-    """(F,) int64 direction-connected groups of faces, small ones merged
-    (label: _direction_labels' answer, if made already)."""
-    n = mesh.faces.shape[0]
-    d = directions(subdivisions)
+def _initial_labels(n: int, fn: np.ndarray, a: np.ndarray, b: np.ndarray, d: np.ndarray,
+                    max_angle: float, small: int, label: np.ndarray) -> np.ndarray:
+    """(n,) int64 direction-connected groups of faces, small ones merged
+    (label: _direction_labels' answer, changed in place; d (D, 3) the
+    directions)."""
     cos_max = np.cos(np.radians(max_angle))
-    if label is None:
-        label = _direction_labels(mesh, fn, subdivisions, max_angle)
     chart = _components(label, a, b, n)
     for _ in range(MERGE_PASSES):
         size = np.bincount(chart)
@@ -390,7 +438,7 @@ def _halves(cen: np.ndarray, chart: np.ndarray, split: np.ndarray) -> np.ndarray
 
 def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
                    max_angle: float = MAX_ANGLE, small: int = SMALL_CHART,
-                   max_charts: float | None = None) -> Charts | None:
+                   max_charts: float | None = None, fit: bool = True) -> Charts | None:
     """Charts of `mesh` by projection (see the module docstring): no two of
     a chart's triangles overlap, each chart turned to its smallest box.
     Deterministic: the same mesh gives the same charts.  None when the
@@ -402,11 +450,16 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
     Where the charts' area-weighted mean anisotropy passes MEAN_ANISOTROPY,
     the mesh is charted again with its faces leaning at most TIGHT_ANGLE
     from their direction, and the atlas with the lower mean is kept (its
-    seconds are both chartings')."""
-    got = _project_charts(mesh, subdivisions, max_angle, small, max_charts)
+    seconds are both chartings').
+
+    `fit`: the directions fitted to the mesh's normals (fitted_directions);
+    False keeps the icosahedron's, for a part of a mesh whose normals span
+    a narrow cone (without_overlaps' charts), which twelve fitted
+    directions would cut into more charts."""
+    got = _project_charts(mesh, subdivisions, max_angle, small, max_charts, fit)
     if got is None or got[1] <= MEAN_ANISOTROPY or max_angle <= TIGHT_ANGLE:
         return None if got is None else got[0]
-    tight = _project_charts(mesh, subdivisions, TIGHT_ANGLE, small, max_charts)
+    tight = _project_charts(mesh, subdivisions, TIGHT_ANGLE, small, max_charts, fit)
     if tight is None:
         return got[0]
     keep = tight[0] if tight[1] < got[1] else got[0]
@@ -415,7 +468,7 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
 
 
 def _project_charts(mesh: MeshData, subdivisions: int, max_angle: float, small: int,
-                    max_charts: float | None) -> tuple[Charts, float] | None:
+                    max_charts: float | None, fit: bool = True) -> tuple[Charts, float] | None:
     """project_charts' one charting at `max_angle`: (charts, their
     area-weighted mean anisotropy), or None (see there)."""
     t0 = time.perf_counter()
@@ -429,9 +482,11 @@ def _project_charts(mesh: MeshData, subdivisions: int, max_angle: float, small: 
     # NumPy lets go of the GIL in both
     with ThreadPoolExecutor(1) as pool:
         graph = pool.submit(face_adjacency, faces, pos.shape[0])
-        label = _direction_labels(mesh, fn, subdivisions, max_angle)
+        d = (fitted_directions(mesh.normals[faces].sum(axis=1), area, subdivisions) if fit
+             else directions(subdivisions))
         a, b = graph.result()
-    chart = _initial_labels(mesh, fn, a, b, subdivisions, max_angle, small, label)
+    label = _direction_labels(labelling_normals(mesh, fn, a, b), fn, d, max_angle)
+    chart = _initial_labels(n, fn, a, b, d, max_angle, small, label)
     if max_charts is not None and np.unique(chart).size > max_charts:
         return None
     cen = tri.mean(axis=1)
@@ -740,7 +795,7 @@ def without_overlaps(mesh: MeshData, charts: Charts) -> Charts:
     used, inverse = np.unique(mesh.faces[redo], return_inverse=True)
     part = MeshData(positions=mesh.positions[used], faces=inverse.reshape(-1, 3),
                     normals=mesh.normals[used], source=mesh.source)
-    projected = project_charts(part)
+    projected = project_charts(part, fit=False)
     keep = np.flatnonzero(~bad[charts.chart])
     kept_v, kept_faces = np.unique(charts.faces[keep], return_inverse=True)
     kept_chart = compact(charts.chart[keep])
