@@ -1,7 +1,7 @@
 """The projection charting of this tree beside another revision's, mesh by
 mesh, in one run.
 
-    python scripts/compare_projection.py --against REV MESH... [--rounds 3]
+    python scripts/compare_projection.py --against REV MESH... [--rounds 3] [--lying]
 
 REV is checked out in a temporary git worktree; for each mesh a process of
 each tree (REV first, then this one) charts it by projection
@@ -9,7 +9,9 @@ each tree (REV first, then this one) charts it by projection
 NumPy packers (``pack_charts(..., xatlas=False)``, as a projection bake
 does) at 1024², 2048² and 4096², margin 8, and rasterizes them exactly.
 Prints a table: charts, area-weighted anisotropy, charting seconds and the
-covered texels (%) with the pack's seconds at each size.
+covered texels (%) with the pack's seconds at each size.  ``--lying`` adds
+a row of this tree whose skyline lays the charts out as they lie only (not
+also turned a quarter), to tell the charting's part from the packing's.
 """
 
 from __future__ import annotations
@@ -33,7 +35,16 @@ from baker.reference.kernels import raster_reference
 from baker.unwrap import quality
 from baker.unwrap.pack import pack_charts
 from baker.unwrap.project import project_charts
-path, rounds, sizes = sys.argv[1], int(sys.argv[2]), [int(s) for s in sys.argv[3:]]
+path, rounds, lying = sys.argv[1], int(sys.argv[2]), sys.argv[3] == "lying"
+sizes = [int(s) for s in sys.argv[4:]]
+if lying:  # the skyline of the charts as they lie only, never turned
+    from baker.unwrap import layouts
+
+    def as_lying(c, w, h, m):
+        uvs, density = layouts._skyline_fit(c, c.uvs, layouts.chart_sides(c)[0], w, h, m)
+        return uvs, density, density
+
+    layouts._skyline_search = as_lying
 mesh = load_mesh(path)
 best = float("inf")
 for _ in range(rounds):
@@ -53,8 +64,9 @@ print(json.dumps(row))
 '''
 
 
-def measure(tree: str, mesh: str, rounds: int) -> dict:
-    run = subprocess.run([sys.executable, "-c", WORKER, mesh, str(rounds), *map(str, SIZES)],
+def measure(tree: str, mesh: str, rounds: int, lying: bool = False) -> dict:
+    run = subprocess.run([sys.executable, "-c", WORKER, mesh, str(rounds),
+                          "lying" if lying else "both", *map(str, SIZES)],
                          cwd=tree, env=dict(os.environ, PYTHONPATH=tree), capture_output=True,
                          text=True, check=False)
     if run.returncode:
@@ -67,6 +79,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--against", required=True, help="the other revision (git)")
     ap.add_argument("meshes", nargs="+")
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--lying", action="store_true",
+                    help="also this tree with the skyline of the charts as they lie only")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         other = os.path.join(tmp, "tree")
@@ -78,8 +92,11 @@ def main(argv: list[str] | None = None) -> int:
             print("|---|---|---:|---:|---:|" + "---:|" * len(SIZES))
             for mesh in args.meshes:
                 name = os.path.basename(mesh)
-                for label, tree in ((args.against, other), ("this tree", ROOT)):
-                    row = measure(tree, os.path.abspath(mesh), args.rounds)
+                runs = [(args.against, other, False), ("this tree", ROOT, False)]
+                if args.lying:
+                    runs.append(("this tree, as they lie", ROOT, True))
+                for label, tree, lying in runs:
+                    row = measure(tree, os.path.abspath(mesh), args.rounds, lying)
                     cells = " | ".join(f"{100 * c:.1f} ({s:.3f})" for c, s in
                                        zip(row["covered"], row["pack_seconds"], strict=True))
                     print(f"| {name} | {label} | {row['charts']} | {row['anisotropy']:.3f} | "

@@ -6,7 +6,8 @@ gutter, on every mesh given (those without usable UVs), at 1024^2 and
     python scripts/quality_project.py MESH... [--blender-python PY] [--res 1024 2048]
 
 Prints one JSON line per (mesh, resolution, method): CPU seconds of the
-unwrap (this process and its workers), charts, area-weighted anisotropy,
+unwrap (this process and its workers, ended after each unwrap so that
+theirs count), charts, area-weighted anisotropy,
 covered fraction, density spread, and texel centres claimed by two
 triangles at 1024^2, 2048^2 and 4096^2 (the same UVs rasterized at each).
 Smart UV runs with island margin (2 * margin + 1) / R (FRACTION), so its
@@ -54,6 +55,7 @@ def main() -> int:
     a = ap.parse_args()
     from baker.bench.blender import WORKER
     from baker.io.mesh import load_mesh
+    from baker.unwrap import warm
     from baker.unwrap.atlas import choose_uvs
 
     for path in a.meshes:
@@ -63,6 +65,9 @@ def main() -> int:
             for method in a.methods:
                 c0 = cpu()
                 uvm = choose_uvs(mesh, "unwrap", res, res, MARGIN, 300.0, [], method=method)
+                # the warm workers ended and waited for, so their CPU counts
+                # among this process' children's
+                warm.clear()
                 row = {"mesh": name, "faces": mesh.n_faces, "res": res, "method": method,
                        "cpu_s": round(cpu() - c0, 2), "charts": uvm.charts,
                        **figures(uvm.uvs, uvm.faces, uvm.positions, res)}

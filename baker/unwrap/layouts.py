@@ -258,10 +258,11 @@ def _skyline_search(charts: Charts, width: int, height: int,
     """skyline_pack's search, uncached: the charts as they lie and every
     chart turned a quarter (its box's sides swapped), the denser kept (the
     turned one must beat it by more than the search's precision,
-    SKYLINE_STEP).  Neither wins everywhere: turned (taller than wide), the
-    projection's boxes cover more of the texture on 11 of 13 meshes (up to
-    18 %: a 12-chart capsule), 1-2 % less on two at 1024^2 (measured:
-    docs/unwrap.md, Measurements).
+    SKYLINE_STEP).  Turned (taller than wide) is kept on most meshes: the
+    projection's charts of 13 shared meshes cover 0-9.8 points more of
+    1024^2-4096^2 with it (9.0-9.8 on a 12-chart capsule: measured,
+    docs/unwrap.md, Measurements), and a landscape chart in a portrait
+    texture fits at the portrait's length.
     Returns (UVs, density, the density of the charts as they lie)."""
     sides, _ = chart_sides(charts)
     uvs, density = _skyline_fit(charts, charts.uvs, sides, width, height, margin)

@@ -2,9 +2,11 @@
 project``, and the default's choice above PROJECT_FACES faces; see
 docs/unwrap.md for where each path is used and why).
 
-Faces are grouped by the direction (an icosphere's vertex) their smoothed
-normal is nearest to; each edge-connected group is a chart projected
-orthographically along its area-weighted mean normal.  A triangle whose
+Faces are grouped by the direction their smoothed normal is nearest to
+(an icosphere's vertices, fitted to the mesh's normals by a few Lloyd
+rounds: ``fitted_directions``; a flat quad's two triangles by their own
+normal: ``labelling_normals``); each edge-connected group is a chart
+projected orthographically along its area-weighted mean normal.  A triangle whose
 normal makes an angle t with its chart's axis is squeezed by cos t across
 the plane, so its anisotropy (the ratio of the singular values of its
 UV -> 3D Jacobian) is exactly 1 / cos t; the directions are dense enough
