@@ -161,6 +161,20 @@ def test_a_chart_that_overlaps_itself_is_charted_again_by_projection():
     assert without_overlaps(mesh, got) is got
 
 
+def test_a_part_charted_again_keeps_the_icosahedrons_directions(monkeypatch):
+    """without_overlaps projects a part of a mesh (a few of xatlas' charts,
+    their normals in a narrow cone) along the icosahedron's directions, not
+    along twelve fitted to that cone, which would cut it into more charts."""
+    from baker.unwrap import project
+
+    calls = []
+    real = project.project_charts
+    monkeypatch.setattr(project, "project_charts",
+                        lambda m, **kw: calls.append(kw) or real(m, **kw))
+    test_a_chart_that_overlaps_itself_is_charted_again_by_projection()
+    assert calls and all(kw.get("fit") is False for kw in calls)
+
+
 def test_a_two_sided_mesh_charts_its_back_as_copies_of_its_front():
     """Faces that repeat another face's vertices (a two-sided model: each
     triangle twice, the second turned the other way) are charted once and
