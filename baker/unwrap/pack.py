@@ -452,7 +452,7 @@ def pack_charts(charts: Charts, width: int, height: int, margin: int,
         # goes further (measured: docs/unwrap.md, Measurements); the
         # skyline's seed is its layout of the charts as they lie, even where
         # it keeps them turned: from the turned layout's higher density
-        # xatlas' search ends lower on some meshes (teapot.stl at 1024²: 5.9 %
+        # xatlas' search ends lower on some meshes (teapot.stl at 1024²: 6.1 %
         # fewer covered texels)
         seeds = sorted({lying, rows} - {0.0}, reverse=True)
         if joint is not None and seeds:
