@@ -23,6 +23,8 @@ import subprocess
 import sys
 import tempfile
 
+from compare_outputs import checkout
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 SIZES = (1024, 2048, 4096)
@@ -83,9 +85,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="also this tree with the skyline of the charts as they lie only")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
-        other = os.path.join(tmp, "tree")
-        subprocess.run(["git", "-C", ROOT, "worktree", "add", "--detach", "-q", other,
-                        args.against], check=True)
+        # (compare_outputs' checkout gives the other tree its own kernels/)
+        other = checkout(args.against, os.path.join(tmp, "tree"))
         try:
             print("| mesh | tree | charts | anisotropy | charting s | "
                   + " | ".join(f"{r}² covered % (pack s)" for r in SIZES) + " |")
