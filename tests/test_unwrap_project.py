@@ -190,8 +190,9 @@ def _labels_input(mesh):
     area = np.linalg.norm(cross, axis=1)
     fn = cross / np.maximum(area, 1e-300)[:, None]
     a, b = project.face_adjacency(mesh.faces, mesh.positions.shape[0])
-    d = project.fitted_directions(mesh.normals[mesh.faces].sum(axis=1), area)
-    label = project._direction_labels(project.labelling_normals(mesh, fn, a, b), fn, d,
+    smooth = mesh.normals[mesh.faces].sum(axis=1)
+    d = project.fitted_directions(smooth, area)
+    label = project._direction_labels(project.labelling_normals(smooth, fn, a, b), fn, d,
                                       project.MAX_ANGLE)
     return (mesh.n_faces, fn, a, b, d, project.MAX_ANGLE, project.SMALL_CHART, label)
 

@@ -169,10 +169,11 @@ def fitted_directions(normals: np.ndarray, area: np.ndarray,
     return d
 
 
-def labelling_normals(mesh: MeshData, fn: np.ndarray, a: np.ndarray,
+def labelling_normals(smooth: np.ndarray, fn: np.ndarray, a: np.ndarray,
                       b: np.ndarray) -> np.ndarray:
-    """(F, 3) float64 the normal that picks each face's direction: the sum of
-    its vertices' smoothed normals (noise would split charts), but its own
+    """(F, 3) float64 the normal that picks each face's direction: `smooth`,
+    the sum of its vertices' smoothed normals (noise would split charts;
+    changed in place and returned), but its own
     where it lies in one plane with a neighbour (COPLANAR_COS): the two
     triangles of a flat quad then always take one direction.  A quad whose
     corners' normals lean apart (a cylinder's quad between two caps: one
@@ -180,7 +181,6 @@ def labelling_normals(mesh: MeshData, fn: np.ndarray, a: np.ndarray,
     would otherwise split along its diagonal wherever it faces between two
     directions, and its chart become a comb of half quads.  fn (F, 3) unit
     face normals; a, b (E,) int64 faces sharing an edge."""
-    smooth = mesh.normals[mesh.faces].sum(axis=1)
     flat = (fn[a] * fn[b]).sum(axis=1) > COPLANAR_COS
     own = np.zeros(fn.shape[0], bool)
     own[a[flat]] = True
@@ -484,10 +484,10 @@ def _project_charts(mesh: MeshData, subdivisions: int, max_angle: float, small: 
     # NumPy lets go of the GIL in both
     with ThreadPoolExecutor(1) as pool:
         graph = pool.submit(face_adjacency, faces, pos.shape[0])
-        d = (fitted_directions(mesh.normals[faces].sum(axis=1), area, subdivisions) if fit
-             else directions(subdivisions))
+        smooth = mesh.normals[faces].sum(axis=1)
+        d = fitted_directions(smooth, area, subdivisions) if fit else directions(subdivisions)
         a, b = graph.result()
-    label = _direction_labels(labelling_normals(mesh, fn, a, b), fn, d, max_angle)
+    label = _direction_labels(labelling_normals(smooth, fn, a, b), fn, d, max_angle)
     chart = _initial_labels(n, fn, a, b, d, max_angle, small, label)
     if max_charts is not None and np.unique(chart).size > max_charts:
         return None
