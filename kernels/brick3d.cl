@@ -58,6 +58,14 @@ inline real4 pattern_moment(real3 mc, real3 qi, real3 qj, __constant real *P)
     return pulse3_moment(mc / bs, qi / bs, qj / bs, brick_pct3(P), BRICK_SHIFT);
 }
 
+#define PATTERN_ANALYTIC_MOMENT 1
+inline real pattern_analytic_moment(real3 mc, real3 qi, real3 qj, __constant real *P,
+                                    real4 *moment)
+{
+    real3 bs = brick_size3(P);
+    return pulse3_analytic_moment(mc / bs, qi / bs, qj / bs, brick_pct3(P), BRICK_SHIFT, moment);
+}
+
 inline int pattern_may_cross(real3 mc, real3 qi, real3 qj, __constant real *P)
 {
     real3 bs = brick_size3(P);

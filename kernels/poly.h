@@ -9,7 +9,7 @@
 
 #include <baker.h>
 
-#define MAX_VERTS 8 /* the square cut by four half-planes */
+#define MAX_VERTS 10 /* the square cut by six half-planes (pulse3_moment: a y band, x and z intervals) */
 /* the first moment of a footprint over more pattern cells than this is
  * taken as 0 (minified far: the brick is spread evenly over it) */
 #define MOMENT_MAX_CELLS 64
@@ -17,11 +17,11 @@
 typedef struct {
     real s[MAX_VERTS], t[MAX_VERTS];
     int n;
-} poly8;
+} st_poly;
 
 /* Sutherland-Hodgman: cut the convex polygon p to f0 + fs*s + ft*t >= 0
  * (convex in, convex out, orientation kept). */
-inline void clip_poly(poly8 *p, real f0, real fs, real ft)
+inline void clip_poly(st_poly *p, real f0, real fs, real ft)
 {
     /* the common cases first: the half-plane holds every vertex (nothing
      * to cut: the same polygon) or none (empty), no copy */
@@ -37,7 +37,7 @@ inline void clip_poly(poly8 *p, real f0, real fs, real ft)
         p->n = 0;
         return;
     }
-    poly8 q;
+    st_poly q;
     q.n = 0;
     for (int i = 0; i < p->n; ++i) {
         int j = i + 1 >= p->n ? 0 : i + 1;
@@ -60,18 +60,20 @@ inline void clip_poly(poly8 *p, real f0, real fs, real ft)
 }
 
 /* First and second moments (the integrals of s, t, s^2 and t^2) of the
- * counter-clockwise polygon q, by the shoelace formulas; 0 for fewer than
- * 3 vertices.  -DPOLY_FIRST_MOMENTS (a build that uses the first ones
- * only: shade.cl's vertex light) leaves the second ones 0. */
-inline real4 poly_moment(const poly8 *q)
+ * counter-clockwise polygon q, by the shoelace formulas, and its area added
+ * to *area (the same sums' cross products: nearly free beside them); 0 for
+ * fewer than 3 vertices.  -DPOLY_FIRST_MOMENTS (a build that uses the first
+ * ones only: shade.cl's vertex light) leaves the second ones 0. */
+inline real4 poly_moment_area(const st_poly *q, real *area)
 {
-    real ms = 0, mt = 0, mss = 0, mtt = 0;
+    real a2 = 0, ms = 0, mt = 0, mss = 0, mtt = 0;
     if (q->n < 3)
         return (real4)(0, 0, 0, 0);
     for (int i = 0; i < q->n; ++i) {
         int j = i + 1 >= q->n ? 0 : i + 1;
         real si = q->s[i], sj = q->s[j], ti = q->t[i], tj = q->t[j];
         real cross = si * tj - sj * ti;
+        a2 += cross;
         ms += (si + sj) * cross;
         mt += (ti + tj) * cross;
 #ifndef POLY_FIRST_MOMENTS
@@ -79,7 +81,14 @@ inline real4 poly_moment(const poly8 *q)
         mtt += (ti * ti + ti * tj + tj * tj) * cross;
 #endif
     }
+    *area += (real)0.5 * a2;
     return (real4)(ms / (real)6, mt / (real)6, mss / (real)12, mtt / (real)12);
+}
+
+inline real4 poly_moment(const st_poly *q)
+{
+    real area = 0;
+    return poly_moment_area(q, &area);
 }
 
 /* The mean of max(d0 + ds*s + dt*t, 0) over the (s, t) square: the square
@@ -88,7 +97,7 @@ inline real4 poly_moment(const poly8 *q)
  * (kernels/shade.cl); NumPy twin _poly.ramp_means. */
 inline real poly_ramp_mean(real d0, real ds, real dt)
 {
-    poly8 q = {{-0.5, 0.5, 0.5, -0.5}, {-0.5, -0.5, 0.5, 0.5}, 4};
+    st_poly q = {{-0.5, 0.5, 0.5, -0.5}, {-0.5, -0.5, 0.5, 0.5}, 4};
     clip_poly(&q, d0, ds, dt);
     if (q.n < 3)
         return (real)0;

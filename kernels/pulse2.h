@@ -105,10 +105,13 @@ inline real pulse2_analytic(real2 c, real2 a, real2 b, real2 pct, real shift)
  * the part of the (s, t) square where the weight is 1 (the integrals of s,
  * t, s^2 and t^2 over it; the square's area is 1), exact.  The square is cut at
  * each row's band, then at each brick's x interval; each convex piece's
- * moments by the shoelace formulas.  Footprints over more than
- * MOMENT_MAX_CELLS cells (bounding-box count): 0. */
-inline real4 pulse2_moment(real2 c, real2 a, real2 b, real2 pct, real shift)
+ * moments by the shoelace formulas, and their areas summed into *area (the
+ * weight's mean over the footprint, exact: pulse2_analytic's value but for
+ * rounding).  Footprints over more than MOMENT_MAX_CELLS cells
+ * (bounding-box count): moments 0 and *area -1 (not taken). */
+inline real4 pulse2_moment_area(real2 c, real2 a, real2 b, real2 pct, real shift, real *area)
 {
+    *area = -1;
     c -= (real2)(floor1(c.x), (real)2 * floor1(c.y * (real)0.5));
     real hx = (real)0.5 * (fabs1(a.x) + fabs1(b.x));
     real hy = (real)0.5 * (fabs1(a.y) + fabs1(b.y));
@@ -116,8 +119,9 @@ inline real4 pulse2_moment(real2 c, real2 a, real2 b, real2 pct, real shift)
     real4 total = (real4)(0, 0, 0, 0);
     if ((floor1(c.y + hy) - row + (real)1) * ((real)2 * hx + (real)2) > (real)MOMENT_MAX_CELLS)
         return total;
+    *area = 0;
     for (int r = 0; r < MOMENT_MAX_CELLS && row <= c.y + hy; ++r, row += (real)1) {
-        poly8 q = {{-0.5, 0.5, 0.5, -0.5}, {-0.5, -0.5, 0.5, 0.5}, 4};
+        st_poly q = {{-0.5, 0.5, 0.5, -0.5}, {-0.5, -0.5, 0.5, 0.5}, 4};
         clip_poly(&q, c.y - row, a.y, b.y);
         clip_poly(&q, row + pct.y - c.y, -a.y, -b.y);
         if (q.n < 3)
@@ -132,13 +136,31 @@ inline real4 pulse2_moment(real2 c, real2 a, real2 b, real2 pct, real shift)
         }
         real m1 = floor1(hi), m = floor1(lo);
         for (int k = 0; k < MOMENT_MAX_CELLS && m <= m1; ++k, m += (real)1) {
-            poly8 z = q;
+            st_poly z = q;
             clip_poly(&z, x0 - m, a.x, b.x);
             clip_poly(&z, m + pct.x - x0, -a.x, -b.x);
-            total += poly_moment(&z);
+            total += poly_moment_area(&z, area);
         }
     }
     return total;
+}
+
+/* pulse2_moment_area's moments alone */
+inline real4 pulse2_moment(real2 c, real2 a, real2 b, real2 pct, real shift)
+{
+    real area;
+    return pulse2_moment_area(c, a, b, pct, shift, &area);
+}
+
+/* --aa analytic, lit: the weight's mean over the footprint and the moments
+ * of its "1" part (*m) from one clipping (pulse2_moment_area); a footprint
+ * over more than MOMENT_MAX_CELLS cells takes pulse2_analytic, moments 0. */
+inline real pulse2_analytic_moment(real2 c, real2 a, real2 b, real2 pct, real shift, real4 *m)
+{
+    real area;
+    *m = pulse2_moment_area(c, a, b, pct, shift, &area);
+    return area < (real)0 ? pulse2_analytic(c, a, b, pct, shift)
+                          : clamp1(area, (real)0, (real)1);
 }
 
 /* --aa smooth: the book's suggestion; smoothstep over the footprint's

@@ -85,7 +85,7 @@ inline real mean_f(real up, real uq, real p)
  * theorem: the field G(u) g / |g|^2 (g = (us, ut), G' = pulse - k) has
  * divergence pulse - k, so
  *     area = k * A + sum over edges PQ of (us e_t - ut e_s) / |g|^2 * mean G. */
-inline real poly_pulse(const poly8 *q, real u0, real us, real ut, real p)
+inline real poly_pulse(const st_poly *q, real u0, real us, real ut, real p)
 {
     if (q->n < 3)
         return (real)0;
@@ -157,7 +157,7 @@ inline real pulse3_analytic(real3 c, real3 a, real3 b, real3 pct, real shift)
     real row = row0;
     for (int r = 0; r < AA_MAX_ROWS && row <= c.y + h.y; ++r, row += (real)1) {
         real off = row_shift(row, shift);
-        poly8 q = {{-0.5, 0.5, 0.5, -0.5}, {-0.5, -0.5, 0.5, 0.5}, 4};
+        st_poly q = {{-0.5, 0.5, 0.5, -0.5}, {-0.5, -0.5, 0.5, 0.5}, 4};
         clip_poly(&q, c.y - row, a.y, b.y);
         clip_poly(&q, row + py - c.y, -a.y, -b.y);
         if (q.n < 3)
@@ -165,7 +165,7 @@ inline real pulse3_analytic(real3 c, real3 a, real3 b, real3 pct, real shift)
         real w0 = cw + off;
         real m1 = floor(w0 + hw), m = floor(w0 - hw);
         for (int k = 0; k < AA_MAX_BANDS && m <= m1; ++k, m += (real)1) {
-            poly8 z = q;
+            st_poly z = q;
             clip_poly(&z, w0 - m, aw, bw);
             clip_poly(&z, m + pw - w0, -aw, -bw);
             total += poly_pulse(&z, cu + off, au, bu, pu);
@@ -179,10 +179,13 @@ inline real pulse3_analytic(real3 c, real3 a, real3 b, real3 pct, real shift)
  * the part of the (s, t) square where the weight is 1 (the integrals of s,
  * t, s^2 and t^2 over it), exact: the square is cut at each row's y band, then at
  * each x and z cell's brick interval; each convex piece's moments by the
- * shoelace formulas (poly_moment).  Footprints over more than
- * MOMENT_MAX_CELLS cells (bounding-box count): 0. */
-inline real4 pulse3_moment(real3 c, real3 a, real3 b, real3 pct, real shift)
+ * shoelace formulas (poly_moment_area), their areas summed into *area (the
+ * weight's mean over the footprint: pulse3_analytic's value but for
+ * rounding).  Footprints over more than MOMENT_MAX_CELLS cells
+ * (bounding-box count): moments 0 and *area -1 (not taken). */
+inline real4 pulse3_moment_area(real3 c, real3 a, real3 b, real3 pct, real shift, real *area)
 {
+    *area = -1;
     c -= (real3)(floor(c.x), (real)2 * floor(c.y * (real)0.5), floor(c.z));
     real3 h = (real)0.5 * (fabs(a) + fabs(b));
     real row = floor(c.y - h.y);
@@ -191,9 +194,10 @@ inline real4 pulse3_moment(real3 c, real3 a, real3 b, real3 pct, real shift)
             ((real)2 * h.z + (real)2) >
         (real)MOMENT_MAX_CELLS)
         return total;
+    *area = 0;
     for (int r = 0; r < MOMENT_MAX_CELLS && row <= c.y + h.y; ++r, row += (real)1) {
         real off = row_shift(row, shift);
-        poly8 q = {{-0.5, 0.5, 0.5, -0.5}, {-0.5, -0.5, 0.5, 0.5}, 4};
+        st_poly q = {{-0.5, 0.5, 0.5, -0.5}, {-0.5, -0.5, 0.5, 0.5}, 4};
         clip_poly(&q, c.y - row, a.y, b.y);
         clip_poly(&q, row + pct.y - c.y, -a.y, -b.y);
         if (q.n < 3)
@@ -201,21 +205,39 @@ inline real4 pulse3_moment(real3 c, real3 a, real3 b, real3 pct, real shift)
         real x0 = c.x + off, z0 = c.z + off;
         real mx1 = floor(x0 + h.x), mx = floor(x0 - h.x);
         for (int i = 0; i < MOMENT_MAX_CELLS && mx <= mx1; ++i, mx += (real)1) {
-            poly8 x = q;
+            st_poly x = q;
             clip_poly(&x, x0 - mx, a.x, b.x);
             clip_poly(&x, mx + pct.x - x0, -a.x, -b.x);
             if (x.n < 3)
                 continue;
             real mz1 = floor(z0 + h.z), mz = floor(z0 - h.z);
             for (int k = 0; k < MOMENT_MAX_CELLS && mz <= mz1; ++k, mz += (real)1) {
-                poly8 z = x;
+                st_poly z = x;
                 clip_poly(&z, z0 - mz, a.z, b.z);
                 clip_poly(&z, mz + pct.z - z0, -a.z, -b.z);
-                total += poly_moment(&z);
+                total += poly_moment_area(&z, area);
             }
         }
     }
     return total;
+}
+
+/* pulse3_moment_area's moments alone */
+inline real4 pulse3_moment(real3 c, real3 a, real3 b, real3 pct, real shift)
+{
+    real area;
+    return pulse3_moment_area(c, a, b, pct, shift, &area);
+}
+
+/* --aa analytic, lit: the weight's mean over the footprint and the moments
+ * of its "1" part (*m) from one clipping (pulse3_moment_area); a footprint
+ * over more than MOMENT_MAX_CELLS cells takes pulse3_analytic, moments 0. */
+inline real pulse3_analytic_moment(real3 c, real3 a, real3 b, real3 pct, real shift, real4 *m)
+{
+    real area;
+    *m = pulse3_moment_area(c, a, b, pct, shift, &area);
+    return area < (real)0 ? pulse3_analytic(c, a, b, pct, shift)
+                          : clamp(area, (real)0, (real)1);
 }
 
 /* The smoothstep pulse, or the point's step where the footprint has no

@@ -500,15 +500,21 @@ inline real texel_weight_lit(real3 mc, real3 qi, real3 qj, lit_model m, int gutt
 {
     *terms = (real2)(0, 0);
 #if AA_MODE == AA_ANALYTIC
-    real w = pattern_analytic(mc, qi, qj, P);
     if (gutter)
-        return w;
+        return pattern_analytic(mc, qi, qj, P);
     real4 g = m.g;
-#ifdef PATTERN_MOMENT
+#if defined(PATTERN_ANALYTIC_MOMENT) || defined(PATTERN_MOMENT)
     /* the mean of weight * (light - I) over the footprint: the model's
      * terms times the first and second moments of the footprint's brick
-     * part (pattern_moment: exact), and w * delta */
-    real4 mo = pattern_moment(mc, qi, qj, P);
+     * part (exact), and w * delta; the weight from the same clipping where
+     * the pattern has it (pattern_analytic_moment: one pass, not two) */
+    real4 mo;
+#ifdef PATTERN_ANALYTIC_MOMENT
+    real w = pattern_analytic_moment(mc, qi, qj, P, &mo);
+#else
+    real w = pattern_analytic(mc, qi, qj, P);
+    mo = pattern_moment(mc, qi, qj, P);
+#endif
 #if LIGHTING == LIGHTING_TEXEL
     real y1 = g.x * mo.x + g.y * mo.y;
     real y2 = g.z * mo.z + g.w * mo.w;
@@ -517,8 +523,11 @@ inline real texel_weight_lit(real3 mc, real3 qi, real3 qj, lit_model m, int gutt
 #else
     *terms = (real2)(0, g.x * mo.x + g.y * mo.y);
 #endif
-#elif LIGHTING == LIGHTING_TEXEL
+#else
+    real w = pattern_analytic(mc, qi, qj, P);
+#if LIGHTING == LIGHTING_TEXEL
     *terms = (real2)(m.x, w * m.x); /* no moments: the mean light only */
+#endif
 #endif
     return w;
 #else

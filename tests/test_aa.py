@@ -579,3 +579,34 @@ def test_moment_twin_matches_dense_supersampling(dim):
         dense = np.array([(w * s).mean(), (w * t).mean(), (w * s * s).mean(), (w * t * t).mean()])
         np.testing.assert_allclose(m[k], dense, atol=1e-3)
     assert np.abs(m).max() > 0.05  # the moments are not all ~0
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_analytic_moment_twin_is_analytic_and_moment(dim):
+    """pulse2/3_analytic_moment's twins (the lit filter's one clipping for
+    the weight and the moments): the summed piece areas are analytic2/3's
+    weight (both exact in float64: within 1e-9) and the moments moment2/3's,
+    footprints over MOMENT_MAX_CELLS cells included (analytic's weight,
+    moments 0)."""
+    from baker.patterns import _pulse, _pulse3
+
+    rng = np.random.default_rng(5)
+    n_fp = 300
+    c = rng.uniform(-6, 6, (n_fp, dim))
+    scale = np.where(np.arange(n_fp) < 40, 12.0, 0.9)[:, None]  # the first 40: many cells
+    a = rng.uniform(-1, 1, (n_fp, dim)) * scale
+    b = rng.uniform(-1, 1, (n_fp, dim)) * scale
+    pct = (0.9, 0.85, 0.8)[:dim]
+    if dim == 2:
+        w, m = _pulse.analytic_moment2(c, a, b, pct, 0.5)
+        w_ref, m_ref = _pulse.analytic2(c, a, b, pct, 0.5), _pulse.moment2(c, a, b, pct, 0.5)
+        taken = _pulse._moment_area2(c, a, b, pct, 0.5)[2]
+    else:
+        w, m = _pulse3.analytic_moment3(c, a, b, pct, 0.5)
+        w_ref, m_ref = _pulse3.analytic3(c, a, b, pct, 0.5), _pulse3.moment3(c, a, b, pct, 0.5)
+        taken = _pulse3._moment_area3(c, a, b, pct, 0.5)[2]
+    np.testing.assert_allclose(w, w_ref, atol=1e-9, rtol=0)
+    np.testing.assert_array_equal(m, m_ref)
+    assert (~taken).sum() >= 20 and (~taken[40:]).sum() == 0  # the fallback was taken
+    assert np.abs(m[~taken]).max() == 0
+    assert ((w > 0.05) & (w < 0.95)).mean() > 0.5  # partial footprints, not constants

@@ -59,6 +59,10 @@ tests/test_pattern_conformance.py.  A module provides:
     the weight is 1,
     which lit ``--aa analytic`` bakes need to filter albedo x light; a
     pattern without it (and without ``pattern_moment``) is lit with M = 0.
+``analytic_moment(c, a, b, params)`` (optional) -> ((N,), (N, 4))
+    the twin of ``pattern_analytic_moment``: ``analytic``'s weight and
+    ``moment``'s moments from one clipping (the lit filter's crossing
+    texels take it where the source has it: one pass, not two).
 ``FEATURE``, ``SIZE_FLAGS``, ``VECTOR_POINT`` (optional)
     the too-fine note's words for its feature and the flags that size it
     (baker/notes.py); True when the source has the vector path's
@@ -77,6 +81,10 @@ pattern's vector::
     real3 pattern_albedo(real w, __constant real *P);
     /* optional, with #define PATTERN_MOMENT 1: the moments above */
     real4 pattern_moment(real3 mc, real3 qi, real3 qj, __constant real *P);
+    /* optional, with #define PATTERN_ANALYTIC_MOMENT 1: pattern_analytic's
+     * weight, and the moments into *moment, from one clipping */
+    real  pattern_analytic_moment(real3 mc, real3 qi, real3 qj, __constant real *P,
+                                  real4 *moment);
 
 The filters come from headers of kernels/ (included by name), functions of the
 footprint in pattern space and of the pulse train's fractions ``pct`` and

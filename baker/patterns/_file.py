@@ -442,7 +442,7 @@ class FilePattern:
         the conformance suite's examples.  The twin's functions take the
         parameter values (a dict) where the contract takes params."""
         for name in ("point", "smooth", "analytic", "may_cross", "albedo", "exact", "colour",
-                     "moment"):
+                     "moment", "analytic_moment"):
             fn = getattr(twin, name, None)
             if fn is not None:
                 setattr(self, name, _with_values(self, fn))

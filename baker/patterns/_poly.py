@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-MAX_VERTS = 8  # the (s, t) square clipped by four half-planes
+MAX_VERTS = 10  # the (s, t) square clipped by six half-planes (moment3: y band, x and z intervals)
 # the first moment of a footprint over more pattern cells than this is
 # taken as 0 (minified far: the brick is spread evenly over it);
 # MOMENT_MAX_CELLS of kernels/poly.h
@@ -69,14 +69,20 @@ def ramp_means(d0, ds, dt) -> np.ndarray:
     d0, ds, dt = (np.asarray(v, np.float64) for v in (d0, ds, dt))
     s, t, n = square(len(d0))
     s, t, n = clip_polygons(s, t, n, d0, ds, dt)
-    rows = np.arange(len(n))
-    area = np.zeros(len(n))
-    for i in range(MAX_VERTS):
-        live = (i < n) & (n >= 3)
-        j = next_vertex(i, n)
-        area += np.where(live, s[:, i] * t[rows, j] - s[rows, j] * t[:, i], 0.0)
     m = polygon_moments(s, t, n)
-    return np.maximum(d0 * (0.5 * area) + ds * m[:, 0] + dt * m[:, 1], 0.0)
+    return np.maximum(d0 * polygon_areas(s, t, n) + ds * m[:, 0] + dt * m[:, 1], 0.0)
+
+
+def polygon_areas(s, t, count) -> np.ndarray:
+    """(N,) areas of the padded counter-clockwise polygons (shoelace; 0 for
+    fewer than 3 vertices): poly.h poly_moment_area's *area term."""
+    rows = np.arange(len(count))
+    area = np.zeros(len(count))
+    for i in range(MAX_VERTS):
+        live = (i < count) & (count >= 3)
+        j = next_vertex(i, count)
+        area += np.where(live, s[:, i] * t[rows, j] - s[rows, j] * t[:, i], 0.0)
+    return 0.5 * area
 
 
 def polygon_moments(s, t, count) -> np.ndarray:

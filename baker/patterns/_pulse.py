@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..reference.glsl import fract, step
-from ._poly import MOMENT_MAX_CELLS, clip_polygons, polygon_moments, square
+from ._poly import MOMENT_MAX_CELLS, clip_polygons, polygon_areas, polygon_moments, square
 
 # footprints taller than this many rows: bounding box (minified far);
 # -DAA_MAX_ROWS of kernels/pulse2.h
@@ -210,6 +210,25 @@ def moment2(c, a, b, pct, shift) -> np.ndarray:
     cut at each row's band, then at each brick's x interval; each convex
     piece's moments by the shoelace formulas.  Footprints over more than
     MOMENT_MAX_CELLS cells (bounding-box count): 0."""
+    return _moment_area2(c, a, b, pct, shift)[0]
+
+
+def analytic_moment2(c, a, b, pct, shift) -> tuple[np.ndarray, np.ndarray]:
+    """Twin of pulse2_analytic_moment: (N,) the weight's mean over each
+    footprint, the sum of the moment pass's piece areas (analytic2's value:
+    both exact), and its (N, 4) moments (moment2); footprints over more than
+    MOMENT_MAX_CELLS cells take analytic2, moments 0."""
+    m, area, ok = _moment_area2(c, a, b, pct, shift)
+    w = np.clip(area, 0.0, 1.0)
+    if not ok.all():
+        w[~ok] = analytic2(np.asarray(c)[~ok], np.asarray(a)[~ok], np.asarray(b)[~ok], pct,
+                           shift)
+    return w, m
+
+
+def _moment_area2(c, a, b, pct, shift) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """pulse2_moment_area: (N, 4) moments, (N,) piece areas summed, (N,) bool
+    taken (False: over MOMENT_MAX_CELLS, moments and area 0)."""
     c = np.asarray(c, np.float64).copy()
     a = np.asarray(a, np.float64)
     b = np.asarray(b, np.float64)
@@ -222,6 +241,7 @@ def moment2(c, a, b, pct, shift) -> np.ndarray:
     rows = np.floor(c[:, 1] + hy) - row0 + 1.0
     ok = rows * (2.0 * hx + 2.0) <= MOMENT_MAX_CELLS
     out = np.zeros((len(c), 4))
+    area = np.zeros(len(c))
     r = 0
     while True:
         row = row0 + r
@@ -247,7 +267,8 @@ def moment2(c, a, b, pct, shift) -> np.ndarray:
                                        b[li, 0])
             zs, zt, zn = clip_polygons(zs, zt, zn, m[sel] + px - x0[sel], -a[li, 0], -b[li, 0])
             out[li] += polygon_moments(zs, zt, zn)
-    return out
+            area[li] += polygon_areas(zs, zt, zn)
+    return out, area, ok
 
 
 def smooth2(c, a, b, pct, shift) -> np.ndarray:

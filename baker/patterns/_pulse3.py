@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..reference.glsl import fract, step
-from ._poly import MAX_VERTS, MOMENT_MAX_CELLS, clip_polygons, polygon_moments
+from ._poly import MAX_VERTS, MOMENT_MAX_CELLS, clip_polygons, polygon_areas, polygon_moments
 from ._poly import next_vertex as _next
 from ._poly import square as _square
 from ._pulse import (
@@ -271,6 +271,25 @@ def moment3(c, a, b, pct, shift) -> np.ndarray:
     then at each x and z cell's brick interval; each convex piece's moments
     by the shoelace formulas (polygon_moments).  Footprints over more than
     MOMENT_MAX_CELLS cells (bounding-box count): 0."""
+    return _moment_area3(c, a, b, pct, shift)[0]
+
+
+def analytic_moment3(c, a, b, pct, shift) -> tuple[np.ndarray, np.ndarray]:
+    """Twin of pulse3_analytic_moment: (N,) the weight's mean over each
+    footprint, the sum of the moment pass's piece areas (analytic3's value:
+    both exact), and its (N, 4) moments (moment3); footprints over more than
+    MOMENT_MAX_CELLS cells take analytic3, moments 0."""
+    m, area, ok = _moment_area3(c, a, b, pct, shift)
+    w = np.clip(area, 0.0, 1.0)
+    if not ok.all():
+        w[~ok] = analytic3(np.asarray(c)[~ok], np.asarray(a)[~ok], np.asarray(b)[~ok], pct,
+                           shift)
+    return w, m
+
+
+def _moment_area3(c, a, b, pct, shift) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """pulse3_moment_area: (N, 4) moments, (N,) piece areas summed, (N,) bool
+    taken (False: over MOMENT_MAX_CELLS, moments and area 0)."""
     c = np.asarray(c, np.float64).copy()
     a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
     c -= np.stack([np.floor(c[:, 0]), 2.0 * np.floor(c[:, 1] * 0.5), np.floor(c[:, 2])], 1)
@@ -280,6 +299,7 @@ def moment3(c, a, b, pct, shift) -> np.ndarray:
     rows = np.floor(c[:, 1] + h[:, 1]) - row0 + 1.0
     cells = rows * (2.0 * h[:, 0] + 2.0) * (2.0 * h[:, 2] + 2.0)
     out = np.zeros((len(c), 4))
+    area = np.zeros(len(c))
     ok = cells <= MOMENT_MAX_CELLS
     r = 0
     while True:
@@ -322,4 +342,5 @@ def moment3(c, a, b, pct, shift) -> np.ndarray:
                 zs, zt, zn = clip_polygons(zs, zt, zn, mz[sel] + pz - z0[selx][sel], -a[lj, 2],
                                            -b[lj, 2])
                 out[lj] += polygon_moments(zs, zt, zn)
-    return out
+                area[lj] += polygon_areas(zs, zt, zn)
+    return out, area, ok

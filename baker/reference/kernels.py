@@ -249,7 +249,10 @@ def shade_reference(uvmesh, ext_ids: np.ndarray, params, outputs=("color",)) -> 
             ecs, ens = eye_space(pos[idx] + s * qi[idx] + t * qj[idx], nn, params)
             return (light_parts if parts else light_intensity)(ecs, ens, params)
 
-        terms = light_terms(pattern, params, c, edge_i, edge_j, weight, light, light_at, ids < 0)
+        terms, filtered = light_terms(pattern, params, c, edge_i, edge_j, weight, light,
+                                      light_at, ids < 0)
+        if filtered is not weight:  # crossing texels' weights from the moments' clipping
+            lit = pattern.albedo(filtered, params) * light[:, None]
         a0 = pattern.albedo(np.zeros(1), params)
         d = pattern.albedo(np.ones(1), params) - a0
         lit = lit + a0 * terms[:, :1] + d * terms[:, 1:]
@@ -365,7 +368,8 @@ def aa_coverage(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray,
 
 
 def light_terms(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.ndarray,
-                weight: np.ndarray, light: np.ndarray, light_at, gutter: np.ndarray) -> np.ndarray:
+                weight: np.ndarray, light: np.ndarray, light_at,
+                gutter: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Twin of shade.cl's lit filters (lit_weight): (N, 2) light terms (X, Y)
     of lit analytic / ssaa / adaptive bakes, the colour being
     albedo(w) * I + albedo(0) * X + (albedo(1) - albedo(0)) * Y with I the
@@ -389,6 +393,11 @@ def light_terms(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.n
     the samples' mean of w_k * (model - I) for ssaa and adaptive (whose N x N samples'
     mean s^2 is (1 - 1/N^2) / 12: X = (hs + ht) (1 - 1/N^2) / 6 there, the
     same for a texel the pattern is constant on, which takes one sample).
+
+    Returns the terms and the weight: the same array, or for analytic with
+    the pattern's ``analytic_moment`` (shade.cl pattern_analytic_moment) a
+    copy whose crossing texels take that pass's weight (exact, as the
+    filter's: they differ by rounding).
 
     weight, light: (N,) the filter's weight and the centre light;
     light_at(idx, s, t, parts=False): the light at footprint offset (s, t)
@@ -441,14 +450,19 @@ def light_terms(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.n
         gs = light_at(x, 0.5, 0.0) - light_at(x, -0.5, 0.0)
         gt = light_at(x, 0.0, 0.5) - light_at(x, 0.0, -0.5)
         hs = ht = np.zeros(x.size)
-    if not x.size or (params.aa == "analytic" and not hasattr(pattern, "moment")):
-        return terms
+    if not x.size or (params.aa == "analytic" and not hasattr(pattern, "moment")
+                      and not hasattr(pattern, "analytic_moment")):
+        return terms, weight
     cx, ax, bx = c[x], a[x], b[x]
     if params.aa == "analytic":
-        m = pattern.moment(cx, ax, bx, params)
+        if hasattr(pattern, "analytic_moment"):  # the weight from the moments' clipping
+            weight = weight.copy()
+            weight[x], m = pattern.analytic_moment(cx, ax, bx, params)
+        else:
+            m = pattern.moment(cx, ax, bx, params)
         terms[x, 1] = ((gs * m[:, 0] + gt * m[:, 1]) + 2.0 * (hs * m[:, 2] + ht * m[:, 3])
                        + weight[x] * delta[x])
-        return terms
+        return terms, weight
     n = params.aa_samples
     sum_wl = np.zeros(x.size)
     for l in range(n):
@@ -458,4 +472,4 @@ def light_terms(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.n
             dl = (gs * s + gt * t) + 2.0 * (hs * (s * s) + ht * (t * t))
             sum_wl += pattern.point(cx + s * ax + t * bx, params) * dl
     terms[x, 1] = sum_wl / (n * n) + weight[x] * delta[x]
-    return terms
+    return terms, weight
