@@ -331,14 +331,15 @@ inline real spec_pow_m(real x, __constant real *L)
  * spec), raw = dot(lightVec, tnorm) before its clamp at 0 and spec the
  * specular term (0 where raw is not positive).  The same function as
  * light_intensity's with the three normalizations folded into the dot
- * products (one reciprocal square root each, no rescaling: the model's
- * points are a half texel from a centre whose light is light_intensity's);
- * light_parts_v is the same, lane by lane. */
-inline real2 light_parts(__global const real *T, real di, real dj, __constant real *L)
+ * products (one reciprocal square root each, and no rescaling by the
+ * largest component as safe_normalize's: that guards vectors whose squared
+ * length leaves float's range, beyond 1.8e19, which unit normals' blends
+ * and eye-space positions do not reach); the lit filters' light at the
+ * model's points and at the centre.  light_parts_v is the same, lane by
+ * lane. */
+inline real2 light_parts_b(__global const real *T, real di, real dj, real b0, real b1, real b2,
+                           __constant real *L)
 {
-    real b1 = T[T_B1] + di * T[T_B1 + 1] + dj * T[T_B1 + 2];
-    real b2 = T[T_B2] + di * T[T_B2 + 1] + dj * T[T_B2 + 2];
-    real b0 = (real)1 - b1 - b2;
     real ex = T[T_E0] + di * T[T_EI] + dj * T[T_EJ];
     real ey = T[T_E0 + 1] + di * T[T_EI + 1] + dj * T[T_EJ + 1];
     real ez = T[T_E0 + 2] + di * T[T_EI + 2] + dj * T[T_EJ + 2];
@@ -373,6 +374,15 @@ inline real2 light_parts(__global const real *T, real di, real dj, __constant re
     real spec = raw > (real)0 && rdv > (real)0 && vv > (real)0 ? spec_pow_m(rdv, L) : (real)0;
     return (real2)(raw, spec);
 #endif
+}
+
+/* light_parts_b at (di, dj) with the affine map's barycentrics there */
+inline real2 light_parts(__global const real *T, real di, real dj, __constant real *L)
+{
+    real b1 = T[T_B1] + di * T[T_B1 + 1] + dj * T[T_B1 + 2];
+    real b2 = T[T_B2] + di * T[T_B2 + 1] + dj * T[T_B2 + 2];
+    real b0 = (real)1 - b1 - b2;
+    return light_parts_b(T, di, dj, b0, b1, b2, L);
 }
 
 /* LightIntensity from its parts */
@@ -706,6 +716,11 @@ inline void shade_texel(int gx, int gy, __global const int *ext_id, const int im
 
 #if LIGHTING == LIGHTING_VERTEX
     real intensity = b0 * T[T_VI] + b1 * T[T_VI + 1] + b2 * T[T_VI + 2];
+#elif LIGHTING == LIGHTING_TEXEL && defined(LIT_FILTER)
+    /* the lit filters take the centre's light by the model's formula too
+     * (light_parts: the same function, fewer operations, its value within
+     * float rounding of light_intensity's) */
+    real intensity = light_of_parts(light_parts_b(T, di, dj, b0, b1, b2, L), L);
 #elif LIGHTING == LIGHTING_TEXEL
     real3 ec = tri_vec(T, T_E0) + di * tri_vec(T, T_EI) + dj * tri_vec(T, T_EJ);
     real3 en = b0 * tri_vec(T, T_EN) + b1 * tri_vec(T, T_EN + 3) + b2 * tri_vec(T, T_EN + 6);
@@ -889,48 +904,6 @@ inline realv light_intensity_v(realv ex, realv ey, realv ez, realv nx, realv ny,
 #endif
 }
 
-/* Light of the run's lanes on triangle T (offsets di, dj; the values of
- * lanes not on T are discarded by the caller). */
-inline realv run_light(__global const real *T, realv di, realv dj, intv gutter,
-                       __constant real *L)
-{
-#if LIGHTING == LIGHTING_NONE
-    return (realv)1;
-#else
-    realv b1 = TRI_AFFINE_V(T, T_B1, T_B1 + 1, T_B1 + 2, 0, di, dj);
-    realv b2 = TRI_AFFINE_V(T, T_B2, T_B2 + 1, T_B2 + 2, 0, di, dj);
-    realv b0 = (realv)1 - b1 - b2;
-#ifdef LIT_FILTER
-    /* lit_barycentrics: a covered lane off its triangle keeps them unclamped */
-    intv off = ~gutter & ((b0 < (realv)0) | (b1 < (realv)0) | (b2 < (realv)0));
-    realv u0 = b0, u1 = b1, u2 = b2;
-#endif
-    b0 = vmax(b0, (realv)0);
-    b1 = vmax(b1, (realv)0);
-    b2 = vmax(b2, (realv)0);
-    realv bsum = b0 + b1 + b2;
-    b0 = b0 / bsum;
-    b1 = b1 / bsum;
-    b2 = b2 / bsum;
-#ifdef LIT_FILTER
-    b0 = VSEL(b0, u0, off);
-    b1 = VSEL(b1, u1, off);
-    b2 = VSEL(b2, u2, off);
-#endif
-#if LIGHTING == LIGHTING_VERTEX
-    return b0 * T[T_VI] + b1 * T[T_VI + 1] + b2 * T[T_VI + 2];
-#else
-    realv ex = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 0, di, dj);
-    realv ey = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 1, di, dj);
-    realv ez = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 2, di, dj);
-    realv nx = b0 * T[T_EN] + b1 * T[T_EN + 3] + b2 * T[T_EN + 6];
-    realv ny = b0 * T[T_EN + 1] + b1 * T[T_EN + 4] + b2 * T[T_EN + 7];
-    realv nz = b0 * T[T_EN + 2] + b1 * T[T_EN + 5] + b2 * T[T_EN + 8];
-    return light_intensity_v(ex, ey, ez, nx, ny, nz, L);
-#endif
-#endif
-}
-
 #if defined(LIT_FILTER) && LIGHTING == LIGHTING_TEXEL
 inline realv spec_pow_m_v(realv x, __constant real *L)
 {
@@ -946,11 +919,9 @@ typedef struct {
     realv raw, spec;
 } parts_v;
 
-inline parts_v light_parts_v(__global const real *T, realv di, realv dj, __constant real *L)
+inline parts_v light_parts_b_v(__global const real *T, realv di, realv dj, realv b0, realv b1,
+                               realv b2, __constant real *L)
 {
-    realv b1 = TRI_AFFINE_V(T, T_B1, T_B1 + 1, T_B1 + 2, 0, di, dj);
-    realv b2 = TRI_AFFINE_V(T, T_B2, T_B2 + 1, T_B2 + 2, 0, di, dj);
-    realv b0 = (realv)1 - b1 - b2;
     realv ex = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 0, di, dj);
     realv ey = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 1, di, dj);
     realv ez = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 2, di, dj);
@@ -988,6 +959,14 @@ inline parts_v light_parts_v(__global const real *T, realv di, realv dj, __const
     return q;
 }
 
+inline parts_v light_parts_v(__global const real *T, realv di, realv dj, __constant real *L)
+{
+    realv b1 = TRI_AFFINE_V(T, T_B1, T_B1 + 1, T_B1 + 2, 0, di, dj);
+    realv b2 = TRI_AFFINE_V(T, T_B2, T_B2 + 1, T_B2 + 2, 0, di, dj);
+    realv b0 = (realv)1 - b1 - b2;
+    return light_parts_b_v(T, di, dj, b0, b1, b2, L);
+}
+
 inline realv light_of_parts_v(parts_v q, __constant real *L)
 {
 #ifdef NO_SPECULAR
@@ -998,7 +977,53 @@ inline realv light_of_parts_v(parts_v q, __constant real *L)
     return a + b;
 #endif
 }
+#endif
 
+/* Light of the run's lanes on triangle T (offsets di, dj; the values of
+ * lanes not on T are discarded by the caller). */
+inline realv run_light(__global const real *T, realv di, realv dj, intv gutter,
+                       __constant real *L)
+{
+#if LIGHTING == LIGHTING_NONE
+    return (realv)1;
+#else
+    realv b1 = TRI_AFFINE_V(T, T_B1, T_B1 + 1, T_B1 + 2, 0, di, dj);
+    realv b2 = TRI_AFFINE_V(T, T_B2, T_B2 + 1, T_B2 + 2, 0, di, dj);
+    realv b0 = (realv)1 - b1 - b2;
+#ifdef LIT_FILTER
+    /* lit_barycentrics: a covered lane off its triangle keeps them unclamped */
+    intv off = ~gutter & ((b0 < (realv)0) | (b1 < (realv)0) | (b2 < (realv)0));
+    realv u0 = b0, u1 = b1, u2 = b2;
+#endif
+    b0 = vmax(b0, (realv)0);
+    b1 = vmax(b1, (realv)0);
+    b2 = vmax(b2, (realv)0);
+    realv bsum = b0 + b1 + b2;
+    b0 = b0 / bsum;
+    b1 = b1 / bsum;
+    b2 = b2 / bsum;
+#ifdef LIT_FILTER
+    b0 = VSEL(b0, u0, off);
+    b1 = VSEL(b1, u1, off);
+    b2 = VSEL(b2, u2, off);
+#endif
+#if LIGHTING == LIGHTING_VERTEX
+    return b0 * T[T_VI] + b1 * T[T_VI + 1] + b2 * T[T_VI + 2];
+#elif defined(LIT_FILTER)
+    return light_of_parts_v(light_parts_b_v(T, di, dj, b0, b1, b2, L), L); /* shade_texel's */
+#else
+    realv ex = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 0, di, dj);
+    realv ey = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 1, di, dj);
+    realv ez = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 2, di, dj);
+    realv nx = b0 * T[T_EN] + b1 * T[T_EN + 3] + b2 * T[T_EN + 6];
+    realv ny = b0 * T[T_EN + 1] + b1 * T[T_EN + 4] + b2 * T[T_EN + 7];
+    realv nz = b0 * T[T_EN + 2] + b1 * T[T_EN + 5] + b2 * T[T_EN + 8];
+    return light_intensity_v(ex, ey, ez, nx, ny, nz, L);
+#endif
+#endif
+}
+
+#if defined(LIT_FILTER) && LIGHTING == LIGHTING_TEXEL
 /* light_model (texel light) of the lanes; gutter lanes' x and delta 0:
  * four vector evaluations a run.  (A lane's s- midpoint is the previous
  * lane's s+ one, but shifting those in beside a one-texel evaluation for
