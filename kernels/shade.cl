@@ -456,9 +456,82 @@ inline lit_model model_of(real ls0, real ls1, real lt0, real lt1, real I, real d
     return m;
 }
 
+/* The dark side: a footprint that faces away from the light all over.
+ * g(s, t) = n . l, Listing 6.1's dot before its normalizations (n the
+ * interpolated normal, l = LightPosition - position, both affine in the
+ * footprint offset), is a quadratic on the footprint's square, below
+ *     g0 + (|g_s| + |g_t|) / 2 + (|g_ss| + |g_tt| + |g_st|) / 4
+ * there (g_s = ns.l0 - n0.es, g_ss = -ns.es, g_st = -(ns.et + nt.es); es,
+ * et the position's steps per texel, ns, nt the normal's).  Where that
+ * bound is under -DARK_MARGIN |n0| |l0|, the dot is negative over the whole
+ * footprint: no diffuse term and no specular one (both need it positive),
+ * so the light is 0 there and so are the box filter of albedo x light and
+ * every term of the light model, exactly, with no evaluation of it.  The
+ * margin, 1e-4 of the normalized dot, is far above the float rounding of
+ * these few sums (~1e-6 of |n0| |l0|).  dark_lanes_v is the same, lane by
+ * lane (the same operations: the same decisions). */
+#define DARK_MARGIN ((real)1e-4)
+
+/* (the part of dark_texel's bound that is the triangle's: its quarter of
+ * |g_ss| + |g_tt| + |g_st|) and ns, nt */
+inline real dark_curvature(__global const real *T, real3 *ns, real3 *nt)
+{
+    real3 n0 = tri_vec(T, T_EN), d1 = tri_vec(T, T_EN + 3) - n0, d2 = tri_vec(T, T_EN + 6) - n0;
+    real3 a = T[T_B1 + 1] * d1, b = T[T_B2 + 1] * d2;
+    *ns = a + b;
+    a = T[T_B1 + 2] * d1;
+    b = T[T_B2 + 2] * d2;
+    *nt = a + b;
+    real3 es = tri_vec(T, T_EI), et = tri_vec(T, T_EJ);
+    real k_ss = dot3s((*ns).x, (*ns).y, (*ns).z, es.x, es.y, es.z);
+    real k_tt = dot3s((*nt).x, (*nt).y, (*nt).z, et.x, et.y, et.z);
+    real k_st = dot3s((*ns).x, (*ns).y, (*ns).z, et.x, et.y, et.z);
+    k_st = k_st + dot3s((*nt).x, (*nt).y, (*nt).z, es.x, es.y, es.z);
+    real k = fabs(k_ss) + fabs(k_tt);
+    k = k + fabs(k_st);
+    return (real)0.25 * k;
+}
+
+inline int dark_texel(__global const real *T, real di, real dj, __constant real *L)
+{
+    real3 ns, nt;
+    real k = dark_curvature(T, &ns, &nt);
+    real b1 = T[T_B1] + di * T[T_B1 + 1] + dj * T[T_B1 + 2];
+    real b2 = T[T_B2] + di * T[T_B2 + 1] + dj * T[T_B2 + 2];
+    real b0 = (real)1 - b1 - b2;
+    real ex = T[T_E0] + di * T[T_EI] + dj * T[T_EJ];
+    real ey = T[T_E0 + 1] + di * T[T_EI + 1] + dj * T[T_EJ + 1];
+    real ez = T[T_E0 + 2] + di * T[T_EI + 2] + dj * T[T_EJ + 2];
+    real nx = b0 * T[T_EN] + b1 * T[T_EN + 3] + b2 * T[T_EN + 6];
+    real ny = b0 * T[T_EN + 1] + b1 * T[T_EN + 4] + b2 * T[T_EN + 7];
+    real nz = b0 * T[T_EN + 2] + b1 * T[T_EN + 5] + b2 * T[T_EN + 8];
+    real lx = L[L_LIGHT_POSITION] - ex;
+    real ly = L[L_LIGHT_POSITION + 1] - ey;
+    real lz = L[L_LIGHT_POSITION + 2] - ez;
+    real g0 = dot3s(nx, ny, nz, lx, ly, lz);
+    real gs = dot3s(ns.x, ns.y, ns.z, lx, ly, lz);
+    gs = gs - dot3s(nx, ny, nz, T[T_EI], T[T_EI + 1], T[T_EI + 2]);
+    real gt = dot3s(nt.x, nt.y, nt.z, lx, ly, lz);
+    gt = gt - dot3s(nx, ny, nz, T[T_EJ], T[T_EJ + 1], T[T_EJ + 2]);
+    real g = fabs(gs) + fabs(gt);
+    g = (real)0.5 * g;
+    real hi = g0 + g;
+    hi = hi + k;
+    real nn = dot3s(nx, ny, nz, nx, ny, nz);
+    real ll = dot3s(lx, ly, lz, lx, ly, lz);
+    real m2 = DARK_MARGIN * DARK_MARGIN;
+    real scale = nn * ll;
+    real h2 = hi * hi;
+    return hi < (real)0 && h2 > m2 * scale;
+}
+
 inline lit_model light_model(__global const real *T, real di, real dj, real I,
                              __constant real *L)
 {
+    if (dark_texel(T, di, dj, L)) {
+        lit_model zero = {(real4)(0, 0, 0, 0), (real)0, (real)0};
+        return zero;
+    }
     real2 s0 = light_parts(T, di - (real)0.5, dj, L), s1 = light_parts(T, di + (real)0.5, dj, L);
     real2 t0 = light_parts(T, di, dj - (real)0.5, L), t1 = light_parts(T, di, dj + (real)0.5, L);
     real4 raw = (real4)(s0.x, s1.x, t0.x, t1.x);
@@ -1032,11 +1105,54 @@ inline realv run_light(__global const real *T, realv di, realv dj, intv gutter,
  * scalar. */
 typedef struct {
     realv gs, gt, hs, ht, x, delta;
+    intv dark; /* dark_texel's lanes: light 0 over the footprint, every term 0 */
 } light_model_v;
+
+/* dark_texel of the lanes */
+inline intv dark_lanes_v(__global const real *T, realv di, realv dj, __constant real *L)
+{
+    real3 ns, nt;
+    real k = dark_curvature(T, &ns, &nt);
+    realv b1 = TRI_AFFINE_V(T, T_B1, T_B1 + 1, T_B1 + 2, 0, di, dj);
+    realv b2 = TRI_AFFINE_V(T, T_B2, T_B2 + 1, T_B2 + 2, 0, di, dj);
+    realv b0 = (realv)1 - b1 - b2;
+    realv ex = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 0, di, dj);
+    realv ey = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 1, di, dj);
+    realv ez = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 2, di, dj);
+    realv nx = b0 * T[T_EN] + b1 * T[T_EN + 3] + b2 * T[T_EN + 6];
+    realv ny = b0 * T[T_EN + 1] + b1 * T[T_EN + 4] + b2 * T[T_EN + 7];
+    realv nz = b0 * T[T_EN + 2] + b1 * T[T_EN + 5] + b2 * T[T_EN + 8];
+    realv lx = (realv)L[L_LIGHT_POSITION] - ex;
+    realv ly = (realv)L[L_LIGHT_POSITION + 1] - ey;
+    realv lz = (realv)L[L_LIGHT_POSITION + 2] - ez;
+    realv g0 = dot_v(nx, ny, nz, lx, ly, lz);
+    realv gs = dot_v((realv)ns.x, (realv)ns.y, (realv)ns.z, lx, ly, lz);
+    gs = gs - dot_v(nx, ny, nz, (realv)T[T_EI], (realv)T[T_EI + 1], (realv)T[T_EI + 2]);
+    realv gt = dot_v((realv)nt.x, (realv)nt.y, (realv)nt.z, lx, ly, lz);
+    gt = gt - dot_v(nx, ny, nz, (realv)T[T_EJ], (realv)T[T_EJ + 1], (realv)T[T_EJ + 2]);
+    realv g = vabs(gs) + vabs(gt);
+    g = (realv)0.5 * g;
+    realv hi = g0 + g;
+    hi = hi + k;
+    realv nn = dot_v(nx, ny, nz, nx, ny, nz);
+    realv ll = dot_v(lx, ly, lz, lx, ly, lz);
+    real m2 = DARK_MARGIN * DARK_MARGIN;
+    realv scale = nn * ll;
+    realv h2 = hi * hi;
+    return hi < (realv)0 && h2 > m2 * scale;
+}
 
 inline light_model_v run_light_model(__global const real *T, realv di, realv dj, realv I,
                                      intv gutter, intv on, __constant real *L)
 {
+    light_model_v m;
+    /* the dark side's lanes take 0 (dark_texel); a run all dark or gutter,
+     * common on the far side of an object, evaluates nothing */
+    m.dark = dark_lanes_v(T, di, dj, L) & on & ~gutter;
+    if (!vany(on & ~gutter & ~m.dark)) {
+        m.gs = m.gt = m.hs = m.ht = m.x = m.delta = (realv)0;
+        return m;
+    }
     parts_v s0 = light_parts_v(T, di - (realv)0.5, dj, L);
     parts_v s1 = light_parts_v(T, di + (realv)0.5, dj, L);
     parts_v t0 = light_parts_v(T, di, dj - (realv)0.5, L);
@@ -1046,7 +1162,6 @@ inline light_model_v run_light_model(__global const real *T, realv di, realv dj,
     /* model_of, lane by lane */
     realv i2 = I + I;
     realv ss = ls1 + ls0, tt = lt1 + lt0;
-    light_model_v m;
     m.gs = ls1 - ls0;
     m.gt = lt1 - lt0;
     m.hs = ss - i2;
@@ -1056,7 +1171,7 @@ inline light_model_v run_light_model(__global const real *T, realv di, realv dj,
     /* on_terminator, lane by lane */
     realv d0 = (realv)0.25 * ((s0.raw + s1.raw) + (t0.raw + t1.raw));
     realv ds = s1.raw - s0.raw, dt = t1.raw - t0.raw;
-    intv term = (vabs(d0) < (realv)0.5 * (vabs(ds) + vabs(dt))) & on & ~gutter;
+    intv term = (vabs(d0) < (realv)0.5 * (vabs(ds) + vabs(dt))) & on & ~gutter & ~m.dark;
     m.delta = (realv)0;
     if (vany(term)) {
         for (int k = 0; k < SHADE_W; ++k)
@@ -1064,7 +1179,11 @@ inline light_model_v run_light_model(__global const real *T, realv di, realv dj,
                 m.delta[k] = terminator_delta(
                     T, di[k], dj[k], (real4)(s0.raw[k], s1.raw[k], t0.raw[k], t1.raw[k]), L);
     }
-    m.x = VSEL(mean + m.delta, (realv)0, gutter);
+    m.x = VSEL(mean + m.delta, (realv)0, gutter | m.dark);
+    m.gs = VSEL(m.gs, (realv)0, m.dark);
+    m.gt = VSEL(m.gt, (realv)0, m.dark);
+    m.hs = VSEL(m.hs, (realv)0, m.dark);
+    m.ht = VSEL(m.ht, (realv)0, m.dark);
     return m;
 }
 #endif
@@ -1084,6 +1203,9 @@ inline realv run_weight(__global const real *T, realv pcx, realv pcy, realv pcz,
     *tx = lm.x;
     *ty = w * lm.x;
     *lit = 1;
+    /* a dark lane's colour is 0 whatever its weight (its light is 0 over
+     * the footprint, I included): no integral for it */
+    on &= ~lm.dark;
 #endif
 #if AA_MODE == AA_ANALYTIC || AA_MODE == AA_ADAPTIVE
     real3 qi = tri_vec(T, T_PI), qj = tri_vec(T, T_PJ);

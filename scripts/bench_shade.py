@@ -36,7 +36,8 @@ ROOT = os.path.dirname(HERE)
 VARIANTS = [f"{lit}/{aa}" for lit in ("none", "vertex", "texel") for aa in ("none", "analytic")]
 
 
-def _setup(res: int, work: str, device: str | None, variants: list[str]) -> dict:
+def _setup(res: int, work: str, device: str | None, variants: list[str],
+           uvs: str | None = None) -> dict:
     """name -> (run(), colour digest()) for the fill and each shade variant."""
     sys.path.insert(0, HERE)
     import bench_throughput as bt  # this tree's copy: bands, geometry, set-up
@@ -44,7 +45,10 @@ def _setup(res: int, work: str, device: str | None, variants: list[str]) -> dict
     from baker.device import get_device
 
     dev = get_device(device)
-    uvmesh, ext = bt.geometry(res, os.path.join(work, "cache"), device)
+    if uvs:
+        uvmesh, ext = bt.geometry(res, os.path.join(work, "cache"), device, uvs, "keep")
+    else:
+        uvmesh, ext = bt.geometry(res, os.path.join(work, "cache"), device)
     jobs = {"fill": _fill_job(dev, res)}
     for v in variants:
         jobs[v] = _shade_job(bt, dev, uvmesh, ext, res, *v.split("/"))
@@ -91,7 +95,7 @@ def _shade_job(bt, dev, uvmesh, ext, res: int, lighting: str, aa: str):
 
 def serve(args) -> int:
     """Worker: set up, say 'ready', then answer 'time NAME' / 'digest NAME' lines."""
-    jobs = _setup(args.resolution, args.work, args.device, args.variants.split(","))
+    jobs = _setup(args.resolution, args.work, args.device, args.variants.split(","), args.uvs)
     for run, *_ in jobs.values():
         run()  # warm-up: first touch of every buffer, kernels built
     print("ready", flush=True)
@@ -117,6 +121,8 @@ class Worker:
                "--work", os.path.join(args.work, os.path.basename(tree))]
         if args.device:
             cmd += ["--device", args.device]
+        if args.uvs:
+            cmd += ["--uvs", os.path.abspath(args.uvs)]
         self.p = subprocess.Popen(cmd, cwd=tree, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                   text=True, env=dict(os.environ, PYTHONPATH=tree))
         if self.p.stdout.readline().strip() != "ready":
@@ -195,7 +201,8 @@ def colour_diff(path_a: str, path_b: str, chunk: int = 256) -> dict:
 
 def report(res: dict, args) -> str:
     labels = list(res["best"])
-    lines = [f"{args.resolution}^2 torus, shade kernel alone, best of {args.rounds} interleaved"
+    mesh = f"{os.path.basename(args.uvs)} (its UVs)" if args.uvs else "torus"
+    lines = [f"{args.resolution}^2 {mesh}, shade kernel alone, best of {args.rounds} interleaved"
              " rounds (machine shared)",
              f"{'ms':18s}" + "".join(f"{k:>14s}" for k in labels)
              + "".join(f"{'x fill ' + k:>18s}" for k in labels)]
@@ -247,6 +254,11 @@ def main() -> int:
                          "a fix that tree needs to build on this machine")
     ap.add_argument("--work", default=os.path.join("bench-out", "shade"))
     ap.add_argument("--json", help="also write the figures to this JSON file")
+    ap.add_argument("--uvs", metavar="MESH",
+                    help="shade this mesh with its own UVs (--uv keep) in both trees, e.g. "
+                         "the torus as this tree's bake exported it, so that trees whose "
+                         "unwraps differ shade the same texels (default: the torus, unwrapped "
+                         "by each tree)")
     ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     args.work = os.path.abspath(args.work)

@@ -67,18 +67,21 @@ def best_of(fn, repeat: int) -> float:
     return min(times)
 
 
-def geometry(res: int, cache_dir: str, device: str | None):
-    """(uvmesh, ext (res, res) int32) of the torus, baked once into the cache."""
+def geometry(res: int, cache_dir: str, device: str | None, mesh: str = TORUS,
+             uv: str = "auto"):
+    """(uvmesh, ext (res, res) int32) of the mesh (the torus), baked once into
+    the cache; uv "keep" takes the mesh's own UVs (bench_shade --uvs: two trees
+    then shade the same texels)."""
     from baker import bake
     from baker.cache import GeometryLookup, open_cache
     from baker.params import make_params
 
-    params = make_params(resolution=res, device=device)
+    params = make_params(resolution=res, device=device, uv=uv)
     lookup = GeometryLookup(open_cache(True, cache_dir), params)
-    geom = lookup.lookup(TORUS)
+    geom = lookup.lookup(mesh)
     if geom is None:
-        bake(TORUS, None, cache_dir=cache_dir, resolution=res, device=device)
-        geom = GeometryLookup(open_cache(True, cache_dir), params).lookup(TORUS)
+        bake(mesh, None, cache_dir=cache_dir, resolution=res, device=device, uv=uv)
+        geom = GeometryLookup(open_cache(True, cache_dir), params).lookup(mesh)
     return geom.uvmesh, np.array(geom.ext)
 
 

@@ -610,3 +610,64 @@ def test_analytic_moment_twin_is_analytic_and_moment(dim):
     assert (~taken).sum() >= 20 and (~taken[40:]).sum() == 0  # the fallback was taken
     assert np.abs(m[~taken]).max() == 0
     assert ((w > 0.05) & (w < 0.95)).mean() > 0.5  # partial footprints, not constants
+
+
+def test_dark_footprints_are_dark_all_over():
+    """dark_footprints (twin of shade.cl dark_texel) is a proof, not a
+    guess: on random footprints in eye space (affine normal and position,
+    the light anywhere), every one it calls dark has Listing 6.1's dot n . l
+    <= 0 at each of 33 x 33 points over its square (corners and edges
+    included: the dot is a quadratic, so those and the interior decide);
+    and it is not vacuous: it calls dark at least half of the footprints
+    whose dot is below -0.05 (normalized) at all those points."""
+    from baker.reference.kernels import dark_footprints
+
+    rng = np.random.default_rng(3)
+    n = 4000
+    en = rng.normal(size=(n, 3, 3))
+    en /= np.linalg.norm(en, axis=2, keepdims=True)
+    b = rng.dirichlet(np.ones(3), n)
+    dbx, dby = (rng.normal(scale=0.05, size=(n, 3)) for _ in range(2))
+    dbx -= dbx.mean(1, keepdims=True)  # barycentrics sum to 1: their steps to 0
+    dby -= dby.mean(1, keepdims=True)
+    ec = rng.normal(size=(n, 3)) + [0, 0, -5]
+    es, et = (rng.normal(scale=0.05, size=(n, 3)) for _ in range(2))
+    params = make_params(light_position=(0.0, 4.0, 4.0))
+    dark = dark_footprints(b, dbx, dby, en, ec, es, et, params)
+    g = np.linspace(-0.5, 0.5, 33)
+    worst = np.full(n, -np.inf)
+    for s in g:
+        for t in g:
+            nn = np.einsum("nk,nki->ni", b + s * dbx + t * dby, en)
+            ll = np.asarray(params.light_position) - (ec + s * es + t * et)
+            dot = np.einsum("ij,ij->i", nn, ll)
+            dot /= np.linalg.norm(nn, axis=1) * np.linalg.norm(ll, axis=1)
+            worst = np.maximum(worst, dot)
+    assert (worst[dark] <= 0).all(), worst[dark].max()
+    clearly = worst < -0.05
+    assert clearly.sum() > 500
+    assert dark[clearly].mean() > 0.5, dark[clearly].mean()
+
+
+def test_lit_texel_light_dark_side_is_exactly_black(device):
+    """Texel light, --aa analytic on the bench sphere lit from one side: the
+    footprints dark_texel proves dark (a good share of the sphere) take no
+    light model and are exactly 0, as their box filter is; the kernel still
+    matches its twin on every covered texel (2e-4, test_aa_kernel_matches_
+    reference's rule), the twin taking the same decision in float64."""
+    from baker.bake import bake
+    from baker.bench.cases import load_bench_mesh, mesh_dir
+
+    md = load_bench_mesh("sphere", 96, mesh_dir())
+    r = bake(md, resolution=96, uv="keep", lighting="none")
+    params = make_params(aa="analytic", lighting="texel", light_position=(6.0, 0.0, -5.0),
+                         margin=2)
+    ids, ext, got = bake_tile(device, r.uvmesh, params, 96, margin=2)
+    ref = shade_reference(r.uvmesh, ext, params)["color"]
+    m = ids > 0
+    black = (got[..., :3] == 0).all(-1) & m
+    assert black.sum() > 0.25 * m.sum(), black.mean()
+    err = np.abs(got[ext != 0][:, :3] - ref[ext != 0][:, :3]).max(axis=1)
+    assert err.max() <= 2e-4, err.max()
+    # the lit side is lit: the skip did not take it
+    assert (got[m][:, :3].max(axis=1) > 0.05).mean() > 0.25

@@ -249,8 +249,14 @@ def shade_reference(uvmesh, ext_ids: np.ndarray, params, outputs=("color",)) -> 
             ecs, ens = eye_space(pos[idx] + s * qi[idx] + t * qj[idx], nn, params)
             return (light_parts if parts else light_intensity)(ecs, ens, params)
 
+        dark = None
+        if params.lighting == "texel":
+            m3 = params.modelview_matrix[:3, :3]
+            en_vertices = uvmesh.normals[f] @ params.normal_matrix.T
+            dark = (ids > 0) & dark_footprints(b, dbx, dby, en_vertices, ec, qi @ m3.T,
+                                               qj @ m3.T, params)
         terms, filtered = light_terms(pattern, params, c, edge_i, edge_j, weight, light,
-                                      light_at, ids < 0)
+                                      light_at, ids < 0, dark)
         if filtered is not weight:  # crossing texels' weights from the moments' clipping
             lit = pattern.albedo(filtered, params) * light[:, None]
         a0 = pattern.albedo(np.zeros(1), params)
@@ -367,9 +373,37 @@ def aa_coverage(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray,
     raise ValueError(f"unknown aa mode {params.aa!r}")
 
 
+def dark_footprints(b: np.ndarray, dbx: np.ndarray, dby: np.ndarray, en: np.ndarray,
+                    ec: np.ndarray, es: np.ndarray, et: np.ndarray, params: Any) -> np.ndarray:
+    """Twin of shade.cl dark_texel: (N,) bool, the footprints on which
+    Listing 6.1's dot is provably negative (the light 0 all over): g = n . l,
+    n the interpolated eye normal and l = LightPosition - position, both
+    affine in the footprint offset (s, t), is a quadratic, below g0 +
+    (|g_s| + |g_t|) / 2 + (|g_ss| + |g_tt| + |g_st|) / 4 on the square; dark
+    where that is under -1e-4 |n0| |l0|.
+
+    b, dbx, dby: (N, 3) barycentrics at the centre (unclamped) and their
+    change per texel column and row; en: (N, 3, 3) the triangles' eye
+    vertex normals; ec: (N, 3) the eye position at the centre; es, et: (N, 3)
+    its change per texel column and row."""
+    n0 = np.einsum("nk,nki->ni", b, en)
+    ns = np.einsum("nk,nki->ni", dbx, en)
+    nt = np.einsum("nk,nki->ni", dby, en)
+    l0 = np.asarray(params.light_position, np.float64) - ec
+    dot = lambda u, v: np.einsum("ij,ij->i", u, v)  # noqa: E731
+    g0 = dot(n0, l0)
+    gs = dot(ns, l0) - dot(n0, es)
+    gt = dot(nt, l0) - dot(n0, et)
+    k = 0.25 * (np.abs(dot(ns, es)) + np.abs(dot(nt, et)) + np.abs(dot(ns, et) + dot(nt, es)))
+    hi = g0 + 0.5 * (np.abs(gs) + np.abs(gt)) + k
+    with np.errstate(invalid="ignore", over="ignore"):
+        return (hi < 0) & (hi * hi > 1e-8 * dot(n0, n0) * dot(l0, l0))
+
+
 def light_terms(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.ndarray,
                 weight: np.ndarray, light: np.ndarray, light_at,
-                gutter: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                gutter: np.ndarray, dark: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
     """Twin of shade.cl's lit filters (lit_weight): (N, 2) light terms (X, Y)
     of lit analytic / ssaa / adaptive bakes, the colour being
     albedo(w) * I + albedo(0) * X + (albedo(1) - albedo(0)) * Y with I the
@@ -399,6 +433,9 @@ def light_terms(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.n
     copy whose crossing texels take that pass's weight (exact, as the
     filter's: they differ by rounding).
 
+    Texel light's dark footprints (``dark``, dark_footprints: the light 0
+    over the whole footprint) keep terms 0 and take no model.
+
     weight, light: (N,) the filter's weight and the centre light;
     light_at(idx, s, t, parts=False): the light at footprint offset (s, t)
     (texel units) of texels idx, barycentrics unclamped (parts: its
@@ -408,11 +445,14 @@ def light_terms(pattern: Any, params: Any, c: np.ndarray, a: np.ndarray, b: np.n
     delta: DiffuseContribution times the ramp's exact mean (ramp_means)
     less Simpson's of the clamped dot (shade.cl terminator_delta)."""
     terms = np.zeros((len(c), 2))
-    lit = np.nonzero(~gutter)[0]
+    # a dark footprint (dark_footprints: texel light 0 all over it) keeps
+    # terms 0, exactly its box filter's
+    skip = gutter if dark is None else gutter | dark
+    lit = np.nonzero(~skip)[0]
     if params.aa == "ssaa":
         x = lit
     else:
-        x = np.nonzero(pattern.may_cross(c, a, b, params) & ~gutter)[0]
+        x = np.nonzero(pattern.may_cross(c, a, b, params) & ~skip)[0]
     curved = params.lighting == "texel"
     delta = np.zeros(len(c))
     if curved and lit.size:
