@@ -180,3 +180,34 @@ def test_a_density_repack_starts_xatlas_beside_the_skyline_with_the_same_answer(
     side, packed = pack_at_density(ring_charts, 60.0, 2, 64, 60.0)
     assert side == want_side and packed.uvs.tobytes() == want.tobytes()
     assert calls == ([64] if guess_grid == "same" else [64, sky_side])
+
+
+def test_a_density_skyline_turns_the_charts_where_the_square_is_smaller():
+    """skyline_at_density lays the boxes out as they lie and every chart
+    turned a quarter (the skyline_pack rule) and keeps the smaller square:
+    its side is the smaller of the two searches' (the turned one where it is
+    smaller), the layout keeps the density asked for, every triangle's
+    winding and no texel claimed twice; on some of these chart sets the
+    turned square is the smaller."""
+    import numpy as np
+    from test_pack import _moved_not_bent, _signed_areas, _slivers
+
+    from baker.reference.kernels import raster_coverage_count
+    from baker.unwrap.density import _skyline_side, skyline_at_density
+    from baker.unwrap.layouts import chart_sides
+
+    turned_won = 0
+    for seed in range(6):
+        charts = _slivers(150, seed)
+        sides = chart_sides(charts)[0]
+        lying = _skyline_side(sides, 12.0, 2, 64, charts.n_charts)[0]
+        turned = _skyline_side(np.ascontiguousarray(sides[:, ::-1]), 12.0, 2, 64,
+                               charts.n_charts)[0]
+        side, packed = skyline_at_density(charts, 12.0, 2, 64)
+        assert side == min(lying, turned)
+        turned_won += turned < lying
+        assert packed.texels_per_unit == 12.0
+        assert (_signed_areas(packed.uvs, charts.faces) > 0).all()
+        assert raster_coverage_count(packed.uvs, charts.faces, side, side).max() <= 1
+        assert _moved_not_bent(charts, packed.uvs * side, 12.0)
+    assert turned_won >= 1

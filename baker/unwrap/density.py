@@ -125,12 +125,34 @@ def skyline_at_density(charts: Charts, density: float, margin: int,
                        side: int) -> tuple[int, Packed]:
     """The smallest multiple of SIDE_STEP whose skyline (baker/unwrap/layouts.py)
     holds every chart box at `density` texels per unit, 2 * margin texels
-    apart, and that layout.  Bisected between the side the boxes' area
+    apart, and that layout: the charts as they lie and every chart turned a
+    quarter (as skyline_pack tries them), the turned layout kept where its
+    side is smaller.  Each side bisected between the one the boxes' area
     needs (with their gaps) and `side` or more."""
-    from .layouts import _edge, chart_cells, chart_sides, place_boxes, skyline_layout
+    from .layouts import _edge, chart_sides, place_boxes, turned_uvs
 
     t0 = time.perf_counter()
     sides, area = chart_sides(charts)
+    best, at = _skyline_side(sides, density, margin, side, charts.n_charts)
+    uvs = charts.uvs
+    turned = np.ascontiguousarray(sides[:, ::-1])
+    t_side, t_at = _skyline_side(turned, density, margin, side, charts.n_charts, below=best)
+    if t_at is not None:
+        best, at, uvs, sides = t_side, t_at, turned_uvs(charts, sides), turned
+    placed = place_boxes(charts, sides, at + _edge(best, best), density, uvs)
+    return best, Packed(uvs=np.clip(placed / best, 0.0, 1.0), texels_per_unit=density,
+                        utilization=density ** 2 * float(area.sum()) / (best * best), coarse=1,
+                        packs=0, packer="skyline", seconds=time.perf_counter() - t0, notes=[])
+
+
+def _skyline_side(sides: np.ndarray, density: float, margin: int, side: int, n_charts: int,
+                  below: int | None = None) -> tuple[int, np.ndarray | None]:
+    """skyline_at_density's search for chart boxes of `sides` (C, 2) float64:
+    (the smallest side, (C, 2) int64 lower-left cells of its layout inside
+    the texture's edge).  With `below` (a side already found) only sides
+    under it are tried: none holding the boxes gives (below, None)."""
+    from .layouts import _edge, chart_cells, skyline_layout
+
     nx, ny = chart_cells(sides[:, 0] * density), chart_cells(sides[:, 1] * density)
     gap = 2 * margin
 
@@ -146,19 +168,21 @@ def skyline_at_density(charts: Charts, density: float, margin: int,
     need = max(float(np.sqrt(((nx + gap) * (ny + gap)).sum())) - gap,
                float(nx.max()), float(ny.max())) + 2 * _edge(side, side)
     lo = round_side(need) - SIDE_STEP  # too small, or 0
-    hi = max(round_side(side), lo + SIDE_STEP)
-    while layout(hi) is None:  # grow the bracket: the first guess fell short
-        lo, hi = hi, round_side(2 * hi)
-        check_side(hi, density, f"the {charts.n_charts} charts as packed")
+    if below is not None:  # the largest side worth trying: one step under it
+        top = below - SIDE_STEP
+        if top <= lo or layout(top) is None:
+            return below, None
+        hi = top
+    else:
+        hi = max(round_side(side), lo + SIDE_STEP)
+        while layout(hi) is None:  # grow the bracket: the first guess fell short
+            lo, hi = hi, round_side(2 * hi)
+            check_side(hi, density, f"the {n_charts} charts as packed")
     while hi - lo > SIDE_STEP:
         mid = round_side((lo + hi) // 2)
         mid = mid if mid < hi else hi - SIDE_STEP
         if mid <= lo:
             break
         lo, hi = (lo, mid) if layout(mid) is not None else (mid, hi)
-    check_side(hi, density, f"the {charts.n_charts} charts as packed")
-    at = layout(hi) + _edge(hi, hi)
-    uvs = np.clip(place_boxes(charts, sides, at, density) / hi, 0.0, 1.0)
-    return hi, Packed(uvs=uvs, texels_per_unit=density,
-                      utilization=density ** 2 * float(area.sum()) / (hi * hi), coarse=1,
-                      packs=0, packer="skyline", seconds=time.perf_counter() - t0, notes=[])
+    check_side(hi, density, f"the {n_charts} charts as packed")
+    return hi, layout(hi)

@@ -266,15 +266,21 @@ def _skyline_search(charts: Charts, width: int, height: int,
     Returns (UVs, density, the density of the charts as they lie)."""
     sides, _ = chart_sides(charts)
     uvs, density = _skyline_fit(charts, charts.uvs, sides, width, height, margin)
-    # a quarter turn counter-clockwise, (u, v) -> (-v, u), shifted back to
-    # the chart's corner: the winding stays
-    vchart = vertex_charts(charts.uvs.shape[0], charts.faces, charts.chart)
-    turned = np.stack([sides[vchart, 1] - charts.uvs[:, 1], charts.uvs[:, 0]], axis=1)
-    t_uvs, t_density = _skyline_fit(charts, turned, np.ascontiguousarray(sides[:, ::-1]),
-                                    width, height, margin)
+    t_uvs, t_density = _skyline_fit(charts, turned_uvs(charts, sides),
+                                    np.ascontiguousarray(sides[:, ::-1]), width, height, margin)
     if t_density > SKYLINE_STEP * density:
         return t_uvs, t_density, density
     return uvs, density, density
+
+
+def turned_uvs(charts: Charts, sides: np.ndarray) -> np.ndarray:
+    """(N, 2) float64 chart coordinates of charts.uvs' vertices with every
+    chart turned a quarter counter-clockwise, (u, v) -> (-v, u), shifted
+    back to its box's corner (the winding stays); sides (C, 2) float64 the
+    charts' box sizes as they lie (chart_sides), whose swap is the turned
+    boxes'."""
+    vchart = vertex_charts(charts.uvs.shape[0], charts.faces, charts.chart)
+    return np.stack([sides[vchart, 1] - charts.uvs[:, 1], charts.uvs[:, 0]], axis=1)
 
 
 def _skyline_fit(charts: Charts, uvs: np.ndarray, sides: np.ndarray, width: int, height: int,

@@ -1,0 +1,86 @@
+"""The ``--texel-density`` pack of this tree beside another revision's, mesh
+by mesh, in one run.
+
+    python scripts/compare_density.py --against REV MESH... [--side 1024]
+
+REV is checked out in a temporary git worktree; for each mesh a process of
+each tree (REV first, then this one) unwraps it as ``bake MESH
+--texel-density D`` does (``choose_uvs``, ``--uv unwrap``, the default
+method, margin 8), D the density whose first guess of the side is about
+--side texels (0.6 * side / sqrt(surface area)).  Prints a table: charts,
+the square side the pack found, the packer that won (skyline or xatlas), the
+share of the square the charts' area covers at D, and the unwrap's
+seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+from compare_outputs import checkout
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+
+# run in each tree's interpreter path: one mesh, one JSON line
+WORKER = r'''
+import json, math, sys, time
+from baker.io.mesh import load_mesh
+from baker.unwrap.atlas import choose_uvs
+from baker.unwrap.density import surface_area
+path, side = sys.argv[1], int(sys.argv[2])
+mesh = load_mesh(path)
+density = 0.6 * side / math.sqrt(surface_area(mesh.positions, mesh.faces))
+report = {}
+t0 = time.perf_counter()
+uvm = choose_uvs(mesh, "unwrap", side, side, 8, 120.0, [], method="auto",
+                 texel_density=density, report=report)
+print(json.dumps({"seconds": time.perf_counter() - t0, "side": report["resolution"][0],
+                  "charts": report.get("charts"), "packer": report.get("packer"),
+                  "utilization": report.get("utilization"), "density": density}))
+'''
+
+
+def measure(tree: str, mesh: str, side: int) -> dict:
+    run = subprocess.run([sys.executable, "-c", WORKER, mesh, str(side)], cwd=tree,
+                         env=dict(os.environ, PYTHONPATH=tree), capture_output=True, text=True,
+                         check=False)
+    if run.returncode:
+        raise SystemExit(f"{tree}: {run.stderr.strip()}")
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--against", required=True, help="the other revision (git)")
+    ap.add_argument("meshes", nargs="+")
+    ap.add_argument("--side", type=int, default=1024)
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        # (compare_outputs' checkout gives the other tree its own kernels/)
+        other = checkout(args.against, os.path.join(tmp, "tree"))
+        try:
+            print("| mesh | density | charts | tree | side | packer | area / side² | unwrap s |")
+            print("|---|---:|---:|---|---:|---|---:|---:|")
+            for mesh in args.meshes:
+                name = os.path.basename(mesh)
+                for label, tree in ((args.against, other), ("this tree", ROOT)):
+                    row = measure(tree, os.path.abspath(mesh), args.side)
+                    util = row["utilization"]
+                    util = f"{100 * util:.1f} %" if util is not None else "-"
+                    print(f"| {name} | {row['density']:.1f} | {row['charts']} | {label} | "
+                          f"{row['side']} | {row['packer']} | {util} | {row['seconds']:.2f} |",
+                          flush=True)
+        finally:
+            subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", other],
+                           check=False)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
