@@ -53,6 +53,17 @@ inline real4 pattern_moment(real3 mc, real3 qi, real3 qj, __constant real *P)
     return pulse2_moment(mc.xy / bs, qi.xy / bs, qj.xy / bs, brick_pct(P), BRICK_SHIFT);
 }
 
+/* the weight and those moments from one clipping: lit --aa analytic's
+ * texels whose footprint may cross an edge take both from it */
+#define PATTERN_ANALYTIC_MOMENT 1
+inline real pattern_analytic_moment(real3 mc, real3 qi, real3 qj, __constant real *P,
+                                    real4 *moment)
+{
+    real2 bs = brick_size(P);
+    return pulse2_analytic_moment(mc.xy / bs, qi.xy / bs, qj.xy / bs, brick_pct(P), BRICK_SHIFT,
+                                  moment);
+}
+
 inline int pattern_may_cross(real3 mc, real3 qi, real3 qj, __constant real *P)
 {
     real2 bs = brick_size(P);

@@ -30,6 +30,11 @@ def moment(c, a, b, v):
     return _pulse.moment2(c / s, a / s, b / s, v["brick_pct"], brick.SHIFT)
 
 
+def analytic_moment(c, a, b, v):
+    s = _s(v)
+    return _pulse.analytic_moment2(c / s, a / s, b / s, v["brick_pct"], brick.SHIFT)
+
+
 def may_cross(c, a, b, v):
     s = _s(v)
     return _pulse.may_cross2(c / s, a / s, b / s, v["brick_pct"], brick.SHIFT)
