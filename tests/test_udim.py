@@ -274,3 +274,36 @@ def test_an_obj_with_udim_tiles_says_blender_does_not_read_them(tmp_path):
     run = cli(mesh, *args, "--mesh-out", "u.usda", cwd=tmp_path)
     assert run.returncode == 0, run.stderr
     assert not [w for w in json.loads(run.stdout)["warnings"] if "<UDIM>" in w]
+
+
+def test_udim_tiles_take_the_turned_layout_where_it_needs_fewer():
+    """pack_tiles lays the boxes out as they lie and every chart turned a
+    quarter (skyline_pack's two layouts) and keeps the one with fewer tiles
+    (a tie: as they lie); either way the density is the one asked for,
+    windings stay, no texel of a tile is claimed twice; on some of these
+    chart sets the turned layout takes fewer tiles."""
+    from test_pack import _signed_areas, _slivers
+
+    from baker.reference.kernels import raster_coverage_count
+    from baker.unwrap.layouts import _tile_layout, chart_cells, chart_sides, pack_tiles
+
+    turned_won = 0
+    for seed in range(8):
+        charts = _slivers(200, seed)
+        sides = chart_sides(charts)[0]
+        nx, ny = chart_cells(sides[:, 0] * 18.0), chart_cells(sides[:, 1] * 18.0)
+        lying = _tile_layout(nx, ny, 62, 62, 4)[2]  # 64 less the edges, 2 * margin
+        turned = _tile_layout(ny, nx, 62, 62, 4)[2]
+        uvs, tile, n = pack_tiles(charts, 18.0, 64, 64, 2)
+        assert n == min(lying, turned) and tile.max() == n - 1
+        turned_won += turned < lying
+        assert (_signed_areas(uvs, charts.faces) > 0).all()
+        for t in range(n):
+            faces = charts.faces[tile[charts.chart] == t]
+            assert raster_coverage_count(uvs, faces, 64, 64).max() <= 1
+        # the density: each chart's box at 18 texels a unit, turned or not
+        span = np.ptp(uvs[charts.faces].reshape(len(charts.chart), -1, 2), axis=1) * 64
+        got = np.sort(span, axis=1)
+        want = np.sort(sides[charts.chart] * 18.0, axis=1)
+        np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6)
+    assert turned_won >= 1

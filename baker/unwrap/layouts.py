@@ -357,7 +357,9 @@ def pack_tiles(charts: Charts, density: float, width: int, height: int,
     """Skyline packing at a fixed `density` (texels per unit) into width x
     height tiles (UDIM, baker/unwrap/udim.py), as ``skyline_pack`` lays out one
     texture: a chart goes to the lowest place in the first of the last
-    OPEN_TILES tiles where it fits, else starts a new tile.  A chart never
+    OPEN_TILES tiles where it fits, else starts a new tile; laid out with the
+    charts as they lie and with every chart turned a quarter, the one with
+    fewer tiles kept (a tie: as they lie).  A chart never
     crosses a tile: each lies whole in its tile, its gutter too (covered
     texels of two charts >= 2 * margin + 1 apart).
 
@@ -368,17 +370,36 @@ def pack_tiles(charts: Charts, density: float, width: int, height: int,
     sides, _ = chart_sides(charts)
     px = sides * density
     nx, ny = chart_cells(px[:, 0]), chart_cells(px[:, 1])
-    e, gap = _edge(width, height), 2 * margin
+    e = _edge(width, height)
     big = int(np.argmax(np.maximum(nx / width, ny / height)))
     if nx[big] > width - 2 * e or ny[big] > height - 2 * e:
         raise ValueError(f"chart {big} spans {px[big, 0]:.0f}x{px[big, 1]:.0f} texels at "
                          f"{density:g} texels per unit, more than a {width}x{height} tile")
-    width, height = width - 2 * e, height - 2 * e  # the part a box may take
+    at, tile, n = _tile_layout(nx, ny, width - 2 * e, height - 2 * e, 2 * margin)
+    uvs = charts.uvs
+    # every chart turned a quarter too (skyline_pack's other layout), kept
+    # where it takes fewer tiles; a turned box must fit a tile as well
+    if (ny <= width - 2 * e).all() and (nx <= height - 2 * e).all():
+        t_at, t_tile, t_n = _tile_layout(ny, nx, width - 2 * e, height - 2 * e, 2 * margin)
+        if t_n < n:
+            at, tile, n, uvs = t_at, t_tile, t_n, turned_uvs(charts, sides)
+            sides = np.ascontiguousarray(sides[:, ::-1])
+    texel = place_boxes(charts, sides, at + e, density, uvs)
+    # inset from the tile's far edges so a chart's UVs stay in [0, 1) of its
+    # tile (u = 1 is the next tile's first column); 1e-6 is 1/1000 texel at 1024
+    return np.clip(texel / (width, height), 0.0, 1.0 - 1e-6), tile, n
+
+
+def _tile_layout(nx: np.ndarray, ny: np.ndarray, width: int, height: int,
+                 gap: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """pack_tiles' layout of boxes nx x ny (C,) int64 cells in tiles whose
+    part a box may take is width x height: ((C, 2) int64 lower-left cell of
+    each box in its tile, (C,) int64 its tile, the number of tiles)."""
     s = _cell_size(width, gap)
     fx, fy = -(-(nx + gap) // s), -(-(ny + gap) // s)
     tiles: list[np.ndarray] = []
-    at = np.zeros((sides.shape[0], 2), np.int64)
-    tile = np.zeros(sides.shape[0], np.int64)
+    at = np.zeros((nx.shape[0], 2), np.int64)
+    tile = np.zeros(nx.shape[0], np.int64)
     for k in _skyline_order(nx, ny):
         last = (width - int(nx[k])) // s
         for t in range(max(0, len(tiles) - OPEN_TILES), len(tiles) + 1):
@@ -389,8 +410,4 @@ def pack_tiles(charts: Charts, density: float, width: int, height: int,
                 break
         tiles[t][x:x + fx[k]] = y + fy[k]
         at[k], tile[k] = (x * s, y * s), t
-    texel = place_boxes(charts, sides, at + e, density)
-    # inset from the tile's far edges so a chart's UVs stay in [0, 1) of its
-    # tile (u = 1 is the next tile's first column); 1e-6 is 1/1000 texel at 1024
-    size = (width + 2 * e, height + 2 * e)
-    return np.clip(texel / size, 0.0, 1.0 - 1e-6), tile, len(tiles)
+    return at, tile, len(tiles)
