@@ -528,7 +528,10 @@ inline int dark_texel(__global const real *T, real di, real dj, __constant real 
 inline lit_model light_model(__global const real *T, real di, real dj, real I,
                              __constant real *L)
 {
-    if (dark_texel(T, di, dj, L)) {
+    /* (a dark footprint's centre light is 0: its dot is below -1e-4 there,
+     * and the centre's own dot, computed apart, within rounding of it; so a
+     * lit centre needs no test) */
+    if (I == (real)0 && dark_texel(T, di, dj, L)) {
         lit_model zero = {(real4)(0, 0, 0, 0), (real)0, (real)0};
         return zero;
     }
@@ -1148,7 +1151,8 @@ inline light_model_v run_light_model(__global const real *T, realv di, realv dj,
     light_model_v m;
     /* the dark side's lanes take 0 (dark_texel); a run all dark or gutter,
      * common on the far side of an object, evaluates nothing */
-    m.dark = dark_lanes_v(T, di, dj, L) & on & ~gutter;
+    intv maybe = on & ~gutter & (I == (realv)0); /* dark ones are (light_model) */
+    m.dark = vany(maybe) ? dark_lanes_v(T, di, dj, L) & maybe : (intv)0;
     if (!vany(on & ~gutter & ~m.dark)) {
         m.gs = m.gt = m.hs = m.ht = m.x = m.delta = (realv)0;
         return m;
