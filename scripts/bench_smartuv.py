@@ -12,8 +12,9 @@ island margin 0 (its default, no gutter) and (2 * margin + 1) / resolution
 baker's gutter rule). Blender gets the arrays the baker loads.
 
 Per mesh: the seconds of Smart UV Project's operator alone and of its whole
-process; the baker's unwrap (partitioned, and with --no-whole left out, the
-whole-mesh xatlas), each a cold ``bake --uv unwrap --no-cache`` process, its
+process; the baker's unwrap (auto, the default; partitioned; and with
+--no-whole left out, the whole-mesh xatlas), each a cold ``bake --uv unwrap
+--unwrap-method M --no-cache`` process, its
 unwrap stage as the process reports it (``timings.unwrap``). The atlases
 are measured the same way (baker/unwrap/quality.py): covered texel centres at
 resolution², density spread (90th / 10th area-weighted percentile of
@@ -131,7 +132,9 @@ def main(argv: list[str] | None = None) -> int:
         print("needs --blender-python (an interpreter with bpy: pip install bpy)",
               file=sys.stderr)
         return 2
-    methods = ["partitioned"] + ([] if a.no_whole else ["whole"])
+    # auto is what a bake without --unwrap-method runs (projection past
+    # atlas.PROJECT_FACES faces, else partitioned)
+    methods = ["auto", "partitioned"] + ([] if a.no_whole else ["whole"])
     rows = []
     print("| mesh | unwrap | seconds (op / stage) | whole process s | covered | spread | "
           "aniso |\n|---|---|---:|---:|---:|---:|---:|", flush=True)
