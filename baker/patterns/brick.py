@@ -169,12 +169,12 @@ def moment(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarr
     return _pulse.moment2(c, a, b, params.brick_pct, SHIFT)
 
 
-
 def analytic_moment(c: np.ndarray, a: np.ndarray, b: np.ndarray,
                     params: Any) -> tuple[np.ndarray, np.ndarray]:
     """Twin of brick.cl pattern_analytic_moment: (N,) the weight's mean over each
     footprint and (N, 4) its moments, from one clipping (lit --aa analytic)."""
     return _pulse.analytic_moment2(c, a, b, params.brick_pct, SHIFT)
+
 
 def may_cross(c: np.ndarray, a: np.ndarray, b: np.ndarray, params: Any) -> np.ndarray:
     """Twin of brick.cl pattern_may_cross (float32 margins): (N,) bool."""
