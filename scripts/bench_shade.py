@@ -1,7 +1,7 @@
 """The shade kernel alone, this tree against another revision, runs interleaved.
 
-    python scripts/bench_shade.py [--against REV [--with REV ...]] [--resolution 4096]
-                                  [--rounds 7]
+    python scripts/bench_shade.py [--against REV [--with REV ...]] [--uvs MESH]
+                                  [--resolution 4096] [--rounds 7]
                                   [--variants none/none,vertex/analytic,...]
 
 scripts/bench_throughput.py --against runs the two trees one after the
@@ -16,6 +16,10 @@ a bit at 4096^2 shows here too (compare_outputs.py covers the other options);
 where the hashes differ, both colours are dumped and compared: how many
 texels differ, by how much in display and in linear (sRGB-decoded) values,
 and in the files' code values (half for EXR, 8 and 16 bits for PNG/TIFF).
+Each tree unwraps the torus itself, so trees whose unwraps differ shade
+different texels (their ratios then mix in coverage); ``--uvs MESH`` has
+both shade MESH with its own UVs (``--uv keep``), e.g. the torus as ``bake
+meshes/torus.obj --out DIR/torus.png --resolution R`` exports it.
 """
 
 from __future__ import annotations
