@@ -651,10 +651,11 @@ def test_dark_footprints_are_dark_all_over():
 
 def test_lit_texel_light_dark_side_is_exactly_black(device):
     """Texel light, --aa analytic on the bench sphere lit from one side: the
-    footprints dark_texel proves dark (a good share of the sphere) take no
-    light model and are exactly 0, as their box filter is; the kernel still
-    matches its twin on every covered texel (2e-4, test_aa_kernel_matches_
-    reference's rule), the twin taking the same decision in float64."""
+    dark side (a good share of the sphere, where dark_texel skips the light
+    model) is exactly 0, as its box filter is, and the lit side lit; the
+    kernel matches its twin on every covered texel (2e-4,
+    test_aa_kernel_matches_reference's rule), the twin taking the same
+    decision in float64 (dark_footprints)."""
     from baker.bake import bake
     from baker.bench.cases import load_bench_mesh, mesh_dir
 
