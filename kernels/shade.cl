@@ -211,6 +211,16 @@ inline real3 tri_vec(__global const real *t, int offset)
     return (real3)(t[offset], t[offset + 1], t[offset + 2]);
 }
 
+/* (b0, b1, b2): triangle T's barycentrics at texel offset (di, dj), its
+ * affine maps continued (unclamped) */
+inline real3 tri_barycentrics(__global const real *T, real di, real dj)
+{
+    real b1 = T[T_B1] + di * T[T_B1 + 1] + dj * T[T_B1 + 2];
+    real b2 = T[T_B2] + di * T[T_B2 + 1] + dj * T[T_B2 + 2];
+    real b0 = (real)1 - b1 - b2;
+    return (real3)(b0, b1, b2);
+}
+
 #if (AA_MODE == AA_SSAA || AA_MODE == AA_ADAPTIVE) && !defined(PATTERN_COLOUR)
 /* AA_N x AA_N samples at the centres of a regular stratification of the
  * footprint parallelogram mc + s*qi + t*qj, s, t in [-1/2, 1/2]. */
@@ -326,6 +336,31 @@ inline real spec_pow_m(real x, __constant real *L)
 #endif
 }
 
+/* Listing 6.1's inputs at footprint offset (di, dj) of triangle T with
+ * barycentrics (b0, b1, b2) there: the eye position e (the affine map
+ * continued), the interpolated normal n (not normalized) and l =
+ * LightPosition - e, component by component; eye_point_b_v is the same,
+ * lane by lane. */
+typedef struct {
+    real ex, ey, ez, nx, ny, nz, lx, ly, lz;
+} eye_point;
+
+inline eye_point eye_point_b(__global const real *T, real di, real dj, real b0, real b1,
+                             real b2, __constant real *L)
+{
+    eye_point q;
+    q.ex = T[T_E0] + di * T[T_EI] + dj * T[T_EJ];
+    q.ey = T[T_E0 + 1] + di * T[T_EI + 1] + dj * T[T_EJ + 1];
+    q.ez = T[T_E0 + 2] + di * T[T_EI + 2] + dj * T[T_EJ + 2];
+    q.nx = b0 * T[T_EN] + b1 * T[T_EN + 3] + b2 * T[T_EN + 6];
+    q.ny = b0 * T[T_EN + 1] + b1 * T[T_EN + 4] + b2 * T[T_EN + 7];
+    q.nz = b0 * T[T_EN + 2] + b1 * T[T_EN + 5] + b2 * T[T_EN + 8];
+    q.lx = L[L_LIGHT_POSITION] - q.ex;
+    q.ly = L[L_LIGHT_POSITION + 1] - q.ey;
+    q.lz = L[L_LIGHT_POSITION + 2] - q.ez;
+    return q;
+}
+
 /* Listing 6.1's two parts at footprint offset (di, dj) of triangle T (its
  * affine maps continued, barycentrics unclamped, as the position): (raw,
  * spec), raw = dot(lightVec, tnorm) before its clamp at 0 and spec the
@@ -340,15 +375,10 @@ inline real spec_pow_m(real x, __constant real *L)
 inline real2 light_parts_b(__global const real *T, real di, real dj, real b0, real b1, real b2,
                            __constant real *L)
 {
-    real ex = T[T_E0] + di * T[T_EI] + dj * T[T_EJ];
-    real ey = T[T_E0 + 1] + di * T[T_EI + 1] + dj * T[T_EJ + 1];
-    real ez = T[T_E0 + 2] + di * T[T_EI + 2] + dj * T[T_EJ + 2];
-    real nx = b0 * T[T_EN] + b1 * T[T_EN + 3] + b2 * T[T_EN + 6];
-    real ny = b0 * T[T_EN + 1] + b1 * T[T_EN + 4] + b2 * T[T_EN + 7];
-    real nz = b0 * T[T_EN + 2] + b1 * T[T_EN + 5] + b2 * T[T_EN + 8];
-    real lx = L[L_LIGHT_POSITION] - ex;
-    real ly = L[L_LIGHT_POSITION + 1] - ey;
-    real lz = L[L_LIGHT_POSITION + 2] - ez;
+    eye_point q0 = eye_point_b(T, di, dj, b0, b1, b2, L);
+    real ex = q0.ex, ey = q0.ey, ez = q0.ez;
+    real nx = q0.nx, ny = q0.ny, nz = q0.nz;
+    real lx = q0.lx, ly = q0.ly, lz = q0.lz;
     real nn = dot3s(nx, ny, nz, nx, ny, nz);
     real ll = dot3s(lx, ly, lz, lx, ly, lz);
     real nl = dot3s(nx, ny, nz, lx, ly, lz);
@@ -379,10 +409,8 @@ inline real2 light_parts_b(__global const real *T, real di, real dj, real b0, re
 /* light_parts_b at (di, dj) with the affine map's barycentrics there */
 inline real2 light_parts(__global const real *T, real di, real dj, __constant real *L)
 {
-    real b1 = T[T_B1] + di * T[T_B1 + 1] + dj * T[T_B1 + 2];
-    real b2 = T[T_B2] + di * T[T_B2 + 1] + dj * T[T_B2 + 2];
-    real b0 = (real)1 - b1 - b2;
-    return light_parts_b(T, di, dj, b0, b1, b2, L);
+    real3 b = tri_barycentrics(T, di, dj);
+    return light_parts_b(T, di, dj, b.x, b.y, b.z, L);
 }
 
 /* LightIntensity from its parts */
@@ -496,18 +524,9 @@ inline int dark_texel(__global const real *T, real di, real dj, __constant real 
 {
     real3 ns, nt;
     real k = dark_curvature(T, &ns, &nt);
-    real b1 = T[T_B1] + di * T[T_B1 + 1] + dj * T[T_B1 + 2];
-    real b2 = T[T_B2] + di * T[T_B2 + 1] + dj * T[T_B2 + 2];
-    real b0 = (real)1 - b1 - b2;
-    real ex = T[T_E0] + di * T[T_EI] + dj * T[T_EJ];
-    real ey = T[T_E0 + 1] + di * T[T_EI + 1] + dj * T[T_EJ + 1];
-    real ez = T[T_E0 + 2] + di * T[T_EI + 2] + dj * T[T_EJ + 2];
-    real nx = b0 * T[T_EN] + b1 * T[T_EN + 3] + b2 * T[T_EN + 6];
-    real ny = b0 * T[T_EN + 1] + b1 * T[T_EN + 4] + b2 * T[T_EN + 7];
-    real nz = b0 * T[T_EN + 2] + b1 * T[T_EN + 5] + b2 * T[T_EN + 8];
-    real lx = L[L_LIGHT_POSITION] - ex;
-    real ly = L[L_LIGHT_POSITION + 1] - ey;
-    real lz = L[L_LIGHT_POSITION + 2] - ez;
+    real3 b = tri_barycentrics(T, di, dj);
+    eye_point q = eye_point_b(T, di, dj, b.x, b.y, b.z, L);
+    real nx = q.nx, ny = q.ny, nz = q.nz, lx = q.lx, ly = q.ly, lz = q.lz;
     real g0 = dot3s(nx, ny, nz, lx, ly, lz);
     real gs = dot3s(ns.x, ns.y, ns.z, lx, ly, lz);
     gs = gs - dot3s(nx, ny, nz, T[T_EI], T[T_EI + 1], T[T_EI + 2]);
@@ -713,9 +732,8 @@ inline real3 texel_albedo(real3 mc, __global const real *T, __constant real *P)
  * nearest edge instead of an extrapolated (possibly negative) one. */
 inline real3 clamped_barycentrics(__global const real *T, real di, real dj)
 {
-    real b1 = T[T_B1] + di * T[T_B1 + 1] + dj * T[T_B1 + 2];
-    real b2 = T[T_B2] + di * T[T_B2 + 1] + dj * T[T_B2 + 2];
-    real b0 = (real)1 - b1 - b2;
+    real3 b = tri_barycentrics(T, di, dj);
+    real b0 = b.x, b1 = b.y, b2 = b.z;
     b0 = fmax(b0, (real)0);
     b1 = fmax(b1, (real)0);
     b2 = fmax(b2, (real)0);
@@ -731,12 +749,10 @@ inline real3 clamped_barycentrics(__global const real *T, real di, real dj)
  * same affine map's as over the rest of its footprint (light_parts). */
 inline real3 lit_barycentrics(__global const real *T, real di, real dj, int gutter)
 {
-    real b1 = T[T_B1] + di * T[T_B1 + 1] + dj * T[T_B1 + 2];
-    real b2 = T[T_B2] + di * T[T_B2 + 1] + dj * T[T_B2 + 2];
-    real b0 = (real)1 - b1 - b2;
-    if (gutter || (b0 >= (real)0 && b1 >= (real)0 && b2 >= (real)0))
+    real3 b = tri_barycentrics(T, di, dj);
+    if (gutter || (b.x >= (real)0 && b.y >= (real)0 && b.z >= (real)0))
         return clamped_barycentrics(T, di, dj);
-    return (real3)(b0, b1, b2);
+    return b;
 }
 #endif
 
@@ -995,18 +1011,43 @@ typedef struct {
     realv raw, spec;
 } parts_v;
 
+/* eye_point_b of the lanes */
+typedef struct {
+    realv ex, ey, ez, nx, ny, nz, lx, ly, lz;
+} eye_point_v;
+
+inline eye_point_v eye_point_b_v(__global const real *T, realv di, realv dj, realv b0,
+                                 realv b1, realv b2, __constant real *L)
+{
+    eye_point_v q;
+    q.ex = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 0, di, dj);
+    q.ey = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 1, di, dj);
+    q.ez = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 2, di, dj);
+    q.nx = b0 * T[T_EN] + b1 * T[T_EN + 3] + b2 * T[T_EN + 6];
+    q.ny = b0 * T[T_EN + 1] + b1 * T[T_EN + 4] + b2 * T[T_EN + 7];
+    q.nz = b0 * T[T_EN + 2] + b1 * T[T_EN + 5] + b2 * T[T_EN + 8];
+    q.lx = (realv)L[L_LIGHT_POSITION] - q.ex;
+    q.ly = (realv)L[L_LIGHT_POSITION + 1] - q.ey;
+    q.lz = (realv)L[L_LIGHT_POSITION + 2] - q.ez;
+    return q;
+}
+
+/* tri_barycentrics of the lanes */
+inline void tri_barycentrics_v(__global const real *T, realv di, realv dj, realv *b0, realv *b1,
+                               realv *b2)
+{
+    *b1 = TRI_AFFINE_V(T, T_B1, T_B1 + 1, T_B1 + 2, 0, di, dj);
+    *b2 = TRI_AFFINE_V(T, T_B2, T_B2 + 1, T_B2 + 2, 0, di, dj);
+    *b0 = (realv)1 - *b1 - *b2;
+}
+
 inline parts_v light_parts_b_v(__global const real *T, realv di, realv dj, realv b0, realv b1,
                                realv b2, __constant real *L)
 {
-    realv ex = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 0, di, dj);
-    realv ey = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 1, di, dj);
-    realv ez = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 2, di, dj);
-    realv nx = b0 * T[T_EN] + b1 * T[T_EN + 3] + b2 * T[T_EN + 6];
-    realv ny = b0 * T[T_EN + 1] + b1 * T[T_EN + 4] + b2 * T[T_EN + 7];
-    realv nz = b0 * T[T_EN + 2] + b1 * T[T_EN + 5] + b2 * T[T_EN + 8];
-    realv lx = (realv)L[L_LIGHT_POSITION] - ex;
-    realv ly = (realv)L[L_LIGHT_POSITION + 1] - ey;
-    realv lz = (realv)L[L_LIGHT_POSITION + 2] - ez;
+    eye_point_v q0 = eye_point_b_v(T, di, dj, b0, b1, b2, L);
+    realv ex = q0.ex, ey = q0.ey, ez = q0.ez;
+    realv nx = q0.nx, ny = q0.ny, nz = q0.nz;
+    realv lx = q0.lx, ly = q0.ly, lz = q0.lz;
     realv nn = dot_v(nx, ny, nz, nx, ny, nz);
     realv ll = dot_v(lx, ly, lz, lx, ly, lz);
     realv nl = dot_v(nx, ny, nz, lx, ly, lz);
@@ -1037,9 +1078,8 @@ inline parts_v light_parts_b_v(__global const real *T, realv di, realv dj, realv
 
 inline parts_v light_parts_v(__global const real *T, realv di, realv dj, __constant real *L)
 {
-    realv b1 = TRI_AFFINE_V(T, T_B1, T_B1 + 1, T_B1 + 2, 0, di, dj);
-    realv b2 = TRI_AFFINE_V(T, T_B2, T_B2 + 1, T_B2 + 2, 0, di, dj);
-    realv b0 = (realv)1 - b1 - b2;
+    realv b0, b1, b2;
+    tri_barycentrics_v(T, di, dj, &b0, &b1, &b2);
     return light_parts_b_v(T, di, dj, b0, b1, b2, L);
 }
 
@@ -1116,18 +1156,10 @@ inline intv dark_lanes_v(__global const real *T, realv di, realv dj, __constant 
 {
     real3 ns, nt;
     real k = dark_curvature(T, &ns, &nt);
-    realv b1 = TRI_AFFINE_V(T, T_B1, T_B1 + 1, T_B1 + 2, 0, di, dj);
-    realv b2 = TRI_AFFINE_V(T, T_B2, T_B2 + 1, T_B2 + 2, 0, di, dj);
-    realv b0 = (realv)1 - b1 - b2;
-    realv ex = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 0, di, dj);
-    realv ey = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 1, di, dj);
-    realv ez = TRI_AFFINE_V(T, T_E0, T_EI, T_EJ, 2, di, dj);
-    realv nx = b0 * T[T_EN] + b1 * T[T_EN + 3] + b2 * T[T_EN + 6];
-    realv ny = b0 * T[T_EN + 1] + b1 * T[T_EN + 4] + b2 * T[T_EN + 7];
-    realv nz = b0 * T[T_EN + 2] + b1 * T[T_EN + 5] + b2 * T[T_EN + 8];
-    realv lx = (realv)L[L_LIGHT_POSITION] - ex;
-    realv ly = (realv)L[L_LIGHT_POSITION + 1] - ey;
-    realv lz = (realv)L[L_LIGHT_POSITION + 2] - ez;
+    realv b0, b1, b2;
+    tri_barycentrics_v(T, di, dj, &b0, &b1, &b2);
+    eye_point_v q = eye_point_b_v(T, di, dj, b0, b1, b2, L);
+    realv nx = q.nx, ny = q.ny, nz = q.nz, lx = q.lx, ly = q.ly, lz = q.lz;
     realv g0 = dot_v(nx, ny, nz, lx, ly, lz);
     realv gs = dot_v((realv)ns.x, (realv)ns.y, (realv)ns.z, lx, ly, lz);
     gs = gs - dot_v(nx, ny, nz, (realv)T[T_EI], (realv)T[T_EI + 1], (realv)T[T_EI + 2]);
