@@ -22,9 +22,8 @@ import json
 import os
 import subprocess
 import sys
-import tempfile
 
-from compare_outputs import checkout
+from compare_outputs import checked_out
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHARED = os.path.join(os.path.dirname(ROOT), "shared", "meshes")
@@ -101,19 +100,14 @@ def main(argv: list[str] | None = None) -> int:
     meshes = a.meshes or sorted(
         f for f in os.listdir(SHARED)
         if f.lower().endswith((".obj", ".ply", ".stl", ".off", ".glb", ".gltf")))
-    with tempfile.TemporaryDirectory() as tmp:
-        other = checkout(a.against, os.path.join(tmp, "tree"))
+    with checked_out(a.against) as other:
         # the other tree's bench_unwrap.py finds meshes in ../shared/meshes
-        os.symlink(os.path.dirname(SHARED), os.path.join(tmp, "shared"))
-        try:
-            trees = {a.against: other, "this": ROOT}
-            if a.pack_times:
-                pack_times(trees, meshes, a.margin)
-            else:
-                coverage_table(trees, meshes, a.resolution, a.margin)
-        finally:
-            subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", other],
-                           check=False)
+        os.symlink(os.path.dirname(SHARED), os.path.join(os.path.dirname(other), "shared"))
+        trees = {a.against: other, "this": ROOT}
+        if a.pack_times:
+            pack_times(trees, meshes, a.margin)
+        else:
+            coverage_table(trees, meshes, a.resolution, a.margin)
     return 0
 
 

@@ -19,13 +19,10 @@ tiles (and the filled share of them) instead of the side.
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import subprocess
 import sys
-import tempfile
 
-from compare_outputs import checkout
+from compare_outputs import checked_out, run_in_tree
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -57,13 +54,7 @@ print(json.dumps({"seconds": time.perf_counter() - t0, "side": report["resolutio
 
 
 def measure(tree: str, mesh: str, side: int, udim: bool = False) -> dict:
-    run = subprocess.run([sys.executable, "-c", WORKER, mesh, str(side),
-                          "udim" if udim else "one"], cwd=tree,
-                         env=dict(os.environ, PYTHONPATH=tree), capture_output=True, text=True,
-                         check=False)
-    if run.returncode:
-        raise SystemExit(f"{tree}: {run.stderr.strip()}")
-    return json.loads(run.stdout.strip().splitlines()[-1])
+    return run_in_tree(tree, WORKER, mesh, str(side), "udim" if udim else "one")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,31 +64,26 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--side", type=int, default=1024)
     ap.add_argument("--udim", action="store_true", help="UDIM tiles of --side a side")
     args = ap.parse_args(argv)
-    with tempfile.TemporaryDirectory() as tmp:
-        # (compare_outputs' checkout gives the other tree its own kernels/)
-        other = checkout(args.against, os.path.join(tmp, "tree"))
-        try:
-            what = "tiles" if args.udim else "side"
-            print(f"| mesh | density | charts | tree | {what} | packer | area / {what} | "
-                  "unwrap s |")
-            print("|---|---:|---:|---|---:|---|---:|---:|")
-            for mesh in args.meshes:
-                name = os.path.basename(mesh)
-                for label, tree in ((args.against, other), ("this tree", ROOT)):
-                    row = measure(tree, os.path.abspath(mesh), args.side, args.udim)
-                    if "refused" in row:
-                        print(f"| {name} | {row['density']:.1f} | | {label} | refused: "
-                              f"{row['refused']} | | | |", flush=True)
-                        continue
-                    util = row["utilization"]
-                    util = f"{100 * util:.1f} %" if util is not None else "-"
-                    size = row["tiles"] if args.udim else row["side"]
-                    print(f"| {name} | {row['density']:.1f} | {row['charts']} | {label} | "
-                          f"{size} | {row['packer']} | {util} | {row['seconds']:.2f} |",
-                          flush=True)
-        finally:
-            subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", other],
-                           check=False)
+    # (compare_outputs' checkout gives the other tree its own kernels/)
+    with checked_out(args.against) as other:
+        what = "tiles" if args.udim else "side"
+        print(f"| mesh | density | charts | tree | {what} | packer | area / {what} | "
+              "unwrap s |")
+        print("|---|---:|---:|---|---:|---|---:|---:|")
+        for mesh in args.meshes:
+            name = os.path.basename(mesh)
+            for label, tree in ((args.against, other), ("this tree", ROOT)):
+                row = measure(tree, os.path.abspath(mesh), args.side, args.udim)
+                if "refused" in row:
+                    print(f"| {name} | {row['density']:.1f} | | {label} | refused: "
+                          f"{row['refused']} | | | |", flush=True)
+                    continue
+                util = row["utilization"]
+                util = f"{100 * util:.1f} %" if util is not None else "-"
+                size = row["tiles"] if args.udim else row["side"]
+                print(f"| {name} | {row['density']:.1f} | {row['charts']} | {label} | "
+                      f"{size} | {row['packer']} | {util} | {row['seconds']:.2f} |",
+                      flush=True)
     return 0
 
 

@@ -18,6 +18,7 @@ the cached path is a separate code path.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 import json
 import os
@@ -117,6 +118,32 @@ def checkout(rev: str, dest: str) -> str:
     return dest
 
 
+@contextlib.contextmanager
+def checked_out(rev: str):
+    """REV in a temporary worktree (``checkout``): yields its path, a
+    directory of its own inside a temporary one (the caller may put things
+    beside it), and removes the worktree after."""
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = checkout(rev, os.path.join(tmp, "tree"))
+        try:
+            yield tree
+        finally:
+            subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", tree],
+                           check=False)
+
+
+def run_in_tree(tree: str, code: str, *args: str) -> dict:
+    """``python -c code args`` with `tree`'s baker first on the path, cwd
+    `tree`: the JSON of its last stdout line; its stderr ends the script
+    on failure."""
+    run = subprocess.run([sys.executable, "-c", code, *args], cwd=tree,
+                         env=dict(os.environ, PYTHONPATH=tree), capture_output=True, text=True,
+                         check=False)
+    if run.returncode:
+        raise SystemExit(f"{tree}: {run.stderr.strip()}")
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--against", help="git revision to compare this tree with")
@@ -130,12 +157,8 @@ def main() -> int:
         if not args.against:
             print(json.dumps(here, indent=1))
             return 0
-        other_tree = checkout(args.against, os.path.join(tmp, "tree"))
-        try:
+        with checked_out(args.against) as other_tree:
             there = bake_all(other_tree, os.path.join(tmp, "there"), extra)
-        finally:
-            subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", other_tree],
-                           check=False)
     keys = sorted(set(here) | set(there))
     differ = [k for k in keys if here.get(k) != there.get(k)]
     for k in differ:

@@ -17,13 +17,10 @@ also turned a quarter), to tell the charting's part from the packing's.
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import subprocess
 import sys
-import tempfile
 
-from compare_outputs import checkout
+from compare_outputs import checked_out, run_in_tree
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -67,13 +64,8 @@ print(json.dumps(row))
 
 
 def measure(tree: str, mesh: str, rounds: int, lying: bool = False) -> dict:
-    run = subprocess.run([sys.executable, "-c", WORKER, mesh, str(rounds),
-                          "lying" if lying else "both", *map(str, SIZES)],
-                         cwd=tree, env=dict(os.environ, PYTHONPATH=tree), capture_output=True,
-                         text=True, check=False)
-    if run.returncode:
-        raise SystemExit(f"{tree}: {run.stderr.strip()}")
-    return json.loads(run.stdout.strip().splitlines()[-1])
+    return run_in_tree(tree, WORKER, mesh, str(rounds), "lying" if lying else "both",
+                       *map(str, SIZES))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -84,27 +76,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--lying", action="store_true",
                     help="also this tree with the skyline of the charts as they lie only")
     args = ap.parse_args(argv)
-    with tempfile.TemporaryDirectory() as tmp:
-        # (compare_outputs' checkout gives the other tree its own kernels/)
-        other = checkout(args.against, os.path.join(tmp, "tree"))
-        try:
-            print("| mesh | tree | charts | anisotropy | charting s | "
-                  + " | ".join(f"{r}² covered % (pack s)" for r in SIZES) + " |")
-            print("|---|---|---:|---:|---:|" + "---:|" * len(SIZES))
-            for mesh in args.meshes:
-                name = os.path.basename(mesh)
-                runs = [(args.against, other, False), ("this tree", ROOT, False)]
-                if args.lying:
-                    runs.append(("this tree, as they lie", ROOT, True))
-                for label, tree, lying in runs:
-                    row = measure(tree, os.path.abspath(mesh), args.rounds, lying)
-                    cells = " | ".join(f"{100 * c:.1f} ({s:.3f})" for c, s in
-                                       zip(row["covered"], row["pack_seconds"], strict=True))
-                    print(f"| {name} | {label} | {row['charts']} | {row['anisotropy']:.3f} | "
-                          f"{row['seconds']:.3f} | {cells} |", flush=True)
-        finally:
-            subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", other],
-                           check=False)
+    # (compare_outputs' checkout gives the other tree its own kernels/)
+    with checked_out(args.against) as other:
+        print("| mesh | tree | charts | anisotropy | charting s | "
+              + " | ".join(f"{r}² covered % (pack s)" for r in SIZES) + " |")
+        print("|---|---|---:|---:|---:|" + "---:|" * len(SIZES))
+        for mesh in args.meshes:
+            name = os.path.basename(mesh)
+            runs = [(args.against, other, False), ("this tree", ROOT, False)]
+            if args.lying:
+                runs.append(("this tree, as they lie", ROOT, True))
+            for label, tree, lying in runs:
+                row = measure(tree, os.path.abspath(mesh), args.rounds, lying)
+                cells = " | ".join(f"{100 * c:.1f} ({s:.3f})" for c, s in
+                                   zip(row["covered"], row["pack_seconds"], strict=True))
+                print(f"| {name} | {label} | {row['charts']} | {row['anisotropy']:.3f} | "
+                      f"{row['seconds']:.3f} | {cells} |", flush=True)
     return 0
 
 
