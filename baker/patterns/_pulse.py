@@ -219,11 +219,19 @@ def analytic_moment2(c, a, b, pct, shift) -> tuple[np.ndarray, np.ndarray]:
     both exact), and its (N, 4) moments (moment2); footprints over more than
     MOMENT_MAX_CELLS cells take analytic2, moments 0."""
     m, area, ok = _moment_area2(c, a, b, pct, shift)
+    return pieces_weight(area, ok, analytic2, c, a, b, pct, shift), m
+
+
+def pieces_weight(area, ok, analytic, c, a, b, pct, shift) -> np.ndarray:
+    """The weight a moment pass gives (pulse2/3_analytic_moment): its pieces'
+    areas (N,) clipped to [0, 1], and `analytic`'s (analytic2 or analytic3)
+    for the footprints it did not take (ok (N,) False: over
+    MOMENT_MAX_CELLS cells)."""
     w = np.clip(area, 0.0, 1.0)
     if not ok.all():
-        w[~ok] = analytic2(np.asarray(c)[~ok], np.asarray(a)[~ok], np.asarray(b)[~ok], pct,
-                           shift)
-    return w, m
+        w[~ok] = analytic(np.asarray(c)[~ok], np.asarray(a)[~ok], np.asarray(b)[~ok], pct,
+                          shift)
+    return w
 
 
 def _moment_area2(c, a, b, pct, shift) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -24,6 +24,7 @@ from ._pulse import (
     EDGE_MARGIN_ABS32,
     EDGE_MARGIN_REL32,
     band_means,
+    pieces_weight,
     point_shift,
     pulse_mean,
     row_shift,
@@ -280,11 +281,7 @@ def analytic_moment3(c, a, b, pct, shift) -> tuple[np.ndarray, np.ndarray]:
     both exact), and its (N, 4) moments (moment3); footprints over more than
     MOMENT_MAX_CELLS cells take analytic3, moments 0."""
     m, area, ok = _moment_area3(c, a, b, pct, shift)
-    w = np.clip(area, 0.0, 1.0)
-    if not ok.all():
-        w[~ok] = analytic3(np.asarray(c)[~ok], np.asarray(a)[~ok], np.asarray(b)[~ok], pct,
-                           shift)
-    return w, m
+    return pieces_weight(area, ok, analytic3, c, a, b, pct, shift), m
 
 
 def _moment_area3(c, a, b, pct, shift) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
