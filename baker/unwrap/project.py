@@ -458,10 +458,16 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
     False keeps the icosahedron's, for a part of a mesh whose normals span
     a narrow cone (without_overlaps' charts), which twelve fitted
     directions would cut into more charts."""
-    got = _project_charts(mesh, subdivisions, max_angle, small, max_charts, fit)
-    if got is None or got[1] <= MEAN_ANISOTROPY or max_angle <= TIGHT_ANGLE:
-        return None if got is None else got[0]
-    tight = _project_charts(mesh, subdivisions, TIGHT_ANGLE, small, max_charts, fit)
+    t0 = time.perf_counter()
+    setup = _face_setup(mesh, subdivisions, fit)  # what both chartings start from
+    setup_seconds = time.perf_counter() - t0
+    got = _project_charts(mesh, subdivisions, max_angle, small, max_charts, fit, setup)
+    if got is None:
+        return None
+    got[0].seconds += setup_seconds
+    if got[1] <= MEAN_ANISOTROPY or max_angle <= TIGHT_ANGLE:
+        return got[0]
+    tight = _project_charts(mesh, subdivisions, TIGHT_ANGLE, small, max_charts, fit, setup)
     if tight is None:
         return got[0]
     keep = tight[0] if tight[1] < got[1] else got[0]
@@ -469,13 +475,12 @@ def project_charts(mesh: MeshData, subdivisions: int = DIRECTIONS,
     return keep
 
 
-def _project_charts(mesh: MeshData, subdivisions: int, max_angle: float, small: int,
-                    max_charts: float | None, fit: bool = True) -> tuple[Charts, float] | None:
-    """project_charts' one charting at `max_angle`: (charts, their
-    area-weighted mean anisotropy), or None (see there)."""
-    t0 = time.perf_counter()
+def _face_setup(mesh: MeshData, subdivisions: int, fit: bool) -> tuple:
+    """What a charting at any max_angle starts from: (tri (F, 3, 3) the
+    faces' corners, fn (F, 3) unit face normals, area (F,) twice their
+    areas, a, b (E,) int64 faces sharing an edge, the labelling normals
+    (F, 3) (labelling_normals) and the directions d (D, 3))."""
     pos, faces = mesh.positions, mesh.faces
-    n = faces.shape[0]
     tri = pos[faces]
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area = np.linalg.norm(cross, axis=1)
@@ -487,7 +492,22 @@ def _project_charts(mesh: MeshData, subdivisions: int, max_angle: float, small: 
         smooth = mesh.normals[faces].sum(axis=1)
         d = fitted_directions(smooth, area, subdivisions) if fit else directions(subdivisions)
         a, b = graph.result()
-    label = _direction_labels(labelling_normals(smooth, fn, a, b), fn, d, max_angle)
+    return tri, fn, area, a, b, labelling_normals(smooth, fn, a, b), d
+
+
+def _project_charts(mesh: MeshData, subdivisions: int, max_angle: float, small: int,
+                    max_charts: float | None, fit: bool = True,
+                    setup: tuple | None = None) -> tuple[Charts, float] | None:
+    """project_charts' one charting at `max_angle`: (charts, their
+    area-weighted mean anisotropy), or None (see there); `setup`:
+    _face_setup's answer for this mesh, made here when None (its seconds
+    then count in the charts')."""
+    t0 = time.perf_counter()
+    pos, faces = mesh.positions, mesh.faces
+    n = faces.shape[0]
+    tri, fn, area, a, b, normals, d = (setup if setup is not None
+                                       else _face_setup(mesh, subdivisions, fit))
+    label = _direction_labels(normals, fn, d, max_angle)
     chart = _initial_labels(n, fn, a, b, d, max_angle, small, label)
     if max_charts is not None and np.unique(chart).size > max_charts:
         return None
