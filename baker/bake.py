@@ -160,7 +160,7 @@ def _bake(mesh, out, mesh_out, params, progress, keeping, band_texels, caching,
     clock = StageClock(STAGES + ("cache",), on_enter=getattr(progress, "stage", None))
     lookup = GeometryLookup(open_cache(*caching), params)
     params, uvmesh, source, stage_notes, stages, loaded = prepare_geometry(
-        mesh, params, lookup, device, clock, progress, out)
+        mesh, params, lookup, device, clock, progress, out, mesh_out)
     notes += stage_notes
     if out is not None and keeps_scene(mesh, mesh_out, params):
         attach_scene(uvmesh, loaded if loaded is not None else load_input(mesh), notes)
@@ -403,9 +403,12 @@ def udim_obj_note(mesh_out: str) -> str:
 
 
 def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
-                     clock: StageClock, progress=None, out: str | None = None):
+                     clock: StageClock, progress=None, out: str | None = None,
+                     mesh_out: str | None = None):
     """Load and unwrap the mesh, or take both from the cache; a texture `out`
     that cannot hold the mesh's positions is refused once they are known.
+    mesh_out: the UV mesh to be written (its program is built beside the
+    load too), or None.
 
     Returns (params, with the resolution --texel-density chose; uvmesh;
     source of the per-band texel ids; warnings; stages; the MeshData loaded,
@@ -420,7 +423,8 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     notes: list[str] = []
     # a miss: the load and unwrap take a while, and the kernels the bake will
     # need build meanwhile (in the order they are needed after the unwrap)
-    prebuild = device.prebuild(layout_programs(device, params) + cold_programs(params))
+    prebuild = device.prebuild(layout_programs(device, params) + cold_programs(params)
+                               + mesh_programs(device, out, mesh_out))
     try:
         with clock("load"):
             md = load_input(mesh)
@@ -494,6 +498,15 @@ def cold_programs(params: BakeParams) -> list[tuple[str, dict | None]]:
     if shaded:  # the extra outputs' own variant, shaded after the fill (bands.py)
         programs.append(("shade.cl", aov_defines(params, shaded)))
     return programs
+
+
+def mesh_programs(device, out: str | None, mesh_out: str | None) -> list[tuple[str, None]]:
+    """The OBJ lines' program (baker/io/obj_lines.py) when the bake writes an
+    OBJ and `device` is the one its lines are made on; else none."""
+    from .io.obj_lines import PROGRAM, text_device
+
+    writes_obj = out is not None and (mesh_out or "").lower().endswith(".obj")
+    return [(PROGRAM, None)] if writes_obj and text_device() is device else []
 
 
 def density_resolution(params: BakeParams, uvmesh: UVMesh) -> BakeParams:

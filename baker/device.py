@@ -692,6 +692,14 @@ def cpu_device(create: bool = True) -> Device | None:
         return None
 
 
+def existing_device(fp64: bool = False) -> Device | None:
+    """A Device this process already made (a CPU one first; with `fp64`,
+    one with float64), or None: for work beside a bake that should start
+    no context of its own (the OBJ's lines: baker/io/obj_lines.py)."""
+    devices = [d for d in list(_default.values()) if d.has_fp64 or not fp64]
+    return next((d for d in devices if d.is_cpu), devices[0] if devices else None)
+
+
 def get_device(spec: str | None = None) -> Device:
     """The process-wide Device for SPEC (created on first use)."""
     dev = _default.get(spec)

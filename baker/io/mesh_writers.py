@@ -10,7 +10,6 @@ allows it (PNG, EXR), else an 8-bit sRGB PNG copy as the GLB does.
 
 from __future__ import annotations
 
-import io
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -20,6 +19,7 @@ import numpy as np
 from ..errors import BakeInternalError
 from .files import Transaction, check_not_input, check_writable, format_for, temp_path
 from .frames import gltf_frame, object_arrays, object_names, placement, to_gltf
+from .obj_lines import face_lines, number_lines, text_device
 from .textures import TEXTURE_FORMATS
 from .usd import GLTF_UNITS, USDZ_TEXTURES, MeshScene, SceneUnits, pxr_modules
 
@@ -138,20 +138,52 @@ def _scene_of(uvmesh) -> MeshScene | None:
 
 
 def obj_text(uvmesh, mtl_name: str | None, material: str = "brick") -> str:
+    """Wavefront OBJ of the UV mesh (obj_bytes) as text."""
+    return obj_bytes(uvmesh, mtl_name, material).decode("utf-8")
+
+
+class _Pieces:
+    """A file's bytes in pieces: str written as UTF-8 (names), bytes as they are."""
+
+    def __init__(self):
+        self.parts: list[bytes] = []
+
+    def write(self, piece: str | bytes) -> None:
+        self.parts.append(piece.encode("utf-8") if isinstance(piece, str) else piece)
+
+    def getvalue(self) -> bytes:
+        return b"".join(self.parts)
+
+
+def obj_bytes(uvmesh, mtl_name: str | None, material: str = "brick") -> bytes:
     """Wavefront OBJ of the UV mesh: positions (exact, %.17g), new UVs, the
     normals the lighting used, one material.  One object ``baked``, or with
     a source scene (uvmesh.scene) one ``o`` per source mesh, named after it,
-    its faces after it (the vertices, world space, listed once before)."""
-    buf = io.StringIO()
+    its faces after it (the vertices, world space, listed once before).
+    UTF-8 (the names; the numbers are ASCII).  The lines are made on the
+    process' OpenCL device where it has one (obj_lines.py), else by Python:
+    the same bytes, so a device that fails (out of memory) hands them to
+    Python."""
+    device = text_device()
+    if device is not None:
+        try:
+            return _obj_bytes(uvmesh, mtl_name, material, device)
+        except device.cl.Error:
+            pass
+    return _obj_bytes(uvmesh, mtl_name, material, None)
+
+
+def _obj_bytes(uvmesh, mtl_name: str | None, material: str, device) -> bytes:
+    buf = _Pieces()
     buf.write("# written by brick-baker\n")
     if mtl_name:
         buf.write(f"mtllib {mtl_name}\n")
     scene = _scene_of(uvmesh)
     if scene is None:
         buf.write("o baked\n")
-    _rows(buf, "v %.17g %.17g %.17g", uvmesh.positions)
-    _rows(buf, "vt %.9f %.9f", uvmesh.uvs)
-    _rows(buf, "vn %.9g %.9g %.9g", uvmesh.normals)
+    _numbers(buf, device, "v", uvmesh.positions, "g", 17)
+    _numbers(buf, device, "vt", uvmesh.uvs, "f", 9)
+    _numbers(buf, device, "vn", uvmesh.normals, "g", 9)
     f = uvmesh.faces + 1
     groups = [("", np.arange(f.shape[0]))]
     if scene is not None:
@@ -163,8 +195,20 @@ def obj_text(uvmesh, mtl_name: str | None, material: str = "brick") -> str:
             buf.write(f"o {name}\n")
         if mtl_name:
             buf.write(f"usemtl {material}\n")
-        _face_rows(buf, f[rows])
+        if device is not None:
+            buf.write(face_lines(device, f[rows]))
+        else:
+            _face_rows(buf, f[rows])
     return buf.getvalue()
+
+
+def _numbers(buf, device, head: str, arr: np.ndarray, kind: str, precision: int) -> None:
+    """The lines ``head %.P<kind> ...`` of arr (N, K): by the device's kernel
+    (obj_lines.py) where there is one, else by Python; the same text."""
+    if device is not None:
+        buf.write(number_lines(device, head, arr, kind, precision))
+    else:
+        _rows(buf, head + f" %.{precision}{kind}" * np.shape(arr)[1], arr)
 
 
 _ROWS_PER_CALL = 4096
@@ -234,8 +278,8 @@ def write_obj(txn: Transaction, path: str, uvmesh, texture_path: str) -> list[st
     """Stage the OBJ and its MTL (whose map_Kd is texture_path, relative)."""
     mtl = mtl_path(path)
     tex_rel = os.path.relpath(os.path.abspath(texture_path), os.path.dirname(os.path.abspath(path)))
-    with open(txn.stage(path), "w", encoding="utf-8") as fh:
-        fh.write(obj_text(uvmesh, os.path.basename(mtl)))
+    with open(txn.stage(path), "wb") as fh:
+        fh.write(obj_bytes(uvmesh, os.path.basename(mtl)))
     with open(txn.stage(mtl), "w", encoding="utf-8") as fh:
         fh.write(mtl_text(tex_rel.replace(os.sep, "/")))
     return [path, mtl]
