@@ -456,6 +456,7 @@ class Device:
         self._lock = threading.Lock()
         self.build_seconds = 0.0
         self.builds = 0
+        self.user_kernels = False  # a user's pattern file built here (its kernels may not return)
 
     def program(self, filename: str, defines: dict[str, object] | None = None):
         # every build gets the host's shared constants (baker/abi.py)
@@ -467,6 +468,7 @@ class Device:
         with self._lock:
             prog = self._programs.get(key)
             if prog is None:
+                self.user_kernels |= "PATTERN_DIGEST" in defines
                 # no -I: program_source writes every include in place, so the
                 # build reads no folder, and the caches' keys (the text and
                 # the options) do not change with where the package sits: a

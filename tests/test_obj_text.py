@@ -127,3 +127,15 @@ def test_a_device_that_fails_hands_the_lines_to_python(device, monkeypatch):
     monkeypatch.setattr(mesh_writers, "text_device", lambda: device)
     monkeypatch.setattr(mesh_writers, "face_lines", out_of_memory)
     assert mesh_writers.obj_bytes(uvmesh, None) == want
+
+
+def test_a_device_that_ran_a_users_pattern_is_not_used(device, monkeypatch):
+    # its kernel may never return: the writer must not wait on that device
+    if not device.has_fp64:
+        pytest.skip("the device has no float64: Python writes every OBJ")
+    import baker.device as dev_module
+
+    monkeypatch.setattr(dev_module, "existing_device", lambda fp64=False: device)
+    assert obj_lines.text_device() is device
+    monkeypatch.setattr(device, "user_kernels", True)
+    assert obj_lines.text_device() is None

@@ -25,10 +25,13 @@ CHUNK = 1 << 18  # lines a launch: a slot buffer of 20 MB at most
 
 def text_device():
     """The device to format on: one this process already made (a CPU one
-    first), with float64; None when there is none."""
+    first), with float64; None when there is none, or when it has run a
+    user's pattern file (a kernel that may never return would hold the
+    device, and the writer's thread would wait on it past a Ctrl-C)."""
     from ..device import existing_device
 
-    return existing_device(fp64=True)
+    device = existing_device(fp64=True)
+    return None if device is None or device.user_kernels else device
 
 
 def _number_slot(cols: int, precision: int) -> int:
@@ -103,7 +106,7 @@ def _lines(device, n: int, slot: int, launch, by_host) -> bytes:
         length = cl.Buffer(device.context, mf.READ_WRITE, 4 * m)
         launch(cl, queue, prog, lo, hi, text, length)
         lens = np.empty(m, np.int32)
-        cl.enqueue_copy(queue, lens, length)
+        _read(cl, queue, lens, length)
         left = np.flatnonzero(lens < 0)
         if left.size:
             parts.append(_with_host_lines(cl, queue, text, lens, left, lo, slot, by_host))
@@ -116,9 +119,15 @@ def _lines(device, n: int, slot: int, launch, by_host) -> bytes:
         cl.Kernel(prog, "squeeze")(queue, *_grid(m), text, length, off_buf, np.int32(m),
                                     np.int32(slot), out)
         host = np.empty(total, np.uint8)
-        cl.enqueue_copy(queue, host, out)
+        _read(cl, queue, host, out)
         parts.append(host.tobytes())
     return b"".join(parts)
+
+
+def _read(cl, queue, host: np.ndarray, buf) -> None:
+    """buf into host once the queue's kernels are done (the bake's own
+    kernels all return: text_device takes no device that runs a user's)."""
+    cl.enqueue_copy(queue, host, buf)
 
 
 def _with_host_lines(cl, queue, text, lens, left, lo, slot, by_host) -> bytes:
@@ -126,7 +135,7 @@ def _with_host_lines(cl, queue, text, lens, left, lo, slot, by_host) -> bytes:
     its slots read back, those lines put in by Python."""
     m = lens.shape[0]
     slots = np.empty((m, slot), np.uint8)
-    cl.enqueue_copy(queue, slots, text)
+    _read(cl, queue, slots, text)
     extra = [s.encode("ascii") for s in by_host(left + lo)]
     pieces, start = [], 0
     for row, line in zip(left.tolist(), extra, strict=True):
