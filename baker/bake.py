@@ -424,7 +424,7 @@ def prepare_geometry(mesh, params: BakeParams, lookup: GeometryLookup, device,
     # a miss: the load and unwrap take a while, and the kernels the bake will
     # need build meanwhile (in the order they are needed after the unwrap)
     prebuild = device.prebuild(layout_programs(device, params) + cold_programs(params)
-                               + mesh_programs(device, out, mesh_out))
+                               + mesh_programs(device, mesh, out, mesh_out))
     try:
         with clock("load"):
             md = load_input(mesh)
@@ -500,13 +500,25 @@ def cold_programs(params: BakeParams) -> list[tuple[str, dict | None]]:
     return programs
 
 
-def mesh_programs(device, out: str | None, mesh_out: str | None) -> list[tuple[str, None]]:
+def mesh_programs(device, mesh, out: str | None,
+                  mesh_out: str | None) -> list[tuple[str, None]]:
     """The OBJ lines' program (baker/io/obj_lines.py) when the bake writes an
-    OBJ and `device` is the one its lines are made on; else none."""
-    from .io.obj_lines import PROGRAM, text_device
+    OBJ of a mesh big enough for its lines to be made on `device` (a file of
+    LIKELY_ROWS_BYTES or more, before it is read); else none, so a small
+    bake's builds (the encode's, after these) never wait behind it."""
+    from .io.obj_lines import DEVICE_ROWS, LIKELY_ROWS_BYTES, PROGRAM, text_device
 
-    writes_obj = out is not None and (mesh_out or "").lower().endswith(".obj")
-    return [(PROGRAM, None)] if writes_obj and text_device() is device else []
+    if out is None or not (mesh_out or "").lower().endswith(".obj") or text_device() is not device:
+        return []
+    if isinstance(mesh, str | os.PathLike):
+        try:
+            big = os.path.getsize(mesh) >= LIKELY_ROWS_BYTES
+        except OSError:
+            big = False
+    else:  # a MeshData or a trimesh object
+        rows = getattr(mesh, "positions", getattr(mesh, "vertices", None))
+        big = rows is not None and len(rows) >= DEVICE_ROWS
+    return [(PROGRAM, None)] if big else []
 
 
 def density_resolution(params: BakeParams, uvmesh: UVMesh) -> BakeParams:

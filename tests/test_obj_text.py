@@ -105,6 +105,7 @@ def test_the_obj_is_the_same_with_and_without_the_device(device, monkeypatch):
     uvmesh.normals = normals
     uvmesh.uvs = np.random.default_rng(0).uniform(0, 1, (positions.shape[0], 2))
     uvmesh.faces = faces
+    monkeypatch.setattr(mesh_writers, "DEVICE_ROWS", 1)  # every part on the device
     monkeypatch.setattr(mesh_writers, "text_device", lambda: device)
     on_device = mesh_writers.obj_bytes(uvmesh, "x.mtl")
     monkeypatch.setattr(mesh_writers, "text_device", lambda: None)
@@ -124,6 +125,7 @@ def test_a_device_that_fails_hands_the_lines_to_python(device, monkeypatch):
     def out_of_memory(*args, **kwargs):
         raise device.cl.Error("simulated: out of device memory")
 
+    monkeypatch.setattr(mesh_writers, "DEVICE_ROWS", 1)
     monkeypatch.setattr(mesh_writers, "text_device", lambda: device)
     monkeypatch.setattr(mesh_writers, "face_lines", out_of_memory)
     assert mesh_writers.obj_bytes(uvmesh, None) == want
@@ -139,3 +141,29 @@ def test_a_device_that_ran_a_users_pattern_is_not_used(device, monkeypatch):
     assert obj_lines.text_device() is device
     monkeypatch.setattr(device, "user_kernels", True)
     assert obj_lines.text_device() is None
+
+
+def test_a_small_mesh_is_written_by_python_and_builds_no_program(device, monkeypatch, tmp_path):
+    from baker.bake import mesh_programs
+
+    def no_device(*args, **kwargs):
+        raise AssertionError("a small mesh's lines went to the device")
+
+    uvmesh = type("UV", (), {})()
+    uvmesh.positions = np.zeros((obj_lines.DEVICE_ROWS - 1, 3))
+    uvmesh.uvs, uvmesh.normals = uvmesh.positions[:, :2], uvmesh.positions
+    uvmesh.faces = np.zeros((10, 3), np.int64)
+    monkeypatch.setattr(mesh_writers, "text_device", lambda: device)
+    monkeypatch.setattr(mesh_writers, "number_lines", no_device)
+    monkeypatch.setattr(mesh_writers, "face_lines", no_device)
+    assert mesh_writers.obj_bytes(uvmesh, None).count(b"\nv ") == obj_lines.DEVICE_ROWS - 1
+    # the program is built beside the load only for a mesh file big enough
+    monkeypatch.setattr(obj_lines, "text_device", lambda: device)
+    small, big = tmp_path / "small.obj", tmp_path / "big.obj"
+    small.write_bytes(b"v 0 0 0\n")
+    with open(big, "wb") as fh:
+        fh.truncate(obj_lines.LIKELY_ROWS_BYTES)
+    assert mesh_programs(device, str(small), "x.png", "x.obj") == []
+    assert mesh_programs(device, str(big), "x.png", "x.obj") == [(obj_lines.PROGRAM, None)]
+    assert mesh_programs(device, str(big), "x.png", "x.glb") == []
+    assert mesh_programs(device, str(big), None, "x.obj") == []

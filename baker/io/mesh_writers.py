@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import BakeInternalError
 from .files import Transaction, check_not_input, check_writable, format_for, temp_path
 from .frames import gltf_frame, object_arrays, object_names, placement, to_gltf
-from .obj_lines import face_lines, number_lines, text_device
+from .obj_lines import DEVICE_ROWS, face_lines, number_lines, text_device
 from .textures import TEXTURE_FORMATS
 from .usd import GLTF_UNITS, USDZ_TEXTURES, MeshScene, SceneUnits, pxr_modules
 
@@ -195,7 +195,7 @@ def _obj_bytes(uvmesh, mtl_name: str | None, material: str, device) -> bytes:
             buf.write(f"o {name}\n")
         if mtl_name:
             buf.write(f"usemtl {material}\n")
-        if device is not None:
+        if device is not None and rows.size >= DEVICE_ROWS:
             buf.write(face_lines(device, f[rows]))
         else:
             _face_rows(buf, f[rows])
@@ -205,7 +205,7 @@ def _obj_bytes(uvmesh, mtl_name: str | None, material: str, device) -> bytes:
 def _numbers(buf, device, head: str, arr: np.ndarray, kind: str, precision: int) -> None:
     """The lines ``head %.P<kind> ...`` of arr (N, K): by the device's kernel
     (obj_lines.py) where there is one, else by Python; the same text."""
-    if device is not None:
+    if device is not None and np.shape(arr)[0] >= DEVICE_ROWS:
         buf.write(number_lines(device, head, arr, kind, precision))
     else:
         _rows(buf, head + f" %.{precision}{kind}" * np.shape(arr)[1], arr)

@@ -21,6 +21,13 @@ import numpy as np
 
 PROGRAM = "obj_text.cl"
 CHUNK = 1 << 18  # lines a launch: a slot buffer of 20 MB at most
+# Fewer lines than this are Python's: it formats them in a few ms, less than
+# the device's launches and copies (and a small bake then loads no program).
+DEVICE_ROWS = 1 << 14
+# A mesh file this big likely has DEVICE_ROWS vertices (a plain OBJ's vertex
+# line is 25-40 bytes, a binary PLY's vertex and face 25-30): the bake
+# builds the program beside the load (bake.mesh_programs).
+LIKELY_ROWS_BYTES = 1 << 19
 
 
 def text_device():
