@@ -211,9 +211,13 @@ def test_a_cold_mesh_may_be_a_users_file(tmp_path, monkeypatch):
     monkeypatch.setattr(cold, "ours", lambda path, res, tmp: seen.append(path) or {
         "tool": "bake", "seconds": 1.0, "peak_gb": 0.1, "unwrap_seconds": 0.5, "triangles": 2,
         "anisotropy": 1.0, "coverage": 0.5})
-    rows = cold.cold_rows([src], [256], None, log=lambda m: None)
-    assert [r["mesh"] for r in rows] == ["torus.obj"]
-    assert seen and all(p.endswith("-torus.obj") for p in seen)
+    kept = []
+    rows = cold.cold_rows([src, f"{MESHES}/plane.obj"], [256], None, log=lambda m: None,
+                          keep=lambda rows: kept.append([r["mesh"] for r in rows]))
+    assert [r["mesh"] for r in rows] == ["torus.obj", "plane.obj"]
+    # each mesh's rows are kept as it finishes, not only at the end
+    assert kept == [["torus.obj"], ["torus.obj", "plane.obj"]]
+    assert seen and all(p.endswith(("-torus.obj", "-plane.obj")) for p in seen)
     with pytest.raises(BakeInputError, match="paths of mesh files"):
         cold.cold_rows([str(tmp_path / "missing.obj")], [256], None)
 

@@ -208,7 +208,7 @@ def blender(mesh: str, res: int, tmp: str, python: str, arrays: str) -> dict:
 
 
 def cold_rows(meshes: list[str], resolutions: list[int], python: str | None,
-              log=print, runs: int = 1) -> list[dict]:
+              log=print, runs: int = 1, keep=None) -> list[dict]:
     """One row per (mesh, resolution, tool): see the module docstring.
 
     Each tool first runs once untimed (the first mesh at the smallest
@@ -218,7 +218,9 @@ def cold_rows(meshes: list[str], resolutions: list[int], python: str | None,
     row is then the median of `runs` processes, the two tools alternating
     and each round running every resolution of the mesh (in reverse order
     every other round); the seconds of every run are kept
-    (``runs_seconds``, in the order they ran)."""
+    (``runs_seconds``, in the order they ran).  `keep`, if given, is
+    called with the rows so far after each mesh: a bench of an hour on a
+    shared machine that is stopped part way keeps what it measured."""
     bad = [m for m in meshes if m not in COLD_MESHES and not is_mesh_path(m)]
     if bad:
         raise BakeInputError(f"unknown cold mesh(es) {', '.join(bad)}: use "
@@ -263,6 +265,8 @@ def cold_rows(meshes: list[str], resolutions: list[int], python: str | None,
                            "runs_seconds": seconds}
                     rows.append(row)
                     log(line(row))
+            if keep is not None:
+                keep(rows)
     return rows
 
 

@@ -390,7 +390,8 @@ def cold_main(args) -> int:
         python = None
         log(f"bench --cold: no Blender column ({exc})")
     t0 = time.perf_counter()
-    rows = cold.cold_rows(meshes, resolutions, python, log, runs=args.runs or 3)
+    rows = cold.cold_rows(meshes, resolutions, python, log, runs=args.runs or 3,
+                          keep=lambda rows: cold.write(rows, args.out))
     paths = cold.write(rows, args.out)
     log(cold.table(rows))
     log(f"wrote {', '.join(paths)} in {time.perf_counter() - t0:.1f} s")
