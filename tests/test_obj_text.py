@@ -138,6 +138,8 @@ def test_a_device_that_ran_a_users_pattern_is_not_used(device, monkeypatch):
     import baker.device as dev_module
 
     monkeypatch.setattr(dev_module, "existing_device", lambda fp64=False: device)
+    # the session's device may have built a user's pattern in an earlier test
+    monkeypatch.setattr(device, "user_kernels", False)
     assert obj_lines.text_device() is device
     monkeypatch.setattr(device, "user_kernels", True)
     assert obj_lines.text_device() is None
