@@ -277,7 +277,9 @@ def test_analytic_matches_dense_supersampling(cx, cy, ax, ay, bx, by, px, py):
     np.testing.assert_allclose(got, exact_coverage(c, a, b, pct), atol=1e-6)
 
 
-@settings(max_examples=40, deadline=None)
+# most random footprints cross an edge of the pattern (a run may keep one
+# draw in seven), so the filter health check would fail a correct kernel
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
 @given(
     cx=st.floats(-30, 30), cy=st.floats(-30, 30),
     ax=st.floats(-0.4, 0.4), ay=st.floats(-0.4, 0.4), bx=st.floats(-0.4, 0.4),
