@@ -100,20 +100,15 @@ static void put_digits9(__global uchar *o, uint v, int n)
     }
 }
 
-/* v's `n` decimal digits (leading zeros kept) at o: nine at a time. */
+/* v's `n` decimal digits (leading zeros kept) at o: nine at a time, from
+ * the right (n at most 19: two rounds at most). */
 static void put_digits(__global uchar *o, long v, int n)
 {
-    if (n > 9) {
+    while (n > 9) {
         long high = v / 1000000000L;
         put_digits9(o + n - 9, (uint)(v - high * 1000000000L), 9);
         n -= 9;
         v = high;
-        if (n > 9) {
-            high = v / 1000000000L;
-            put_digits9(o + n - 9, (uint)(v - high * 1000000000L), 9);
-            n -= 9;
-            v = high;
-        }
     }
     put_digits9(o, (uint)v, n);
 }
